@@ -1,0 +1,1 @@
+"""Offline baker: footage in, one asset file out (paper sections 2 to 3.2)."""

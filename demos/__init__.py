@@ -1,0 +1,1 @@
+"""Demos and the embedded sample footage."""

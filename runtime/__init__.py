@@ -1,0 +1,1 @@
+"""Online runtime: asset streaming, the sprite state machine and the renderer."""

@@ -1,0 +1,1 @@
+"""GLSL shader files, loaded with importlib.resources."""

@@ -1,0 +1,92 @@
+#version 330 core
+// The Beier-Neely feature-line morph (Beier and Neely 1992) between two frames.
+//
+// The same computation as runtime/morph_reference.py:morph_anchored. All
+// lines are relative to each frame's feet point. For this fragment's point X
+// and each line pair (PQ: the interpolated line; P'Q': the line in frame a,
+// and in frame b):
+//     u = (X-P).(Q-P) / |Q-P|^2,  v = (X-P).perp(Q-P) / |Q-P|
+//     X' = P' + u (Q'-P') + v perp(Q'-P') / |Q'-P'|
+//     dist = |v| for 0 <= u <= 1, else the distance to P or Q
+//     weight = (|Q-P|^p / (a + dist))^b
+// The weight depends only on X and PQ, so one loop warps toward both frames.
+// Frame a is sampled at X + sum(w Da)/sum(w), frame b likewise, and the two
+// are cross-dissolved (1 - t) A + t B in premultiplied space.
+//
+// MAX_LINES is #defined by the loader.
+
+#include "bilinear.glsl"
+
+uniform sampler2DArray u_frames;
+
+uniform int u_line_count;
+uniform vec4 u_lines_mid[MAX_LINES];  // interpolated lines (x0, y0, x1, y1)
+uniform vec4 u_lines_a[MAX_LINES];    // the same lines in frame a
+uniform vec4 u_lines_b[MAX_LINES];    // the same lines in frame b
+uniform vec3 u_abp;                   // the weight parameters a, b, p
+uniform float u_t;                    // 0: all frame a, 1: all frame b
+
+uniform vec2 u_crop_a;                // frame a's crop top-left relative to its feet
+uniform ivec2 u_size_a;               // frame a's crop width, height
+uniform int u_layer_a;
+uniform vec2 u_crop_b;
+uniform ivec2 u_size_b;
+uniform int u_layer_b;
+
+in vec2 v_local;
+
+out vec4 f_color;
+
+const float MIN_LINE_LENGTH = 1e-3;
+
+vec2 perp(vec2 v) {
+    return vec2(-v.y, v.x);
+}
+
+void main() {
+    vec2 X = v_local;
+    if (u_t <= 0.0) {
+        f_color = sample_bilinear(u_frames, X - u_crop_a, u_size_a, u_layer_a);
+        return;
+    }
+    if (u_t >= 1.0) {
+        f_color = sample_bilinear(u_frames, X - u_crop_b, u_size_b, u_layer_b);
+        return;
+    }
+    vec2 sum_a = vec2(0.0);
+    vec2 sum_b = vec2(0.0);
+    float sum_w = 0.0;
+    for (int i = 0; i < u_line_count; ++i) {
+        vec2 P = u_lines_mid[i].xy;
+        vec2 E = u_lines_mid[i].zw - P;
+        vec2 Pa = u_lines_a[i].xy;
+        vec2 Ea = u_lines_a[i].zw - Pa;
+        vec2 Pb = u_lines_b[i].xy;
+        vec2 Eb = u_lines_b[i].zw - Pb;
+        float len = length(E);
+        float len_a = length(Ea);
+        float len_b = length(Eb);
+        if (len < MIN_LINE_LENGTH || len_a < MIN_LINE_LENGTH || len_b < MIN_LINE_LENGTH) {
+            continue;
+        }
+        vec2 R = X - P;
+        float u = dot(R, E) / (len * len);
+        float v = dot(R, perp(E)) / len;
+        vec2 Xa = Pa + u * Ea + v * perp(Ea) / len_a;
+        vec2 Xb = Pb + u * Eb + v * perp(Eb) / len_b;
+        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - u_lines_mid[i].zw) : abs(v));
+        float w = pow(pow(len, u_abp.z) / (u_abp.x + dist), u_abp.y);
+        sum_a += w * (Xa - X);
+        sum_b += w * (Xb - X);
+        sum_w += w;
+    }
+    vec2 Sa = X;
+    vec2 Sb = X;
+    if (sum_w > 0.0) {
+        Sa += sum_a / sum_w;
+        Sb += sum_b / sum_w;
+    }
+    vec4 A = sample_bilinear(u_frames, Sa - u_crop_a, u_size_a, u_layer_a);
+    vec4 B = sample_bilinear(u_frames, Sb - u_crop_b, u_size_b, u_layer_b);
+    f_color = (1.0 - u_t) * A + u_t * B;
+}

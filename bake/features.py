@@ -1,0 +1,68 @@
+"""Per-frame features of the segmented person (paper section 2.1).
+
+The paper found the bounding box's aspect ratio the most useful single
+series: it mixes vertical and horizontal motion and is blind to the actor
+moving toward or away from the camera. The multi-feature signal adds the
+box's height and width, the centroid's height and the area, each
+standardized over the clip (the paper's "more information than the aspect
+ratio", named there as future work).
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from ..errors import BakeError
+
+FEATURE_NAMES = ("bbox_x", "bbox_y", "bbox_w", "bbox_h", "aspect", "area", "centroid_x", "centroid_y")
+SIGNALS = ("aspect", "multi")
+# Channels of the multi-feature signal. Height-like channels are divided by
+# the clip's median person height so that none dominates by its units.
+MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
+
+
+def frame_features(mask: np.ndarray, bbox: tuple[int, int, int, int] | None) -> tuple[float, ...]:
+    """The features of one frame in :data:`FEATURE_NAMES` order (NaN when no person)."""
+    if bbox is None:
+        return (np.nan,) * len(FEATURE_NAMES)
+    x, y, w, h = bbox
+    sub = mask[y : y + h, x : x + w]
+    ys, xs = np.nonzero(sub)
+    area = float(len(xs))
+    return (float(x), float(y), float(w), float(h), h / w, area,
+            float(x + xs.mean()), float(y + ys.mean()))
+
+
+def features_table(rows: list[tuple[float, ...]]) -> dict[str, np.ndarray]:
+    """Stack per-frame feature rows into named float32 columns."""
+    arr = np.asarray(rows, dtype=np.float32).reshape(len(rows), len(FEATURE_NAMES))
+    return {name: arr[:, k].copy() for k, name in enumerate(FEATURE_NAMES)}
+
+
+def motif_signal(features: dict[str, np.ndarray], signal: str) -> tuple[np.ndarray, np.ndarray]:
+    """The series that drives the motif search, and which frames have a person.
+
+    Returns
+    -------
+    series : ndarray (n, d) float64
+        Each channel standardized to zero mean and unit variance over the
+        frames that have a person; frames without one are filled by linear
+        interpolation so that the series stays continuous.
+    valid : ndarray (n,) bool
+        Frames where a person was found. Windows containing an invalid frame
+        are never motif candidates nor matches.
+    """
+    if signal not in SIGNALS:
+        raise BakeError(f"--signal {signal!r} is not one of {', '.join(SIGNALS)}")
+    names = ("aspect",) if signal == "aspect" else MULTI_CHANNELS
+    valid = np.isfinite(features["aspect"])
+    if not valid.any():
+        raise BakeError("no person was found in any frame, so there is nothing to search for actions")
+    cols = []
+    idx = np.arange(len(valid))
+    for name in names:
+        v = features[name].astype(np.float64)
+        v = np.interp(idx, idx[valid], v[valid])
+        sd = v[valid].std()
+        cols.append((v - v[valid].mean()) / (sd if sd > 1e-9 else 1.0))
+    return np.stack(cols, axis=1), valid

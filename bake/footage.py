@@ -1,0 +1,226 @@
+"""Reading footage: a video file, a folder or glob of images, or RGBA images.
+
+:func:`open_footage` checks the input up front (it exists, it decodes, it has
+frames in the requested range) and returns a :class:`Footage` that yields
+frames one at a time, so a long clip is never held in memory.
+"""
+
+from __future__ import annotations
+
+import glob
+import os
+from collections.abc import Iterator
+from dataclasses import dataclass
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from ..errors import BakeError
+
+IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+
+@dataclass(frozen=True)
+class Roi:
+    """A region of interest in source pixels: bake one person out of a wider shot."""
+
+    x: int
+    y: int
+    w: int
+    h: int
+
+    @classmethod
+    def parse(cls, text: str) -> "Roi":
+        try:
+            x, y, w, h = (int(v) for v in text.split(","))
+        except ValueError:
+            raise BakeError(f"--roi {text!r} is not x,y,w,h (four integers in source pixels)") from None
+        if w <= 0 or h <= 0 or x < 0 or y < 0:
+            raise BakeError(f"--roi {text!r} needs x, y >= 0 and w, h > 0")
+        return cls(x, y, w, h)
+
+
+class Footage:
+    """Frames of one clip, in order, as BGR or BGRA ``uint8`` arrays.
+
+    Parameters
+    ----------
+    source : str
+        What the frames come from, for messages.
+    fps : float
+        Frames per second.
+    size : tuple of int
+        (width, height) of a frame after the region of interest is applied.
+    start, end : int
+        The range of source frames to read, end exclusive.
+    has_alpha : bool
+        True when frames carry a matte (4 channels).
+    """
+
+    def __init__(self, source, fps, size, start, end, has_alpha, reader, roi=None):
+        self.source = source
+        self.fps = float(fps)
+        self.size = size
+        self.start = start
+        self.end = end
+        self.has_alpha = has_alpha
+        self.roi = roi
+        self._reader = reader
+
+    def __len__(self) -> int:
+        return self.end - self.start
+
+    def __iter__(self) -> Iterator[np.ndarray]:
+        for frame in self._reader(self.start, self.end):
+            if self.roi is not None:
+                r = self.roi
+                frame = frame[r.y : r.y + r.h, r.x : r.x + r.w]
+            yield frame
+
+    def sample(self, count: int) -> list[np.ndarray]:
+        """About ``count`` frames spread evenly over the clip (for plate estimation)."""
+        step = max(1, len(self) // max(1, count))
+        return [f for i, f in enumerate(self) if i % step == 0][:count]
+
+
+def _video_reader(path: str):
+    def read(start: int, end: int) -> Iterator[np.ndarray]:
+        cap = cv2.VideoCapture(path)
+        try:
+            if start:
+                cap.set(cv2.CAP_PROP_POS_FRAMES, start)
+            for _ in range(start, end):
+                ok, frame = cap.read()
+                if not ok:
+                    break
+                yield frame
+        finally:
+            cap.release()
+
+    return read
+
+
+def _image_reader(paths: list[str]):
+    def read(start: int, end: int) -> Iterator[np.ndarray]:
+        for p in paths[start:end]:
+            img = cv2.imread(p, cv2.IMREAD_UNCHANGED)
+            if img is None:
+                raise BakeError(f"cannot read image {p}: the file is not an image OpenCV can decode")
+            yield _to_bgr_or_bgra(img, p)
+
+    return read
+
+
+def _to_bgr_or_bgra(img: np.ndarray, name: str) -> np.ndarray:
+    if img.dtype == np.uint16:
+        img = (img >> 8).astype(np.uint8)
+    if img.dtype != np.uint8:
+        raise BakeError(f"{name}: images must be 8 or 16 bits per channel, not {img.dtype}")
+    if img.ndim == 2:
+        return cv2.cvtColor(img, cv2.COLOR_GRAY2BGR)
+    return img
+
+
+def _count_video_frames(path: str) -> tuple[int, float, tuple[int, int]]:
+    cap = cv2.VideoCapture(path)
+    if not cap.isOpened():
+        raise BakeError(
+            f"cannot open {path} as video: it is not a format OpenCV can read "
+            "(try converting it to .mp4, or pass a folder of images)"
+        )
+    try:
+        fps = cap.get(cv2.CAP_PROP_FPS) or 0.0
+        ok, frame = cap.read()
+        if not ok or frame is None:
+            raise BakeError(f"{path} holds no frames that can be decoded")
+        count = int(cap.get(cv2.CAP_PROP_FRAME_COUNT) or 0)
+        if count <= 0:  # some containers do not say; count by reading
+            count = 1
+            while cap.grab():
+                count += 1
+        h, w = frame.shape[:2]
+    finally:
+        cap.release()
+    if not (0 < fps < 1000):
+        fps = 30.0
+    return count, float(fps), (w, h)
+
+
+def _image_list(spec: str) -> list[str]:
+    if os.path.isdir(spec):
+        names = sorted(
+            str(p) for p in Path(spec).iterdir() if p.suffix.lower() in IMAGE_SUFFIXES
+        )
+    elif any(c in spec for c in "*?["):
+        names = sorted(p for p in glob.glob(spec) if Path(p).suffix.lower() in IMAGE_SUFFIXES)
+    else:
+        return []
+    return names
+
+
+def open_footage(
+    spec: str | os.PathLike,
+    *,
+    start: int = 0,
+    end: int | None = None,
+    roi: Roi | None = None,
+    fps: float | None = None,
+) -> Footage:
+    """Open footage for baking, checking it before any work is done.
+
+    Parameters
+    ----------
+    spec : str or path
+        A video file, a folder of images, or a glob pattern of images.
+    start, end : int
+        Source frame range (end exclusive; None for the whole clip).
+    roi : Roi, optional
+        Crop every frame to this region first.
+    fps : float, optional
+        Frame rate for image sequences (default 30); overrides a video's own.
+
+    Raises
+    ------
+    BakeError
+        The input is missing, unreadable, not video, empty, or the range or
+        region of interest does not fit it.
+    """
+    spec = os.fspath(spec)
+    images = _image_list(spec)
+    if images:
+        first = cv2.imread(images[0], cv2.IMREAD_UNCHANGED)
+        if first is None:
+            raise BakeError(f"cannot read image {images[0]}: not an image OpenCV can decode")
+        first = _to_bgr_or_bgra(first, images[0])
+        count, rate, size = len(images), fps or 30.0, (first.shape[1], first.shape[0])
+        has_alpha = first.ndim == 3 and first.shape[2] == 4
+        reader = _image_reader(images)
+    elif os.path.isdir(spec) or any(c in spec for c in "*?["):
+        raise BakeError(f"{spec} holds no images ({', '.join(IMAGE_SUFFIXES)})")
+    elif not os.path.exists(spec):
+        raise BakeError(f"footage {spec} does not exist: give a video file, a folder or a glob of images")
+    elif not os.access(spec, os.R_OK):
+        raise BakeError(f"footage {spec} cannot be read: check its permissions")
+    elif os.path.getsize(spec) == 0:
+        raise BakeError(f"footage {spec} is an empty file (zero bytes)")
+    else:
+        img = cv2.imread(spec, cv2.IMREAD_UNCHANGED) if spec.lower().endswith(IMAGE_SUFFIXES) else None
+        if img is not None:
+            raise BakeError(f"{spec} is a single image; pass a folder or glob of images, or a video")
+        count, rate, size = _count_video_frames(spec)
+        rate = fps or rate
+        has_alpha = False
+        reader = _video_reader(spec)
+    end = count if end is None else min(end, count)
+    if start < 0 or start >= count:
+        raise BakeError(f"--start {start} is outside the clip, which has {count} frames (0..{count - 1})")
+    if end <= start:
+        raise BakeError(f"the frame range {start}..{end} is empty (the clip has {count} frames)")
+    if roi is not None:
+        if roi.x + roi.w > size[0] or roi.y + roi.h > size[1]:
+            raise BakeError(
+                f"--roi {roi.x},{roi.y},{roi.w},{roi.h} does not fit inside the {size[0]}x{size[1]} frame"
+            )
+        size = (roi.w, roi.h)
+    return Footage(spec, rate, size, start, end, has_alpha, reader, roi)

@@ -1,0 +1,70 @@
+"""Exact motif search: every subsequence against every other (paper section 2.2).
+
+The full distance matrix is computed in blocks of rows, each block one
+matrix product (BLAS); no Python loop visits pairs. From it come, for every
+window, its nearest non-trivial neighbour (the matrix profile) and its
+number of non-overlapping matches within R; :func:`.motifs.select_motifs`
+then picks the top K.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from .motifs import Motif, Windows, select_motifs
+
+BLOCK = 512
+
+
+def count_row_matches(match: np.ndarray, m: int) -> np.ndarray:
+    """Most non-overlapping matches per row of a boolean (rows, L) block.
+
+    The same greedy as :func:`.motifs.greedy_count` on the sorted flat
+    indices of the True entries: one ``searchsorted`` per step finds, for
+    every row at once, its first match m or more frames after the last one.
+    """
+    rows, L = match.shape
+    keys = np.flatnonzero(match)  # sorted: row-major
+    row_base = np.arange(rows, dtype=np.int64) * L
+    count = np.zeros(rows, np.int32)
+    alive = np.arange(rows)
+    target = row_base.copy()
+    while len(alive) and len(keys):
+        k = np.searchsorted(keys, target[alive])
+        ok = k < len(keys)
+        hit = keys[np.where(ok, k, 0)]
+        ok &= (hit - row_base[alive]) < L  # still in the same row
+        alive, hit = alive[ok], hit[ok]
+        count[alive] += 1
+        target[alive] = np.minimum(hit + m, row_base[alive] + L)
+    return count
+
+
+def match_counts(win: Windows, R: float, block: int = BLOCK) -> tuple[np.ndarray, np.ndarray]:
+    """For every window: its match count within R (itself included) and its nearest-neighbour distance."""
+    m, L = win.m, win.count
+    counts = np.zeros(L, np.int32)
+    nearest = np.full(L, np.inf)
+    sq = win.sq.astype(np.float32)
+    invalid = ~win.valid
+    for lo in range(0, L, block):
+        hi = min(L, lo + block)
+        part = win.flat[lo:hi] @ win.flat.T  # (B, L): a.b
+        part *= -2.0
+        part += sq[None, :]  # d^2 - |a|^2
+        for r, i in enumerate(range(lo, hi)):
+            part[r, max(0, i - m + 1) : i + m] = np.inf  # trivial matches
+        part[:, invalid] = np.inf
+        best = part.min(axis=1) + sq[lo:hi]
+        nearest[lo:hi] = np.sqrt(np.maximum(best, 0.0))
+        counts[lo:hi] = 1 + count_row_matches(part < (R * R - sq[lo:hi])[:, None], m)
+    counts[invalid] = 0
+    nearest[invalid] = np.inf
+    return counts, nearest
+
+
+def find_motifs_exact(win: Windows, R: float, K: int) -> list[Motif]:
+    """The top-K motifs by exhaustive search."""
+    counts, nearest = match_counts(win, R)
+    cand = np.flatnonzero(counts >= 2)
+    return select_motifs(win, R, K, cand, counts[cand], nearest[cand])

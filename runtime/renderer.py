@@ -1,0 +1,535 @@
+"""Draw sprites, still frames and Beier-Neely morphs, with moderngl.
+
+:class:`Renderer` draws a list of :class:`DrawItem` (asset, view, x, y,
+scale, flip) over a background colour or image into a framebuffer, in list
+order (later items over earlier ones), with premultiplied alpha. Runs of
+consecutive still-frame items of one asset are drawn as one instanced draw
+call; each morphing item is one draw call.
+
+Placement (the contract's renderer rule): a sprite at world position
+``(x, y)`` (target pixels, origin top-left, y down) maps its frame's feet
+point to ``(x, y)``; a source offset ``d`` from the feet lands at
+``(x, y) + scale * (flip ? -d.x : d.x, d.y)``. For a morph each frame is
+anchored by its own feet and the lines are taken relative to each frame's
+feet before they are blended (section 3.2 of the paper; see
+``docs/renderer.md`` and :mod:`peopletex.runtime.morph_reference`).
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Any, NamedTuple
+
+import numpy as np
+
+from ..errors import AssetError
+from .morph_reference import (
+    DEFAULT_PARAMS,
+    MorphParams,
+    interpolate_lines,
+    premultiply,
+    relative_lines,
+    unpremultiply,
+)
+from .shader_loader import ProgramCache
+from .texture_cache import TextureCache
+from .views import FrameView, MorphView
+
+#: Most line pairs one morph may use (uniform arrays of the morph shader).
+MAX_MORPH_LINES = 64
+
+#: A morph quad covers both frames' crops plus this fraction of their size on each side.
+DEFAULT_MORPH_MARGIN = 0.25
+
+_FLOATS_PER_INSTANCE = 9  # x, y, scale, flip sign, crop x, crop y, w, h, layer
+
+
+class DrawItem(NamedTuple):
+    """One sprite to draw: ``view`` of ``asset`` with its feet at world ``(x, y)``."""
+
+    asset: Any
+    view: FrameView | MorphView
+    x: float
+    y: float
+    scale: float = 1.0
+    flip: bool = False
+
+
+@dataclass
+class DrawStats:
+    """What one :meth:`Renderer.draw` did."""
+
+    sprites: int = 0        #: items that put pixels down (empty frames do not)
+    draw_calls: int = 0     #: sprite and morph draw calls (the background not counted)
+    uploads: int = 0        #: frames decoded and uploaded
+    decode_s: float = 0.0   #: time decoding and premultiplying frames
+    upload_s: float = 0.0   #: time writing them into the texture array
+
+
+class BackgroundImage:
+    """A background picture uploaded once (see :meth:`Renderer.background_image`)."""
+
+    def __init__(self, ctx, image):
+        img = _as_rgba8(image, "background image")
+        h, w = img.shape[:2]
+        self.size = (w, h)
+        self.texture = ctx.texture((w, h), 4, np.ascontiguousarray(premultiply(img)).tobytes())
+        self.texture.repeat_x = False
+        self.texture.repeat_y = False
+
+    def release(self) -> None:
+        if self.texture is not None:
+            self.texture.release()
+            self.texture = None
+
+
+class Renderer:
+    """Draws peopletex sprites with one moderngl context.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+        A standalone (EGL) context for headless work, or a window's.
+    size : (int, int), optional
+        Width and height of the renderer's own offscreen framebuffer, the
+        default target of :meth:`draw` and :meth:`read_rgba`.
+    cache_slots : int, optional
+        Frames of each asset kept on the GPU (see :class:`TextureCache`).
+    morph_params : MorphParams, optional
+        The Beier-Neely weights a, b, p.
+    morph_margin : float, optional
+        How far beyond the two crops a morph is drawn, as a fraction of
+        their size; warped pixels beyond it are cut off.
+
+    Notes
+    -----
+    :meth:`draw` sets blending to premultiplied "over" (``ONE,
+    ONE_MINUS_SRC_ALPHA``) and turns depth testing and face culling off.
+    Everything the renderer makes (programs, textures, buffers) is released
+    by :meth:`release`.
+    """
+
+    def __init__(self, ctx, size=(640, 480), *, cache_slots: int | None = None,
+                 morph_params: MorphParams = DEFAULT_PARAMS, morph_margin: float = DEFAULT_MORPH_MARGIN):
+        if not isinstance(morph_params, MorphParams):
+            raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
+        if not (math.isfinite(morph_margin) and morph_margin >= 0):
+            raise ValueError(f"morph_margin must be a finite number >= 0, got {morph_margin!r}")
+        self.ctx = ctx
+        self.morph_params = morph_params
+        self.morph_margin = float(morph_margin)
+        self.cache_slots = cache_slots
+        self.programs = ProgramCache(ctx)
+        self._caches: dict[int, tuple[Any, TextureCache]] = {}
+        self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
+        self._instances = None
+        self._sprite_vao = None
+        self._morph_vaos: dict[int, Any] = {}
+        self._blit_vao = None
+        self.framebuffer = None
+        self.size = None
+        self.resize(size)
+        self.last_stats = DrawStats()
+
+    # ----------------------------------------------------------------- targets
+
+    def resize(self, size) -> None:
+        """Make the offscreen framebuffer ``size = (width, height)`` (contents are lost)."""
+        w, h = _check_size(size)
+        if self.size == (w, h) and self.framebuffer is not None:
+            return
+        if self.framebuffer is not None:
+            for att in self.framebuffer.color_attachments:
+                att.release()
+            self.framebuffer.release()
+        color = self.ctx.texture((w, h), 4)
+        self.framebuffer = self.ctx.framebuffer(color_attachments=[color])
+        self.size = (w, h)
+
+    def read_rgba(self, premultiplied: bool = False, target=None, size=None) -> np.ndarray:
+        """The target's pixels as uint8 (height, width, 4), top row first.
+
+        Parameters
+        ----------
+        premultiplied : bool
+            False (default): straight alpha, as image files hold it.
+            True: the premultiplied values the framebuffer holds.
+        target : moderngl.Framebuffer, optional
+            Default: the renderer's offscreen framebuffer.
+        size : (int, int), optional
+            Region to read, from the target's top-left; default its size.
+        """
+        fbo = self.framebuffer if target is None else target
+        w, h = _check_size(size if size is not None else fbo.size)
+        raw = fbo.read(viewport=(0, 0, w, h), components=4, alignment=1)
+        img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 4)[::-1].copy()
+        return img if premultiplied else unpremultiply(img)
+
+    # ------------------------------------------------------------------ assets
+
+    def cache(self, asset) -> TextureCache:
+        """The GPU frame cache of ``asset`` (made on first use)."""
+        entry = self._caches.get(id(asset))
+        if entry is None or entry[0] is not asset:
+            entry = (asset, TextureCache(self.ctx, asset, self.cache_slots))
+            self._caches[id(asset)] = entry
+        return entry[1]
+
+    def forget(self, asset) -> None:
+        """Free ``asset``'s GPU frames (it is uploaded again if drawn later)."""
+        entry = self._caches.pop(id(asset), None)
+        if entry is not None:
+            entry[1].release()
+
+    def background_image(self, image) -> BackgroundImage:
+        """Upload a background picture once, to pass to :meth:`draw` every frame.
+
+        ``image`` is uint8 (h, w, 3) RGB or (h, w, 4) straight RGBA; it is
+        stretched over the whole target with bilinear filtering.
+        """
+        bg = BackgroundImage(self.ctx, image)
+        bg.texture.filter = (_gl().LINEAR, _gl().LINEAR)
+        return bg
+
+    # -------------------------------------------------------------------- draw
+
+    def draw(self, items, background=(0.0, 0.0, 0.0, 0.0), target=None, size=None) -> DrawStats:
+        """Draw ``items`` over ``background`` into ``target``.
+
+        Parameters
+        ----------
+        items : iterable of DrawItem or tuples ``(asset, view, x, y[, scale[, flip]])``
+            ``view`` is a :class:`FrameView` or :class:`MorphView`; drawn in order.
+        background : colour, image, BackgroundImage or None
+            A colour: 3 or 4 floats in [0, 1], straight alpha. An image:
+            uint8 (h, w, 3 or 4), uploaded for this call only (pass a
+            :meth:`background_image` to upload once). None: draw over what
+            the target holds.
+        target : moderngl.Framebuffer, optional
+            Default: the offscreen framebuffer. A window passes ``ctx.screen``.
+        size : (int, int), optional
+            Target size in pixels; default ``target.size`` (a window passes
+            its framebuffer size after a resize).
+
+        Returns
+        -------
+        DrawStats
+            Also kept as :attr:`last_stats`.
+        """
+        gl = _gl()
+        ctx = self.ctx
+        fbo = self.framebuffer if target is None else target
+        width, height = _check_size(size if size is not None else fbo.size)
+        items = [_as_item(it, i) for i, it in enumerate(items)]
+
+        fbo.use()
+        fbo.viewport = (0, 0, width, height)
+        ctx.disable(gl.DEPTH_TEST | gl.CULL_FACE)
+        ctx.enable(gl.BLEND)
+        ctx.blend_func = gl.ONE, gl.ONE_MINUS_SRC_ALPHA
+        ctx.blend_equation = gl.FUNC_ADD
+        self._draw_background(background, fbo)
+
+        stats = DrawStats()
+        before = {}
+        groups = self._plan(items, before)
+        layers_all = {}
+        for key, (asset, frames) in _frames_by_asset(groups).items():
+            cache = self.cache(asset)
+            live = {f for f in frames if not cache.is_empty(f)}
+            if len(live) <= cache.capacity:
+                layers_all[key] = cache.prepare(frames)
+        for kind, asset, group in groups:
+            cache = self.cache(asset)
+            layers = layers_all.get(id(asset))
+            if layers is None:
+                layers = cache.prepare(_group_frames(kind, group))
+            if kind == "frames":
+                n = self._draw_frames(cache, group, layers, (width, height))
+            else:
+                n = self._draw_morph(cache, group[0], layers, (width, height))
+            stats.sprites += n
+            stats.draw_calls += 1 if n else 0
+        for key, (asset, s0) in before.items():
+            s1 = self.cache(asset).stats
+            stats.uploads += s1.uploads - s0.uploads
+            stats.decode_s += s1.decode_s - s0.decode_s
+            stats.upload_s += s1.upload_s - s0.upload_s
+        self.last_stats = stats
+        return stats
+
+    def _plan(self, items, before):
+        """Items -> draw groups: runs of frame items of one asset that fit its cache, and lone morphs."""
+        groups = []
+        for it in items:
+            cache = self.cache(it.asset)
+            key = id(it.asset)
+            if key not in before:
+                s = cache.stats
+                before[key] = (it.asset, _copy_stats(s))
+            if isinstance(it.view, MorphView):
+                groups.append(("morph", it.asset, [it]))
+                continue
+            last = groups[-1] if groups else None
+            if last is not None and last[0] == "frames" and last[1] is it.asset:
+                live = {i.view.frame for i in last[2]} | {it.view.frame}
+                if len(live) <= cache.capacity:
+                    last[2].append(it)
+                    continue
+            groups.append(("frames", it.asset, [it]))
+        return groups
+
+    def _draw_background(self, background, fbo) -> None:
+        if background is None:
+            return
+        if isinstance(background, BackgroundImage):
+            self._blit(background.texture)
+            return
+        if isinstance(background, np.ndarray) and background.ndim == 3:
+            bg = self.background_image(background)
+            try:
+                self._blit(bg.texture)
+            finally:
+                bg.release()
+            return
+        r, g, b, a = _check_colour(background)
+        fbo.clear(r * a, g * a, b * a, a)
+
+    def _blit(self, texture) -> None:
+        gl = _gl()
+        prog = self.programs.get("blit.vert", "blit.frag")
+        if self._blit_vao is None:
+            self._blit_vao = self.ctx.vertex_array(prog, [])
+        prog["u_image"].value = 1
+        texture.use(1)
+        self.ctx.disable(gl.BLEND)  # the background replaces what was there
+        try:
+            self._blit_vao.render(gl.TRIANGLES, vertices=3)
+        finally:
+            self.ctx.enable(gl.BLEND)
+
+    def _draw_frames(self, cache: TextureCache, group, layers, target_size) -> int:
+        placements = np.asarray(cache.asset.placements)
+        anchors = np.asarray(cache.asset.anchors)
+        rows = []
+        for it in group:
+            f = it.view.frame
+            x, y, w, h = (float(v) for v in placements[f])
+            if w == 0 or h == 0:
+                continue
+            fx, fy = float(anchors[f, 2]), float(anchors[f, 3])
+            rows.append((it.x, it.y, it.scale, -1.0 if it.flip else 1.0, x - fx, y - fy, w, h, layers[f]))
+        if not rows:
+            return 0
+        data = np.asarray(rows, dtype="f4")
+        prog = self.programs.get("sprite.vert", "sprite.frag")
+        self._ensure_instances(prog, data.nbytes)
+        self._instances.write(data.tobytes())
+        prog["u_target_size"].value = tuple(float(v) for v in target_size)
+        prog["u_frames"].value = 0
+        cache.use(0)
+        self._sprite_vao.render(_gl().TRIANGLE_STRIP, vertices=4, instances=len(rows))
+        return len(rows)
+
+    def _ensure_instances(self, prog, nbytes: int) -> None:
+        if self._instances is not None and self._instances.size >= nbytes:
+            return
+        cap = 64 * _FLOATS_PER_INSTANCE * 4
+        while cap < nbytes:
+            cap *= 2
+        if self._sprite_vao is not None:
+            self._sprite_vao.release()
+        if self._instances is not None:
+            self._instances.release()
+        self._instances = self.ctx.buffer(reserve=cap, dynamic=True)
+        self._sprite_vao = self.ctx.vertex_array(
+            prog,
+            [(self._quad, "2f", "in_corner"), (self._instances, "4f 4f 1f/i", "in_place", "in_crop", "in_layer")],
+        )
+
+    def _draw_morph(self, cache: TextureCache, item: DrawItem, layers, target_size) -> int:
+        view = item.view
+        asset = cache.asset
+        placements = np.asarray(asset.placements)
+        anchors = np.asarray(asset.anchors)
+        fa, fb = view.frame_a, view.frame_b
+        pa = placements[fa].astype(np.float64)
+        pb = placements[fb].astype(np.float64)
+        feet_a = anchors[fa, 2:4].astype(np.float64)
+        feet_b = anchors[fb, 2:4].astype(np.float64)
+        crop_a = pa[:2] - feet_a
+        crop_b = pb[:2] - feet_b
+        rects = [np.r_[c, c + p[2:4]] for c, p in ((crop_a, pa), (crop_b, pb)) if p[2] > 0 and p[3] > 0]
+        if not rects:
+            return 0
+        lines = np.asarray(view.lines, dtype=np.float64)
+        if lines.size and (lines.ndim != 2 or lines.shape[1] != 8):
+            raise AssetError(f"morph lines must have shape (L, 8), got {lines.shape}")
+        if len(lines) > MAX_MORPH_LINES:
+            raise AssetError(
+                f"a morph from frame {fa} to {fb} has {len(lines)} line pairs; "
+                f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
+            )
+        rel_a, rel_b = relative_lines(lines, feet_a, feet_b)
+        mid = interpolate_lines(rel_a, rel_b, view.t)
+        # The quad: both crops (and the blended lines), plus a margin.
+        r = np.array(rects)
+        x0, y0 = r[:, 0].min(), r[:, 1].min()
+        x1, y1 = r[:, 2].max(), r[:, 3].max()
+        if len(mid):
+            x0 = min(x0, mid[:, 0::2].min())
+            x1 = max(x1, mid[:, 0::2].max())
+            y0 = min(y0, mid[:, 1::2].min())
+            y1 = max(y1, mid[:, 1::2].max())
+        m = 1.0 + self.morph_margin * max(x1 - x0, y1 - y0)
+        rect = (x0 - m, y0 - m, x1 + m, y1 + m)
+
+        n_lines = len(mid)
+        max_lines = 8
+        while max_lines < n_lines:
+            max_lines *= 2
+        prog = self.programs.get("morph.vert", "morph.frag", {"MAX_LINES": max_lines})
+        vao = self._morph_vaos.get(max_lines)
+        if vao is None:
+            vao = self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")])
+            self._morph_vaos[max_lines] = vao
+
+        def padded(a):
+            out = np.zeros((max_lines, 4), dtype="f4")
+            out[: len(a)] = a
+            return out.tobytes()
+
+        prog["u_target_size"].value = tuple(float(v) for v in target_size)
+        prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if item.flip else 1.0)
+        prog["u_rect"].value = tuple(float(v) for v in rect)
+        prog["u_line_count"].value = n_lines
+        prog["u_lines_mid"].write(padded(mid))
+        prog["u_lines_a"].write(padded(rel_a))
+        prog["u_lines_b"].write(padded(rel_b))
+        p = self.morph_params
+        prog["u_abp"].value = (p.a, p.b, p.p)
+        prog["u_t"].value = float(view.t)
+        prog["u_crop_a"].value = tuple(float(v) for v in crop_a)
+        prog["u_size_a"].value = (int(pa[2]), int(pa[3]))
+        prog["u_layer_a"].value = int(layers[fa])
+        prog["u_crop_b"].value = tuple(float(v) for v in crop_b)
+        prog["u_size_b"].value = (int(pb[2]), int(pb[3]))
+        prog["u_layer_b"].value = int(layers[fb])
+        prog["u_frames"].value = 0
+        cache.use(0)
+        vao.render(_gl().TRIANGLE_STRIP, vertices=4)
+        return 1
+
+    # ----------------------------------------------------------------- upkeep
+
+    def release(self) -> None:
+        """Free every GPU object this renderer made."""
+        for _, cache in self._caches.values():
+            cache.release()
+        self._caches.clear()
+        for vao in list(self._morph_vaos.values()) + [self._sprite_vao, self._blit_vao]:
+            if vao is not None:
+                vao.release()
+        self._morph_vaos.clear()
+        self._sprite_vao = self._blit_vao = None
+        for buf in (self._instances, self._quad):
+            if buf is not None:
+                buf.release()
+        self._instances = self._quad = None
+        if self.framebuffer is not None:
+            for att in self.framebuffer.color_attachments:
+                att.release()
+            self.framebuffer.release()
+            self.framebuffer = None
+        self.programs.release()
+
+    def __enter__(self) -> Renderer:
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.release()
+
+
+# ---------------------------------------------------------------------- helpers
+
+def _gl():
+    import moderngl
+
+    return moderngl
+
+
+def _check_size(size) -> tuple[int, int]:
+    try:
+        w, h = (int(v) for v in size)
+    except (TypeError, ValueError):
+        raise ValueError(f"size must be (width, height), got {size!r}") from None
+    if w < 1 or h < 1:
+        raise ValueError(f"size must be at least 1x1 pixels, got {w}x{h}")
+    return w, h
+
+
+def _check_colour(colour) -> tuple[float, float, float, float]:
+    try:
+        vals = [float(v) for v in colour]
+    except (TypeError, ValueError):
+        raise ValueError(f"background must be a colour (3 or 4 floats in [0, 1]), an image or None; got {colour!r}") from None
+    if len(vals) == 3:
+        vals.append(1.0)
+    if len(vals) != 4 or not all(0.0 <= v <= 1.0 for v in vals):
+        raise ValueError(f"a background colour is 3 or 4 floats in [0, 1] (straight alpha), got {colour!r}")
+    return tuple(vals)
+
+
+def _as_rgba8(image, what: str) -> np.ndarray:
+    img = np.asarray(image)
+    if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] not in (3, 4) or 0 in img.shape:
+        raise ValueError(f"{what} must be uint8 (h, w, 3) RGB or (h, w, 4) RGBA, got {img.dtype} {img.shape}")
+    if img.shape[2] == 3:
+        img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], axis=2)
+    return img
+
+
+def _as_item(item, index: int) -> DrawItem:
+    if not isinstance(item, DrawItem):
+        try:
+            item = DrawItem(*item)
+        except TypeError:
+            raise TypeError(
+                f"draw item {index} must be (asset, view, x, y[, scale[, flip]]), got {item!r}"
+            ) from None
+    if not isinstance(item.view, (FrameView, MorphView)):
+        raise TypeError(f"draw item {index}: view must be a FrameView or MorphView, got {type(item.view).__name__}")
+    for name in ("x", "y", "scale"):
+        v = getattr(item, name)
+        if not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
+            raise ValueError(f"draw item {index}: {name} must be a finite number, got {v!r}")
+    if item.scale <= 0:
+        raise ValueError(f"draw item {index}: scale must be > 0, got {item.scale!r}")
+    if isinstance(item.view, MorphView) and not 0.0 <= item.view.t <= 1.0:
+        raise ValueError(f"draw item {index}: morph weight t must be in [0, 1], got {item.view.t!r}")
+    n = int(np.asarray(item.asset.placements).shape[0])
+    frames = (item.view.frame,) if isinstance(item.view, FrameView) else (item.view.frame_a, item.view.frame_b)
+    for f in frames:
+        if not 0 <= f < n:
+            raise AssetError(f"draw item {index}: frame {f} is not in the asset (it has frames 0..{n - 1})")
+    return item._replace(x=float(item.x), y=float(item.y), scale=float(item.scale), flip=bool(item.flip))
+
+
+def _group_frames(kind: str, group) -> list[int]:
+    if kind == "morph":
+        return [group[0].view.frame_a, group[0].view.frame_b]
+    return [it.view.frame for it in group]
+
+
+def _frames_by_asset(groups) -> dict[int, tuple[Any, list[int]]]:
+    out: dict[int, tuple[Any, list[int]]] = {}
+    for kind, asset, group in groups:
+        out.setdefault(id(asset), (asset, []))[1].extend(_group_frames(kind, group))
+    return out
+
+
+def _copy_stats(s):
+    from dataclasses import replace
+
+    return replace(s)

@@ -1,0 +1,250 @@
+"""A bounded GPU cache of one asset's frames: a texture array of slots, LRU.
+
+The asset's frames are decoded on demand (``asset.frame(i)``) and uploaded
+into the layers ("slots") of one fixed-size ``RGBA8`` texture array, each
+slot as large as the asset's largest crop (known up front from
+``asset.placements``). A frame's crop sits at the slot's top-left corner;
+the rest of the slot is never read, because the shaders fetch texels by hand
+and treat everything outside the frame's own ``(w, h)`` as transparent.
+
+Colours are premultiplied on upload, in numpy
+(:func:`~peopletex.runtime.morph_reference.premultiply`), so every shader
+reads premultiplied texels and blends with ``(ONE, ONE_MINUS_SRC_ALPHA)``.
+
+Uploads are batched: :meth:`TextureCache.prepare` takes every frame one
+draw needs, decodes all the missing ones, then writes them, before any
+drawing starts. When the cache is full the least recently used frame that
+the batch does not need gives up its slot.
+"""
+
+from __future__ import annotations
+
+import time
+from collections import OrderedDict
+from dataclasses import dataclass
+
+import numpy as np
+
+from ..errors import AssetError
+from .morph_reference import premultiply
+
+#: Slots used when the caller does not say.
+DEFAULT_SLOTS = 64
+
+#: The texture array never takes more than this many bytes (it gets fewer slots).
+MAX_CACHE_BYTES = 256 << 20
+
+
+@dataclass
+class CacheStats:
+    """Counters since the cache was made (or since :meth:`TextureCache.reset_stats`)."""
+
+    hits: int = 0
+    misses: int = 0
+    uploads: int = 0
+    evictions: int = 0
+    upload_bytes: int = 0
+    decode_s: float = 0.0
+    upload_s: float = 0.0
+
+
+class TextureCache:
+    """The frames of one asset on the GPU, at most ``slots`` of them at once.
+
+    Parameters
+    ----------
+    ctx : moderngl.Context
+    asset : peopletex.Asset
+        Anything with ``placements`` ((N, 4) x, y, w, h) and ``frame(i)``
+        (uint8 RGBA (h, w, 4), straight alpha).
+    slots : int, optional
+        Number of frames held at once, >= 2 (a morph needs two). Fewer are
+        made where the texture array would pass ``MAX_CACHE_BYTES`` or the
+        driver's layer limit. Default ``DEFAULT_SLOTS`` (or the frame count
+        when that is smaller).
+
+    Attributes
+    ----------
+    texture : moderngl.TextureArray or None
+        The slots; None when every frame of the asset is empty.
+    slot_size : (int, int)
+        Width and height of a slot (the largest crop).
+    capacity : int
+        Number of slots.
+    stats : CacheStats
+    """
+
+    def __init__(self, ctx, asset, slots: int | None = None):
+        if slots is not None and (not isinstance(slots, (int, np.integer)) or slots < 2):
+            raise ValueError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {slots!r}")
+        self.ctx = ctx
+        self.asset = asset
+        placements = np.asarray(asset.placements)
+        self._sizes = placements[:, 2:4].astype(np.int64) if len(placements) else np.zeros((0, 2), np.int64)
+        self.frame_count = len(placements)
+        sw = int(self._sizes[:, 0].max()) if self.frame_count else 0
+        sh = int(self._sizes[:, 1].max()) if self.frame_count else 0
+        self.slot_size = (sw, sh)
+        max_side = int(ctx.info.get("GL_MAX_TEXTURE_SIZE", 2048))
+        if sw > max_side or sh > max_side:
+            raise AssetError(
+                f"the asset's largest frame crop is {sw}x{sh} pixels; this GPU's textures "
+                f"stop at {max_side}x{max_side}: bake with a smaller source size"
+            )
+        want = DEFAULT_SLOTS if slots is None else int(slots)
+        if slots is None:
+            want = max(2, min(want, self.frame_count))
+        max_layers = int(ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 256))
+        by_memory = max(2, MAX_CACHE_BYTES // max(1, sw * sh * 4))
+        self.capacity = int(max(2, min(want, max_layers, by_memory)))
+        self.texture = None
+        if sw > 0 and sh > 0:
+            self.texture = ctx.texture_array((sw, sh, self.capacity), 4, dtype="f1")
+            self.texture.filter = (_nearest(), _nearest())
+            self.texture.repeat_x = False
+            self.texture.repeat_y = False
+        self._lru: OrderedDict[int, int] = OrderedDict()  # frame -> slot, oldest first
+        self._free = list(range(self.capacity - 1, -1, -1))
+        self.stats = CacheStats()
+
+    # ------------------------------------------------------------------ queries
+
+    def is_empty(self, frame: int) -> bool:
+        """Whether asset frame ``frame`` has no pixels (no person)."""
+        w, h = self._sizes[self._check(frame)]
+        return w == 0 or h == 0
+
+    @property
+    def resident(self) -> tuple[int, ...]:
+        """Frames on the GPU now, least recently used first."""
+        return tuple(self._lru)
+
+    def slot_of(self, frame: int) -> int | None:
+        """The slot holding ``frame``, or None when it is not resident (no upload)."""
+        return self._lru.get(frame)
+
+    def _check(self, frame) -> int:
+        if not isinstance(frame, (int, np.integer)) or not 0 <= frame < self.frame_count:
+            raise AssetError(f"frame {frame!r} is not in this asset (it has frames 0..{self.frame_count - 1})")
+        return int(frame)
+
+    # ------------------------------------------------------------------ loading
+
+    def prepare(self, frames) -> dict[int, int]:
+        """Make every frame in ``frames`` resident, uploading the missing ones in one batch.
+
+        Parameters
+        ----------
+        frames : iterable of int
+            Asset frame indices one draw needs (repeats are fine).
+
+        Returns
+        -------
+        dict
+            Frame -> slot (texture array layer). Empty frames map to 0 and
+            take no slot; the shaders draw nothing for them.
+
+        Raises
+        ------
+        ValueError
+            More distinct non-empty frames than the cache has slots; split
+            the draw (the renderer does).
+        AssetError
+            A frame index outside the asset, or a frame that does not decode
+            to its placement's size.
+        """
+        wanted = []
+        seen = set()
+        for f in frames:
+            f = self._check(f)
+            if f not in seen:
+                seen.add(f)
+                wanted.append(f)
+        layers = {f: 0 for f in wanted if self.is_empty(f)}
+        live = [f for f in wanted if f not in layers]
+        if len(live) > self.capacity:
+            raise ValueError(
+                f"one draw needs {len(live)} distinct frames but the texture cache holds "
+                f"{self.capacity}; draw fewer sprites at once or make the cache larger"
+            )
+        missing = []
+        for f in live:
+            if f in self._lru:
+                self._lru.move_to_end(f)
+                self.stats.hits += 1
+            else:
+                missing.append(f)
+                self.stats.misses += 1
+        images = self._decode(missing)  # before any slot changes hands, so a bad frame leaves the cache intact
+        # Every needed resident frame is now at the young end, so eviction from
+        # the old end never takes one of them.
+        for f in missing:
+            if self._free:
+                slot = self._free.pop()
+            else:
+                _, slot = self._lru.popitem(last=False)
+                self.stats.evictions += 1
+            self._lru[f] = slot
+        self._upload(missing, images)
+        for f in live:
+            layers[f] = self._lru[f]
+        return layers
+
+    def _decode(self, frames) -> list[np.ndarray]:
+        t0 = time.perf_counter()
+        images = []
+        for f in frames:
+            img = np.asarray(self.asset.frame(f))
+            w, h = (int(v) for v in self._sizes[f])
+            if img.shape != (h, w, 4) or img.dtype != np.uint8:
+                raise AssetError(
+                    f"frame {f} decoded to {img.dtype} {img.shape}, but its placement says ({h}, {w}, 4) uint8"
+                )
+            images.append(premultiply(img))
+        self.stats.decode_s += time.perf_counter() - t0
+        return images
+
+    def _upload(self, frames, images) -> None:
+        if not frames:
+            return
+        t0 = time.perf_counter()
+        for f, img in zip(frames, images):
+            h, w = img.shape[:2]
+            self.texture.write(np.ascontiguousarray(img), viewport=(0, 0, self._lru[f], w, h, 1))
+            self.stats.upload_bytes += img.nbytes
+        self.stats.uploads += len(frames)
+        self.stats.upload_s += time.perf_counter() - t0
+
+    # ------------------------------------------------------------------ upkeep
+
+    def use(self, location: int = 0) -> None:
+        """Bind the texture array to texture unit ``location``."""
+        if self.texture is not None:
+            self.texture.use(location)
+
+    def reset_stats(self) -> None:
+        self.stats = CacheStats()
+
+    def clear(self) -> None:
+        """Forget every resident frame (the texture stays allocated)."""
+        self._lru.clear()
+        self._free = list(range(self.capacity - 1, -1, -1))
+
+    def release(self) -> None:
+        """Free the GPU texture; the cache is unusable afterwards."""
+        if self.texture is not None:
+            self.texture.release()
+            self.texture = None
+        self.clear()
+
+    def __repr__(self) -> str:
+        return (
+            f"TextureCache(slots={self.capacity}, slot_size={self.slot_size[0]}x{self.slot_size[1]}, "
+            f"resident={len(self._lru)})"
+        )
+
+
+def _nearest():
+    import moderngl
+
+    return moderngl.NEAREST

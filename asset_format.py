@@ -916,6 +916,8 @@ class _FrameStore:
 
     def get(self, i: int) -> np.ndarray:
         with self.lock:
+            if self.closed:
+                raise AssetError(f"{self.path}: the asset is closed; load it again to read frames")
             img = self.cache.get(i)
             if img is not None:
                 self.cache.move_to_end(i)
@@ -974,7 +976,9 @@ class _FrameStore:
         with self.io:
             if self.closed:
                 return
-            self.closed = True
+            with self.lock:
+                self.closed = True
+                self.cache.clear()
             while self.active:
                 self.io.wait()
         os.close(self.fd)

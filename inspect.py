@@ -1,0 +1,185 @@
+"""``peopletex inspect ASSET [--json]``: print what an asset holds.
+
+The text form lists the action alphabet (section 2.2 of the paper) with each
+action's occurrences, the motifs, and the transition table with its costs
+(section 3.1). Every frame number printed is a SOURCE frame number
+(``source_start + asset frame``), so it can be looked up in the footage.
+``--json`` prints the same as one JSON object; its schema is in docs/inspect.md.
+"""
+
+if __name__ == "inspect":
+    # Imported as the top-level module ``inspect``: the repository root (the
+    # package folder) is on sys.path, as under ``python -m pytest`` run from
+    # the root. Load the standard library's ``inspect`` and put it in
+    # sys.modules in this file's place, so everything importing it works; the
+    # import machinery hands the importer whatever sys.modules then holds.
+    import importlib.machinery as _machinery
+    import importlib.util as _util
+    import os as _os
+    import sys as _sys
+
+    _here = _os.path.dirname(_os.path.realpath(__file__))
+    _path = [p for p in _sys.path if _os.path.realpath(p or _os.getcwd()) != _here]
+    _spec = _machinery.PathFinder.find_spec("inspect", _path)
+    if _spec is None or _spec.loader is None:
+        raise ImportError("cannot find the standard library module 'inspect'")
+    _module = _util.module_from_spec(_spec)
+    _sys.modules["inspect"] = _module
+    _spec.loader.exec_module(_module)
+
+import argparse
+import json
+import sys
+from typing import Any
+
+if __name__ != "inspect":
+    from .asset_format import load
+
+JSON_SCHEMA_VERSION = 1
+
+
+def _src_ranges(ranges, start: int) -> list[list[int]]:
+    return [[int(s) + start, int(e) + start] for s, e in ranges]
+
+
+def _plain(o: Any) -> Any:
+    """Make bake settings JSON-safe (bytes become hex strings)."""
+    if isinstance(o, dict):
+        return {str(k): _plain(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_plain(v) for v in o]
+    if isinstance(o, (bytes, bytearray)):
+        return o.hex()
+    if isinstance(o, float) and o != o:
+        return None
+    return o
+
+
+def describe(asset: "Asset") -> dict:
+    """The JSON description of an asset (frame numbers in source frames).
+
+    Parameters
+    ----------
+    asset
+        A loaded asset.
+
+    Returns
+    -------
+    dict
+        The object ``peopletex inspect --json`` prints; see docs/inspect.md.
+    """
+    s0 = asset.source_start
+    motifs = {m.id: m for m in asset.motifs}
+    sizes = asset.chunk_sizes
+    n = asset.frame_count
+    empty = int((asset.placements[:, 2] == 0).sum()) if n else 0
+    raw = asset.header
+    return {
+        "schema": JSON_SCHEMA_VERSION,
+        "path": str(asset.path),
+        "format_version": asset.format_version,
+        "writer": raw.get("writer"),
+        "encoding": asset.encoding,
+        "quality": asset.quality,
+        "fps": asset.fps,
+        "frames": n,
+        "duration_s": n / asset.fps,
+        "source_size": list(asset.source_size),
+        "source_start": s0,
+        "source_frames": [s0, s0 + n],
+        "empty_frames": empty,
+        "frame_bytes": int(sizes.sum()) if n else 0,
+        "mean_frame_bytes": float(sizes[sizes > 0].mean()) if (n - empty) else 0.0,
+        "actions": [
+            {
+                "name": name,
+                "motif": asset.action(name).motif,
+                "length": motifs[asset.action(name).motif].length,
+                "occurrences": _src_ranges(asset.action(name).occurrences, s0),
+            }
+            for name in asset.actions
+        ],
+        "motifs": [
+            {"id": m.id, "length": m.length, "occurrences": _src_ranges(m.occurrences, s0)} for m in asset.motifs
+        ],
+        "transitions": len(asset.transitions),
+        "transition_table": [
+            {
+                "from": t.src + s0,
+                "to": t.dst + s0,
+                "cost": t.cost,
+                "motif": t.motif,
+                "kind": t.kind,
+                "lines": t.lines.tolist(),
+            }
+            for t in asset.transitions
+        ],
+        "graph_segments": _src_ranges(asset.graph_segments, s0),
+        "features": sorted(asset.features),
+        "bake": _plain(asset.bake_settings),
+    }
+
+
+def _ranges_text(ranges: list[list[int]]) -> str:
+    return ", ".join(f"{s}-{e - 1}" if e - s > 1 else f"{s}" for s, e in ranges) or "none"
+
+
+def format_text(d: dict) -> str:
+    """The human-readable form of :func:`describe`'s result."""
+    out = []
+    w, h = d["source_size"]
+    q = f" (quality {d['quality']})" if d["quality"] is not None else ""
+    out.append(f"{d['path']}")
+    out.append(
+        f"  {d['frames']} frames at {d['fps']:g} fps ({d['duration_s']:.1f} s), source {w}x{h}, "
+        f"source frames {d['source_frames'][0]}-{d['source_frames'][1] - 1}"
+    )
+    out.append(
+        f"  format version {d['format_version']}, encoding {d['encoding']}{q}, "
+        f"{d['frame_bytes'] / 1e6:.2f} MB of frames ({d['mean_frame_bytes']:.0f} bytes per frame), "
+        f"{d['empty_frames']} empty"
+    )
+    covered = sum(e - s for s, e in d["graph_segments"])
+    out.append(f"  playable graph: {covered} frames in {len(d['graph_segments'])} segments: "
+               f"{_ranges_text(d['graph_segments'])}")
+    out.append(f"  features: {', '.join(d['features']) or 'none'}")
+    out.append("")
+    out.append(f"alphabet ({len(d['actions'])} actions, most significant first; source frames, inclusive):")
+    if not d["actions"]:
+        out.append("  (none)")
+    width = max((len(a["name"]) for a in d["actions"]), default=0)
+    for k, a in enumerate(d["actions"]):
+        out.append(
+            f"  {k + 1:2d}. {a['name']:<{width}}  motif {a['motif']}, length {a['length']}, "
+            f"{len(a['occurrences'])} occurrences: {_ranges_text(a['occurrences'])}"
+        )
+    named = {a["motif"] for a in d["actions"]}
+    spare = [m for m in d["motifs"] if m["id"] not in named]
+    if spare:
+        out.append("")
+        out.append(f"motifs without an action ({len(spare)}):")
+        for m in spare:
+            out.append(f"  motif {m['id']}, length {m['length']}, {len(m['occurrences'])} occurrences: "
+                       f"{_ranges_text(m['occurrences'])}")
+    out.append("")
+    out.append(f"transitions ({d['transitions']}; playing frame FROM, the next frame may be TO):")
+    if not d["transition_table"]:
+        out.append("  (none)")
+    else:
+        out.append(f"  {'from':>7} {'to':>7} {'cost':>10}  {'kind':<5} {'motif':>5}  lines")
+        for t in d["transition_table"]:
+            motif = "-" if t["motif"] == -1 else str(t["motif"])
+            out.append(f"  {t['from']:>7} {t['to']:>7} {t['cost']:>10.4g}  {t['kind']:<5} {motif:>5}  {len(t['lines'])}")
+    return "\n".join(out)
+
+
+def run(args: argparse.Namespace) -> int:
+    """Entry point of ``peopletex inspect``; raises AssetError for a bad file."""
+    with load(args.asset, cache_frames=0) as asset:
+        d = describe(asset)
+    if getattr(args, "json", False):
+        json.dump(d, sys.stdout, allow_nan=False)
+        sys.stdout.write("\n")
+    else:
+        print(format_text(d))
+    return 0

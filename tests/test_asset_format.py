@@ -1,0 +1,769 @@
+"""The asset file: round trip, every validation case, atomic writes, cache, read-ahead, threads."""
+
+from __future__ import annotations
+
+import os
+import struct
+import threading
+import zlib
+from pathlib import Path
+
+import msgpack
+import numpy as np
+import pytest
+
+import peopletex
+from peopletex import AssetError, UnknownActionError
+from peopletex.asset_format import (
+    ENCODINGS,
+    FORMAT_VERSION,
+    MAGIC,
+    PREAMBLE_SIZE,
+    AssetWriter,
+    FrameIndexError,
+    Placement,
+    load,
+)
+
+FPS = 25.0
+SOURCE = [64, 48]
+
+
+def person_crop(h: int, w: int, seed: int) -> np.ndarray:
+    """A tiny standing-figure crop: textured colour, soft-edged elliptical alpha."""
+    rng = np.random.default_rng(seed)
+    yy, xx = np.mgrid[0:h, 0:w].astype(np.float32)
+    r = ((xx - (w - 1) / 2) / (w / 2)) ** 2 + ((yy - (h - 1) / 2) / (h / 2)) ** 2
+    alpha = np.clip((1.15 - r) * 4, 0, 1)
+    rgb = np.stack([80 + 3 * xx + 2 * yy, 120 + 40 * np.sin(yy / 3), 60 + 4 * yy], -1)
+    rgb = rgb + rng.normal(0, 4, rgb.shape)
+    out = np.dstack([np.clip(rgb, 0, 255), alpha * 255]).round().astype(np.uint8)
+    return out
+
+
+def make_frames(n: int = 6) -> list[np.ndarray]:
+    frames = [person_crop(10 + i % 3, 6 + i % 2, i) for i in range(n)]
+    frames[3] = np.zeros((0, 0, 4), np.uint8)  # one empty frame: nobody in view
+    return frames
+
+
+def make_header(frames: list[np.ndarray]) -> dict:
+    n = len(frames)
+    placement = np.array([[2 * i, 3 + i, f.shape[1], f.shape[0]] for i, f in enumerate(frames)], np.int32)
+    anchors = np.array([[x + w / 2, y + h / 2, x + w / 2, y + h] for x, y, w, h in placement], np.float32)
+    features = {name: np.arange(n, dtype=np.float32) * (k + 1) for k, name in enumerate(("aspect", "area"))}
+    return {
+        "fps": FPS,
+        "source_size": SOURCE,
+        "source_start": 100,
+        "placement": placement,
+        "anchors": anchors,
+        "features": features,
+        "motifs": [
+            {"id": 0, "length": 2, "occurrences": [[0, 2], [4, 6]]},
+            {"id": 7, "length": 1, "occurrences": [[2, 3]]},
+        ],
+        "actions": [{"name": "wave", "motif": 0}, {"name": "nod", "motif": 7}],
+        "transitions": [
+            {"from": 1, "to": 4, "cost": 0.25, "motif": 0, "kind": "fork", "lines": [[0, 0, 0, 9, 1, 1, 1, 9]]},
+            {"from": 5, "to": 0, "cost": 1.5, "motif": -1, "kind": "exit", "lines": []},
+        ],
+        "graph": {"segments": [[0, 3], [4, 6]]},
+        "bake": {"threshold": 0.5, "lengths": [40, 80], "nested": {"a": "b"}},
+    }
+
+
+def simple_header(frames: list[np.ndarray]) -> dict:
+    """The required fields only, for any list of frames."""
+    return {"fps": 1, "source_size": [64, 64], "placement": [[0, 0, f.shape[1], f.shape[0]] for f in frames]}
+
+
+def write_asset(path: Path, frames=None, header=None, encoding="png") -> Path:
+    frames = make_frames() if frames is None else frames
+    header = make_header(frames) if header is None else header
+    with AssetWriter(path, encoding) as w:
+        for f in frames:
+            w.add_frame(f)
+        w.finish(header)
+    return path
+
+
+def split(path: Path) -> tuple[bytes, dict, bytes]:
+    """(preamble, decoded header, frame data) of an asset file."""
+    b = path.read_bytes()
+    _, _, hlen, _ = struct.unpack_from("<8sIII", b)
+    header = msgpack.unpackb(b[PREAMBLE_SIZE : PREAMBLE_SIZE + hlen], raw=False)
+    return b[:PREAMBLE_SIZE], header, b[PREAMBLE_SIZE + hlen :]
+
+
+def rewrite(path: Path, mutate=None, data=None, version=FORMAT_VERSION) -> Path:
+    """Rewrite an asset's header (or data) with correct length and checksum."""
+    _, header, old = split(path)
+    if mutate is not None:
+        mutate(header)
+    blob = msgpack.packb(header, use_bin_type=True)
+    data = old if data is None else data
+    path.write_bytes(struct.pack("<8sIII", MAGIC, version, len(blob), zlib.crc32(blob)) + blob + data)
+    return path
+
+
+@pytest.fixture
+def asset_path(tmp_path) -> Path:
+    return write_asset(tmp_path / "a.ptex")
+
+
+# ---------------------------------------------------------------------------
+# Round trip
+# ---------------------------------------------------------------------------
+
+
+def test_round_trip_lossless_header_and_frames(tmp_path):
+    frames = make_frames()
+    header = make_header(frames)
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    with peopletex.load(path) as a:
+        assert a.fps == FPS and a.frame_count == len(frames) == len(a)
+        assert a.source_size == tuple(SOURCE) and a.source_start == 100
+        assert a.encoding == "png" and a.format_version == FORMAT_VERSION
+        np.testing.assert_array_equal(a.placements, header["placement"])
+        np.testing.assert_array_equal(a.anchors, header["anchors"])
+        assert a.placements.dtype == np.int32 and a.anchors.dtype == np.float32
+        assert set(a.features) == {"aspect", "area"}
+        np.testing.assert_array_equal(a.features["area"], header["features"]["area"])
+        assert [m.id for m in a.motifs] == [0, 7]
+        assert a.motifs[0].occurrences == ((0, 2), (4, 6)) and a.motifs[0].length == 2
+        assert a.actions == ["wave", "nod"]
+        act = a.action("nod")
+        assert act.name == "nod" and act.motif == 7 and act.occurrences == ((2, 3),)
+        t0, t1 = a.transitions
+        assert (t0.src, t0.dst, t0.cost, t0.motif, t0.kind) == (1, 4, 0.25, 0, "fork")
+        np.testing.assert_array_equal(t0.lines, [[0, 0, 0, 9, 1, 1, 1, 9]])
+        assert t1.lines.shape == (0, 8) and t1.lines.dtype == np.float32 and t1.kind == "exit"
+        assert a.graph_segments == ((0, 3), (4, 6))
+        assert a.bake_settings == header["bake"]
+        assert a.placement(2) == Placement(4, 5, 6, 12, 7.0, 11.0, 7.0, 17.0)
+        for i, f in enumerate(frames):
+            got = a.frame(i)
+            assert got.dtype == np.uint8 and got.shape == f.shape
+            np.testing.assert_array_equal(got, f)
+        assert a.header["frame_count"] == len(frames) and a.header["writer"].startswith("peopletex")
+        assert a.chunk_sizes[3] == 0 and a.chunk_sizes[0] > 0
+
+
+def test_returned_arrays_are_read_only(asset_path):
+    with load(asset_path) as a:
+        for arr in (a.frame(0), a.placements, a.anchors, a.features["area"], a.transitions[0].lines):
+            with pytest.raises(ValueError):
+                arr[0] = 0
+        h = a.header
+        h["fps"] = 1.0
+        h["motifs"].clear()
+        assert a.header["fps"] == FPS and a.header["motifs"]
+        bake = a.bake_settings
+        bake["nested"]["a"] = "changed"
+        assert a.bake_settings["nested"]["a"] == "b"
+
+
+def test_writer_does_not_freeze_callers_arrays(tmp_path):
+    frames = make_frames()
+    header = make_header(frames)
+    write_asset(tmp_path / "a.ptex", frames, header)
+    header["placement"][0, 0] = 5  # still writable
+    assert header["anchors"].flags.writeable
+
+
+@pytest.mark.parametrize("encoding", ["webp_lossless"])
+def test_webp_lossless_keeps_visible_pixels_exactly(tmp_path, encoding):
+    frames = make_frames()
+    path = write_asset(tmp_path / "a.ptex", frames, encoding=encoding)
+    with load(path) as a:
+        for i, f in enumerate(frames):
+            got = a.frame(i)
+            visible = f[..., 3] > 0
+            np.testing.assert_array_equal(got[visible], f[visible])
+            np.testing.assert_array_equal(got[..., 3], f[..., 3])
+
+
+@pytest.mark.parametrize("encoding", ["jpeg", "webp"])
+def test_lossy_round_trip_within_tolerance(tmp_path, encoding):
+    frames = [person_crop(48, 24, s) for s in range(3)]
+    path = write_asset(tmp_path / "a.ptex", frames, simple_header(frames), encoding=encoding)
+    with load(path) as a:
+        assert a.encoding == encoding and a.quality == 90
+        for i, f in enumerate(frames):
+            got = a.frame(i).astype(int)
+            assert got.shape == f.shape
+            np.testing.assert_array_equal(got[..., 3], f[..., 3])  # alpha is coded losslessly
+            solid = f[..., 3] == 255
+            err = np.abs(got[..., :3] - f[..., :3].astype(int))[solid]
+            assert err.mean() < 6, err.mean()
+
+
+def test_defaults_for_optional_fields(tmp_path):
+    frames = [person_crop(8, 4, 0), person_crop(6, 4, 1)]
+    header = {"fps": 30, "source_size": (20, 10), "placement": [[1, 2, 4, 8], [3, 4, 4, 6]]}
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    with load(path) as a:
+        assert a.source_start == 0 and a.actions == [] and a.motifs == () and a.transitions == ()
+        assert a.graph_segments == ((0, 2),) and dict(a.features) == {} and a.bake_settings == {}
+        p = a.placement(1)
+        assert (p.centroid_x, p.centroid_y, p.feet_x, p.feet_y) == (5.0, 7.0, 5.0, 10.0)
+
+
+def test_empty_asset_round_trips(tmp_path):
+    path = write_asset(tmp_path / "a.ptex", [], {"fps": 30, "source_size": [4, 4], "placement": []})
+    with load(path) as a:
+        assert a.frame_count == 0 and a.graph_segments == ()
+        with pytest.raises(FrameIndexError):
+            a.frame(0)
+
+
+def test_unknown_action_lists_known_ones(asset_path):
+    with load(asset_path) as a:
+        with pytest.raises(UnknownActionError, match="'wave', 'nod'") as e:
+            a.action("jump")
+        assert isinstance(e.value, KeyError)
+
+
+@pytest.mark.parametrize("bad", [-1, 6, 1.0, "0", None])
+def test_frame_number_out_of_range(asset_path, bad):
+    with load(asset_path) as a:
+        with pytest.raises(FrameIndexError):
+            a.frame(bad)
+        with pytest.raises(AssetError):
+            a.placement(bad)
+    assert issubclass(FrameIndexError, IndexError)
+
+
+def test_numpy_integer_frame_numbers(asset_path):
+    with load(asset_path) as a:
+        assert a.frame(np.int64(1)).shape == a.frame(1).shape
+
+
+# ---------------------------------------------------------------------------
+# Validation at load
+# ---------------------------------------------------------------------------
+
+
+def test_missing_file(tmp_path):
+    with pytest.raises(AssetError, match="no such asset file"):
+        load(tmp_path / "nope.ptex")
+
+
+def test_directory_is_not_an_asset(tmp_path):
+    with pytest.raises(AssetError, match="not a regular file"):
+        load(tmp_path)
+
+
+@pytest.mark.skipif(os.geteuid() == 0, reason="root can read a mode-000 file")
+def test_unreadable_file(asset_path):
+    asset_path.chmod(0)
+    with pytest.raises(AssetError, match="cannot open"):
+        load(asset_path)
+
+
+def test_wrong_magic(asset_path):
+    b = bytearray(asset_path.read_bytes())
+    b[1:5] = b"JUNK"
+    asset_path.write_bytes(bytes(b))
+    with pytest.raises(AssetError, match="wrong magic"):
+        load(asset_path)
+
+
+def test_text_file_is_not_an_asset(tmp_path):
+    p = tmp_path / "x.ptex"
+    p.write_text("hello, this is not an asset at all\n")
+    with pytest.raises(AssetError, match="wrong magic"):
+        load(p)
+
+
+def test_newer_format_version(asset_path):
+    rewrite(asset_path, version=FORMAT_VERSION + 1)
+    with pytest.raises(AssetError, match=f"format version {FORMAT_VERSION + 1} is newer"):
+        load(asset_path)
+
+
+def test_version_zero(asset_path):
+    rewrite(asset_path, version=0)
+    with pytest.raises(AssetError, match="not a valid version"):
+        load(asset_path)
+
+
+@pytest.mark.parametrize("keep", [0, 5, PREAMBLE_SIZE - 1, PREAMBLE_SIZE + 10])
+def test_truncated_in_preamble_or_header(asset_path, keep):
+    asset_path.write_bytes(asset_path.read_bytes()[:keep])
+    with pytest.raises(AssetError, match="truncated"):
+        load(asset_path)
+
+
+def test_truncated_frame_data(asset_path):
+    asset_path.write_bytes(asset_path.read_bytes()[:-7])
+    with pytest.raises(AssetError, match="truncated"):
+        load(asset_path)
+
+
+def test_trailing_bytes(asset_path):
+    asset_path.write_bytes(asset_path.read_bytes() + b"extra")
+    with pytest.raises(AssetError, match="trailing bytes"):
+        load(asset_path)
+
+
+def test_bad_header_checksum(asset_path):
+    b = bytearray(asset_path.read_bytes())
+    b[PREAMBLE_SIZE + 30] ^= 0x40
+    asset_path.write_bytes(bytes(b))
+    with pytest.raises(AssetError, match="header checksum mismatch"):
+        load(asset_path)
+
+
+def test_huge_header_length(asset_path):
+    b = bytearray(asset_path.read_bytes())
+    struct.pack_into("<I", b, 12, 0xFFFFFFF0)
+    asset_path.write_bytes(bytes(b))
+    with pytest.raises(AssetError, match="header length"):
+        load(asset_path)
+
+
+def test_bad_chunk_checksum_is_found_when_the_frame_is_read(asset_path):
+    b = bytearray(asset_path.read_bytes())
+    b[-3] ^= 0x01  # inside the last frame's chunk
+    asset_path.write_bytes(bytes(b))
+    with load(asset_path) as a:  # the header is fine
+        a.frame(0)
+        with pytest.raises(AssetError, match="frame 5 chunk checksum mismatch"):
+            a.frame(5)
+
+
+def _set_index(h, i, col, value):
+    idx = np.frombuffer(h["index"]["bytes"], "<u8").reshape(-1, 3).copy()
+    idx[i, col] = value
+    h["index"]["bytes"] = idx.tobytes()
+
+
+@pytest.mark.parametrize("col,value", [(0, 10**9), (1, 10**9), (0, 2**64 - 1)])
+def test_index_pointing_outside_the_file(asset_path, col, value):
+    rewrite(asset_path, lambda h: _set_index(h, 2, col, value))
+    with pytest.raises(AssetError, match="frame 2 chunk .* points outside"):
+        load(asset_path)
+
+
+def test_undecodable_chunk(asset_path):
+    _, header, data = split(asset_path)
+    idx = np.frombuffer(header["index"]["bytes"], "<u8").reshape(-1, 3)
+    off, length = int(idx[1, 0]), int(idx[1, 1])
+    garbage = bytes(range(256)) * (length // 256 + 1)
+    new = data[:off] + garbage[:length] + data[off + length :]
+    rewrite(asset_path, lambda h: _set_index(h, 1, 2, zlib.crc32(garbage[:length])), data=new)
+    with load(asset_path) as a:
+        with pytest.raises(AssetError, match="frame 1 chunk cannot be decoded as png"):
+            a.frame(1)
+
+
+def test_placement_size_not_matching_the_decoded_crop(asset_path):
+    def grow(h):
+        pl = np.frombuffer(h["placement"]["bytes"], "<i4").reshape(-1, 4).copy()
+        pl[0, 2] += 1
+        h["placement"]["bytes"] = pl.tobytes()
+
+    rewrite(asset_path, grow)
+    with load(asset_path) as a:
+        with pytest.raises(AssetError, match="frame 0 .*placement says 7x10"):
+            a.frame(0)
+        a.frame(1)
+
+
+def test_chunk_for_an_empty_placement(asset_path):
+    def empty(h):
+        pl = np.frombuffer(h["placement"]["bytes"], "<i4").reshape(-1, 4).copy()
+        pl[0, 2:] = 0
+        h["placement"]["bytes"] = pl.tobytes()
+
+    rewrite(asset_path, empty)
+    with pytest.raises(AssetError, match="frame 0: chunk length"):
+        load(asset_path)
+
+
+def _blob_set(field, fn):
+    def mutate(h):
+        blob = h[field]
+        arr = np.frombuffer(blob["bytes"], blob["dtype"]).reshape(blob["shape"]).copy()
+        arr = fn(arr)
+        h[field] = {"dtype": arr.dtype.str, "shape": list(arr.shape), "bytes": arr.tobytes()}
+
+    return mutate
+
+
+BAD_HEADERS = {
+    "frame count vs placement": (lambda h: h.update(frame_count=5), r"index: shape \(6, 3\), expected \(5, 3\)"),
+    "placement rows": (_blob_set("placement", lambda a: a[:5]), r"placement: shape \(5, 4\), expected \(6, 4\)"),
+    "anchors dtype": (_blob_set("anchors", lambda a: a.astype("<i4")), "anchors: dtype '<i4', expected '<f4'"),
+    "anchors dtype float64": (_blob_set("anchors", lambda a: a.astype("<f8")), "dtype '<f8' is not one of"),
+    "blob dtype not whitelisted": (
+        lambda h: h["placement"].update(dtype="O"),
+        "dtype 'O' is not one of",
+    ),
+    "blob size": (lambda h: h["anchors"].update(bytes=b"\0" * 5), "needs 96 bytes, blob holds 5"),
+    "blob shape type": (lambda h: h["anchors"].update(shape="6,4"), "anchors.shape: expected a list"),
+    "feature length": (lambda h: h["features"].update(area={"dtype": "<f4", "shape": [2], "bytes": b"\0" * 8}),
+                       r"features\['area'\]: shape \(2,\)"),
+    "fps type": (lambda h: h.update(fps="fast"), "fps: expected a number, got str"),
+    "fps zero": (lambda h: h.update(fps=0.0), "fps: 0.0 must be > 0"),
+    "fps nan": (lambda h: h.update(fps=float("nan")), "fps: nan is not finite"),
+    "fps bool": (lambda h: h.update(frame_count=True), "frame_count: expected an integer, got bool"),
+    "source size": (lambda h: h.update(source_size=[64]), r"source_size: expected \[width, height\]"),
+    "missing field": (lambda h: h.pop("placement"), "missing key 'placement'"),
+    "unknown field": (lambda h: h.update(fsp=25), "unknown key 'fsp'"),
+    "encoding": (lambda h: h.update(encoding="gif"), "encoding: 'gif' is not an encoding"),
+    "motif occurrence past the end": (
+        lambda h: h["motifs"][0].update(occurrences=[[0, 2], [5, 7]]),
+        r"motifs\[0\].occurrences\[1\]\[1\]: 7 is above the maximum 6",
+    ),
+    "motif occurrence reversed": (
+        lambda h: h["motifs"][0].update(occurrences=[[2, 2]]),
+        "start 2 must be < end 2",
+    ),
+    "duplicate motif id": (lambda h: h["motifs"][1].update(id=0), "motif id 0 appears twice"),
+    "action's motif missing": (lambda h: h["actions"][1].update(motif=3), "motif 3 is not in motifs"),
+    "duplicate action": (lambda h: h["actions"][1].update(name="wave"), "action 'wave' appears twice"),
+    "transition target": (lambda h: h["transitions"][0].update(to=6), r"transitions\[0\].to: 6 is above the maximum 5"),
+    "transition source": (lambda h: h["transitions"][0].update(**{"from": -1}), "below the minimum 0"),
+    "transition kind": (lambda h: h["transitions"][0].update(kind="jump"), "'jump' is not one of"),
+    "transition cost": (lambda h: h["transitions"][0].update(cost=float("inf")), "cost: inf is not finite"),
+    "transition lines shape": (
+        lambda h: h["transitions"][0].update(lines={"dtype": "<f4", "shape": [7], "bytes": b"\0" * 28}),
+        r"lines: shape \(7,\)",
+    ),
+    "graph segment": (lambda h: h["graph"].update(segments=[[0, 99]]), "graph.segments"),
+    "bake not a map": (lambda h: h.update(bake=[1, 2]), "bake: expected a map"),
+    "too deep": (lambda h: h["bake"].update(deep=[[[[[[[[[[[[[[1]]]]]]]]]]]]]]), "nested deeper than"),
+}
+
+
+@pytest.mark.parametrize("case", list(BAD_HEADERS))
+def test_inconsistent_or_badly_typed_header(asset_path, case):
+    mutate, message = BAD_HEADERS[case]
+    rewrite(asset_path, mutate)
+    with pytest.raises(AssetError, match=message):
+        load(asset_path)
+
+
+def test_hostile_msgpack_lengths_do_not_allocate(asset_path):
+    # A map claiming 2**32-1 entries, an array claiming 2**32-1 items, a bin claiming 4 GB.
+    for blob in (b"\xdf\xff\xff\xff\xff", b"\xdd\xff\xff\xff\xff", b"\xc6\xff\xff\xff\xff" + b"x" * 20):
+        asset_path.write_bytes(struct.pack("<8sIII", MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)) + blob)
+        with pytest.raises(AssetError, match="not valid msgpack"):
+            load(asset_path)
+
+
+def test_hostile_msgpack_nesting(asset_path):
+    blob = b"\x91" * 100_000 + b"\x90"
+    asset_path.write_bytes(struct.pack("<8sIII", MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)) + blob)
+    with pytest.raises(AssetError, match="not valid msgpack|nested deeper"):
+        load(asset_path)
+
+
+def test_header_that_is_not_a_map(asset_path):
+    rewrite(asset_path)
+    blob = msgpack.packb([1, 2, 3])
+    asset_path.write_bytes(struct.pack("<8sIII", MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)) + blob)
+    with pytest.raises(AssetError, match="expected a map"):
+        load(asset_path)
+
+
+def test_load_argument_checks(asset_path):
+    with pytest.raises(AssetError, match="cache_frames must be"):
+        load(asset_path, cache_frames=-1)
+    with pytest.raises(AssetError, match="needs cache_frames > readahead"):
+        load(asset_path, cache_frames=2, readahead=2)
+
+
+# ---------------------------------------------------------------------------
+# Validation at write time
+# ---------------------------------------------------------------------------
+
+
+WRITE_ERRORS = {
+    "missing fps": (lambda h: h.pop("fps"), "missing key 'fps'"),
+    "unknown key": (lambda h: h.update(colour="red"), "unknown key 'colour'"),
+    "placement rows": (lambda h: h.update(placement=h["placement"][:4]), r"shape \(4, 4\), expected \(6, 4\)"),
+    "placement w,h vs crop": (
+        lambda h: h["placement"].__setitem__((2, 2), 99),
+        "frame 2 is 6x12 but placement w, h is 99x12",
+    ),
+    "placement floats": (lambda h: h.update(placement=h["placement"] + 0.5), "expected integers"),
+    "anchors shape": (lambda h: h.update(anchors=np.zeros((6, 3))), r"anchors: shape \(6, 3\)"),
+    "anchors nan on a non-empty frame": (lambda h: h["anchors"].__setitem__((0, 0), np.nan), "frame 0 has a non-finite"),
+    "feature length": (lambda h: h["features"].update(area=np.zeros(5)), r"shape \(5,\), expected \(6,\)"),
+    "transition out of range": (lambda h: h["transitions"][0].update(to=6), "above the maximum 5"),
+    "lines shape": (lambda h: h["transitions"][0].update(lines=[[1, 2, 3]]), r"shape \(1, 3\), expected \(1, 8\)"),
+    "lines ragged": (lambda h: h["transitions"][0].update(lines=[[1, 2, 3], [1]]), "lines"),
+    "bad kind": (lambda h: h["transitions"][1].update(kind=None), "kind"),
+    "action unknown motif": (lambda h: h["actions"].append({"name": "hop", "motif": 42}), "motif 42 is not in motifs"),
+    "bake not storable": (lambda h: h["bake"].update(fn=print), "cannot store a builtin_function_or_method"),
+    "bake non-string key": (lambda h: h["bake"].update({1: 2}), "bake: expected a map with string keys"),
+}
+
+
+@pytest.mark.parametrize("case", list(WRITE_ERRORS))
+def test_writer_refuses_a_malformed_header_before_writing(tmp_path, case):
+    target = tmp_path / "a.ptex"
+    frames = make_frames()
+    mutate, message = WRITE_ERRORS[case]
+    with AssetWriter(target, "png") as w:
+        for f in frames:
+            w.add_frame(f)
+        header = make_header(frames)
+        mutate(header)
+        with pytest.raises(AssetError, match=message):
+            w.finish(header)
+        assert not target.exists()
+        w.finish(make_header(frames))  # the writer stays usable for a corrected header
+    assert load(target).frame_count == 6
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["a.ptex"]
+
+
+@pytest.mark.parametrize(
+    "frame,message",
+    [
+        (np.zeros((4, 4, 3), np.uint8), "uint8 \\(h, w, 4\\) RGBA"),
+        (np.zeros((4, 4, 4), np.float32), "uint8 \\(h, w, 4\\) RGBA"),
+        ([[1, 2]], "got list"),
+        (np.zeros((0, 4, 4), np.uint8), "use \\(0, 0, 4\\) for an empty frame"),
+    ],
+)
+def test_add_frame_refuses_bad_arrays(tmp_path, frame, message):
+    with AssetWriter(tmp_path / "a.ptex") as w:
+        with pytest.raises(AssetError, match=message):
+            w.add_frame(frame)
+
+
+def test_writer_argument_checks(tmp_path):
+    with pytest.raises(AssetError, match="unknown frame encoding 'gif'"):
+        AssetWriter(tmp_path / "a.ptex", "gif")
+    with pytest.raises(AssetError, match="lossless and takes no quality"):
+        AssetWriter(tmp_path / "a.ptex", "png", quality=50)
+    with pytest.raises(AssetError, match="quality must be"):
+        AssetWriter(tmp_path / "a.ptex", "jpeg", quality=0)
+    with pytest.raises(AssetError, match="does not exist"):
+        AssetWriter(tmp_path / "no" / "a.ptex")
+    with pytest.raises(AssetError, match="is a directory"):
+        AssetWriter(tmp_path)
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_writer_refuses_work_after_finish(tmp_path):
+    with AssetWriter(tmp_path / "a.ptex", "png") as w:
+        w.finish({"fps": 1, "source_size": [1, 1], "placement": []})
+        with pytest.raises(AssetError, match="already finished"):
+            w.add_frame(person_crop(4, 4, 0))
+
+
+def test_default_encoding_is_listed():
+    from peopletex.asset_format import DEFAULT_ENCODING
+
+    assert DEFAULT_ENCODING in ENCODINGS
+
+
+# ---------------------------------------------------------------------------
+# Atomic writes
+# ---------------------------------------------------------------------------
+
+
+def _previous(tmp_path) -> tuple[Path, bytes]:
+    target = write_asset(tmp_path / "a.ptex")
+    return target, target.read_bytes()
+
+
+def test_exception_mid_bake_leaves_previous_file_and_no_temps(tmp_path):
+    target, before = _previous(tmp_path)
+    with pytest.raises(RuntimeError, match="boom"):
+        with AssetWriter(target, "png") as w:
+            w.add_frame(person_crop(8, 8, 1))
+            assert len(list(tmp_path.iterdir())) == 2  # the spool beside the target
+            raise RuntimeError("boom")
+    assert target.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["a.ptex"]
+
+
+def test_leaving_without_finish_writes_nothing(tmp_path):
+    target, before = _previous(tmp_path)
+    with AssetWriter(target, "png") as w:
+        w.add_frame(person_crop(8, 8, 1))
+    assert target.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["a.ptex"]
+    new = tmp_path / "b.ptex"
+    with AssetWriter(new) as w:
+        w.add_frame(person_crop(8, 8, 1))
+    assert not new.exists()
+
+
+def test_abandoned_writer_is_cleaned_up_when_collected(tmp_path):
+    import gc
+
+    w = AssetWriter(tmp_path / "a.ptex")
+    w.add_frame(person_crop(8, 8, 1))
+    del w
+    gc.collect()
+    assert list(tmp_path.iterdir()) == []
+
+
+@pytest.mark.parametrize("victim", ["replace", "fsync"])
+def test_failure_inside_finish_leaves_previous_file(tmp_path, monkeypatch, victim):
+    target, before = _previous(tmp_path)
+    frames = make_frames()
+
+    def fail(*args, **kwargs):
+        raise OSError(28, "No space left on device")
+
+    with pytest.raises(AssetError, match="No space left on device"):
+        with AssetWriter(target, "png") as w:
+            for f in frames:
+                w.add_frame(f)
+            monkeypatch.setattr(os, victim, fail)
+            w.finish(make_header(frames))
+    monkeypatch.undo()
+    assert target.read_bytes() == before
+    assert [p.name for p in tmp_path.iterdir()] == ["a.ptex"]
+
+
+def test_frames_are_spooled_to_disk_as_they_are_added(tmp_path):
+    noisy = np.random.default_rng(0).integers(0, 256, (64, 64, 4), dtype=np.uint8)
+    with AssetWriter(tmp_path / "a.ptex", "png") as w:
+        sizes = []
+        for _ in range(6):
+            w.add_frame(noisy)
+            spool = [p for p in tmp_path.iterdir() if p.name.endswith(".frames")]
+            sizes.append(spool[0].stat().st_size)
+        assert sizes[-1] > sizes[0] and sizes[-1] > 3 * 16384  # not held in memory
+        assert not hasattr(w, "_frames")
+
+
+def test_replacing_the_file_does_not_disturb_an_open_asset(tmp_path):
+    frames = make_frames()
+    target = write_asset(tmp_path / "a.ptex", frames)
+    with load(target, cache_frames=0) as old:
+        other = [person_crop(5, 5, 9)]
+        write_asset(target, other, {"fps": 1, "source_size": [5, 5], "placement": [[0, 0, 5, 5]]})
+        np.testing.assert_array_equal(old.frame(4), frames[4])  # still the old inode
+    assert load(target).frame_count == 1
+
+
+# ---------------------------------------------------------------------------
+# Cache, read-ahead, threads
+# ---------------------------------------------------------------------------
+
+
+def test_lru_cache_is_bounded(tmp_path):
+    frames = [person_crop(6, 4, i) for i in range(10)]
+    header = {"fps": 1, "source_size": [8, 8], "placement": [[0, 0, 4, 6]] * 10}
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    with load(path, cache_frames=3) as a:
+        for i in range(10):
+            a.frame(i)
+        info = a.cache_info()
+        assert info["size"] == 3 and info["misses"] == 10 and info["hits"] == 0
+        a.frame(9)
+        a.frame(7)  # 7, 8, 9 are cached
+        assert a.cache_info()["hits"] == 2
+        a.frame(0)  # evicts 8, the least recently used
+        a.frame(8)
+        assert a.cache_info()["misses"] == 12 and a.cache_info()["size"] == 3
+        assert a.frame(3) is not a.frame(0) and a.frame(0) is a.frame(0)
+    with load(path, cache_frames=0) as a:
+        a.frame(1)
+        a.frame(1)
+        assert a.cache_info()["size"] == 0 and a.cache_info()["misses"] == 2
+
+
+def test_readahead_decodes_the_next_frames_and_close_stops_it(tmp_path):
+    frames = [person_crop(6, 4, i) for i in range(10)]
+    header = {"fps": 1, "source_size": [8, 8], "placement": [[0, 0, 4, 6]] * 10}
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    a = load(path, cache_frames=8, readahead=3)
+    names = {t.name for t in threading.enumerate()}
+    assert a.readahead_running and "peopletex-readahead" in names
+    a.frame(0)
+    assert a.wait_readahead(timeout=30)
+    info = a.cache_info()
+    assert info["prefetched"] == 3 and info["misses"] == 1
+    for i in (1, 2, 3):
+        np.testing.assert_array_equal(a.frame(i), frames[i])
+    assert a.cache_info()["misses"] == 1  # all three were already decoded
+    a.frame(9)  # nothing after the last frame
+    assert a.wait_readahead(timeout=30)
+    a.close()
+    assert not a.readahead_running and a.closed
+    assert "peopletex-readahead" not in {t.name for t in threading.enumerate()}
+    a.close()  # twice is fine
+    with pytest.raises(AssetError, match="closed"):
+        a.frame(0)
+    assert a.fps == 1  # header fields stay readable
+
+
+def test_readahead_of_a_corrupt_frame_raises_when_it_is_read(asset_path):
+    b = bytearray(asset_path.read_bytes())
+    b[-3] ^= 0x01  # frame 5's chunk
+    asset_path.write_bytes(bytes(b))
+    with load(asset_path, cache_frames=8, readahead=4) as a:
+        a.frame(4)
+        assert a.wait_readahead(timeout=30)
+        with pytest.raises(AssetError, match="frame 5 chunk checksum"):
+            a.frame(5)
+
+
+def test_many_threads_read_frames_consistently(tmp_path):
+    frames = [person_crop(6 + i % 4, 4 + i % 3, i) for i in range(24)]
+    header = {"fps": 1, "source_size": [16, 16],
+              "placement": [[0, 0, f.shape[1], f.shape[0]] for f in frames]}
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    errors: list[BaseException] = []
+    with load(path, cache_frames=5, readahead=2) as a:
+
+        def reader(seed: int) -> None:
+            rng = np.random.default_rng(seed)
+            try:
+                for i in rng.integers(0, len(frames), 150):
+                    got = a.frame(int(i))
+                    if not np.array_equal(got, frames[i]):
+                        raise AssertionError(f"frame {i} differs")
+            except BaseException as exc:  # collected and re-raised below
+                errors.append(exc)
+
+        threads = [threading.Thread(target=reader, args=(s,)) for s in range(4)]
+        for t in threads:
+            t.start()
+        for t in threads:
+            t.join()
+        assert a.cache_info()["size"] <= 5
+    assert errors == []
+
+
+def test_close_while_other_threads_read(tmp_path):
+    frames = [person_crop(6, 4, i) for i in range(8)]
+    header = {"fps": 1, "source_size": [8, 8], "placement": [[0, 0, 4, 6]] * 8}
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    a = load(path, cache_frames=0)
+    bad: list[BaseException] = []
+    start = threading.Barrier(3)
+
+    def reader():
+        start.wait()
+        for _ in range(200):
+            try:
+                a.frame(3)
+            except AssetError as exc:
+                if "closed" not in str(exc):
+                    bad.append(exc)
+                return
+            except BaseException as exc:
+                bad.append(exc)
+                return
+
+    ts = [threading.Thread(target=reader) for _ in range(2)]
+    for t in ts:
+        t.start()
+    start.wait()
+    a.close()
+    for t in ts:
+        t.join()
+    assert bad == []

@@ -139,13 +139,23 @@ class Renderer:
         w, h = _check_size(size)
         if self.size == (w, h) and self.framebuffer is not None:
             return
-        if self.framebuffer is not None:
-            for att in self.framebuffer.color_attachments:
-                att.release()
-            self.framebuffer.release()
+        self._release_framebuffer()
         color = self.ctx.texture((w, h), 4)
         self.framebuffer = self.ctx.framebuffer(color_attachments=[color])
         self.size = (w, h)
+
+    def _release_framebuffer(self) -> None:
+        fbo = self.framebuffer
+        if fbo is None:
+            return
+        if self.ctx.fbo is fbo:
+            # moderngl rebinds "the bound framebuffer" after making another
+            # one; it must not be a released one.
+            (self.ctx.screen or self.ctx.detect_framebuffer(0)).use()
+        for att in fbo.color_attachments:
+            att.release()
+        fbo.release()
+        self.framebuffer = None
 
     def read_rgba(self, premultiplied: bool = False, target=None, size=None) -> np.ndarray:
         """The target's pixels as uint8 (height, width, 4), top row first.
@@ -269,8 +279,15 @@ class Renderer:
                 s = cache.stats
                 before[key] = (it.asset, _copy_stats(s))
             if isinstance(it.view, MorphView):
-                groups.append(("morph", it.asset, [it]))
-                continue
+                # The end weights are the end frames: draw them as still frames
+                # (exactly the same pixels, and instanced with their neighbours).
+                if it.view.t <= 0.0:
+                    it = it._replace(view=FrameView(it.view.frame_a))
+                elif it.view.t >= 1.0:
+                    it = it._replace(view=FrameView(it.view.frame_b))
+                else:
+                    groups.append(("morph", it.asset, [it]))
+                    continue
             last = groups[-1] if groups else None
             if last is not None and last[0] == "frames" and last[1] is it.asset:
                 live = {i.view.frame for i in last[2]} | {it.view.frame}
@@ -437,11 +454,7 @@ class Renderer:
             if buf is not None:
                 buf.release()
         self._instances = self._quad = None
-        if self.framebuffer is not None:
-            for att in self.framebuffer.color_attachments:
-                att.release()
-            self.framebuffer.release()
-            self.framebuffer = None
+        self._release_framebuffer()
         self.programs.release()
 
     def __enter__(self) -> Renderer:

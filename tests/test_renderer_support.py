@@ -26,7 +26,7 @@ def person(h: int, w: int, seed: int, soft: bool = True) -> np.ndarray:
         fx, fy, ph = rng.uniform(0.1, 0.5), rng.uniform(0.1, 0.5), rng.uniform(0, 6.3)
         rgb[..., c] = 0.5 + 0.45 * np.sin(fx * xx + fy * yy + ph)
     d = ((xx + 0.5 - w / 2) / (w / 2)) ** 2 + ((yy + 0.5 - h / 2) / (h / 2)) ** 2
-    alpha = np.clip((1.0 - d) * 4.0, 0.0, 1.0) if soft else (d < 1.0).astype(np.float64)
+    alpha = np.clip((1.0 - d) * 2.5, 0.0, 1.0) if soft else (d < 1.0).astype(np.float64)
     out = np.concatenate([rgb, alpha[..., None]], axis=2)
     return np.floor(out * 255 + 0.5).astype(np.uint8)
 

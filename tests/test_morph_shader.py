@@ -1,0 +1,187 @@
+"""The GLSL morph (shaders/morph.frag through the Renderer) held to the numpy reference."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_renderer_support import person, solid, write_asset
+
+from peopletex.runtime import morph_reference as mr
+from peopletex.runtime.renderer import Renderer
+from peopletex.runtime.views import FrameView, MorphView
+
+SIZE = (64, 64)
+
+
+@pytest.fixture
+def asset(tmp_path):
+    # frame 0: a 14x22 blob; frame 1: a 16x25 blob placed elsewhere in its source;
+    # frame 2: opaque to its border (hard edges); frame 3: empty
+    frames = [
+        (person(40, 26, 1), 10, 20, 23.0, 60.0),
+        (person(44, 30, 2), 30, 12, 45.5, 56.0),
+        (solid(12, 10, (200, 40, 90, 255)), 5, 5, 10.0, 17.0),
+        (np.zeros((0, 0, 4), np.uint8), 0, 0, 0.0, 0.0),
+    ]
+    a = write_asset(tmp_path, frames)
+    yield a
+    a.close()
+
+
+@pytest.fixture
+def renderer(gl):
+    r = Renderer(gl, SIZE)
+    yield r
+    r.release()
+
+
+def crop(asset, i):
+    return mr.texels_to_float(mr.premultiply(np.asarray(asset.frame(i))))
+
+
+def reference(asset, view, pos, scale=1.0, flip=False, params=mr.DEFAULT_PARAMS):
+    pa, pb = asset.placement(view.frame_a), asset.placement(view.frame_b)
+    gx, gy = mr.sprite_grid(SIZE, pos, scale, flip)
+    out = mr.morph_anchored(
+        crop(asset, view.frame_a), (pa.x, pa.y), (pa.feet_x, pa.feet_y),
+        crop(asset, view.frame_b), (pb.x, pb.y), (pb.feet_x, pb.feet_y),
+        view.lines, view.t, gx, gy, params,
+    )
+    return mr.to_uint8(out)
+
+
+def edge_mask(ref_u8, radius=2):
+    """Pixels within ~1.5 px of an alpha edge (alpha changing by more than 96/255 there) or the image border."""
+    a = ref_u8[..., 3].astype(np.int16)
+    h, w = a.shape
+    pad = np.pad(a, radius, mode="edge")
+    lo = np.full_like(a, 255)
+    hi = np.zeros_like(a)
+    for dy in range(-radius, radius + 1):
+        for dx in range(-radius, radius + 1):
+            if dx * dx + dy * dy > 1.5 * 1.5 + 1e-9:
+                continue
+            win = pad[radius + dy: radius + dy + h, radius + dx: radius + dx + w]
+            lo = np.minimum(lo, win)
+            hi = np.maximum(hi, win)
+    mask = (hi - lo) > 96
+    mask[:2, :] = mask[-2:, :] = True
+    mask[:, :2] = mask[:, -2:] = True
+    return mask
+
+
+def box_lines(asset, fa, fb):
+    """The four bounding-box edges of each frame, paired (the baker's section 3.2 lines)."""
+    rows = []
+    for edge in range(4):
+        row = []
+        for f in (fa, fb):
+            x, y, w, h = (float(v) for v in asset.placements[f])
+            corners = [(x, y, x + w, y), (x + w, y, x + w, y + h), (x, y + h, x + w, y + h), (x, y, x, y + h)]
+            row.extend(corners[edge])
+        rows.append(row)
+    return np.array(rows, np.float32)
+
+
+CASES = [
+    # (lines: "box" | "two" | "none", t, position, scale, flip, params)
+    ("box", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
+    ("box", 0.2, (32.3, 59.6), 1.0, True, mr.DEFAULT_PARAMS),
+    ("box", 0.8, (32, 62), 1.4, False, mr.MorphParams(a=0.5, b=1.25, p=0.0)),
+    ("two", 0.35, (30, 62), 1.2, True, mr.MorphParams(a=2.0, b=1.0, p=1.0)),
+    ("two", 0.65, (30, 55), 0.8, False, mr.DEFAULT_PARAMS),
+    ("none", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
+]
+
+
+@pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-t{c[1]}-s{c[3]}-f{int(c[4])}" for c in CASES])
+def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
+    kind, t, pos, scale, flip, params = case
+    if kind == "box":
+        lines = box_lines(asset, 0, 1)
+    elif kind == "two":  # the bottom edges and a slanted line that turns
+        lines = np.array([[10, 60, 36, 60, 30, 56, 60, 56], [14, 24, 30, 54, 34, 16, 54, 50]], np.float32)
+    else:
+        lines = np.zeros((0, 8), np.float32)
+    view = MorphView(0, 1, t, lines)
+    with Renderer(gl, SIZE, morph_params=params) as r:
+        r.draw([(asset, view, pos[0], pos[1], scale, flip)])
+        got = r.read_rgba(premultiplied=True)
+    ref = reference(asset, view, pos, scale, flip, params)
+    keep = ~edge_mask(ref)
+    visible = ref[..., 3] > 0
+    assert (keep & visible).sum() > 0.5 * visible.sum() > 50, "the comparison must cover most of the sprite"
+    err = np.abs(got.astype(np.int16) - ref.astype(np.int16))
+    assert err[keep].max() <= 2, f"max abs error {err[keep].max()}/255 away from edges"
+    # and everywhere (edges included) it is at least close
+    assert err.max() <= 16
+
+
+def test_pixels_warped_from_outside_a_frame_are_transparent(renderer, asset):
+    # frame 2 is opaque to its border. Morphing it into itself with its bottom
+    # edge paired to the same edge 6 px right moves copy a 3 px right and copy
+    # b 3 px left; where a copy is pulled from outside its crop it must add
+    # exactly nothing (a clamp-to-edge sampler would smear the edge colour).
+    x, y, w, h = (float(v) for v in asset.placements[2])
+    lines = np.array([[x, y + h, x + w, y + h, x + 6, y + h, x + w + 6, y + h]], np.float32)
+    view = MorphView(2, 2, 0.5, lines)
+    renderer.draw([(asset, view, 32, 40)])
+    got = renderer.read_rgba(premultiplied=True)
+    ref = reference(asset, view, (32, 40))
+    np.testing.assert_array_equal(got[ref[..., 3] == 0], 0)
+    rows = np.flatnonzero(got[..., 3].max(axis=1) > 0)
+    cols = np.flatnonzero(got[..., 3].max(axis=0) > 0)
+    assert len(rows) == h and rows[0] == 40 + (y - 17.0)  # frame 2's feet are (10, 17)
+    left = int(32 + (x - 10.0) - 3)
+    np.testing.assert_array_equal(cols, np.arange(left, left + w + 6))
+    alpha = got[int(rows[0]) + 2, left: left + int(w) + 6, 3]
+    np.testing.assert_array_equal(alpha, [128] * 6 + [255] * (int(w) - 6) + [128] * 6)
+
+
+def test_zero_lines_is_a_cross_dissolve(renderer, asset):
+    view = MorphView(0, 1, 0.4, np.zeros((0, 8), np.float32))
+    renderer.draw([(asset, view, 32, 60)])
+    got = renderer.read_rgba(premultiplied=True)
+    gx, gy = mr.sprite_grid(SIZE, (32, 60))
+    pa, pb = asset.placement(0), asset.placement(1)
+    fa = mr.frame_anchored(crop(asset, 0), (pa.x, pa.y), (pa.feet_x, pa.feet_y), gx, gy)
+    fb = mr.frame_anchored(crop(asset, 1), (pb.x, pb.y), (pb.feet_x, pb.feet_y), gx, gy)
+    expected = mr.to_uint8(0.6 * fa + 0.4 * fb)
+    assert np.abs(got.astype(np.int16) - expected).max() <= 1
+
+
+@pytest.mark.parametrize("t, frame", [(0.0, 0), (1.0, 1)])
+def test_end_weights_draw_the_end_frames_exactly(renderer, asset, t, frame):
+    lines = box_lines(asset, 0, 1)
+    renderer.draw([(asset, MorphView(0, 1, t, lines), 30, 62)])
+    morphed = renderer.read_rgba(premultiplied=True)
+    renderer.draw([(asset, FrameView(frame), 30, 62)])
+    still = renderer.read_rgba(premultiplied=True)
+    np.testing.assert_array_equal(morphed, still)
+    # frame 0's feet are whole pixels: the still frame is the crop itself, moved
+    if frame == 0:
+        p = asset.placement(0)
+        x0, y0 = int(30 + p.x - p.feet_x), int(62 + p.y - p.feet_y)
+        np.testing.assert_array_equal(
+            still[y0: y0 + p.h, x0: x0 + p.w], mr.premultiply(np.asarray(asset.frame(0)))
+        )
+
+
+def test_a_morph_with_an_empty_frame_fades_the_other(renderer, asset):
+    view = MorphView(0, 3, 0.25, np.zeros((0, 8), np.float32))
+    renderer.draw([(asset, view, 32, 60)])
+    got = renderer.read_rgba(premultiplied=True)
+    renderer.draw([(asset, FrameView(0), 32, 60)])
+    still = renderer.read_rgba(premultiplied=True).astype(np.float64)
+    assert np.abs(got - np.floor(still * 0.75 + 0.5)).max() <= 1
+
+
+def test_more_lines_than_the_smallest_program_takes(renderer, asset):
+    base = box_lines(asset, 0, 1)
+    lines = np.concatenate([base] * 3)  # 12 lines: the 16-line variant of the shader
+    view = MorphView(0, 1, 0.5, lines)
+    renderer.draw([(asset, view, 32, 60)])
+    got = renderer.read_rgba(premultiplied=True)
+    ref = reference(asset, view, (32, 60))
+    keep = ~edge_mask(ref)
+    assert np.abs(got.astype(np.int16) - ref)[keep].max() <= 2

@@ -199,10 +199,11 @@ def _pose_wave(p: _Pose, u: float, a: float) -> None:
     raised = _keys(u, [(0.0, 0.0), (0.2, 1.0), (0.8, 1.0), (1.0, 0.0)])
     waving = _keys(u, [(0.15, 0.0), (0.25, 1.0), (0.75, 1.0), (0.85, 0.0)])
     arm = p.arms[1]
-    arm[0] = _lerp(arm[0], min(3.05, 2.9 * a), raised)
-    arm[1] = _lerp(arm[1], 0.15, raised) + waving * 0.45 * a * math.sin(2 * math.pi * 3 * (u - 0.2) / 0.6)
+    arm[0] = _lerp(arm[0], 2.9 + 0.1 * (a - 1.0), raised)
+    # The forearm swings between upright and over the head, so the box grows taller, not wider.
+    arm[1] = _lerp(arm[1], 0.3, raised) + waving * 0.32 * a * math.sin(2 * math.pi * 3 * (u - 0.2) / 0.6)
     # The arm goes up in front of the body (toward the camera), so it looks short on the way.
-    arm[2] = 1.0 - 0.75 * math.sin(arm[0]) ** 2
+    arm[2] = 1.0 - 0.92 * math.sin(arm[0]) ** 2
     p.head_tilt = -0.08 * raised
 
 
@@ -518,8 +519,8 @@ def _default_script(n: int, fps: float, rng: np.random.Generator, drift: float) 
     if not order or spare < 0:  # shorter than one round: nothing but rest
         return [ScriptItem(IDLE, 0, n)]
     weights = rng.uniform(0.5, 1.5, gaps)
-    rests = [rest_min + int(spare * w / weights.sum()) for w in weights]
-    rests[-1] += n - sum(lengths) - sum(rests)
+    edges = np.round(spare * np.cumsum(weights) / weights.sum()).astype(int)
+    rests = [rest_min + int(r) for r in np.diff(edges, prepend=0)]
     items, t = [], 0
     for k, action in enumerate(order):
         items.append(ScriptItem(IDLE, t, t + rests[k], 1.0, float(xs[k])))

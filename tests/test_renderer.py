@@ -1,0 +1,278 @@
+"""The renderer and its texture cache: placement, blending, instancing, the LRU cache, golden images."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from test_renderer_support import compare_golden, person, solid, write_asset
+
+import peopletex
+from peopletex.runtime import morph_reference as mr
+from peopletex.runtime.renderer import DrawItem, Renderer
+from peopletex.runtime.texture_cache import TextureCache
+from peopletex.runtime.views import FrameView, MorphView
+
+EMPTY = np.zeros((0, 0, 4), np.uint8)
+
+
+@pytest.fixture
+def asset(tmp_path):
+    # six frames of different sizes; frame 5 is empty. Feet are whole pixels
+    # (bottom centre of each crop) except frame 4's.
+    frames = []
+    for i in range(5):
+        h, w = 10 + 2 * i, 6 + i
+        x, y = 3 * i, 40 - h
+        fx = x + w // 2 if i != 4 else x + w / 2 + 0.25
+        frames.append((person(h, w, 10 + i), x, y, float(fx), 40.0))
+    frames.append((EMPTY, 0, 0, 0.0, 0.0))
+    a = write_asset(tmp_path, frames)
+    yield a
+    a.close()
+
+
+@pytest.fixture
+def renderer(gl):
+    r = Renderer(gl, (40, 32))
+    yield r
+    r.release()
+
+
+def premult(asset, i):
+    return mr.premultiply(np.asarray(asset.frame(i)))
+
+
+# ------------------------------------------------------------------ placement
+
+def test_a_frame_lands_with_its_feet_on_the_position(renderer, asset):
+    p = asset.placement(2)  # 8x14 crop, feet at its bottom centre (+4, +14)
+    renderer.draw([(asset, FrameView(2), 20, 25)])
+    got = renderer.read_rgba(premultiplied=True)
+    x0, y0 = int(20 + p.x - p.feet_x), int(25 + p.y - p.feet_y)
+    assert (x0, y0) == (16, 11)
+    np.testing.assert_array_equal(got[y0: y0 + p.h, x0: x0 + p.w], premult(asset, 2))
+    outside = got.copy()
+    outside[y0: y0 + p.h, x0: x0 + p.w] = 0
+    assert not outside.any()
+
+
+def test_flip_mirrors_about_the_feet(renderer, asset):
+    p = asset.placement(3)  # 9 wide, feet 4 px from its left edge
+    renderer.draw([(asset, FrameView(3), 20, 25, 1.0, True)])
+    got = renderer.read_rgba(premultiplied=True)
+    # mirrored, the feet are 4 px from the right edge: columns 20 - 5 .. 20 + 4
+    x0, y0 = int(20 - (p.x + p.w - p.feet_x)), int(25 + p.y - p.feet_y)
+    assert x0 == 15
+    np.testing.assert_array_equal(got[y0: y0 + p.h, x0: x0 + p.w], premult(asset, 3)[:, ::-1])
+    assert got[..., 3].sum() == premult(asset, 3)[..., 3].sum()
+
+
+@pytest.mark.parametrize("scale, flip", [(1.6, False), (1.5, True), (0.5, False)])
+def test_scale_grows_about_the_feet_and_matches_the_reference(renderer, asset, scale, flip):
+    renderer.draw([(asset, FrameView(4), 21, 31, scale, flip)])
+    got = renderer.read_rgba(premultiplied=True)
+    p = asset.placement(4)
+    gx, gy = mr.sprite_grid((40, 32), (21, 31), scale, flip)
+    ref = mr.to_uint8(mr.frame_anchored(mr.texels_to_float(premult(asset, 4)), (p.x, p.y), (p.feet_x, p.feet_y), gx, gy))
+    assert np.abs(got.astype(np.int16) - ref).max() <= 1
+    rows = np.flatnonzero(got[..., 3].max(axis=1))
+    cols = np.flatnonzero(got[..., 3].max(axis=0))
+    # the bottom of the sprite is at the feet line (row 30 ends at y = 31; the
+    # bilinear fade of the edge reaches half a source pixel beyond, into row 31)
+    assert rows[-1] in (30, 31)
+    # its size scales (plus up to half a source pixel of fade on each side)
+    assert scale * p.h - 1 <= len(rows) <= scale * (p.h + 1) + 2
+    assert scale * p.w - 1 <= len(cols) <= scale * (p.w + 1) + 2
+    # the feet, 0.25 px right of the crop's centre, stay on x = 21: mirrored, the crop moves
+    centre = (cols[0] + cols[-1] + 1) / 2
+    assert centre == pytest.approx(21 + (-0.25 if not flip else 0.25) * scale, abs=0.5 + scale / 2)
+
+
+def test_premultiplied_over_a_background_colour(renderer, asset, tmp_path):
+    half = write_asset(tmp_path, [(solid(4, 4, (255, 0, 0, 128)), 0, 0, 2.0, 4.0)])
+    renderer.draw([(half, FrameView(0), 10, 10)], background=(0.0, 0.0, 1.0))
+    got = renderer.read_rgba()
+    # 128/255 red over opaque blue: red 128, blue 255 - 128 = 127
+    np.testing.assert_array_equal(got[8, 9], [128, 0, 127, 255])
+    np.testing.assert_array_equal(got[0, 0], [0, 0, 255, 255])
+    # over transparent: straight alpha readback gives the colour back
+    renderer.draw([(half, FrameView(0), 10, 10)])
+    np.testing.assert_array_equal(renderer.read_rgba()[8, 9], [255, 0, 0, 128])
+    np.testing.assert_array_equal(renderer.read_rgba(premultiplied=True)[8, 9], [128, 0, 0, 128])
+    half.close()
+
+
+def test_two_sprites_blend_in_list_order(renderer, tmp_path):
+    a = write_asset(tmp_path, [(solid(4, 4, (255, 0, 0, 255)), 0, 0, 2.0, 4.0), (solid(4, 4, (0, 255, 0, 102)), 0, 0, 2.0, 4.0)])
+    renderer.draw([(a, FrameView(0), 10, 10), (a, FrameView(1), 10, 10)])
+    np.testing.assert_array_equal(renderer.read_rgba()[8, 9], [153, 102, 0, 255])
+    renderer.draw([(a, FrameView(1), 10, 10), (a, FrameView(0), 10, 10)])
+    np.testing.assert_array_equal(renderer.read_rgba()[8, 9], [255, 0, 0, 255])
+    a.close()
+
+
+def test_a_background_image_fills_the_target(renderer, asset):
+    rng = np.random.default_rng(3)
+    img = rng.integers(0, 256, (32, 40, 3), dtype=np.uint8)
+    renderer.draw([], background=img)
+    np.testing.assert_array_equal(renderer.read_rgba()[..., :3], img)
+    bg = renderer.background_image(img)
+    renderer.draw([(asset, FrameView(0), 5, 20)], background=bg)
+    got = renderer.read_rgba()
+    np.testing.assert_array_equal(got[0], np.concatenate([img[0], np.full((40, 1), 255, np.uint8)], axis=1))
+    bg.release()
+
+
+def test_empty_frames_draw_nothing(renderer, asset):
+    stats = renderer.draw([(asset, FrameView(5), 20, 20), (asset, MorphView(5, 5, 0.5, np.zeros((0, 8), np.float32)), 20, 20)])
+    assert not renderer.read_rgba().any()
+    assert stats.sprites == 0 and stats.draw_calls == 0
+
+
+# ----------------------------------------------------------------- instancing
+
+def scene(asset, n=24, seed=0):
+    rng = np.random.default_rng(seed)
+    return [
+        DrawItem(asset, FrameView(int(rng.integers(0, 5))), float(rng.uniform(0, 40)), float(rng.uniform(8, 36)),
+                 float(rng.choice([0.5, 1.0, 1.25, 2.0])), bool(rng.integers(0, 2)))
+        for _ in range(n)
+    ]
+
+
+def test_instanced_draw_matches_drawing_one_by_one(renderer, asset):
+    items = scene(asset)
+    stats = renderer.draw(items, background=(0.2, 0.3, 0.4, 1.0))
+    assert stats.draw_calls == 1 and stats.sprites == len(items)
+    together = renderer.read_rgba(premultiplied=True)
+    renderer.draw([], background=(0.2, 0.3, 0.4, 1.0))
+    for it in items:
+        assert renderer.draw([it], background=None).draw_calls == 1
+    one_by_one = renderer.read_rgba(premultiplied=True)
+    np.testing.assert_array_equal(together, one_by_one)
+
+
+def test_morphs_between_frame_runs_keep_the_order(renderer, asset):
+    lines = np.array([[6, 40, 13, 40, 9, 40, 17, 40]], np.float32)
+    items = scene(asset, 6, seed=1)
+    items.insert(3, DrawItem(asset, MorphView(2, 3, 0.5, lines), 20, 30))
+    stats = renderer.draw(items)
+    assert stats.draw_calls == 3  # frames, the morph, frames
+    together = renderer.read_rgba(premultiplied=True)
+    renderer.draw([])
+    for it in items:
+        renderer.draw([it], background=None)
+    np.testing.assert_array_equal(together, renderer.read_rgba(premultiplied=True))
+
+
+def test_a_small_cache_splits_the_draw_and_gives_the_same_picture(gl, asset):
+    items = scene(asset, 30, seed=2)
+    with Renderer(gl, (40, 32)) as big, Renderer(gl, (40, 32), cache_slots=2) as small:
+        big.draw(items)
+        stats = small.draw(items)
+        assert stats.draw_calls > 1
+        assert small.cache(asset).capacity == 2
+        np.testing.assert_array_equal(big.read_rgba(True), small.read_rgba(True))
+
+
+def test_uploads_happen_once_per_frame_while_resident(renderer, asset):
+    items = scene(asset, 20, seed=3)
+    first = renderer.draw(items)
+    assert first.uploads == len({it.view.frame for it in items})
+    assert renderer.draw(items).uploads == 0
+
+
+# ---------------------------------------------------------------------- cache
+
+def test_cache_is_bounded_and_evicts_the_least_recently_used(gl, asset):
+    cache = TextureCache(gl, asset, slots=3)
+    try:
+        assert cache.slot_size == (10, 18) and cache.capacity == 3
+        cache.prepare([0, 1, 2])
+        assert cache.resident == (0, 1, 2) and cache.stats.uploads == 3
+        cache.prepare([3])                    # evicts 0
+        assert cache.resident == (1, 2, 3) and cache.stats.evictions == 1
+        cache.prepare([1])                    # a hit: 1 becomes the youngest
+        assert cache.resident == (2, 3, 1) and cache.stats.hits == 1
+        layers = cache.prepare([0, 4])        # evicts 2 and 3, not 1
+        assert cache.resident == (1, 0, 4) and cache.stats.evictions == 3
+        assert len(set(layers.values())) == 2 and set(layers.values()) <= {0, 1, 2}
+        assert cache.stats.uploads == 6
+        assert cache.prepare([5]) == {5: 0} and len(cache.resident) == 3  # empty: no slot
+        with pytest.raises(ValueError, match="needs 4 distinct frames but the texture cache holds 3"):
+            cache.prepare([0, 1, 2, 3])
+        with pytest.raises(peopletex.AssetError, match="frame 9 is not in this asset"):
+            cache.prepare([9])
+    finally:
+        cache.release()
+
+
+def test_cache_slots_hold_the_premultiplied_frames(gl, asset):
+    cache = TextureCache(gl, asset, slots=2)
+    try:
+        layers = cache.prepare([3, 4])
+        sw, sh = cache.slot_size
+        data = np.frombuffer(cache.texture.read(alignment=1), np.uint8).reshape(cache.capacity, sh, sw, 4)
+        for f in (3, 4):
+            h, w = asset.placement(f).h, asset.placement(f).w
+            np.testing.assert_array_equal(data[layers[f], :h, :w], premult(asset, f))
+    finally:
+        cache.release()
+
+
+def test_cache_needs_room_for_a_morph(gl, asset):
+    with pytest.raises(ValueError, match="at least 2 slots"):
+        TextureCache(gl, asset, slots=1)
+
+
+# --------------------------------------------------------------------- errors
+
+def test_bad_draw_items_say_what_is_wrong(renderer, asset):
+    with pytest.raises(TypeError, match="view must be a FrameView or MorphView"):
+        renderer.draw([(asset, 3, 0, 0)])
+    with pytest.raises(TypeError, match=r"must be \(asset, view, x, y"):
+        renderer.draw([(asset, FrameView(0))])
+    with pytest.raises(ValueError, match="scale must be > 0"):
+        renderer.draw([(asset, FrameView(0), 0, 0, 0.0)])
+    with pytest.raises(peopletex.AssetError, match="frame 7 is not in the asset"):
+        renderer.draw([(asset, FrameView(7), 0, 0)])
+    with pytest.raises(peopletex.AssetError, match="at most 64"):
+        renderer.draw([(asset, MorphView(0, 1, 0.5, np.zeros((65, 8), np.float32)), 0, 0)])
+    with pytest.raises(ValueError, match="background colour"):
+        renderer.draw([], background=(2.0, 0.0, 0.0))
+
+
+# --------------------------------------------------------------------- golden
+
+def test_golden_scene(renderer, asset):
+    lines = np.array([[6, 40, 13, 40, 9, 40, 17, 40], [6, 28, 6, 40, 9, 26, 9, 40]], np.float32)
+    items = [
+        DrawItem(asset, FrameView(0), 6, 30),
+        DrawItem(asset, FrameView(3), 14, 31, 1.0, True),
+        DrawItem(asset, MorphView(2, 3, 0.5, lines), 24, 30, 1.25),
+        DrawItem(asset, FrameView(4), 33.5, 29.5, 1.5),
+    ]
+    renderer.draw(items, background=(0.1, 0.15, 0.2, 1.0))
+    compare_golden("scene", renderer.read_rgba())
+
+
+def test_golden_morph_sequence(gl, asset):
+    lines = np.array([[0, 40, 6, 40, 12, 40, 21, 40], [0, 30, 0, 40, 12, 22, 12, 40]], np.float32)
+    with Renderer(gl, (48, 24)) as r:
+        items = [DrawItem(asset, MorphView(0, 4, t, lines), 4 + 10 * k, 22) for k, t in enumerate((0.0, 0.25, 0.5, 0.75, 1.0))]
+        r.draw(items)
+        compare_golden("morph_sequence", r.read_rgba())
+
+
+def test_a_golden_mismatch_fails_and_writes_a_diff_image(renderer, asset, monkeypatch):
+    monkeypatch.delenv("PEOPLETEX_REGEN_GOLDEN", raising=False)
+    renderer.draw([(asset, FrameView(0), 6, 30)], background=(0.1, 0.15, 0.2, 1.0))
+    img = renderer.read_rgba()
+    img[0, 0, 0] += 5  # the scene's background, off by 5
+    with pytest.raises(AssertionError, match=r"written to (\S+-diff\.png)") as info:
+        compare_golden("scene", img)
+    import re
+    from pathlib import Path
+
+    path = Path(re.search(r"written to (\S+-diff\.png)", str(info.value)).group(1))
+    assert path.is_file()

@@ -196,23 +196,34 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Spread visible colours into fully transparent pixels before lossy coding.
 
     Lossy coders smear colour across edges; filling the transparent area with
-    nearby visible colour keeps dark fringes out of the soft alpha edge and makes
-    the chunk smaller. Pixels with alpha > 0 are left untouched.
+    nearby visible colour (a local average taken at 1/8 scale, then scaled
+    back up) keeps dark fringes out of the soft alpha edge and makes the chunk
+    smaller. Pixels with alpha > 0 are left untouched.
+
+    Parameters
+    ----------
+    rgb
+        Contiguous uint8 (h, w, 3), any channel order.
+    alpha
+        Contiguous uint8 (h, w).
     """
     cv2 = _cv2()
-    hole = alpha == 0
-    if not hole.any():
+    h, w = alpha.shape
+    seen = cv2.compare(alpha, 0, cv2.CMP_GT)  # 255 where visible
+    visible = cv2.countNonZero(seen)
+    if visible == h * w:
         return rgb
-    if hole.all():
+    if visible == 0:
         return np.zeros_like(rgb)
-    seen = (~hole).astype(np.float32)
-    col = rgb.astype(np.float32) * seen[..., None]
-    k = max(3, (min(rgb.shape[:2]) // 4) | 1)
-    wsum = cv2.blur(seen, (k, k))
-    csum = cv2.blur(col, (k, k))
-    fill = np.where(wsum[..., None] > 1e-6, csum / np.maximum(wsum, 1e-6)[..., None], col.sum((0, 1)) / seen.sum())
+    col = cv2.bitwise_and(rgb, rgb, mask=seen)
+    small = (max(1, w // 8), max(1, h // 8))
+    ws = cv2.resize(seen, small, interpolation=cv2.INTER_AREA).astype(np.float32).reshape(small[1], small[0], 1)
+    cs = cv2.resize(col, small, interpolation=cv2.INTER_AREA).astype(np.float32).reshape(small[1], small[0], 3)
+    mean = np.array(cv2.mean(rgb, mask=seen)[:3], np.float32)
+    avg = np.where(ws > 0.5, cs * 255 / np.maximum(ws, 0.5), mean)
+    up = cv2.resize(np.clip(avg + 0.5, 0, 255).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR)
     out = rgb.copy()
-    out[hole] = np.clip(fill[hole] + 0.5, 0, 255).astype(np.uint8)
+    cv2.copyTo(up.reshape(h, w, 3), cv2.bitwise_not(seen), out)
     return out
 
 
@@ -220,21 +231,24 @@ def _encode(encoding: str, quality: int | None, rgba: np.ndarray) -> bytes:
     """Encode one non-empty RGBA crop as one chunk."""
     cv2 = _cv2()
     if encoding == "jpeg":
-        rgb = _fill_transparent(rgba[..., :3], rgba[..., 3])
-        bgr = cv2.cvtColor(np.ascontiguousarray(rgb), cv2.COLOR_RGB2BGR)
+        alpha = np.ascontiguousarray(rgba[..., 3])
+        rgb = _fill_transparent(np.ascontiguousarray(rgba[..., :3]), alpha)
+        bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
         ok, jpg = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
         if not ok:
             raise AssetError(f"OpenCV could not encode a {rgba.shape[1]}x{rgba.shape[0]} frame as JPEG")
-        alpha = zlib.compress(np.ascontiguousarray(rgba[..., 3]).tobytes(), 6)
+        zalpha = zlib.compress(alpha.tobytes(), 6)
         jpg = jpg.tobytes()
-        return struct.pack("<I", len(jpg)) + jpg + alpha
+        return struct.pack("<I", len(jpg)) + jpg + zalpha
+    if encoding == "webp":  # lossy colour; libwebp keeps the alpha plane lossless
+        alpha = np.ascontiguousarray(rgba[..., 3])
+        rgba = np.dstack([_fill_transparent(np.ascontiguousarray(rgba[..., :3]), alpha), alpha])
     bgra = cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2BGRA)
     if encoding == "png":
         ext, params = ".png", [cv2.IMWRITE_PNG_COMPRESSION, 3]
     elif encoding == "webp_lossless":
         ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, 101]
-    else:  # webp (lossy colour; libwebp keeps the alpha plane lossless)
-        bgra[..., :3] = _fill_transparent(bgra[..., :3], bgra[..., 3])
+    else:
         ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, int(quality)]
     ok, buf = cv2.imencode(ext, bgra, params)
     if not ok:
@@ -334,10 +348,7 @@ def _decode(encoding: str, chunk: bytes, w: int, h: int) -> np.ndarray:
         alpha = dec.decompress(zalpha, w * h + 1)
         if len(alpha) != w * h or not dec.eof or dec.unconsumed_tail or dec.unused_data:
             raise ValueError("alpha plane did not decode to the crop's size")
-        out = np.empty((h, w, 4), np.uint8)
-        out[..., 0] = bgr[..., 2]
-        out[..., 1] = bgr[..., 1]
-        out[..., 2] = bgr[..., 0]
+        out = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGBA)
         out[..., 3] = np.frombuffer(alpha, np.uint8).reshape(h, w)
         return out
     img = cv2.imdecode(np.frombuffer(chunk, np.uint8), cv2.IMREAD_UNCHANGED)
@@ -904,29 +915,61 @@ class _FrameStore:
         self.encoding = encoding
         self.capacity = cache_frames
         self.cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
+        self.inflight: dict[int, threading.Event] = {}
         self.lock = threading.Lock()
         self.io = threading.Condition()
         self.active = 0
         self.closed = False
         self.hits = self.misses = self.prefetched = 0
 
-    def cached(self, i: int) -> bool:
-        with self.lock:
-            return i in self.cache
-
     def get(self, i: int) -> np.ndarray:
+        """Frame i from the cache, or decoded now (waiting for a decode already under way)."""
+        while True:
+            with self.lock:
+                if self.closed:
+                    raise AssetError(f"{self.path}: the asset is closed; load it again to read frames")
+                img = self.cache.get(i)
+                if img is not None:
+                    self.cache.move_to_end(i)
+                    self.hits += 1
+                    return img
+                busy = self.inflight.get(i)
+                if busy is None:
+                    self.misses += 1
+                    break
+            busy.wait()  # another thread is decoding frame i: use its result
+            with self.lock:
+                img = self.cache.get(i)
+                if img is not None:
+                    self.cache.move_to_end(i)
+                    self.hits += 1
+                    return img
+            # it failed or was evicted already: decode it here (the loop rechecks)
+        return self._decode_once(i)
+
+    def prefetch(self, i: int) -> None:
+        """Decode frame i into the cache unless it is cached or being decoded."""
         with self.lock:
-            if self.closed:
-                raise AssetError(f"{self.path}: the asset is closed; load it again to read frames")
-            img = self.cache.get(i)
-            if img is not None:
-                self.cache.move_to_end(i)
-                self.hits += 1
-                return img
-            self.misses += 1
-        img = self.decode(i)
-        self.put(i, img)
-        return img
+            if self.closed or i in self.cache or i in self.inflight:
+                return
+        self._decode_once(i, prefetch=True)
+
+    def _decode_once(self, i: int, prefetch: bool = False) -> np.ndarray:
+        with self.lock:
+            busy = self.inflight.get(i)
+            if busy is not None and prefetch:
+                return None
+            done = threading.Event()
+            self.inflight[i] = done
+        try:
+            img = self.decode(i)
+            self.put(i, img, prefetch)
+            return img
+        finally:
+            with self.lock:
+                if self.inflight.get(i) is done:
+                    del self.inflight[i]
+            done.set()
 
     def put(self, i: int, img: np.ndarray, prefetch: bool = False) -> None:
         if self.capacity <= 0:
@@ -1017,10 +1060,8 @@ class _ReadAhead:
                     return
                 i = self.wanted.popleft()
                 self.busy = True
-            if self.store.cached(i):
-                continue
             try:
-                self.store.put(i, self.store.decode(i), prefetch=True)
+                self.store.prefetch(i)
             except AssetError:
                 # Not cached: the same error is raised when frame(i) is asked for.
                 continue

@@ -58,7 +58,7 @@ class Footage:
         True when frames carry a matte (4 channels).
     """
 
-    def __init__(self, source, fps, size, start, end, has_alpha, reader, roi=None):
+    def __init__(self, source, fps, size, start, end, has_alpha, reader, roi=None, reader_at=None):
         self.source = source
         self.fps = float(fps)
         self.size = size
@@ -67,21 +67,29 @@ class Footage:
         self.has_alpha = has_alpha
         self.roi = roi
         self._reader = reader
+        self._reader_at = reader_at
 
     def __len__(self) -> int:
         return self.end - self.start
 
+    def _crop(self, frame: np.ndarray) -> np.ndarray:
+        if self.roi is None:
+            return frame
+        r = self.roi
+        return frame[r.y : r.y + r.h, r.x : r.x + r.w]
+
     def __iter__(self) -> Iterator[np.ndarray]:
         for frame in self._reader(self.start, self.end):
-            if self.roi is not None:
-                r = self.roi
-                frame = frame[r.y : r.y + r.h, r.x : r.x + r.w]
-            yield frame
+            yield self._crop(frame)
 
     def sample(self, count: int) -> list[np.ndarray]:
         """About ``count`` frames spread evenly over the clip (for plate estimation)."""
-        step = max(1, len(self) // max(1, count))
-        return [f for i, f in enumerate(self) if i % step == 0][:count]
+        n = len(self)
+        positions = sorted(set(np.linspace(0, n - 1, min(count, n)).round().astype(int).tolist()))
+        if self._reader_at is not None:
+            return [self._crop(f) for f in self._reader_at([self.start + p for p in positions])]
+        wanted = set(positions)
+        return [f for i, f in enumerate(self) if i in wanted]
 
 
 def _video_reader(path: str):
@@ -101,6 +109,23 @@ def _video_reader(path: str):
     return read
 
 
+def _video_reader_at(path: str):
+    def read(positions: list[int]) -> list[np.ndarray]:
+        cap = cv2.VideoCapture(path)
+        out = []
+        try:
+            for p in positions:
+                cap.set(cv2.CAP_PROP_POS_FRAMES, p)
+                ok, frame = cap.read()
+                if ok:
+                    out.append(frame)
+        finally:
+            cap.release()
+        return out
+
+    return read
+
+
 def _image_reader(paths: list[str]):
     def read(start: int, end: int) -> Iterator[np.ndarray]:
         for p in paths[start:end]:
@@ -108,6 +133,15 @@ def _image_reader(paths: list[str]):
             if img is None:
                 raise BakeError(f"cannot read image {p}: the file is not an image OpenCV can decode")
             yield _to_bgr_or_bgra(img, p)
+
+    return read
+
+
+def _image_reader_at(paths: list[str]):
+    read_range = _image_reader(paths)
+
+    def read(positions: list[int]) -> list[np.ndarray]:
+        return [f for p in positions for f in read_range(p, p + 1)]
 
     return read
 
@@ -196,6 +230,7 @@ def open_footage(
         count, rate, size = len(images), fps or 30.0, (first.shape[1], first.shape[0])
         has_alpha = first.ndim == 3 and first.shape[2] == 4
         reader = _image_reader(images)
+        reader_at = _image_reader_at(images)
     elif os.path.isdir(spec) or any(c in spec for c in "*?["):
         raise BakeError(f"{spec} holds no images ({', '.join(IMAGE_SUFFIXES)})")
     elif not os.path.exists(spec):
@@ -212,6 +247,7 @@ def open_footage(
         rate = fps or rate
         has_alpha = False
         reader = _video_reader(spec)
+        reader_at = _video_reader_at(spec)
     end = count if end is None else min(end, count)
     if start < 0 or start >= count:
         raise BakeError(f"--start {start} is outside the clip, which has {count} frames (0..{count - 1})")
@@ -223,4 +259,4 @@ def open_footage(
                 f"--roi {roi.x},{roi.y},{roi.w},{roi.h} does not fit inside the {size[0]}x{size[1]} frame"
             )
         size = (roi.w, roi.h)
-    return Footage(spec, rate, size, start, end, has_alpha, reader, roi)
+    return Footage(spec, rate, size, start, end, has_alpha, reader, roi, reader_at)

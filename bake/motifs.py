@@ -30,6 +30,9 @@ from ..errors import BakeError
 
 RANGE_FACTOR = 2.0  # default R = RANGE_FACTOR x median nearest-neighbour distance
 RANGE_SAMPLES = 256
+# Occurrences of different motifs may share this fraction of a window: an
+# action's window often overlaps the still pose before it by a few frames.
+SHARED_FRACTION = 0.25
 
 
 @dataclass
@@ -205,12 +208,13 @@ def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
             continue  # too close to an earlier motif: not a new action
         starts, dists = select_occurrences(profile, i, R, m, eligible)
         motifs.append(Motif(len(motifs), m, i, [(s, s + m) for s in starts], dists))
+        keep_out = m - int(SHARED_FRACTION * m)
         for s in starts:
-            eligible[exclusion(s, m, L)] = False
+            eligible[max(0, s - keep_out + 1) : min(L, s + keep_out)] = False
     return motifs
 
 
-def merge_split_actions(motifs: list[Motif], m: int, share: float = 0.6) -> list[Motif]:
+def merge_split_actions(motifs: list[Motif], m: int, share: float = 0.8) -> list[Motif]:
     """Merge motif pairs where one always follows the other: one long action.
 
     When B starts within m/4 frames of where A ends in at least ``share`` of

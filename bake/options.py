@@ -1,0 +1,87 @@
+"""Every bake setting and its default, in one place (documented in docs/baking.md)."""
+
+from __future__ import annotations
+
+from dataclasses import asdict, dataclass, field
+
+from ..errors import BakeError
+from .features import SIGNALS
+from .segment import MODES
+
+METHODS = ("exact", "stochastic")
+
+
+@dataclass
+class BakeOptions:
+    motif_length: int | None = None  # frames; None: 4/3 s of footage (40 at 30 fps)
+    motifs: int = 4  # K, the size of the action alphabet asked for
+    range: float | None = None  # R in standardized signal units; None: derived from the data
+    method: str = "exact"
+    signal: str = "multi"
+    segment: str = "auto"
+    background: str | None = None  # clean plate image, for --segment plate
+    color: str = "purple"  # colour range for --segment color
+    matte: str | None = None  # matte video or images, for --segment alpha
+    start: int = 0
+    end: int | None = None
+    roi: str | None = None  # "x,y,w,h"
+    fps: float | None = None  # frame rate of an image sequence
+    names: dict[str, int] = field(default_factory=dict)  # action name -> motif index
+    seed: int = 0
+    encoding: str | None = None  # frame encoding; None: the format's default
+    pad: int = 4  # pixels of margin around the person's bbox in each crop
+    line_threshold: float = 0.03  # edge movement (fraction of person height) still "fixed"
+    exit_window: int | None = None  # frames searched around occurrence ends/starts; None: m/4
+    report: str | None = None  # folder for the picture report
+    progress: bool = False
+
+    def check(self) -> None:
+        if self.method not in METHODS:
+            raise BakeError(f"--method {self.method!r} is not one of {', '.join(METHODS)}")
+        if self.signal not in SIGNALS:
+            raise BakeError(f"--signal {self.signal!r} is not one of {', '.join(SIGNALS)}")
+        if self.segment not in MODES:
+            raise BakeError(f"--segment {self.segment!r} is not one of {', '.join(MODES)}")
+        if not isinstance(self.motifs, int) or self.motifs < 1:
+            raise BakeError(f"--motifs {self.motifs!r} must be a whole number of at least 1")
+        if self.motif_length is not None and self.motif_length < 4:
+            raise BakeError(f"--motif-length {self.motif_length} must be at least 4 frames")
+        if self.range is not None and not self.range > 0:
+            raise BakeError(f"--range {self.range} must be a positive number")
+        if self.start < 0:
+            raise BakeError(f"--start {self.start} must be 0 or more")
+        if self.end is not None and self.end <= self.start:
+            raise BakeError(f"--end {self.end} must be after --start {self.start}")
+        if self.pad < 0:
+            raise BakeError(f"--pad {self.pad} must be 0 or more")
+        for name, k in self.names.items():
+            if not name or any(c.isspace() for c in name):
+                raise BakeError(f"action name {name!r} must be non-empty with no spaces")
+            if not isinstance(k, int) or k < 0:
+                raise BakeError(f"--name {name}={k}: the motif index must be 0 or more")
+        if len(set(self.names.values())) != len(self.names):
+            raise BakeError("--name gives two names to one motif")
+
+    def settings(self) -> dict:
+        """The settings recorded in the asset for reproducibility."""
+        d = asdict(self)
+        for k in ("report", "progress"):
+            d.pop(k)
+        d["names"] = dict(self.names)
+        return {k: v for k, v in d.items() if v is not None}
+
+
+def parse_names(items: list[str]) -> dict[str, int]:
+    """``["high_kick=2", ...]`` -> {"high_kick": 2}."""
+    out = {}
+    for item in items or []:
+        name, sep, k = item.partition("=")
+        if not sep:
+            raise BakeError(f"--name {item!r} is not NAME=MOTIF (for example high_kick=2)")
+        if name in out:
+            raise BakeError(f"--name {name} is given twice")
+        try:
+            out[name] = int(k)
+        except ValueError:
+            raise BakeError(f"--name {item!r}: the motif index {k!r} is not a whole number") from None
+    return out

@@ -1,0 +1,302 @@
+"""The bake: footage in, one asset file out (paper sections 2 to 3.2).
+
+Stages, each timed in :attr:`BakeResult.timings`:
+
+1. ``segment``: read every frame once; segment the person, measure the
+   features, encode the RGBA crop into the asset and keep a normalized
+   silhouette (the frames themselves are never all held in memory);
+2. ``motifs``: find the top-K motifs on the feature signal;
+3. ``transitions``: forks within each motif and exit forks, with morph lines;
+4. ``graph``: keep the largest strongly connected part;
+5. ``write``: the header, then the file is moved into place atomically.
+
+Nothing is written under the output name unless every stage succeeds.
+"""
+
+from __future__ import annotations
+
+import time
+import warnings
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from .. import asset_format
+from ..errors import AssetError, BakeError
+from .features import FEATURE_NAMES, features_table, frame_features, motif_signal
+from .footage import Footage, Roi, open_footage
+from .graph import prune
+from .motif_exact import find_motifs_exact
+from .motif_sax import find_motifs_sax
+from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
+from .options import BakeOptions
+from .segment import SegmentSettings, clean_mask, make_scorer
+from .silhouette import GRID, normalized_silhouette
+from .transitions import Fork, build_transitions
+
+
+class BakeWarning(UserWarning):
+    """Something the bake could do only in part (fewer motifs than asked, an unreachable action)."""
+
+
+@dataclass
+class BakeResult:
+    """What a bake made, for the command line's summary and for tests."""
+
+    path: Path
+    frames: int
+    fps: float
+    segmentation: str
+    motif_length: int
+    range: float
+    motifs: list[Motif]
+    actions: list[str]
+    transitions: list[Fork]
+    segments: list[tuple[int, int]]
+    unreachable: list[str]
+    timings: dict[str, float] = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+    stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
+    series: np.ndarray | None = None
+    valid: np.ndarray | None = None
+
+
+@dataclass
+class _Pass:
+    """What the segmentation pass keeps of each frame."""
+
+    features: list[tuple[float, ...]] = field(default_factory=list)
+    placement: list[tuple[int, int, int, int]] = field(default_factory=list)
+    anchors: list[tuple[float, float, float, float]] = field(default_factory=list)
+    silhouettes: list[np.ndarray] = field(default_factory=list)
+    thumbs: list[tuple[int, np.ndarray]] = field(default_factory=list)
+
+
+def _read_image(path: str, what: str) -> np.ndarray:
+    img = cv2.imread(path, cv2.IMREAD_COLOR)
+    if img is None:
+        raise BakeError(f"cannot read {what} {path}: not an image OpenCV can decode")
+    return img
+
+
+def _progress(iterable, total, desc, enabled):
+    if not enabled:
+        return iterable
+    from tqdm import tqdm
+
+    return tqdm(iterable, total=total, desc=desc, unit="frame", leave=False)
+
+
+def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings) -> _Pass:
+    out = _Pass()
+    previous = None
+    n = len(footage)
+    thumb_every = max(1, n // 48)
+    zero = np.zeros(GRID[0] * GRID[1], np.float32)
+    for i, frame in enumerate(_progress(footage, n, "segment", opts.progress)):
+        if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
+            raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
+        matte = clean_mask(scorer.score(frame), settings, previous)
+        feats = frame_features(matte.mask, matte.bbox)
+        out.features.append(feats)
+        if i % thumb_every == 0:
+            out.thumbs.append((i, cv2.resize(matte.alpha, (64, max(1, 64 * frame.shape[0] // frame.shape[1])),
+                                             interpolation=cv2.INTER_AREA)))
+        if matte.bbox is None:
+            writer.add_frame(np.zeros((0, 0, 4), np.uint8))
+            out.placement.append((0, 0, 0, 0))
+            out.anchors.append((np.nan,) * 4)
+            out.silhouettes.append(zero)
+            continue
+        x, y, w, h = matte.bbox
+        cx, cy = feats[6], feats[7]
+        previous = (cx, cy)
+        H, W = matte.alpha.shape
+        x0, y0 = max(0, x - opts.pad), max(0, y - opts.pad)
+        x1, y1 = min(W, x + w + opts.pad), min(H, y + h + opts.pad)
+        colour = scorer.finish_frame(frame[y0:y1, x0:x1], matte.alpha[y0:y1, x0:x1])
+        rgba = np.dstack([colour[..., ::-1], matte.alpha[y0:y1, x0:x1]])
+        writer.add_frame(np.ascontiguousarray(rgba))
+        out.placement.append((x0, y0, x1 - x0, y1 - y0))
+        out.anchors.append((cx, cy, cx, float(y + h)))
+        out.silhouettes.append(normalized_silhouette(frame, matte.alpha, matte.bbox, (cx, cy)))
+    return out
+
+
+def _find_motifs(series, valid, m, opts: BakeOptions, result_extra: dict):
+    win = Windows(series, valid, m)
+    R = opts.range if opts.range is not None else default_range(win)
+    if opts.method == "exact":
+        motifs = find_motifs_exact(win, R, opts.motifs)
+    else:
+        sax = find_motifs_sax(win, series, R, opts.motifs, seed=opts.seed)
+        motifs = sax.motifs
+        exact = find_motifs_exact(win, R, opts.motifs)
+        result_extra.update(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates,
+                            exact_found=match_motif_sets(motifs, exact), exact_total=len(exact))
+    return merge_split_actions(motifs, m), R
+
+
+def _name_actions(motifs: list[Motif], names: dict[str, int]) -> list[dict]:
+    for name, k in names.items():
+        if k >= len(motifs):
+            raise BakeError(
+                f"--name {name}={k}: the bake found {len(motifs)} motifs (0..{len(motifs) - 1}); "
+                "pick one of those or ask for more with --motifs"
+            )
+    by_index = {k: name for name, k in names.items()}
+    out = []
+    taken = set(names)
+    for mo in motifs:
+        name = by_index.get(mo.id, f"motif_{mo.id}")
+        if mo.id not in by_index and name in taken:
+            raise BakeError(f"--name {name} clashes with the default name of motif {mo.id}")
+        out.append({"name": name, "motif": mo.id})
+    return out
+
+
+def bake(footage, out, **options) -> BakeResult:
+    """Bake footage of a person into an asset file.
+
+    Parameters
+    ----------
+    footage : str or path
+        A video, a folder or glob of images, or RGBA images.
+    out : str or path
+        The asset to write; replaced atomically, untouched on any error.
+    **options
+        Any field of :class:`~peopletex.bake.options.BakeOptions`.
+
+    Returns
+    -------
+    BakeResult
+
+    Raises
+    ------
+    BakeError
+        Bad input or options, no person, too little footage, no motif found.
+    """
+    try:
+        opts = BakeOptions(**options)
+    except TypeError as exc:
+        raise BakeError(f"unknown bake option: {exc}") from None
+    opts.check()
+    out = Path(out)
+    if out.is_dir():
+        raise BakeError(f"output {out} is a folder; give a file name such as {out / 'actor.ptex'}")
+    if not out.parent.exists():
+        raise BakeError(f"the output folder {out.parent} does not exist")
+    timings: dict[str, float] = {}
+    t0 = time.perf_counter()
+    roi = Roi.parse(opts.roi) if opts.roi else None
+    fp = open_footage(footage, start=opts.start, end=opts.end, roi=roi, fps=opts.fps)
+    m = opts.motif_length or max(4, round(fp.fps * 4 / 3))
+    if len(fp) < 2 * m:
+        raise BakeError(
+            f"the footage has {len(fp)} frames, fewer than two motif lengths (2 x {m}); "
+            "use a shorter --motif-length or more footage"
+        )
+    background = None
+    if opts.background:
+        background = _read_image(opts.background, "background image")
+        if roi is not None:
+            background = background[roi.y : roi.y + roi.h, roi.x : roi.x + roi.w]
+    matte = open_footage(opts.matte, start=opts.start, end=opts.end, roi=roi) if opts.matte else None
+    settings = SegmentSettings()
+    scorer = make_scorer(opts.segment, fp, background=background, color=opts.color, matte=matte,
+                         settings=settings)
+    scorer.prepare(fp)
+    timings["prepare"] = time.perf_counter() - t0
+
+    msgs: list[str] = []
+    try:
+        writer = asset_format.AssetWriter(out, encoding=opts.encoding)
+    except AssetError as exc:
+        raise BakeError(str(exc)) from None
+    with writer:
+        t = time.perf_counter()
+        got = _segment_pass(fp, opts, writer, scorer, settings)
+        n = len(got.features)
+        if n == 0:
+            raise BakeError(f"{fp.source} yielded no frames in the range {fp.start}..{fp.end}")
+        features = features_table(got.features)
+        valid = np.isfinite(features["aspect"])
+        if not valid.any():
+            raise BakeError(
+                f"no person was found in any frame by {scorer.description}; try another --segment "
+                "mode, a --background plate, or a --roi around the person"
+            )
+        timings["segment"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        series, valid = motif_signal(features, opts.signal)
+        extra: dict = {}
+        motifs, R = _find_motifs(series, valid, m, opts, extra)
+        if not motifs:
+            raise BakeError(
+                f"no repeated action was found: no {m}-frame stretch repeats within range R={R:.3g}. "
+                "Try a shorter --motif-length, a larger --range, or footage where actions repeat"
+            )
+        if len(motifs) < opts.motifs:
+            msgs.append(f"found {len(motifs)} motifs of the {opts.motifs} asked for")
+        timings["motifs"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        actions = _name_actions(motifs, opts.names)
+        sil = np.stack(got.silhouettes)
+        ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
+        height = float(np.nanmedian(features["bbox_h"]))
+        forks = build_transitions(sil, valid, features, motifs, ends,
+                                  opts.exit_window or max(2, m // 4), opts.line_threshold * height)
+        timings["transitions"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        occ_by_name = {a["name"]: motifs[a["motif"]].occurrences for a in actions}
+        graph = prune(valid, [(f.src, f.dst) for f in forks], occ_by_name)
+        if not graph.segments:
+            raise BakeError(
+                "the footage and its transitions form no loop that playback could follow forever; "
+                "try more --motifs or a longer clip"
+            )
+        forks = [forks[i] for i in graph.kept]
+        for name in graph.unreachable:
+            msgs.append(f"action {name} cannot be reached from every state and left again")
+        timings["graph"] = time.perf_counter() - t
+
+        t = time.perf_counter()
+        header = {
+            "fps": fp.fps,
+            "source_size": list(fp.size),
+            "source_start": fp.start,
+            "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
+            "anchors": np.asarray(got.anchors, np.float32).reshape(n, 4),
+            "features": features,
+            "motifs": [{"id": mo.id, "length": mo.length, "occurrences": [list(o) for o in mo.occurrences]}
+                       for mo in motifs],
+            "actions": actions,
+            "transitions": [{"from": f.src, "to": f.dst, "cost": f.cost, "motif": f.motif,
+                             "kind": f.kind, "lines": f.lines} for f in forks],
+            "graph": {"segments": [list(s) for s in graph.segments]},
+            "bake": {**opts.settings(), "motif_length": m, "range": R,
+                     "segmentation": scorer.description},
+        }
+        path = writer.finish(header)
+        timings["write"] = time.perf_counter() - t
+    timings["total"] = time.perf_counter() - t0
+    for msg in msgs:
+        warnings.warn(msg, BakeWarning, stacklevel=2)
+    result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
+                        [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
+                        timings, msgs, extra or None, series, valid)
+    if opts.report:
+        from .report import write_report
+
+        t = time.perf_counter()
+        write_report(opts.report, result, got.thumbs, features)
+        timings["report"] = time.perf_counter() - t
+    return result
+
+
+__all__ = ["bake", "BakeResult", "BakeWarning", "FEATURE_NAMES"]

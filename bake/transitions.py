@@ -1,0 +1,166 @@
+"""Transitions (paper section 3.1) and their morph feature lines (section 3.2).
+
+Forks inside a motif: for each ordered pair of occurrences (alpha, beta) of
+one motif, the silhouette-to-silhouette comparison matrix xi of their frames
+is built, and the consecutive pair with the smallest summed error,
+``xi[f, g] + xi[f + 1, g + 1]``, is the fork: playing alpha's frame f, the
+next frame shown is beta's g + 1 (so that beta's motion from g to g + 1
+continues alpha's from f to f + 1, as in video textures).
+
+Exit forks: so that playback can move on after an action, the frames around
+the end of each occurrence (and the end of each stretch of footage) are
+compared the same way with the frames around the start of every occurrence
+of every motif; the best consecutive pair is a fork of kind ``exit``.
+
+Morph lines: for a fork f -> g, each bounding-box edge (left, right, top,
+bottom) that moves less than the threshold over f - 5 .. f + 5 and over
+g - 5 .. g + 5 is fixed; its line in frame f and its line in frame g make a
+Beier-Neely line pair.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import numpy as np
+
+from .silhouette import comparison_matrix
+
+LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
+EDGES = ("left", "right", "top", "bottom")
+
+
+@dataclass
+class Fork:
+    src: int  # last frame shown before the join
+    dst: int  # first frame shown after it
+    cost: float  # summed error of the consecutive pair (mean squared grey difference)
+    motif: int  # -1 for an exit fork between different motifs
+    kind: str  # "fork" or "exit"
+    lines: np.ndarray  # (L, 8) float32
+
+
+def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None) -> tuple[int, int, float]:
+    """(f, g, cost) minimizing xi[f, g] + xi[f + 1, g + 1] where ``ok[f, g]`` allows it."""
+    e = xi[:-1, :-1] + xi[1:, 1:]
+    if ok is not None:
+        e = np.where(ok, e, np.inf)
+    k = int(np.argmin(e))
+    f, g = divmod(k, e.shape[1])
+    return f, g, float(e[f, g])
+
+
+def _pair_fork(sil, valid, a_range, b_range, motif, kind):
+    a0, a1 = a_range
+    b0, b1 = b_range
+    ia = np.arange(a0, a1)
+    ib = np.arange(b0, b1)
+    ia = ia[valid[ia]]
+    ib = ib[valid[ib]]
+    if len(ia) < 2 or len(ib) < 2:
+        return None
+    xi = comparison_matrix(sil[ia], sil[ib])
+    # Only pairs of truly consecutive frames count.
+    consecutive = (np.diff(ia) == 1)[:, None] & (np.diff(ib) == 1)[None, :]
+    f, g, cost = best_consecutive_pair(xi, consecutive)
+    if not np.isfinite(cost):
+        return None
+    return int(ia[f]), int(ib[g + 1]), cost, motif, kind
+
+
+def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
+               exit_window: int) -> list[tuple]:
+    """Every fork of the footage (without lines yet).
+
+    Parameters
+    ----------
+    sil : ndarray (N, D)
+        Normalized silhouettes (zeros where no person).
+    valid : ndarray (N,) bool
+        Frames with a person.
+    motifs : list of Motif
+    ends : list of int
+        Frames where a stretch of footage ends (exclusive): the clip's end
+        and the start of each gap without a person.
+    exit_window : int
+        Frames either side of an occurrence's end and start searched for exit forks.
+    """
+    n = len(valid)
+    forks = []
+    for mo in motifs:
+        occ = mo.occurrences
+        for p, (a0, a1) in enumerate(occ):
+            for q, (b0, b1) in enumerate(occ):
+                if p != q:
+                    fk = _pair_fork(sil, valid, (a0, a1), (b0, b1), mo.id, "fork")
+                    if fk:
+                        forks.append(fk)
+    starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
+    leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
+    w = exit_window
+    for e in leave:
+        a_range = (max(0, e - 2 * w), min(n, e))
+        for s in starts:
+            if s - w <= e <= s + w:
+                continue  # already continuous
+            b_range = (max(0, s - w), min(n, s + 2))
+            fk = _pair_fork(sil, valid, a_range, b_range, -1, "exit")
+            if fk and fk[0] + 1 != fk[1]:
+                forks.append(fk)
+    # One fork per (src, dst); cheapest kept.
+    best = {}
+    for fk in forks:
+        key = (fk[0], fk[1])
+        if fk[0] + 1 == fk[1]:
+            continue
+        if key not in best or fk[2] < best[key][2]:
+            best[key] = fk
+    return sorted(best.values(), key=lambda t: (t[0], t[1]))
+
+
+def edge_positions(features: dict[str, np.ndarray]) -> np.ndarray:
+    """(N, 4) positions of the left, right, top and bottom bbox edges, source pixels."""
+    x, y = features["bbox_x"], features["bbox_y"]
+    w, h = features["bbox_w"], features["bbox_h"]
+    return np.stack([x, x + w, y, y + h], axis=1).astype(np.float64)
+
+
+def fixed_edges(edges: np.ndarray, frame: int, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:
+    """Which of the four edges move less than ``threshold`` pixels over frame +- window."""
+    lo, hi = max(0, frame - window), min(len(edges), frame + window + 1)
+    part = edges[lo:hi]
+    part = part[np.isfinite(part).all(axis=1)]
+    if len(part) == 0:
+        return np.zeros(4, bool)
+    return (part.max(axis=0) - part.min(axis=0)) < threshold
+
+
+def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[float, float, float, float]:
+    """The line (x0, y0, x1, y1) of one bbox edge of a frame, in source pixels."""
+    x = float(features["bbox_x"][frame])
+    y = float(features["bbox_y"][frame])
+    w = float(features["bbox_w"][frame])
+    h = float(features["bbox_h"][frame])
+    return {
+        "left": (x, y, x, y + h),
+        "right": (x + w, y, x + w, y + h),
+        "top": (x, y, x + w, y),
+        "bottom": (x, y + h, x + w, y + h),
+    }[edge]
+
+
+def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float) -> np.ndarray:
+    """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2)."""
+    edges = edge_positions(features)
+    fixed = fixed_edges(edges, src, threshold) & fixed_edges(edges, dst, threshold)
+    rows = [edge_line(features, src, name) + edge_line(features, dst, name)
+            for name, keep in zip(EDGES, fixed) if keep]
+    return np.asarray(rows, np.float32).reshape(-1, 8)
+
+
+def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold) -> list[Fork]:
+    """All forks with their morph lines."""
+    out = []
+    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window):
+        out.append(Fork(src, dst, cost, motif, kind, morph_lines(features, src, dst, line_threshold)))
+    return out

@@ -1,0 +1,474 @@
+"""The playback graph: per-asset tables that every sprite of one asset shares.
+
+A :class:`PlaybackGraph` is built once per (asset, morph length, exit window)
+and cached outside the sprites (Spine's ``AnimationStateData`` to the sprite's
+``AnimationState``). It turns the asset's footage continuity, its transitions
+(paper section 3.1) and its action occurrences (section 2.2) into flat Python
+lists that the sprite's per-frame step indexes with plain integers:
+
+* which transitions can be *launched* from each frame and where they land,
+* for every action, the fewest frames from each frame until that action's
+  first frame comes on screen, and the next move along that shortest path
+  (continue, or launch transition ``f``), as Godot's ``travel()`` plans
+  through its state machine,
+* which frames can play forever without the dead-end fallback (``alive``),
+* what an idle sprite does at each frame, and
+* the weighted random choices of video-texture playback, per ``sigma``.
+
+The exact rules are in ``docs/runtime.md``; the terms used below:
+
+node
+    An asset frame inside ``asset.graph_segments``. The sprite is *free* at
+    node ``u`` when the frame on screen is ``u`` (or the last morph frame,
+    whose b frame is ``u``) and it may choose what comes next.
+launch
+    Transition ``src -> dst`` can be launched from any free node ``u`` in
+    ``[max(src - k, segment start), src]``. The next ``k`` frames are the
+    morph: frame ``j`` (0-based) blends ``a_j = min(u + 1 + j, src)`` into
+    ``b_j = max(dst - k + j, start of dst's segment)`` at weight
+    ``t = (j + 1) / (k + 1)``. After it the sprite is free at the landing node
+    ``max(dst - 1, start of dst's segment)``, and the next frame is ``dst``.
+    Launched at ``src - k``, the last morph frame blends exactly the pair the
+    baker matched (``src`` with ``dst - 1``) and every earlier one the pair as
+    many frames before it.
+entry
+    The action ``A`` starts when a step brings the b stream (the plain frame
+    when no morph is running) onto the first frame of an occurrence of ``A``
+    that lies wholly inside one segment.
+"""
+
+from __future__ import annotations
+
+import math
+import threading
+import weakref
+import zlib
+from typing import NamedTuple
+
+import numpy as np
+
+from ..errors import AssetError, UnknownActionError
+
+__all__ = [
+    "CONTINUE",
+    "UNREACHABLE",
+    "WRAP",
+    "DISSOLVE",
+    "Fork",
+    "PlaybackGraph",
+    "UnreachableActionError",
+    "playback_graph",
+]
+
+CONTINUE = -1
+"""Plan value: show the next frame of the footage."""
+UNREACHABLE = -2
+"""Plan value: no path reaches the action; the sprite dissolves straight into it."""
+WRAP = -3
+"""Idle value: a dead end with no transition; dissolve to the wrap target."""
+DISSOLVE = -2
+"""Morph id of the straight dissolve into an unreachable action (no lines)."""
+WRAP_MORPH = -3
+"""Morph id of the dead-end wrap dissolve (no lines)."""
+
+WEIGHT_ONE = 1 << 24
+"""Integer weight of 'continue' in random playback; a fork of cost c weighs
+``round(WEIGHT_ONE * exp(-c / sigma))``, so random choices are integer-exact."""
+_WEIGHT_MAX = 1 << 40
+
+EMPTY_LINES = np.zeros((0, 8), np.float32)
+EMPTY_LINES.flags.writeable = False
+
+
+class UnreachableActionError(UnknownActionError):
+    """An action of the alphabet that has no occurrence inside the playable graph."""
+
+
+class Fork(NamedTuple):
+    """A transition as the runtime plays it (asset frame indices).
+
+    ``index`` is its position in ``asset.transitions``; ``lo`` the first node it
+    can be launched from; ``bstart`` the start of ``dst``'s segment (the b stream
+    never goes before it); ``land`` the node the sprite is free at after the morph.
+    """
+
+    index: int
+    src: int
+    dst: int
+    cost: float
+    kind: str
+    lines: np.ndarray
+    lo: int
+    bstart: int
+    land: int
+
+
+def _merge_segments(segments, n: int) -> list[tuple[int, int]]:
+    segs = sorted((int(s), int(e)) for s, e in segments if int(e) > int(s))
+    out: list[list[int]] = []
+    for s, e in segs:
+        if s < 0 or e > n:
+            raise AssetError(f"graph segment [{s}, {e}) lies outside frames 0..{n - 1}")
+        if out and s <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], e)
+        else:
+            out.append([s, e])
+    return [(s, e) for s, e in out]
+
+
+class PlaybackGraph:
+    """Shared, immutable playback tables of one asset (see the module docstring).
+
+    Build it with :func:`playback_graph`, which caches one per asset and
+    settings. Every attribute is read-only by convention; the lists are indexed
+    by asset frame number.
+
+    Parameters
+    ----------
+    asset
+        Anything with the reader API of :class:`peopletex.asset_format.Asset`.
+    morph_frames
+        ``k``, frames of every morph (paper section 3.2: "a short, fixed length
+        transition").
+    end_window
+        Frames before a segment's end within which an idle sprite looks for the
+        cheapest way out (see :meth:`_idle_table`).
+    """
+
+    def __init__(self, asset, morph_frames: int = 4, end_window: int = 30):
+        k = int(morph_frames)
+        if k < 1:
+            raise ValueError(f"morph_frames must be at least 1, got {morph_frames!r}")
+        n = int(asset.frame_count)
+        if n <= 0:
+            raise AssetError("the asset has no frames; there is nothing to play")
+        self.n = n
+        self.k = k
+        self.end_window = max(1, int(end_window))
+        self.fps = float(asset.fps)
+        self.source_start = int(asset.source_start)
+        segs = _merge_segments(asset.graph_segments, n) or [(0, n)]
+        self.segments: tuple[tuple[int, int], ...] = tuple(segs)
+
+        seg_id = np.full(n, -1, np.int64)
+        seg_start = np.full(n, -1, np.int64)
+        seg_end = np.full(n, -1, np.int64)
+        for i, (s, e) in enumerate(segs):
+            seg_id[s:e] = i
+            seg_start[s:e] = s
+            seg_end[s:e] = e
+        self._seg_id = seg_id
+        self.in_graph = (seg_id >= 0).tolist()
+        self.seg_start = seg_start.tolist()
+        self.seg_end = seg_end.tolist()
+
+        # Transitions the runtime can play: both ends inside the graph.
+        forks: list[Fork] = []
+        for i, t in enumerate(asset.transitions):
+            src, dst = int(t.src), int(t.dst)
+            if not (0 <= src < n and 0 <= dst < n):
+                raise AssetError(f"transition {i} ({src} -> {dst}) leaves frames 0..{n - 1}")
+            if seg_id[src] < 0 or seg_id[dst] < 0:
+                continue
+            cost = float(t.cost)
+            if not math.isfinite(cost):
+                continue
+            lo = max(src - k, int(seg_start[src]))
+            bstart = int(seg_start[dst])
+            forks.append(Fork(i, src, dst, cost, str(t.kind), t.lines, lo, bstart, max(dst - 1, bstart)))
+        self.forks: tuple[Fork, ...] = tuple(forks)
+        self.fork_src = [f.src for f in forks]
+        self.fork_dst = [f.dst for f in forks]
+        self.fork_bstart = [f.bstart for f in forks]
+        self.fork_lines = [f.lines for f in forks]
+
+        F = len(forks)
+        self._f_lo = np.array([f.lo for f in forks], np.int64)
+        self._f_src = np.array([f.src for f in forks], np.int64)
+        self._f_dst = np.array([f.dst for f in forks], np.int64)
+        self._f_b0 = np.maximum(self._f_dst - k, np.array([f.bstart for f in forks], np.int64)) if F else np.zeros(0, np.int64)
+        self._f_land = np.array([f.land for f in forks], np.int64)
+        self._f_cost = np.array([f.cost for f in forks], np.float64)
+        reps = self._f_src - self._f_lo + 1
+        self._cover_fid = np.repeat(np.arange(F), reps)
+        self._cover_node = (
+            np.concatenate([np.arange(lo, src + 1) for lo, src in zip(self._f_lo, self._f_src)])
+            if F else np.zeros(0, np.int64)
+        )
+
+        self.alive = self._alive()
+        self.alive_list = self.alive.tolist()
+        self._wrap_target()
+        self.idle = self._idle_table()
+
+        # Actions and their usable occurrences.
+        self.actions: tuple[str, ...] = tuple(asset.actions)
+        self.action_index = {name: i for i, name in enumerate(self.actions)}
+        self.occurrences: list[tuple[tuple[int, int], ...]] = []
+        self.end_at: list[list[int]] = []
+        self.plan: list[list[int]] = []
+        self.dist: list[np.ndarray] = []
+        self.first_start: list[int] = []
+        for name in self.actions:
+            occ = []
+            for s, e in asset.action(name).occurrences:
+                s, e = int(s), int(e)
+                if 0 <= s < e <= n and seg_id[s] >= 0 and seg_id[s] == seg_id[e - 1]:
+                    occ.append((s, e))
+            occ.sort()
+            self.occurrences.append(tuple(occ))
+            end_at = [0] * n
+            for s, e in occ:
+                if not end_at[s]:
+                    end_at[s] = e
+            self.end_at.append(end_at)
+            self.first_start.append(occ[0][0] if occ else -1)
+            plan, dist = self._plan_table(np.array([s for s, _ in occ], np.int64))
+            self.plan.append(plan)
+            self.dist.append(dist)
+
+        costs = self._f_cost[self._f_cost > 0]
+        self.default_sigma = float(np.median(costs)) if costs.size else 1.0
+        self._random_tables: dict[float, tuple[list, list]] = {}
+        self._lock = threading.Lock()
+        self.fingerprint = self._fingerprint(asset)
+
+    # -- construction ---------------------------------------------------------
+
+    def _fingerprint(self, asset) -> int:
+        """A CRC-32 of what playback depends on, to match snapshots to assets."""
+        parts = [f"{self.n}:{self.fps!r}:{self.segments}:{self.actions}"]
+        parts += [f"{f.index},{f.src},{f.dst},{f.cost!r}" for f in self.forks]
+        parts += [repr(o) for o in self.occurrences]
+        return zlib.crc32("|".join(parts).encode())
+
+    def _per_segment_reverse(self, values: np.ndarray, op) -> np.ndarray:
+        """``op.accumulate`` from each segment's end back to its start."""
+        out = np.empty_like(values)
+        for s, e in self.segments:
+            out[s:e] = op.accumulate(values[s:e][::-1])[::-1]
+        return out
+
+    def _alive(self) -> np.ndarray:
+        """Nodes from which playback can go on forever using real transitions only.
+
+        The greatest fixpoint of "has a successor that is alive": a node is alive
+        iff some transition launchable at or after it in its segment lands alive.
+        """
+        alive = np.asarray(self.in_graph, bool).copy()
+        while True:
+            launch_ok = np.zeros(self.n, bool)
+            if len(self.forks):
+                fa = alive[self._f_land]
+                launch_ok[self._cover_node[fa[self._cover_fid]]] = True
+            new = self._per_segment_reverse(launch_ok, np.logical_or) & alive
+            if np.array_equal(new, alive):
+                return alive
+            alive = new
+
+    def _wrap_target(self) -> None:
+        """Where a dead end dissolves to: the largest segment that has an alive frame."""
+        best = max(
+            range(len(self.segments)),
+            key=lambda i: (bool(self.alive[self.segments[i][0]]), self.segments[i][1] - self.segments[i][0], -i),
+        )
+        s, e = self.segments[best]
+        self.wrap_start = s
+        self.wrap_dst = min(s + self.k, e - 1)  # b stream s, s+1, ... during the dissolve
+
+    def _idle_table(self) -> list[int]:
+        """What an idle (not random, nothing pending) sprite does when free at each node.
+
+        It follows the footage and leaves each segment by one exit: the
+        cheapest alive-landing transition whose ``src`` lies in the segment's
+        last ``end_window`` frames, or if none does, the one with the latest
+        ``src`` (cheapest among equals). Only transitions with ``src`` at or
+        after the node count, so once chosen an exit stays chosen. It is
+        launched as soon as the sprite is at ``src - k`` or later. A segment
+        with no such transition ends in the wrap dissolve, launched ``k``
+        frames before its end.
+        """
+        k, W = self.k, self.end_window
+        idle = [CONTINUE] * self.n
+        by_src: dict[int, list[int]] = {}
+        for fid, f in enumerate(self.forks):
+            if self.alive[f.land]:
+                by_src.setdefault(f.src, []).append(fid)
+        for s, e in self.segments:
+            best, best_rank = -1, None
+            for u in range(e - 1, s - 1, -1):
+                for fid in by_src.get(u, ()):
+                    f = self.forks[fid]
+                    rank = (0, f.cost, -f.src, fid) if f.src >= e - W else (1, -f.src, f.cost, fid)
+                    if best_rank is None or rank < best_rank:
+                        best, best_rank = fid, rank
+                if best < 0:
+                    idle[u] = WRAP if u >= e - 1 - k else CONTINUE
+                else:
+                    idle[u] = best if u >= self.forks[best].lo else CONTINUE
+        return idle
+
+    def _plan_table(self, starts: np.ndarray) -> tuple[list[int], np.ndarray]:
+        """Fewest frames from each free node until an action's first frame is shown.
+
+        ``D[u] = min(1 + E[u + 1], min over launchable f of V_f)`` where
+        ``E[v] = 0`` if ``v`` is an occurrence start, else ``D[v]``; and
+        ``V_f`` is ``j + 1`` if the morph's b stream first reaches a start at
+        morph frame ``j``, else ``k + D[land_f]``. Solved by relaxing until
+        nothing changes (each pass adds one more transition to the paths), with
+        the per-segment chains done as reversed cumulative minima.
+
+        Returns
+        -------
+        plan : list of int
+            Per node: ``CONTINUE``, a fork id to launch now, or ``UNREACHABLE``.
+            Ties go to continuing, then the cheaper fork, then the lower id.
+        dist : ndarray of float
+            ``D``, with ``inf`` where unreachable.
+        """
+        n, k = self.n, self.k
+        idx = np.arange(n, dtype=np.float64)
+        is_start = np.zeros(n, bool)
+        is_start[starts] = True
+        arrive = np.where(is_start, idx, np.inf)
+        F = len(self.forks)
+        within = np.full(F, np.inf)
+        if F and len(starts):
+            st = np.sort(starts)
+            p = np.searchsorted(st, self._f_b0, "left")
+            ok = p < len(st)
+            s = st[np.minimum(p, len(st) - 1)]
+            ok &= s <= self._f_land
+            # b_j = max(dst - k + j, bstart): b_0 is reached at j = 0, later frames at s - (dst - k)
+            j = np.where(s == self._f_b0, 0, s - (self._f_dst - k))
+            within[ok] = j[ok] + 1
+        has_within = np.isfinite(within)
+        D = np.full(n, np.inf)
+        for _ in range(F + 2):
+            V = np.where(has_within, within, k + D[self._f_land]) if F else within
+            L = np.full(n, np.inf)
+            if F:
+                np.minimum.at(L, self._cover_node, V[self._cover_fid])
+            newD = np.full(n, np.inf)
+            for s, e in self.segments:
+                ar = idx[s:e]
+                cy = np.minimum.accumulate((L[s:e] + ar)[::-1])[::-1]
+                cz = np.minimum.accumulate(arrive[s:e][::-1])[::-1]
+                nxt = np.full(e - s, np.inf)
+                nxt[:-1] = cz[1:]
+                newD[s:e] = np.minimum(cy, nxt) - ar
+            if np.array_equal(newD, D):
+                break
+            D = newD
+        V = np.where(has_within, within, k + D[self._f_land]) if F else within
+        cont = np.full(n, np.inf)
+        for s, e in self.segments:
+            cont[s : e - 1] = 1 + np.where(is_start[s + 1 : e], 0.0, D[s + 1 : e])
+        best_v = np.full(n, np.inf)
+        best_f = np.full(n, -1, np.int64)
+        if F:
+            node, fid = self._cover_node, self._cover_fid
+            order = np.lexsort((fid, self._f_cost[fid], V[fid], node))
+            node_s, fid_s = node[order], fid[order]
+            first = np.ones(len(node_s), bool)
+            first[1:] = node_s[1:] != node_s[:-1]
+            best_v[node_s[first]] = V[fid_s[first]]
+            best_f[node_s[first]] = fid_s[first]
+        plan = np.where(best_v < cont, best_f, CONTINUE)
+        plan[~np.isfinite(np.minimum(best_v, cont))] = UNREACHABLE
+        plan[self._seg_id < 0] = UNREACHABLE
+        D[self._seg_id < 0] = np.inf
+        D.flags.writeable = False
+        return plan.tolist(), D
+
+    # -- lookups --------------------------------------------------------------
+
+    def action_id(self, name) -> int:
+        """Index of action ``name``.
+
+        Raises
+        ------
+        UnknownActionError
+            Not in the alphabet; the message lists the known actions.
+        UnreachableActionError
+            In the alphabet but with no occurrence inside the playable graph.
+        """
+        try:
+            a = self.action_index[name]
+        except (KeyError, TypeError):
+            known = ", ".join(repr(x) for x in self.actions) or "none (this asset has no actions)"
+            raise UnknownActionError(f"unknown action {name!r}; this asset knows {known}") from None
+        if not self.occurrences[a]:
+            ok = ", ".join(repr(x) for x, o in zip(self.actions, self.occurrences) if o) or "none"
+            raise UnreachableActionError(
+                f"action {name!r} has no occurrence inside the playable part of the footage "
+                f"(graph segments {list(self.segments)}), so it cannot be performed; "
+                f"the actions this asset can perform are {ok}"
+            )
+        return a
+
+    def random_tables(self, sigma: float) -> tuple[list, list]:
+        """Video-texture choices for ``sigma`` (cached): ``(options, fallback)`` per node.
+
+        ``options[u]`` is None, or ``(total, ((cumulative weight, choice), ...))``
+        over 'continue' (weight :data:`WEIGHT_ONE`, only where the next frame is
+        alive) and every alive-landing transition whose natural launch node
+        ``lo`` is ``u`` (weight ``round(WEIGHT_ONE * exp(-cost / sigma))``).
+        ``fallback[u]`` is what to do where ``options[u]`` is None: continue if
+        the next frame is alive, else the idle choice (which never strands).
+        """
+        key = float(sigma)
+        with self._lock:
+            got = self._random_tables.get(key)
+            if got is not None:
+                return got
+        n = self.n
+        cont_ok = [False] * n
+        for s, e in self.segments:
+            for u in range(s, e - 1):
+                cont_ok[u] = self.alive_list[u + 1]
+        offers: dict[int, list[tuple[int, int]]] = {}
+        for fid, f in enumerate(self.forks):
+            if not self.alive[f.land]:
+                continue
+            x = -f.cost / key
+            w = _WEIGHT_MAX if x > 40 else int(round(WEIGHT_ONE * math.exp(x)))
+            w = min(w, _WEIGHT_MAX)
+            if w > 0:
+                offers.setdefault(f.lo, []).append((fid, w))
+        options: list = [None] * n
+        for u, lst in offers.items():
+            items = ([(CONTINUE, WEIGHT_ONE)] if cont_ok[u] else []) + lst
+            cum, out = 0, []
+            for choice, w in items:
+                cum += w
+                out.append((cum, choice))
+            options[u] = (cum, tuple(out))
+        fallback = [CONTINUE if cont_ok[u] else self.idle[u] for u in range(n)]
+        got = (options, fallback)
+        with self._lock:
+            self._random_tables.setdefault(key, got)
+            return self._random_tables[key]
+
+
+# -- the per-asset cache -------------------------------------------------------
+
+_CACHE: "weakref.WeakKeyDictionary[object, dict]" = weakref.WeakKeyDictionary()
+_CACHE_LOCK = threading.Lock()
+
+
+def playback_graph(asset, morph_frames: int = 4, end_window: int = 30) -> PlaybackGraph:
+    """The shared :class:`PlaybackGraph` of ``asset`` for these settings.
+
+    Built on first use and kept as long as the asset lives (a weak-keyed
+    cache), so a thousand sprites of one asset share one set of tables.
+    """
+    key = (int(morph_frames), max(1, int(end_window)))
+    with _CACHE_LOCK:
+        per = _CACHE.get(asset)
+        if per is not None and key in per:
+            return per[key]
+    g = PlaybackGraph(asset, *key)
+    with _CACHE_LOCK:
+        per = _CACHE.setdefault(asset, {})
+        return per.setdefault(key, g)

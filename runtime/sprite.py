@@ -1,0 +1,851 @@
+"""The sprite: one person's playback state, driven by action commands.
+
+A :class:`Sprite` plays an asset the way section 3 of the paper describes:
+it follows the footage, and to perform an action it heads for a fork into an
+occurrence of that action, morphs across the join (section 3.2) and plays the
+occurrence. The asset and its :class:`~peopletex.runtime.graph.PlaybackGraph`
+are shared and immutable; the sprite holds only a few integers, a bounded
+queue of pending actions and its own random generator, so thousands of them
+are cheap, and a snapshot (:meth:`Sprite.get_state`) restores one exactly.
+
+Time is explicit: :meth:`Sprite.update` advances the clock by ``dt`` and the
+footage by ``dt * fps * time_scale`` frames, one frame boundary at a time, so
+a huge ``dt`` fires every event exactly once and in order. The frame on
+screen changes only at frame boundaries. The full rules, with a timeline,
+are in ``docs/runtime.md``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections import deque
+
+from ..errors import PeopletexError
+from .events import Event, PathStep
+from .graph import CONTINUE, DISSOLVE, EMPTY_LINES, UNREACHABLE, WRAP, playback_graph
+from .views import FrameView, MorphView
+
+__all__ = ["Sprite", "SpriteError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
+
+ONE = 1 << 32
+"""One frame in the sprite's fixed-point phase (units of 2**-32 frame)."""
+SNAP = 1 << 12
+"""A boundary less than 2**-20 frame away counts as crossed, so steps such as
+1/30 s at 10 fps land on boundaries exactly despite binary rounding."""
+_CROSS = ONE - SNAP
+_MASK64 = (1 << 64) - 1
+
+STATE_FORMAT = "peopletex.sprite"
+STATE_VERSION = 1
+
+_STATE_KEYS = frozenset(
+    ("format", "version", "asset", "settings", "clock", "acc", "paused", "rng",
+     "pos", "morph", "action", "occurrence", "locked", "pending")
+)
+_SETTING_KEYS = frozenset(
+    ("random", "time_scale", "morph_frames", "sigma", "end_window", "exit_time", "max_pending", "max_events")
+)
+
+
+class SpriteError(PeopletexError, ValueError):
+    """A bad argument to a sprite, a malformed snapshot, or a full pending queue."""
+
+
+# -- setting checks (shared by the constructor and set_state) -------------------
+
+
+def _is_int(v) -> bool:
+    return isinstance(v, int) and not isinstance(v, bool)
+
+
+def _check_int(name, v, lo, hi=None) -> int:
+    if not _is_int(v):
+        raise SpriteError(f"{name} must be an integer, got {v!r}")
+    if v < lo or (hi is not None and v > hi):
+        rng = f">= {lo}" if hi is None else f"in {lo}..{hi}"
+        raise SpriteError(f"{name} must be {rng}, got {v}")
+    return v
+
+
+def _check_float(name, v, *, positive=False, allow_none=False):
+    if v is None and allow_none:
+        return None
+    if isinstance(v, bool) or not isinstance(v, (int, float)):
+        raise SpriteError(f"{name} must be a number, got {v!r}")
+    v = float(v)
+    if not math.isfinite(v) or v < 0 or (positive and v == 0):
+        raise SpriteError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, got {v!r}")
+    return v
+
+
+def _check_exit_time(v) -> float:
+    v = _check_float("exit_time", v)
+    if not 0 < v <= 1:
+        raise SpriteError(f"exit_time must be in (0, 1] (a fraction of the occurrence), got {v!r}")
+    return v
+
+
+def _check_bool(name, v) -> bool:
+    if not isinstance(v, bool):
+        raise SpriteError(f"{name} must be True or False, got {v!r}")
+    return v
+
+
+class Sprite:
+    """One controllable person playing a shared asset.
+
+    Parameters
+    ----------
+    asset
+        A loaded asset (:func:`peopletex.load`); shared, never modified.
+    seed
+        Seeds the sprite's own SplitMix64 generator (random mode only).
+    random
+        With nothing pending, take forks at random as a video texture does,
+        each weighted ``exp(-cost / sigma)`` against 1 for continuing, never
+        into a dead end. False: follow the footage and leave each stretch of
+        it by its cheapest exit.
+    time_scale
+        Playback speed: the footage advances ``asset.fps * time_scale`` frames
+        per second of ``dt``. 0 holds the sprite still while its clock runs.
+    morph_frames
+        Frames of every morph across a join (paper section 3.2's "short,
+        fixed length transition").
+    sigma
+        Random mode's cost scale; None: the median of the asset's positive
+        transition costs (1.0 if there are none).
+    end_window
+        Seconds of footage before the end of a stretch within which an idle
+        sprite takes the cheapest exit.
+    exit_time
+        Fraction of an occurrence after which the sprite may leave it (as
+        Unity's Animator "exit time"): until then a performed action is
+        protected from transitions (unless a new ``perform(queue=False)``
+        lifts that), and leaving at or after it counts as ``finished``. With
+        1.0 every frame of the occurrence is shown plainly first. The baker's
+        exits leave from a little before an occurrence's end, which is why
+        the default is 0.75.
+    max_pending
+        Most actions :meth:`perform` may have queued; one more raises.
+    max_events
+        Most undrained events kept; past it the oldest are dropped and counted
+        in :attr:`events_dropped`. 0 records no events (unless ``on_event`` is set).
+    start_frame
+        Asset frame to start on; None: the start of the largest playable stretch.
+
+    Attributes
+    ----------
+    on_event
+        None, or a callable given each :class:`Event` right after the frame
+        boundary that made it, inside :meth:`update` (instead of queueing it).
+        It may call :meth:`perform`, :meth:`cancel`, :meth:`pause` (which stops
+        this update at that boundary) and any query, but not :meth:`update` or
+        :meth:`set_state`.
+    """
+
+    __slots__ = (
+        "_asset", "_g", "_k", "_km1", "_exit_time",
+        "_random", "_sigma", "_rtab", "_rdef", "_ts", "_ups", "_tups", "_end_window",
+        "_acc", "_clock", "_paused",
+        "_pos", "_mj", "_ma", "_macap", "_mbase", "_mbstart", "_mf",
+        "_act", "_act_start", "_act_end", "_act_rel", "_locked", "_pending", "_target", "_rng",
+        "_max_pending", "_events", "_max_events", "_dropped", "_in_handler",
+        "on_event", "__weakref__",
+    )
+
+    def __init__(self, asset, seed: int = 0, *, random: bool = False, time_scale: float = 1.0,
+                 morph_frames: int = 4, sigma: float | None = None, end_window: float = 1.0,
+                 exit_time: float = 0.75, max_pending: int = 8, max_events: int = 1024, start_frame: int | None = None):
+        if not _is_int(seed):
+            raise SpriteError(f"seed must be an integer, got {seed!r}")
+        self._asset = asset
+        self.on_event = None
+        self._in_handler = False
+        self._events: deque[Event] = deque()
+        self._dropped = 0
+        self._apply_settings({
+            "random": random, "time_scale": time_scale, "morph_frames": morph_frames, "sigma": sigma,
+            "end_window": end_window, "exit_time": exit_time, "max_pending": max_pending, "max_events": max_events,
+        })
+        g = self._g
+        if start_frame is None:
+            start = g.wrap_start
+        else:
+            start = _check_int("start_frame", start_frame, 0, g.n - 1)
+            if not g.in_graph[start]:
+                raise SpriteError(
+                    f"start_frame {start} is outside the playable graph; pick a frame in one of "
+                    f"the segments {list(g.segments)}"
+                )
+        self._rng = seed & _MASK64
+        self._acc = 0
+        self._clock = 0.0
+        self._paused = False
+        self._pos = start
+        self._mj = -1
+        self._ma = self._macap = self._mbase = self._mbstart = 0
+        self._mf = 0
+        self._act = -1
+        self._act_start = self._act_end = self._act_rel = 0
+        self._locked = True
+        self._pending: list[int] = []
+        self._target = -1
+
+    def _apply_settings(self, s: dict) -> None:
+        random = _check_bool("random", s["random"])
+        ts = _check_float("time_scale", s["time_scale"])
+        k = _check_int("morph_frames", s["morph_frames"], 1, 1024)
+        sigma = _check_float("sigma", s["sigma"], positive=True, allow_none=True)
+        ew = _check_float("end_window", s["end_window"])
+        et = _check_exit_time(s["exit_time"])
+        max_pending = _check_int("max_pending", s["max_pending"], 1, 1 << 20)
+        max_events = _check_int("max_events", s["max_events"], 0, 1 << 30)
+        asset = self._asset
+        fps = float(asset.fps)
+        g = playback_graph(asset, k, max(1, round(ew * fps)))
+        self._g = g
+        self._k = k
+        self._km1 = k - 1
+        self._end_window = ew
+        self._exit_time = et
+        self._sigma = sigma
+        self._random = random
+        self._rtab, self._rdef = g.random_tables(g.default_sigma if sigma is None else sigma)
+        self._ts = ts
+        self._ups = fps * ts * ONE
+        self._tups = self._ups
+        self._max_pending = max_pending
+        self._max_events = max_events
+
+    # -- settings -------------------------------------------------------------
+
+    @property
+    def asset(self):
+        """The shared asset this sprite plays."""
+        return self._asset
+
+    @property
+    def graph(self):
+        """The shared :class:`~peopletex.runtime.graph.PlaybackGraph` (read-only)."""
+        return self._g
+
+    @property
+    def random(self) -> bool:
+        """Whether idle playback takes forks at random (settable)."""
+        return self._random
+
+    @random.setter
+    def random(self, value: bool) -> None:
+        self._random = _check_bool("random", value)
+
+    @property
+    def time_scale(self) -> float:
+        """Playback speed factor (settable; takes effect from the next update)."""
+        return self._ts
+
+    @time_scale.setter
+    def time_scale(self, value: float) -> None:
+        self._ts = _check_float("time_scale", value)
+        self._ups = float(self._asset.fps) * self._ts * ONE
+
+    @property
+    def morph_frames(self) -> int:
+        return self._k
+
+    @property
+    def sigma(self) -> float:
+        """Random mode's cost scale in use."""
+        return self._g.default_sigma if self._sigma is None else self._sigma
+
+    # -- what is on screen ----------------------------------------------------
+
+    @property
+    def current(self) -> FrameView | MorphView:
+        """What to draw now: a :class:`FrameView`, or a :class:`MorphView` during a morph."""
+        mj = self._mj
+        if mj < 0:
+            return FrameView(self._pos)
+        a = self._ma + mj
+        if a > self._macap:
+            a = self._macap
+        mf = self._mf
+        lines = self._g.fork_lines[mf] if mf >= 0 else EMPTY_LINES
+        return MorphView(a, self._pos, (mj + 1) / (self._k + 1), lines)
+
+    @property
+    def frame(self) -> int:
+        """The asset frame playback is at: the plain frame, or the morph's b frame."""
+        return self._pos
+
+    @property
+    def time(self) -> float:
+        """The sprite clock in seconds (advances with unpaused :meth:`update` calls)."""
+        return self._clock
+
+    @property
+    def paused(self) -> bool:
+        return self._paused
+
+    @property
+    def in_transition(self) -> bool:
+        """Whether a morph is on screen."""
+        return self._mj >= 0
+
+    @property
+    def action(self) -> str | None:
+        """The performed action being played, or None (idle, or still heading for one)."""
+        return self._g.actions[self._act] if self._act >= 0 else None
+
+    @property
+    def pending(self) -> tuple[str, ...]:
+        """Actions asked for and not yet started, in order."""
+        names = self._g.actions
+        return tuple(names[a] for a in self._pending)
+
+    @property
+    def events_dropped(self) -> int:
+        """Events dropped because more than ``max_events`` were left undrained."""
+        return self._dropped
+
+    def __repr__(self) -> str:
+        return (f"<Sprite {self.current!r} action={self.action!r} pending={list(self.pending)} "
+                f"time={self._clock:.3f}{' paused' if self._paused else ''}>")
+
+    # -- commands -------------------------------------------------------------
+
+    def perform(self, action: str, *, queue: bool = False) -> None:
+        """Play ``action`` at its next reachable occurrence.
+
+        The sprite plans the fewest frames until the action's first frame,
+        along the footage and through transitions, morphs across each join,
+        plays the occurrence to its end and carries on.
+
+        Parameters
+        ----------
+        action
+            A name from ``asset.actions``.
+        queue
+            False: replace whatever is pending; an action already playing
+            stops being protected, so it is interrupted if the path leaves it
+            early (a morph under way always completes first). True: append,
+            to start after the playing and pending actions have finished.
+
+        Raises
+        ------
+        UnknownActionError
+            Not an action of this asset (a KeyError); the message lists them.
+        UnreachableActionError
+            An action none of whose occurrences lies in the playable graph.
+        SpriteError
+            ``queue=True`` with ``max_pending`` actions already pending.
+        """
+        a = self._g.action_id(action)
+        if queue:
+            if len(self._pending) >= self._max_pending:
+                raise SpriteError(
+                    f"cannot queue {action!r}: {self._max_pending} actions are already pending "
+                    f"({', '.join(self.pending)}); wait for a 'started' event, call perform with "
+                    "queue=False, or make the sprite with a larger max_pending"
+                )
+            self._pending.append(a)
+        else:
+            self._pending = [a]
+            if self._act >= 0:
+                self._locked = False
+        self._target = self._pending[0]
+
+    def cancel(self) -> None:
+        """Forget every pending action; an action already playing plays to its end."""
+        self._pending = []
+        self._target = -1
+        self._locked = True
+
+    def pause(self) -> None:
+        """Stop the clock and the footage until :meth:`resume`."""
+        self._paused = True
+
+    def resume(self) -> None:
+        self._paused = False
+
+    def poll_events(self) -> list[Event]:
+        """Every event since the last call, oldest first (and forget them)."""
+        out = list(self._events)
+        self._events.clear()
+        return out
+
+    # -- time -----------------------------------------------------------------
+
+    def update(self, dt: float) -> None:
+        """Advance the clock by ``dt`` seconds and the footage accordingly.
+
+        Frame boundaries are crossed one at a time, so whatever ``dt`` is,
+        every event fires once, in order, with the time of its boundary.
+
+        Raises
+        ------
+        SpriteError
+            ``dt`` negative, not finite or not a number; or called from ``on_event``.
+        """
+        if self._in_handler:
+            raise SpriteError("update() was called from inside an on_event handler; "
+                              "call it from the game loop instead")
+        if dt.__class__ is not float:
+            if isinstance(dt, bool) or not isinstance(dt, (int, float)):
+                raise SpriteError(f"dt must be a number of seconds, got {dt!r}")
+            dt = float(dt)
+        if not 0.0 <= dt < math.inf:
+            raise SpriteError(f"dt must be a finite number of seconds >= 0, got {dt!r}")
+        if self._paused:
+            return
+        ups = self._ups
+        self._clock += dt
+        acc = self._acc + round(dt * ups)
+        if acc < _CROSS:
+            self._acc = acc
+            return
+        self._tups = ups
+        tick = self._tick
+        while acc >= _CROSS:
+            acc -= ONE
+            self._acc = acc
+            tick()
+            if self.on_event is not None and self._events:
+                self._deliver()
+                if self._paused:  # paused by a handler: stop at this boundary
+                    self._stop_at_boundary()
+                    return
+        self._acc = acc
+
+    def _stop_at_boundary(self) -> None:
+        self._clock -= self._acc / self._tups
+        self._acc = 0
+
+    def _deliver(self) -> None:
+        handler = self.on_event
+        evs = list(self._events)
+        self._events.clear()
+        self._in_handler = True
+        i = 0
+        try:
+            for i, e in enumerate(evs):
+                handler(e)
+        except BaseException:
+            self._events.extendleft(reversed(evs[i + 1:]))
+            self._stop_at_boundary()
+            raise
+        finally:
+            self._in_handler = False
+
+    # -- the step (hot path) ----------------------------------------------------
+
+    def _tick(self) -> None:
+        """Cross one frame boundary: choose and show the next frame, record events."""
+        g = self._g
+        p = self._pos
+        mj = self._mj
+        if 0 <= mj < self._km1:
+            mj += 1
+            self._mj = mj
+            q = self._mbase + mj
+            if q <= p:  # b stream held at its segment's start
+                return
+            self._pos = q
+            launched = False
+        else:
+            if self._act >= 0 and self._locked and p < self._act_rel:
+                c = CONTINUE
+            elif self._target >= 0:
+                c = g.plan[self._target][p]
+            elif self._random:
+                opt = self._rtab[p]
+                if opt is None:
+                    c = self._rdef[p]
+                else:
+                    s = (self._rng + 0x9E3779B97F4A7C15) & _MASK64
+                    self._rng = s
+                    z = ((s ^ (s >> 30)) * 0xBF58476D1CE4E5B9) & _MASK64
+                    z = ((z ^ (z >> 27)) * 0x94D049BB133111EB) & _MASK64
+                    r = ((z ^ (z >> 31)) * opt[0]) >> 64
+                    for cum, c in opt[1]:
+                        if r < cum:
+                            break
+            else:
+                c = g.idle[p]
+            if c == CONTINUE:
+                q = p + 1
+                self._pos = q
+                self._mj = -1
+                if self._act < 0 and self._target < 0:
+                    return
+                launched = False
+            else:
+                q = self._launch(c, p)
+                launched = True
+        if self._act >= 0:
+            if launched:
+                self._end_action("finished" if p >= self._act_rel else "interrupted", q)
+            elif p == self._act_end - 1:
+                self._end_action("finished", q)
+        if launched and (self._max_events or self.on_event is not None):
+            self._emit_transition(q)
+        t = self._target
+        if t >= 0 and (self._act < 0 or not self._locked):
+            e = g.end_at[t][q]
+            if e:
+                if self._act >= 0:
+                    self._end_action("finished" if p >= self._act_rel else "interrupted", q)
+                self._pending.pop(0)
+                self._target = self._pending[0] if self._pending else -1
+                self._act = t
+                self._act_start = q
+                self._act_end = e
+                self._act_rel = self._release(q, e)
+                self._locked = True
+                self._emit("started", t, q)
+
+    def _launch(self, c: int, p: int) -> int:
+        """Begin the morph of choice ``c`` (fork id, DISSOLVE or WRAP) from free node ``p``."""
+        g = self._g
+        if c >= 0:
+            acap = g.fork_src[c]
+            dst = g.fork_dst[c]
+            bstart = g.fork_bstart[c]
+        elif c == WRAP:
+            acap = g.seg_end[p] - 1
+            dst = g.wrap_dst
+            bstart = g.wrap_start
+        else:  # DISSOLVE: nothing reaches the target; go straight to its first occurrence
+            acap = g.seg_end[p] - 1
+            dst = g.first_start[self._target]
+            bstart = g.seg_start[dst]
+        self._mf = c
+        self._ma = p + 1
+        self._macap = acap
+        base = dst - self._k
+        self._mbase = base
+        self._mbstart = bstart
+        self._mj = 0
+        q = base if base > bstart else bstart
+        self._pos = q
+        return q
+
+    def _release(self, s: int, e: int) -> int:
+        """The first node from which leaving occurrence ``[s, e)`` counts as finishing it."""
+        r = s - 1 + math.ceil(self._exit_time * (e - s))
+        return min(max(r, s), e - 1)
+
+    def _end_action(self, kind: str, q: int) -> None:
+        a = self._act
+        self._act = -1
+        self._locked = True
+        self._emit(kind, a, q)
+
+    def _emit(self, kind: str, a: int, q: int) -> None:
+        if not self._max_events and self.on_event is None:
+            return
+        self._push(Event(kind, self._g.actions[a], self._g.source_start + q,
+                         self._clock - self._acc / self._tups))
+
+    def _emit_transition(self, q: int) -> None:
+        g = self._g
+        c = self._mf
+        ss = g.source_start
+        dst = self._mbase + self._k
+        if c >= 0:
+            f = g.forks[c]
+            ev = Event("transition", None, ss + q, self._clock - self._acc / self._tups,
+                       ss + f.src, ss + f.dst, f.cost, f.kind)
+        else:
+            ev = Event("transition", None, ss + q, self._clock - self._acc / self._tups,
+                       ss + self._macap, ss + dst, None, "wrap" if c == WRAP else "dissolve")
+        self._push(ev)
+
+    def _push(self, ev: Event) -> None:
+        q = self._events
+        if self.on_event is None and len(q) >= self._max_events:
+            if not self._max_events:
+                return
+            q.popleft()
+            self._dropped += 1
+        q.append(ev)
+
+    # -- queries --------------------------------------------------------------
+
+    def _forecast(self, a: int, respect_lock: bool, steps: list | None):
+        """Frames until action ``a``'s first frame if it were the target now.
+
+        Follows exactly the rules of :meth:`_tick`. With ``steps`` a list, walks
+        the whole plan frame by frame and appends its :class:`PathStep` s;
+        without, uses the distance table once the sprite is free.
+        """
+        g, k = self._g, self._k
+        end_at = g.end_at[a]
+        ticks = 0
+        p = self._pos
+        lock_end = self._act_rel if (respect_lock and self._act >= 0 and self._locked) else -1
+        if 0 <= self._mj < k - 1:
+            for mj in range(self._mj + 1, k):
+                ticks += 1
+                q = self._mbase + mj
+                if q <= p:
+                    continue
+                if p >= lock_end and end_at[q]:
+                    return ticks
+                p = q
+        if lock_end >= 0 and p < lock_end:
+            ticks += lock_end - p
+            p = lock_end
+        plan = g.plan[a]
+        if steps is None:
+            d = g.dist[a][p]
+            if d < math.inf:
+                return ticks + int(d)
+        for _ in range(4 * g.n * (k + 1) + 8):
+            c = plan[p]
+            if c == CONTINUE:
+                ticks += 1
+                p += 1
+                if end_at[p]:
+                    return ticks
+                continue
+            if c >= 0:
+                f = g.forks[c]
+                dst, bstart = f.dst, f.bstart
+                steps is None or steps.append(PathStep(p, f.src, f.dst, f.cost, f.kind))
+            else:  # UNREACHABLE: the straight dissolve
+                dst = g.first_start[a]
+                bstart = g.seg_start[dst]
+                steps is None or steps.append(PathStep(p, g.seg_end[p] - 1, dst, None, "dissolve"))
+            prev = -1
+            for j in range(k):
+                ticks += 1
+                q = max(dst - k + j, bstart)
+                if (j == 0 or q != prev) and end_at[q]:
+                    return ticks
+                prev = q
+            p = prev
+        raise RuntimeError("the plan did not reach its action; the playback graph is inconsistent")
+
+    @property
+    def planned_path(self) -> tuple[PathStep, ...]:
+        """The transitions the sprite will take to reach the next pending action (may be empty)."""
+        if self._target < 0:
+            return ()
+        steps: list[PathStep] = []
+        self._forecast(self._target, True, steps)
+        return tuple(steps)
+
+    def time_until(self, action: str | None = None) -> float | None:
+        """Seconds of sprite clock until an action's first frame comes on screen.
+
+        Parameters
+        ----------
+        action
+            None: the next pending action, as things stand (None if nothing is
+            pending). A name: that action, if :meth:`perform` were called with
+            it now (``queue=False``).
+
+        Returns
+        -------
+        float or None
+            Exact while nothing else is commanded and ``time_scale`` stays the
+            same; ``inf`` when ``time_scale`` is 0.
+        """
+        if action is None:
+            if self._target < 0:
+                return None
+            ticks = self._forecast(self._target, True, None)
+        else:
+            ticks = self._forecast(self._g.action_id(action), False, None)
+        if self._ups <= 0:
+            return math.inf
+        return (ticks * ONE - self._acc) / self._ups
+
+    # -- snapshots ------------------------------------------------------------
+
+    def get_state(self) -> dict:
+        """A snapshot of the playback state: plain ints, floats, strs, bools, lists and dicts.
+
+        msgpack- and JSON-able. Restoring it with :meth:`set_state` (on this
+        sprite or another of the same asset) continues exactly as this sprite
+        would. Undrained events and ``on_event`` are not part of it.
+        """
+        g = self._g
+        names = g.actions
+        return {
+            "format": STATE_FORMAT,
+            "version": STATE_VERSION,
+            "asset": [g.n, g.fingerprint],
+            "settings": {
+                "random": self._random, "time_scale": self._ts, "morph_frames": self._k,
+                "sigma": self._sigma, "end_window": self._end_window, "exit_time": self._exit_time,
+                "max_pending": self._max_pending, "max_events": self._max_events,
+            },
+            "clock": self._clock,
+            "acc": self._acc,
+            "paused": self._paused,
+            "rng": self._rng,
+            "pos": self._pos,
+            "morph": [self._mj, self._ma, self._macap, self._mbase, self._mbstart, self._mf],
+            "action": names[self._act] if self._act >= 0 else None,
+            "occurrence": [self._act_start, self._act_end] if self._act >= 0 else None,
+            "locked": self._locked,
+            "pending": [names[a] for a in self._pending],
+        }
+
+    def set_state(self, state: dict) -> None:
+        """Restore a snapshot from :meth:`get_state`; undrained events are discarded.
+
+        Raises
+        ------
+        SpriteError
+            The snapshot is malformed, of another format version, or of another
+            asset; the message names the field. The sprite is left unchanged.
+        """
+        if self._in_handler:
+            raise SpriteError("set_state() was called from inside an on_event handler; "
+                              "call it from the game loop instead")
+        v = _Validated(self, state)
+        old = {name: getattr(self, name) for name in ("_g", "_k", "_km1", "_end_window", "_exit_time", "_sigma", "_random",
+                                                       "_rtab", "_rdef", "_ts", "_ups", "_tups",
+                                                       "_max_pending", "_max_events")}
+        try:
+            self._apply_settings(v.settings)
+            v.check_against(self._g)
+        except BaseException:
+            for name, value in old.items():
+                setattr(self, name, value)
+            raise
+        self._clock = v.clock
+        self._acc = v.acc
+        self._paused = v.paused
+        self._rng = v.rng
+        self._pos = v.pos
+        self._mj, self._ma, self._macap, self._mbase, self._mbstart, self._mf = v.morph
+        self._act = v.act
+        self._act_start, self._act_end = v.occurrence
+        self._act_rel = self._release(*v.occurrence) if v.act >= 0 else 0
+        self._locked = v.locked
+        self._pending = list(v.pending)
+        self._target = self._pending[0] if self._pending else -1
+        self._events.clear()
+
+
+class _Validated:
+    """A snapshot checked field by field (the part that needs no graph)."""
+
+    def __init__(self, sprite: Sprite, s):
+        def bad(field, what):
+            return SpriteError(f"sprite snapshot field {field!r}: {what}")
+
+        if not isinstance(s, dict):
+            raise SpriteError(f"a sprite snapshot is a dict from Sprite.get_state(), got {type(s).__name__}")
+        keys = set(s)
+        if keys != _STATE_KEYS:
+            missing, extra = sorted(_STATE_KEYS - keys), sorted(map(str, keys - _STATE_KEYS))
+            raise SpriteError(f"sprite snapshot keys are wrong (missing {missing}, unexpected {extra})")
+        if s["format"] != STATE_FORMAT:
+            raise bad("format", f"expected {STATE_FORMAT!r}, got {s['format']!r}")
+        if s["version"] != STATE_VERSION or not _is_int(s["version"]):
+            raise bad("version", f"this peopletex reads version {STATE_VERSION}, got {s['version']!r}")
+        st = s["settings"]
+        if not isinstance(st, dict) or set(st) != _SETTING_KEYS:
+            raise bad("settings", f"expected a dict with keys {sorted(_SETTING_KEYS)}")
+        try:
+            _check_bool("random", st["random"])
+            _check_float("time_scale", st["time_scale"])
+            _check_int("morph_frames", st["morph_frames"], 1, 1024)
+            _check_float("sigma", st["sigma"], positive=True, allow_none=True)
+            _check_float("end_window", st["end_window"])
+            _check_exit_time(st["exit_time"])
+            _check_int("max_pending", st["max_pending"], 1, 1 << 20)
+            _check_int("max_events", st["max_events"], 0, 1 << 30)
+        except SpriteError as exc:
+            raise bad("settings", str(exc)) from None
+        self.settings = dict(st)
+        self.k = st["morph_frames"]
+        a = s["asset"]
+        if not (isinstance(a, (list, tuple)) and len(a) == 2 and all(_is_int(x) for x in a)):
+            raise bad("asset", f"expected [frame_count, fingerprint], got {a!r}")
+        self.asset = tuple(a)
+        clock = s["clock"]
+        if isinstance(clock, bool) or not isinstance(clock, (int, float)) or not (0 <= clock < math.inf):
+            raise bad("clock", f"expected a finite number of seconds >= 0, got {clock!r}")
+        self.clock = float(clock)
+        self.acc = s["acc"]
+        if not _is_int(self.acc) or not -SNAP <= self.acc < ONE:
+            raise bad("acc", f"expected an integer in {-SNAP}..{ONE - 1}, got {self.acc!r}")
+        self.paused = s["paused"]
+        if not isinstance(self.paused, bool):
+            raise bad("paused", f"expected True or False, got {self.paused!r}")
+        self.rng = s["rng"]
+        if not _is_int(self.rng) or not 0 <= self.rng <= _MASK64:
+            raise bad("rng", f"expected an integer in 0..2**64-1, got {self.rng!r}")
+        self.pos = s["pos"]
+        if not _is_int(self.pos):
+            raise bad("pos", f"expected an integer frame, got {self.pos!r}")
+        m = s["morph"]
+        if not (isinstance(m, (list, tuple)) and len(m) == 6 and all(_is_int(x) for x in m)):
+            raise bad("morph", f"expected 6 integers, got {m!r}")
+        self.morph = tuple(m)
+        self.action = s["action"]
+        if self.action is not None and not isinstance(self.action, str):
+            raise bad("action", f"expected None or an action name, got {self.action!r}")
+        occ = s["occurrence"]
+        if occ is None:
+            self.occurrence = (0, 0)
+        elif isinstance(occ, (list, tuple)) and len(occ) == 2 and all(_is_int(x) for x in occ):
+            self.occurrence = tuple(occ)
+        else:
+            raise bad("occurrence", f"expected None or [start, end], got {occ!r}")
+        if (occ is None) != (self.action is None):
+            raise bad("occurrence", "must be given exactly when an action is playing")
+        self.locked = s["locked"]
+        if not isinstance(self.locked, bool):
+            raise bad("locked", f"expected True or False, got {self.locked!r}")
+        p = s["pending"]
+        if not isinstance(p, (list, tuple)) or not all(isinstance(x, str) for x in p):
+            raise bad("pending", f"expected a list of action names, got {p!r}")
+        if len(p) > st["max_pending"]:
+            raise bad("pending", f"{len(p)} actions pending, above max_pending={st['max_pending']}")
+        self.pending_names = list(p)
+        self._bad = bad
+
+    def check_against(self, g) -> None:
+        """The checks that need the playback graph of the snapshot's settings."""
+        bad = self._bad
+        if self.asset != (g.n, g.fingerprint):
+            raise bad("asset", f"the snapshot is of another asset ({self.asset[0]} frames, fingerprint "
+                               f"{self.asset[1]}; this one has {g.n} frames, fingerprint {g.fingerprint})")
+        n, k = g.n, g.k
+        if not 0 <= self.pos < n or not g.in_graph[self.pos]:
+            raise bad("pos", f"frame {self.pos} is not inside the playable graph {list(g.segments)}")
+        mj, ma, macap, mbase, mbstart, mf = self.morph
+        if not -1 <= mj < k:
+            raise bad("morph", f"morph step {mj} is outside -1..{k - 1}")
+        if mj >= 0:
+            if not (0 <= mf < len(g.forks) or mf in (DISSOLVE, WRAP)):
+                raise bad("morph", f"morph id {mf} is neither a transition of this asset nor a dissolve")
+            if not (0 <= macap < n and g.in_graph[macap] and 0 <= ma <= macap + 1):
+                raise bad("morph", f"a frames {ma}..{macap} are not playable frames")
+            if not (0 <= mbstart < n and g.in_graph[mbstart] and mbstart - k <= mbase < n):
+                raise bad("morph", f"b frames from {mbase} (not before {mbstart}) are not playable frames")
+            if self.pos != max(mbase + mj, mbstart):
+                raise bad("morph", f"morph step {mj} puts the b frame at {max(mbase + mj, mbstart)}, not at pos {self.pos}")
+        try:
+            self.pending = [g.action_id(name) for name in self.pending_names]
+        except PeopletexError as exc:
+            raise bad("pending", str(exc)) from None
+        if self.action is None:
+            self.act = -1
+        else:
+            try:
+                self.act = g.action_id(self.action)
+            except PeopletexError as exc:
+                raise bad("action", str(exc)) from None
+            s, e = self.occurrence
+            if (s, e) not in g.occurrences[self.act] or not s <= self.pos < e:
+                raise bad("occurrence", f"[{s}, {e}) is not an occurrence of {self.action!r} "
+                                        f"holding the current frame {self.pos}")
+        if not self.locked and (self.act < 0 or not self.pending):
+            raise bad("locked", "an unprotected action needs both a playing action and a pending one")

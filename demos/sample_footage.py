@@ -41,6 +41,7 @@ import sys
 from bisect import bisect_right
 from collections.abc import Iterator, Mapping, Sequence
 from dataclasses import dataclass, field
+from functools import lru_cache
 from pathlib import Path
 from typing import Any, NamedTuple
 
@@ -203,7 +204,7 @@ def _pose_wave(p: _Pose, u: float, a: float) -> None:
     # The forearm swings between upright and over the head, so the box grows taller, not wider.
     arm[1] = _lerp(arm[1], 0.3, raised) + waving * 0.32 * a * math.sin(2 * math.pi * 3 * (u - 0.2) / 0.6)
     # The arm goes up in front of the body (toward the camera), so it looks short on the way.
-    arm[2] = 1.0 - 0.92 * math.sin(arm[0]) ** 2
+    arm[2] = 1.0 - 0.92 * math.sin(arm[0]) ** 2 * min(1.0, 4.0 * raised)
     p.head_tilt = -0.08 * raised
 
 
@@ -331,9 +332,12 @@ def _joints(p: _Pose, scale: float, cx0: float, ground: float) -> dict[str, np.n
 
 
 def _fx(p: np.ndarray) -> tuple[int, int]:
-    return int(round(p[0] * _ONE)), int(round(p[1] * _ONE))
+    """A point in OpenCV's fixed point (``_SHIFT`` fractional bits)."""
+    x, y = p.tolist()
+    return math.floor(x * _ONE + 0.5), math.floor(y * _ONE + 0.5)
 
 
+@lru_cache(maxsize=None)
 def _shade(colour: tuple[int, int, int], k: float) -> tuple[int, int, int]:
     return tuple(int(min(255, max(0, round(c * k)))) for c in colour)  # type: ignore[return-value]
 
@@ -494,7 +498,8 @@ def _default_script(n: int, fps: float, rng: np.random.Generator, drift: float) 
 
     Each round holds each action once, in a new order (never the same action twice
     in a row). The number of rounds is what fits with rests of about 0.5 to 1.5 s,
-    and at least :data:`MIN_REPEATS` where that fits with short rests.
+    and at least :data:`MIN_REPEATS` where that fits with short rests; footage
+    shorter than one round gets as many actions of one round as fit.
     """
     rest_min = max(1, math.ceil(MIN_REST_SECONDS * fps))
     nominal = {a: ACTION_SECONDS[a] * fps for a in ACTIONS}
@@ -510,6 +515,14 @@ def _default_script(n: int, fps: float, rng: np.random.Generator, drift: float) 
         if order and perm[0] == order[-1]:
             perm[0], perm[-1] = perm[-1], perm[0]
         order += perm
+    if rounds == 0:  # shorter than a round: as many actions of one shuffled round as fit
+        budget = n - rest_min
+        for i in rng.permutation(len(ACTIONS)):
+            need = nominal[ACTIONS[i]] * (1 + TEMPO_VARIATION) + 1 + rest_min
+            if need > budget:
+                break
+            order.append(ACTIONS[i])
+            budget -= need
     lengths = [max(2, int(round(nominal[a] * rng.uniform(1 - TEMPO_VARIATION, 1 + TEMPO_VARIATION))))
                for a in order]
     amps = rng.uniform(1 - AMPLITUDE_VARIATION, 1 + AMPLITUDE_VARIATION, len(order))

@@ -195,10 +195,13 @@ def test_long_footage_has_more_rounds_and_longer_rests():
     assert 0.4 * 30 <= min(rests) and max(rests) <= 2.0 * 30
 
 
-def test_short_footage_is_all_rest():
+def test_short_footage_holds_what_fits():
     fp = generate(n_frames=20, size=SIZE)
-    assert fp.segments == []
-    assert len(fp) == 20
+    assert fp.segments == [] and len(fp) == 20
+    fp = generate(n_frames=120, size=SIZE)
+    names = [s.action for s in fp.segments]
+    assert 2 <= len(names) < len(ACTIONS) and len(set(names)) == len(names)
+    assert fp.segments[-1].end < 120
 
 
 def test_user_script():

@@ -47,7 +47,39 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("footage", help="a video file, a folder or glob of images, or RGBA PNGs")
     p.add_argument("-o", "--output", required=True, help="the asset file to write (.ptex)")
-    p.set_defaults(run=_not_built("bake", "the baker"))
+    g = p.add_argument_group("actions (motif discovery)")
+    g.add_argument("--motif-length", type=int, metavar="N",
+                   help="motif length in frames (default: 4/3 s of footage, 40 at 30 fps)")
+    g.add_argument("--motifs", type=int, default=4, metavar="K", help="how many actions to find (default 4)")
+    g.add_argument("--range", type=float, metavar="R",
+                   help="match range in standardized signal units (default: twice the median "
+                   "nearest-neighbour distance)")
+    g.add_argument("--method", choices=("exact", "stochastic"), default="exact",
+                   help="exhaustive search, or SAX + random projection (default exact)")
+    g.add_argument("--signal", choices=("aspect", "multi"), default="multi",
+                   help="what drives the search: the bbox aspect ratio alone, or several "
+                   "standardized features (default multi)")
+    g.add_argument("--name", action="append", default=[], metavar="NAME=K",
+                   help="name motif K (0 = most significant) NAME; repeatable")
+    g.add_argument("--seed", type=int, default=0, help="seed of the stochastic search (default 0)")
+    g = p.add_argument_group("input and segmentation")
+    g.add_argument("--segment", default="auto",
+                   choices=("auto", "plate", "median", "mog2", "knn", "chroma", "color", "alpha"),
+                   help="how to separate the person from the background (default auto)")
+    g.add_argument("--background", metavar="IMG", help="clean plate image, for --segment plate")
+    g.add_argument("--color", default="purple", metavar="RANGE",
+                   help="for --segment color: a preset (purple, red, green, blue, yellow) or "
+                   "'h,s,v:h,s,v' in OpenCV HSV")
+    g.add_argument("--matte", metavar="PATH", help="matte video or images, for --segment alpha")
+    g.add_argument("--start", type=int, default=0, help="first source frame (default 0)")
+    g.add_argument("--end", type=int, help="source frame to stop before (default: the end)")
+    g.add_argument("--roi", metavar="X,Y,W,H", help="bake only this region of the frame")
+    g.add_argument("--fps", type=float, help="frame rate of an image sequence (default 30)")
+    g = p.add_argument_group("output")
+    g.add_argument("--encoding", help="frame encoding in the asset (default: the format's default)")
+    g.add_argument("--report", metavar="DIR", help="write a picture report (index.html) into DIR")
+    g.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    p.set_defaults(run=_command("peopletex.bake.command", "run"))
 
 
 def _add_inspect(sub: argparse._SubParsersAction) -> None:
@@ -121,6 +153,9 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print(f"peopletex {args.command}: interrupted", file=sys.stderr)
         return 130
+    except BrokenPipeError:  # output piped into `head` and the like
+        sys.stderr.close()
+        return EXIT_OK
 
 
 if __name__ == "__main__":

@@ -1,0 +1,54 @@
+"""``peopletex bake``: the command line over :func:`peopletex.bake.pipeline.bake`."""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import warnings
+
+from .options import parse_names
+from .pipeline import BakeWarning, bake
+
+
+def run(args: argparse.Namespace) -> int:
+    options = dict(
+        motif_length=args.motif_length, motifs=args.motifs, range=args.range, method=args.method,
+        signal=args.signal, names=parse_names(args.name), seed=args.seed, segment=args.segment,
+        background=args.background, color=args.color, matte=args.matte, start=args.start,
+        end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
+        progress=not args.quiet and sys.stderr.isatty(),
+    )
+    with warnings.catch_warnings(record=True) as caught:
+        warnings.simplefilter("always", BakeWarning)
+        result = bake(args.footage, args.output, **options)
+    for w in caught:
+        print(f"peopletex bake: warning: {w.message}", file=sys.stderr)
+    if not args.quiet:
+        print(summary(result))
+    return 0
+
+
+def summary(result) -> str:
+    lines = [
+        f"wrote {result.path}: {result.frames} frames at {result.fps:g} fps",
+        f"segmentation: {result.segmentation}",
+        f"motif length {result.motif_length} frames, range R = {result.range:.3g}",
+    ]
+    if result.stochastic:
+        s = result.stochastic
+        lines.append(
+            f"stochastic search: {s['iterations']} iterations in {s['rounds']} rounds, "
+            f"found {s['exact_found']} of the exact search's {s['exact_total']} motifs"
+        )
+    for name, mo in zip(result.actions, result.motifs):
+        occ = ", ".join(f"{s}-{e}" for s, e in mo.occurrences)
+        lines.append(f"  {name}: {mo.count} occurrences, {mo.length} frames ({occ})")
+    kinds = {}
+    for f in result.transitions:
+        kinds[f.kind] = kinds.get(f.kind, 0) + 1
+    lines.append("transitions: " + ", ".join(f"{v} {k}" for k, v in sorted(kinds.items())))
+    playable = sum(e - s for s, e in result.segments)
+    lines.append(f"playable: {playable} of {result.frames} frames")
+    t = result.timings
+    lines.append("time: " + ", ".join(f"{k} {v:.2f}s" for k, v in t.items()))
+    return "\n".join(lines)

@@ -90,7 +90,7 @@ def _add_inspect(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("asset", help="a .ptex asset file")
     p.add_argument("--json", action="store_true", help="print one JSON object instead of text")
-    p.set_defaults(run=_command("peopletex.inspect", "run"))
+    p.set_defaults(run=_command("peopletex.inspection", "run"))
 
 
 def _add_render(sub: argparse._SubParsersAction) -> None:

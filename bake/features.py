@@ -10,6 +10,7 @@ ratio", named there as future work).
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from ..errors import BakeError
@@ -21,16 +22,19 @@ SIGNALS = ("aspect", "multi")
 MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
 
 
-def frame_features(mask: np.ndarray, bbox: tuple[int, int, int, int] | None) -> tuple[float, ...]:
-    """The features of one frame in :data:`FEATURE_NAMES` order (NaN when no person)."""
-    if bbox is None:
+def frame_features(matte) -> tuple[float, ...]:
+    """The features of one frame (a :class:`~.segment.Matte`) in :data:`FEATURE_NAMES` order.
+
+    All NaN when no person was found.
+    """
+    if matte.bbox is None:
         return (np.nan,) * len(FEATURE_NAMES)
-    x, y, w, h = bbox
-    sub = mask[y : y + h, x : x + w]
-    ys, xs = np.nonzero(sub)
-    area = float(len(xs))
-    return (float(x), float(y), float(w), float(h), h / w, area,
-            float(x + xs.mean()), float(y + ys.mean()))
+    x, y, w, h = matte.bbox
+    mom = cv2.moments(matte.mask.view(np.uint8), binaryImage=True)
+    area = mom["m00"]
+    ox, oy = matte.origin
+    return (float(x), float(y), float(w), float(h), h / w, float(area),
+            ox + mom["m10"] / area, oy + mom["m01"] / area)
 
 
 def features_table(rows: list[tuple[float, ...]]) -> dict[str, np.ndarray]:

@@ -99,11 +99,12 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
         if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
             raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
         matte = clean_mask(scorer.score(frame), settings, previous)
-        feats = frame_features(matte.mask, matte.bbox)
+        feats = frame_features(matte)
         out.features.append(feats)
         if i % thumb_every == 0:
-            out.thumbs.append((i, cv2.resize(matte.alpha, (64, max(1, 64 * frame.shape[0] // frame.shape[1])),
-                                             interpolation=cv2.INTER_AREA)))
+            tw = 64
+            th = max(1, tw * frame.shape[0] // frame.shape[1])
+            out.thumbs.append((i, cv2.resize(matte.full("alpha"), (tw, th), interpolation=cv2.INTER_AREA)))
         if matte.bbox is None:
             writer.add_frame(np.zeros((0, 0, 4), np.uint8))
             out.placement.append((0, 0, 0, 0))
@@ -113,15 +114,19 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
         x, y, w, h = matte.bbox
         cx, cy = feats[6], feats[7]
         previous = (cx, cy)
-        H, W = matte.alpha.shape
-        x0, y0 = max(0, x - opts.pad), max(0, y - opts.pad)
-        x1, y1 = min(W, x + w + opts.pad), min(H, y + h + opts.pad)
-        colour = scorer.finish_frame(frame[y0:y1, x0:x1], matte.alpha[y0:y1, x0:x1])
-        rgba = np.dstack([colour[..., ::-1], matte.alpha[y0:y1, x0:x1]])
-        writer.add_frame(np.ascontiguousarray(rgba))
+        ox, oy = matte.origin
+        rh, rw = matte.alpha.shape
+        x0, y0 = max(ox, x - opts.pad), max(oy, y - opts.pad)
+        x1, y1 = min(ox + rw, x + w + opts.pad), min(oy + rh, y + h + opts.pad)
+        alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
+        colour = scorer.finish_frame(frame[y0:y1, x0:x1], alpha)
+        rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
+        rgba[..., :3] = colour[..., ::-1]
+        rgba[..., 3] = alpha
+        writer.add_frame(rgba)
         out.placement.append((x0, y0, x1 - x0, y1 - y0))
         out.anchors.append((cx, cy, cx, float(y + h)))
-        out.silhouettes.append(normalized_silhouette(frame, matte.alpha, matte.bbox, (cx, cy)))
+        out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
     return out
 
 

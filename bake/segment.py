@@ -42,11 +42,33 @@ class SegmentSettings:
 
 @dataclass
 class Matte:
-    """One frame's segmentation: binary mask, soft alpha and the person's bbox."""
+    """One frame's segmentation, held in a region around the person.
 
-    mask: np.ndarray  # (H, W) bool
-    alpha: np.ndarray  # (H, W) uint8, 0..255
+    ``mask`` and ``alpha`` cover the region of interest whose top-left corner
+    in the frame is ``origin``; outside it the frame is background. The
+    region is the person's bounding box plus a margin wide enough for the
+    soft edge and the crop padding.
+    """
+
+    shape: tuple[int, int]  # (H, W) of the frame
     bbox: tuple[int, int, int, int] | None  # x, y, w, h; None when no person
+    origin: tuple[int, int] = (0, 0)  # (x0, y0) of the region in the frame
+    mask: np.ndarray | None = None  # (h, w) bool, region
+    alpha: np.ndarray | None = None  # (h, w) uint8 0..255, region
+
+    def full(self, what: str = "alpha") -> np.ndarray:
+        """``alpha`` (uint8) or ``mask`` (bool) over the whole frame."""
+        dtype = np.uint8 if what == "alpha" else bool
+        out = np.zeros(self.shape, dtype)
+        if self.bbox is not None:
+            part = getattr(self, what)
+            x0, y0 = self.origin
+            out[y0 : y0 + part.shape[0], x0 : x0 + part.shape[1]] = part
+        return out
+
+
+MARGIN = 8  # pixels around the bbox kept in a Matte (>= crop padding + soft edge)
+ANALYSIS_SIDE = 360  # frames larger than this are analysed at a reduced scale
 
 
 def _ellipse(radius: int) -> np.ndarray:
@@ -59,15 +81,25 @@ def _smoothstep(x: np.ndarray, lo: float, hi: float) -> np.ndarray:
     return t * t * (3.0 - 2.0 * t)
 
 
-def color_difference(frame: np.ndarray, plate: np.ndarray) -> np.ndarray:
-    """Per-pixel colour distance between a frame and a plate, 0..~441 (float32).
+def smoothstep_lut(lo: float, hi: float, invert: bool = False) -> np.ndarray:
+    """A 256-entry float32 table of smoothstep(v, lo, hi) for v = 0..255 (``cv2.LUT``)."""
+    t = _smoothstep(np.arange(256, dtype=np.float32), lo, hi).astype(np.float32)
+    return 1.0 - t if invert else t
 
-    A light blur first keeps sensor and compression noise from reading as motion.
+
+def color_difference(frame: np.ndarray, plate_blurred: np.ndarray) -> np.ndarray:
+    """Per-pixel colour difference of a frame and a plate: the largest channel difference, uint8.
+
+    A light blur first keeps sensor and compression noise from reading as
+    motion; the plate comes already blurred the same way.
     """
-    a = cv2.GaussianBlur(frame[..., :3], (3, 3), 0).astype(np.float32)
-    b = cv2.GaussianBlur(plate[..., :3], (3, 3), 0).astype(np.float32)
-    d = a - b
-    return np.sqrt(np.einsum("...c,...c->...", d, d))
+    a = cv2.GaussianBlur(frame[..., :3], (3, 3), 0)
+    d = cv2.absdiff(a, plate_blurred)
+    return cv2.max(cv2.max(d[..., 0], d[..., 1]), d[..., 2])
+
+
+def blur_plate(plate: np.ndarray) -> np.ndarray:
+    return cv2.GaussianBlur(np.ascontiguousarray(plate[..., :3]), (3, 3), 0)
 
 
 class Scorer:
@@ -92,10 +124,11 @@ class PlateScorer(Scorer):
 
     name = "plate"
 
-    def __init__(self, plate: np.ndarray, lo: float = 18.0, hi: float = 40.0):
+    def __init__(self, plate: np.ndarray, lo: float = 14.0, hi: float = 32.0):
         self.plate = plate
-        self.lo, self.hi = lo, hi
-        self.description = f"background plate, colour distance {lo:g}..{hi:g}"
+        self._blurred = blur_plate(plate)
+        self._lut = smoothstep_lut(lo, hi)
+        self.description = f"background plate, colour difference {lo:g}..{hi:g}"
 
     def score(self, frame):
         if frame.shape[:2] != self.plate.shape[:2]:
@@ -104,7 +137,7 @@ class PlateScorer(Scorer):
                 f"footage frames are {frame.shape[1]}x{frame.shape[0]}: give a plate of the same size "
                 "(and the same --roi)"
             )
-        return _smoothstep(color_difference(frame, self.plate), self.lo, self.hi)
+        return cv2.LUT(color_difference(frame, self._blurred), self._lut)
 
 
 def estimate_median_plate(footage: Footage, samples: int = 60) -> tuple[np.ndarray, np.ndarray]:
@@ -135,7 +168,7 @@ def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScore
         if matte.bbox is None:
             areas.append(0.0)
             continue
-        areas.append(float(matte.mask.sum()))
+        areas.append(float(np.count_nonzero(matte.mask)))
         boxes.append(matte.bbox)
     areas = np.asarray(areas)
     found = areas > 0
@@ -176,14 +209,14 @@ class MedianScorer(PlateScorer):
     name = "median"
 
     def __init__(self, settings: SegmentSettings):
+        super().__init__(np.zeros((1, 1, 3), np.uint8))
         self.settings = settings
-        self.plate = None
-        self.lo, self.hi = 18.0, 40.0
         self.description = "background plate estimated as the temporal median of the footage"
 
     def prepare(self, footage):
         plate, stack = estimate_median_plate(footage)
         self.plate = plate
+        self._blurred = blur_plate(plate)
         check_median_plate(plate, stack, self, self.settings)
 
 
@@ -216,9 +249,9 @@ class ChromaScorer(Scorer):
 
     name = "chroma"
 
-    def __init__(self, screen: str = "auto", lo: float = 0.04, hi: float = 0.14):
+    def __init__(self, screen: str = "auto", lo: float = 10.0, hi: float = 36.0):
         self.screen = screen
-        self.lo, self.hi = lo, hi
+        self._lut = smoothstep_lut(lo, hi, invert=True)
         self.description = f"chroma key ({screen} screen)"
 
     def prepare(self, footage):
@@ -226,15 +259,11 @@ class ChromaScorer(Scorer):
             self.screen = detect_screen(footage.sample(8)) or "green"
         self.description = f"chroma key ({self.screen} screen)"
 
-    def _channels(self, frame):
-        f = frame[..., :3].astype(np.float32) / 255.0
-        b, g, r = f[..., 0], f[..., 1], f[..., 2]
-        return (g, np.maximum(r, b)) if self.screen == "green" else (b, np.maximum(r, g))
-
     def score(self, frame):
-        key, other = self._channels(frame)
-        screenness = key - other  # how much greener (bluer) than the other channels
-        return 1.0 - _smoothstep(screenness, self.lo, self.hi)
+        b, g, r = cv2.split(frame[..., :3])
+        key, other = (g, cv2.max(r, b)) if self.screen == "green" else (b, cv2.max(r, g))
+        screenness = cv2.subtract(key, other)  # how much greener (bluer), saturating at 0
+        return cv2.LUT(screenness, self._lut)
 
     def finish_frame(self, frame, alpha):
         out = frame[..., :3].copy()
@@ -272,9 +301,9 @@ class ColorScorer(Scorer):
         self.description = f"colour tracking, HSV {self.lo}..{self.hi}"
 
     def score(self, frame):
-        hsv = cv2.cvtColor(frame[..., :3], cv2.COLOR_BGR2HSV)
+        hsv = cv2.cvtColor(np.ascontiguousarray(frame[..., :3]), cv2.COLOR_BGR2HSV)
         inside = cv2.inRange(hsv, np.array(self.lo, np.uint8), np.array(self.hi, np.uint8))
-        return cv2.GaussianBlur(inside, (3, 3), 0).astype(np.float32) / 255.0
+        return cv2.GaussianBlur(inside, (3, 3), 0).astype(np.float32) * np.float32(1 / 255)
 
 
 def parse_color_range(spec: str) -> tuple[tuple[int, int, int], tuple[int, int, int]]:
@@ -334,49 +363,83 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
 
     Parameters
     ----------
-    score : ndarray (H, W) float
+    score : ndarray (H, W) float32
         Foreground score in [0, 1].
     settings : SegmentSettings
     previous : (x, y), optional
         The person's centroid in the previous frame: among components of
         person size, the nearest one is kept (tracking) instead of the largest.
+
+    Parts of the person that the threshold split off (a hand, a foot) are
+    kept when their bounding box lies within a few pixels of the body's.
+    Everything after the connected components works in a region around the
+    person, so the cost of the soft edge does not grow with the frame.
     """
     h, w = score.shape
-    binary = (score > settings.threshold).astype(np.uint8)
+    binary = (score > settings.threshold).view(np.uint8)
     if settings.open_px:
         binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, _ellipse(settings.open_px))
     if settings.close_px:
         binary = cv2.morphologyEx(binary, cv2.MORPH_CLOSE, _ellipse(settings.close_px))
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
-    min_area = settings.min_area * h * w
-    candidates = [i for i in range(1, n) if stats[i, cv2.CC_STAT_AREA] >= min_area]
+    # Components are found on every f-th pixel of a large frame (the
+    # person's outline is then refined at full resolution inside its region).
+    f = max(1, max(h, w) // ANALYSIS_SIDE)
+    small = np.ascontiguousarray(binary[::f, ::f]) if f > 1 else binary
+    n, labels, stats, centroids = cv2.connectedComponentsWithStats(small, connectivity=8)
+    min_area = settings.min_area * h * w / (f * f)
+    areas = stats[:, cv2.CC_STAT_AREA]
+    candidates = [i for i in range(1, n) if areas[i] >= min_area]
     if not candidates:
-        return Matte(np.zeros((h, w), bool), np.zeros((h, w), np.uint8), None)
+        return Matte((h, w), None)
     if previous is not None and len(candidates) > 1:
-        largest = max(stats[i, cv2.CC_STAT_AREA] for i in candidates)
-        big = [i for i in candidates if stats[i, cv2.CC_STAT_AREA] >= 0.3 * largest]
-        keep = min(big, key=lambda i: np.hypot(*(centroids[i] - previous)))
+        largest = max(areas[i] for i in candidates)
+        big = [i for i in candidates if areas[i] >= 0.3 * largest]
+        prev = np.asarray(previous) / f
+        keep = min(big, key=lambda i: np.hypot(*(centroids[i] - prev)))
     else:
-        keep = max(candidates, key=lambda i: stats[i, cv2.CC_STAT_AREA])
-    # Parts of the person that the threshold split off (a hand, a foot) are
-    # kept when they lie close to the main body.
-    main = labels == keep
-    near = cv2.dilate(main.astype(np.uint8), _ellipse(max(3, settings.close_px * 2))).astype(bool)
-    mask = main.copy()
+        keep = max(candidates, key=lambda i: areas[i])
+    reach = max(3, settings.close_px * 2) / f
+
+    def box(i):
+        x, y, bw, bh = stats[i, :4]
+        return x, y, x + bw, y + bh
+
+    kx0, ky0, kx1, ky1 = box(keep)
+    kept = [keep]
     for i in candidates:
-        if i != keep and np.any(near & (labels == i)):
-            mask |= labels == i
-    ys, xs = np.nonzero(mask)
-    bbox = (int(xs.min()), int(ys.min()), int(xs.max() - xs.min() + 1), int(ys.max() - ys.min() + 1))
+        if i == keep:
+            continue
+        x0, y0, x1, y1 = box(i)
+        if x0 <= kx1 + reach and x1 >= kx0 - reach and y0 <= ky1 + reach and y1 >= ky0 - reach:
+            kept.append(i)
+    boxes = np.array([box(i) for i in kept]) * f
+    margin = MARGIN + f
+    ox0, oy0 = max(0, boxes[:, 0].min() - margin), max(0, boxes[:, 1].min() - margin)
+    ox1, oy1 = min(w, boxes[:, 2].max() + margin), min(h, boxes[:, 3].max() + margin)
+    lab = labels[oy0 // f : -(-oy1 // f), ox0 // f : -(-ox1 // f)]
+    region = lab == kept[0]
+    for i in kept[1:]:
+        region |= lab == i
+    if f > 1:
+        up = np.repeat(np.repeat(region.view(np.uint8), f, axis=0), f, axis=1)
+        up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
+        up = cv2.dilate(np.ascontiguousarray(up), _ellipse(f))
+        mask = binary[oy0:oy1, ox0:ox1].astype(bool) & up.astype(bool)
+        if not mask.any():
+            return Matte((h, w), None)
+    else:
+        mask = region
+    bx, by, bw, bh = cv2.boundingRect(mask.view(np.uint8))
+    bbox = (int(ox0 + bx), int(oy0 + by), int(bw), int(bh))
     # Soft alpha: the raw score where it is confident, feathered at the edge,
     # limited to a thin band around the kept mask so nothing else leaks in.
-    band = cv2.dilate(mask.astype(np.uint8), _ellipse(2)).astype(np.float32)
-    soft = np.clip(score, 0.0, 1.0) * band
-    soft = np.maximum(soft, mask.astype(np.float32) * np.clip(score, 0.5, 1.0))
+    sc = np.clip(score[oy0:oy1, ox0:ox1], 0.0, 1.0)
+    band = cv2.dilate(mask.view(np.uint8), _ellipse(2)).astype(np.float32)
+    soft = np.maximum(sc * band, mask * np.clip(sc, 0.5, 1.0))
     if settings.feather_px > 0:
         soft = cv2.GaussianBlur(soft, (0, 0), settings.feather_px) * band
     alpha = np.clip(soft * 255.0 + 0.5, 0, 255).astype(np.uint8)
-    return Matte(mask, alpha, bbox)
+    return Matte((h, w), bbox, (int(ox0), int(oy0)), mask, alpha)
 
 
 def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = None,

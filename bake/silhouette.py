@@ -22,29 +22,29 @@ import numpy as np
 GRID = (24, 40)  # width, height of the normalized silhouette
 
 
-def normalized_silhouette(frame_bgr: np.ndarray, alpha: np.ndarray,
-                          bbox: tuple[int, int, int, int], centroid: tuple[float, float],
+def normalized_silhouette(frame_bgr: np.ndarray, matte, centroid: tuple[float, float],
                           grid: tuple[int, int] = GRID) -> np.ndarray:
-    """Resample grey x alpha around the centroid, scaled by the bbox, to a flat float32 vector.
+    """Grey x alpha around the centroid, scaled by the bbox, as a flat float32 vector.
 
     The grid spans the centroid plus or minus the bounding box's width and
-    height, so the whole person fits whatever their centroid's place in the box.
+    height, so the whole person fits whatever their centroid's place in the
+    box. Area averaging (``INTER_AREA``) does the downsampling without aliasing.
     """
-    x, y, w, h = bbox
-    cx, cy = centroid
-    gw, gh = grid
-    # Affine map from grid pixel centres to source pixels.
-    sx, sy = 2.0 * w / gw, 2.0 * h / gh
-    m = np.array([[sx, 0.0, cx - w + 0.5 * sx - 0.5], [0.0, sy, cy - h + 0.5 * sy - 0.5]])
-    grey = cv2.cvtColor(frame_bgr[..., :3], cv2.COLOR_BGR2GRAY).astype(np.float32) / 255.0
-    sil = grey * (alpha.astype(np.float32) / 255.0)
-    # Blur to the grid's sampling rate first so that downsampling does not alias.
-    k = max(sx, sy) / 2.0
-    if k > 0.7:
-        sil = cv2.GaussianBlur(sil, (0, 0), k)
-    out = cv2.warpAffine(sil, m, (gw, gh), flags=cv2.WARP_INVERSE_MAP | cv2.INTER_LINEAR,
-                         borderMode=cv2.BORDER_CONSTANT, borderValue=0.0)
-    return out.reshape(-1)
+    x, y, w, h = matte.bbox
+    cx, cy = int(round(centroid[0])), int(round(centroid[1]))
+    ox, oy = matte.origin
+    rh, rw = matte.alpha.shape
+    grey = cv2.cvtColor(np.ascontiguousarray(frame_bgr[oy : oy + rh, ox : ox + rw, :3]), cv2.COLOR_BGR2GRAY)
+    sil = grey.astype(np.float32) * (matte.alpha.astype(np.float32) * np.float32(1 / (255.0 * 255.0)))
+    canvas = np.zeros((2 * h, 2 * w), np.float32)
+    # Place the region into a canvas whose top-left is (cx - w, cy - h).
+    cx0, cy0 = cx - w, cy - h
+    sx0, sy0 = max(ox, cx0), max(oy, cy0)
+    sx1, sy1 = min(ox + rw, cx0 + 2 * w), min(oy + rh, cy0 + 2 * h)
+    if sx1 > sx0 and sy1 > sy0:
+        canvas[sy0 - cy0 : sy1 - cy0, sx0 - cx0 : sx1 - cx0] = sil[sy0 - oy : sy1 - oy, sx0 - ox : sx1 - ox]
+    interp = cv2.INTER_AREA if 2 * w >= grid[0] and 2 * h >= grid[1] else cv2.INTER_LINEAR
+    return cv2.resize(canvas, grid, interpolation=interp).reshape(-1)
 
 
 def comparison_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:

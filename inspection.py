@@ -7,33 +7,14 @@ action's occurrences, the motifs, and the transition table with its costs
 ``--json`` prints the same as one JSON object; its schema is in docs/inspect.md.
 """
 
-if __name__ == "inspect":
-    # Imported as the top-level module ``inspect``: the repository root (the
-    # package folder) is on sys.path, as under ``python -m pytest`` run from
-    # the root. Load the standard library's ``inspect`` and put it in
-    # sys.modules in this file's place, so everything importing it works; the
-    # import machinery hands the importer whatever sys.modules then holds.
-    import importlib.machinery as _machinery
-    import importlib.util as _util
-    import os as _os
-    import sys as _sys
-
-    _here = _os.path.dirname(_os.path.realpath(__file__))
-    _path = [p for p in _sys.path if _os.path.realpath(p or _os.getcwd()) != _here]
-    _spec = _machinery.PathFinder.find_spec("inspect", _path)
-    if _spec is None or _spec.loader is None:
-        raise ImportError("cannot find the standard library module 'inspect'")
-    _module = _util.module_from_spec(_spec)
-    _sys.modules["inspect"] = _module
-    _spec.loader.exec_module(_module)
+from __future__ import annotations
 
 import argparse
 import json
 import sys
 from typing import Any
 
-if __name__ != "inspect":
-    from .asset_format import load
+from .asset_format import Asset, load
 
 JSON_SCHEMA_VERSION = 1
 
@@ -55,7 +36,7 @@ def _plain(o: Any) -> Any:
     return o
 
 
-def describe(asset: "Asset") -> dict:
+def describe(asset: Asset) -> dict:
     """The JSON description of an asset (frame numbers in source frames).
 
     Parameters
@@ -120,6 +101,10 @@ def describe(asset: "Asset") -> dict:
     }
 
 
+def _n(k: int, word: str) -> str:
+    return f"{k} {word}" if k == 1 else f"{k} {word}s"
+
+
 def _ranges_text(ranges: list[list[int]]) -> str:
     return ", ".join(f"{s}-{e - 1}" if e - s > 1 else f"{s}" for s, e in ranges) or "none"
 
@@ -140,18 +125,18 @@ def format_text(d: dict) -> str:
         f"{d['empty_frames']} empty"
     )
     covered = sum(e - s for s, e in d["graph_segments"])
-    out.append(f"  playable graph: {covered} frames in {len(d['graph_segments'])} segments: "
+    out.append(f"  playable graph: {covered} frames in {_n(len(d['graph_segments']), 'segment')}: "
                f"{_ranges_text(d['graph_segments'])}")
     out.append(f"  features: {', '.join(d['features']) or 'none'}")
     out.append("")
-    out.append(f"alphabet ({len(d['actions'])} actions, most significant first; source frames, inclusive):")
+    out.append(f"alphabet ({_n(len(d['actions']), 'action')}, most significant first; source frames, inclusive):")
     if not d["actions"]:
         out.append("  (none)")
     width = max((len(a["name"]) for a in d["actions"]), default=0)
     for k, a in enumerate(d["actions"]):
         out.append(
             f"  {k + 1:2d}. {a['name']:<{width}}  motif {a['motif']}, length {a['length']}, "
-            f"{len(a['occurrences'])} occurrences: {_ranges_text(a['occurrences'])}"
+            f"{_n(len(a['occurrences']), 'occurrence')}: {_ranges_text(a['occurrences'])}"
         )
     named = {a["motif"] for a in d["actions"]}
     spare = [m for m in d["motifs"] if m["id"] not in named]
@@ -159,7 +144,7 @@ def format_text(d: dict) -> str:
         out.append("")
         out.append(f"motifs without an action ({len(spare)}):")
         for m in spare:
-            out.append(f"  motif {m['id']}, length {m['length']}, {len(m['occurrences'])} occurrences: "
+            out.append(f"  motif {m['id']}, length {m['length']}, {_n(len(m['occurrences']), 'occurrence')}: "
                        f"{_ranges_text(m['occurrences'])}")
     out.append("")
     out.append(f"transitions ({d['transitions']}; playing frame FROM, the next frame may be TO):")

@@ -182,6 +182,28 @@ def bench_encodings(kind: str, crops: list[np.ndarray], n: int, tmp: Path) -> li
     return rows
 
 
+def bench_alpha_coders(crops: list[np.ndarray]) -> list[tuple[str, float, float]]:
+    """Bytes and decodes/s of the alpha plane alone, zlib (what ``jpeg`` uses) against PNG."""
+    import zlib
+
+    alphas = [np.ascontiguousarray(c[..., 3]) for c in crops]
+    coders = {
+        "zlib level 6": (lambda a: zlib.compress(a.tobytes(), 6), lambda b, a: zlib.decompress(b)),
+        "png level 3": (lambda a: cv2.imencode(".png", a, [cv2.IMWRITE_PNG_COMPRESSION, 3])[1].tobytes(),
+                        lambda b, a: cv2.imdecode(np.frombuffer(b, np.uint8), cv2.IMREAD_UNCHANGED)),
+    }
+    out = []
+    for name, (enc, dec) in coders.items():
+        blobs = [enc(a) for a in alphas]
+        t = time.perf_counter()
+        for _ in range(3):
+            for b, a in zip(blobs, alphas):
+                dec(b, a)
+        rate = 3 * len(blobs) / (time.perf_counter() - t)
+        out.append((name, float(np.mean([len(b) for b in blobs])), rate))
+    return out
+
+
 # ---------------------------------------------------------------------------- children
 
 
@@ -263,6 +285,9 @@ def main(argv=None) -> None:
                 mark = "  <- default" if r["encoding"] == DEFAULT_ENCODING else ""
                 print(f"  {r['encoding']:<14} {r['bytes_per_frame']:>11.0f} {r['psnr_db']:>8.1f} "
                       f"{r['encode_fps']:>9.0f} {r['sequential_fps']:>13.0f} {r['random_fps']:>9.0f}{mark}")
+        print("\nalpha plane alone (photo crops), as the jpeg encoding stores it:")
+        for name, size, rate in bench_alpha_coders(kinds["photo"]):
+            print(f"  {name:<14} {size:>7.0f} bytes  {rate:>7.0f} decodes/s")
         m = args.stream_frames if not args.quick else 1500
         path = str(tmp / "stream.ptex")
         print(f"\nstreaming a {m}-frame asset ({DEFAULT_ENCODING}, photo crops), each side in its own process:")

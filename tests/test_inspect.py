@@ -75,7 +75,7 @@ def test_text_output(asset, capsys):
     assert "8 frames at 30 fps" in out and "source 320x240" in out
     assert "alphabet (2 actions" in out
     assert "wave  motif 0, length 2, 2 occurrences: 1000-1001, 1004-1005" in out
-    assert "bow   motif 1, length 1, 1 occurrences: 1007" in out
+    assert "bow   motif 1, length 1, 1 occurrence: 1007" in out
     assert "motifs without an action (1)" in out and "1001-1003" in out
     assert "transitions (2;" in out
     rows = [line.split() for line in out.splitlines() if line.strip().startswith(("1001", "1007"))]
@@ -118,4 +118,4 @@ def test_stdlib_inspect_is_not_shadowed_from_the_repository_root():
     code = "import inspect, dataclasses; print(inspect.__file__); print(callable(inspect.signature))"
     out = subprocess.run([sys.executable, "-c", code], cwd=root, capture_output=True, text=True, check=True)
     path, ok = out.stdout.split()
-    assert Path(path).resolve() != root / "inspect.py" and ok == "True"
+    assert Path(path).resolve().parent != root and ok == "True"

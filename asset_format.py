@@ -76,8 +76,8 @@ MAX_HEADER_BYTES = 1 << 28
 MAX_DEPTH = 12
 """Deepest nesting of maps and lists accepted in a header (the schema needs 6)."""
 
-MAX_FRAME_SIDE = 1 << 15
-"""Largest crop width or height accepted, in pixels."""
+MAX_FRAME_SIDE = 8192
+"""Largest crop width or height accepted, in pixels (bounds what one decode allocates)."""
 
 ENCODINGS = ("jpeg", "webp", "webp_lossless", "png")
 """Frame encodings. ``jpeg`` is JPEG colour plus a zlib-coded alpha plane."""
@@ -919,6 +919,7 @@ class _FrameStore:
         self.lock = threading.Lock()
         self.io = threading.Condition()
         self.active = 0
+        self.mine = threading.local()  # reads in progress on the current thread
         self.closed = False
         self.hits = self.misses = self.prefetched = 0
 
@@ -988,6 +989,7 @@ class _FrameStore:
             if self.closed:
                 raise AssetError(f"{self.path}: the asset is closed; load it again to read frames")
             self.active += 1
+            self.mine.n = getattr(self.mine, "n", 0) + 1
         try:
             data = os.pread(self.fd, length, self.data_start + self.offsets[i]) if length else b""
         except OSError as exc:
@@ -995,6 +997,7 @@ class _FrameStore:
         finally:
             with self.io:
                 self.active -= 1
+                self.mine.n -= 1
                 self.io.notify_all()
         if len(data) != length:
             raise AssetError(f"{self.path}: frame {i} is truncated ({len(data)} of {length} bytes); re-bake the asset")
@@ -1022,7 +1025,9 @@ class _FrameStore:
             with self.lock:
                 self.closed = True
                 self.cache.clear()
-            while self.active:
+            # Wait for reads on other threads; one on this thread (a finaliser run by
+            # the garbage collector inside a read) cannot finish before we return.
+            while self.active - getattr(self.mine, "n", 0) > 0:
                 self.io.wait()
         os.close(self.fd)
 

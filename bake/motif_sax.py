@@ -143,7 +143,8 @@ def find_motifs_sax(win: Windows, series: np.ndarray, R: float, K: int, seed: in
         collected = [np.repeat(keys, hits)]  # keep the matrix compact
         if len(keys) == 0:
             continue
-        top = np.argsort(-hits, kind="stable")[: settings.candidates_per_motif * K]
+        # The candidate pool widens each round until the result settles.
+        top = np.argsort(-hits, kind="stable")[: settings.candidates_per_motif * K * rounds]
         cand = np.unique(np.concatenate([keys[top] // L, keys[top] % L]))
         counts, nearest = _verify(win, cand, R)
         motifs = select_motifs(win, R, K, cand, counts, nearest)

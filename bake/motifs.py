@@ -201,8 +201,8 @@ def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
         fresh = 1 + int(greedy_count((d < R)[None, :], m)[0])
         if fresh < 2:
             continue
-        if heap and fresh < -heap[0][0]:
-            heapq.heappush(heap, (-fresh, tb, i))
+        if heap and (-fresh, tb, i) > heap[0]:
+            heapq.heappush(heap, (-fresh, tb, i))  # another may now rank higher
             continue
         if any(profile[mo.center] <= 2 * R for mo in motifs):
             continue  # too close to an earlier motif: not a new action

@@ -192,7 +192,7 @@ def mask_sheet(thumbs, motifs, names, columns: int = 8) -> np.ndarray:
         k = member[i] if 0 <= i < n else -1
         img[y : y + h + 2 * border, x : x + w + 2 * border] = colour(k) if k >= 0 else (90, 90, 90)
         th = max(1, t.shape[0] * w // max(1, t.shape[1]))
-        small = cv2.resize(np.asarray(t, np.uint8), (w, th), interpolation=cv2.INTER_NEAREST)
+        small = cv2.resize(np.asarray(t, np.uint8), (w, th), interpolation=cv2.INTER_LINEAR)
         cell = np.zeros((h, w), np.uint8)
         cell[: min(h, th)] = small[: min(h, th)]
         img[y + border : y + border + h, x + border : x + border + w] = cell[..., None]
@@ -245,8 +245,8 @@ def transition_image(n: int, motifs, size: int = MATRIX_PIXELS) -> tuple[np.ndar
 def _matrix_figure(Figure, LogNorm, Normalize, result, path: Path) -> None:
     n = result.frames
     img, step = transition_image(n, result.motifs)
-    fig = Figure(figsize=(7.6, 6.4))
-    ax = fig.add_axes((0.1, 0.1, 0.68, 0.82))
+    fig = Figure(figsize=(7.6, 7.0))
+    ax = fig.add_axes((0.1, 0.17, 0.68, 0.76))
     ax.imshow(img, extent=(0, n, n, 0), interpolation="nearest", aspect="equal")
     ax.plot([0, n], [0, n], color="0.6", lw=0.6, zorder=1)
     forks = [f for f in result.transitions]
@@ -268,7 +268,7 @@ def _matrix_figure(Figure, LogNorm, Normalize, result, path: Path) -> None:
                 sc = ax.scatter(dst[sel], src[sel], c=cost[sel], cmap="viridis", norm=norm, s=14,
                                 marker=marker, edgecolors="k", linewidths=0.3, zorder=3,
                                 label=f"{kind} ({int(sel.sum())})")
-        cax = fig.add_axes((0.83, 0.1, 0.03, 0.82))
+        cax = fig.add_axes((0.83, 0.17, 0.03, 0.76))
         cb = fig.colorbar(sc, cax=cax)
         cb.set_label("transition cost (summed silhouette error)")
     ax.set_xlim(0, n)
@@ -283,7 +283,8 @@ def _matrix_figure(Figure, LogNorm, Normalize, result, path: Path) -> None:
         ax.plot([], [], "s", color=_hex(k), label=name)
     handles, labels = ax.get_legend_handles_labels()
     if handles:
-        ax.legend(handles, labels, loc="lower left", fontsize=7, framealpha=0.85)
+        ax.legend(handles, labels, loc="upper center", bbox_to_anchor=(0.5, -0.09), fontsize=7,
+                  ncol=min(6, len(handles)), frameon=False)
     _save(fig, path)
 
 
@@ -515,7 +516,8 @@ def _html(result, asset, sheets: dict[str, str]) -> str:
     summary = [
         ("asset", e(str(result.path))),
         ("frames", f"{result.frames} ({result.frames / result.fps:.1f} s at {result.fps:g} fps); "
-                   f"asset frame i is source frame {asset.source_start} + i"),
+                   + (f"asset frame i is source frame {asset.source_start} + i" if asset.source_start
+                      else "asset frames are source frames")),
         ("source size", f"{asset.source_size[0]} x {asset.source_size[1]}"),
         ("segmentation", e(str(result.segmentation))),
         ("motif length", f"{result.motif_length} frames ({result.motif_length / result.fps:.2f} s)"),

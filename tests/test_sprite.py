@@ -514,3 +514,24 @@ def test_drawing_does_not_change_state(tiny):
     for _ in range(5):
         s.current, s.action, s.planned_path, s.time_until("kick"), repr(s)
     assert s.get_state() == before
+
+
+def test_an_overlapping_occurrence_interrupts_the_playing_action(tmp_path):
+    # a [4, 8) and b [6, 10) overlap: asking for b while a plays starts b at 6 by continuity.
+    a = load(write_asset(tmp_path / "o.ptex", 20, motifs=[(0, [(4, 8)]), (1, [(6, 10)])],
+                         actions=[("a", 0), ("b", 1)], transitions=[(19, 0, 1.0, "exit")]))
+    s = Sprite(a, morph_frames=2)
+    s.perform("a")
+    step_frames(s, 5)  # frame 5, a playing
+    s.perform("b")
+    step_frames(s, 1)
+    assert [(e.kind, e.action, e.frame) for e in s.poll_events()] == [
+        ("started", "a", 4), ("interrupted", "a", 6), ("started", "b", 6)]
+    # queued instead, b waits: a is protected until its exit time, then b's next start is far away
+    s = Sprite(a, morph_frames=2)
+    s.perform("a")
+    step_frames(s, 5)
+    s.perform("b", queue=True)
+    step_frames(s, 3)
+    assert [(e.kind, e.action) for e in s.poll_events()] == [("started", "a"), ("finished", "a")]
+    assert s.action is None and s.pending == ("b",)

@@ -35,8 +35,15 @@ class SegmentSettings:
 
     threshold: float = 0.5  # score above which a pixel is the person
     min_area: float = 0.002  # smallest person, as a fraction of the frame area
-    open_px: int = 2  # radius of the opening that removes specks
-    close_px: int = 4  # radius of the closing that fills small holes
+    open_px: int | None = None  # radius of the opening that removes specks; None: 1 per 240 px
+    close_px: int | None = None  # radius of the closing that fills small holes; None: 1 per 120 px
+
+    def radii(self, h: int, w: int) -> tuple[int, int]:
+        """Opening and closing radii for an h x w frame (thin limbs survive in small footage)."""
+        side = min(h, w)
+        o = self.open_px if self.open_px is not None else max(1, round(side / 240))
+        c = self.close_px if self.close_px is not None else max(1, round(side / 120))
+        return o, c
     feather_px: float = 1.0  # softness of the alpha edge
 
 
@@ -231,7 +238,11 @@ class SubtractorScorer(Scorer):
 
     def _new(self):
         if self.kind == "mog2":
-            return cv2.createBackgroundSubtractorMOG2(history=500, varThreshold=16, detectShadows=True)
+            model = cv2.createBackgroundSubtractorMOG2(history=500, varThreshold=16, detectShadows=True)
+            # Only the dominant colour of a pixel is background: a person who
+            # covers it for a third of the clip must not become part of it.
+            model.setBackgroundRatio(0.6)
+            return model
         return cv2.createBackgroundSubtractorKNN(history=500, dist2Threshold=400.0, detectShadows=True)
 
     def prepare(self, footage):
@@ -377,10 +388,11 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     """
     h, w = score.shape
     binary = (score > settings.threshold).view(np.uint8)
-    if settings.open_px:
-        binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, _ellipse(settings.open_px))
-    if settings.close_px:
-        binary = cv2.morphologyEx(binary, cv2.MORPH_CLOSE, _ellipse(settings.close_px))
+    open_px, close_px = settings.radii(h, w)
+    if open_px:
+        binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, _ellipse(open_px))
+    if close_px:
+        binary = cv2.morphologyEx(binary, cv2.MORPH_CLOSE, _ellipse(close_px))
     # Components are found on every f-th pixel of a large frame (the
     # person's outline is then refined at full resolution inside its region).
     f = max(1, max(h, w) // ANALYSIS_SIDE)
@@ -398,7 +410,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
         keep = min(big, key=lambda i: np.hypot(*(centroids[i] - prev)))
     else:
         keep = max(candidates, key=lambda i: areas[i])
-    reach = max(3, settings.close_px * 2) / f
+    reach = max(3, close_px * 2) / f
 
     def box(i):
         x, y, bw, bh = stats[i, :4]

@@ -1,0 +1,238 @@
+"""People extraction (paper section 2.1): every segmentation mode against known masks."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from peopletex.bake.footage import Roi, open_footage
+from peopletex.bake.segment import SegmentSettings, clean_mask, make_scorer
+from peopletex.demos.sample_footage import generate, write_video
+from peopletex.errors import BakeError
+
+SIZE = (320, 240)
+# The figure crosses the frame: no pixel is covered for most of the clip, so a
+# temporal median or an adaptive model can learn the empty scene.
+CROSSING = [("idle", 30, 1.0, -0.25), ("wave", 40, 1.0, -0.25), ("idle", 30, 1.0, 0.0),
+            ("squat", 40, 1.0, 0.0), ("idle", 30, 1.0, 0.25), ("kick", 40, 1.0, 0.25)]
+
+
+def iou(a: np.ndarray, b: np.ndarray) -> float:
+    return float((a & b).sum() / max(1, (a | b).sum()))
+
+
+def mean_iou(footage_dir, truth, mode, frames=range(5, 200, 15), **kw):
+    fp = open_footage(str(footage_dir))
+    scorer = make_scorer(mode, fp, **kw)
+    scorer.prepare(fp)
+    settings = SegmentSettings()
+    all_frames = list(fp)
+    scores, previous = [], None
+    for i in frames:
+        matte = clean_mask(scorer.score(all_frames[i]), settings, previous)
+        assert matte.bbox is not None, f"no person found in frame {i} by {mode}"
+        scores.append(iou(matte.full("mask"), truth.mask(i) > 127))
+    return float(np.mean(scores)), scorer
+
+
+def walking_clip(root, n=50, speed=3):
+    """The figure pasted onto a textured plate, crossing it at ``speed`` px a frame, with its mask."""
+    fp = generate(n_frames=n, size=(160, 240), seed=2, background="green")
+    plate = generate(n_frames=1, size=SIZE, seed=5, background="textured").background
+    root.mkdir()
+    masks = []
+    for i in range(n):
+        frame = plate.copy()
+        a = fp.mask(i).astype(np.float32)[..., None] / 255.0
+        x = 10 + speed * i
+        region = frame[:, x : x + 160].astype(np.float32)
+        frame[:, x : x + 160] = (a * fp.frame(i) + (1 - a) * region).astype(np.uint8)
+        m = np.zeros(SIZE[::-1], bool)
+        m[:, x : x + 160] = fp.mask(i) > 127
+        masks.append(m)
+        cv2.imwrite(str(root / f"{i:04d}.png"), frame)
+    return masks
+
+
+@pytest.fixture(scope="module")
+def clips(tmp_path_factory):
+    root = tmp_path_factory.mktemp("clips")
+    out = {}
+    for bg in ("green", "plain", "textured"):
+        fp = generate(size=SIZE, seed=3, background=bg, script=CROSSING)
+        write_video(fp, str(root / bg) + "/")
+        out[bg] = (root / bg, fp)
+    fp = generate(size=SIZE, seed=3, background="textured", script=CROSSING)
+    write_video(fp, str(root / "rgba") + "/", alpha=True)
+    out["rgba"] = (root / "rgba", fp)
+    return out
+
+
+def test_chroma_key_on_green_screen(clips):
+    d, fp = clips["green"]
+    score, scorer = mean_iou(d, fp, "chroma")
+    assert score > 0.9
+    assert "green" in scorer.description
+
+
+def test_chroma_removes_green_spill():
+    frame = np.full((20, 20, 3), (40, 200, 40), np.uint8)
+    frame[5:15, 5:15] = (90, 160, 120)  # a person pixel tinted by the screen
+    fp_scorer = make_scorer("chroma", _one_frame(frame))
+    fp_scorer.prepare(_one_frame(frame))
+    out = fp_scorer.finish_frame(frame, np.full((20, 20), 255, np.uint8))
+    b, g, r = out[10, 10]
+    assert g <= max(b, r)
+
+
+def test_plate_subtraction(clips):
+    d, fp = clips["plain"]
+    score, _ = mean_iou(d, fp, "plate", background=fp.background)
+    assert score > 0.9
+
+
+def test_plate_of_the_wrong_size_is_refused(clips):
+    d, fp = clips["plain"]
+    footage = open_footage(str(d))
+    scorer = make_scorer("plate", footage, background=np.zeros((10, 10, 3), np.uint8))
+    with pytest.raises(BakeError, match="same size"):
+        scorer.score(next(iter(footage)))
+
+
+def test_median_plate_of_a_crossing_actor(clips):
+    d, fp = clips["textured"]
+    score, _ = mean_iou(d, fp, "median")
+    assert score > 0.85
+
+
+def test_median_plate_is_refused_when_the_actor_never_leaves(tmp_path):
+    fp = generate(n_frames=200, size=SIZE, seed=1, background="plain")  # stands in the middle
+    write_video(fp, str(tmp_path) + "/")
+    footage = open_footage(str(tmp_path))
+    scorer = make_scorer("median", footage)
+    with pytest.raises(BakeError, match="--background"):
+        scorer.prepare(footage)
+
+
+@pytest.mark.parametrize("mode", ["mog2", "knn"])
+def test_adaptive_background_models_on_a_walking_actor(tmp_path, mode):
+    masks = walking_clip(tmp_path / "walk")
+    footage = open_footage(str(tmp_path / "walk"))
+    scorer = make_scorer(mode, footage)
+    scorer.prepare(footage)
+    scores = []
+    for i, frame in enumerate(footage):
+        m = clean_mask(scorer.score(frame), SegmentSettings())
+        if i >= 20 and i % 5 == 0:
+            scores.append(iou(m.full("mask"), masks[i]) if m.bbox else 0.0)
+    assert np.mean(scores) > 0.7
+
+
+def test_colour_tracking_of_a_purple_suit(tmp_path):
+    rng = np.random.default_rng(0)
+    truth = []
+    for i in range(12):
+        img = np.zeros((120, 160, 3), np.uint8)
+        img[:] = (40, 140, 60)
+        img = np.clip(img + rng.normal(0, 6, img.shape), 0, 255).astype(np.uint8)
+        mask = np.zeros((120, 160), np.uint8)
+        cv2.ellipse(mask, (50 + 5 * i, 60), (14, 40), 0, 0, 360, 255, -1)
+        img[mask > 0] = (150, 40, 120)  # purple in BGR
+        cv2.imwrite(str(tmp_path / f"{i:03d}.png"), img)
+        truth.append(mask > 0)
+    footage = open_footage(str(tmp_path))
+    scorer = make_scorer("color", footage, color="purple")
+    for frame, t in zip(footage, truth):
+        m = clean_mask(scorer.score(frame), SegmentSettings())
+        assert iou(m.full("mask"), t) > 0.9
+
+
+def test_colour_range_parsing():
+    scorer = make_scorer("color", None, color="100,50,50:140,255,255")
+    assert (scorer.lo, scorer.hi) == ((100, 50, 50), (140, 255, 255))
+    with pytest.raises(BakeError, match="preset"):
+        make_scorer("color", None, color="mauve")
+
+
+def test_alpha_matte_from_rgba_images(clips):
+    d, fp = clips["rgba"]
+    score, scorer = mean_iou(d, fp, "alpha")
+    assert score > 0.95
+
+
+def test_alpha_mode_without_a_matte_is_refused(clips):
+    d, _ = clips["plain"]
+    footage = open_footage(str(d))
+    with pytest.raises(BakeError, match="matte"):
+        make_scorer("alpha", footage).prepare(footage)
+
+
+@pytest.mark.parametrize("clip,kw,expected", [
+    ("green", {}, "chroma"),
+    ("rgba", {}, "alpha"),
+    ("plain", {"background": True}, "plate"),
+    ("textured", {}, "median"),
+])
+def test_auto_picks_a_mode_from_the_input(clips, clip, kw, expected):
+    d, fp = clips[clip]
+    footage = open_footage(str(d))
+    if kw.get("background"):
+        kw = {"background": fp.background}
+    assert make_scorer("auto", footage, **kw).name == expected
+
+
+def test_soft_alpha_edge_and_largest_component():
+    score = np.zeros((60, 60), np.float32)
+    score[10:50, 20:40] = 1.0  # the person
+    score[2:6, 2:6] = 1.0  # a speck, far away
+    m = clean_mask(score, SegmentSettings())
+    assert m.bbox == (20, 10, 20, 40)
+    alpha = m.full("alpha")
+    assert alpha[30, 30] == 255 and alpha[4, 4] == 0
+    edge = alpha[30, 18:22]
+    assert 0 < edge[1] < 255  # soft, not binary, at the boundary
+
+
+def test_tracking_keeps_the_person_near_the_previous_one():
+    score = np.zeros((60, 120), np.float32)
+    score[10:50, 10:30] = 1.0  # left person, slightly larger
+    score[12:50, 90:108] = 1.0  # right person
+    assert clean_mask(score, SegmentSettings()).bbox[0] == 10
+    assert clean_mask(score, SegmentSettings(), previous=(99.0, 30.0)).bbox[0] == 90
+
+
+def test_large_frames_are_segmented_like_small_ones():
+    """Components found at reduced scale on a large frame give the full-resolution outline."""
+    score = np.zeros((720, 1280), np.float32)
+    cv2.ellipse(score, (640, 360), (60, 200), 0, 0, 360, 1.0, -1)
+    m = clean_mask(score, SegmentSettings())
+    truth = score > 0.5
+    assert iou(m.full("mask"), truth) > 0.99
+    assert m.bbox == cv2.boundingRect(truth.astype(np.uint8))
+
+
+def test_roi_must_fit_the_frame(clips):
+    d, _ = clips["plain"]
+    with pytest.raises(BakeError, match="does not fit"):
+        open_footage(str(d), roi=Roi(300, 0, 100, 50))
+    with pytest.raises(BakeError, match="x,y,w,h"):
+        Roi.parse("1,2,3")
+
+
+class _one_frame:
+    """A one-frame stand-in for Footage."""
+
+    def __init__(self, frame):
+        self.frame = frame
+        self.has_alpha = False
+        self.source = "test"
+
+    def sample(self, count):
+        return [self.frame]
+
+    def __iter__(self):
+        return iter([self.frame])
+
+    def __len__(self):
+        return 1

@@ -97,31 +97,70 @@ def _add_render(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "render",
         help="render a sprite headless to a video or PNG sequence",
-        description="Render an asset's sprite offscreen (EGL) to a video or an RGBA PNG sequence.",
+        description="Render an asset's sprite offscreen (EGL) to a video or an RGBA PNG sequence, "
+        "performing the actions given, one after another.",
     )
     p.add_argument("asset", help="a .ptex asset file")
-    p.add_argument("-o", "--output", required=True, help="out.mp4, or DIR/%%05d.png")
-    p.set_defaults(run=_not_built("render", "the renderer"))
+    p.add_argument("-o", "--output", required=True,
+                   help="out.mp4 (also .m4v, .mov; .avi as MJPG), or DIR/%%05d.png for RGBA PNGs")
+    p.add_argument("--perform", metavar="A,B,...",
+                   help="actions to perform one after another, e.g. kick,wave (see peopletex inspect)")
+    p.add_argument("--seconds", type=float, metavar="S",
+                   help="length (default: until the actions have played, or 5 s)")
+    p.add_argument("--size", metavar="WxH", help="output size in pixels (default: the footage's)")
+    p.add_argument("--background", metavar="IMG",
+                   help="an image stretched behind the sprite, or a colour #rrggbb or r,g,b "
+                   "(default: dark grey for video, transparent for PNGs)")
+    p.add_argument("--seed", type=int, default=0, help="the sprite's random seed (default 0)")
+    p.add_argument("--fps", type=float, help="output frame rate (default: the asset's)")
+    p.add_argument("--random", action="store_true", help="random mode: between actions, take forks at random")
+    p.add_argument("-q", "--quiet", action="store_true", help="no progress bar and no summary")
+    p.set_defaults(run=_command("peopletex.runtime.offline", "run"))
 
 
 def _add_play(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "play",
         help="play a sprite in a window and drive it from the keyboard",
-        description="Open a window; number keys perform actions, R toggles random mode, "
-        "space pauses, Esc quits.",
+        description="Open a window; number keys 1-9 perform the asset's actions, R toggles random "
+        "mode, space pauses, Esc quits. The window title shows the action and state.",
     )
     p.add_argument("asset", help="a .ptex asset file")
-    p.set_defaults(run=_not_built("play", "the window"))
+    p.add_argument("--random", action="store_true", help="start in random mode")
+    p.add_argument("--size", metavar="WxH", help="window size in pixels (default: the footage's, scaled to fit)")
+    p.add_argument("--background", metavar="IMG", help="an image stretched behind the sprite, or #rrggbb")
+    p.add_argument("--seed", type=int, default=0, help="the sprite's random seed (default 0)")
+    # Hooks for tests and scripted screenshots: quit after N frames stepped at a
+    # fixed 1/fps, press keys at given frames, save the last frame.
+    p.add_argument("--frames", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--keys", help=argparse.SUPPRESS)
+    p.add_argument("--screenshot", help=argparse.SUPPRESS)
+    p.set_defaults(run=_command("peopletex.runtime.window", "run"))
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "demo",
         help="bake the built-in sample footage and play it",
-        description="Make the sample footage, bake it (cached after the first run) and show it.",
+        description="Make the sample footage, bake it (cached after the first run) and show it in a "
+        "window; without a display, render a short clip to a file and print its path.",
     )
-    p.set_defaults(run=_not_built("demo", "the demo"))
+    p.add_argument("--output", "-o", metavar="PATH",
+                   help="where the clip goes when there is no window (default: demo.mp4 in the cache folder)")
+    p.add_argument("--no-window", action="store_true", help="render the clip to a file even with a display")
+    p.add_argument("--seconds", type=float, metavar="S",
+                   help="length of the clip (default 10), or how long the window stays open (default: until closed)")
+    p.add_argument("--size", metavar="WxH", help="window size in pixels (default: the footage's, scaled to fit)")
+    p.add_argument("--background", metavar="IMG", help="an image stretched behind the sprite, or #rrggbb")
+    p.add_argument("--seed", type=int, default=0, help="the sprite's random seed (default 0)")
+    # Hooks for tests and scripted screenshots: quit after N frames stepped at a
+    # fixed 1/fps, press keys at given frames, save the last frame.
+    p.add_argument("--frames", type=int, help=argparse.SUPPRESS)
+    p.add_argument("--keys", help=argparse.SUPPRESS)
+    p.add_argument("--screenshot", help=argparse.SUPPRESS)
+    # A smaller sample clip (tests): frames, WxH and fps of the generated footage.
+    p.add_argument("--sample", metavar="FRAMES,WxH,FPS", help=argparse.SUPPRESS)
+    p.set_defaults(run=_command("peopletex.demos.demo", "run"))
 
 
 def build_parser() -> argparse.ArgumentParser:

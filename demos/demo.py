@@ -1,0 +1,274 @@
+"""``peopletex demo``: the built-in sample footage, baked once, played in a window.
+
+On the first run the demo makes the project's own sample footage
+(:mod:`peopletex.demos.sample_footage`: a drawn figure repeating wave, squat,
+kick and jump on a green screen), writes it as an mp4, bakes it with
+:func:`peopletex.bake` and keeps the asset in the user cache folder
+(``$XDG_CACHE_HOME/peopletex``, else ``~/.cache/peopletex``), named by a hash
+of everything that decides its content: :data:`DEMO_VERSION`, the package and
+asset-format versions, the footage settings and the bake options. Later runs
+load it from there. The asset appears in the cache only when complete (the
+baker writes a temporary file beside it and renames it into place).
+
+The baker names its motifs ``motif_0``, ``motif_1``, ... by significance
+(section 2.2 of the paper). The demo knows the truth of its own footage, so
+it names each motif after the action that fills most of its occurrences
+(:func:`action_names`) and bakes again with those names: the alphabet reads
+``idle, wave, kick, ...`` and game code can say ``sprite.perform("kick")``.
+
+With a display the asset opens in the :mod:`~peopletex.runtime.window`
+player (random mode on, keys 1-9 perform); where there is none (no
+``DISPLAY``/``WAYLAND_DISPLAY``, or glfw cannot open a window) the demo
+renders a clip that performs every action (:mod:`~peopletex.runtime.offline`)
+and prints its path.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import re
+import shutil
+import sys
+import tempfile
+import time
+import warnings
+from collections import Counter
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+from ..errors import AssetError, PeopletexError
+
+__all__ = [
+    "BAKE_OPTIONS",
+    "DEMO_VERSION",
+    "DemoAsset",
+    "SampleSpec",
+    "action_names",
+    "cache_dir",
+    "cache_key",
+    "demo_asset",
+    "run",
+]
+
+DEMO_VERSION = 1
+"""Bump when the demo's recipe (footage, bake, naming) changes, so caches are rebuilt."""
+
+BAKE_OPTIONS = {"motifs": 5}
+"""Options of the demo's bake: five motifs, so the rest pose and all four actions are found."""
+
+ACTION_FRACTION = 1 / 3
+"""A motif is named after the action that fills the most of its frames, if at least this fraction."""
+
+IDLE_FRACTION = 0.5
+"""Otherwise it is named ``idle`` if the rest pose fills at least this fraction of its frames."""
+
+DEFAULT_CLIP_SECONDS = 10.0
+"""Length of the clip rendered when there is no window."""
+
+
+class DemoError(PeopletexError):
+    """The demo's cache folder or options are unusable."""
+
+
+@dataclass(frozen=True)
+class SampleSpec:
+    """The demo footage: arguments of :func:`peopletex.demos.sample_footage.generate`."""
+
+    frames: int = 900
+    size: tuple[int, int] = (320, 240)
+    fps: float = 30.0
+    seed: int = 0
+    background: str = "green"
+
+    @classmethod
+    def parse(cls, text: str) -> SampleSpec:
+        """``"300,96x72,15"`` (frames, WxH, fps) -> a spec (the demo's hidden ``--sample``)."""
+        m = re.fullmatch(r"\s*(\d+)\s*,\s*(\d+)x(\d+)\s*,\s*([\d.]+)\s*", text or "")
+        if not m:
+            raise DemoError(f"--sample {text!r} is not FRAMES,WxH,FPS, e.g. 300,96x72,15")
+        return cls(int(m.group(1)), (int(m.group(2)), int(m.group(3))), float(m.group(4)))
+
+    def describe(self) -> str:
+        return f"{self.frames} frames, {self.size[0]}x{self.size[1]} at {self.fps:g} fps"
+
+
+@dataclass
+class DemoAsset:
+    """Where the demo asset is and how it was got."""
+
+    path: Path
+    cached: bool                  #: True: loaded from the cache; False: baked now
+    seconds: float                #: time spent making (or finding) it
+    names: dict[str, int] = field(default_factory=dict)   #: action name -> motif id (baked now only)
+
+
+def cache_dir() -> Path:
+    """The user cache folder: ``$XDG_CACHE_HOME/peopletex``, else ``~/.cache/peopletex``."""
+    base = os.environ.get("XDG_CACHE_HOME")
+    root = Path(base) if base and os.path.isabs(base) else Path.home() / ".cache"
+    return root / "peopletex"
+
+
+def cache_key(spec: SampleSpec) -> str:
+    """A short hash of everything that decides the demo asset's content."""
+    from .. import __version__
+    from ..asset_format import FORMAT_VERSION
+
+    recipe = {"demo": DEMO_VERSION, "peopletex": __version__, "format": FORMAT_VERSION,
+              "sample": asdict(spec), "bake": BAKE_OPTIONS}
+    return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
+
+
+def action_names(asset, footage) -> dict[str, int]:
+    """Name the asset's motifs after the true actions of ``footage``.
+
+    A motif's occurrences cover source frames that the footage labels with an
+    action or with ``"idle"`` (the rest pose). The baker's motifs start a little
+    before an action and end a little after it, so rest frames are discounted:
+    a motif is named after the action that labels most of its frames if that
+    is at least :data:`ACTION_FRACTION` of them, else ``idle`` if the rest pose
+    fills at least :data:`IDLE_FRACTION`. Where two motifs would get one name,
+    the better-matched keeps it; motifs left unnamed keep the baker's ``motif_K``.
+
+    Returns
+    -------
+    dict
+        Action name -> motif id, as :func:`peopletex.bake` takes it (``names=``).
+    """
+    from .sample_footage import IDLE
+
+    start = int(asset.source_start)
+    best: dict[str, tuple[float, int]] = {}
+    for motif in asset.motifs:
+        labels = Counter(footage.action_at(start + i) for s, e in motif.occurrences for i in range(s, e))
+        total = sum(labels.values())
+        if not total:
+            continue
+        acts = [(n, c / total) for n, c in labels.most_common() if n != IDLE]
+        if acts and acts[0][1] >= ACTION_FRACTION:
+            name, share = acts[0]
+        elif labels[IDLE] / total >= IDLE_FRACTION:
+            name, share = IDLE, labels[IDLE] / total
+        else:
+            continue
+        if name not in best or share > best[name][0]:
+            best[name] = (share, motif.id)
+    return {name: mid for name, (_, mid) in best.items()}
+
+
+def _usable(path: Path) -> bool:
+    from ..asset_format import load
+
+    try:
+        with load(path) as asset:
+            return asset.frame_count > 0 and bool(asset.actions)
+    except AssetError:
+        return False
+
+
+def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | None = None,
+               log=None) -> DemoAsset:
+    """The baked demo asset: from the cache, or made and baked now.
+
+    Parameters
+    ----------
+    spec : SampleSpec
+        The footage to make (the default is the demo's).
+    cache : path, optional
+        The cache folder; default :func:`cache_dir`.
+    log : callable, optional
+        Given a line of text for each step (default: print to stderr).
+
+    Raises
+    ------
+    DemoError
+        The cache folder cannot be made or written.
+    BakeError
+        The bake failed (a bug in the demo's recipe, since the footage is known).
+    """
+    from ..asset_format import load
+    from ..bake.pipeline import BakeWarning, bake
+    from .sample_footage import generate, write_video
+
+    log = log or (lambda line: print(line, file=sys.stderr))
+    t0 = time.perf_counter()
+    folder = Path(cache) if cache is not None else cache_dir()
+    target = folder / f"demo-{cache_key(spec)}.ptex"
+    if target.is_file():
+        if _usable(target):
+            return DemoAsset(target, True, time.perf_counter() - t0)
+        log(f"the cached demo asset {target} is unreadable; baking it again")
+    try:
+        folder.mkdir(parents=True, exist_ok=True)
+        work = Path(tempfile.mkdtemp(prefix="demo-work-", dir=folder))
+    except OSError as exc:
+        raise DemoError(f"cannot write the demo cache folder {folder} ({exc.strerror}); "
+                        "set XDG_CACHE_HOME to a writable folder") from None
+    try:
+        log(f"making the sample footage ({spec.describe()}) and baking it; later runs use the cache")
+        footage = generate(n_frames=spec.frames, size=spec.size, fps=spec.fps, seed=spec.seed,
+                           background=spec.background)
+        video = write_video(footage, work / "sample.mp4")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BakeWarning)  # fewer motifs in tiny test clips is fine
+            first = bake(video, work / "motifs.ptex", **BAKE_OPTIONS)
+            with load(first.path) as found:
+                names = action_names(found, footage)
+            bake(video, target, names=names, **BAKE_OPTIONS)
+    finally:
+        shutil.rmtree(work, ignore_errors=True)
+    return DemoAsset(target, False, time.perf_counter() - t0, names)
+
+
+def tour(actions) -> list[str]:
+    """The actions a demo clip performs: every one but the rest pose, in alphabet order."""
+    return [a for a in actions if a != "idle"] or list(actions)
+
+
+def run(args: argparse.Namespace) -> int:
+    """``peopletex demo``."""
+    from ..asset_format import load
+    from ..runtime import offline, window
+
+    spec = SampleSpec.parse(args.sample) if args.sample else SampleSpec()
+    if args.seconds is not None and not args.seconds > 0:
+        raise DemoError(f"--seconds {args.seconds!r} must be a number above 0")
+    window.parse_keys(args.keys)
+    made = demo_asset(spec)
+    with load(made.path) as asset:
+        if made.cached:
+            print(f"peopletex demo: using the baked demo {made.path}")
+        else:
+            print(f"peopletex demo: baked {made.path} in {made.seconds:.1f} s "
+                  f"(actions: {', '.join(asset.actions)})")
+        reason = None
+        if args.no_window:
+            reason = "--no-window"
+        elif not window.has_display():
+            reason = "no display (DISPLAY and WAYLAND_DISPLAY are unset)"
+        if reason is None:
+            try:
+                player = window.open_player(asset, args, title="peopletex demo", random=True)
+            except window.WindowError as exc:
+                reason = str(exc)
+            else:
+                with player:
+                    print("peopletex demo: keys " + ", ".join(
+                        f"{i + 1} {a}" for i, a in enumerate(player.actions)) +
+                        "; R random mode, space pause, Esc quit")
+                    window.play(player, args, seconds=args.seconds)
+                return 0
+        out = Path(args.output) if args.output else cache_dir() / "demo.mp4"
+        if reason != "--no-window":
+            print(f"peopletex demo: {reason}; rendering a clip instead")
+        size = offline.parse_size(args.size) if args.size else None
+        result = offline.render(asset, out, perform=tour(asset.actions),
+                                seconds=args.seconds or DEFAULT_CLIP_SECONDS, size=size,
+                                background=offline.parse_background(args.background), seed=args.seed,
+                                random=True)
+        print(f"peopletex demo: {result.summary()}")
+        print(result.path)
+    return 0

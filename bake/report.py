@@ -322,10 +322,12 @@ def _series_figure(Figure, result, features, path: Path) -> None:
     series = result.series
     if series is not None and np.ndim(series) == 2 and series.shape[1] > 1:
         tw = ax.twinx()
-        for c, name in enumerate(_channel_names(series.shape[1])):
-            if name == "aspect":
-                continue
-            tw.plot(t, series[:, c], lw=0.6, alpha=0.4, label=name)
+        # greys and dashes, so that no channel is mistaken for a motif's colour
+        styles = ("-", "--", ":", "-.")
+        others = [(c, name) for c, name in enumerate(_channel_names(series.shape[1])) if name != "aspect"]
+        for j, (c, name) in enumerate(others):
+            tw.plot(t, series[:, c], lw=0.7, color=str(0.25 + 0.12 * (j % 4)), ls=styles[j % 4],
+                    alpha=0.55, label=name)
         tw.set_ylabel("other signal channels (standardized)", fontsize=8, color="0.4")
         tw.tick_params(labelsize=7, colors="0.4")
         tw.legend(loc="upper right", fontsize=7, ncol=4, framealpha=0.7)
@@ -346,8 +348,12 @@ def _series_figure(Figure, result, features, path: Path) -> None:
 
 def _trajectory_figure(Figure, result, features, path: Path) -> None:
     K = len(result.motifs)
-    fig = Figure(figsize=(11, 0.6 + 2.3 * max(K, 1)))
-    axes = fig.subplots(max(K, 1), 2, squeeze=False)
+    height = 0.75 + 2.3 * max(K, 1)
+    fig = Figure(figsize=(11, height))
+    # fixed margins (in inches) rather than tight_layout, which draws the figure twice
+    axes = fig.subplots(max(K, 1), 2, squeeze=False,
+                        gridspec_kw=dict(left=0.07, right=0.98, wspace=0.18, top=1 - 0.3 / height,
+                                         bottom=0.5 / height, hspace=0.42))
     aspect = features["aspect"]
     hs = features["bbox_h"]
     scale = float(np.nanmedian(hs)) if np.isfinite(hs).any() else 1.0
@@ -375,7 +381,6 @@ def _trajectory_figure(Figure, result, features, path: Path) -> None:
         a.set_xlabel("frame within the occurrence")
     if K == 0:
         axes[0, 0].text(0.5, 0.5, "no motifs", ha="center", transform=axes[0, 0].transAxes)
-    fig.tight_layout()
     _save(fig, path)
 
 
@@ -433,15 +438,15 @@ def action_sheet(asset, motif, name: str, k: int) -> np.ndarray:
     if W * s_ > CELL_MAX_WIDTH:
         s_ = CELL_MAX_WIDTH / W
     cw, ch = max(40, int(round(W * s_))), CELL_HEIGHT
-    gap, left, top = 4, 118, 34
+    gap, left, top, label = 4, 118, 34, 14
     ncols = max(len(c) for c in frames_of) if frames_of else 1
-    img = np.full((top + len(rows) * (ch + gap) + gap, left + ncols * (cw + gap) + gap, 3), 250, np.uint8)
+    img = np.full((top + len(rows) * (ch + label + gap) + gap, left + ncols * (cw + gap) + gap, 3), 250, np.uint8)
     img[:top - 6] = (0.25 * np.asarray(colour(k)) + 0.75 * 255).astype(np.uint8)
     shown = f"{len(rows)} of {len(occ)} occurrences" if len(rows) < len(occ) else f"{len(occ)} occurrences"
     _text(img, f"{name}  (motif {motif.id}, {shown}, {motif.length} frames)", (8, top - 13), 0.5, thick=1)
     board = _checkerboard(ch, cw)
     for j, (r, cols, box) in enumerate(zip(rows, frames_of, boxes)):
-        y0 = top + gap + j * (ch + gap)
+        y0 = top + gap + j * (ch + label + gap)
         s, e = occ[r]
         cv2.rectangle(img, (4, y0), (10, y0 + ch), colour(k), -1)
         _text(img, f"#{r + 1}", (16, y0 + 16), 0.45)
@@ -468,7 +473,7 @@ def action_sheet(asset, motif, name: str, k: int) -> np.ndarray:
             else:
                 _text(cell, "no person", (4, ch // 2), 0.35, (120, 120, 120))
             img[y0 : y0 + ch, x0 : x0 + cw] = cell
-            _text(img, str(f), (x0 + 3, y0 + 12), 0.35, (60, 60, 60))
+            _text(img, str(f), (x0 + 2, y0 + ch + label - 3), 0.35, (60, 60, 60))
     return img
 
 
@@ -533,7 +538,7 @@ def _html(result, asset, sheets: dict[str, str]) -> str:
     actions = []
     for k, mo in enumerate(result.motifs):
         name = result.actions[k]
-        d = [x for x in mo.distances if x > 0]
+        d = [x for (s, _), x in zip(mo.occurrences, mo.distances) if s != mo.center]
         n_forks = sum(1 for f in forks if f.motif == mo.id)
         link = f'<a href="{quote(sheets[name])}">{e(sheets[name])}</a>'
         actions.append((f'<span class="sw" style="background:{_hex(k)}"></span>{e(name)}', str(mo.id),

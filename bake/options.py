@@ -17,7 +17,7 @@ class BakeOptions:
     motifs: int = 4  # K, the size of the action alphabet asked for
     range: float | None = None  # R in standardized signal units; None: derived from the data
     method: str = "exact"
-    signal: str = "multi"
+    signal: str = "aspect"  # measured best on generated footage (docs/baking.md)
     segment: str = "auto"
     background: str | None = None  # clean plate image, for --segment plate
     color: str = "purple"  # colour range for --segment color

@@ -1,0 +1,201 @@
+"""The whole bake: generated footage in, a valid asset out; bad input refused cleanly."""
+
+from __future__ import annotations
+
+import json
+import warnings
+
+import cv2
+import numpy as np
+import pytest
+
+import peopletex
+from peopletex.bake.features import features_table, frame_features, motif_signal
+from peopletex.bake.motif_exact import find_motifs_exact
+from peopletex.bake.motifs import Windows, default_range, merge_split_actions
+from peopletex.bake.pipeline import BakeWarning, bake
+from peopletex.bake.segment import Matte
+from peopletex.cli import main
+from peopletex.demos.sample_footage import generate, write_video
+from peopletex.errors import BakeError
+
+
+def recovered(segments, motifs) -> int:
+    """How many planted actions one motif captures: most of its segments, few strays."""
+
+    def ov(a, b):
+        return max(0, min(a[1], b[1]) - max(a[0], b[0]))
+
+    found = 0
+    for action in sorted({s.action for s in segments}):
+        segs = [(s.start, s.end) for s in segments if s.action == action]
+        for mo in motifs:
+            rec = np.mean([any(ov(o, s) >= 0.5 * (s[1] - s[0]) for o in mo.occurrences) for s in segs])
+            prec = np.mean([any(ov(o, s) >= 0.5 * min(o[1] - o[0], s[1] - s[0]) for s in segs)
+                            for o in mo.occurrences])
+            if rec >= 0.66 and prec >= 0.66:
+                found += 1
+                break
+    return found
+
+
+@pytest.fixture(scope="module")
+def baked(tmp_path_factory):
+    root = tmp_path_factory.mktemp("bake")
+    fp = generate(n_frames=900, size=(160, 120), seed=0, background="green")
+    video = write_video(fp, str(root / "clip.mp4"))
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        result = bake(video, root / "actor.ptex", motifs=5, names={"hello": 1})
+    return fp, result, root
+
+
+def test_bake_writes_an_asset_that_loads(baked):
+    fp, result, root = baked
+    with peopletex.load(root / "actor.ptex") as asset:
+        assert asset.frame_count == len(fp) == result.frames
+        assert asset.fps == 30
+        assert asset.source_size == (160, 120)
+        assert asset.actions == result.actions and asset.actions[1] == "hello"
+        assert len(asset.transitions) == len(result.transitions) > 0
+        i = len(fp) // 2
+        crop = asset.frame(i)
+        p = asset.placement(i)
+        assert crop.shape == (p.h, p.w, 4)
+        assert crop[..., 3].max() == 255 and crop[0, 0, 3] == 0  # opaque body, clear padding
+        # The crop holds the person: it covers the true mask's bounding box.
+        ys, xs = np.nonzero(fp.mask(i) > 127)
+        assert p.x <= xs.min() and p.x + p.w >= xs.max() and p.y <= ys.min() and p.y + p.h >= ys.max()
+        assert asset.bake_settings["motifs"] == 5 and asset.bake_settings["method"] == "exact"
+        for t in asset.transitions:
+            assert t.src + 1 != t.dst and t.lines.shape[1] == 8
+        seg_frames = sum(e - s for s, e in asset.graph_segments)
+        assert seg_frames > 0.9 * asset.frame_count
+
+
+def test_bake_finds_the_planted_actions(baked):
+    fp, result, _ = baked
+    assert recovered(fp.segments, result.motifs) >= 3
+
+
+def test_default_signal_finds_planted_actions_at_least_as_well_as_the_other():
+    """The default (the paper's aspect ratio) against the multi-feature signal, on true masks."""
+    from peopletex.bake.options import BakeOptions
+
+    default = BakeOptions().signal
+    totals = {"aspect": 0, "multi": 0}
+    for seed in range(3):
+        fp = generate(n_frames=1200, size=(160, 120), seed=seed, background="plain")
+        rows = []
+        for i in range(len(fp)):
+            mask = fp.mask(i) > 127
+            x, y, w, h = cv2.boundingRect(mask.view(np.uint8))
+            rows.append(frame_features(Matte(mask.shape, (x, y, w, h), (0, 0), mask, None)))
+        feats = features_table(rows)
+        for signal in totals:
+            series, valid = motif_signal(feats, signal)
+            win = Windows(series, valid, 40)
+            motifs = merge_split_actions(find_motifs_exact(win, default_range(win), 5), 40)
+            totals[signal] += recovered(fp.segments, motifs)
+    other = "multi" if default == "aspect" else "aspect"
+    assert totals[default] >= totals[other], totals
+    assert totals[default] >= 9, totals  # of 12 planted actions
+
+
+def test_inspect_json_lists_actions_in_source_frames(baked, capsys):
+    _, result, root = baked
+    assert main(["inspect", "--json", str(root / "actor.ptex")]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["frames"] == result.frames and d["fps"] == 30
+    assert [a["name"] for a in d["actions"]] == result.actions
+    assert d["actions"][0]["occurrences"] == [list(o) for o in result.motifs[0].occurrences]
+    assert d["transitions"] == len(result.transitions)
+
+
+def test_stochastic_bake_reports_how_much_of_the_exact_result_it_found(baked, tmp_path):
+    _, _, root = baked
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        r = bake(root / "clip.mp4", tmp_path / "s.ptex", motifs=5, method="stochastic", seed=3)
+    s = r.stochastic
+    assert s["exact_total"] >= 3 and s["exact_found"] >= s["exact_total"] - 1
+    assert s["iterations"] >= 8
+
+
+def test_a_bake_range_and_roi(baked, tmp_path):
+    _, _, root = baked
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        r = bake(root / "clip.mp4", tmp_path / "r.ptex", start=100, end=600, roi="20,0,120,120", motifs=2)
+    with peopletex.load(r.path) as a:
+        assert a.frame_count == 500 and a.source_start == 100 and a.source_size == (120, 120)
+
+
+def test_cli_bake_prints_a_summary(baked, tmp_path, capsys):
+    _, _, root = baked
+    out = tmp_path / "c.ptex"
+    code = main(["bake", str(root / "clip.mp4"), "-o", str(out), "--motifs", "3", "--name", "first=0"])
+    assert code == 0 and out.exists()
+    text = capsys.readouterr().out
+    assert "first:" in text and "transitions:" in text
+
+
+def _bad(args, capsys, match):
+    code = main(["bake", *map(str, args)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert err.count("\n") == 1 and "Traceback" not in err
+    assert match in err, err
+
+
+def test_bad_inputs_exit_2_with_advice_and_write_nothing(baked, tmp_path, capsys):
+    _, _, root = baked
+    out = tmp_path / "x.ptex"
+    text = tmp_path / "notes.mp4"
+    text.write_text("this is not a video")
+    empty = tmp_path / "empty"
+    empty.mkdir()
+    _bad([tmp_path / "missing.mp4", "-o", out], capsys, "does not exist")
+    _bad([text, "-o", out], capsys, "cannot open")
+    _bad([empty, "-o", out], capsys, "holds no images")
+    _bad([root / "clip.mp4", "-o", out, "--motif-length", "500"], capsys, "fewer than two motif lengths")
+    _bad([root / "clip.mp4", "-o", out, "--name", "kick=9"], capsys, "--name kick=9")
+    _bad([root / "clip.mp4", "-o", out, "--name", "kick"], capsys, "NAME=MOTIF")
+    _bad([root / "clip.mp4", "-o", out, "--start", "5000"], capsys, "outside the clip")
+    _bad([root / "clip.mp4", "-o", out, "--segment", "plate"], capsys, "--background")
+    _bad([root / "clip.mp4", "-o", tmp_path / "nodir" / "x.ptex"], capsys, "does not exist")
+    assert not out.exists()
+    assert list(tmp_path.iterdir()) == sorted([text, empty], key=lambda p: p.name) or \
+        set(tmp_path.iterdir()) == {text, empty}
+
+
+def test_footage_without_a_person_is_refused(tmp_path, capsys):
+    fp = generate(n_frames=120, size=(160, 120), seed=0, background="green")
+    for i in range(120):
+        cv2.imwrite(str(tmp_path / f"{i:03d}.png"), fp.background)
+    _bad([tmp_path, "-o", tmp_path / "x.ptex", "--segment", "chroma"], capsys, "no person was found")
+
+
+def test_a_failed_bake_leaves_the_previous_asset_untouched(baked, tmp_path):
+    _, _, root = baked
+    target = tmp_path / "keep.ptex"
+    target.write_bytes((root / "actor.ptex").read_bytes())
+    before = target.read_bytes()
+    with pytest.raises(BakeError):
+        bake(root / "clip.mp4", target, motif_length=40, names={"x": 40})
+    assert target.read_bytes() == before
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["keep.ptex"]
+
+
+def test_fewer_motifs_than_asked_is_a_warning(baked, tmp_path):
+    _, _, root = baked
+    with pytest.warns(BakeWarning, match="motifs of the 40 asked for"):
+        r = bake(root / "clip.mp4", tmp_path / "w.ptex", motifs=40)
+    assert 1 <= len(r.motifs) < 40
+
+
+def test_bad_options_are_refused():
+    with pytest.raises(BakeError, match="unknown bake option"):
+        bake("x.mp4", "y.ptex", colour="red")
+    with pytest.raises(BakeError, match="--method"):
+        bake("x.mp4", "y.ptex", method="fast")

@@ -1,0 +1,108 @@
+"""Transitions (paper section 3.1), morph lines (3.2) and the motif graph."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from peopletex.bake.graph import prune
+from peopletex.bake.motifs import Motif
+from peopletex.bake.segment import SegmentSettings, clean_mask
+from peopletex.bake.silhouette import comparison_matrix, comparison_matrix_reference, normalized_silhouette
+from peopletex.bake.transitions import best_consecutive_pair, find_forks, fixed_edges, edge_positions, morph_lines
+
+
+def test_comparison_matrix_equals_the_per_pair_computation():
+    rng = np.random.default_rng(0)
+    a = rng.random((7, 30)).astype(np.float32)
+    b = rng.random((5, 30)).astype(np.float32)
+    np.testing.assert_allclose(comparison_matrix(a, b), comparison_matrix_reference(a, b), atol=1e-5)
+
+
+def _figure(size, x, y, scale):
+    """A person-like shape (body, head, one arm) as a frame and its matte."""
+    h, w = size
+    score = np.zeros((h, w), np.float32)
+    cv2.ellipse(score, (x, y), (int(12 * scale), int(40 * scale)), 0, 0, 360, 1.0, -1)
+    cv2.circle(score, (x, y - int(50 * scale)), int(10 * scale), 1.0, -1)
+    cv2.line(score, (x, y - int(20 * scale)), (x + int(30 * scale), y - int(45 * scale)), 1.0, max(1, int(6 * scale)))
+    frame = np.full((h, w, 3), 30, np.uint8)
+    frame[score > 0] = (200, 180, 160)
+    matte = clean_mask(score, SegmentSettings(open_px=0, close_px=0, feather_px=0))
+    return frame, matte
+
+
+def _sil(frame, matte):
+    from peopletex.bake.features import frame_features
+
+    f = frame_features(matte)
+    return normalized_silhouette(frame, matte, (f[6], f[7]))
+
+
+def test_silhouettes_are_aligned_by_centroid_and_scaled_by_bbox():
+    a = _sil(*_figure((240, 320), 100, 130, 1.0))
+    b = _sil(*_figure((240, 320), 220, 110, 1.0))  # moved
+    c = _sil(*_figure((240, 320), 160, 120, 1.5))  # moved and larger
+    other_frame, other_matte = _figure((240, 320), 100, 130, 1.0)
+    other_frame = cv2.flip(other_frame, 1)  # mirrored pose: a different silhouette
+    d = _sil(other_frame, clean_mask((cv2.flip(other_matte.full("alpha"), 1) > 0).astype(np.float32),
+                                     SegmentSettings(open_px=0, close_px=0, feather_px=0)))
+    xi = comparison_matrix(np.stack([a]), np.stack([b, c, d]))[0]
+    assert xi[0] < 1e-3 and xi[1] < 0.01
+    assert xi[2] > 5 * max(xi[0], xi[1])
+
+
+def test_best_consecutive_pair_is_the_brute_force_minimum():
+    rng = np.random.default_rng(2)
+    xi = rng.random((9, 11))
+    f, g, cost = best_consecutive_pair(xi)
+    ref = min((xi[i, j] + xi[i + 1, j + 1], i, j) for i in range(8) for j in range(10))
+    assert (cost, f, g) == pytest.approx(ref)
+
+
+def test_forks_jump_between_occurrences_where_silhouettes_match():
+    # Two occurrences of one motif: the same 20-frame movement; frames 40.. repeat 0.. exactly.
+    rng = np.random.default_rng(3)
+    base = rng.random((20, 16)).astype(np.float32)
+    sil = np.concatenate([base, rng.random((20, 16)).astype(np.float32), base, rng.random((20, 16))]).astype(np.float32)
+    valid = np.ones(80, bool)
+    motif = Motif(0, 20, 0, [(0, 20), (40, 60)])
+    forks = find_forks(sil, valid, [motif], ends=[80], exit_window=3)
+    inside = [f for f in forks if f[4] == "fork"]
+    assert len(inside) == 2  # alpha -> beta and beta -> alpha
+    for src, dst, cost, mid, kind in inside:
+        assert cost == pytest.approx(0.0, abs=1e-6)
+        assert (src + 40) % 80 + 1 == dst or (src - 40) + 1 == dst  # beta's next frame after the match
+    exits = [f for f in forks if f[4] == "exit"]
+    assert exits and all(f[3] == -1 for f in exits)
+    assert all(s + 1 != d for s, d, *_ in forks)
+
+
+def test_fixed_edges_over_plus_minus_five_frames():
+    n = 30
+    feats = {"bbox_x": np.full(n, 10.0), "bbox_y": np.full(n, 20.0),
+             "bbox_w": np.full(n, 40.0), "bbox_h": np.full(n, 100.0)}
+    feats["bbox_w"][12:18] = np.linspace(40, 60, 6)  # right edge moves around frame 15
+    edges = edge_positions(feats)
+    assert fixed_edges(edges, 15, threshold=2.0).tolist() == [True, False, True, True]
+    assert fixed_edges(edges, 3, threshold=2.0).tolist() == [True, True, True, True]
+    lines = morph_lines(feats, 15, 3, threshold=2.0)
+    assert lines.shape == (3, 8)
+    # left edge: x = 10 from the top to the bottom of the box, in both frames
+    assert lines[0].tolist() == [10, 20, 10, 120, 10, 20, 10, 120]
+
+
+def test_graph_keeps_the_largest_loop_and_drops_dead_ends():
+    valid = np.ones(100, bool)
+    valid[70] = False  # frames 71.. are cut off from 0..69 except by a fork
+    forks = [(60, 10), (90, 20)]  # 60 -> 10 closes a loop; 71..99 can leave but never be entered
+    g = prune(valid, forks, {"a": [(12, 30)], "b": [(80, 95)]})
+    assert g.segments == [(10, 61)]
+    assert g.kept == [0]
+    assert g.unreachable == ["b"]
+
+
+def test_graph_without_any_loop_is_empty():
+    g = prune(np.ones(50, bool), [], {"a": [(0, 10)]})
+    assert g.segments == [] and g.unreachable == ["a"]

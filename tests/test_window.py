@@ -22,7 +22,6 @@ from peopletex import cli
 from peopletex.asset_format import load
 
 
-
 def _free_display() -> int:
     for n in range(90, 190):
         if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):

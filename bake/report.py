@@ -57,6 +57,7 @@ MATRIX_PIXELS = 720  # the transition matrix is downsampled to at most this many
 THUMB_SCALE = 2  # mask thumbnails are shown this many times their stored size
 SHEET_COLUMNS = 8  # frames per occurrence in an action sheet
 SHEET_ROWS = 12  # most occurrences shown per action sheet (evenly chosen)
+TRAJECTORY_LINES = 30  # most matches overlaid per action (evenly chosen, the motif itself always)
 CELL_HEIGHT = 120  # pixels of an action sheet cell
 CELL_MAX_WIDTH = 200
 CHECKER = 8  # checkerboard square, pixels
@@ -347,6 +348,8 @@ def _series_figure(Figure, result, features, path: Path) -> None:
 
 
 def _trajectory_figure(Figure, result, features, path: Path) -> None:
+    from matplotlib.collections import LineCollection
+
     K = len(result.motifs)
     height = 0.75 + 2.3 * max(K, 1)
     fig = Figure(figsize=(11, height))
@@ -361,15 +364,31 @@ def _trajectory_figure(Figure, result, features, path: Path) -> None:
     bw, bh = features["bbox_w"] / scale, hs / scale
     for k, mo in enumerate(result.motifs):
         a1, a2 = axes[k]
-        for s, e in mo.occurrences:
+        # the matches as one line collection per curve kind (fast with many occurrences)
+        curves: dict[str, list] = {"aspect": [], "h": [], "w": []}
+        occ = list(mo.occurrences)
+        drawn = [occ[j] for j in _pick(occ, TRAJECTORY_LINES)]
+        if not any(s == mo.center for s, _ in drawn):
+            drawn += [o for o in occ if o[0] == mo.center]
+        for s, e in drawn:
             x = np.arange(e - s)
-            centre = s == mo.center
-            kw = dict(color="k", lw=1.8, zorder=3) if centre else dict(color=_hex(k), lw=0.9, alpha=0.65)
-            a1.plot(x, aspect[s:e], **kw)
-            a2.plot(x, bh[s:e], **kw)
-            a2.plot(x, bw[s:e], ls="--", **kw)
+            if s == mo.center:
+                kw = dict(color="k", lw=1.8, zorder=3)
+                a1.plot(x, aspect[s:e], **kw)
+                a2.plot(x, bh[s:e], **kw)
+                a2.plot(x, bw[s:e], ls="--", **kw)
+                continue
+            curves["aspect"].append(np.column_stack([x, aspect[s:e]]))
+            curves["h"].append(np.column_stack([x, bh[s:e]]))
+            curves["w"].append(np.column_stack([x, bw[s:e]]))
+        for key, ax, ls in (("aspect", a1, "-"), ("h", a2, "-"), ("w", a2, "--")):
+            if curves[key]:
+                ax.add_collection(LineCollection(curves[key], colors=_hex(k), linewidths=0.9, alpha=0.65,
+                                                 linestyles=ls))
+                ax.autoscale_view()
         name = result.actions[k] if k < len(result.actions) else f"motif_{mo.id}"
-        a1.set_title(f"{name}: {mo.count} matches of {mo.length} frames (black: the motif itself)",
+        some = f", {len(drawn)} drawn" if len(drawn) < len(occ) else ""
+        a1.set_title(f"{name}: {mo.count} matches of {mo.length} frames{some} (black: the motif itself)",
                      fontsize=9, loc="left")
         a1.set_ylabel("aspect")
         a2.set_ylabel("box / median height")

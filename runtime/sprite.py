@@ -18,7 +18,10 @@ are in ``docs/runtime.md``.
 from __future__ import annotations
 
 import math
+import numbers
 from collections import deque
+
+import numpy as np
 
 from ..errors import PeopletexError
 from .events import Event, PathStep
@@ -55,7 +58,7 @@ class SpriteError(PeopletexError, ValueError):
 
 
 def _is_int(v) -> bool:
-    return isinstance(v, int) and not isinstance(v, bool)
+    return isinstance(v, numbers.Integral) and not isinstance(v, (bool, np.bool_))
 
 
 def _check_int(name, v, lo, hi=None) -> int:
@@ -64,13 +67,13 @@ def _check_int(name, v, lo, hi=None) -> int:
     if v < lo or (hi is not None and v > hi):
         rng = f">= {lo}" if hi is None else f"in {lo}..{hi}"
         raise SpriteError(f"{name} must be {rng}, got {v}")
-    return v
+    return int(v)
 
 
 def _check_float(name, v, *, positive=False, allow_none=False):
     if v is None and allow_none:
         return None
-    if isinstance(v, bool) or not isinstance(v, (int, float)):
+    if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
         raise SpriteError(f"{name} must be a number, got {v!r}")
     v = float(v)
     if not math.isfinite(v) or v < 0 or (positive and v == 0):
@@ -86,9 +89,9 @@ def _check_exit_time(v) -> float:
 
 
 def _check_bool(name, v) -> bool:
-    if not isinstance(v, bool):
+    if not isinstance(v, (bool, np.bool_)):
         raise SpriteError(f"{name} must be True or False, got {v!r}")
-    return v
+    return bool(v)
 
 
 class Sprite:
@@ -177,7 +180,7 @@ class Sprite:
                     f"start_frame {start} is outside the playable graph; pick a frame in one of "
                     f"the segments {list(g.segments)}"
                 )
-        self._rng = seed & _MASK64
+        self._rng = int(seed) & _MASK64
         self._acc = 0
         self._clock = 0.0
         self._paused = False
@@ -390,7 +393,7 @@ class Sprite:
             raise SpriteError("update() was called from inside an on_event handler; "
                               "call it from the game loop instead")
         if dt.__class__ is not float:
-            if isinstance(dt, bool) or not isinstance(dt, (int, float)):
+            if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, numbers.Real):
                 raise SpriteError(f"dt must be a number of seconds, got {dt!r}")
             dt = float(dt)
         if not 0.0 <= dt < math.inf:
@@ -762,12 +765,12 @@ class _Validated:
             _check_int("max_events", st["max_events"], 0, 1 << 30)
         except SpriteError as exc:
             raise bad("settings", str(exc)) from None
-        self.settings = dict(st)
+        self.settings = dict(st)  # converted to plain values by the setting checks on apply
         self.k = st["morph_frames"]
         a = s["asset"]
         if not (isinstance(a, (list, tuple)) and len(a) == 2 and all(_is_int(x) for x in a)):
             raise bad("asset", f"expected [frame_count, fingerprint], got {a!r}")
-        self.asset = tuple(a)
+        self.asset = tuple(int(x) for x in a)
         clock = s["clock"]
         if isinstance(clock, bool) or not isinstance(clock, (int, float)) or not (0 <= clock < math.inf):
             raise bad("clock", f"expected a finite number of seconds >= 0, got {clock!r}")
@@ -775,19 +778,22 @@ class _Validated:
         self.acc = s["acc"]
         if not _is_int(self.acc) or not -SNAP <= self.acc < ONE:
             raise bad("acc", f"expected an integer in {-SNAP}..{ONE - 1}, got {self.acc!r}")
+        self.acc = int(self.acc)
         self.paused = s["paused"]
-        if not isinstance(self.paused, bool):
+        if not isinstance(self.paused, bool):  # plain bool only: a snapshot is plain data
             raise bad("paused", f"expected True or False, got {self.paused!r}")
         self.rng = s["rng"]
         if not _is_int(self.rng) or not 0 <= self.rng <= _MASK64:
             raise bad("rng", f"expected an integer in 0..2**64-1, got {self.rng!r}")
+        self.rng = int(self.rng)
         self.pos = s["pos"]
         if not _is_int(self.pos):
             raise bad("pos", f"expected an integer frame, got {self.pos!r}")
+        self.pos = int(self.pos)
         m = s["morph"]
         if not (isinstance(m, (list, tuple)) and len(m) == 6 and all(_is_int(x) for x in m)):
             raise bad("morph", f"expected 6 integers, got {m!r}")
-        self.morph = tuple(m)
+        self.morph = tuple(int(x) for x in m)
         self.action = s["action"]
         if self.action is not None and not isinstance(self.action, str):
             raise bad("action", f"expected None or an action name, got {self.action!r}")
@@ -795,7 +801,7 @@ class _Validated:
         if occ is None:
             self.occurrence = (0, 0)
         elif isinstance(occ, (list, tuple)) and len(occ) == 2 and all(_is_int(x) for x in occ):
-            self.occurrence = tuple(occ)
+            self.occurrence = tuple(int(x) for x in occ)
         else:
             raise bad("occurrence", f"expected None or [start, end], got {occ!r}")
         if (occ is None) != (self.action is None):

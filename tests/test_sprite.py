@@ -535,3 +535,15 @@ def test_an_overlapping_occurrence_interrupts_the_playing_action(tmp_path):
     step_frames(s, 3)
     assert [(e.kind, e.action) for e in s.poll_events()] == [("started", "a"), ("finished", "a")]
     assert s.action is None and s.pending == ("b",)
+
+
+def test_numpy_numbers_are_accepted_and_snapshots_stay_plain(tiny):
+    import msgpack
+
+    s = Sprite(tiny, seed=np.int64(3), morph_frames=np.int32(2), time_scale=np.float32(1.0),
+               start_frame=np.int64(4), random=np.bool_(True))
+    s.update(np.float32(0.5))
+    s.update(np.float64(0.25))
+    st = s.get_state()
+    assert msgpack.unpackb(msgpack.packb(st), raw=False) == st
+    assert s.current.__class__ in (FrameView, MorphView)

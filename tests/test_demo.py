@@ -1,0 +1,203 @@
+"""``peopletex demo``: bakes the sample once into the cache, reuses it, renders without a display.
+
+Every test uses a tiny sample (300 frames of 96x72 at 15 fps, the demo's hidden
+``--sample`` option) and a cache folder of its own (``XDG_CACHE_HOME``).
+"""
+
+from __future__ import annotations
+
+import os
+import shutil
+import subprocess
+import sys
+from collections import namedtuple
+
+import cv2
+import pytest
+from test_window import xvfb  # noqa: F401  (the Xvfb fixture)
+
+import peopletex
+from peopletex import cli
+from peopletex.demos import demo
+
+TINY = "300,96x72,15"
+TINY_SPEC = demo.SampleSpec.parse(TINY)
+
+
+@pytest.fixture
+def cache(tmp_path, monkeypatch):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path / "cache"))
+    monkeypatch.delenv("DISPLAY", raising=False)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    return tmp_path / "cache" / "peopletex"
+
+
+@pytest.fixture(scope="module")
+def baked(tmp_path_factory):
+    """The tiny demo asset, baked once for the tests that only need it to be there."""
+    folder = tmp_path_factory.mktemp("baked")
+    demo.demo_asset(TINY_SPEC, cache=folder, log=lambda line: None)
+    return folder
+
+
+@pytest.fixture
+def warm(cache, baked):
+    """A cache folder that already holds the tiny demo asset."""
+    shutil.copytree(baked, cache)
+    return cache
+
+
+def test_first_run_bakes_then_the_cache_is_reused(cache, monkeypatch):
+    logs = []
+    first = demo.demo_asset(TINY_SPEC, log=logs.append)
+    assert not first.cached
+    assert first.path.parent == cache and first.path.is_file()
+    assert first.path.name == f"demo-{demo.cache_key(TINY_SPEC)}.ptex"
+    assert logs and "baking" in logs[0]
+    # nothing but the asset is left in the cache folder (the work folder is removed)
+    assert sorted(p.name for p in cache.iterdir()) == [first.path.name]
+    with peopletex.load(first.path) as asset:
+        assert asset.frame_count == 300
+        assert asset.actions
+    stamp = first.path.stat().st_mtime_ns
+
+    def no_bake(*a, **k):
+        raise AssertionError("the cached asset should have been used")
+
+    monkeypatch.setattr("peopletex.bake.pipeline.bake", no_bake)
+    second = demo.demo_asset(TINY_SPEC, log=logs.append)
+    assert second.cached and second.path == first.path
+    assert first.path.stat().st_mtime_ns == stamp
+
+
+def test_an_unreadable_cached_asset_is_baked_again(cache):
+    cache.mkdir(parents=True)
+    target = cache / f"demo-{demo.cache_key(TINY_SPEC)}.ptex"
+    target.write_bytes(b"not an asset")
+    logs = []
+    got = demo.demo_asset(TINY_SPEC, log=logs.append)
+    assert not got.cached
+    assert any("unreadable" in line for line in logs)
+    with peopletex.load(target) as asset:
+        assert asset.frame_count == 300
+
+
+def test_cache_key_follows_the_recipe(monkeypatch):
+    base = demo.cache_key(demo.SampleSpec())
+    assert demo.cache_key(demo.SampleSpec()) == base
+    assert demo.cache_key(demo.SampleSpec(seed=1)) != base
+    assert demo.cache_key(demo.SampleSpec(frames=901)) != base
+    monkeypatch.setattr(demo, "BAKE_OPTIONS", {"motifs": 6})
+    assert demo.cache_key(demo.SampleSpec()) != base
+    monkeypatch.setattr(demo, "BAKE_OPTIONS", {"motifs": 5})
+    monkeypatch.setattr(demo, "DEMO_VERSION", demo.DEMO_VERSION + 1)
+    assert demo.cache_key(demo.SampleSpec()) != base
+
+
+def test_cache_dir_follows_xdg(monkeypatch, tmp_path):
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert demo.cache_dir() == tmp_path / "peopletex"
+    monkeypatch.delenv("XDG_CACHE_HOME")
+    monkeypatch.setenv("HOME", str(tmp_path / "home"))
+    assert demo.cache_dir() == tmp_path / "home" / ".cache" / "peopletex"
+    monkeypatch.setenv("XDG_CACHE_HOME", "relative/path")  # the spec says ignore relative values
+    assert demo.cache_dir() == tmp_path / "home" / ".cache" / "peopletex"
+
+
+Motif = namedtuple("Motif", "id length occurrences")
+
+
+class FakeAsset:
+    source_start = 10
+
+    def __init__(self, motifs):
+        self.motifs = motifs
+
+
+class FakeFootage:
+    def __init__(self, labels):
+        self.labels = labels
+
+    def action_at(self, i):
+        return self.labels[i]
+
+
+def test_action_names_follow_the_truth():
+    # source frames 10..: 20 idle, 20 kick, 20 idle, 20 wave, 20 idle
+    labels = ["idle"] * 10 + ["idle"] * 20 + ["kick"] * 20 + ["idle"] * 20 + ["wave"] * 20 + ["idle"] * 20
+    motifs = [
+        Motif(0, 10, ((0, 10), (45, 55))),   # rest frames only
+        Motif(1, 10, ((17, 27),)),           # 3 idle + 7 kick
+        Motif(2, 10, ((15, 25),)),           # 5 idle + 5 kick: kick too, but a worse match than motif 1
+        Motif(3, 10, ((55, 65),)),           # 5 idle + 5 wave: 50 % wave
+        Motif(4, 10, ((36, 46),)),           # 4 kick + 6 idle: kick (at least a third), loses to motif 1
+        Motif(5, 10, ((38, 48),)),           # 2 kick, 8 idle: idle, but motif 0 matches it better
+    ]
+    names = demo.action_names(FakeAsset(motifs), FakeFootage(labels))
+    assert names == {"idle": 0, "kick": 1, "wave": 3}
+
+
+def test_tour_skips_the_rest_pose():
+    assert demo.tour(["idle", "kick", "wave"]) == ["kick", "wave"]
+    assert demo.tour(["idle"]) == ["idle"]
+
+
+def test_demo_without_a_display_renders_a_clip_and_prints_its_path(cache, tmp_path, capsys):
+    out = tmp_path / "clip.mp4"
+    rc = cli.main(["demo", "--sample", TINY, "--seconds", "2", "-o", str(out)])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "baked" in text and "no display" in text
+    assert text.strip().splitlines()[-1] == str(out)
+    cap = cv2.VideoCapture(str(out))
+    assert int(cap.get(cv2.CAP_PROP_FRAME_COUNT)) == 30  # 2 s at the sample's 15 fps
+    assert (int(cap.get(cv2.CAP_PROP_FRAME_WIDTH)), int(cap.get(cv2.CAP_PROP_FRAME_HEIGHT))) == (96, 72)
+    cap.release()
+    # the second run uses the cache and writes the default clip into the cache folder
+    rc = cli.main(["demo", "--sample", TINY, "--seconds", "1"])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "using the baked demo" in text and "baked " not in text.replace("the baked demo", "")
+    assert text.strip().splitlines()[-1] == str(cache / "demo.mp4")
+    assert (cache / "demo.mp4").is_file()
+
+
+def test_no_window_flag_renders_even_with_a_display(warm, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":12345")  # would fail if a window were tried
+    rc = cli.main(["demo", "--sample", TINY, "--no-window", "--seconds", "1", "-o", str(tmp_path / "c.avi")])
+    assert rc == 0
+    assert (tmp_path / "c.avi").is_file()
+    assert "no display" not in capsys.readouterr().out
+
+
+def test_a_display_that_cannot_open_falls_back_to_a_clip(warm, tmp_path, capsys, monkeypatch):
+    monkeypatch.setenv("DISPLAY", ":12345")  # no such X server
+    rc = cli.main(["demo", "--sample", TINY, "--seconds", "1", "-o", str(tmp_path / "c.mp4")])
+    text = capsys.readouterr().out
+    assert rc == 0
+    assert "cannot open a window" in text and "rendering a clip instead" in text
+    assert (tmp_path / "c.mp4").is_file()
+
+
+def test_bad_options_exit_2(cache, capsys):
+    assert cli.main(["demo", "--sample", "lots"]) == 2
+    assert "--sample" in capsys.readouterr().err
+    assert cli.main(["demo", "--sample", TINY, "--seconds", "0"]) == 2
+    assert "--seconds" in capsys.readouterr().err
+
+
+def test_demo_opens_the_window_under_xvfb(xvfb, warm, tmp_path):  # noqa: F811
+    env = dict(os.environ, DISPLAY=xvfb, XDG_CACHE_HOME=str(warm.parent))
+    env.pop("WAYLAND_DISPLAY", None)
+    shot = tmp_path / "shot.png"
+    proc = subprocess.run(
+        [sys.executable, "-m", "peopletex", "demo", "--sample", TINY, "--frames", "20", "--keys", "1@3",
+         "--screenshot", str(shot)],
+        env=env, capture_output=True, text=True, timeout=300,
+    )
+    assert proc.returncode == 0, proc.stderr
+    assert "using the baked demo" in proc.stdout and "keys 1 " in proc.stdout
+    img = cv2.imread(str(shot), cv2.IMREAD_UNCHANGED)
+    assert img is not None and img.shape == (480, 640, 4)  # 96x72 scaled up to 480 tall
+    person = (abs(img[..., :3].astype(int) - img[0, 0, :3].astype(int)).max(axis=2) > 40).sum()
+    assert person > 2000

@@ -183,27 +183,33 @@ def mask_sheet(thumbs, motifs, names, columns: int = 8) -> np.ndarray:
     cols = min(columns, len(thumbs))
     rows = math.ceil(len(thumbs) / cols)
     cw, ch = w + 2 * border + pad, h + 2 * border + label + pad
-    legend = 24 if motifs else 0
-    img = np.full((rows * ch + pad + legend, cols * cw + pad, 3), 245, np.uint8)
+    width = cols * cw + pad
+    spots, x, line = [], pad, 0  # legend entries, wrapped to the sheet's width
+    for k, name in enumerate(names[: len(motifs)]):
+        step = 16 + 8 * len(name) + 18
+        if x > pad and x + step > width:
+            x, line = pad, line + 1
+        spots.append((k, name, x, line))
+        x += step
+    legend = 20 * (line + 1) + 4 if spots else 0
+    img = np.full((rows * ch + pad + legend, width, 3), 245, np.uint8)
     n = max(i for i, _ in thumbs) + 1
     member = _membership(n, motifs)
     for j, (i, t) in enumerate(thumbs):
         r, c = divmod(j, cols)
         x, y = pad + c * cw, pad + r * ch
         k = member[i] if 0 <= i < n else -1
-        img[y : y + h + 2 * border, x : x + w + 2 * border] = colour(k) if k >= 0 else (90, 90, 90)
+        img[y : y + h + 2 * border, x : x + w + 2 * border] = colour(k) if k >= 0 else (205, 205, 205)
         th = max(1, t.shape[0] * w // max(1, t.shape[1]))
         small = cv2.resize(np.asarray(t, np.uint8), (w, th), interpolation=cv2.INTER_LINEAR)
         cell = np.zeros((h, w), np.uint8)
         cell[: min(h, th)] = small[: min(h, th)]
         img[y + border : y + border + h, x + border : x + border + w] = cell[..., None]
         _text(img, str(i), (x + 2, y + h + 2 * border + label - 4), 0.4)
-    if motifs:
-        x, y = pad, img.shape[0] - 8
-        for k, name in enumerate(names):
-            cv2.rectangle(img, (x, y - 11), (x + 12, y + 1), colour(k), -1)
-            _text(img, name, (x + 16, y), 0.4)
-            x += 16 + 8 * len(name) + 18
+    for k, name, x, line in spots:
+        y = rows * ch + pad + 16 + 20 * line
+        cv2.rectangle(img, (x, y - 11), (x + 12, y + 1), colour(k), -1)
+        _text(img, name, (x + 16, y), 0.4)
     return img
 
 
@@ -604,7 +610,7 @@ def _html(result, asset, sheets: dict[str, str]) -> str:
          "the closer the coloured lines follow it, the tighter the match."),
         ("Mask contact sheet", "masks.png",
          "Evenly spaced frames of the person's matte, numbered by asset frame, framed in the colour of the "
-         "action they lie in (grey: none)."),
+         "action they lie in (light grey: none)."),
     ]
     for title, src, how in figures:
         parts += [f"<h2>{e(title)}</h2>", f'<p class="how">{e(how)}</p>',

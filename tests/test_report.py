@@ -144,7 +144,9 @@ def test_report_with_missing_person_and_stochastic_figures(baked, tmp_path):
         v[100:120] = np.nan
     valid = np.isfinite(features["aspect"])
     stoch = {"rounds": 3, "iterations": 40, "exact_found": 2, "exact_total": 3}
-    res = dataclasses.replace(result, valid=valid, stochastic=stoch, warnings=["found 2 motifs of the 3 asked for"])
+    series = np.random.default_rng(0).standard_normal((result.frames, 5))  # a multi-channel signal
+    res = dataclasses.replace(result, valid=valid, stochastic=stoch, series=series,
+                              warnings=["found 2 motifs of the 3 asked for"])
     index = report.write_report(tmp_path / "r", res, [], features)
     page = index.read_text(encoding="utf-8")
     assert "2 of the exact search" in page

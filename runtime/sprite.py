@@ -25,10 +25,10 @@ import numpy as np
 
 from ..errors import PeopletexError
 from .events import Event, PathStep
-from .graph import CONTINUE, DISSOLVE, EMPTY_LINES, UNREACHABLE, WRAP, playback_graph
+from .graph import CONTINUE, DISSOLVE, EMPTY_LINES, WRAP, UnreachableActionError, playback_graph
 from .views import FrameView, MorphView
 
-__all__ = ["Sprite", "SpriteError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
+__all__ = ["Sprite", "SpriteError", "UnreachableActionError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
 
 ONE = 1 << 32
 """One frame in the sprite's fixed-point phase (units of 2**-32 frame)."""

@@ -109,14 +109,27 @@ def _video_reader(path: str):
     return read
 
 
+SEEK_GAP = 500  # frames: nearer samples are reached by reading on, farther ones by seeking
+
+
 def _video_reader_at(path: str):
+    """Frames at sorted positions. Seeking a compressed video decodes from the last
+    keyframe, which in camera footage can be hundreds of frames back, so nearby
+    samples are reached by grabbing (demuxing) the frames between instead."""
+
     def read(positions: list[int]) -> list[np.ndarray]:
         cap = cv2.VideoCapture(path)
         out = []
+        here = 0
         try:
-            for p in positions:
-                cap.set(cv2.CAP_PROP_POS_FRAMES, p)
+            for p in sorted(positions):
+                if p - here > SEEK_GAP or p < here:
+                    cap.set(cv2.CAP_PROP_POS_FRAMES, p)
+                    here = p
+                while here < p and cap.grab():
+                    here += 1
                 ok, frame = cap.read()
+                here += 1
                 if ok:
                     out.append(frame)
         finally:

@@ -153,7 +153,8 @@ def estimate_median_plate(footage: Footage, samples: int = 60) -> tuple[np.ndarr
     if not frames:
         raise BakeError(f"{footage.source} has no frames to estimate a background from")
     stack = np.stack([f[..., :3] for f in frames])
-    return np.median(stack, axis=0).astype(np.uint8), stack
+    k = len(stack) // 2  # the (upper) median, by partial sort, in uint8
+    return np.partition(stack, k, axis=0)[k], stack
 
 
 def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScorer",

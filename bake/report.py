@@ -121,6 +121,20 @@ def prepare_report_dir(directory) -> Path:
     return d
 
 
+def check_report(directory) -> Path:
+    """Fail early, before a bake starts, if its report could not be written.
+
+    Checks that matplotlib can be imported and makes the report folder.
+
+    Raises
+    ------
+    BakeError
+        As :func:`write_report` would for these two causes.
+    """
+    _matplotlib()
+    return prepare_report_dir(directory)
+
+
 def _write_png(path: Path, rgb: np.ndarray) -> None:
     img = cv2.cvtColor(np.ascontiguousarray(rgb, np.uint8), cv2.COLOR_RGB2BGR)
     try:
@@ -679,5 +693,5 @@ def write_report(directory, result, thumbs, features) -> Path:
     return index
 
 
-__all__ = ["write_report", "prepare_report_dir", "action_filename", "transition_image", "mask_sheet",
+__all__ = ["write_report", "check_report", "prepare_report_dir", "action_filename", "transition_image", "mask_sheet",
            "action_sheet", "composite", "colour", "PALETTE"]

@@ -161,6 +161,8 @@ def test_report_path_that_is_a_file_is_refused(baked, tmp_path):
     f.write_text("not a folder")
     with pytest.raises(peopletex.BakeError, match="is a file"):
         report.write_report(f, result, [], {})
+    with pytest.raises(peopletex.BakeError, match="is a file"):
+        report.check_report(f)
     with pytest.raises(peopletex.BakeError, match="is a file"), warnings.catch_warnings():
         warnings.simplefilter("ignore")
         bake(video, tmp_path / "b.ptex", report=str(f), motifs=3, motif_length=10)
@@ -173,4 +175,6 @@ def test_missing_matplotlib_says_what_to_install(baked, tmp_path, monkeypatch):
         monkeypatch.setitem(sys.modules, mod, None)
     with pytest.raises(peopletex.BakeError, match=r"pip install 'peopletex\[report\]'"):
         report.write_report(tmp_path / "r", result, [], {})
+    with pytest.raises(peopletex.BakeError, match=r"pip install 'peopletex\[report\]'"):
+        report.check_report(tmp_path / "r")
     assert not (tmp_path / "r").exists()

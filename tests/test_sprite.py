@@ -547,3 +547,36 @@ def test_numpy_numbers_are_accepted_and_snapshots_stay_plain(tiny):
     st = s.get_state()
     assert msgpack.unpackb(msgpack.packb(st), raw=False) == st
     assert s.current.__class__ in (FrameView, MorphView)
+
+
+def test_splitmix64_reference_values():
+    from peopletex.runtime.rng import below, seed_state, splitmix64_next
+
+    s = seed_state(0)
+    out = []
+    for _ in range(3):
+        s, z = splitmix64_next(s)
+        out.append(z)
+    # published first outputs of SplitMix64 from state 0
+    assert out == [0xE220A8397B1DCDAF, 0x6E789E6AA1B965F4, 0x06C45D188009454F]
+    assert below((1 << 64) - 1, 10) == 9 and below(0, 10) == 0
+    assert seed_state(-1) == (1 << 64) - 1
+
+
+def test_random_draws_follow_the_reference_generator(one_fork):
+    from peopletex.runtime.rng import below, splitmix64_next
+
+    g = playback_graph(one_fork, 4, 30)
+    options, _ = g.random_tables(1.0)
+    total, items = options[3]  # continue, or the fork 7 -> 48 launched at 3
+    seen = set()
+    for seed in range(40):
+        s = Sprite(one_fork, seed=seed, random=True, sigma=1.0, start_frame=3)
+        s.update(0.1)
+        _, z = splitmix64_next(seed)
+        r = below(z, total)
+        want = next(c for cum, c in items if r < cum)
+        assert s.in_transition == (want != -1), seed
+        assert s.get_state()["rng"] == splitmix64_next(seed)[0]
+        seen.add(want)
+    assert len(seen) == 2  # both outcomes occur over these seeds

@@ -201,3 +201,59 @@ def test_demo_opens_the_window_under_xvfb(xvfb, warm, tmp_path):  # noqa: F811
     assert img is not None and img.shape == (480, 640, 4)  # 96x72 scaled up to 480 tall
     person = (abs(img[..., :3].astype(int) - img[0, 0, :3].astype(int)).max(axis=2) > 40).sum()
     assert person > 2000
+
+
+# -- the other demos: the crowd and the game loop -------------------------------------
+
+
+@pytest.fixture(scope="module")
+def figure(tmp_path_factory):
+    from test_render_cli import write_figure_asset
+
+    path = write_figure_asset(tmp_path_factory.mktemp("figure") / "figure.ptex")
+    with peopletex.load(path) as asset:
+        yield asset
+
+
+def test_crowd_extras_differ_and_stand_back_to_front(figure):
+    from peopletex.demos.crowd import Crowd
+
+    crowd = Crowd(figure, count=12, size=(320, 180), seed=3)
+    ys = [e.y for e in crowd.extras]
+    assert ys == sorted(ys)
+    scales = [e.scale for e in crowd.extras]
+    assert all(b >= a for a, b in zip(scales, scales[1:]))  # nearer is bigger
+    frames = {it.view.frame for it in crowd.items() if hasattr(it.view, "frame")}
+    assert len(frames) >= 4  # different phases
+    for _ in range(30):
+        crowd.update(1 / 15)
+    assert len({e.sprite.time for e in crowd.extras}) == 1  # one shared clock ...
+    assert len({e.sprite.frame for e in crowd.extras}) >= 4  # ... and still out of step
+    again = Crowd(figure, count=12, size=(320, 180), seed=3)
+    assert [(e.x, e.y, e.flip) for e in again.extras] == [(e.x, e.y, e.flip) for e in crowd.extras]
+
+
+def test_crowd_script_writes_frames(figure, tmp_path, capsys):
+    from peopletex.demos import crowd
+
+    rc = crowd.main([str(figure.path), "-o", str(tmp_path / "c" / "%03d.png"), "--count", "6",
+                     "--seconds", "0.2", "--size", "160x90"])
+    assert rc == 0
+    files = sorted((tmp_path / "c").glob("*.png"))
+    assert len(files) == 3
+    img = cv2.imread(str(files[0]), cv2.IMREAD_UNCHANGED)
+    assert img.shape == (90, 160, 4) and (img[..., 3] == 255).all()
+    back = crowd.backdrop((160, 90))[..., ::-1]
+    assert (abs(img[..., :3].astype(int) - back).max(axis=2) > 40).sum() > 100  # extras over the backdrop
+
+
+def test_game_loop_gets_every_called_action_started(figure):
+    from peopletex.demos.game_loop import play_rounds
+
+    said = []
+    results = play_rounds(figure, rounds=4, seed=2, say=said.append)
+    assert len(results) == 4
+    assert {a for a, _ in results} <= {"kick", "wave"}
+    assert all(w >= 0 for _, w in results)
+    assert sum("coach says" in s for s in said) == 4
+    assert sum(" started " in s for s in said) == 4

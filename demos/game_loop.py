@@ -1,0 +1,114 @@
+"""Game code driving one sprite: a fixed-step loop, commands out, events back.
+
+A tiny "coach says" game. Every round the coach calls out one action of the
+asset's alphabet; the game tells the sprite to ``perform`` it, asks how long
+until it starts (``time_until``), and scores the round when the sprite reports
+the action ``started`` and ``finished``. Game code never looks at frames: it
+sends commands and reads events, and the sprite finds its way through the
+footage's forks and morphs on its own (sections 3 to 3.2 of the paper). The
+frames are only drawn if an output is given.
+
+Run ``python -m peopletex.demos.game_loop [ASSET] [--rounds 6] [-o game.mp4]``
+(without ASSET: the baked demo sample).
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+
+import numpy as np
+
+from ..errors import PeopletexError
+
+STEP = 1.0 / 60.0  # the game's fixed tick; the sprite converts it to footage frames itself
+
+
+def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> list[tuple[str, float]]:
+    """Run the game for ``rounds`` calls; returns (action, seconds from call to start) per round.
+
+    ``draw``, if given, is called with the sprite after every tick.
+    """
+    from ..runtime.sprite import Sprite
+
+    rng = np.random.default_rng(seed)
+    sprite = Sprite(asset, seed=seed)
+    calls = [a for a in asset.actions if a != "idle"] or list(asset.actions)
+    clock, results = 0.0, []
+    for r in range(rounds):
+        action = calls[int(rng.integers(len(calls)))]
+        sprite.perform(action)                      # the command: replaces anything pending
+        eta = sprite.time_until()                   # exact while nothing else is commanded
+        say(f"{clock:6.2f}s  round {r + 1}: coach says {action!r}; the sprite starts it in {eta:.2f}s")
+        called, done = clock, False
+        while not done:
+            sprite.update(STEP)
+            clock += STEP
+            if draw is not None:
+                draw(sprite)
+            for ev in sprite.poll_events():             # drained after the step: safe to command here
+                if ev.kind == "transition":
+                    say(f"{ev.time:6.2f}s    morph across the {ev.via} join {ev.src} -> {ev.dst}")
+                elif ev.kind == "started" and ev.action == action:
+                    results.append((action, ev.time - called))
+                    say(f"{ev.time:6.2f}s    {action} started ({ev.time - called:.2f}s after the call)")
+                elif ev.kind in ("finished", "interrupted") and ev.action == action:
+                    say(f"{ev.time:6.2f}s    {action} {ev.kind}")
+                    done = True
+    return results
+
+
+def main(argv=None) -> int:
+    from ..asset_format import load
+
+    ap = argparse.ArgumentParser(prog="python -m peopletex.demos.game_loop", description=__doc__.split("\n")[0])
+    ap.add_argument("asset", nargs="?", help="a .ptex asset (default: the baked demo sample)")
+    ap.add_argument("--rounds", type=int, default=6)
+    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("-o", "--output", help="also draw the game: a video (.mp4) or DIR/%%05d.png")
+    args = ap.parse_args(argv)
+    try:
+        if args.asset is None:
+            from .demo import demo_asset
+
+            path = demo_asset().path
+        else:
+            path = args.asset
+        with load(path) as asset:
+            if args.output is None:
+                results = play_rounds(asset, args.rounds, args.seed)
+            else:
+                results = _play_and_draw(asset, args)
+    except PeopletexError as exc:
+        print(f"game_loop: error: {exc}", file=sys.stderr)
+        return 2
+    waits = [w for _, w in results]
+    print(f"{len(results)} rounds, mean wait from call to start {sum(waits) / max(1, len(waits)):.2f}s")
+    return 0
+
+
+def _play_and_draw(asset, args):
+    """The same game, drawn at the asset's frame rate with the offline renderer's pieces."""
+    from ..runtime.offline import DEFAULT_BACKGROUND, _FrameSink, stage_for, standalone_context
+    from ..runtime.renderer import Renderer
+
+    size = tuple(int(v) for v in asset.source_size)
+    place = stage_for(asset, size)
+    ctx = standalone_context()
+    sink = _FrameSink(args.output, size, 60.0)
+    try:
+        with Renderer(ctx, size=size) as r:
+            def draw(sprite):
+                r.draw([(asset, sprite.current, place.x, place.y, place.scale)], background=DEFAULT_BACKGROUND)
+                sink.write(r.read_rgba(premultiplied=True))
+
+            results = play_rounds(asset, args.rounds, args.seed, draw=draw)
+    finally:
+        sink.close()
+        ctx.release()
+    print(f"wrote {args.output}: {sink.count} frames at 60 fps")
+    return results
+
+
+if __name__ == "__main__":
+    sys.exit(main())

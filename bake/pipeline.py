@@ -193,6 +193,10 @@ def bake(footage, out, **options) -> BakeResult:
         raise BakeError(f"output {out} is a folder; give a file name such as {out / 'actor.ptex'}")
     if not out.parent.exists():
         raise BakeError(f"the output folder {out.parent} does not exist")
+    if opts.report:
+        from .report import check_report
+
+        check_report(opts.report)  # fail before the work, not after it
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
     roi = Roi.parse(opts.roi) if opts.roi else None

@@ -97,16 +97,17 @@ def smoothstep_lut(lo: float, hi: float, invert: bool = False) -> np.ndarray:
 def color_difference(frame: np.ndarray, plate_blurred: np.ndarray) -> np.ndarray:
     """Per-pixel colour difference of a frame and a plate: the largest channel difference, uint8.
 
-    A light blur first keeps sensor and compression noise from reading as
-    motion; the plate comes already blurred the same way.
+    A light blur of the difference keeps sensor and compression noise from
+    reading as motion.
     """
-    a = cv2.GaussianBlur(frame[..., :3], (3, 3), 0)
-    d = cv2.absdiff(a, plate_blurred)
-    return cv2.max(cv2.max(d[..., 0], d[..., 1]), d[..., 2])
+    d = cv2.absdiff(np.ascontiguousarray(frame[..., :3]), plate_blurred)
+    b, g, r = cv2.split(d)
+    return cv2.GaussianBlur(cv2.max(cv2.max(b, g), r), (3, 3), 0)
 
 
 def blur_plate(plate: np.ndarray) -> np.ndarray:
-    return cv2.GaussianBlur(np.ascontiguousarray(plate[..., :3]), (3, 3), 0)
+    """The plate as :func:`color_difference` wants it (contiguous BGR)."""
+    return np.ascontiguousarray(plate[..., :3])
 
 
 class Scorer:
@@ -390,14 +391,16 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     h, w = score.shape
     binary = (score > settings.threshold).view(np.uint8)
     open_px, close_px = settings.radii(h, w)
-    if open_px:
-        binary = cv2.morphologyEx(binary, cv2.MORPH_OPEN, _ellipse(open_px))
-    if close_px:
-        binary = cv2.morphologyEx(binary, cv2.MORPH_CLOSE, _ellipse(close_px))
-    # Components are found on every f-th pixel of a large frame (the
-    # person's outline is then refined at full resolution inside its region).
+    # Components are found on every f-th pixel of a large frame, cleaned by
+    # morphology at that scale; the person's outline is then refined at full
+    # resolution inside its region only.
     f = max(1, max(h, w) // ANALYSIS_SIDE)
     small = np.ascontiguousarray(binary[::f, ::f]) if f > 1 else binary
+    so, sc = max(0, round(open_px / f)), max(0, round(close_px / f))
+    if so:
+        small = cv2.morphologyEx(small, cv2.MORPH_OPEN, _ellipse(so))
+    if sc:
+        small = cv2.morphologyEx(small, cv2.MORPH_CLOSE, _ellipse(sc))
     n, labels, stats, centroids = cv2.connectedComponentsWithStats(small, connectivity=8)
     min_area = settings.min_area * h * w / (f * f)
     areas = stats[:, cv2.CC_STAT_AREA]
@@ -437,7 +440,12 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
         up = np.repeat(np.repeat(region.view(np.uint8), f, axis=0), f, axis=1)
         up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
         up = cv2.dilate(np.ascontiguousarray(up), _ellipse(f))
-        mask = binary[oy0:oy1, ox0:ox1].astype(bool) & up.astype(bool)
+        part = binary[oy0:oy1, ox0:ox1]
+        if open_px:
+            part = cv2.morphologyEx(part, cv2.MORPH_OPEN, _ellipse(open_px))
+        if close_px:
+            part = cv2.morphologyEx(part, cv2.MORPH_CLOSE, _ellipse(close_px))
+        mask = part.astype(bool) & up.astype(bool)
         if not mask.any():
             return Matte((h, w), None)
     else:

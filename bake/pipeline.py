@@ -59,8 +59,10 @@ class BakeResult:
     timings: dict[str, float] = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
+    comparisons: int = 0  # frame-to-frame silhouette comparisons made for the transitions
     series: np.ndarray | None = None
     valid: np.ndarray | None = None
+    silhouettes: np.ndarray | None = None  # (N, D) normalized silhouettes (section 3.1)
 
 
 @dataclass
@@ -257,8 +259,10 @@ def bake(footage, out, **options) -> BakeResult:
         sil = np.stack(got.silhouettes)
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
         height = float(np.nanmedian(features["bbox_h"]))
+        tally = [0]
         forks = build_transitions(sil, valid, features, motifs, ends,
-                                  opts.exit_window or max(2, m // 4), opts.line_threshold * height)
+                                  opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally)
+        comparisons = tally[0]
         timings["transitions"] = time.perf_counter() - t
 
         t = time.perf_counter()
@@ -298,7 +302,7 @@ def bake(footage, out, **options) -> BakeResult:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
                         [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
-                        timings, msgs, extra or None, series, valid)
+                        timings, msgs, extra or None, comparisons, series, valid, sil)
     if opts.report:
         from .report import write_report
 

@@ -50,7 +50,7 @@ def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None) -> tuple
     return f, g, float(e[f, g])
 
 
-def _pair_fork(sil, valid, a_range, b_range, motif, kind):
+def _pair_fork(sil, valid, a_range, b_range, motif, kind, tally=None):
     a0, a1 = a_range
     b0, b1 = b_range
     ia = np.arange(a0, a1)
@@ -60,6 +60,8 @@ def _pair_fork(sil, valid, a_range, b_range, motif, kind):
     if len(ia) < 2 or len(ib) < 2:
         return None
     xi = comparison_matrix(sil[ia], sil[ib])
+    if tally is not None:
+        tally[0] += xi.size
     # Only pairs of truly consecutive frames count.
     consecutive = (np.diff(ia) == 1)[:, None] & (np.diff(ib) == 1)[None, :]
     f, g, cost = best_consecutive_pair(xi, consecutive)
@@ -69,7 +71,7 @@ def _pair_fork(sil, valid, a_range, b_range, motif, kind):
 
 
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
-               exit_window: int) -> list[tuple]:
+               exit_window: int, tally: list[int] | None = None) -> list[tuple]:
     """Every fork of the footage (without lines yet).
 
     Parameters
@@ -84,6 +86,8 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         and the start of each gap without a person.
     exit_window : int
         Frames either side of an occurrence's end and start searched for exit forks.
+    tally : list of one int, optional
+        Incremented by the number of frame-to-frame comparisons made.
     """
     n = len(valid)
     forks = []
@@ -92,7 +96,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         for p, (a0, a1) in enumerate(occ):
             for q, (b0, b1) in enumerate(occ):
                 if p != q:
-                    fk = _pair_fork(sil, valid, (a0, a1), (b0, b1), mo.id, "fork")
+                    fk = _pair_fork(sil, valid, (a0, a1), (b0, b1), mo.id, "fork", tally)
                     if fk:
                         forks.append(fk)
     starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
@@ -104,7 +108,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
             if s - w <= e <= s + w:
                 continue  # already continuous
             b_range = (max(0, s - w), min(n, s + 2))
-            fk = _pair_fork(sil, valid, a_range, b_range, -1, "exit")
+            fk = _pair_fork(sil, valid, a_range, b_range, -1, "exit", tally)
             if fk and fk[0] + 1 != fk[1]:
                 forks.append(fk)
     # One fork per (src, dst); cheapest kept.
@@ -158,9 +162,10 @@ def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: 
     return np.asarray(rows, np.float32).reshape(-1, 8)
 
 
-def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold) -> list[Fork]:
+def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold,
+                      tally: list[int] | None = None) -> list[Fork]:
     """All forks with their morph lines."""
     out = []
-    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window):
+    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally):
         out.append(Fork(src, dst, cost, motif, kind, morph_lines(features, src, dst, line_threshold)))
     return out

@@ -1,0 +1,126 @@
+"""Bake benchmark: a 9,000-frame 720x480 clip (the paper's database size).
+
+Prints
+- the total bake time and the time of each stage (goal: at most 60 s on 2 cores);
+- the motif search alone on n = 9,000, length 80 (goal for exact: at most 0.5 s),
+  against stumpy's matrix profile on the same series (first call with its
+  compile, and warm), as ratios;
+- the transition stage against an exhaustive all-pairs frame comparison at the
+  same silhouette resolution (what video textures does): ratios of
+  comparisons and of time.
+
+Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR]
+stumpy is installed for this benchmark only (pip install stumpy); without it
+that line is skipped.
+"""
+
+from __future__ import annotations
+
+import argparse
+import os
+import sys
+import tempfile
+import time
+import warnings
+from pathlib import Path
+
+import numpy as np
+
+
+def best_of(fn, repeat=3):
+    times = []
+    out = None
+    for _ in range(repeat):
+        t = time.perf_counter()
+        out = fn()
+        times.append(time.perf_counter() - t)
+    return min(times), out
+
+
+def make_clip(cache: Path, frames: int, size: tuple[int, int]) -> Path:
+    from peopletex.demos.sample_footage import generate, write_video
+
+    path = cache / f"sample_{frames}_{size[0]}x{size[1]}.mp4"
+    if not path.exists():
+        t = time.perf_counter()
+        fp = generate(n_frames=frames, size=size, seed=0, background="green")
+        tmp = path.with_suffix(".part.mp4")
+        write_video(fp, str(tmp))
+        os.replace(tmp, path)
+        print(f"generated {path.name} in {time.perf_counter() - t:.1f} s")
+    return path
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--frames", type=int, default=9000)
+    ap.add_argument("--size", default="720x480")
+    ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "peopletex-bench"))
+    args = ap.parse_args()
+    size = tuple(int(v) for v in args.size.split("x"))
+    cache = Path(args.cache)
+    cache.mkdir(parents=True, exist_ok=True)
+    clip = make_clip(cache, args.frames, size)
+
+    from peopletex.bake.motif_exact import find_motifs_exact, match_counts
+    from peopletex.bake.motifs import Windows, default_range
+    from peopletex.bake.pipeline import BakeWarning, bake
+    from peopletex.bake.silhouette import comparison_matrix
+
+    print(f"\n== bake of {clip.name}: {args.frames} frames at {size[0]}x{size[1]}, {os.cpu_count()} cores")
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        t = time.perf_counter()
+        r = bake(clip, cache / "bench.ptex", motifs=5)
+        wall = time.perf_counter() - t
+    for stage, secs in r.timings.items():
+        print(f"  {stage:12s} {secs:7.2f} s")
+    print(f"  wall         {wall:7.2f} s   (goal <= 60 s)   {args.frames / wall:.0f} frames/s")
+    print(f"  actions: {len(r.motifs)}, transitions: {len(r.transitions)}, "
+          f"asset {os.path.getsize(r.path) / 1e6:.1f} MB")
+
+    print("\n== motif search alone: n = %d, length 80, aspect-ratio signal" % len(r.series))
+    series, valid = r.series, r.valid
+    win = Windows(series, valid, 80)
+    R = default_range(win)
+    t_exact, motifs = best_of(lambda: find_motifs_exact(win, R, 5))
+    t_counts, _ = best_of(lambda: match_counts(win, R))
+    print(f"  exact top-5 motifs       {t_exact * 1e3:8.1f} ms   (goal <= 500 ms; "
+          f"all-pairs counts and matrix profile {t_counts * 1e3:.1f} ms of it)")
+    try:
+        import stumpy
+    except ImportError:
+        print("  stumpy not installed: pip install stumpy to compare")
+    else:
+        x = np.ascontiguousarray(series[:, 0], dtype=np.float64)
+        t = time.perf_counter()
+        stumpy.stump(x, 80, normalize=False)
+        first = time.perf_counter() - t
+        warm, _ = best_of(lambda: stumpy.stump(x, 80, normalize=False))
+        print(f"  stumpy.stump (non-normalized matrix profile only): first call {first:.2f} s, "
+              f"warm {warm * 1e3:.1f} ms")
+        print(f"  ratio stumpy / exact motifs: first {first / t_exact:.1f}x, warm {warm / t_exact:.2f}x")
+
+    print("\n== transitions against exhaustive all-pairs comparison (video textures)")
+    sil = r.silhouettes
+    n = len(sil)
+    exhaustive = n * n
+
+    def all_pairs():
+        best = np.empty(n, np.float32)
+        for lo in range(0, n, 1024):
+            block = comparison_matrix(sil[lo : lo + 1024], sil)
+            best[lo : lo + 1024] = block.min(axis=1)
+        return best
+
+    t_all, _ = best_of(all_pairs, repeat=1)
+    t_ours = r.timings["transitions"]
+    print(f"  motif-guided: {r.comparisons:,} comparisons in {t_ours:.2f} s (forks, exits and morph lines)")
+    print(f"  all pairs:    {exhaustive:,} comparisons in {t_all:.2f} s (the comparison matrix alone)")
+    print(f"  ratio: {exhaustive / max(1, r.comparisons):.0f}x fewer comparisons, "
+          f"{t_all / max(t_ours, 1e-9):.1f}x less time")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,201 @@
+"""Benchmark of the renderer: sprites per frame at 1280x720, a tenth of them morphing.
+
+Prints, for 1, 10 and 100 sprites of one asset drawn into a 1280x720 target
+over a background image (a tenth of the sprites, rounded down, in a
+Beier-Neely morph, section 3.2 of the paper):
+
+* frames per second and milliseconds per frame, and the split of a frame's
+  time into decoding frames from the asset (``DrawStats.decode_s``),
+  uploading them into the texture array (``upload_s``) and drawing
+  (the rest, up to ``ctx.finish()``);
+* the same scene with every morphing sprite drawn as a plain textured blit of
+  its frame a (the morph's cost: morph frame time / blit frame time);
+* what a user without an asset would do: seek the source video with OpenCV
+  (``CAP_PROP_POS_FRAMES``) and decode the frame each sprite shows, every
+  frame. Its time per frame is measured per seek and multiplied by the number
+  of sprites; it leaves out uploading and drawing (and there is no matte), so
+  it is a lower bound, and the ratio (its time / the renderer's whole frame)
+  is how many times faster the asset path is at least.
+
+Every sprite is at its own phase and advances one footage frame per drawn
+frame, as sprites playing at the footage's rate do, so each frame decodes and
+uploads one new frame per sprite: the streaming worst case. Morphing sprites
+step through the asset's forks, four frames per join.
+
+On a machine without a GPU the numbers are Mesa's llvmpipe (software GL on
+the CPU cores): read them as ratios. The asset is the sample footage
+(:mod:`peopletex.demos.sample_footage`) at 720x480, baked once into the demo
+cache. Run: ``python bench/render.py`` (about a minute after the first bake;
+``--frames N`` per measurement, default 40).
+"""
+
+from __future__ import annotations
+
+import argparse
+import tempfile
+import time
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from peopletex.asset_format import load
+from peopletex.demos.crowd import backdrop
+from peopletex.demos.demo import SampleSpec, demo_asset
+from peopletex.demos.sample_footage import generate, write_video
+from peopletex.runtime.offline import standalone_context
+from peopletex.runtime.renderer import DrawItem, Renderer
+from peopletex.runtime.views import FrameView, MorphView
+
+TARGET = (1280, 720)
+SPEC = SampleSpec(frames=600, size=(720, 480), fps=30.0, seed=0, background="green")
+MORPH_FRAMES = 4
+
+
+class Scene:
+    """``n`` sprites in a grid, each at its own phase; the first ``morphing`` of them in morphs."""
+
+    def __init__(self, asset, n: int, morphing: int, seed: int = 0):
+        rng = np.random.default_rng(seed)
+        self.asset = asset
+        self.n = n
+        self.morphing = morphing
+        w, h = TARGET
+        cols = int(np.ceil(np.sqrt(n * w / h)))
+        rows = int(np.ceil(n / cols))
+        person = float(np.median(np.asarray(asset.placements)[:, 3]))
+        self.scale = min(1.0, 0.9 * (h / rows) / person)
+        self.spots = [((c + 0.5) * w / cols, (r + 1) * h / rows - 4) for r in range(rows) for c in range(cols)][:n]
+        self.frames = [f for s, e in asset.graph_segments for f in range(s, e)]
+        self.phase = rng.integers(0, len(self.frames), size=n)
+        forks = [t for t in asset.transitions if len(t.lines)]
+        self.forks = forks
+        self.fork_phase = rng.integers(0, max(1, len(forks)), size=n)
+        self.tick = 0
+
+    def items(self, morph: bool) -> list[DrawItem]:
+        out = []
+        nf = len(self.frames)
+        for k, (x, y) in enumerate(self.spots):
+            if k < self.morphing and self.forks:
+                j = self.tick % MORPH_FRAMES
+                t = self.forks[(self.fork_phase[k] + self.tick // MORPH_FRAMES) % len(self.forks)]
+                a = min(t.src + j, self.asset.frame_count - 1)
+                b = max(t.dst - MORPH_FRAMES + j + 1, 0)
+                view = MorphView(a, b, (j + 1) / (MORPH_FRAMES + 1), t.lines) if morph else FrameView(a)
+            else:
+                view = FrameView(self.frames[(self.phase[k] + self.tick) % nf])
+            out.append(DrawItem(self.asset, view, x, y, self.scale, bool(k % 2)))
+        return out
+
+
+def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool = False) -> tuple[dict, dict]:
+    """Median frame times (ms) of the scene drawn with morphs and drawn as plain blits.
+
+    The two are drawn from two loads of the asset with two renderers (so
+    neither finds frames the other decoded), tick by tick, alternating which
+    goes first. ``resident``: the scene does not advance, so after the first
+    frame nothing is decoded or uploaded (the draw cost alone).
+    """
+    runs = {}
+    for key in ("morph", "blit"):
+        asset = load(path, cache_frames=0)
+        r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
+        runs[key] = (asset, r, Scene(asset, n, morphing), r.background_image(backdrop(TARGET)), [])
+    try:
+        for tick in range(frames + 3):
+            order = ("morph", "blit") if tick % 2 else ("blit", "morph")
+            for key in order:
+                asset, r, scene, bg, samples = runs[key]
+                items = scene.items(key == "morph")
+                ctx.finish()
+                t0 = time.perf_counter()
+                st = r.draw(items, background=bg)
+                ctx.finish()
+                dt = time.perf_counter() - t0
+                if tick >= 3:  # the first frames compile programs and fill the caches
+                    samples.append((dt, st.decode_s, st.upload_s, st.draw_calls))
+                if not resident:
+                    scene.tick += 1
+    finally:
+        for asset, r, scene, bg, samples in runs.values():
+            bg.release()
+            r.release()
+            asset.close()
+    out = []
+    for key in ("morph", "blit"):
+        a = np.asarray(runs[key][4]) * (1000.0, 1000.0, 1000.0, 1.0)
+        ms, dec, upl = np.median(a[:, 0]), np.median(a[:, 1]), np.median(a[:, 2])
+        out.append({"ms": ms, "decode": dec, "upload": upl, "draw": ms - dec - upl, "calls": np.median(a[:, 3])})
+    return out[0], out[1]
+
+
+def opencv_seek_ms(video: Path, n_frames: int, seeks: int = 60) -> tuple[float, float]:
+    """Milliseconds per frame: seek + decode at random frames, and plain sequential decode."""
+    rng = np.random.default_rng(1)
+    cap = cv2.VideoCapture(str(video))
+    picks = rng.integers(0, n_frames, size=seeks)
+    t0 = time.perf_counter()
+    for f in picks:
+        cap.set(cv2.CAP_PROP_POS_FRAMES, int(f))
+        ok, _ = cap.read()
+        if not ok:
+            raise RuntimeError(f"OpenCV could not read frame {f} of {video}")
+    seek = (time.perf_counter() - t0) * 1000.0 / seeks
+    cap.set(cv2.CAP_PROP_POS_FRAMES, 0)
+    t0 = time.perf_counter()
+    for _ in range(seeks):
+        cap.read()
+    seq = (time.perf_counter() - t0) * 1000.0 / seeks
+    cap.release()
+    return seek, seq
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--frames", type=int, default=40, help="frames per measurement (default 40)")
+    args = ap.parse_args(argv)
+
+    t0 = time.perf_counter()
+    made = demo_asset(SPEC)
+    print(f"asset: {made.path} ({'cached' if made.cached else f'baked in {made.seconds:.0f} s'})")
+    with tempfile.TemporaryDirectory() as tmp:
+        video = write_video(generate(n_frames=SPEC.frames, size=SPEC.size, fps=SPEC.fps, seed=SPEC.seed,
+                                     background=SPEC.background), Path(tmp) / "source.mp4")
+        seek_ms, seq_ms = opencv_seek_ms(video, SPEC.frames)
+    ctx = standalone_context()
+    print(f"GL: {ctx.info['GL_RENDERER']}; target {TARGET[0]}x{TARGET[1]}; {args.frames} frames per row")
+    with load(made.path) as asset:
+        crop = np.asarray(asset.placements)[:, 2:].max(axis=0)
+        print(f"footage {SPEC.size[0]}x{SPEC.size[1]}, {asset.frame_count} frames, {asset.encoding} crops "
+              f"up to {crop[0]}x{crop[1]}; OpenCV mp4v: seek+decode {seek_ms:.2f} ms/frame, "
+              f"sequential decode {seq_ms:.2f} ms/frame")
+        print()
+        head = (f"{'sprites':>7} {'morph':>5} {'fps':>7} {'ms':>7} {'decode':>7} {'upload':>7} {'draw':>7} "
+                f"{'calls':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} {'x faster':>8}")
+        print(head)
+        print("-" * len(head))
+        rows = [(1, 0, False), (1, 1, False), (10, 1, False), (100, 10, False), (100, 10, True)]
+        for n, k, resident in rows:
+            m, b = measure(ctx, made.path, n, k, args.frames, resident)
+            cv_ms = n * seek_ms
+            ratio = f"{m['ms'] / b['ms']:>10.2f}" if k else f"{'-':>10}"
+            label = f"{n:>7}" if not resident else f"{str(n) + '*':>7}"
+            print(f"{label} {k:>5} {1000 / m['ms']:>7.1f} {m['ms']:>7.2f} {m['decode']:>7.2f} "
+                  f"{m['upload']:>7.2f} {m['draw']:>7.2f} {m['calls']:>5.0f} | {1000 / b['ms']:>8.1f} "
+                  f"{ratio} | {cv_ms:>9.1f} {cv_ms / m['ms']:>8.1f}")
+    ctx.release()
+    print()
+    print("100*: the same frame drawn again and again, its frames already on the GPU (the draw cost alone).")
+    print("ms: one frame's median time, split into decode (asset frames to RGBA), upload (into the texture "
+          "array) and draw (to ctx.finish()).")
+    print("morph/blit: the frame time with the morphing tenth drawn as morphs, over the same frames "
+          "drawn as plain blits.")
+    print("OpenCV ms: seeking and decoding the source video once per sprite (no upload, no draw, no "
+          "matte); x faster: that over the renderer's whole frame.")
+    print(f"total {time.perf_counter() - t0:.0f} s")
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main())

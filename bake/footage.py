@@ -9,6 +9,8 @@ from __future__ import annotations
 
 import glob
 import os
+import queue
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -81,6 +83,49 @@ class Footage:
     def __iter__(self) -> Iterator[np.ndarray]:
         for frame in self._reader(self.start, self.end):
             yield self._crop(frame)
+
+    def prefetch(self, depth: int = 8) -> Iterator[np.ndarray]:
+        """The frames in order, decoded on a background thread ``depth`` frames ahead.
+
+        Decoding releases the GIL, so it overlaps the segmentation of earlier
+        frames on another core. An error in the reader is raised here, in order.
+        """
+        q: queue.Queue = queue.Queue(maxsize=depth)
+        stop = threading.Event()
+        done = object()
+
+        def work():
+            try:
+                for frame in self:
+                    if stop.is_set():
+                        return
+                    q.put(frame)
+                q.put(done)
+            except BaseException as exc:  # handed to the consumer, raised there
+                q.put(_Failure(exc))
+
+        thread = threading.Thread(target=work, name="peopletex-footage", daemon=True)
+        thread.start()
+        try:
+            while True:
+                item = q.get()
+                if item is done:
+                    return
+                if isinstance(item, _Failure):
+                    raise item.exc
+                yield item
+        finally:
+            stop.set()
+            while thread.is_alive():  # unblock a reader waiting on a full queue
+                try:
+                    q.get_nowait()
+                except queue.Empty:
+                    thread.join(0.01)
+
+
+class _Failure:
+    def __init__(self, exc: BaseException):
+        self.exc = exc
 
     def sample(self, count: int) -> list[np.ndarray]:
         """About ``count`` frames spread evenly over the clip (for plate estimation)."""

@@ -97,7 +97,7 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     n = len(footage)
     thumb_every = max(1, n // 48)
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
-    for i, frame in enumerate(_progress(footage, n, "segment", opts.progress)):
+    for i, frame in enumerate(_progress(footage.prefetch(), n, "segment", opts.progress)):
         if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
             raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
         matte = clean_mask(scorer.score(frame), settings, previous)

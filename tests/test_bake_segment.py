@@ -236,3 +236,24 @@ class _one_frame:
 
     def __len__(self):
         return 1
+
+
+def test_prefetched_frames_equal_plain_reading_and_errors_surface(clips, tmp_path):
+    d, _ = clips["plain"]
+    footage = open_footage(str(d))
+    plain = list(footage)
+    fetched = list(footage.prefetch(depth=3))
+    assert len(fetched) == len(plain) and all(np.array_equal(a, b) for a, b in zip(plain, fetched))
+    # Stopping early does not hang.
+    it = footage.prefetch(depth=2)
+    next(it)
+    it.close()
+    # A frame that cannot be decoded mid-sequence raises in the consumer.
+    broken = tmp_path / "broken"
+    broken.mkdir()
+    for i, frame in enumerate(plain[:5]):
+        cv2.imwrite(str(broken / f"{i:03d}.png"), frame)
+    (broken / "002.png").write_bytes(b"not a png")
+    footage = open_footage(str(broken))
+    with pytest.raises(BakeError, match="cannot read image"):
+        list(footage.prefetch())

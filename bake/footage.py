@@ -43,6 +43,13 @@ class Roi:
         return cls(x, y, w, h)
 
 
+class _Failure:
+    """An exception raised on the reader thread, carried to the consumer."""
+
+    def __init__(self, exc: BaseException):
+        self.exc = exc
+
+
 class Footage:
     """Frames of one clip, in order, as BGR or BGRA ``uint8`` arrays.
 
@@ -122,10 +129,6 @@ class Footage:
                 except queue.Empty:
                     thread.join(0.01)
 
-
-class _Failure:
-    def __init__(self, exc: BaseException):
-        self.exc = exc
 
     def sample(self, count: int) -> list[np.ndarray]:
         """About ``count`` frames spread evenly over the clip (for plate estimation)."""

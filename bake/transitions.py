@@ -50,24 +50,49 @@ def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None) -> tuple
     return f, g, float(e[f, g])
 
 
-def _pair_fork(sil, valid, a_range, b_range, motif, kind, tally=None):
-    a0, a1 = a_range
-    b0, b1 = b_range
-    ia = np.arange(a0, a1)
-    ib = np.arange(b0, b1)
-    ia = ia[valid[ia]]
-    ib = ib[valid[ib]]
-    if len(ia) < 2 or len(ib) < 2:
-        return None
-    xi = comparison_matrix(sil[ia], sil[ib])
-    if tally is not None:
-        tally[0] += xi.size
-    # Only pairs of truly consecutive frames count.
-    consecutive = (np.diff(ia) == 1)[:, None] & (np.diff(ib) == 1)[None, :]
-    f, g, cost = best_consecutive_pair(xi, consecutive)
-    if not np.isfinite(cost):
-        return None
-    return int(ia[f]), int(ib[g + 1]), cost, motif, kind
+class _Comparisons:
+    """One comparison matrix between two sets of frame ranges, sliced per pair.
+
+    Every fork compares a small range of frames with another; computing the
+    union of all ranges on each side once (one matrix product) and slicing it
+    per pair keeps the work in BLAS instead of thousands of tiny products.
+    Frames without a person get an infinite error, so no pair that involves
+    one can be chosen.
+    """
+
+    def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]]):
+        self.rows = self._union(rows, len(valid))
+        self.cols = self._union(cols, len(valid))
+        self.row_at = {f: k for k, f in enumerate(self.rows)}
+        self.col_at = {f: k for k, f in enumerate(self.cols)}
+        if len(self.rows) and len(self.cols):
+            self.xi = comparison_matrix(sil[self.rows], sil[self.cols])
+            self.xi[~valid[self.rows], :] = np.inf
+            self.xi[:, ~valid[self.cols]] = np.inf
+        else:
+            self.xi = np.zeros((0, 0), np.float32)
+        self.size = self.xi.size
+
+    @staticmethod
+    def _union(ranges, n):
+        marks = np.zeros(n + 1, np.int32)
+        for a, b in ranges:
+            if b > a:
+                marks[a] += 1
+                marks[b] -= 1
+        return np.flatnonzero(np.cumsum(marks)[:n] > 0)
+
+    def fork(self, a_range, b_range, motif, kind):
+        """The best consecutive pair between two ranges as a fork tuple, or None."""
+        (a0, a1), (b0, b1) = a_range, b_range
+        if a1 - a0 < 2 or b1 - b0 < 2:
+            return None
+        r0, c0 = self.row_at[a0], self.col_at[b0]
+        block = self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)]
+        f, g, cost = best_consecutive_pair(block)
+        if not np.isfinite(cost):
+            return None
+        return a0 + f, b0 + g + 1, cost, motif, kind
 
 
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
@@ -91,26 +116,33 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     """
     n = len(valid)
     forks = []
+    computed = 0
     for mo in motifs:
-        occ = mo.occurrences
-        for p, (a0, a1) in enumerate(occ):
-            for q, (b0, b1) in enumerate(occ):
+        occ = [(max(0, a), min(n, b)) for a, b in mo.occurrences]
+        cmp = _Comparisons(sil, valid, occ, occ)
+        computed += cmp.size
+        for p, a in enumerate(occ):
+            for q, b in enumerate(occ):
                 if p != q:
-                    fk = _pair_fork(sil, valid, (a0, a1), (b0, b1), mo.id, "fork", tally)
+                    fk = cmp.fork(a, b, mo.id, "fork")
                     if fk:
                         forks.append(fk)
     starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
     leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
+    a_ranges = {e: (max(0, e - 2 * w), min(n, e)) for e in leave}
+    b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
+    cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()))
+    computed += cmp.size
     for e in leave:
-        a_range = (max(0, e - 2 * w), min(n, e))
         for s in starts:
             if s - w <= e <= s + w:
                 continue  # already continuous
-            b_range = (max(0, s - w), min(n, s + 2))
-            fk = _pair_fork(sil, valid, a_range, b_range, -1, "exit", tally)
+            fk = cmp.fork(a_ranges[e], b_ranges[s], -1, "exit")
             if fk and fk[0] + 1 != fk[1]:
                 forks.append(fk)
+    if tally is not None:
+        tally[0] += computed
     # One fork per (src, dst); cheapest kept.
     best = {}
     for fk in forks:
@@ -119,6 +151,43 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
             continue
         if key not in best or fk[2] < best[key][2]:
             best[key] = fk
+    return sorted(best.values(), key=lambda t: (t[0], t[1]))
+
+
+def find_forks_reference(sil, valid, motifs, ends, exit_window) -> list[tuple]:
+    """The same forks, one small comparison matrix per pair of ranges (the plain reference)."""
+    n = len(valid)
+
+    def pair(a_range, b_range, motif, kind):
+        ia = np.arange(*a_range)
+        ib = np.arange(*b_range)
+        if len(ia) < 2 or len(ib) < 2:
+            return None
+        xi = comparison_matrix(sil[ia], sil[ib]).astype(np.float64)
+        xi[~valid[ia], :] = np.inf
+        xi[:, ~valid[ib]] = np.inf
+        f, g, cost = best_consecutive_pair(xi)
+        return None if not np.isfinite(cost) else (int(ia[f]), int(ib[g + 1]), cost, motif, kind)
+
+    forks = []
+    for mo in motifs:
+        for p, a in enumerate(mo.occurrences):
+            for q, b in enumerate(mo.occurrences):
+                if p != q and (fk := pair(a, b, mo.id, "fork")):
+                    forks.append(fk)
+    starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
+    leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
+    w = exit_window
+    for e in leave:
+        for s in starts:
+            if not (s - w <= e <= s + w):
+                fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, "exit")
+                if fk and fk[0] + 1 != fk[1]:
+                    forks.append(fk)
+    best = {}
+    for fk in forks:
+        if fk[0] + 1 != fk[1] and ((fk[0], fk[1]) not in best or fk[2] < best[(fk[0], fk[1])][2]):
+            best[(fk[0], fk[1])] = fk
     return sorted(best.values(), key=lambda t: (t[0], t[1]))
 
 

@@ -106,3 +106,19 @@ def test_graph_keeps_the_largest_loop_and_drops_dead_ends():
 def test_graph_without_any_loop_is_empty():
     g = prune(np.ones(50, bool), [], {"a": [(0, 10)]})
     assert g.segments == [] and g.unreachable == ["a"]
+
+
+def test_batched_forks_equal_the_per_pair_reference():
+    from peopletex.bake.transitions import find_forks_reference
+
+    rng = np.random.default_rng(7)
+    sil = rng.random((300, 24)).astype(np.float32)
+    valid = np.ones(300, bool)
+    valid[[57, 140, 141, 299]] = False
+    motifs = [Motif(0, 20, 10, [(10, 30), (100, 120), (200, 220)]),
+              Motif(1, 15, 40, [(40, 55), (130, 145), (250, 265)])]
+    fast = find_forks(sil, valid, motifs, ends=[57, 140, 299], exit_window=5)
+    ref = find_forks_reference(sil, valid, motifs, ends=[57, 140, 299], exit_window=5)
+    assert [f[:2] + f[3:] for f in fast] == [f[:2] + f[3:] for f in ref]
+    np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
+    assert not any(valid[[f[0], f[1]]].tolist().count(False) for f in fast)

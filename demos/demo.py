@@ -6,8 +6,8 @@ kick and jump on a green screen), writes it as an mp4, bakes it with
 :func:`peopletex.bake` and keeps the asset in the user cache folder
 (``$XDG_CACHE_HOME/peopletex``, else ``~/.cache/peopletex``), named by a hash
 of everything that decides its content: :data:`DEMO_VERSION`, the package and
-asset-format versions, the footage settings and the bake options. Later runs
-load it from there. The asset appears in the cache only when complete (the
+asset-format versions, the footage settings, the bake options and a hash of
+the generator's and the baker's source. Later runs load it from there. The asset appears in the cache only when complete (the
 baker writes a temporary file beside it and renames it into place).
 
 The baker names its motifs ``motif_0``, ``motif_1``, ... by significance
@@ -112,13 +112,34 @@ def cache_dir() -> Path:
     return root / "peopletex"
 
 
+def code_fingerprint() -> str:
+    """A hash of the source of the footage generator, the baker and the asset format.
+
+    Part of the cache key, so that an editable install whose baker has changed
+    bakes the demo again instead of playing an asset its old code made.
+    """
+    root = Path(__file__).resolve().parent.parent
+    h = hashlib.sha256()
+    files = [root / "demos" / "sample_footage.py", root / "asset_format.py", *sorted((root / "bake").glob("*.py"))]
+    for f in files:
+        try:
+            h.update(f.name.encode() + b"\0" + f.read_bytes())
+        except OSError:  # an installed copy without some file: the version numbers still key it
+            h.update(f.name.encode() + b"\0missing")
+    return h.hexdigest()[:16]
+
+
 def cache_key(spec: SampleSpec) -> str:
-    """A short hash of everything that decides the demo asset's content."""
+    """A short hash of everything that decides the demo asset's content.
+
+    The recipe: :data:`DEMO_VERSION`, the package and asset-format versions,
+    the footage settings, :data:`BAKE_OPTIONS` and :func:`code_fingerprint`.
+    """
     from .. import __version__
     from ..asset_format import FORMAT_VERSION
 
     recipe = {"demo": DEMO_VERSION, "peopletex": __version__, "format": FORMAT_VERSION,
-              "sample": asdict(spec), "bake": BAKE_OPTIONS}
+              "sample": asdict(spec), "bake": BAKE_OPTIONS, "code": code_fingerprint()}
     return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
 
 

@@ -257,3 +257,9 @@ def test_game_loop_gets_every_called_action_started(figure):
     assert all(w >= 0 for _, w in results)
     assert sum("coach says" in s for s in said) == 4
     assert sum(" started " in s for s in said) == 4
+
+
+def test_cache_key_follows_the_baker_source(monkeypatch):
+    base = demo.cache_key(demo.SampleSpec())
+    monkeypatch.setattr(demo, "code_fingerprint", lambda: "0" * 16)
+    assert demo.cache_key(demo.SampleSpec()) != base

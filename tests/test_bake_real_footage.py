@@ -1,0 +1,61 @@
+"""Bakes of the real clips in ../shared/footage (skipped where that folder is absent)."""
+
+from __future__ import annotations
+
+import warnings
+
+import numpy as np
+import pytest
+
+import peopletex
+from peopletex.bake.pipeline import BakeWarning, bake
+from peopletex.errors import BakeError
+
+
+def _bake(path, out, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        return bake(path, out, **kw)
+
+
+def test_walk_wall_with_a_median_plate_finds_the_walk_cycle(shared_footage, tmp_path):
+    r = _bake(shared_footage / "walk_wall.mp4", tmp_path / "w.ptex", segment="median", motif_length=30)
+    walk = r.motifs[0]
+    assert walk.count >= 5
+    # Occurrences lie where she is walking in full view, never in the empty end.
+    assert all(16 <= s and e <= 345 for s, e in walk.occurrences)
+    with peopletex.load(r.path) as a:
+        empty = [i for i in range(a.frame_count) if a.placement(i).w == 0]
+        assert set(range(360, 401)) <= set(empty)
+        # In the first frames she is already half in view at the right edge.
+        p = a.placement(0)
+        assert p.w > 0 and p.x + p.w == 1280
+        h = np.median([a.placement(i).h for i in range(100, 300)])
+        assert 380 < h < 480  # she is about 420 px tall at 1280x720
+
+
+def test_kth_boxing_by_colour_tracking(shared_footage, tmp_path):
+    r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex", segment="color",
+              color="0,0,0:180,255,80", motif_length=8, motifs=3)
+    assert len(r.motifs) == 3 and all(mo.count >= 5 for mo in r.motifs)
+    assert sum(e - s for s, e in r.segments) > 300
+
+
+def test_kth_boxing_median_plate_is_refused(shared_footage, tmp_path):
+    with pytest.raises(BakeError, match="temporal median contains them"):
+        _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex", segment="median")
+    assert not (tmp_path / "k.ptex").exists()
+
+
+def test_lateral_raise_median_plate_is_refused(shared_footage, tmp_path):
+    with pytest.raises(BakeError, match="--background"):
+        _bake(shared_footage / "lateral_raise.mp4", tmp_path / "l.ptex")  # auto picks median
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_group_exercise_one_person_by_colour_and_roi(shared_footage, tmp_path):
+    r = _bake(shared_footage / "group_exercise.avi", tmp_path / "g.ptex", segment="color",
+              color="purple", roi="135,60,100,228")
+    assert r.fps == 10 and r.motifs[0].count >= 10
+    with peopletex.load(r.path) as a:
+        assert a.source_size == (100, 228)

@@ -12,10 +12,11 @@ Beier-Neely morph, section 3.2 of the paper):
   its frame a (the morph's cost: morph frame time / blit frame time);
 * what a user without an asset would do: seek the source video with OpenCV
   (``CAP_PROP_POS_FRAMES``) and decode the frame each sprite shows, every
-  frame. Its time per frame is measured per seek and multiplied by the number
-  of sprites; it leaves out uploading and drawing (and there is no matte), so
-  it is a lower bound, and the ratio (its time / the renderer's whole frame)
-  is how many times faster the asset path is at least.
+  frame. Its cost is measured per seek and multiplied by the number of
+  sprites, plus the blit scene's draw time; it leaves out uploading whole
+  video frames (and there is no matte), so it is a lower bound. ``x faster``
+  is that over the renderer's frame; ``decode x`` the seeking alone over the
+  renderer's decode and upload.
 
 Every sprite is at its own phase and advances one footage frame per drawn
 frame, as sprites playing at the footage's rate do, so each frame decodes and
@@ -26,7 +27,7 @@ On a machine without a GPU the numbers are Mesa's llvmpipe (software GL on
 the CPU cores): read them as ratios. The asset is the sample footage
 (:mod:`peopletex.demos.sample_footage`) at 720x480, baked once into the demo
 cache. Run: ``python bench/render.py`` (about a minute after the first bake;
-``--frames N`` per measurement, default 40).
+``--frames N`` per measurement, default 60).
 """
 
 from __future__ import annotations
@@ -153,7 +154,7 @@ def opencv_seek_ms(video: Path, n_frames: int, seeks: int = 60) -> tuple[float, 
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--frames", type=int, default=40, help="frames per measurement (default 40)")
+    ap.add_argument("--frames", type=int, default=60, help="frames per measurement (default 60)")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -172,18 +173,20 @@ def main(argv=None) -> int:
               f"sequential decode {seq_ms:.2f} ms/frame")
         print()
         head = (f"{'sprites':>7} {'morph':>5} {'fps':>7} {'ms':>7} {'decode':>7} {'upload':>7} {'draw':>7} "
-                f"{'calls':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} {'x faster':>8}")
+                f"{'calls':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} {'x faster':>8} {'decode x':>8}")
         print(head)
         print("-" * len(head))
         rows = [(1, 0, False), (1, 1, False), (10, 1, False), (100, 10, False), (100, 10, True)]
         for n, k, resident in rows:
             m, b = measure(ctx, made.path, n, k, args.frames, resident)
-            cv_ms = n * seek_ms
+            cv_ms = n * seek_ms + b["draw"]  # seek and decode per sprite, then at least the same drawing
             ratio = f"{m['ms'] / b['ms']:>10.2f}" if k else f"{'-':>10}"
+            streamed = m["decode"] + m["upload"]
+            decode_x = f"{n * seek_ms / streamed:>8.1f}" if streamed > 0.01 else f"{'-':>8}"
             label = f"{n:>7}" if not resident else f"{str(n) + '*':>7}"
             print(f"{label} {k:>5} {1000 / m['ms']:>7.1f} {m['ms']:>7.2f} {m['decode']:>7.2f} "
                   f"{m['upload']:>7.2f} {m['draw']:>7.2f} {m['calls']:>5.0f} | {1000 / b['ms']:>8.1f} "
-                  f"{ratio} | {cv_ms:>9.1f} {cv_ms / m['ms']:>8.1f}")
+                  f"{ratio} | {cv_ms:>9.1f} {cv_ms / m['ms']:>8.1f} {decode_x}")
     ctx.release()
     print()
     print("100*: the same frame drawn again and again, its frames already on the GPU (the draw cost alone).")
@@ -191,8 +194,9 @@ def main(argv=None) -> int:
           "array) and draw (to ctx.finish()).")
     print("morph/blit: the frame time with the morphing tenth drawn as morphs, over the same frames "
           "drawn as plain blits.")
-    print("OpenCV ms: seeking and decoding the source video once per sprite (no upload, no draw, no "
-          "matte); x faster: that over the renderer's whole frame.")
+    print("OpenCV ms: seeking and decoding the source video once per sprite, plus the blit scene's draw "
+          "time (no upload, no matte: a lower bound); x faster: that over the renderer's frame;")
+    print("decode x: the seeking alone over the renderer's decode + upload (- where nothing was streamed).")
     print(f"total {time.perf_counter() - t0:.0f} s")
     return 0
 

@@ -15,7 +15,9 @@ from .errors import (
     BakeError,
     NotBuiltError,
     PeopletexError,
+    RenderError,
     ShaderError,
+    SpriteError,
     UnknownActionError,
 )
 
@@ -27,7 +29,10 @@ __all__ = [
     "BakeError",
     "NotBuiltError",
     "PeopletexError",
+    "RenderError",
     "ShaderError",
+    "SpriteError",
+    "Event",
     "UnknownActionError",
     "load",
     "bake",
@@ -44,6 +49,7 @@ _LAZY = {
     "bake": ("peopletex.bake.pipeline", "bake"),
     "Sprite": ("peopletex.runtime.sprite", "Sprite"),
     "Renderer": ("peopletex.runtime.renderer", "Renderer"),
+    "Event": ("peopletex.runtime.events", "Event"),
 }
 
 

@@ -27,6 +27,14 @@ class UnknownActionError(PeopletexError, KeyError):
         return str(self.args[0]) if self.args else ""
 
 
+class SpriteError(PeopletexError, ValueError):
+    """A bad argument to a sprite, a malformed snapshot, or a full pending queue."""
+
+
+class RenderError(PeopletexError, ValueError):
+    """A bad argument to the renderer: a size, a colour, a background, a draw item."""
+
+
 class ShaderError(PeopletexError):
     """A GLSL shader failed to compile or link; the message names file and line."""
 

@@ -23,7 +23,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..errors import AssetError
+from ..errors import AssetError, RenderError
 from .morph_reference import (
     DEFAULT_PARAMS,
     MorphParams,
@@ -115,7 +115,7 @@ class Renderer:
         if not isinstance(morph_params, MorphParams):
             raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
         if not (math.isfinite(morph_margin) and morph_margin >= 0):
-            raise ValueError(f"morph_margin must be a finite number >= 0, got {morph_margin!r}")
+            raise RenderError(f"morph_margin must be a finite number >= 0, got {morph_margin!r}")
         self.ctx = ctx
         self.morph_params = morph_params
         self.morph_margin = float(morph_margin)
@@ -476,9 +476,9 @@ def _check_size(size) -> tuple[int, int]:
     try:
         w, h = (int(v) for v in size)
     except (TypeError, ValueError):
-        raise ValueError(f"size must be (width, height), got {size!r}") from None
+        raise RenderError(f"size must be (width, height), got {size!r}") from None
     if w < 1 or h < 1:
-        raise ValueError(f"size must be at least 1x1 pixels, got {w}x{h}")
+        raise RenderError(f"size must be at least 1x1 pixels, got {w}x{h}")
     return w, h
 
 
@@ -486,18 +486,18 @@ def _check_colour(colour) -> tuple[float, float, float, float]:
     try:
         vals = [float(v) for v in colour]
     except (TypeError, ValueError):
-        raise ValueError(f"background must be a colour (3 or 4 floats in [0, 1]), an image or None; got {colour!r}") from None
+        raise RenderError(f"background must be a colour (3 or 4 floats in [0, 1]), an image or None; got {colour!r}") from None
     if len(vals) == 3:
         vals.append(1.0)
     if len(vals) != 4 or not all(0.0 <= v <= 1.0 for v in vals):
-        raise ValueError(f"a background colour is 3 or 4 floats in [0, 1] (straight alpha), got {colour!r}")
+        raise RenderError(f"a background colour is 3 or 4 floats in [0, 1] (straight alpha), got {colour!r}")
     return tuple(vals)
 
 
 def _as_rgba8(image, what: str) -> np.ndarray:
     img = np.asarray(image)
     if img.dtype != np.uint8 or img.ndim != 3 or img.shape[2] not in (3, 4) or 0 in img.shape:
-        raise ValueError(f"{what} must be uint8 (h, w, 3) RGB or (h, w, 4) RGBA, got {img.dtype} {img.shape}")
+        raise RenderError(f"{what} must be uint8 (h, w, 3) RGB or (h, w, 4) RGBA, got {img.dtype} {img.shape}")
     if img.shape[2] == 3:
         img = np.concatenate([img, np.full(img.shape[:2] + (1,), 255, np.uint8)], axis=2)
     return img
@@ -516,11 +516,11 @@ def _as_item(item, index: int) -> DrawItem:
     for name in ("x", "y", "scale"):
         v = getattr(item, name)
         if not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
-            raise ValueError(f"draw item {index}: {name} must be a finite number, got {v!r}")
+            raise RenderError(f"draw item {index}: {name} must be a finite number, got {v!r}")
     if item.scale <= 0:
-        raise ValueError(f"draw item {index}: scale must be > 0, got {item.scale!r}")
+        raise RenderError(f"draw item {index}: scale must be > 0, got {item.scale!r}")
     if isinstance(item.view, MorphView) and not 0.0 <= item.view.t <= 1.0:
-        raise ValueError(f"draw item {index}: morph weight t must be in [0, 1], got {item.view.t!r}")
+        raise RenderError(f"draw item {index}: morph weight t must be in [0, 1], got {item.view.t!r}")
     n = int(np.asarray(item.asset.placements).shape[0])
     frames = (item.view.frame,) if isinstance(item.view, FrameView) else (item.view.frame_a, item.view.frame_b)
     for f in frames:

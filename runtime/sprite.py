@@ -23,7 +23,7 @@ from collections import deque
 
 import numpy as np
 
-from ..errors import PeopletexError
+from ..errors import PeopletexError, SpriteError
 from .events import Event, PathStep
 from .graph import CONTINUE, DISSOLVE, EMPTY_LINES, WRAP, UnreachableActionError, playback_graph
 from .views import FrameView, MorphView
@@ -50,8 +50,6 @@ _SETTING_KEYS = frozenset(
 )
 
 
-class SpriteError(PeopletexError, ValueError):
-    """A bad argument to a sprite, a malformed snapshot, or a full pending queue."""
 
 
 # -- setting checks (shared by the constructor and set_state) -------------------

@@ -25,7 +25,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import AssetError
+from ..errors import AssetError, RenderError
 from .morph_reference import premultiply
 
 #: Slots used when the caller does not say.
@@ -76,7 +76,7 @@ class TextureCache:
 
     def __init__(self, ctx, asset, slots: int | None = None):
         if slots is not None and (not isinstance(slots, (int, np.integer)) or slots < 2):
-            raise ValueError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {slots!r}")
+            raise RenderError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {slots!r}")
         self.ctx = ctx
         self.asset = asset
         placements = np.asarray(asset.placements)
@@ -163,7 +163,7 @@ class TextureCache:
         layers = {f: 0 for f in wanted if self.is_empty(f)}
         live = [f for f in wanted if f not in layers]
         if len(live) > self.capacity:
-            raise ValueError(
+            raise RenderError(
                 f"one draw needs {len(live)} distinct frames but the texture cache holds "
                 f"{self.capacity}; draw fewer sprites at once or make the cache larger"
             )

@@ -7,6 +7,7 @@ import pytest
 from test_renderer_support import compare_golden, person, solid, write_asset
 
 import peopletex
+from peopletex.errors import RenderError
 from peopletex.runtime import morph_reference as mr
 from peopletex.runtime.renderer import DrawItem, Renderer
 from peopletex.runtime.texture_cache import TextureCache
@@ -199,7 +200,7 @@ def test_cache_is_bounded_and_evicts_the_least_recently_used(gl, asset):
         assert len(set(layers.values())) == 2 and set(layers.values()) <= {0, 1, 2}
         assert cache.stats.uploads == 6
         assert cache.prepare([5]) == {5: 0} and len(cache.resident) == 3  # empty: no slot
-        with pytest.raises(ValueError, match="needs 4 distinct frames but the texture cache holds 3"):
+        with pytest.raises(RenderError, match="needs 4 distinct frames but the texture cache holds 3"):
             cache.prepare([0, 1, 2, 3])
         with pytest.raises(peopletex.AssetError, match="frame 9 is not in this asset"):
             cache.prepare([9])
@@ -221,7 +222,7 @@ def test_cache_slots_hold_the_premultiplied_frames(gl, asset):
 
 
 def test_cache_needs_room_for_a_morph(gl, asset):
-    with pytest.raises(ValueError, match="at least 2 slots"):
+    with pytest.raises(RenderError, match="at least 2 slots"):
         TextureCache(gl, asset, slots=1)
 
 
@@ -232,13 +233,13 @@ def test_bad_draw_items_say_what_is_wrong(renderer, asset):
         renderer.draw([(asset, 3, 0, 0)])
     with pytest.raises(TypeError, match=r"must be \(asset, view, x, y"):
         renderer.draw([(asset, FrameView(0))])
-    with pytest.raises(ValueError, match="scale must be > 0"):
+    with pytest.raises(RenderError, match="scale must be > 0"):
         renderer.draw([(asset, FrameView(0), 0, 0, 0.0)])
     with pytest.raises(peopletex.AssetError, match="frame 7 is not in the asset"):
         renderer.draw([(asset, FrameView(7), 0, 0)])
     with pytest.raises(peopletex.AssetError, match="at most 64"):
         renderer.draw([(asset, MorphView(0, 1, 0.5, np.zeros((65, 8), np.float32)), 0, 0)])
-    with pytest.raises(ValueError, match="background colour"):
+    with pytest.raises(RenderError, match="background colour"):
         renderer.draw([], background=(2.0, 0.0, 0.0))
 
 

@@ -130,7 +130,7 @@ def backdrop(size, horizon: float = HORIZON) -> np.ndarray:
 def main(argv=None) -> int:
     """``python -m peopletex.demos.crowd [ASSET] -o crowd.mp4``."""
     from ..asset_format import load
-    from ..runtime.offline import _FrameSink, parse_size, standalone_context
+    from ..runtime.offline import _FrameSink, headless_context, parse_size
     from ..runtime.renderer import Renderer
 
     ap = argparse.ArgumentParser(prog="python -m peopletex.demos.crowd", description=__doc__.split("\n")[0])
@@ -152,10 +152,9 @@ def main(argv=None) -> int:
             crowd = Crowd(asset, args.count, size, args.seed)
             fps = float(asset.fps)
             frames = max(1, round(args.seconds * fps))
-            ctx = standalone_context()
             sink = _FrameSink(out, size, fps)
             try:
-                with Renderer(ctx, size=size, cache_slots=crowd.cache_slots) as r:
+                with headless_context() as ctx, Renderer(ctx, size=size, cache_slots=crowd.cache_slots) as r:
                     bg = r.background_image(backdrop(size))
                     for _ in range(frames):
                         r.draw(crowd.items(), background=bg)
@@ -164,7 +163,6 @@ def main(argv=None) -> int:
                     bg.release()
             finally:
                 sink.close()
-                ctx.release()
     except PeopletexError as exc:
         print(f"crowd: error: {exc}", file=sys.stderr)
         return 2

@@ -89,15 +89,14 @@ def main(argv=None) -> int:
 
 def _play_and_draw(asset, args):
     """The same game, drawn at the asset's frame rate with the offline renderer's pieces."""
-    from ..runtime.offline import DEFAULT_BACKGROUND, _FrameSink, stage_for, standalone_context
+    from ..runtime.offline import DEFAULT_BACKGROUND, _FrameSink, headless_context, stage_for
     from ..runtime.renderer import Renderer
 
     size = tuple(int(v) for v in asset.source_size)
     place = stage_for(asset, size)
-    ctx = standalone_context()
     sink = _FrameSink(args.output, size, 60.0)
     try:
-        with Renderer(ctx, size=size) as r:
+        with headless_context() as ctx, Renderer(ctx, size=size) as r:
             def draw(sprite):
                 r.draw([(asset, sprite.current, place.x, place.y, place.scale)], background=DEFAULT_BACKGROUND)
                 sink.write(r.read_rgba(premultiplied=True))
@@ -105,7 +104,6 @@ def _play_and_draw(asset, args):
             results = play_rounds(asset, args.rounds, args.seed, draw=draw)
     finally:
         sink.close()
-        ctx.release()
     print(f"wrote {args.output}: {sink.count} frames at 60 fps")
     return results
 

@@ -20,6 +20,7 @@ import math
 import os
 import re
 import sys
+from contextlib import contextmanager, nullcontext
 from dataclasses import dataclass, field
 from pathlib import Path
 from typing import NamedTuple
@@ -29,6 +30,8 @@ import numpy as np
 from ..errors import PeopletexError
 
 __all__ = [
+    "EglBinding",
+    "headless_context",
     "RenderResult",
     "Stage",
     "parse_actions",
@@ -265,6 +268,78 @@ class _FrameSink:
 # ------------------------------------------------------------------------ render
 
 
+class EglBinding:
+    """Remembers the EGL context current on this thread, to make it current again later.
+
+    ``moderngl.create_standalone_context(backend="egl")`` makes its new context
+    current, and releasing it leaves none current, so a caller's own context
+    (a game's, or the test suite's) would be left unbound. :func:`render`
+    saves the binding before making its context and restores it after.
+    Under libglvnd a thread also cannot have an EGL and a GLX context current
+    together (``glXMakeCurrent`` fails with BadAccess and Xlib exits the
+    process), so the window :meth:`park` s the EGL context while it is open.
+    Where there is no ``libEGL.so.1`` nothing can be current and every method
+    does nothing.
+    """
+
+    _EGL_DRAW, _EGL_READ = 0x3059, 0x305A
+
+    def __init__(self):
+        self.saved = None
+        self.lib = None
+        try:
+            import ctypes
+
+            lib = ctypes.CDLL("libEGL.so.1")
+        except OSError:
+            return
+        vp = ctypes.c_void_p
+        for name in ("eglGetCurrentContext", "eglGetCurrentDisplay", "eglGetCurrentSurface"):
+            getattr(lib, name).restype = vp
+        lib.eglGetCurrentSurface.argtypes = [ctypes.c_int]
+        lib.eglMakeCurrent.argtypes = [vp, vp, vp, vp]
+        lib.eglMakeCurrent.restype = ctypes.c_uint
+        self.lib = lib
+
+    def save(self) -> None:
+        """Remember the current display, surfaces and context (if any)."""
+        lib = self.lib
+        if lib is None or not lib.eglGetCurrentContext():
+            self.saved = None
+            return
+        self.saved = (lib.eglGetCurrentDisplay(), lib.eglGetCurrentSurface(self._EGL_DRAW),
+                      lib.eglGetCurrentSurface(self._EGL_READ), lib.eglGetCurrentContext())
+
+    def park(self) -> None:
+        """Save, then leave no EGL context current on this thread."""
+        self.save()
+        if self.saved is not None and not self.lib.eglMakeCurrent(self.saved[0], None, None, None):
+            self.saved = None
+
+    def restore(self) -> None:
+        """Make the saved context current again (once)."""
+        if self.saved is not None:
+            saved, self.saved = self.saved, None
+            self.lib.eglMakeCurrent(*saved)
+
+
+@contextmanager
+def headless_context():
+    """A :func:`standalone_context` for a ``with`` block, released at its end.
+
+    Whatever EGL context was current before (a caller's own) is current again
+    afterwards (see :class:`EglBinding`).
+    """
+    binding = EglBinding()
+    binding.save()
+    ctx = standalone_context()
+    try:
+        yield ctx
+    finally:
+        ctx.release()
+        binding.restore()
+
+
 def standalone_context():
     """A headless moderngl context (EGL; Mesa's llvmpipe where there is no GPU).
 
@@ -356,9 +431,7 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size=None
         Bad size, rate, length or output, or no headless OpenGL.
     """
     from ..asset_format import Asset, load
-    from .renderer import Renderer
     from .sprite import Sprite
-    from .views import MorphView
 
     log = log or (lambda line: print(line, file=sys.stderr))
     own_asset = not isinstance(asset, Asset)
@@ -389,57 +462,71 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size=None
         if background is None:
             background = (0.0, 0.0, 0.0, 0.0) if sink.wants_alpha else DEFAULT_BACKGROUND
         opaque = not sink.wants_alpha or _is_opaque(background)
-        own_ctx = ctx is None
-        ctx = standalone_context() if own_ctx else ctx
-        result = RenderResult(sink.path, 0, size, fps)
-        renderer = None
-        bar = None
         try:
-            renderer = Renderer(ctx, size=size)
-            bg = renderer.background_image(background) if isinstance(background, np.ndarray) else background
-            place = stage_for(asset, size)
-            dt = 1.0 / fps
-            ended, stop_at = 0, total if (seconds is not None or not actions) else None
-            show = progress if progress is not None else (total >= PROGRESS_FRAMES and sys.stderr.isatty())
-            if show:
-                from tqdm import tqdm
-
-                bar = tqdm(total=stop_at, unit="frame", desc="render", leave=False, file=sys.stderr)
-            k = 0
-            while k < (stop_at if stop_at is not None else total):
-                view = sprite.current
-                result.morph_frames += isinstance(view, MorphView) and 0.0 < view.t < 1.0
-                renderer.draw([(asset, view, place.x, place.y, place.scale)], background=bg)
-                sink.write(renderer.read_rgba(premultiplied=opaque))
-                k += 1
-                if bar is not None:
-                    bar.update(1)
-                sprite.update(dt)
-                for ev in sprite.poll_events():
-                    result.events.append(ev)
-                    if ev.kind in ("finished", "interrupted") and ev.action is not None:
-                        ended += 1
-                if stop_at is None and ended >= len(actions):
-                    stop_at = min(total, k + tail)
-            result.frames = k
-            if seconds is None and actions and ended < len(actions):
-                result.complete = False
-                log(f"warning: stopped after {MAX_AUTO_SECONDS:g} s with {len(actions) - ended} "
-                    "performed actions not yet played; give --seconds")
+            with headless_context() if ctx is None else nullcontext(ctx) as gl:
+                return _render_frames(gl, asset, sprite, sink, size, fps, background, opaque, total, tail,
+                                      seconds is not None or not actions, len(actions), progress, log)
         finally:
-            if bar is not None:
-                bar.close()
-            try:
-                sink.close()
-            finally:
-                if renderer is not None:
-                    renderer.release()
-                if own_ctx:
-                    ctx.release()
-        return result
+            sink.close()  # closed already unless the context could not be made
     finally:
         if own_asset:
             asset.close()
+
+
+def _render_frames(ctx, asset, sprite, sink, size, fps, background, opaque, total, tail, fixed, n_actions,
+                   progress, log) -> RenderResult:
+    """The frame loop of :func:`render`: draw, write, update, until the end.
+
+    ``fixed``: stop after ``total`` frames; else stop ``tail`` frames after the
+    ``n_actions``-th performed action has ended (at most ``total`` frames).
+    """
+    from .renderer import Renderer
+    from .views import MorphView
+
+    result = RenderResult(sink.path, 0, size, fps)
+    renderer = None
+    bar = None
+    try:
+        renderer = Renderer(ctx, size=size)
+        bg = renderer.background_image(background) if isinstance(background, np.ndarray) else background
+        place = stage_for(asset, size)
+        dt = 1.0 / fps
+        ended, stop_at = 0, total if fixed else None
+        show = progress if progress is not None else (total >= PROGRESS_FRAMES and sys.stderr.isatty())
+        if show:
+            from tqdm import tqdm
+
+            bar = tqdm(total=stop_at, unit="frame", desc="render", leave=False, file=sys.stderr)
+        k = 0
+        while k < (stop_at if stop_at is not None else total):
+            view = sprite.current
+            result.morph_frames += isinstance(view, MorphView) and 0.0 < view.t < 1.0
+            renderer.draw([(asset, view, place.x, place.y, place.scale)], background=bg)
+            sink.write(renderer.read_rgba(premultiplied=opaque))
+            k += 1
+            if bar is not None:
+                bar.update(1)
+            sprite.update(dt)
+            for ev in sprite.poll_events():
+                result.events.append(ev)
+                if ev.kind in ("finished", "interrupted") and ev.action is not None:
+                    ended += 1
+            if stop_at is None and ended >= n_actions:
+                stop_at = min(total, k + tail)
+        result.frames = k
+        if not fixed and ended < n_actions:
+            result.complete = False
+            log(f"warning: stopped after {MAX_AUTO_SECONDS:g} s with {n_actions - ended} "
+                "performed actions not yet played; give --seconds")
+    finally:
+        if bar is not None:
+            bar.close()
+        try:
+            sink.close()
+        finally:
+            if renderer is not None:
+                renderer.release()
+    return result
 
 
 def _is_opaque(background) -> bool:

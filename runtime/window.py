@@ -26,7 +26,7 @@ from pathlib import Path
 import numpy as np
 
 from ..errors import PeopletexError
-from .offline import parse_background, parse_size, stage_for
+from .offline import EglBinding, parse_background, parse_size, stage_for
 
 __all__ = ["Player", "WindowError", "default_window_size", "has_display", "run"]
 
@@ -115,6 +115,7 @@ class Player:
         self.renderer = None
         self.ctx = None
         self._terminated = False
+        self._egl = EglBinding()
         self._title = None
         self._background_source = DEFAULT_BACKGROUND if background is None else background
         self._background = None
@@ -129,6 +130,7 @@ class Player:
             why = "; ".join(str(w.message) for w in caught) or "glfw.init() failed"
             raise WindowError(f"cannot open a window: {why}")
         try:
+            self._egl.park()
             glfw.default_window_hints()
             glfw.window_hint(glfw.CONTEXT_VERSION_MAJOR, 3)
             glfw.window_hint(glfw.CONTEXT_VERSION_MINOR, 3)
@@ -264,7 +266,14 @@ class Player:
 
     def read_rgba(self) -> np.ndarray:
         """The back buffer as uint8 (h, w, 4), straight alpha: call after :meth:`step`, before :meth:`present`."""
-        return self.renderer.read_rgba(target=self.ctx.screen, size=_at_least_1(self.fb_size))
+        img = self.renderer.read_rgba(target=self.ctx.screen, size=_at_least_1(self.fb_size))
+        # moderngl's read() selects GL_COLOR_ATTACHMENT0 as the read buffer even on the
+        # default framebuffer, which GL refuses (GL_INVALID_OPERATION) while still
+        # reading the back buffer as it should; take that error off the queue.
+        err = self.ctx.error
+        if err not in ("GL_NO_ERROR", "GL_INVALID_OPERATION"):
+            raise WindowError(f"reading the window's framebuffer failed: {err}")
+        return img
 
     def present(self) -> None:
         """Show the drawn frame and handle pending window events (keys, resizes, close)."""
@@ -336,11 +345,13 @@ class Player:
             self.ctx.release()
             self.ctx = None
         if self.window is not None:
+            glfw.make_context_current(None)
             glfw.destroy_window(self.window)
             self.window = None
         if not self._terminated:
             glfw.terminate()
             self._terminated = True
+        self._egl.restore()
 
     def __enter__(self) -> Player:
         return self

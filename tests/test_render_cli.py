@@ -247,3 +247,14 @@ def test_stage_plants_the_feet_at_the_footage_height(figure):
     with load(figure) as asset:  # wider target: letterboxed horizontally, same height mapping
         st = offline.stage_for(asset, (400, 72))
     assert st.scale == 1.0 and st.x == 200.0
+
+
+def test_a_render_with_its_own_context_leaves_the_callers_context_current(figure, tmp_path, gl):
+    fbo = gl.simple_framebuffer((2, 2))
+    rc = cli.main(["render", str(figure), "-o", str(tmp_path / "own.mp4"), "--seconds", "0.2", "-q"])
+    assert rc == 0
+    fbo.use()
+    fbo.clear(0.0, 0.0, 1.0, 1.0)
+    assert fbo.read(components=4)[:4] == bytes((0, 0, 255, 255))
+    gl.detect_framebuffer(0).use()  # never leave a released framebuffer bound
+    fbo.release()

@@ -214,3 +214,26 @@ def test_bad_key_hook_exits_2(figure, capsys):
     assert rc == 2
     assert "KEY@FRAME" in capsys.readouterr().err
 
+
+
+def test_a_window_opens_beside_a_headless_context_and_gives_it_back(gl, xvfb, figure, monkeypatch):
+    # The EGL context is current on this thread; GLX cannot be made current beside it
+    # (libglvnd), so the player parks it and makes it current again on close.
+    monkeypatch.setenv("DISPLAY", xvfb)
+    from peopletex.runtime.window import Player
+
+    before = gl.simple_framebuffer((4, 4))
+    before.use()
+    before.clear(1.0, 0.0, 0.0, 1.0)
+    with load(figure) as asset:
+        with Player(asset, size=(96, 72), vsync=False, visible=False) as p:
+            img = frame(p)
+            assert img.shape == (72, 96, 4)
+    fbo = gl.simple_framebuffer((4, 4))
+    fbo.use()
+    fbo.clear(0.0, 1.0, 0.0, 1.0)
+    assert fbo.read(components=4)[:4] == bytes((0, 255, 0, 255))
+    assert before.read(components=4)[:4] == bytes((255, 0, 0, 255))
+    gl.detect_framebuffer(0).use()  # never leave a released framebuffer bound
+    fbo.release()
+    before.release()

@@ -29,6 +29,17 @@ def _free_display() -> int:
     raise RuntimeError("no free X display number in :90..:189")
 
 
+def _die_with_parent() -> None:
+    """In the Xvfb child: get SIGTERM if the test process dies without tearing down (Linux)."""
+    try:
+        import ctypes
+        import signal
+
+        ctypes.CDLL("libc.so.6", use_errno=True).prctl(1, signal.SIGTERM)  # PR_SET_PDEATHSIG
+    except (OSError, AttributeError):
+        pass
+
+
 @pytest.fixture(scope="module")
 def xvfb():
     """An Xvfb server for this module; yields its DISPLAY value."""
@@ -37,7 +48,7 @@ def xvfb():
         pytest.skip("the Xvfb binary is not installed (apt-get install xvfb) so no window can be tested")
     n = _free_display()
     proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "800x600x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE)
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=_die_with_parent)
     sock = Path(f"/tmp/.X11-unix/X{n}")
     for _ in range(200):  # up to 10 s for the server to come up
         if sock.exists() or proc.poll() is not None:

@@ -127,9 +127,28 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
         rgba[..., 3] = alpha
         writer.add_frame(rgba)
         out.placement.append((x0, y0, x1 - x0, y1 - y0))
-        out.anchors.append((cx, cy, cx, float(y + h)))
+        out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
         out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
     return out
+
+
+def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
+    """Put each frame's feet point on the floor under the person.
+
+    The bottom of the bounding box leaves the floor in a jump; pinning it to
+    the sprite's position would keep a jumping sprite on the ground. The
+    floor is taken as the running median of the box bottom over one second
+    either side, which a jump (well under a second in the air) does not move
+    but a walk toward or away from the camera does. Returns float32 (N, 4).
+    """
+    out = anchors.copy()
+    bottom = anchors[:, 3]
+    half = max(1, int(round(fps)))
+    n = len(bottom)
+    for i in np.flatnonzero(np.isfinite(bottom)):
+        part = bottom[max(0, i - half) : min(n, i + half + 1)]
+        out[i, 3] = np.nanmedian(part)
+    return out.astype(np.float32)
 
 
 def _find_motifs(series, valid, m, opts: BakeOptions, result_extra: dict):
@@ -284,7 +303,7 @@ def bake(footage, out, **options) -> BakeResult:
             "source_size": list(fp.size),
             "source_start": fp.start,
             "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
-            "anchors": np.asarray(got.anchors, np.float32).reshape(n, 4),
+            "anchors": ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps),
             "features": features,
             "motifs": [{"id": mo.id, "length": mo.length, "occurrences": [list(o) for o in mo.occurrences]}
                        for mo in motifs],

@@ -199,3 +199,16 @@ def test_bad_options_are_refused():
         bake("x.mp4", "y.ptex", colour="red")
     with pytest.raises(BakeError, match="--method"):
         bake("x.mp4", "y.ptex", method="fast")
+
+
+def test_feet_stay_on_the_floor_through_a_jump():
+    from peopletex.bake.pipeline import ground_anchors
+
+    n = 90
+    anchors = np.zeros((n, 4))
+    anchors[:, 3] = 200.0
+    anchors[40:52, 3] = 200.0 - 30 * np.sin(np.linspace(0, np.pi, 12))  # a 12-frame jump
+    anchors[80:, 3] = np.nan  # no person
+    feet = ground_anchors(anchors, fps=30)[:, 3]
+    assert np.allclose(feet[:80], 200.0)
+    assert np.isnan(feet[80:]).all()

@@ -13,7 +13,6 @@ from __future__ import annotations
 from .errors import (
     AssetError,
     BakeError,
-    NotBuiltError,
     PeopletexError,
     RenderError,
     ShaderError,
@@ -27,7 +26,6 @@ __all__ = [
     "Asset",
     "AssetError",
     "BakeError",
-    "NotBuiltError",
     "PeopletexError",
     "RenderError",
     "ShaderError",

@@ -11,20 +11,10 @@ import sys
 import traceback
 from collections.abc import Callable, Sequence
 
-from .errors import NotBuiltError, PeopletexError
+from .errors import PeopletexError
 
 EXIT_OK = 0
 EXIT_USAGE = 2
-
-
-def _not_built(command: str, issue: str) -> Callable[[argparse.Namespace], int]:
-    def run(args: argparse.Namespace) -> int:
-        raise NotBuiltError(
-            f"'peopletex {command}' is not built yet in this version ({issue}); "
-            "nothing was done"
-        )
-
-    return run
 
 
 def _command(module: str, function: str) -> Callable[[argparse.Namespace], int]:
@@ -127,6 +117,12 @@ def _add_play(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("asset", help="a .ptex asset file")
     p.add_argument("--random", action="store_true", help="start in random mode")
+    _add_window_options(p)
+    p.set_defaults(run=_command("peopletex.runtime.window", "run"))
+
+
+def _add_window_options(p: argparse.ArgumentParser) -> None:
+    """Options that `play` and `demo` share: the window and its test hooks."""
     p.add_argument("--size", metavar="WxH", help="window size in pixels (default: the footage's, scaled to fit)")
     p.add_argument("--background", metavar="IMG", help="an image stretched behind the sprite, or #rrggbb")
     p.add_argument("--seed", type=int, default=0, help="the sprite's random seed (default 0)")
@@ -135,7 +131,6 @@ def _add_play(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--frames", type=int, help=argparse.SUPPRESS)
     p.add_argument("--keys", help=argparse.SUPPRESS)
     p.add_argument("--screenshot", help=argparse.SUPPRESS)
-    p.set_defaults(run=_command("peopletex.runtime.window", "run"))
 
 
 def _add_demo(sub: argparse._SubParsersAction) -> None:
@@ -150,14 +145,7 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--no-window", action="store_true", help="render the clip to a file even with a display")
     p.add_argument("--seconds", type=float, metavar="S",
                    help="length of the clip (default 10), or how long the window stays open (default: until closed)")
-    p.add_argument("--size", metavar="WxH", help="window size in pixels (default: the footage's, scaled to fit)")
-    p.add_argument("--background", metavar="IMG", help="an image stretched behind the sprite, or #rrggbb")
-    p.add_argument("--seed", type=int, default=0, help="the sprite's random seed (default 0)")
-    # Hooks for tests and scripted screenshots: quit after N frames stepped at a
-    # fixed 1/fps, press keys at given frames, save the last frame.
-    p.add_argument("--frames", type=int, help=argparse.SUPPRESS)
-    p.add_argument("--keys", help=argparse.SUPPRESS)
-    p.add_argument("--screenshot", help=argparse.SUPPRESS)
+    _add_window_options(p)
     # A smaller sample clip (tests): frames, WxH and fps of the generated footage.
     p.add_argument("--sample", metavar="FRAMES,WxH,FPS", help=argparse.SUPPRESS)
     p.set_defaults(run=_command("peopletex.demos.demo", "run"))

@@ -37,7 +37,3 @@ class RenderError(PeopletexError, ValueError):
 
 class ShaderError(PeopletexError):
     """A GLSL shader failed to compile or link; the message names file and line."""
-
-
-class NotBuiltError(PeopletexError):
-    """A command-line feature that this version does not provide yet."""

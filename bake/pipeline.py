@@ -121,7 +121,7 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
         x0, y0 = max(ox, x - opts.pad), max(oy, y - opts.pad)
         x1, y1 = min(ox + rw, x + w + opts.pad), min(oy + rh, y + h + opts.pad)
         alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
-        colour = scorer.finish_frame(frame[y0:y1, x0:x1], alpha)
+        colour, alpha = scorer.finish_frame(frame[y0:y1, x0:x1], alpha, (x0, y0))
         rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
         rgba[..., :3] = colour[..., ::-1]
         rgba[..., 3] = alpha

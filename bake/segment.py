@@ -76,6 +76,8 @@ class Matte:
 
 MARGIN = 8  # pixels around the bbox kept in a Matte (>= crop padding + soft edge)
 ANALYSIS_SIDE = 360  # frames larger than this are analysed at a reduced scale
+EDGE_FRACTION = 0.015  # soft-edge zone refined against a plate, as a fraction of the crop height
+BRIDGE_FRACTION = 0.05  # horizontal gaps up to this fraction of the person's height are filled
 
 
 def _ellipse(radius: int) -> np.ndarray:
@@ -122,9 +124,14 @@ class Scorer:
     def score(self, frame: np.ndarray) -> np.ndarray:
         raise NotImplementedError
 
-    def finish_frame(self, frame: np.ndarray, alpha: np.ndarray) -> np.ndarray:
-        """The colour to store for a frame (chroma keying removes spill here)."""
-        return frame[..., :3]
+    def finish_frame(self, frame: np.ndarray, alpha: np.ndarray, origin: tuple[int, int]) -> np.ndarray:
+        """The colour to store for a crop of a frame whose top-left is ``origin``.
+
+        Chroma keying removes spill here; background subtraction refines the
+        soft edge against the plate and removes the plate's colour from it.
+        Returns ``(colour, alpha)``.
+        """
+        return frame[..., :3], alpha
 
 
 class PlateScorer(Scorer):
@@ -134,6 +141,7 @@ class PlateScorer(Scorer):
 
     def __init__(self, plate: np.ndarray, lo: float = 14.0, hi: float = 32.0):
         self.plate = plate
+        self.lo, self.hi = lo, hi
         self._blurred = blur_plate(plate)
         self._lut = smoothstep_lut(lo, hi)
         self.description = f"background plate, colour difference {lo:g}..{hi:g}"
@@ -146,6 +154,17 @@ class PlateScorer(Scorer):
                 "(and the same --roi)"
             )
         return cv2.LUT(color_difference(frame, self._blurred), self._lut)
+
+    def finish_frame(self, frame, alpha, origin):
+        x, y = origin
+        h, w = alpha.shape
+        plate = self.plate[y : y + h, x : x + w]
+        # Motion blur and compression smear the edge over more pixels in a taller person.
+        alpha = refine_edge_alpha(frame[..., :3], alpha, plate, width=max(3, round(EDGE_FRACTION * h)),
+                                  lo=self.lo)
+        alpha = drop_plate_pockets(frame[..., :3], alpha, plate, self.lo, self.hi,
+                                   reach=max(3, round(BRIDGE_FRACTION * h)))
+        return decontaminate(frame[..., :3], alpha, plate), alpha
 
 
 def estimate_median_plate(footage: Footage, samples: int = 60) -> tuple[np.ndarray, np.ndarray]:
@@ -210,6 +229,71 @@ def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScore
             "Give a clean plate with --background IMG, a matte with --segment alpha, "
             "or key the colour with --segment chroma/color"
         )
+
+
+def refine_edge_alpha(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray, width: int = 2,
+                      lo: float = 14.0) -> np.ndarray:
+    """Alpha at the person's edge from how far each pixel is from the plate.
+
+    A pixel mixing person and plate in proportion a differs from the plate
+    by a times the person's own contrast there; that contrast is taken as the
+    largest difference nearby (inside the person). Only pixels within
+    ``width`` of the background (outside the matte, or matching the plate to
+    within ``lo``) are changed, and only ever made more transparent, so a
+    person with the plate's colour inside stays whole.
+    """
+    d = cv2.absdiff(np.ascontiguousarray(colour), np.ascontiguousarray(plate))
+    b, g, r = cv2.split(d)
+    diff = cv2.max(cv2.max(b, g), r).astype(np.float32)
+    contrast = cv2.dilate(diff, _ellipse(width + 1))
+    outside = ((alpha == 0) | (diff < lo)).view(np.uint8)
+    edge = cv2.dilate(outside, _ellipse(width)).astype(bool) & (alpha > 0)
+    est = np.clip(diff / np.maximum(contrast, 1.0) * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    out = alpha.copy()
+    out[edge] = np.minimum(alpha[edge], est[edge])
+    return out
+
+
+def drop_plate_pockets(colour, alpha, plate, lo, hi, reach) -> np.ndarray:
+    """Make pockets of plate inside the matte transparent again.
+
+    Closing the matte (and bridging a band where the person matches the
+    plate) also fills pockets of background, such as the wall seen between
+    crossing legs. A pixel that matches the plate (difference under ``lo``)
+    and is much further from the colour of the confident person pixels
+    around it (difference over ``hi``, within ``reach``) than from the plate
+    is such a pocket. Where no confident person pixel is near, it is kept.
+    """
+    c = np.ascontiguousarray(colour).astype(np.float32)
+    d = cv2.absdiff(np.ascontiguousarray(colour), np.ascontiguousarray(plate))
+    b, g, r = cv2.split(d)
+    diff = cv2.max(cv2.max(b, g), r).astype(np.float32)
+    sure = ((diff > hi) & (alpha > 0)).astype(np.float32)
+    k = (2 * reach + 1, 2 * reach + 1)
+    den = cv2.boxFilter(sure, -1, k, normalize=True)
+    num = cv2.boxFilter(c * sure[..., None], -1, k, normalize=True)
+    local = num / np.maximum(den, 1e-6)[..., None]
+    to_person = np.abs(c - local).max(axis=2)
+    pocket = (alpha > 0) & (diff < lo) & (den > 0.05) & (to_person > diff + 2 * hi)
+    out = alpha.copy()
+    out[pocket] = 0
+    return out
+
+
+def decontaminate(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray) -> np.ndarray:
+    """Remove the background's share from the soft edge: F = (C - (1 - a) B) / a.
+
+    A pixel at the person's edge mixes their colour with the plate's; stored
+    as it is, the plate shows as a light or dark rim wherever the sprite is
+    composited over something else. Pixels under 5 % alpha keep their colour
+    (the division would only amplify noise); the result is clipped to 0..255.
+    """
+    a = alpha.astype(np.float32)[..., None] * np.float32(1 / 255)
+    c = colour.astype(np.float32)
+    b = plate.astype(np.float32)
+    edge = (a > 0.05) & (a < 0.999)
+    f = np.where(edge, (c - (1.0 - a) * b) / np.maximum(a, 0.05), c)
+    return np.clip(f + 0.5, 0, 255).astype(np.uint8)
 
 
 class MedianScorer(PlateScorer):
@@ -278,13 +362,13 @@ class ChromaScorer(Scorer):
         screenness = cv2.subtract(key, other)  # how much greener (bluer), saturating at 0
         return cv2.LUT(screenness, self._lut)
 
-    def finish_frame(self, frame, alpha):
+    def finish_frame(self, frame, alpha, origin):
         out = frame[..., :3].copy()
         c = 1 if self.screen == "green" else 0
         o1, o2 = (2, 0) if self.screen == "green" else (2, 1)
         limit = np.maximum(out[..., o1], out[..., o2])
         np.minimum(out[..., c], limit, out=out[..., c])  # spill: no pixel greener than its other channels
-        return out
+        return out, alpha
 
 
 def detect_screen(frames: list[np.ndarray]) -> str | None:
@@ -452,13 +536,23 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
         mask = region
     bx, by, bw, bh = cv2.boundingRect(mask.view(np.uint8))
     bbox = (int(ox0 + bx), int(oy0 + by), int(bw), int(bh))
-    # Soft alpha: the raw score where it is confident, feathered at the edge,
-    # limited to a thin band around the kept mask so nothing else leaks in.
+    # Bridge thin horizontal bands where the person matches the background
+    # (dark trousers across a dark skirting board) and the body came apart:
+    # a closing with a short vertical line fills them without joining the
+    # legs side by side. A body in one piece is left as it is.
+    if len(kept) > 1 or cv2.connectedComponents(mask.view(np.uint8))[0] > 2:
+        bridge = max(3, int(round(BRIDGE_FRACTION * bh)))
+        mask = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
+                                cv2.getStructuringElement(cv2.MORPH_RECT, (1, bridge))).astype(bool)
+    # Soft alpha: opaque inside the person, the raw score in a thin band at
+    # the edge, feathered, and nothing beyond the band.
     sc = np.clip(score[oy0:oy1, ox0:ox1], 0.0, 1.0)
-    band = cv2.dilate(mask.view(np.uint8), _ellipse(2)).astype(np.float32)
-    soft = np.maximum(sc * band, mask * np.clip(sc, 0.5, 1.0))
+    m8 = mask.view(np.uint8)
+    inner = cv2.erode(m8, _ellipse(1)).astype(np.float32)
+    band = cv2.dilate(m8, _ellipse(2)).astype(np.float32)
+    soft = np.maximum(inner, sc * band)
     if settings.feather_px > 0:
-        soft = cv2.GaussianBlur(soft, (0, 0), settings.feather_px) * band
+        soft = np.maximum(cv2.GaussianBlur(soft, (0, 0), settings.feather_px), inner) * band
     alpha = np.clip(soft * 255.0 + 0.5, 0, 255).astype(np.uint8)
     return Matte((h, w), bbox, (int(ox0), int(oy0)), mask, alpha)
 

@@ -81,7 +81,7 @@ def test_chroma_removes_green_spill():
     frame[5:15, 5:15] = (90, 160, 120)  # a person pixel tinted by the screen
     fp_scorer = make_scorer("chroma", _one_frame(frame))
     fp_scorer.prepare(_one_frame(frame))
-    out = fp_scorer.finish_frame(frame, np.full((20, 20), 255, np.uint8))
+    out, _ = fp_scorer.finish_frame(frame, np.full((20, 20), 255, np.uint8), (0, 0))
     b, g, r = out[10, 10]
     assert g <= max(b, r)
 
@@ -257,3 +257,32 @@ def test_prefetched_frames_equal_plain_reading_and_errors_surface(clips, tmp_pat
     footage = open_footage(str(broken))
     with pytest.raises(BakeError, match="cannot read image"):
         list(footage.prefetch())
+
+
+def test_plate_edges_are_refined_and_decontaminated():
+    """A blurred dark figure on a white plate: the light rim becomes soft and loses the plate's colour."""
+    from peopletex.bake.segment import PlateScorer
+
+    plate = np.full((80, 80, 3), 230, np.uint8)
+    sharp = np.zeros((80, 80), np.float32)
+    sharp[10:70, 25:55] = 1.0
+    cover = cv2.GaussianBlur(sharp, (0, 0), 1.2)  # the true coverage, smeared like video
+    person = np.array([30, 40, 50], np.float32)
+    frame = (cover[..., None] * person + (1 - cover[..., None]) * 230).astype(np.uint8)
+    scorer = PlateScorer(plate)
+    m = clean_mask(scorer.score(frame), SegmentSettings())
+    x0, y0 = m.origin
+    h, w = m.alpha.shape
+    colour, alpha = scorer.finish_frame(frame[y0 : y0 + h, x0 : x0 + w], m.alpha, (x0, y0))
+    edge = (alpha > 25) & (alpha < 230)
+    assert edge.sum() > 50  # a soft edge, not a hard one
+    # Composited over black, the light rim of the raw matte is gone.
+    def rim(c, a):
+        return np.percentile((c.astype(np.float32) * (a[..., None] / 255.0)).max(axis=2), 99)
+
+    raw = frame[y0 : y0 + h, x0 : x0 + w]
+    assert rim(raw, m.alpha) > 150
+    assert rim(colour, alpha) <= person.max() + 20
+    # Alpha follows the true coverage at the edge.
+    cov = cover[y0 : y0 + h, x0 : x0 + w]
+    assert np.abs(alpha[edge] / 255.0 - cov[edge]).mean() < 0.15

@@ -132,6 +132,18 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     return out
 
 
+def cut_by_frame_edge(features: dict[str, np.ndarray], size: tuple[int, int]) -> np.ndarray:
+    """Frames whose person touches the left, right or top edge of the frame.
+
+    The bottom edge is left out: footage framed tightly at the feet is common,
+    and the person is still whole there.
+    """
+    x, y = features["bbox_x"], features["bbox_y"]
+    w = features["bbox_w"]
+    with np.errstate(invalid="ignore"):
+        return (x <= 0) | (y <= 0) | (x + w >= size[0])
+
+
 def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
     """Put each frame's feet point on the floor under the person.
 
@@ -262,6 +274,12 @@ def bake(footage, out, **options) -> BakeResult:
 
         t = time.perf_counter()
         series, valid = motif_signal(features, opts.signal)
+        cut = cut_by_frame_edge(features, fp.size)
+        if cut.any() and cut[valid].mean() < 0.5:
+            # Half in view is no sprite frame (and its box is not the person's):
+            # such frames stay in the asset but out of the search and the graph.
+            valid = valid & ~cut
+            msgs.append(f"{int(cut.sum())} frames where the person is cut by the frame's edge are left out")
         extra: dict = {}
         motifs, R = _find_motifs(series, valid, m, opts, extra)
         if not motifs:

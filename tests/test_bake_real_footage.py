@@ -27,9 +27,16 @@ def test_walk_wall_with_a_median_plate_finds_the_walk_cycle(shared_footage, tmp_
     with peopletex.load(r.path) as a:
         empty = [i for i in range(a.frame_count) if a.placement(i).w == 0]
         assert set(range(360, 401)) <= set(empty)
-        # In the first frames she is already half in view at the right edge.
+        # In the first frames she is already half in view at the right edge:
+        # those frames stay in the asset but out of the playable graph.
         p = a.placement(0)
         assert p.w > 0 and p.x + p.w == 1280
+        playable = np.zeros(a.frame_count, bool)
+        for s, e in a.graph_segments:
+            playable[s:e] = True
+        assert not playable[0]
+        assert all(playable[t.src] and playable[t.dst] for t in a.transitions)
+    assert any("cut by the frame's edge" in w for w in r.warnings)
         h = np.median([a.placement(i).h for i in range(100, 300)])
         assert 380 < h < 480  # she is about 420 px tall at 1280x720
 
@@ -59,3 +66,4 @@ def test_group_exercise_one_person_by_colour_and_roi(shared_footage, tmp_path):
     assert r.fps == 10 and r.motifs[0].count >= 10
     with peopletex.load(r.path) as a:
         assert a.source_size == (100, 228)
+

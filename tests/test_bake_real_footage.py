@@ -36,9 +36,9 @@ def test_walk_wall_with_a_median_plate_finds_the_walk_cycle(shared_footage, tmp_
             playable[s:e] = True
         assert not playable[0]
         assert all(playable[t.src] and playable[t.dst] for t in a.transitions)
-    assert any("cut by the frame's edge" in w for w in r.warnings)
         h = np.median([a.placement(i).h for i in range(100, 300)])
         assert 380 < h < 480  # she is about 420 px tall at 1280x720
+    assert any("cut by the frame's edge" in w for w in r.warnings)
 
 
 def test_kth_boxing_by_colour_tracking(shared_footage, tmp_path):

@@ -161,7 +161,7 @@ class PlateScorer(Scorer):
         plate = self.plate[y : y + h, x : x + w]
         # Motion blur and compression smear the edge over more pixels in a taller person.
         alpha = refine_edge_alpha(frame[..., :3], alpha, plate, width=max(3, round(EDGE_FRACTION * h)),
-                                  lo=self.lo)
+                                  lo=self.lo, min_contrast=3 * self.hi)
         alpha = drop_plate_pockets(frame[..., :3], alpha, plate, self.lo, self.hi,
                                    reach=max(3, round(BRIDGE_FRACTION * h)))
         return decontaminate(frame[..., :3], alpha, plate), alpha
@@ -232,22 +232,26 @@ def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScore
 
 
 def refine_edge_alpha(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray, width: int = 2,
-                      lo: float = 14.0) -> np.ndarray:
+                      lo: float = 14.0, min_contrast: float = 96.0) -> np.ndarray:
     """Alpha at the person's edge from how far each pixel is from the plate.
 
     A pixel mixing person and plate in proportion a differs from the plate
     by a times the person's own contrast there; that contrast is taken as the
     largest difference nearby (inside the person). Only pixels within
     ``width`` of the background (outside the matte, or matching the plate to
-    within ``lo``) are changed, and only ever made more transparent, so a
-    person with the plate's colour inside stays whole.
+    within ``lo``) are changed, only where the person stands out from the
+    plate by ``min_contrast`` or more (a low contrast leaves the estimate to
+    noise: dark trousers on a dark floor keep their matte), and only ever made
+    more transparent, so a person with the plate's colour inside stays whole.
     """
     d = cv2.absdiff(np.ascontiguousarray(colour), np.ascontiguousarray(plate))
     b, g, r = cv2.split(d)
     diff = cv2.max(cv2.max(b, g), r).astype(np.float32)
     contrast = cv2.dilate(diff, _ellipse(width + 1))
-    outside = ((alpha == 0) | (diff < lo)).view(np.uint8)
-    edge = cv2.dilate(outside, _ellipse(width)).astype(bool) & (alpha > 0)
+    hard_out = (alpha == 0).view(np.uint8)
+    near_out = cv2.dilate(hard_out, _ellipse(width)).astype(bool)
+    outside = (hard_out.astype(bool) | ((diff < lo) & near_out)).view(np.uint8)
+    edge = cv2.dilate(outside, _ellipse(width)).astype(bool) & (alpha > 0) & (contrast >= min_contrast)
     est = np.clip(diff / np.maximum(contrast, 1.0) * 255.0 + 0.5, 0, 255).astype(np.uint8)
     out = alpha.copy()
     out[edge] = np.minimum(alpha[edge], est[edge])

@@ -77,7 +77,8 @@ class Matte:
 MARGIN = 8  # pixels around the bbox kept in a Matte (>= crop padding + soft edge)
 ANALYSIS_SIDE = 360  # frames larger than this are analysed at a reduced scale
 EDGE_FRACTION = 0.015  # soft-edge zone refined against a plate, as a fraction of the crop height
-BRIDGE_FRACTION = 0.05  # horizontal gaps up to this fraction of the person's height are filled
+BRIDGE_FRACTION = 0.06  # horizontal gaps up to this fraction of the person's height are filled
+PART_REACH = 0.08  # components this close to the body (fraction of its height) are part of the person
 
 
 def _ellipse(radius: int) -> np.ndarray:
@@ -502,13 +503,14 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
         keep = min(big, key=lambda i: np.hypot(*(centroids[i] - prev)))
     else:
         keep = max(candidates, key=lambda i: areas[i])
-    reach = max(3, close_px * 2) / f
-
     def box(i):
         x, y, bw, bh = stats[i, :4]
         return x, y, x + bw, y + bh
 
     kx0, ky0, kx1, ky1 = box(keep)
+    # Parts within a small fraction of the body's height belong to it (lower
+    # legs cut off by a band where the trousers match the skirting board).
+    reach = max(3 / f, close_px * 2 / f, PART_REACH * (ky1 - ky0))
     kept = [keep]
     for i in candidates:
         if i == keep:

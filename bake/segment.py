@@ -103,9 +103,14 @@ def color_difference(frame: np.ndarray, plate_blurred: np.ndarray) -> np.ndarray
     A light blur of the difference keeps sensor and compression noise from
     reading as motion.
     """
-    d = cv2.absdiff(np.ascontiguousarray(frame[..., :3]), plate_blurred)
-    b, g, r = cv2.split(d)
-    return cv2.GaussianBlur(cv2.max(cv2.max(b, g), r), (3, 3), 0)
+    return cv2.GaussianBlur(channel_difference(frame, plate_blurred), (3, 3), 0)
+
+
+def channel_difference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """The largest per-channel absolute difference of two BGR images, uint8."""
+    d = cv2.absdiff(np.ascontiguousarray(a[..., :3]), np.ascontiguousarray(b[..., :3]))
+    c0, c1, c2 = cv2.split(d)
+    return cv2.max(cv2.max(c0, c1), c2)
 
 
 def blur_plate(plate: np.ndarray) -> np.ndarray:
@@ -245,9 +250,7 @@ def refine_edge_alpha(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray, 
     noise: dark trousers on a dark floor keep their matte), and only ever made
     more transparent, so a person with the plate's colour inside stays whole.
     """
-    d = cv2.absdiff(np.ascontiguousarray(colour), np.ascontiguousarray(plate))
-    b, g, r = cv2.split(d)
-    diff = cv2.max(cv2.max(b, g), r).astype(np.float32)
+    diff = channel_difference(colour, plate).astype(np.float32)
     contrast = cv2.dilate(diff, _ellipse(width + 1))
     hard_out = (alpha == 0).view(np.uint8)
     near_out = cv2.dilate(hard_out, _ellipse(width)).astype(bool)
@@ -270,9 +273,7 @@ def drop_plate_pockets(colour, alpha, plate, lo, hi, reach) -> np.ndarray:
     is such a pocket. Where no confident person pixel is near, it is kept.
     """
     c = np.ascontiguousarray(colour).astype(np.float32)
-    d = cv2.absdiff(np.ascontiguousarray(colour), np.ascontiguousarray(plate))
-    b, g, r = cv2.split(d)
-    diff = cv2.max(cv2.max(b, g), r).astype(np.float32)
+    diff = channel_difference(colour, plate).astype(np.float32)
     sure = ((diff > hi) & (alpha > 0)).astype(np.float32)
     k = (2 * reach + 1, 2 * reach + 1)
     den = cv2.boxFilter(sure, -1, k, normalize=True)

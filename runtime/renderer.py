@@ -173,6 +173,13 @@ class Renderer:
         fbo = self.framebuffer if target is None else target
         w, h = _check_size(size if size is not None else fbo.size)
         raw = fbo.read(viewport=(0, 0, w, h), components=4, alignment=1)
+        if fbo is self.ctx.screen:
+            # moderngl's read() selects GL_COLOR_ATTACHMENT0 as the read buffer even on
+            # the default framebuffer, which GL refuses (GL_INVALID_OPERATION) while
+            # still reading the back buffer; take that error off the queue here.
+            err = self.ctx.error
+            if err not in ("GL_NO_ERROR", "GL_INVALID_OPERATION"):
+                raise RenderError(f"reading the window's framebuffer failed: {err}")
         img = np.frombuffer(raw, dtype=np.uint8).reshape(h, w, 4)[::-1].copy()
         return img if premultiplied else unpremultiply(img)
 

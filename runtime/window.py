@@ -266,14 +266,7 @@ class Player:
 
     def read_rgba(self) -> np.ndarray:
         """The back buffer as uint8 (h, w, 4), straight alpha: call after :meth:`step`, before :meth:`present`."""
-        img = self.renderer.read_rgba(target=self.ctx.screen, size=_at_least_1(self.fb_size))
-        # moderngl's read() selects GL_COLOR_ATTACHMENT0 as the read buffer even on the
-        # default framebuffer, which GL refuses (GL_INVALID_OPERATION) while still
-        # reading the back buffer as it should; take that error off the queue.
-        err = self.ctx.error
-        if err not in ("GL_NO_ERROR", "GL_INVALID_OPERATION"):
-            raise WindowError(f"reading the window's framebuffer failed: {err}")
-        return img
+        return self.renderer.read_rgba(target=self.ctx.screen, size=_at_least_1(self.fb_size))
 
     def present(self) -> None:
         """Show the drawn frame and handle pending window events (keys, resizes, close)."""

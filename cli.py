@@ -28,6 +28,15 @@ def _command(module: str, function: str) -> Callable[[argparse.Namespace], int]:
     return run
 
 
+def _motif_length(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a number of frames or 'auto'") from None
+
+
 def _add_bake(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bake",
@@ -38,8 +47,9 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     p.add_argument("footage", help="a video file, a folder or glob of images, or RGBA PNGs")
     p.add_argument("-o", "--output", required=True, help="the asset file to write (.ptex)")
     g = p.add_argument_group("actions (motif discovery)")
-    g.add_argument("--motif-length", type=int, metavar="N",
-                   help="motif length in frames (default: 4/3 s of footage, 40 at 30 fps)")
+    g.add_argument("--motif-length", type=_motif_length, metavar="N",
+                   help="motif length in frames, or 'auto' to try 2/3 to 16/3 s and keep the one whose "
+                   "motifs cover the footage best (default: 4/3 s of footage, 40 at 30 fps)")
     g.add_argument("--motifs", type=int, default=4, metavar="K", help="how many actions to find (default 4)")
     g.add_argument("--range", type=float, metavar="R",
                    help="match range in standardized signal units (default: twice the median "

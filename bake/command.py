@@ -34,6 +34,9 @@ def summary(result) -> str:
         f"segmentation: {result.segmentation}",
         f"motif length {result.motif_length} frames, range R = {result.range:.3g}",
     ]
+    if result.lengths_tried:
+        lines.append("motif length chosen from: " + ", ".join(
+            f"{m} frames (score {score:.2f})" for m, score in result.lengths_tried))
     if result.stochastic:
         s = result.stochastic
         lines.append(

@@ -13,7 +13,7 @@ METHODS = ("exact", "stochastic")
 
 @dataclass
 class BakeOptions:
-    motif_length: int | None = None  # frames; None: 4/3 s of footage (40 at 30 fps)
+    motif_length: int | str | None = None  # frames; None: 4/3 s (40 at 30 fps); "auto": chosen
     motifs: int = 4  # K, the size of the action alphabet asked for
     range: float | None = None  # R in standardized signal units; None: derived from the data
     method: str = "exact"
@@ -44,8 +44,10 @@ class BakeOptions:
             raise BakeError(f"--segment {self.segment!r} is not one of {', '.join(MODES)}")
         if not isinstance(self.motifs, int) or self.motifs < 1:
             raise BakeError(f"--motifs {self.motifs!r} must be a whole number of at least 1")
-        if self.motif_length is not None and self.motif_length < 4:
-            raise BakeError(f"--motif-length {self.motif_length} must be at least 4 frames")
+        if self.motif_length == "auto":
+            pass
+        elif self.motif_length is not None and (not isinstance(self.motif_length, int) or self.motif_length < 4):
+            raise BakeError(f"--motif-length {self.motif_length!r} must be 'auto' or at least 4 frames")
         if self.range is not None and not self.range > 0:
             raise BakeError(f"--range {self.range} must be a positive number")
         if self.start < 0:

@@ -60,6 +60,7 @@ class BakeResult:
     warnings: list[str] = field(default_factory=list)
     stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
     comparisons: int = 0  # frame-to-frame silhouette comparisons made for the transitions
+    lengths_tried: list = field(default_factory=list)  # (length, score) of --motif-length auto
     series: np.ndarray | None = None
     valid: np.ndarray | None = None
     silhouettes: np.ndarray | None = None  # (N, D) normalized silhouettes (section 3.1)
@@ -163,6 +164,38 @@ def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
     return out.astype(np.float32)
 
 
+AUTO_LENGTHS = (2 / 3, 4 / 3, 8 / 3, 16 / 3)  # seconds tried by --motif-length auto
+
+
+def choose_motif_length(series, valid, fps: float, K: int, R: float | None = None) -> tuple[int, list]:
+    """The motif length whose top-K motifs explain the footage best.
+
+    Each candidate length (2/3, 4/3, 8/3 and 16/3 s) is searched exactly; the
+    score is the fraction of frames covered by the motifs' occurrences times
+    the fraction of the K motifs found. Too short a length finds K motifs
+    that cover little; too long a length covers much with few motifs.
+    Returns the length and the (length, score) of every candidate tried.
+    """
+    tried = []
+    n = len(valid)
+    for sec in AUTO_LENGTHS:
+        m = max(4, round(sec * fps))
+        if n < 2 * m:
+            continue
+        win = Windows(series, valid, m)
+        motifs = merge_split_actions(find_motifs_exact(win, R if R is not None else default_range(win), K), m)
+        cover = np.zeros(n, bool)
+        for mo in motifs:
+            for s, e in mo.occurrences:
+                cover[s:e] = True
+        score = float(cover[valid].mean()) * min(1.0, len(motifs) / K) if valid.any() else 0.0
+        tried.append((m, score))
+    if not tried:
+        raise BakeError(f"the footage has {n} frames, too few for any motif length of --motif-length auto")
+    best = max(tried, key=lambda t: (t[1], -t[0]))
+    return best[0], tried
+
+
 def _find_motifs(series, valid, m, opts: BakeOptions, result_extra: dict):
     win = Windows(series, valid, m)
     R = opts.range if opts.range is not None else default_range(win)
@@ -234,7 +267,12 @@ def bake(footage, out, **options) -> BakeResult:
     t0 = time.perf_counter()
     roi = Roi.parse(opts.roi) if opts.roi else None
     fp = open_footage(footage, start=opts.start, end=opts.end, roi=roi, fps=opts.fps)
-    m = opts.motif_length or max(4, round(fp.fps * 4 / 3))
+    if opts.motif_length is None:
+        m = max(4, round(fp.fps * 4 / 3))
+    elif opts.motif_length == "auto":
+        m = max(4, round(fp.fps * AUTO_LENGTHS[0]))  # the shortest candidate must fit
+    else:
+        m = opts.motif_length
     if len(fp) < 2 * m:
         raise BakeError(
             f"the footage has {len(fp)} frames, fewer than two motif lengths (2 x {m}); "
@@ -281,6 +319,9 @@ def bake(footage, out, **options) -> BakeResult:
             valid = valid & ~cut
             msgs.append(f"{int(cut.sum())} frames where the person is cut by the frame's edge are left out")
         extra: dict = {}
+        tried: list = []
+        if opts.motif_length == "auto":
+            m, tried = choose_motif_length(series, valid, fp.fps, opts.motifs, opts.range)
         motifs, R = _find_motifs(series, valid, m, opts, extra)
         if not motifs:
             raise BakeError(
@@ -339,7 +380,7 @@ def bake(footage, out, **options) -> BakeResult:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
                         [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
-                        timings, msgs, extra or None, comparisons, series, valid, sil)
+                        timings, msgs, extra or None, comparisons, tried, series, valid, sil)
     if opts.report:
         from .report import write_report
 

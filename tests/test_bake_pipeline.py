@@ -212,3 +212,40 @@ def test_feet_stay_on_the_floor_through_a_jump():
     feet = ground_anchors(anchors, fps=30)[:, 3]
     assert np.allclose(feet[:80], 200.0)
     assert np.isnan(feet[80:]).all()
+
+
+def _true_mask_signal(fp):
+    rows = []
+    for i in range(len(fp)):
+        mask = fp.mask(i) > 127
+        x, y, w, h = cv2.boundingRect(mask.view(np.uint8))
+        rows.append(frame_features(Matte(mask.shape, (x, y, w, h), (0, 0), mask, None)))
+    return motif_signal(features_table(rows), "aspect")
+
+
+def test_auto_motif_length_follows_the_length_of_the_actions():
+    from peopletex.bake.pipeline import choose_motif_length
+
+    short = generate(n_frames=1200, size=(160, 120), seed=0, background="plain")  # 30-48 frame actions
+    rng = np.random.default_rng(0)
+    script = []
+    for _ in range(4):
+        for a in rng.permutation(["wave", "squat", "kick", "jump"]):
+            script += [("idle", int(rng.integers(20, 40))), (str(a), int(80 * rng.uniform(0.9, 1.1)))]
+    long = generate(script=script, size=(160, 120), seed=0, background="plain")  # ~80 frame actions
+    m_short, tried = choose_motif_length(*_true_mask_signal(short), fps=30, K=5)
+    m_long, _ = choose_motif_length(*_true_mask_signal(long), fps=30, K=6)
+    assert [m for m, _ in tried] == [20, 40, 80, 160]
+    assert (m_short, m_long) == (40, 80)
+
+
+def test_cli_takes_auto_motif_length(baked, tmp_path, capsys):
+    _, _, root = baked
+    code = main(["bake", str(root / "clip.mp4"), "-o", str(tmp_path / "a.ptex"), "--motif-length", "auto",
+                 "--motifs", "4"])
+    assert code == 0
+    assert "motif length chosen from: 20 frames" in capsys.readouterr().out
+    with pytest.raises(SystemExit) as exc:  # argparse: usage and exit status 2
+        main(["bake", str(root / "clip.mp4"), "-o", str(tmp_path / "b.ptex"), "--motif-length", "long"])
+    assert exc.value.code == 2
+    assert "is not a number of frames or 'auto'" in capsys.readouterr().err

@@ -19,14 +19,31 @@ the batch does not need gives up its slot.
 
 from __future__ import annotations
 
+import os
+import threading
 import time
 from collections import OrderedDict
+from concurrent.futures import ThreadPoolExecutor
 from dataclasses import dataclass
 
 import numpy as np
 
 from ..errors import AssetError, RenderError
 from .morph_reference import premultiply
+
+PARALLEL_DECODE_MIN = 4  # frames in one batch before decoding is spread over threads
+_POOL: ThreadPoolExecutor | None = None
+_POOL_LOCK = threading.Lock()
+
+
+def _decoder_pool() -> ThreadPoolExecutor:
+    """One small thread pool for frame decoding, shared by every cache, made on first use."""
+    global _POOL
+    with _POOL_LOCK:
+        if _POOL is None:
+            _POOL = ThreadPoolExecutor(max_workers=max(1, min(4, os.cpu_count() or 1)),
+                                       thread_name_prefix="peopletex-decode")
+        return _POOL
 
 #: Slots used when the caller does not say.
 DEFAULT_SLOTS = 64
@@ -190,17 +207,23 @@ class TextureCache:
             layers[f] = self._lru[f]
         return layers
 
+    def _decode_one(self, f: int) -> np.ndarray:
+        img = np.asarray(self.asset.frame(f))
+        w, h = (int(v) for v in self._sizes[f])
+        if img.shape != (h, w, 4) or img.dtype != np.uint8:
+            raise AssetError(
+                f"frame {f} decoded to {img.dtype} {img.shape}, but its placement says ({h}, {w}, 4) uint8"
+            )
+        return premultiply(img)
+
     def _decode(self, frames) -> list[np.ndarray]:
+        """Decode and premultiply frames, in order; a batch is spread over the CPU cores
+        (the image decoders release the GIL), an error is raised in order."""
         t0 = time.perf_counter()
-        images = []
-        for f in frames:
-            img = np.asarray(self.asset.frame(f))
-            w, h = (int(v) for v in self._sizes[f])
-            if img.shape != (h, w, 4) or img.dtype != np.uint8:
-                raise AssetError(
-                    f"frame {f} decoded to {img.dtype} {img.shape}, but its placement says ({h}, {w}, 4) uint8"
-                )
-            images.append(premultiply(img))
+        if len(frames) >= PARALLEL_DECODE_MIN:
+            images = list(_decoder_pool().map(self._decode_one, frames))
+        else:
+            images = [self._decode_one(f) for f in frames]
         self.stats.decode_s += time.perf_counter() - t0
         return images
 

@@ -277,3 +277,30 @@ def test_a_golden_mismatch_fails_and_writes_a_diff_image(renderer, asset, monkey
 
     path = Path(re.search(r"written to (\S+-diff\.png)", str(info.value)).group(1))
     assert path.is_file()
+
+
+def test_batched_decode_on_threads_matches_one_by_one_and_keeps_errors(gl, asset, tmp_path):
+    from peopletex.runtime import texture_cache as tc
+
+    cache = TextureCache(gl, asset, slots=8)
+    try:
+        frames = [4, 0, 3, 1, 2]  # a batch large enough for the thread pool, out of order
+        assert len(frames) >= tc.PARALLEL_DECODE_MIN
+        fast = cache._decode(frames)
+        for f, img in zip(frames, fast):
+            np.testing.assert_array_equal(img, mr.premultiply(np.asarray(asset.frame(f))))
+    finally:
+        cache.release()
+    # A chunk that fails its checksum raises AssetError from the threaded path too.
+    data = bytearray(asset.path.read_bytes())
+    data[-3] ^= 0xFF  # inside the last frame's chunk
+    bad = tmp_path / "bad.ptex"
+    bad.write_bytes(bytes(data))
+    with peopletex.load(bad, cache_frames=0) as broken:
+        cache = TextureCache(gl, broken, slots=8)
+        try:
+            with pytest.raises(peopletex.AssetError):
+                cache.prepare([0, 1, 2, 3, 4])
+            assert cache.resident == ()  # nothing half-uploaded
+        finally:
+            cache.release()

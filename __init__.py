@@ -44,7 +44,7 @@ __all__ = [
 _LAZY = {
     "Asset": ("peopletex.asset_format", "Asset"),
     "load": ("peopletex.asset_format", "load"),
-    "bake": ("peopletex.bake.pipeline", "bake"),
+    "bake": ("peopletex.bake", None),  # the package itself is callable: bake(footage, out)
     "Sprite": ("peopletex.runtime.sprite", "Sprite"),
     "Renderer": ("peopletex.runtime.renderer", "Renderer"),
     "Event": ("peopletex.runtime.events", "Event"),
@@ -58,7 +58,8 @@ def __getattr__(name: str):
         raise AttributeError(f"module 'peopletex' has no attribute {name!r}") from None
     import importlib
 
-    value = getattr(importlib.import_module(module_name), attr)
+    module = importlib.import_module(module_name)
+    value = module if attr is None else getattr(module, attr)
     globals()[name] = value
     return value
 

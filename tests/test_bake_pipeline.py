@@ -249,3 +249,16 @@ def test_cli_takes_auto_motif_length(baked, tmp_path, capsys):
         main(["bake", str(root / "clip.mp4"), "-o", str(tmp_path / "b.ptex"), "--motif-length", "long"])
     assert exc.value.code == 2
     assert "is not a number of frames or 'auto'" in capsys.readouterr().err
+
+
+def test_peopletex_bake_is_callable_whatever_was_imported_first(tmp_path):
+    import subprocess
+    import sys
+
+    code = ("import peopletex.bake.pipeline, peopletex, peopletex.bake.motifs\n"
+            "assert callable(peopletex.bake)\n"
+            "try:\n    peopletex.bake('missing.mp4', 'x.ptex')\n"
+            "except peopletex.BakeError as e:\n    print('ok', e)\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
+    assert out.returncode == 0, out.stderr
+    assert out.stdout.startswith("ok ") and "does not exist" in out.stdout

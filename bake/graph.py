@@ -88,7 +88,7 @@ def prune(valid: np.ndarray, forks: list[tuple[int, int]], actions: dict[str, li
     start_of = {a: k for k, (a, b) in enumerate(segs)}
     end_of = {b - 1: k for k, (a, b) in enumerate(segs)}
     edges: list[list[int]] = [[] for _ in segs]
-    for k, (a, b) in enumerate(segs):
+    for k, (_, b) in enumerate(segs):
         if b in start_of:
             edges[k].append(start_of[b])
     fork_edges = []

@@ -8,7 +8,6 @@ context can be made at all.
 
 from __future__ import annotations
 
-import os
 from pathlib import Path
 
 import pytest
@@ -35,7 +34,8 @@ def gl(_gl_context):
     assert ctx.error == "GL_NO_ERROR", f"GL error left by an earlier test: {ctx.error}"
     yield ctx
     err = ctx.error
-    ctx.screen.use() if ctx.screen is not None else None
+    if ctx.screen is not None:  # leave the default framebuffer bound for the next test
+        ctx.screen.use()
     assert err == "GL_NO_ERROR", f"GL error after the test: {err}"
 
 

@@ -329,7 +329,12 @@ def bake(footage, out, **options) -> BakeResult:
                 "Try a shorter --motif-length, a larger --range, or footage where actions repeat"
             )
         if len(motifs) < opts.motifs:
-            msgs.append(f"found {len(motifs)} motifs of the {opts.motifs} asked for")
+            k = len(motifs)
+            msgs.append(
+                f"found {k} motif{'s' if k != 1 else ''} of the {opts.motifs} asked for: at range "
+                f"R = {R:.3g} the rest of the footage matches those or repeats too little; a smaller "
+                "--range or another --motif-length may separate more"
+            )
         timings["motifs"] = time.perf_counter() - t
 
         t = time.perf_counter()

@@ -9,9 +9,11 @@ product. (Scaling both to a common grid instead of the second to the first
 changes each error only by the first frame's scale, the same for its whole
 row; the argmin the paper takes is unchanged up to that row weight.)
 
-The "silhouette" is, as in the paper, the frame's grey levels with the
-background removed (grey times alpha), not just the binary mask: it keeps
-the limbs that cross in front of the body.
+The "silhouette" is the matte and the frame's grey levels with the background
+removed, half each (alpha x (1 + grey) / 2): the grey half keeps the limbs
+that cross in front of the body (the paper's background-removed image), the
+alpha half keeps the shape of a person dressed in black, whose grey levels
+alone are nearly zero.
 """
 
 from __future__ import annotations
@@ -35,7 +37,10 @@ def normalized_silhouette(frame_bgr: np.ndarray, matte, centroid: tuple[float, f
     ox, oy = matte.origin
     rh, rw = matte.alpha.shape
     grey = cv2.cvtColor(np.ascontiguousarray(frame_bgr[oy : oy + rh, ox : ox + rw, :3]), cv2.COLOR_BGR2GRAY)
-    sil = grey.astype(np.float32) * (matte.alpha.astype(np.float32) * np.float32(1 / (255.0 * 255.0)))
+    # Half shape, half shading: alpha x (1 + grey) / 2, so a person in black
+    # still has a silhouette and the limbs in front of the body still show.
+    sil = (grey.astype(np.float32) * np.float32(1 / 255.0) + 1.0) * (
+        matte.alpha.astype(np.float32) * np.float32(0.5 / 255.0))
     canvas = np.zeros((2 * h, 2 * w), np.float32)
     # Place the region into a canvas whose top-left is (cx - w, cy - h).
     cx0, cy0 = cx - w, cy - h

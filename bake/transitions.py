@@ -50,6 +50,36 @@ def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None) -> tuple
     return f, g, float(e[f, g])
 
 
+def travel_heading(centroid_x: np.ndarray, height: float, window: int = 5,
+                   min_speed: float = 0.005) -> np.ndarray:
+    """Per frame: -1 travelling left, +1 right, 0 about in place.
+
+    The centroid's movement over ``window`` frames either side, against
+    ``min_speed`` person heights a frame. A walk to the left and one to the
+    right have much the same bounding box and can be one motif, yet a fork
+    between them would turn the person round in one frame.
+    """
+    cx = np.asarray(centroid_x, np.float64)
+    n = len(cx)
+    idx = np.arange(n)
+    ok = np.isfinite(cx)
+    if not ok.any():
+        return np.zeros(n, np.int8)
+    cx = np.interp(idx, idx[ok], cx[ok])
+    ahead = cx[np.minimum(idx + window, n - 1)]
+    behind = cx[np.maximum(idx - window, 0)]
+    span = np.minimum(idx + window, n - 1) - np.maximum(idx - window, 0)
+    speed = (ahead - behind) / np.maximum(span, 1)
+    out = np.where(np.abs(speed) > min_speed * height, np.sign(speed), 0).astype(np.int8)
+    out[~ok] = 0
+    return out
+
+
+def turns_round(heading, src: int, dst: int) -> bool:
+    """True when a fork from ``src`` to ``dst`` would reverse the direction of travel."""
+    return heading is not None and int(heading[src]) * int(heading[dst]) < 0
+
+
 class _Comparisons:
     """One comparison matrix between two sets of frame ranges, sliced per pair.
 
@@ -82,21 +112,26 @@ class _Comparisons:
                 marks[b] -= 1
         return np.flatnonzero(np.cumsum(marks)[:n] > 0)
 
-    def fork(self, a_range, b_range, motif, kind):
-        """The best consecutive pair between two ranges as a fork tuple, or None."""
+    def fork(self, a_range, b_range, motif, kind, heading=None):
+        """The best consecutive pair between two ranges as a fork tuple, or None.
+
+        With ``heading`` (per frame: -1, 0 or +1, see :func:`travel_heading`),
+        a pair whose frames travel in opposite directions is refused.
+        """
         (a0, a1), (b0, b1) = a_range, b_range
         if a1 - a0 < 2 or b1 - b0 < 2:
             return None
         r0, c0 = self.row_at[a0], self.col_at[b0]
         block = self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)]
         f, g, cost = best_consecutive_pair(block)
-        if not np.isfinite(cost):
+        if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1):
             return None
         return a0 + f, b0 + g + 1, cost, motif, kind
 
 
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
-               exit_window: int, tally: list[int] | None = None) -> list[tuple]:
+               exit_window: int, tally: list[int] | None = None,
+               heading: np.ndarray | None = None) -> list[tuple]:
     """Every fork of the footage (without lines yet).
 
     Parameters
@@ -113,6 +148,8 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         Frames either side of an occurrence's end and start searched for exit forks.
     tally : list of one int, optional
         Incremented by the number of frame-to-frame comparisons made.
+    heading : ndarray (N,) of -1, 0, +1, optional
+        Direction of travel per frame; no fork reverses it.
     """
     n = len(valid)
     forks = []
@@ -124,7 +161,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         for p, a in enumerate(occ):
             for q, b in enumerate(occ):
                 if p != q:
-                    fk = cmp.fork(a, b, mo.id, "fork")
+                    fk = cmp.fork(a, b, mo.id, "fork", heading)
                     if fk:
                         forks.append(fk)
     starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
@@ -138,7 +175,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         for s in starts:
             if s - w <= e <= s + w:
                 continue  # already continuous
-            fk = cmp.fork(a_ranges[e], b_ranges[s], -1, "exit")
+            fk = cmp.fork(a_ranges[e], b_ranges[s], -1, "exit", heading)
             if fk and fk[0] + 1 != fk[1]:
                 forks.append(fk)
     if tally is not None:
@@ -154,7 +191,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     return sorted(best.values(), key=lambda t: (t[0], t[1]))
 
 
-def find_forks_reference(sil, valid, motifs, ends, exit_window) -> list[tuple]:
+def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None) -> list[tuple]:
     """The same forks, one small comparison matrix per pair of ranges (the plain reference)."""
     n = len(valid)
 
@@ -167,7 +204,9 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window) -> list[tuple]:
         xi[~valid[ia], :] = np.inf
         xi[:, ~valid[ib]] = np.inf
         f, g, cost = best_consecutive_pair(xi)
-        return None if not np.isfinite(cost) else (int(ia[f]), int(ib[g + 1]), cost, motif, kind)
+        if not np.isfinite(cost) or turns_round(heading, int(ia[f]), int(ib[g + 1])):
+            return None
+        return int(ia[f]), int(ib[g + 1]), cost, motif, kind
 
     forks = []
     for mo in motifs:
@@ -235,6 +274,8 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
                       tally: list[int] | None = None) -> list[Fork]:
     """All forks with their morph lines."""
     out = []
-    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally):
+    height = float(np.nanmedian(features["bbox_h"]))
+    heading = travel_heading(features["centroid_x"], height)
+    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading):
         out.append(Fork(src, dst, cost, motif, kind, morph_lines(features, src, dst, line_threshold)))
     return out

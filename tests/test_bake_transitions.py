@@ -122,3 +122,27 @@ def test_batched_forks_equal_the_per_pair_reference():
     assert [f[:2] + f[3:] for f in fast] == [f[:2] + f[3:] for f in ref]
     np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
     assert not any(valid[[f[0], f[1]]].tolist().count(False) for f in fast)
+
+
+def test_no_fork_turns_a_walker_round():
+    from peopletex.bake.transitions import find_forks_reference, travel_heading
+
+    n = 120
+    cx = np.full(n, 500.0)
+    cx[0:40] = 500 - 8 * np.arange(40)  # walks left
+    cx[40:80] = 180 + 8 * np.arange(40)  # walks right
+    # frames 80..119 stand still
+    heading = travel_heading(cx, height=400)
+    assert (heading[2:38] == -1).all() and (heading[42:78] == 1).all() and (heading[85:] == 0).all()
+    rng = np.random.default_rng(4)
+    base = rng.random((20, 16)).astype(np.float32)
+    sil = np.concatenate([base, base, base, base, base, base])  # every occurrence looks alike
+    motif = Motif(0, 20, 0, [(5, 25), (45, 65), (90, 110)])
+    valid = np.ones(n, bool)
+    forks = find_forks(sil, valid, [motif], ends=[n], exit_window=3, heading=heading)
+    ref = find_forks_reference(sil, valid, [motif], ends=[n], exit_window=3, heading=heading)
+    assert [f[:2] for f in forks] == [f[:2] for f in ref]
+    assert forks and all(heading[s] * heading[d] >= 0 for s, d, *_ in forks)
+    within = {(s // 40, d // 40) for s, d, _, _, kind in forks if kind == "fork"}
+    assert (0, 1) not in within and (1, 0) not in within  # left walk <-> right walk refused
+    assert {(0, 2), (2, 0), (1, 2), (2, 1)} <= within  # to and from standing still is fine

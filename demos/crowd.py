@@ -69,6 +69,7 @@ class Crowd:
     """
 
     def __init__(self, asset, count: int = 40, size=(1280, 720), seed: int = 0, actions: bool = True):
+        from ..runtime.graph import playback_graph
         from ..runtime.sprite import Sprite
 
         if not isinstance(count, int) or count < 1:
@@ -76,7 +77,7 @@ class Crowd:
         self.asset = asset
         self.size = (int(size[0]), int(size[1]))
         self.rng = np.random.default_rng([int(seed), 7])
-        self.actions = list(asset.actions) if actions else []
+        self.actions = list(playback_graph(asset).performable) if actions else []
         w, h = self.size
         placements = np.asarray(asset.placements)
         live = placements[:, 3] > 0

@@ -86,7 +86,7 @@ class SampleSpec:
     @classmethod
     def parse(cls, text: str) -> SampleSpec:
         """``"300,96x72,15"`` (frames, WxH, fps) -> a spec (the demo's hidden ``--sample``)."""
-        m = re.fullmatch(r"\s*(\d+)\s*,\s*(\d+)x(\d+)\s*,\s*([\d.]+)\s*", text or "")
+        m = re.fullmatch(r"\s*(\d+)\s*,\s*(\d+)x(\d+)\s*,\s*(\d+(?:\.\d*)?|\.\d+)\s*", text or "")
         if not m:
             raise DemoError(f"--sample {text!r} is not FRAMES,WxH,FPS, e.g. 300,96x72,15")
         return cls(int(m.group(1)), (int(m.group(2)), int(m.group(3))), float(m.group(4)))
@@ -253,6 +253,7 @@ def run(args: argparse.Namespace) -> int:
     """``peopletex demo``."""
     from ..asset_format import load
     from ..runtime import offline, window
+    from ..runtime.graph import playback_graph
 
     spec = SampleSpec.parse(args.sample) if args.sample else SampleSpec()
     if args.seconds is not None and not args.seconds > 0:
@@ -286,7 +287,7 @@ def run(args: argparse.Namespace) -> int:
         if reason != "--no-window":
             print(f"peopletex demo: {reason}; rendering a clip instead")
         size = offline.parse_size(args.size) if args.size else None
-        result = offline.render(asset, out, perform=tour(asset.actions),
+        result = offline.render(asset, out, perform=tour(playback_graph(asset).performable),
                                 seconds=args.seconds or DEFAULT_CLIP_SECONDS, size=size,
                                 background=offline.parse_background(args.background), seed=args.seed,
                                 random=True)

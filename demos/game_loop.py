@@ -33,7 +33,8 @@ def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> 
 
     rng = np.random.default_rng(seed)
     sprite = Sprite(asset, seed=seed)
-    calls = [a for a in asset.actions if a != "idle"] or list(asset.actions)
+    performable = sprite.graph.performable
+    calls = [a for a in performable if a != "idle"] or list(performable)
     clock, results = 0.0, []
     for r in range(rounds):
         action = calls[int(rng.integers(len(calls)))]

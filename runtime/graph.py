@@ -226,6 +226,10 @@ class PlaybackGraph:
             plan, dist = self._plan_table(np.array([s for s, _ in occ], np.int64))
             self.plan.append(plan)
             self.dist.append(dist)
+        #: The actions with an occurrence inside the playable graph, in alphabet order:
+        #: the ones ``perform`` accepts (a user interface offers these).
+        self.performable: tuple[str, ...] = tuple(
+            name for name, occ in zip(self.actions, self.occurrences) if occ)
 
         costs = self._f_cost[self._f_cost > 0]
         self.default_sigma = float(np.median(costs)) if costs.size else 1.0

@@ -27,7 +27,7 @@ from typing import NamedTuple
 
 import numpy as np
 
-from ..errors import PeopletexError
+from ..errors import RenderError
 
 __all__ = [
     "EglBinding",
@@ -67,10 +67,6 @@ MAX_SIDE = 8192
 
 #: Video containers and the FOURCC written into each.
 VIDEO_CODECS = {".mp4": "mp4v", ".m4v": "mp4v", ".mov": "mp4v", ".avi": "MJPG"}
-
-
-class RenderError(PeopletexError):
-    """Bad render arguments, an output that cannot be written, or no headless GL."""
 
 
 # ----------------------------------------------------------------------- parsing
@@ -117,7 +113,8 @@ def parse_background(text: str | None):
     if m:
         v = int(m.group(1), 16)
         return ((v >> 16) / 255.0, ((v >> 8) & 255) / 255.0, (v & 255) / 255.0)
-    if re.fullmatch(r"[\d.]+\s*,\s*[\d.]+\s*,\s*[\d.]+", s):
+    number = r"(?:\d+(?:\.\d*)?|\.\d+)"
+    if re.fullmatch(rf"{number}\s*,\s*{number}\s*,\s*{number}", s):
         vals = tuple(float(x) for x in s.split(","))
         if not all(0.0 <= v <= 1.0 for v in vals):
             raise RenderError(f"--background {text!r}: a colour r,g,b needs three numbers in [0, 1]")

@@ -109,7 +109,7 @@ class Player:
         glfw = self._glfw = _glfw()
         self.asset = asset
         self.sprite = Sprite(asset, seed=int(seed), random=bool(random))
-        self.actions = list(asset.actions)[:9]
+        self.actions = list(self.sprite.graph.performable)[:9]
         self.title_prefix = title
         self.window = None
         self.renderer = None

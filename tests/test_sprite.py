@@ -303,6 +303,8 @@ def test_action_outside_the_graph_is_refused_clearly(tmp_path):
     assert isinstance(info.value, UnknownActionError)
     assert "'out'" in str(info.value) and "'in'" in str(info.value)
     s.perform("in")
+    # What a user interface should offer: only the actions perform() accepts.
+    assert s.graph.performable == ("in",)
 
 
 def test_dead_end_without_transitions_wraps_with_a_plain_dissolve(tmp_path):

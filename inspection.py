@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import math
 import sys
 from typing import Any
 
@@ -31,8 +32,8 @@ def _plain(o: Any) -> Any:
         return [_plain(v) for v in o]
     if isinstance(o, (bytes, bytearray)):
         return o.hex()
-    if isinstance(o, float) and o != o:
-        return None
+    if isinstance(o, float) and not math.isfinite(o):
+        return None  # JSON has no NaN or infinity
     return o
 
 

@@ -288,7 +288,7 @@ def open_footage(
         if first is None:
             raise BakeError(f"cannot read image {images[0]}: not an image OpenCV can decode")
         first = _to_bgr_or_bgra(first, images[0])
-        count, rate, size = len(images), fps or 30.0, (first.shape[1], first.shape[0])
+        count, rate, size = len(images), 30.0 if fps is None else fps, (first.shape[1], first.shape[0])
         has_alpha = first.ndim == 3 and first.shape[2] == 4
         reader = _image_reader(images)
         reader_at = _image_reader_at(images)
@@ -305,7 +305,7 @@ def open_footage(
         if img is not None:
             raise BakeError(f"{spec} is a single image; pass a folder or glob of images, or a video")
         count, rate, size = _count_video_frames(spec)
-        rate = fps or rate
+        rate = rate if fps is None else fps
         has_alpha = False
         reader = _video_reader(spec)
         reader_at = _video_reader_at(spec)

@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import math
 from dataclasses import asdict, dataclass, field
 
 from ..errors import BakeError
@@ -48,8 +49,12 @@ class BakeOptions:
             pass
         elif self.motif_length is not None and (not isinstance(self.motif_length, int) or self.motif_length < 4):
             raise BakeError(f"--motif-length {self.motif_length!r} must be 'auto' or at least 4 frames")
-        if self.range is not None and not self.range > 0:
-            raise BakeError(f"--range {self.range} must be a positive number")
+        if self.range is not None and not (isinstance(self.range, (int, float)) and 0 < self.range < math.inf):
+            raise BakeError(f"--range {self.range} must be a positive, finite number")
+        if self.fps is not None and not (isinstance(self.fps, (int, float)) and 0 < self.fps <= 1000):
+            raise BakeError(f"--fps {self.fps} must be a frame rate above 0 and at most 1000")
+        if not isinstance(self.seed, int) or self.seed < 0:
+            raise BakeError(f"--seed {self.seed!r} must be a whole number, 0 or more")
         if self.start < 0:
             raise BakeError(f"--start {self.start} must be 0 or more")
         if self.end is not None and self.end <= self.start:

@@ -101,6 +101,11 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     for i, frame in enumerate(_progress(footage.prefetch(), n, "segment", opts.progress)):
         if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
             raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
+        if (frame.ndim == 3 and frame.shape[2] == 4) != footage.has_alpha:
+            raise BakeError(
+                f"frame {footage.start + i} of {footage.source} "
+                f"{'has' if not footage.has_alpha else 'lacks'} an alpha channel unlike the first; "
+                "give images that all have a matte or none")
         matte = clean_mask(scorer.score(frame), settings, previous)
         feats = frame_features(matte)
         out.features.append(feats)

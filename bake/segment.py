@@ -401,11 +401,12 @@ class ColorScorer(Scorer):
 
     def __init__(self, spec: str = "purple"):
         self.lo, self.hi = parse_color_range(spec)
+        self._lo, self._hi = np.array(self.lo, np.uint8), np.array(self.hi, np.uint8)
         self.description = f"colour tracking, HSV {self.lo}..{self.hi}"
 
     def score(self, frame):
         hsv = cv2.cvtColor(np.ascontiguousarray(frame[..., :3]), cv2.COLOR_BGR2HSV)
-        inside = cv2.inRange(hsv, np.array(self.lo, np.uint8), np.array(self.hi, np.uint8))
+        inside = cv2.inRange(hsv, self._lo, self._hi)
         return cv2.GaussianBlur(inside, (3, 3), 0).astype(np.float32) * np.float32(1 / 255)
 
 
@@ -419,6 +420,9 @@ def parse_color_range(spec: str) -> tuple[tuple[int, int, int], tuple[int, int, 
         hi = tuple(int(v) for v in hi_s.split(","))
         if len(lo) != 3 or len(hi) != 3:
             raise ValueError
+        for v, top in zip(lo + hi, (180, 255, 255) * 2):
+            if not 0 <= v <= top:
+                raise ValueError
     except ValueError:
         raise BakeError(
             f"--color {spec!r} is neither a preset ({', '.join(COLOR_PRESETS)}) nor "

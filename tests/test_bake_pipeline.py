@@ -164,9 +164,23 @@ def test_bad_inputs_exit_2_with_advice_and_write_nothing(baked, tmp_path, capsys
     _bad([root / "clip.mp4", "-o", out, "--start", "5000"], capsys, "outside the clip")
     _bad([root / "clip.mp4", "-o", out, "--segment", "plate"], capsys, "--background")
     _bad([root / "clip.mp4", "-o", tmp_path / "nodir" / "x.ptex"], capsys, "does not exist")
+    _bad([root / "clip.mp4", "-o", out, "--fps", "nan"], capsys, "--fps nan")
+    _bad([root / "clip.mp4", "-o", out, "--fps", "-5"], capsys, "--fps -5")
+    _bad([root / "clip.mp4", "-o", out, "--range", "inf"], capsys, "finite")
+    _bad([root / "clip.mp4", "-o", out, "--method", "stochastic", "--seed", "-1"], capsys, "--seed -1")
+    _bad([root / "clip.mp4", "-o", out, "--segment", "color", "--color", "0,0,0:300,255,255"], capsys,
+         "H 0..180")
     assert not out.exists()
     assert list(tmp_path.iterdir()) == sorted([text, empty], key=lambda p: p.name) or \
         set(tmp_path.iterdir()) == {text, empty}
+
+
+def test_images_mixing_rgba_and_rgb_are_refused(tmp_path, capsys):
+    img = np.zeros((60, 80, 4), np.uint8)
+    img[10:50, 30:50] = 255
+    for i in range(80):
+        cv2.imwrite(str(tmp_path / f"{i:03d}.png"), img if i < 40 else img[..., :3])
+    _bad([tmp_path, "-o", tmp_path / "x.ptex", "--motif-length", "8"], capsys, "lacks an alpha channel")
 
 
 def test_footage_without_a_person_is_refused(tmp_path, capsys):

@@ -166,9 +166,10 @@ class PlateScorer(Scorer):
         h, w = alpha.shape
         plate = self.plate[y : y + h, x : x + w]
         # Motion blur and compression smear the edge over more pixels in a taller person.
-        alpha = refine_edge_alpha(frame[..., :3], alpha, plate, width=max(3, round(EDGE_FRACTION * h)),
+        diff = channel_difference(frame, plate).astype(np.float32)
+        alpha = refine_edge_alpha(diff, alpha, width=max(3, round(EDGE_FRACTION * h)),
                                   lo=self.lo, min_contrast=3 * self.hi)
-        alpha = drop_plate_pockets(frame[..., :3], alpha, plate, self.lo, self.hi,
+        alpha = drop_plate_pockets(frame[..., :3], diff, alpha, self.lo, self.hi,
                                    reach=max(3, round(BRIDGE_FRACTION * h)))
         return decontaminate(frame[..., :3], alpha, plate), alpha
 
@@ -237,10 +238,11 @@ def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScore
         )
 
 
-def refine_edge_alpha(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray, width: int = 2,
+def refine_edge_alpha(diff: np.ndarray, alpha: np.ndarray, width: int = 2,
                       lo: float = 14.0, min_contrast: float = 96.0) -> np.ndarray:
     """Alpha at the person's edge from how far each pixel is from the plate.
 
+    ``diff`` is the frame's :func:`channel_difference` from the plate (float32).
     A pixel mixing person and plate in proportion a differs from the plate
     by a times the person's own contrast there; that contrast is taken as the
     largest difference nearby (inside the person). Only pixels within
@@ -250,7 +252,6 @@ def refine_edge_alpha(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray, 
     noise: dark trousers on a dark floor keep their matte), and only ever made
     more transparent, so a person with the plate's colour inside stays whole.
     """
-    diff = channel_difference(colour, plate).astype(np.float32)
     contrast = cv2.dilate(diff, _ellipse(width + 1))
     hard_out = (alpha == 0).view(np.uint8)
     near_out = cv2.dilate(hard_out, _ellipse(width)).astype(bool)
@@ -262,8 +263,10 @@ def refine_edge_alpha(colour: np.ndarray, alpha: np.ndarray, plate: np.ndarray, 
     return out
 
 
-def drop_plate_pockets(colour, alpha, plate, lo, hi, reach) -> np.ndarray:
+def drop_plate_pockets(colour, diff, alpha, lo, hi, reach) -> np.ndarray:
     """Make pockets of plate inside the matte transparent again.
+
+    ``diff`` is the frame's :func:`channel_difference` from the plate (float32).
 
     Closing the matte (and bridging a band where the person matches the
     plate) also fills pockets of background, such as the wall seen between
@@ -273,7 +276,6 @@ def drop_plate_pockets(colour, alpha, plate, lo, hi, reach) -> np.ndarray:
     is such a pocket. Where no confident person pixel is near, it is kept.
     """
     c = np.ascontiguousarray(colour).astype(np.float32)
-    diff = channel_difference(colour, plate).astype(np.float32)
     sure = ((diff > hi) & (alpha > 0)).astype(np.float32)
     k = (2 * reach + 1, 2 * reach + 1)
     den = cv2.boxFilter(sure, -1, k, normalize=True)
@@ -575,12 +577,13 @@ def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = 
     settings = settings or SegmentSettings()
     if mode not in MODES:
         raise BakeError(f"--segment {mode!r} is not a mode; choose one of {', '.join(MODES)}")
+    screen = "auto"  # a chroma scorer detects it in prepare() unless auto mode already did
     if mode == "auto":
         if footage.has_alpha or matte is not None:
             mode = "alpha"
         elif background is not None:
             mode = "plate"
-        elif detect_screen(footage.sample(8)):
+        elif (screen := detect_screen(footage.sample(8))):
             mode = "chroma"
         else:
             mode = "median"
@@ -593,7 +596,7 @@ def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = 
     if mode in ("mog2", "knn"):
         return SubtractorScorer(mode)
     if mode == "chroma":
-        return ChromaScorer()
+        return ChromaScorer(screen)
     if mode == "color":
         return ColorScorer(color)
     return AlphaScorer(matte)

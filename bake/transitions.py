@@ -261,9 +261,15 @@ def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[f
     }[edge]
 
 
-def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float) -> np.ndarray:
-    """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2)."""
-    edges = edge_positions(features)
+def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
+                edges: np.ndarray | None = None) -> np.ndarray:
+    """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2).
+
+    ``edges`` is :func:`edge_positions` of ``features``, passed in when many
+    forks of one footage are done at once.
+    """
+    if edges is None:
+        edges = edge_positions(features)
     fixed = fixed_edges(edges, src, threshold) & fixed_edges(edges, dst, threshold)
     rows = [edge_line(features, src, name) + edge_line(features, dst, name)
             for name, keep in zip(EDGES, fixed) if keep]
@@ -276,6 +282,7 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     out = []
     height = float(np.nanmedian(features["bbox_h"]))
     heading = travel_heading(features["centroid_x"], height)
+    edges = edge_positions(features)
     for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading):
-        out.append(Fork(src, dst, cost, motif, kind, morph_lines(features, src, dst, line_threshold)))
+        out.append(Fork(src, dst, cost, motif, kind, morph_lines(features, src, dst, line_threshold, edges)))
     return out

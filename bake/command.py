@@ -43,8 +43,10 @@ def summary(result) -> str:
             f"stochastic search: {s['iterations']} iterations in {s['rounds']} rounds, "
             f"found {s['exact_found']} of the exact search's {s['exact_total']} motifs"
         )
+    lines.append("actions (source frames, inclusive):")
     for name, mo in zip(result.actions, result.motifs):
-        occ = ", ".join(f"{s}-{e}" for s, e in mo.occurrences)
+        first = result.source_start  # as `peopletex inspect` prints them: source frames, inclusive
+        occ = ", ".join(f"{first + s}-{first + e - 1}" for s, e in mo.occurrences)
         lines.append(f"  {name}: {mo.count} occurrences, {mo.length} frames ({occ})")
     kinds = {}
     for f in result.transitions:

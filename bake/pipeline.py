@@ -61,6 +61,7 @@ class BakeResult:
     stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
     comparisons: int = 0  # frame-to-frame silhouette comparisons made for the transitions
     lengths_tried: list = field(default_factory=list)  # (length, score) of --motif-length auto
+    source_start: int = 0  # source frame number of asset frame 0
     series: np.ndarray | None = None
     valid: np.ndarray | None = None
     silhouettes: np.ndarray | None = None  # (N, D) normalized silhouettes (section 3.1)
@@ -390,7 +391,7 @@ def bake(footage, out, **options) -> BakeResult:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
                         [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
-                        timings, msgs, extra or None, comparisons, tried, series, valid, sil)
+                        timings, msgs, extra or None, comparisons, tried, fp.start, series, valid, sil)
     if opts.report:
         from .report import write_report
 

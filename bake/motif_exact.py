@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from .motifs import Motif, Windows, select_motifs
+from .motifs import Motif, Windows, exclusion, select_motifs
 
 BLOCK = 512
 
@@ -40,26 +40,40 @@ def count_row_matches(match: np.ndarray, m: int) -> np.ndarray:
     return count
 
 
-def match_counts(win: Windows, R: float, block: int = BLOCK) -> tuple[np.ndarray, np.ndarray]:
-    """For every window: its match count within R (itself included) and its nearest-neighbour distance."""
+def match_counts(win: Windows, R: float, rows: np.ndarray | None = None,
+                 block: int = BLOCK) -> tuple[np.ndarray, np.ndarray]:
+    """Match counts within R (each window itself included) and nearest-neighbour distances.
+
+    Parameters
+    ----------
+    win : Windows
+    R : float
+    rows : ndarray of int, optional
+        The windows to count for (default: every window); the stochastic
+        search verifies only its candidates.
+    block : int
+        Rows per matrix product.
+    """
     m, L = win.m, win.count
-    counts = np.zeros(L, np.int32)
-    nearest = np.full(L, np.inf)
+    rows = np.arange(L) if rows is None else np.asarray(rows, dtype=np.int64)
+    counts = np.zeros(len(rows), np.int32)
+    nearest = np.full(len(rows), np.inf)
     sq = win.sq.astype(np.float32)
     invalid = ~win.valid
-    for lo in range(0, L, block):
-        hi = min(L, lo + block)
-        part = win.flat[lo:hi] @ win.flat.T  # (B, L): a.b
+    for lo in range(0, len(rows), block):
+        these = rows[lo : lo + block]
+        part = win.flat[these] @ win.flat.T  # (B, L): a.b
         part *= -2.0
         part += sq[None, :]  # d^2 - |a|^2
-        for r, i in enumerate(range(lo, hi)):
-            part[r, max(0, i - m + 1) : i + m] = np.inf  # trivial matches
+        for r, i in enumerate(these):
+            part[r, exclusion(int(i), m, L)] = np.inf  # trivial matches
         part[:, invalid] = np.inf
-        best = part.min(axis=1) + sq[lo:hi]
-        nearest[lo:hi] = np.sqrt(np.maximum(best, 0.0))
-        counts[lo:hi] = 1 + count_row_matches(part < (R * R - sq[lo:hi])[:, None], m)
-    counts[invalid] = 0
-    nearest[invalid] = np.inf
+        best = part.min(axis=1) + sq[these]
+        nearest[lo : lo + block] = np.sqrt(np.maximum(best, 0.0))
+        counts[lo : lo + block] = 1 + count_row_matches(part < (R * R - sq[these])[:, None], m)
+    bad = invalid[rows]
+    counts[bad] = 0
+    nearest[bad] = np.inf
     return counts, nearest
 
 

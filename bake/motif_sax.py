@@ -26,7 +26,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .motifs import Motif, Windows, exclusion, select_motifs
+from .motif_exact import match_counts
+from .motifs import Motif, Windows, select_motifs
 
 # Gaussian breakpoints for alphabets of 3 to 8 symbols.
 _BREAKPOINTS = {
@@ -104,23 +105,6 @@ def _collisions(words: np.ndarray, valid: np.ndarray, m: int, settings: SaxSetti
     return np.concatenate(keys) if keys else np.zeros(0, np.int64)
 
 
-def _verify(win: Windows, cand: np.ndarray, R: float) -> tuple[np.ndarray, np.ndarray]:
-    """Exact match counts and nearest-neighbour distances of the candidate windows."""
-    from .motif_exact import count_row_matches
-
-    m, L = win.m, win.count
-    part = win.flat[cand] @ win.flat.T
-    part *= -2.0
-    part += win.sq.astype(np.float32)[None, :]
-    for r, i in enumerate(cand):
-        part[r, exclusion(int(i), m, L)] = np.inf
-    part[:, ~win.valid] = np.inf
-    sqc = win.sq[cand].astype(np.float32)
-    nearest = np.sqrt(np.maximum(part.min(axis=1) + sqc, 0.0))
-    counts = 1 + count_row_matches(part < (R * R - sqc)[:, None], m)
-    return counts, nearest
-
-
 def _signature(motifs: list[Motif]) -> list[tuple[int, ...]]:
     return [tuple(s for s, _ in mo.occurrences) for mo in motifs]
 
@@ -146,7 +130,7 @@ def find_motifs_sax(win: Windows, series: np.ndarray, R: float, K: int, seed: in
         # The candidate pool widens each round until the result settles.
         top = np.argsort(-hits, kind="stable")[: settings.candidates_per_motif * K * rounds]
         cand = np.unique(np.concatenate([keys[top] // L, keys[top] % L]))
-        counts, nearest = _verify(win, cand, R)
+        counts, nearest = match_counts(win, R, rows=cand)  # verified in the original space
         motifs = select_motifs(win, R, K, cand, counts, nearest)
         sig = _signature(motifs)
         same = same + 1 if sig == previous else 0

@@ -170,3 +170,16 @@ def test_signal_is_standardized_and_fills_gaps():
     assert np.isfinite(series).all()
     with pytest.raises(BakeError, match="--signal"):
         motif_signal(feats, "bogus")
+
+
+def test_counts_for_chosen_rows_equal_those_of_the_full_pass():
+    x, _ = planted_series(n=300, m=16, seed=9)
+    valid = np.ones(len(x), bool)
+    valid[100] = False
+    win = Windows(x, valid, 16)
+    R = default_range(win)
+    full_c, full_n = match_counts(win, R)
+    rows = np.array([0, 7, 90, 101, 150, win.count - 1])
+    c, n = match_counts(win, R, rows=rows, block=4)
+    np.testing.assert_array_equal(c, full_c[rows])
+    np.testing.assert_allclose(n, full_n[rows])

@@ -11,33 +11,9 @@ from __future__ import annotations
 
 import numpy as np
 
-from .motifs import Motif, Windows, exclusion, select_motifs
+from .motifs import Motif, Windows, count_row_matches, exclusion, select_motifs
 
 BLOCK = 512
-
-
-def count_row_matches(match: np.ndarray, m: int) -> np.ndarray:
-    """Most non-overlapping matches per row of a boolean (rows, L) block.
-
-    The same greedy as :func:`.motifs.greedy_count` on the sorted flat
-    indices of the True entries: one ``searchsorted`` per step finds, for
-    every row at once, its first match m or more frames after the last one.
-    """
-    rows, L = match.shape
-    keys = np.flatnonzero(match)  # sorted: row-major
-    row_base = np.arange(rows, dtype=np.int64) * L
-    count = np.zeros(rows, np.int32)
-    alive = np.arange(rows)
-    target = row_base.copy()
-    while len(alive) and len(keys):
-        k = np.searchsorted(keys, target[alive])
-        ok = k < len(keys)
-        hit = keys[np.where(ok, k, 0)]
-        ok &= (hit - row_base[alive]) < L  # still in the same row
-        alive, hit = alive[ok], hit[ok]
-        count[alive] += 1
-        target[alive] = np.minimum(hit + m, row_base[alive] + L)
-    return count
 
 
 def match_counts(win: Windows, R: float, rows: np.ndarray | None = None,

@@ -119,26 +119,30 @@ def default_range(win: Windows) -> float:
     return max(r, 1e-6)
 
 
-def greedy_count(match: np.ndarray, m: int) -> np.ndarray:
-    """Most non-overlapping matches per row of a boolean (rows, L) matrix.
+def count_row_matches(match: np.ndarray, m: int) -> np.ndarray:
+    """Most non-overlapping matches per row of a boolean (rows, L) block.
 
     Taking the earliest match, then the earliest one starting m or more
-    frames later, and so on, is optimal for intervals of equal length. It is
-    run for all rows at once: ``nxt[r, k]`` is the first match at or after k.
+    frames later, and so on, is optimal for intervals of equal length. It
+    runs on the sorted flat indices of the True entries: one ``searchsorted``
+    per step finds, for every row at once, its first match m or more frames
+    after the last one.
     """
     rows, L = match.shape
-    pos_idx = np.where(match, np.arange(L, dtype=np.int32), np.int32(L))
-    nxt = np.minimum.accumulate(pos_idx[:, ::-1], axis=1)[:, ::-1]
-    nxt = np.concatenate([nxt, np.full((rows, 1), L, np.int32)], axis=1)
-    r = np.arange(rows)
-    pos = nxt[:, 0].copy()
+    keys = np.flatnonzero(match)  # sorted: row-major
+    row_base = np.arange(rows, dtype=np.int64) * L
     count = np.zeros(rows, np.int32)
-    while True:
-        have = pos < L
-        if not have.any():
-            return count
-        count += have
-        pos = np.where(have, nxt[r, np.minimum(pos + m, L)], L)
+    alive = np.arange(rows)
+    target = row_base.copy()
+    while len(alive) and len(keys):
+        k = np.searchsorted(keys, target[alive])
+        ok = k < len(keys)
+        hit = keys[np.where(ok, k, 0)]
+        ok &= (hit - row_base[alive]) < L  # still in the same row
+        alive, hit = alive[ok], hit[ok]
+        count[alive] += 1
+        target[alive] = np.minimum(hit + m, row_base[alive] + L)
+    return count
 
 
 def exclusion(i: int, m: int, count: int) -> slice:
@@ -198,7 +202,7 @@ def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
         profile = win.profile(i)
         d = np.where(eligible, profile, np.inf)
         d[exclusion(i, m, L)] = np.inf
-        fresh = 1 + int(greedy_count((d < R)[None, :], m)[0])
+        fresh = 1 + int(count_row_matches((d < R)[None, :], m)[0])
         if fresh < 2:
             continue
         if heap and (-fresh, tb, i) > heap[0]:

@@ -2,19 +2,18 @@
 
 from __future__ import annotations
 
+import naive_motifs as naive
 import numpy as np
 import pytest
-
-import naive_motifs as naive
 from peopletex.bake.features import motif_signal
-from peopletex.bake.motif_exact import count_row_matches, find_motifs_exact, match_counts
+from peopletex.bake.motif_exact import find_motifs_exact, match_counts
 from peopletex.bake.motif_sax import find_motifs_sax, sax_words
 from peopletex.bake.motifs import (
     SHARED_FRACTION,
     Motif,
     Windows,
+    count_row_matches,
     default_range,
-    greedy_count,
     match_motif_sets,
     merge_split_actions,
 )
@@ -68,7 +67,7 @@ def test_exact_motifs_equal_the_brute_force_selection(seed):
     assert [(mo.center, [s for s, _ in mo.occurrences]) for mo in fast] == [(c, occ) for c, occ in ref]
 
 
-def test_greedy_counts_agree_with_each_other_and_a_loop():
+def test_greedy_count_agrees_with_a_loop():
     rng = np.random.default_rng(5)
     match = rng.random((40, 90)) < 0.2
     ref = []
@@ -78,7 +77,6 @@ def test_greedy_counts_agree_with_each_other_and_a_loop():
             if j >= last + 7:
                 c, last = c + 1, j
         ref.append(c)
-    np.testing.assert_array_equal(greedy_count(match, 7), ref)
     np.testing.assert_array_equal(count_row_matches(match, 7), ref)
 
 

@@ -185,6 +185,21 @@ def interpolate_lines(lines_a, lines_b, t: float) -> np.ndarray:
     return (1.0 - t) * la + t * lb
 
 
+def usable_pairs(lines_a, lines_b, mid):
+    """Drop the line pairs where any of the three lines (a, b, in-between) is too short.
+
+    A degenerate line has no direction to warp along. Dropping the pair for
+    both frames at once, as the shader does, keeps the two warps driven by
+    the same lines.
+    """
+    def length(lines):
+        return np.hypot(lines[:, 2] - lines[:, 0], lines[:, 3] - lines[:, 1])
+
+    keep = ((length(lines_a) >= MIN_LINE_LENGTH) & (length(lines_b) >= MIN_LINE_LENGTH)
+            & (length(mid) >= MIN_LINE_LENGTH))
+    return lines_a[keep], lines_b[keep], mid[keep]
+
+
 def relative_lines(lines, feet_a, feet_b) -> tuple[np.ndarray, np.ndarray]:
     """Split contract-format lines (L, 8) into each frame's lines relative to its feet.
 
@@ -323,6 +338,7 @@ def morph(img_a, img_b, lines_a, lines_b, t, a=DEFAULT_PARAMS.a, b=DEFAULT_PARAM
     params = MorphParams(a, b, p)
     shape = img_a.shape[:2] if out_shape is None else tuple(out_shape)
     mid = interpolate_lines(lines_a, lines_b, t)
+    lines_a, lines_b, mid = usable_pairs(_as_lines(lines_a, "lines_a"), _as_lines(lines_b, "lines_b"), mid)
     wa = warp_image(img_a, mid, lines_a, params, shape)
     wb = warp_image(img_b, mid, lines_b, params, shape)
     return (1.0 - t) * wa + t * wb
@@ -380,6 +396,7 @@ def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t,
     t = _check_t(t)
     rel_a, rel_b = relative_lines(lines, feet_a, feet_b)
     mid = interpolate_lines(rel_a, rel_b, t)
+    rel_a, rel_b, mid = usable_pairs(rel_a, rel_b, mid)
     out = 0.0
     for crop, origin, feet, rel, weight in ((crop_a, origin_a, feet_a, rel_a, 1.0 - t),
                                             (crop_b, origin_b, feet_b, rel_b, t)):

@@ -91,6 +91,7 @@ CASES = [
     ("two", 0.35, (30, 62), 1.2, True, mr.MorphParams(a=2.0, b=1.0, p=1.0)),
     ("two", 0.65, (30, 55), 0.8, False, mr.DEFAULT_PARAMS),
     ("none", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
+    ("degenerate", 0.4, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
 ]
 
 
@@ -101,6 +102,8 @@ def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
         lines = box_lines(asset, 0, 1)
     elif kind == "two":  # the bottom edges and a slanted line that turns
         lines = np.array([[10, 60, 36, 60, 30, 56, 60, 56], [14, 24, 30, 54, 34, 16, 54, 50]], np.float32)
+    elif kind == "degenerate":  # the second pair's line in frame b is a point
+        lines = np.array([[10, 60, 36, 60, 30, 56, 60, 56], [14, 24, 30, 54, 40, 30, 40, 30]], np.float32)
     else:
         lines = np.zeros((0, 8), np.float32)
     view = MorphView(0, 1, t, lines)
@@ -185,3 +188,14 @@ def test_more_lines_than_the_smallest_program_takes(renderer, asset):
     ref = reference(asset, view, (32, 60))
     keep = ~edge_mask(ref)
     assert np.abs(got.astype(np.int16) - ref)[keep].max() <= 2
+
+
+def test_a_degenerate_line_is_dropped_for_both_frames_as_in_the_shader():
+    """One frame's line shrunk to a point: the reference and the shader both ignore the whole pair."""
+    from peopletex.runtime.morph_reference import usable_pairs
+
+    a = np.array([[0.0, 0.0, 0.0, 10.0], [5.0, 0.0, 5.0, 10.0]])
+    b = np.array([[0.0, 0.0, 0.0, 10.0], [5.0, 5.0, 5.0, 5.0]])  # second line is a point in b
+    mid = 0.5 * (a + b)
+    ka, kb, km = usable_pairs(a, b, mid)
+    assert ka.tolist() == [a[0].tolist()] and kb.tolist() == [b[0].tolist()] and len(km) == 1

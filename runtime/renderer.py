@@ -279,6 +279,7 @@ class Renderer:
     def _plan(self, items, before):
         """Items -> draw groups: runs of frame items of one asset that fit its cache, and lone morphs."""
         groups = []
+        live: set[int] = set()  # distinct non-empty frames of the last frame group
         for it in items:
             cache = self.cache(it.asset)
             key = id(it.asset)
@@ -296,12 +297,15 @@ class Renderer:
                     groups.append(("morph", it.asset, [it]))
                     continue
             last = groups[-1] if groups else None
+            f = it.view.frame
+            new = () if cache.is_empty(f) or f in live else (f,)
             if last is not None and last[0] == "frames" and last[1] is it.asset:
-                live = {i.view.frame for i in last[2]} | {it.view.frame}
-                if len(live) <= cache.capacity:
+                if len(live) + len(new) <= cache.capacity:
                     last[2].append(it)
+                    live.update(new)
                     continue
             groups.append(("frames", it.asset, [it]))
+            live = set() if cache.is_empty(f) else {f}
         return groups
 
     def _draw_background(self, background, fbo) -> None:

@@ -304,3 +304,12 @@ def test_batched_decode_on_threads_matches_one_by_one_and_keeps_errors(gl, asset
             assert cache.resident == ()  # nothing half-uploaded
         finally:
             cache.release()
+
+
+def test_empty_frames_take_no_slot_when_draws_are_grouped(gl, asset):
+    with Renderer(gl, (64, 64), cache_slots=2) as r:
+        items = [DrawItem(asset, FrameView(f), 20 + 5 * k, 50) for k, f in enumerate([0, 5, 1, 5, 0])]
+        stats = r.draw(items)
+        assert stats.draw_calls == 1  # frames 0 and 1 fit two slots; the empty frame 5 needs none
+        items.append(DrawItem(asset, FrameView(2), 40, 50))
+        assert r.draw(items).draw_calls == 2

@@ -68,8 +68,6 @@ WRAP = -3
 """Idle value: a dead end with no transition; dissolve to the wrap target."""
 DISSOLVE = -2
 """Morph id of the straight dissolve into an unreachable action (no lines)."""
-WRAP_MORPH = -3
-"""Morph id of the dead-end wrap dissolve (no lines)."""
 
 WEIGHT_ONE = 1 << 24
 """Integer weight of 'continue' in random playback; a fork of cost c weighs

@@ -13,12 +13,12 @@ from __future__ import annotations
 import cv2
 import numpy as np
 
+from ..asset_format import FEATURE_NAMES  # the per-frame features the asset stores
 from ..errors import BakeError
 
-FEATURE_NAMES = ("bbox_x", "bbox_y", "bbox_w", "bbox_h", "aspect", "area", "centroid_x", "centroid_y")
 SIGNALS = ("aspect", "multi")
-# Channels of the multi-feature signal. Height-like channels are divided by
-# the clip's median person height so that none dominates by its units.
+# Channels of the multi-feature signal; each is standardized over the clip
+# (motif_signal) so that none dominates by its units.
 MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
 
 

@@ -167,6 +167,9 @@ def select_occurrences(profile: np.ndarray, i: int, R: float, m: int,
     return [taken[k] for k in order], [dist[k] for k in order]
 
 
+TIE_RESOLUTION = 1e-4  # nearest-neighbour distances closer than this x R are a tie
+
+
 def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
                   counts: np.ndarray, tiebreak: np.ndarray) -> list[Motif]:
     """The top-K motifs among ``candidates`` (paper section 2.2).
@@ -192,7 +195,12 @@ def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
     """
     m, L = win.m, win.count
     eligible = win.valid.copy()  # windows that may still be matches and centres
-    heap = [(-int(c), float(t), int(i)) for i, c, t in zip(candidates, counts, tiebreak) if c >= 2]
+    # Distances come from float32 matrix products: two equal in exact arithmetic
+    # (a window and its mutual nearest neighbour) may differ in the last bits.
+    # Ties are compared at a resolution far below R, so the earlier window wins them.
+    quantum = max(float(R), 1e-12) * TIE_RESOLUTION
+    heap = [(-int(c), round(float(t) / quantum) if np.isfinite(t) else np.inf, int(i))
+            for i, c, t in zip(candidates, counts, tiebreak) if c >= 2]
     heapq.heapify(heap)
     motifs: list[Motif] = []
     while heap and len(motifs) < K:

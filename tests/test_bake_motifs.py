@@ -180,4 +180,5 @@ def test_counts_for_chosen_rows_equal_those_of_the_full_pass():
     rows = np.array([0, 7, 90, 101, 150, win.count - 1])
     c, n = match_counts(win, R, rows=rows, block=4)
     np.testing.assert_array_equal(c, full_c[rows])
-    np.testing.assert_allclose(n, full_n[rows])
+    # float32 products of other shapes round differently (d^2 = |a|^2 + |b|^2 - 2ab cancels).
+    np.testing.assert_allclose(n, full_n[rows], rtol=1e-4)

@@ -64,8 +64,13 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--seed", type=int, default=0, help="seed of the stochastic search (default 0)")
     g = p.add_argument_group("input and segmentation")
     g.add_argument("--segment", default="auto",
-                   choices=("auto", "plate", "median", "mog2", "knn", "chroma", "color", "alpha"),
-                   help="how to separate the person from the background (default auto)")
+                   choices=("auto", "person", "plate", "median", "mog2", "knn", "chroma", "color", "alpha"),
+                   help="how to separate the person from the background (default auto: a supplied "
+                   "matte or plate, a green or blue screen, a plate estimated from the clip where it "
+                   "agrees with the learned person matte, otherwise the learned person matte)")
+    g.add_argument("--person", metavar="WHO",
+                   help="with several people in view, the one to bake: largest (default), left, right, "
+                   "centre, or X,Y (a point on them in the first frame they appear in)")
     g.add_argument("--background", metavar="IMG", help="clean plate image, for --segment plate")
     g.add_argument("--color", default="purple", metavar="RANGE",
                    help="for --segment color: a preset (purple, red, green, blue, yellow) or "

@@ -9,8 +9,6 @@ from __future__ import annotations
 
 import glob
 import os
-import queue
-import threading
 from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
@@ -19,6 +17,7 @@ import cv2
 import numpy as np
 
 from ..errors import BakeError
+from .stages import run_ahead
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
 
@@ -41,13 +40,6 @@ class Roi:
         if w <= 0 or h <= 0 or x < 0 or y < 0:
             raise BakeError(f"--roi {text!r} needs x, y >= 0 and w, h > 0")
         return cls(x, y, w, h)
-
-
-class _Failure:
-    """An exception raised on the reader thread, carried to the consumer."""
-
-    def __init__(self, exc: BaseException):
-        self.exc = exc
 
 
 class Footage:
@@ -97,38 +89,7 @@ class Footage:
         Decoding releases the GIL, so it overlaps the segmentation of earlier
         frames on another core. An error in the reader is raised here, in order.
         """
-        q: queue.Queue = queue.Queue(maxsize=depth)
-        stop = threading.Event()
-        done = object()
-
-        def work():
-            try:
-                for frame in self:
-                    if stop.is_set():
-                        return
-                    q.put(frame)
-                q.put(done)
-            except BaseException as exc:  # handed to the consumer, raised there
-                q.put(_Failure(exc))
-
-        thread = threading.Thread(target=work, name="peopletex-footage", daemon=True)
-        thread.start()
-        try:
-            while True:
-                item = q.get()
-                if item is done:
-                    return
-                if isinstance(item, _Failure):
-                    raise item.exc
-                yield item
-        finally:
-            stop.set()
-            while thread.is_alive():  # unblock a reader waiting on a full queue
-                try:
-                    q.get_nowait()
-                except queue.Empty:
-                    thread.join(0.01)
-
+        return run_ahead(self, depth=depth, name="peopletex-footage")
 
     def sample(self, count: int) -> list[np.ndarray]:
         """About ``count`` frames spread evenly over the clip (for plate estimation)."""

@@ -7,6 +7,7 @@ from dataclasses import asdict, dataclass, field
 
 from ..errors import BakeError
 from .features import SIGNALS
+from .person_matte import parse_person
 from .segment import MODES
 
 METHODS = ("exact", "stochastic")
@@ -22,6 +23,7 @@ class BakeOptions:
     segment: str = "auto"
     background: str | None = None  # clean plate image, for --segment plate
     color: str = "purple"  # colour range for --segment color
+    person: str | None = None  # who to bake with several people in view; None: the largest
     matte: str | None = None  # matte video or images, for --segment alpha
     start: int = 0
     end: int | None = None
@@ -59,6 +61,8 @@ class BakeOptions:
             raise BakeError(f"--start {self.start} must be 0 or more")
         if self.end is not None and self.end <= self.start:
             raise BakeError(f"--end {self.end} must be after --start {self.start}")
+        if self.person is not None:
+            parse_person(self.person)
         if self.pad < 0:
             raise BakeError(f"--pad {self.pad} must be 0 or more")
         for name, k in self.names.items():

@@ -99,7 +99,8 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     n = len(footage)
     thumb_every = max(1, n // 48)
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
-    for i, frame in enumerate(_progress(footage.prefetch(), n, "segment", opts.progress)):
+    frames = scorer.stream(footage.prefetch())
+    for i, (frame, score) in enumerate(_progress(frames, n, "segment", opts.progress)):
         if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
             raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
         if (frame.ndim == 3 and frame.shape[2] == 4) != footage.has_alpha:
@@ -107,7 +108,7 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
                 f"frame {footage.start + i} of {footage.source} "
                 f"{'has' if not footage.has_alpha else 'lacks'} an alpha channel unlike the first; "
                 "give images that all have a matte or none")
-        matte = clean_mask(scorer.score(frame), settings, previous)
+        matte = clean_mask(score, settings, previous)
         feats = frame_features(matte)
         out.features.append(feats)
         if i % thumb_every == 0:
@@ -292,7 +293,7 @@ def bake(footage, out, **options) -> BakeResult:
     matte = open_footage(opts.matte, start=opts.start, end=opts.end, roi=roi) if opts.matte else None
     settings = SegmentSettings()
     scorer = make_scorer(opts.segment, fp, background=background, color=opts.color, matte=matte,
-                         settings=settings)
+                         settings=settings, person=opts.person)
     scorer.prepare(fp)
     timings["prepare"] = time.perf_counter() - t0
 
@@ -315,6 +316,7 @@ def bake(footage, out, **options) -> BakeResult:
                 "mode, a --background plate, or a --roi around the person"
             )
         timings["segment"] = time.perf_counter() - t
+        msgs.extend(scorer.notes())
 
         t = time.perf_counter()
         series, valid = motif_signal(features, opts.signal)

@@ -16,8 +16,10 @@ import numpy as np
 
 from ..errors import BakeError
 from .footage import Footage
+from .person_matte import Model, PersonFinder, PersonMatter, parse_person, smooth_boxes
+from .stages import run_ahead
 
-MODES = ("auto", "plate", "median", "mog2", "knn", "chroma", "color", "alpha")
+MODES = ("auto", "person", "plate", "median", "mog2", "knn", "chroma", "color", "alpha")
 
 # Named colour ranges for `--segment color` in OpenCV HSV (H 0..180, S and V 0..255).
 COLOR_PRESETS = {
@@ -129,6 +131,15 @@ class Scorer:
 
     def score(self, frame: np.ndarray) -> np.ndarray:
         raise NotImplementedError
+
+    def stream(self, frames):
+        """``(frame, score)`` for each frame, in order; a scorer may compute ahead on threads."""
+        for frame in frames:
+            yield frame, self.score(frame)
+
+    def notes(self) -> list[str]:
+        """Warnings about what the scorer saw over the clip (others in view, say)."""
+        return []
 
     def finish_frame(self, frame: np.ndarray, alpha: np.ndarray, origin: tuple[int, int]) -> np.ndarray:
         """The colour to store for a crop of a frame whose top-left is ``origin``.
@@ -319,6 +330,66 @@ class MedianScorer(PlateScorer):
         self.plate = plate
         self._blurred = blur_plate(plate)
         check_median_plate(plate, stack, self, self.settings)
+
+
+class PersonScorer(Scorer):
+    """The learned person matte (:mod:`.person_matte`): no plate, no screen needed."""
+
+    name = "person"
+    description = ("learned person matte (MediaPipe selfie segmentation on the frame, then on a crop "
+                   "around the person; guided-filter edge at source resolution)")
+
+    def __init__(self, person: str | None = None, refine: str = "guided", steady: bool = True):
+        self.choose = parse_person(person)
+        self.refine, self.steady = refine, steady
+        self.finder: PersonFinder | None = None
+        self.matter: PersonMatter | None = None
+
+    def prepare(self, footage=None):
+        """Load the two networks (one per stage): a missing or corrupt model fails here, before any work."""
+        self.finder = PersonFinder(Model(), self.choose)
+        self.matter = PersonMatter(Model(), refine=self.refine, steady=self.steady)
+
+    def score(self, frame):
+        """One frame on its own (no look-ahead: its box is not smoothed over later frames)."""
+        if self.finder is None:
+            self.prepare()
+        return self.matter(self.finder(frame)).full()
+
+    def stream(self, frames):
+        if self.finder is None:
+            self.prepare()
+        found = smooth_boxes(run_ahead(frames, self.finder, depth=4, name="peopletex-find"))
+        for matte in run_ahead(found, self.matter, depth=4, name="peopletex-matte"):
+            yield matte.frame, matte.full()
+
+    def notes(self):
+        st = self.finder.stats if self.finder else None
+        if not st or not st.with_others:
+            return []
+        more = "another person was" if st.most_others == 1 else f"up to {st.most_others} other people were"
+        return [f"{more} in view in {st.with_others} of {st.frames} frames; the largest at the start was "
+                "baked and tracked (choose another with --person left/right/centre/x,y or --roi)"]
+
+    def finish_frame(self, frame, alpha, origin):
+        colour = frame[..., :3]
+        return decontaminate(colour, alpha, local_background(colour, alpha)), alpha
+
+
+def local_background(colour: np.ndarray, alpha: np.ndarray, radius: int = 6) -> np.ndarray:
+    """The background's colour behind each pixel, guessed from the transparent pixels near it.
+
+    With no plate, the colour that the soft edge mixes with the person is
+    taken as the mean of the fully transparent pixels within ``radius``;
+    where there are none, the pixel's own colour (so :func:`decontaminate`
+    leaves it unchanged).
+    """
+    bg = (alpha == 0).astype(np.float32)
+    k = (2 * radius + 1, 2 * radius + 1)
+    weight = cv2.boxFilter(bg, -1, k, normalize=True)
+    c = colour.astype(np.float32)
+    mean = cv2.boxFilter(c * bg[..., None], -1, k, normalize=True) / np.maximum(weight, 1e-6)[..., None]
+    return np.where((weight > 0.02)[..., None], mean, c)
 
 
 class SubtractorScorer(Scorer):
@@ -572,7 +643,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
 
 def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = None,
                 color: str = "purple", matte: Footage | None = None,
-                settings: SegmentSettings | None = None) -> Scorer:
+                settings: SegmentSettings | None = None, person: str | None = None) -> Scorer:
     """The scorer for ``mode``; ``auto`` picks one from what the input offers."""
     settings = settings or SegmentSettings()
     if mode not in MODES:
@@ -587,6 +658,8 @@ def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = 
             mode = "chroma"
         else:
             mode = "median"
+    if mode == "person":
+        return PersonScorer(person)
     if mode == "plate":
         if background is None:
             raise BakeError("--segment plate needs --background IMG, an image of the empty scene")

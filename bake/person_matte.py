@@ -1,0 +1,350 @@
+"""A learned whole-person matte, for footage with no plate and no screen.
+
+Beyond the paper's section 2.1 (background subtraction, keying, colour
+tracking): MediaPipe's selfie segmentation model (shipped in
+:mod:`peopletex.bake.models`) gives the probability that each pixel is a
+person. It runs twice per frame:
+
+1. **find** (:class:`PersonFinder`): on the whole frame, letterboxed to the
+   model's 256x256 square, to find the people in view; the one baked is
+   chosen once (largest, or by ``--person``) and then tracked from frame to
+   frame;
+2. **matte** (:class:`PersonMatter`): on a square crop around that person, so
+   the model's 256 pixels span the person instead of the frame; the result is
+   scaled up to source resolution and its edge refined there with a guided
+   filter whose guide is the frame itself, so hair, fingers and feet follow
+   the image instead of a 256-pixel blur.
+
+Steadiness: the crop holds still while the person stays well inside it (a
+crop that moved every frame would resample the model's input and make the
+edge shimmer), and where the frame itself has not changed since the last
+frame the matte is blended with the last one, so still parts of the body do
+not flicker. The choices (margins, radius, blend) are measured in
+``bench/person_matte.py``; the table is in docs/baking.md.
+
+Each stage keeps state from one frame to the next and so sees frames in
+order; the two stages run on their own threads (:func:`~.stages.run_ahead`),
+each with its own network, so the two cores of a small machine work at once.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from ..errors import BakeError
+from .models import MODELS, load_net
+
+MODEL = "selfie_segmentation"
+FIND_THRESHOLD = 0.5  # probability above which pass 1 counts a pixel as a person
+MIN_PERSON = 0.002  # smallest person pass 1 keeps, as a fraction of the frame area
+OTHER_SHARE = 0.25  # others at least this share of the chosen person's area count as people in view
+TRACK_SHARE = 0.3  # when tracking, candidates of at least this share of the last area are considered
+CROP_MARGIN = 1.3  # the crop's side over the longer side of the person's box
+CROP_SLACK = 0.04  # the crop holds while the box keeps this share of its side from every edge
+CROP_SHRINK = 0.8  # ... and while the wanted side stays above this share of the crop's
+GUIDE_RADIUS = 2.0  # guided-filter radius in model cells (source pixels per model pixel)
+GUIDE_EPS = 0.02  # guided-filter regularisation, in (guide / 255) squared
+STILL_LEVEL = 4.0  # grey levels: a pixel that changed less since the last frame is still
+STILL_BLEND = 0.4  # weight of the new matte on still pixels (the rest is the last frame's)
+
+SMOOTH_FRAMES = 3  # pass 1's boxes are a running median over this many frames either side
+KEEP_OVERLAP = 0.3  # the last matte's box joins the crop while it overlaps pass 1's box this much
+
+CHOICES = ("largest", "left", "right", "centre")
+
+
+@dataclass(frozen=True)
+class Person:
+    """One person found by pass 1, in frame pixels."""
+
+    box: tuple[int, int, int, int]  # x, y, w, h
+    area: float  # pixels
+    centre: tuple[float, float]
+
+
+@dataclass
+class Found:
+    """Pass 1's answer for one frame: the frame, the person baked (or None) and how many others."""
+
+    frame: np.ndarray
+    person: Person | None
+    others: int = 0
+
+
+@dataclass
+class PersonStats:
+    """What the finder saw over the clip, for the bake's summary."""
+
+    frames: int = 0
+    found: int = 0
+    with_others: int = 0
+    most_others: int = 0
+
+
+def parse_person(spec: str | None) -> str | tuple[float, float]:
+    """``--person``: largest, left, right, centre, or 'x,y' (a point on the person in source pixels)."""
+    if spec is None or spec == "largest":
+        return "largest"
+    if spec == "center":
+        return "centre"
+    if spec in CHOICES:
+        return spec
+    try:
+        x, y = (float(v) for v in spec.split(","))
+        if not (np.isfinite(x) and np.isfinite(y) and x >= 0 and y >= 0):
+            raise ValueError
+    except ValueError:
+        raise BakeError(
+            f"--person {spec!r} is neither one of {', '.join(CHOICES)} nor 'x,y' "
+            "(a point on the person in source pixels, for example 320,200)"
+        ) from None
+    return (x, y)
+
+
+class Model:
+    """The selfie model on a BGR image of any size: a (side, side) probability in [0, 1].
+
+    One instance per thread: an OpenCV network is not shared between threads.
+    """
+
+    def __init__(self, net: cv2.dnn.Net | None = None):
+        self.net = net if net is not None else load_net(MODEL)
+        self.side = MODELS[MODEL].input_side
+
+    def __call__(self, bgr: np.ndarray) -> np.ndarray:
+        shrink = bgr.shape[0] > self.side or bgr.shape[1] > self.side
+        img = cv2.resize(bgr, (self.side, self.side),
+                         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+        self.net.setInput(cv2.dnn.blobFromImage(img, 1 / 255, swapRB=True))
+        out = self.net.forward()
+        return np.clip(out.reshape(self.side, self.side), 0.0, 1.0)
+
+
+class PersonFinder:
+    """Pass 1: the people in the whole frame, and the one baked, tracked from frame to frame."""
+
+    def __init__(self, model: Model, choose: str | tuple[float, float] = "largest"):
+        self.model = model
+        self.choose = choose
+        self.last: Person | None = None
+        self.stats = PersonStats()
+
+    def people(self, frame: np.ndarray) -> list[Person]:
+        """Everyone pass 1 finds in ``frame``, largest first."""
+        h, w = frame.shape[:2]
+        s = max(h, w)
+        x0, y0 = (s - w) // 2, (s - h) // 2
+        square = cv2.copyMakeBorder(np.ascontiguousarray(frame[..., :3]), y0, s - h - y0, x0, s - w - x0,
+                                    cv2.BORDER_CONSTANT, value=(0, 0, 0))
+        prob = self.model(square)
+        k = self.model.side / s  # model pixels per frame pixel
+        px0, py0 = int(x0 * k), int(y0 * k)
+        part = prob[py0 : py0 + max(1, round(h * k)), px0 : px0 + max(1, round(w * k))]
+        binary = (part > FIND_THRESHOLD).view(np.uint8)
+        n, _, stats, centroids = cv2.connectedComponentsWithStats(binary, connectivity=8)
+        out = []
+        for i in range(1, n):
+            area = stats[i, cv2.CC_STAT_AREA] / (k * k)
+            if area < MIN_PERSON * h * w:
+                continue
+            bx, by, bw, bh = (stats[i, :4] / k)
+            box = (int(bx), int(by), int(np.ceil(bw)) + 1, int(np.ceil(bh)) + 1)
+            out.append(Person(box, float(area), (float(centroids[i][0] / k), float(centroids[i][1] / k))))
+        return sorted(out, key=lambda p: -p.area)
+
+    def _first(self, people: list[Person], width: int) -> Person:
+        if self.choose == "largest":
+            return people[0]
+        big = [p for p in people if p.area >= OTHER_SHARE * people[0].area]
+        if self.choose == "left":
+            return min(big, key=lambda p: p.centre[0])
+        if self.choose == "right":
+            return max(big, key=lambda p: p.centre[0])
+        if self.choose == "centre":
+            return min(big, key=lambda p: abs(p.centre[0] - width / 2))
+        px, py = self.choose
+        return min(big, key=lambda p: np.hypot(p.centre[0] - px, p.centre[1] - py))
+
+    def __call__(self, frame: np.ndarray) -> Found:
+        people = self.people(frame)
+        self.stats.frames += 1
+        if not people:
+            return Found(frame, None)
+        if self.last is None:
+            person = self._first(people, frame.shape[1])
+        else:
+            near = [p for p in people if p.area >= TRACK_SHARE * self.last.area] or people
+            lx, ly = self.last.centre
+            person = min(near, key=lambda p: np.hypot(p.centre[0] - lx, p.centre[1] - ly))
+        self.last = person
+        others = sum(1 for p in people if p is not person and p.area >= OTHER_SHARE * person.area)
+        self.stats.found += 1
+        self.stats.with_others += others > 0
+        self.stats.most_others = max(self.stats.most_others, others)
+        return Found(frame, person, others)
+
+
+def smooth_boxes(found, half: int = SMOOTH_FRAMES):
+    """Pass 1's answers with each box replaced by the running median of its neighbours' boxes.
+
+    At full-body scale pass 1 now and then joins the person to a neighbour or
+    to the scenery for a frame, or loses the head; the median over ``half``
+    frames either side (frames with the person found) removes such one-frame
+    jumps. A generator: it yields each frame ``half`` frames late.
+    """
+    buf: list[Found] = []
+    for item in found:
+        buf.append(item)
+        if len(buf) > 2 * half + 1:
+            buf.pop(0)
+        if len(buf) > half:
+            yield _median_of(buf, len(buf) - 1 - half)
+    for k in range(max(0, len(buf) - half), len(buf)):
+        yield _median_of(buf, k)
+
+
+def _median_of(buf: list[Found], k: int) -> Found:
+    item = buf[k]
+    if item.person is None:
+        return item
+    boxes = np.array([[b.person.box[0], b.person.box[1], b.person.box[0] + b.person.box[2],
+                       b.person.box[1] + b.person.box[3]] for b in buf if b.person is not None], float)
+    x0, y0, x1, y1 = np.median(boxes, axis=0)
+    box = (int(round(x0)), int(round(y0)), max(1, int(round(x1 - x0))), max(1, int(round(y1 - y0))))
+    return Found(item.frame, Person(box, item.person.area, item.person.centre), item.others)
+
+
+def box_overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> float:
+    """Intersection over union of two x, y, w, h boxes."""
+    ix = max(0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
+    iy = max(0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
+    inter = ix * iy
+    return inter / max(1, a[2] * a[3] + b[2] * b[3] - inter)
+
+
+def box_union(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
+    x0, y0 = min(a[0], b[0]), min(a[1], b[1])
+    return (x0, y0, max(a[0] + a[2], b[0] + b[2]) - x0, max(a[1] + a[3], b[1] + b[3]) - y0)
+
+
+@dataclass
+class Crop:
+    """A square region of the frame (it may reach past the frame's edges)."""
+
+    x: int
+    y: int
+    side: int
+
+    def holds(self, box: tuple[int, int, int, int], wanted: int) -> bool:
+        """Whether this crop still fits a person with ``box`` who would want a crop of side ``wanted``."""
+        x, y, w, h = box
+        slack = CROP_SLACK * self.side
+        inside = (x >= self.x + slack and y >= self.y + slack and x + w <= self.x + self.side - slack
+                  and y + h <= self.y + self.side - slack)
+        return inside and CROP_SHRINK * self.side <= wanted <= self.side
+
+
+def crop_around(box: tuple[int, int, int, int]) -> Crop:
+    """The square crop centred on ``box``, ``CROP_MARGIN`` times its longer side."""
+    x, y, w, h = box
+    side = max(8, int(np.ceil(CROP_MARGIN * max(w, h))))
+    return Crop(int(round(x + w / 2 - side / 2)), int(round(y + h / 2 - side / 2)), side)
+
+
+def cut(frame: np.ndarray, crop: Crop) -> np.ndarray:
+    """The crop's pixels of a BGR frame, black where it reaches past the frame."""
+    h, w = frame.shape[:2]
+    x0, y0, x1, y1 = max(0, crop.x), max(0, crop.y), min(w, crop.x + crop.side), min(h, crop.y + crop.side)
+    out = np.zeros((crop.side, crop.side, 3), np.uint8)
+    if x1 > x0 and y1 > y0:
+        out[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x] = frame[y0:y1, x0:x1, :3]
+    return out
+
+
+def guided_refine(guide: np.ndarray, prob: np.ndarray, radius: int, eps: float = GUIDE_EPS) -> np.ndarray:
+    """The probability's edge moved onto the image's edges: a guided filter (He et al., 2010).
+
+    ``guide`` is BGR uint8, ``prob`` float32 in [0, 1] of the same size;
+    ``eps`` is in units of (guide / 255) squared. Returns float32 in [0, 1].
+    """
+    out = cv2.ximgproc.guidedFilter(np.ascontiguousarray(guide), prob, int(radius), eps * 255.0 * 255.0)
+    return np.clip(out, 0.0, 1.0)
+
+
+@dataclass
+class PersonMatte:
+    """Pass 2's answer: the person's probability in a region of the frame."""
+
+    frame: np.ndarray
+    prob: np.ndarray | None  # (h, w) float32 over the region, None when no person
+    origin: tuple[int, int] = (0, 0)  # (x0, y0) of the region in the frame
+    others: int = 0
+
+    def full(self) -> np.ndarray:
+        """The probability over the whole frame, float32 (zero outside the region)."""
+        h, w = self.frame.shape[:2]
+        out = np.zeros((h, w), np.float32)
+        if self.prob is not None:
+            x0, y0 = self.origin
+            ph, pw = self.prob.shape
+            out[y0 : y0 + ph, x0 : x0 + pw] = self.prob
+        return out
+
+
+@dataclass
+class PersonMatter:
+    """Pass 2: the model on a steady square crop around the person, refined at source resolution."""
+
+    model: Model
+    refine: str = "guided"  # or "none": the model's output scaled up, for comparison
+    steady: bool = True  # hold the crop and blend still pixels with the last frame
+    _crop: Crop | None = field(default=None, repr=False)
+    _last: tuple | None = field(default=None, repr=False)  # (crop, grey, prob) of the last frame
+    _box: tuple | None = field(default=None, repr=False)  # the person's box in the last matte
+
+    def __call__(self, found: Found) -> PersonMatte:
+        frame = found.frame
+        if found.person is None:
+            self._crop = self._last = self._box = None
+            return PersonMatte(frame, None)
+        box = found.person.box
+        # Pass 1 sees the person at a quarter of the detail; the last matte's
+        # box (the head pass 1 missed, a hand) joins it while it is the same person.
+        if self._box is not None and box_overlap(box, self._box) >= KEEP_OVERLAP:
+            box = box_union(box, self._box)
+        wanted = crop_around(box)
+        if not (self.steady and self._crop is not None and self._crop.holds(box, wanted.side)):
+            self._crop = wanted
+        crop = self._crop
+        h, w = frame.shape[:2]
+        x0, y0 = max(0, crop.x), max(0, crop.y)
+        x1, y1 = min(w, crop.x + crop.side), min(h, crop.y + crop.side)
+        prob = self.model(cut(frame, crop))
+        prob = cv2.resize(prob, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
+        prob = np.ascontiguousarray(prob[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
+        guide = np.ascontiguousarray(frame[y0:y1, x0:x1, :3])
+        if self.refine == "guided":
+            cell = crop.side / self.model.side
+            prob = guided_refine(guide, prob, max(2, round(GUIDE_RADIUS * cell)))
+        if self.steady:
+            grey = cv2.cvtColor(guide, cv2.COLOR_BGR2GRAY)
+            if self._last is not None and self._last[0] == crop:
+                still = cv2.absdiff(cv2.blur(grey, (5, 5)), cv2.blur(self._last[1], (5, 5))) < STILL_LEVEL
+                prob = np.where(still, STILL_BLEND * prob + (1 - STILL_BLEND) * self._last[2], prob)
+                prob = prob.astype(np.float32)
+            self._last = (crop, grey, prob)
+        self._box = _main_box(prob, (x0, y0))
+        return PersonMatte(frame, prob, (x0, y0), found.others)
+
+
+def _main_box(prob: np.ndarray, origin: tuple[int, int]) -> tuple[int, int, int, int] | None:
+    """The box of the largest confident part of a matte, in frame pixels."""
+    n, _, stats, _ = cv2.connectedComponentsWithStats((prob > FIND_THRESHOLD).view(np.uint8), connectivity=8)
+    if n < 2:
+        return None
+    i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    x, y, w, h = (int(v) for v in stats[i, :4])
+    return (origin[0] + x, origin[1] + y, w, h)

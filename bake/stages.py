@@ -1,0 +1,67 @@
+"""Work on a background thread, in order: the bake's per-frame pipeline stages.
+
+OpenCV releases the GIL inside its calls (decoding, DNN forward passes,
+filters), so a chain of stages, each on its own thread and each a bounded
+queue ahead of the next, keeps both cores of a small machine busy while every
+stage still sees the frames in order (a stage may keep state from one frame
+to the next, such as which person it is tracking).
+"""
+
+from __future__ import annotations
+
+import queue
+import threading
+from collections.abc import Callable, Iterable, Iterator
+from typing import Any
+
+
+class _Failure:
+    """An exception raised on a stage's thread, carried to the consumer."""
+
+    def __init__(self, exc: BaseException):
+        self.exc = exc
+
+
+def run_ahead(items: Iterable, fn: Callable[[Any], Any] | None = None, depth: int = 8,
+              name: str = "peopletex-stage") -> Iterator:
+    """``fn(item)`` for each item (the item itself without ``fn``), computed on a thread.
+
+    The thread runs up to ``depth`` results ahead of the consumer. An error on
+    the thread is raised here, in order, after the results before it. When the
+    consumer stops early the thread is told to stop and is waited for.
+    """
+    q: queue.Queue = queue.Queue(maxsize=depth)
+    stop = threading.Event()
+    done = object()
+
+    def put(item) -> bool:
+        while not stop.is_set():
+            try:
+                q.put(item, timeout=0.05)
+                return True
+            except queue.Full:
+                continue
+        return False
+
+    def work():
+        try:
+            for item in items:
+                if stop.is_set() or not put(item if fn is None else fn(item)):
+                    return
+            put(done)
+        except BaseException as exc:  # handed to the consumer, raised there
+            put(_Failure(exc))
+
+    thread = threading.Thread(target=work, name=name, daemon=True)
+    thread.start()
+    try:
+        while True:
+            item = q.get()
+            if item is done:
+                return
+            if isinstance(item, _Failure):
+                raise item.exc
+            yield item
+    finally:
+        stop.set()
+        thread.join()

@@ -93,14 +93,9 @@ def _progress(iterable, total, desc, enabled):
     return tqdm(iterable, total=total, desc=desc, unit="frame", leave=False)
 
 
-def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings) -> _Pass:
-    out = _Pass()
-    previous = None
-    n = len(footage)
-    thumb_every = max(1, n // 48)
-    zero = np.zeros(GRID[0] * GRID[1], np.float32)
-    frames = scorer.stream(footage.prefetch())
-    for i, (frame, score) in enumerate(_progress(frames, n, "segment", opts.progress)):
+def _checked(footage: Footage):
+    """The footage's frames, each checked to match the first in size and channels."""
+    for i, frame in enumerate(footage.prefetch()):
         if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
             raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
         if (frame.ndim == 3 and frame.shape[2] == 4) != footage.has_alpha:
@@ -108,6 +103,17 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
                 f"frame {footage.start + i} of {footage.source} "
                 f"{'has' if not footage.has_alpha else 'lacks'} an alpha channel unlike the first; "
                 "give images that all have a matte or none")
+        yield frame
+
+
+def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings) -> _Pass:
+    out = _Pass()
+    previous = None
+    n = len(footage)
+    thumb_every = max(1, n // 48)
+    zero = np.zeros(GRID[0] * GRID[1], np.float32)
+    frames = scorer.stream(_checked(footage))
+    for i, (frame, score) in enumerate(_progress(frames, n, "segment", opts.progress)):
         matte = clean_mask(score, settings, previous)
         feats = frame_features(matte)
         out.features.append(feats)

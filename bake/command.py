@@ -32,8 +32,15 @@ def summary(result) -> str:
     lines = [
         f"wrote {result.path}: {result.frames} frames at {result.fps:g} fps",
         f"segmentation: {result.segmentation}",
-        f"motif length {result.motif_length} frames, range R = {result.range:.3g}",
     ]
+    if result.segmentation_chosen:
+        lines.append(f"  ({result.segmentation_chosen})")
+    mc = result.matte_check
+    if mc is not None:
+        overlap = f"IoU {mc.iou:.2f} with the learned person matte, " if mc.iou is not None else ""
+        verdict = "no problem found" if not mc.problems else f"{len(mc.problems)} problem(s), see the warnings"
+        lines.append(f"matte check on {len(mc.samples)} frames: {overlap}covers {mc.cover:.0%} of the frame; {verdict}")
+    lines.append(f"motif length {result.motif_length} frames, range R = {result.range:.3g}")
     if result.lengths_tried:
         lines.append("motif length chosen from: " + ", ".join(
             f"{m} frames (score {score:.2f})" for m, score in result.lengths_tried))

@@ -32,7 +32,8 @@ from .motif_exact import find_motifs_exact
 from .motif_sax import find_motifs_sax
 from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
 from .options import BakeOptions
-from .segment import SegmentSettings, clean_mask, make_scorer
+from .matte_check import MatteCheck, Sample, check_matte, sample_indices
+from .segment import PersonScorer, SegmentSettings, clean_mask, make_scorer
 from .silhouette import GRID, normalized_silhouette
 from .transitions import Fork, build_transitions
 
@@ -65,6 +66,8 @@ class BakeResult:
     series: np.ndarray | None = None
     valid: np.ndarray | None = None
     silhouettes: np.ndarray | None = None  # (N, D) normalized silhouettes (section 3.1)
+    segmentation_chosen: str | None = None  # why --segment auto chose the mode it did
+    matte_check: MatteCheck | None = None
 
 
 @dataclass
@@ -76,6 +79,7 @@ class _Pass:
     anchors: list[tuple[float, float, float, float]] = field(default_factory=list)
     silhouettes: list[np.ndarray] = field(default_factory=list)
     thumbs: list[tuple[int, np.ndarray]] = field(default_factory=list)
+    samples: list[Sample] = field(default_factory=list)  # for the matte check
 
 
 def _read_image(path: str, what: str) -> np.ndarray:
@@ -111,12 +115,15 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     previous = None
     n = len(footage)
     thumb_every = max(1, n // 48)
+    picks = sample_indices(n)
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
     frames = scorer.stream(_checked(footage))
     for i, (frame, score) in enumerate(_progress(frames, n, "segment", opts.progress)):
         matte = clean_mask(score, settings, previous)
         feats = frame_features(matte)
         out.features.append(feats)
+        if i in picks:
+            out.samples.append(Sample(i, frame, matte.full("mask")))
         if i % thumb_every == 0:
             tw = 64
             th = max(1, tw * frame.shape[0] // frame.shape[1])
@@ -144,6 +151,23 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
         out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
         out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
     return out
+
+
+def _check_matte(samples: list[Sample], features, scorer, opts: BakeOptions, settings) -> MatteCheck:
+    """The matte check on the sampled frames; a matte that is clearly not a person is refused."""
+    learned_mode = scorer.name == "person"
+    if not learned_mode:
+        learned = PersonScorer(opts.person, steady=False)
+        for s in samples:
+            s.learned = clean_mask(learned.score(s.frame), settings).full("mask")
+    check = check_matte(samples, features["bbox_h"], learned_mode)
+    if check.refuse:
+        advice = ("bake a --roi around one person, or give a plate or a matte" if learned_mode else
+                  "use --segment person (the learned person matte, which --segment auto picks when no "
+                  "plate, screen or matte is given), or give a clean plate or a matte")
+        raise BakeError(f"the matte made by {scorer.description} is not a person: "
+                        f"{'; '.join(check.problems)}. Nothing was written; {advice}")
+    return check
 
 
 def cut_by_frame_edge(features: dict[str, np.ndarray], size: tuple[int, int]) -> np.ndarray:
@@ -321,8 +345,10 @@ def bake(footage, out, **options) -> BakeResult:
                 f"no person was found in any frame by {scorer.description}; try another --segment "
                 "mode, a --background plate, or a --roi around the person"
             )
-        timings["segment"] = time.perf_counter() - t
         msgs.extend(scorer.notes())
+        check = _check_matte(got.samples, features, scorer, opts, settings)
+        msgs.extend(check.problems)
+        timings["segment"] = time.perf_counter() - t
 
         t = time.perf_counter()
         series, valid = motif_signal(features, opts.signal)
@@ -399,7 +425,8 @@ def bake(footage, out, **options) -> BakeResult:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
                         [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
-                        timings, msgs, extra or None, comparisons, tried, fp.start, series, valid, sil)
+                        timings, msgs, extra or None, comparisons, tried, fp.start, series, valid, sil,
+                        scorer.chosen, check)
     if opts.report:
         from .report import write_report
 

@@ -16,6 +16,7 @@ import numpy as np
 
 from ..errors import BakeError
 from .footage import Footage
+from .matte_check import iou
 from .person_matte import Model, PersonFinder, PersonMatter, parse_person, smooth_boxes
 from .stages import run_ahead
 
@@ -125,6 +126,7 @@ class Scorer:
 
     name = "?"
     description = ""
+    chosen: str | None = None  # why --segment auto chose this scorer, when it weighed others
 
     def prepare(self, footage: Footage) -> None:
         """Look at the footage before the main pass (estimate a plate, learn a model)."""
@@ -197,7 +199,20 @@ def estimate_median_plate(footage: Footage, samples: int = 60) -> tuple[np.ndarr
 
 def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScorer",
                        settings: SegmentSettings) -> None:
-    """Refuse a median plate that has the actor in it.
+    """Refuse a median plate that has the actor in it (see :func:`median_plate_problem`)."""
+    reason = median_plate_problem(plate, stack, scorer, settings)
+    if reason:
+        raise BakeError(
+            "cannot estimate a clean background plate from this footage: the actor never leaves "
+            f"part of the frame, so the temporal median contains them ({reason}). "
+            "Use --segment person (the learned person matte), give a clean plate with --background IMG, "
+            "a matte with --segment alpha, or key the colour with --segment chroma/color"
+        )
+
+
+def median_plate_problem(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScorer",
+                         settings: SegmentSettings) -> str | None:
+    """Why a median plate has the actor in it, or None when it looks clean.
 
     When the actor never leaves some region, the temporal median keeps them in
     the "background": only the parts that move (arms, fists) differ from it.
@@ -240,13 +255,7 @@ def check_median_plate(plate: np.ndarray, stack: np.ndarray, scorer: "PlateScore
             )
         elif np.median(heights) < 0.1 * h:
             reason = "the foreground found against it is too small to be a whole person"
-    if reason:
-        raise BakeError(
-            "cannot estimate a clean background plate from this footage: the actor never leaves "
-            f"part of the frame, so the temporal median contains them ({reason}). "
-            "Give a clean plate with --background IMG, a matte with --segment alpha, "
-            "or key the colour with --segment chroma/color"
-        )
+    return reason
 
 
 def refine_edge_alpha(diff: np.ndarray, alpha: np.ndarray, width: int = 2,
@@ -320,16 +329,22 @@ class MedianScorer(PlateScorer):
 
     name = "median"
 
-    def __init__(self, settings: SegmentSettings):
+    def __init__(self, settings: SegmentSettings, plate: np.ndarray | None = None):
         super().__init__(np.zeros((1, 1, 3), np.uint8))
         self.settings = settings
         self.description = "background plate estimated as the temporal median of the footage"
+        if plate is not None:  # estimated and checked already (by --segment auto)
+            self._use(plate)
 
-    def prepare(self, footage):
-        plate, stack = estimate_median_plate(footage)
+    def _use(self, plate):
         self.plate = plate
         self._blurred = blur_plate(plate)
-        check_median_plate(plate, stack, self, self.settings)
+
+    def prepare(self, footage):
+        if self.plate.shape[:2] == (1, 1):
+            plate, stack = estimate_median_plate(footage)
+            self._use(plate)
+            check_median_plate(plate, stack, self, self.settings)
 
 
 class PersonScorer(Scorer):
@@ -641,6 +656,43 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     return Matte((h, w), bbox, (int(ox0), int(oy0)), mask, alpha)
 
 
+AUTO_PLATE_IOU = 0.8  # the median plate's matte must overlap the learned one this much (docs/baking.md)
+AUTO_CHECK_FRAMES = 12  # sampled frames on which the two are compared
+
+
+def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: str | None) -> Scorer:
+    """``--segment auto`` with no matte, plate or screen: a median plate where it is clean, else the learned matte.
+
+    The temporal median is the paper's background subtraction and gives edges
+    refined against a true plate, but only where the actor leaves every part
+    of the frame. It is used when it passes its own check and its matte
+    overlaps the learned person matte with IoU of at least
+    :data:`AUTO_PLATE_IOU` on sampled frames; otherwise the learned matte is
+    used and :attr:`Scorer.chosen` says why.
+    """
+    plate, stack = estimate_median_plate(footage)
+    median = MedianScorer(settings, plate)
+    learned = PersonScorer(person)
+    problem = median_plate_problem(plate, stack, median, settings)
+    if problem is None:
+        picks = stack[np.linspace(0, len(stack) - 1, min(AUTO_CHECK_FRAMES, len(stack))).round().astype(int)]
+        ious = []
+        for frame in picks:
+            a = clean_mask(median.score(frame), settings)
+            b = clean_mask(PersonScorer(person, steady=False).score(frame), settings)
+            if a.bbox is not None or b.bbox is not None:
+                ious.append(iou(a.full("mask"), b.full("mask")))
+        overlap = float(np.median(ious)) if ious else 0.0
+        if overlap >= AUTO_PLATE_IOU:
+            median.chosen = (f"auto chose the median plate: its matte overlaps the learned person matte "
+                             f"with IoU {overlap:.2f} on {len(ious)} sampled frames")
+            return median
+        problem = (f"its matte overlaps the learned person matte with IoU {overlap:.2f} on sampled frames, "
+                   f"under {AUTO_PLATE_IOU:g}")
+    learned.chosen = f"auto chose the learned person matte: the median plate is not clean ({problem})"
+    return learned
+
+
 def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = None,
                 color: str = "purple", matte: Footage | None = None,
                 settings: SegmentSettings | None = None, person: str | None = None) -> Scorer:
@@ -657,7 +709,7 @@ def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = 
         elif (screen := detect_screen(footage.sample(8))):
             mode = "chroma"
         else:
-            mode = "median"
+            return choose_plate_or_person(footage, settings, person)
     if mode == "person":
         return PersonScorer(person)
     if mode == "plate":

@@ -37,7 +37,8 @@ def summary(result) -> str:
         lines.append(f"  ({result.segmentation_chosen})")
     mc = result.matte_check
     if mc is not None:
-        overlap = f"IoU {mc.iou:.2f} with the learned person matte, " if mc.iou is not None else ""
+        overlap = (f"IoU {mc.iou:.2f} with the learned person matte ({mc.inside:.0%} of it on the person), "
+                   if mc.iou is not None else "")
         verdict = "no problem found" if not mc.problems else f"{len(mc.problems)} problem(s), see the warnings"
         lines.append(f"matte check on {len(mc.samples)} frames: {overlap}covers {mc.cover:.0%} of the frame; {verdict}")
     lines.append(f"motif length {result.motif_length} frames, range R = {result.range:.3g}")

@@ -14,11 +14,12 @@ from __future__ import annotations
 
 from dataclasses import dataclass, field
 
+import cv2
 import numpy as np
 
 CHECK_FRAMES = 12  # frames sampled for the check
 WARN_IOU = 0.7  # under this overlap with the learned matte, the bake warns
-REFUSE_IOU = 0.3  # under this overlap, the matte is not the person: the bake refuses
+REFUSE_INSIDE = 0.5  # under this share of the matte on the person, the background is cut in: refuse
 WARN_COVER = 0.6  # a matte covering more of the frame than this has background in it
 REFUSE_COVER = 0.9  # ... and one covering this much is the background
 HEIGHT_SPREAD = 2.5  # box height p90 / p10 above this: the matte is not one steady person
@@ -41,6 +42,7 @@ class MatteCheck:
 
     samples: list[Sample]
     iou: float | None  # median IoU with the learned matte over samples where it found someone
+    inside: float | None  # median share of the matte that lies on the learned matte's person
     learned_found: float  # share of samples where the learned matte found a person
     cover: float  # median share of the frame the mode's matte covers (frames with a person)
     spread: float  # p90 / p10 of the box height over all frames with a person
@@ -57,6 +59,16 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
     """Intersection over union of two boolean masks (1 when both are empty)."""
     union = np.count_nonzero(a | b)
     return float(np.count_nonzero(a & b)) / union if union else 1.0
+
+
+def share_inside(mask: np.ndarray, person: np.ndarray) -> float:
+    """The share of ``mask`` on ``person``, dilated by 1 % of the frame's height (edges differ)."""
+    total = np.count_nonzero(mask)
+    if not total:
+        return 1.0
+    r = max(1, round(0.01 * mask.shape[0]))
+    grown = cv2.dilate(person.view(np.uint8), cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * r + 1,) * 2))
+    return float(np.count_nonzero(mask & grown.astype(bool))) / total
 
 
 def check_matte(samples: list[Sample], heights: np.ndarray, learned_mode: bool) -> MatteCheck:
@@ -82,14 +94,15 @@ def check_matte(samples: list[Sample], heights: np.ndarray, learned_mode: bool) 
         with_person = [s for s in samples if s.learned is not None and s.learned.any()]
         learned_found = len(with_person) / max(1, len(samples))
         overlap = float(np.median([iou(s.mask, s.learned) for s in with_person])) if with_person else None
-    out = MatteCheck(samples, overlap, learned_found, cover, spread)
+        on = float(np.median([share_inside(s.mask, s.learned) for s in with_person])) if with_person else None
+    out = MatteCheck(samples, overlap, on if not learned_mode else None, learned_found, cover, spread)
     n = len(samples)
     if overlap is not None and learned_found >= LEARNED_FOUND:
-        if overlap < REFUSE_IOU:
+        if out.inside < REFUSE_INSIDE:
             out.refuse = True
             out.problems.append(
-                f"the matte overlaps the person found by the learned matte with IoU {overlap:.2f} on {n} "
-                "sampled frames: it is not the person (the background is cut in or the person is lost)")
+                f"only {out.inside:.0%} of the matte lies on the person found by the learned matte (IoU "
+                f"{overlap:.2f}) on {n} sampled frames: the background is cut into it")
         elif overlap < WARN_IOU:
             out.problems.append(
                 f"the matte overlaps the person found by the learned matte with IoU only {overlap:.2f} on "

@@ -55,9 +55,28 @@ def test_kth_boxing_median_plate_is_refused(shared_footage, tmp_path):
 
 
 def test_lateral_raise_median_plate_is_refused(shared_footage, tmp_path):
-    with pytest.raises(BakeError, match="--background"):
-        _bake(shared_footage / "lateral_raise.mp4", tmp_path / "l.ptex")  # auto picks median
+    with pytest.raises(BakeError, match="--segment person"):
+        _bake(shared_footage / "lateral_raise.mp4", tmp_path / "l.ptex", segment="median")
     assert list(tmp_path.iterdir()) == []
+
+
+def test_lateral_raise_bakes_by_default_to_the_whole_man(shared_footage, tmp_path):
+    r = _bake(shared_footage / "lateral_raise.mp4", tmp_path / "l.ptex", end=160)
+    assert r.segmentation.startswith("learned person matte") and "not clean" in r.segmentation_chosen
+    assert not r.matte_check.problems
+    with peopletex.load(r.path) as a:
+        boxes = np.array([tuple(a.placement(i))[:4] for i in range(a.frame_count)])
+    # Head to feet (he stands about 600 px tall in 720), never the wall or the floor.
+    assert (boxes[:, 2] > 0).all()
+    assert 540 < np.median(boxes[:, 3]) < 700 and np.median(boxes[:, 2]) < 700
+
+
+def test_kth_boxing_bakes_by_default_to_the_whole_man(shared_footage, tmp_path):
+    r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex")
+    assert r.segmentation.startswith("learned person matte")
+    with peopletex.load(r.path) as a:
+        h = np.array([a.placement(i).h for i in range(a.frame_count)])
+    assert (h > 0).mean() > 0.95 and 75 < np.median(h[h > 0]) < 120  # his whole height, feet included
 
 
 def test_group_exercise_one_person_by_colour_and_roi(shared_footage, tmp_path):
@@ -67,3 +86,26 @@ def test_group_exercise_one_person_by_colour_and_roi(shared_footage, tmp_path):
     with peopletex.load(r.path) as a:
         assert a.source_size == (100, 228)
 
+
+
+def test_group_exercise_one_whole_person_with_roi_white_top_included(shared_footage, tmp_path):
+    r = _bake(shared_footage / "group_exercise.avi", tmp_path / "g.ptex", roi="135,60,100,228")
+    assert r.segmentation.startswith("learned person matte")
+    with peopletex.load(r.path) as a:
+        whites, heights = [], []
+        for i in range(0, a.frame_count, 20):
+            rgba = a.frame(i)
+            if rgba.size == 0:
+                continue
+            opaque = rgba[..., 3] > 200
+            white = (rgba[..., :3].min(axis=2) > 170) & opaque
+            whites.append(white.sum() / max(1, opaque.sum()))
+            heights.append(a.placement(i).h)
+    # The white top is part of the sprite (colour tracking of the purple suit loses it).
+    assert np.median(whites) > 0.08
+    assert np.median(heights) > 110  # head to feet
+
+
+def test_group_exercise_warns_of_the_others_in_view(shared_footage, tmp_path):
+    r = _bake(shared_footage / "group_exercise.avi", tmp_path / "g.ptex", end=120)
+    assert any("in view" in w for w in r.warnings)

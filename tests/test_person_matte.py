@@ -1,0 +1,226 @@
+"""The learned person matte: accuracy on footage with known truth, its model file, auto's choice, the checks."""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import warnings
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+
+import peopletex
+from peopletex.bake import models
+from peopletex.bake.footage import open_footage
+from peopletex.bake.matte_check import Sample, check_matte
+from peopletex.bake.person_matte import parse_person
+from peopletex.bake.pipeline import BakeWarning, bake
+from peopletex.bake.segment import PersonScorer, SegmentSettings, clean_mask, make_scorer
+from peopletex.cli import main
+from peopletex.demos.sample_footage import generate, write_video
+from peopletex.errors import BakeError
+
+ROOT = Path(__file__).resolve().parents[1]
+
+
+def iou(a, b) -> float:
+    return float((a & b).sum() / max(1, (a | b).sum()))
+
+
+def _bake(*args, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        return bake(*args, **kw)
+
+
+@pytest.mark.parametrize("background,size,seed", [
+    ("green", (320, 240), 11), ("plain", (320, 240), 12), ("textured", (320, 240), 13),
+    ("textured", (480, 270), 14),
+])
+def test_learned_matte_matches_the_true_mask(background, size, seed):
+    fp = generate(n_frames=120, size=size, seed=seed, background=background)
+    scorer = PersonScorer()
+    scores = []
+    for i, (frame, score) in enumerate(scorer.stream(iter(fp))):
+        if i % 10 == 5:
+            matte = clean_mask(score, SegmentSettings())
+            scores.append(iou(matte.full("mask"), fp.mask(i) > 127))
+    assert min(scores) >= 0.8 and np.mean(scores) >= 0.9, scores
+
+
+def test_threaded_stream_equals_one_frame_at_a_time_without_smoothing():
+    fp = generate(n_frames=12, size=(160, 120), seed=4, background="plain")
+    a, b = PersonScorer(), PersonScorer()
+    a.prepare(), b.prepare()
+    streamed = [s for _, s in a.stream(iter(fp))]
+    # The stream smooths pass 1's boxes over a few frames; on a figure that
+    # barely moves the crop is the same, so every score must agree closely.
+    one_by_one = [b.score(f) for f in fp]
+    assert len(streamed) == len(fp)
+    for s, t in zip(streamed, one_by_one):
+        assert np.abs(s - t).mean() < 0.01
+
+
+def still_flicker(fp, steady: bool, frames: int) -> float:
+    """Mean alpha change between frames on true-body pixels that did not move."""
+    scorer = PersonScorer(steady=steady)
+    prev_a = prev_m = None
+    changes = []
+    for i, (frame, score) in enumerate(scorer.stream(iter(fp[i] for i in range(frames)))):
+        m = fp.mask(i) >= 250
+        if prev_m is not None:
+            inner = cv2.erode(m.view(np.uint8), np.ones((3, 3), np.uint8)).astype(bool)
+            still = inner & prev_m  # body in both frames
+            edge = still & ~cv2.erode(inner.view(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+            changes.append(np.abs(score - prev_a)[edge].mean())
+        prev_a, prev_m = score, m
+    return float(np.mean(changes))
+
+
+def test_steady_crop_and_blend_reduce_edge_flicker():
+    fp = generate(n_frames=40, size=(320, 240), seed=21, background="textured",
+                  script=[("idle", 40, 1.0, 0.0)])
+    assert still_flicker(fp, True, 40) < 0.8 * still_flicker(fp, False, 40)
+
+
+def test_model_ships_inside_the_package_with_its_licence(tmp_path):
+    here = models.resources.files("peopletex.bake.models")
+    for name in ("selfie_segmentation.tflite", "LICENSE", "NOTICE"):
+        assert (here / name).is_file()
+    assert "Apache License" in (here / "LICENSE").read_text()
+    assert "MediaPipe" in (here / "NOTICE").read_text()
+    # And an installed package (what a wheel holds: setuptools' build_py) carries them as package data.
+    build = tmp_path / "lib"
+    subprocess.run([sys.executable, "-c", "from setuptools import setup; setup()", "-q", "build_py",
+                    "--build-lib", str(build)], cwd=ROOT, check=True, capture_output=True)
+    for name in ("selfie_segmentation.tflite", "LICENSE", "NOTICE"):
+        assert (build / "peopletex" / "bake" / "models" / name).is_file()
+    data = (build / "peopletex" / "bake" / "models" / "selfie_segmentation.tflite").read_bytes()
+    assert data == models.read_model("selfie_segmentation")
+
+
+def test_corrupt_or_missing_model_is_a_clear_error(tmp_path, monkeypatch):
+    good = models.read_model("selfie_segmentation")
+    (tmp_path / "selfie_segmentation.tflite").write_bytes(good[:1000])
+    with pytest.raises(BakeError, match="corrupt"):
+        models.load_net("selfie_segmentation", tmp_path)
+    flipped = bytearray(good)
+    flipped[5000] ^= 0xFF
+    (tmp_path / "selfie_segmentation.tflite").write_bytes(bytes(flipped))
+    with pytest.raises(BakeError, match="corrupt"):
+        models.load_net("selfie_segmentation", tmp_path)
+    (tmp_path / "selfie_segmentation.tflite").unlink()
+    with pytest.raises(BakeError, match="missing"):
+        models.load_net("selfie_segmentation", tmp_path)
+    with pytest.raises(BakeError, match="unknown model"):
+        models.read_model("nope")
+    # Through the command line: exit 2, one line, no asset.
+    monkeypatch.setattr(models.resources, "files", lambda _: tmp_path)
+    fp = generate(n_frames=80, size=(160, 120), seed=1, background="plain")
+    video = str(write_video(fp, str(tmp_path / "clip.mp4")))
+    assert main(["bake", video, "-o", str(tmp_path / "a.ptex"), "--segment", "person"]) == 2
+    assert not (tmp_path / "a.ptex").exists()
+
+
+def test_person_option_is_checked():
+    assert parse_person(None) == "largest" and parse_person("center") == "centre"
+    assert parse_person("12,30.5") == (12.0, 30.5)
+    for bad in ("tallest", "1,2,3", "-1,4", "x,y"):
+        with pytest.raises(BakeError, match="--person"):
+            parse_person(bad)
+
+
+def two_people(root: Path, n: int = 90) -> Path:
+    """Two generated figures side by side (the right one a little smaller) on one textured plate."""
+    left = generate(n_frames=n, size=(200, 240), seed=31, background="plain")
+    right = generate(n_frames=n, size=(180, 216), seed=32, background="plain")
+    plate = generate(n_frames=1, size=(400, 240), seed=33, background="textured").background
+    root.mkdir()
+    for i in range(n):
+        frame = plate.copy().astype(np.float32)
+        for fp, x, y in ((left, 0, 0), (right, 215, 24)):
+            a = fp.mask(i).astype(np.float32)[..., None] / 255
+            h, w = a.shape[:2]
+            frame[y : y + h, x : x + w] = a * fp.frame(i) + (1 - a) * frame[y : y + h, x : x + w]
+        cv2.imwrite(str(root / f"{i:04d}.png"), frame.astype(np.uint8))
+    return root
+
+
+def test_several_people_bake_the_largest_or_the_one_chosen_and_warn(tmp_path):
+    clip = two_people(tmp_path / "two")
+    r = _bake(str(clip), tmp_path / "a.ptex", segment="person", motif_length=20, motifs=2)
+    assert any("in view" in w and "--person" in w for w in r.warnings)
+    with peopletex.load(r.path) as a:
+        assert np.median([a.placement(i).x + a.placement(i).w / 2 for i in range(a.frame_count)]) < 200
+    r = _bake(str(clip), tmp_path / "b.ptex", segment="person", person="right", motif_length=20, motifs=2)
+    with peopletex.load(r.path) as a:
+        xs = [a.placement(i).x + a.placement(i).w / 2 for i in range(a.frame_count) if a.placement(i).w]
+        assert np.median(xs) > 240
+
+
+def test_default_bake_of_a_still_actor_uses_the_learned_matte(tmp_path):
+    fp = generate(n_frames=240, size=(320, 240), seed=41, background="textured")  # never leaves the middle
+    video = str(write_video(fp, str(tmp_path / "clip.mp4")))
+    r = _bake(video, tmp_path / "a.ptex", motifs=3)
+    assert r.segmentation.startswith("learned person matte")
+    assert "median plate is not clean" in r.segmentation_chosen
+    assert r.matte_check.cover < 0.3 and not r.matte_check.problems
+    with peopletex.load(r.path) as a:
+        scores = []
+        for i in range(10, 240, 23):
+            p = a.placement(i)
+            alpha = np.zeros((240, 320), np.uint8)
+            alpha[p.y : p.y + p.h, p.x : p.x + p.w] = a.frame(i)[..., 3]
+            scores.append(iou(alpha > 127, fp.mask(i) > 127))
+    assert np.mean(scores) >= 0.9, scores
+
+
+def test_auto_takes_a_median_plate_only_where_it_agrees_with_the_learned_matte(tmp_path):
+    script = [("idle", 30, 1.0, -0.25), ("wave", 40, 1.0, -0.25), ("idle", 30, 1.0, 0.0),
+              ("squat", 40, 1.0, 0.0), ("idle", 30, 1.0, 0.25), ("kick", 40, 1.0, 0.25)]
+    fp = generate(size=(320, 240), seed=42, background="textured", script=script)
+    write_video(fp, str(tmp_path / "cross") + "/")
+    scorer = make_scorer("auto", open_footage(str(tmp_path / "cross")))
+    assert scorer.name == "median" and "IoU" in scorer.chosen
+    with pytest.raises(BakeError, match="--segment person"):  # an explicit median keeps refusing
+        still = generate(n_frames=120, size=(320, 240), seed=43, background="plain")
+        write_video(still, str(tmp_path / "still") + "/")
+        footage = open_footage(str(tmp_path / "still"))
+        make_scorer("median", footage).prepare(footage)
+
+
+def test_a_matte_that_is_the_background_is_refused(tmp_path):
+    fp = generate(n_frames=120, size=(320, 240), seed=44, background="textured")
+    video = str(write_video(fp, str(tmp_path / "clip.mp4")))
+    # A colour range that takes in the whole scene: the "person" is the background.
+    with pytest.raises(BakeError, match="not a person"):
+        _bake(video, tmp_path / "a.ptex", segment="color", color="0,0,0:180,255,255")
+    assert not (tmp_path / "a.ptex").exists()
+    assert main(["bake", video, "-o", str(tmp_path / "a.ptex"), "--segment", "color",
+                 "--color", "0,0,0:180,255,255"]) == 2
+
+
+def test_matte_check_verdicts():
+    h, w = 60, 80
+    person = np.zeros((h, w), bool)
+    person[10:50, 30:45] = True
+    half = person.copy()
+    half[30:, :] = False
+    scene = np.ones((h, w), bool)
+    frame = np.zeros((h, w, 3), np.uint8)
+    heights = np.full(12, 40.0)
+    ok = check_matte([Sample(i, frame, person, person) for i in range(12)], heights, False)
+    assert ok.iou == 1.0 and not ok.problems and not ok.refuse
+    partial = check_matte([Sample(i, frame, half, person) for i in range(12)], heights, False)
+    # Half the person, nothing else: a warning (parts missing), not a refusal.
+    assert 0.3 < partial.iou < 0.7 and partial.inside == 1.0 and partial.problems and not partial.refuse
+    bad = check_matte([Sample(i, frame, scene, person) for i in range(12)], heights, False)
+    assert bad.refuse and bad.inside < 0.2 and any("background is cut" in p for p in bad.problems)
+    unsteady = check_matte([Sample(i, frame, person, person) for i in range(12)],
+                           np.r_[np.full(6, 10.0), np.full(6, 40.0)], False)
+    assert any("height" in p for p in unsteady.problems)
+    lonely = check_matte([Sample(i, frame, person if i < 3 else np.zeros_like(person)) for i in range(12)],
+                         heights, True)
+    assert lonely.iou is None and any("only 25%" in p for p in lonely.problems)

@@ -7,9 +7,12 @@ Prints
   compile, and warm), as ratios;
 - the transition stage against an exhaustive all-pairs frame comparison at the
   same silhouette resolution (what video textures does): ratios of
-  comparisons and of time.
+  comparisons and of time;
+- ``--segment person`` (the learned matte) on 640x360 footage, generated and
+  real (goal: at least 30 frames/s on 2 cores), beside its floor: the model's
+  own forward passes (two per frame) on both cores, and decoding alone.
 
-Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR]
+Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person]
 stumpy is installed for this benchmark only (pip install stumpy); without it
 that line is skipped.
 """
@@ -51,15 +54,87 @@ def make_clip(cache: Path, frames: int, size: tuple[int, int]) -> Path:
     return path
 
 
+def person_speed(cache: Path, frames: int = 900) -> None:
+    """``--segment person`` at 640x360: the bake's frame rate against the model's floor."""
+    import threading
+
+    import cv2
+
+    from peopletex.bake.footage import open_footage
+    from peopletex.bake.person_matte import Model
+    from peopletex.bake.pipeline import BakeWarning, bake
+    from peopletex.demos.sample_footage import generate, write_video
+
+    clips = []
+    gen = cache / f"person_{frames}_640x360.mp4"
+    if not gen.exists():
+        write_video(generate(n_frames=frames, size=(640, 360), seed=7, background="textured"), str(gen))
+    clips.append(("generated, textured plate", gen))
+    real = Path(__file__).resolve().parents[2] / "shared" / "footage" / "lateral_raise.mp4"
+    if real.exists():
+        small = cache / "lateral_raise_640x360.mp4"
+        if not small.exists():
+            cap = cv2.VideoCapture(str(real))
+            out = cv2.VideoWriter(str(small), cv2.VideoWriter_fourcc(*"mp4v"), 29.97, (640, 360))
+            while True:
+                ok, f = cap.read()
+                if not ok:
+                    break
+                out.write(cv2.resize(f, (640, 360), interpolation=cv2.INTER_AREA))
+            out.release()
+        clips.append(("lateral_raise.mp4 scaled to 640x360", small))
+    print(f"\n== --segment person at 640x360 ({os.cpu_count()} cores)")
+    for label, clip in clips:
+        n = len(open_footage(str(clip)))
+        t = time.perf_counter()
+        for _ in open_footage(str(clip)):
+            pass
+        decode = time.perf_counter() - t
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BakeWarning)
+            t = time.perf_counter()
+            r = bake(clip, cache / "person.ptex", segment="person", motifs=3)
+            wall = time.perf_counter() - t
+        seg = r.timings["segment"]
+        print(f"  {label}: {n} frames")
+        print(f"    segment stage {n / seg:6.1f} frames/s, whole bake {n / wall:6.1f} frames/s (goal >= 30)")
+        print(f"    decoding alone {n / decode:6.0f} frames/s")
+    # The floor: two forward passes per frame, one stage on each core.
+    img = np.zeros((256, 256, 3), np.uint8)
+    nets = [Model(), Model()]
+    reps = 200
+
+    def run(m):
+        for _ in range(reps):
+            m(img)
+
+    t = time.perf_counter()
+    threads = [threading.Thread(target=run, args=(m,)) for m in nets]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    both = time.perf_counter() - t
+    t = time.perf_counter()
+    run(nets[0])
+    one = time.perf_counter() - t
+    print(f"  model floor: one forward pass {one / reps * 1e3:.1f} ms on one core; two passes per frame "
+          f"on two cores: {reps / both:.0f} frames/s")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=9000)
     ap.add_argument("--size", default="720x480")
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "peopletex-bench"))
+    ap.add_argument("--only", choices=("person",), help="run only this part")
     args = ap.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
+    if args.only == "person":
+        person_speed(cache)
+        return 0
     clip = make_clip(cache, args.frames, size)
 
     from peopletex.bake.motif_exact import find_motifs_exact, match_counts
@@ -119,6 +194,7 @@ def main() -> int:
     print(f"  all pairs:    {exhaustive:,} comparisons in {t_all:.2f} s (the comparison matrix alone)")
     print(f"  ratio: {exhaustive / max(1, r.comparisons):.0f}x fewer comparisons, "
           f"{t_all / max(t_ours, 1e-9):.1f}x less time")
+    person_speed(cache)
     return 0
 
 

@@ -1,0 +1,268 @@
+"""Learned person matte benchmark: the choices behind ``--segment person`` and the matte check.
+
+Prints four tables (figures for docs/baking.md):
+
+1. **Edge refinement**, on generated footage with the true matte (seeds and
+   sizes other than the tests' and the tuning clip's): IoU and the mean alpha
+   error in the edge band for the model's output scaled up, guided filters of
+   several radii and regularisations, the BlazePose model's own segmentation
+   output (``../shared/models``, not shipped) and combinations.
+2. **Flicker**: the mean alpha change between consecutive frames on the still
+   parts of the body's edge, with the steady crop and still-pixel blend off and on.
+3. **Auto's plate test**: on each clip, the median plate's own check and how
+   well its matte agrees with the learned one (IoU), beside each one's IoU
+   with the truth where it is known: what AUTO_PLATE_IOU is chosen from.
+4. **Matte check**: each mode's matte against the learned one on real and
+   generated clips (IoU, share on the person, verdict).
+
+Usage: python bench/person_matte.py [--quick]
+"""
+
+from __future__ import annotations
+
+import argparse
+import sys
+import tempfile
+import warnings
+from pathlib import Path
+
+import cv2
+import numpy as np
+
+from peopletex.bake.footage import open_footage
+from peopletex.bake.matte_check import Sample, check_matte, iou, sample_indices
+from peopletex.bake.person_matte import (GUIDE_EPS, GUIDE_RADIUS, Model, PersonFinder, PersonMatter,
+                                         crop_around, cut, guided_refine)
+from peopletex.bake.segment import (PersonScorer, SegmentSettings, clean_mask, estimate_median_plate,
+                                    make_scorer, median_plate_problem, MedianScorer)
+from peopletex.demos.sample_footage import generate, write_video
+from peopletex.errors import BakeError
+
+SHARED = Path(__file__).resolve().parents[2] / "shared"
+SETTINGS = SegmentSettings()
+
+
+def generated_clips(quick: bool):
+    """Report clips: seeds, sizes, backgrounds and noise none of the tests or the tuning used."""
+    specs = [("green", (320, 240), 101, 2.0), ("plain", (640, 360), 102, 2.0),
+             ("textured", (640, 360), 103, 6.0), ("textured", (480, 360), 104, 2.0),
+             ("plain", (320, 180), 105, 4.0), ("green", (640, 480), 106, 2.0)]
+    if quick:
+        specs = specs[:3]
+    for bg, size, seed, noise in specs:
+        yield f"{bg} {size[0]}x{size[1]} seed {seed} noise {noise:g}", generate(
+            n_frames=90, size=size, seed=seed, background=bg, noise=noise)
+
+
+class PoseSegmentation:
+    """BlazePose GHUM full's segmentation output (logits) on a crop, as a probability."""
+
+    def __init__(self):
+        path = SHARED / "models" / "pose_landmark_full.tflite"
+        self.net = cv2.dnn.readNetFromTFLite(str(path)) if path.exists() else None
+
+    def __call__(self, crop: np.ndarray) -> np.ndarray:
+        self.net.setInput(cv2.dnn.blobFromImage(cv2.resize(crop, (256, 256), interpolation=cv2.INTER_AREA),
+                                                1 / 255, swapRB=True))
+        out = self.net.forward(self.net.getUnconnectedOutLayersNames())
+        seg = [o for o in out if o.ndim == 4 and o.shape[-1] == 256][0].reshape(256, 256)
+        return (1 / (1 + np.exp(-seg))).astype(np.float32)
+
+
+def refinement_table(quick: bool) -> None:
+    print("\n== 1. edge refinement on generated footage (truth known), single frames, no steadying")
+    selfie, pose = Model(), PoseSegmentation()
+    variants = [("model output scaled up (bilinear)", "none", None, None)]
+    for r, e in ((1.0, GUIDE_EPS), (2.0, 0.005), (2.0, GUIDE_EPS), (2.0, 0.08), (4.0, GUIDE_EPS)):
+        variants.append((f"guided filter r={r:g} cells eps={e:g}", "selfie", r, e))
+    if pose.net is not None:
+        variants += [("BlazePose segmentation scaled up", "pose", None, None),
+                     (f"BlazePose segmentation + guided r={GUIDE_RADIUS:g}", "pose", GUIDE_RADIUS, GUIDE_EPS),
+                     (f"mean of both + guided r={GUIDE_RADIUS:g}", "both", GUIDE_RADIUS, GUIDE_EPS)]
+    stats = {v[0]: ([], []) for v in variants}
+    finder_model = Model()
+    for label, fp in generated_clips(quick):
+        finder = PersonFinder(finder_model)
+        for i in range(5, len(fp), 12):
+            frame = fp[i]
+            found = finder(frame)
+            if found.person is None:
+                continue
+            crop = crop_around(found.person.box)
+            img = cut(frame, crop)
+            probs = {"selfie": selfie(img)}
+            if pose.net is not None:
+                probs["pose"] = pose(img)
+                probs["both"] = (probs["selfie"] + probs["pose"]) / 2
+            truth = fp.mask(i)
+            band = cv2.dilate(((truth > 0) & (truth < 255)).view(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+            for name, source, r, e in variants:
+                p = probs["selfie" if source == "none" else source]
+                p = cv2.resize(p, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
+                full = np.zeros(frame.shape[:2], np.float32)
+                h, w = full.shape
+                x0, y0 = max(0, crop.x), max(0, crop.y)
+                x1, y1 = min(w, crop.x + crop.side), min(h, crop.y + crop.side)
+                part = np.ascontiguousarray(p[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
+                if r is not None:
+                    part = guided_refine(frame[y0:y1, x0:x1], part, max(2, round(r * crop.side / 256)), e)
+                full[y0:y1, x0:x1] = part
+                m = clean_mask(full, SETTINGS)
+                alpha = m.full("alpha").astype(np.float32)
+                stats[name][0].append(iou(alpha > 127, truth > 127))
+                stats[name][1].append(np.abs(alpha - truth)[band].mean() / 255)
+    print(f"  {'refinement':48s} {'IoU mean':>9s} {'IoU min':>8s} {'edge alpha error':>17s}")
+    for name, (ious, errs) in stats.items():
+        print(f"  {name:48s} {np.mean(ious):9.3f} {np.min(ious):8.3f} {np.mean(errs):17.3f}")
+
+
+def _still_edge_flicker(frames, scores) -> float:
+    """Mean |alpha change| on edge pixels whose image did not change between frames."""
+    changes = []
+    for k in range(1, len(frames)):
+        a, b = scores[k - 1], scores[k]
+        edge = ((a > 0.05) & (a < 0.95)) | ((b > 0.05) & (b < 0.95))
+        edge = cv2.dilate(edge.view(np.uint8), np.ones((5, 5), np.uint8)).astype(bool)
+        ga = cv2.blur(cv2.cvtColor(frames[k - 1][..., :3], cv2.COLOR_BGR2GRAY), (5, 5)).astype(np.int16)
+        gb = cv2.blur(cv2.cvtColor(frames[k][..., :3], cv2.COLOR_BGR2GRAY), (5, 5)).astype(np.int16)
+        still = edge & (np.abs(ga - gb) < 2)
+        if still.any():
+            changes.append(np.abs(a - b)[still].mean())
+    return float(np.mean(changes))
+
+
+def flicker_table(quick: bool) -> None:
+    print("\n== 2. flicker: mean alpha change between frames on still parts of the edge")
+    clips = [("generated, standing still, textured 640x360 seed 111",
+              list(generate(n_frames=60, size=(640, 360), seed=111, background="textured", noise=3.0,
+                            script=[("idle", 60, 1.0, 0.0)])))]
+    for name, end in (("lateral_raise.mp4", 120), ("kth_boxing.avi", 120), ("walk_wall.mp4", 160)):
+        path = SHARED / "footage" / name
+        if path.exists():
+            fp = open_footage(str(path), end=end)
+            clips.append((f"{name} frames 0-{end}", list(fp)))
+    if quick:
+        clips = clips[:2]
+    print(f"  {'clip':52s} {'off':>7s} {'on':>7s} {'on/off':>7s}")
+    for label, frames in clips:
+        out = []
+        for steady in (False, True):
+            scorer = PersonScorer(steady=steady)
+            scores = [s for _, s in scorer.stream(iter(frames))]
+            out.append(_still_edge_flicker(frames, scores))
+        print(f"  {label:52s} {out[0]:7.4f} {out[1]:7.4f} {out[1] / out[0]:7.2f}")
+
+
+def _sampled_masks(footage, scorer) -> list[Sample]:
+    picks = sample_indices(len(footage))
+    samples, previous = [], None
+    for i, (frame, score) in enumerate(scorer.stream(iter(footage))):
+        m = clean_mask(score, SETTINGS, previous)
+        if m.bbox is not None:
+            previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
+        if i in picks:
+            samples.append(Sample(i, frame, m.full("mask")))
+    return samples
+
+
+def _learned(samples) -> None:
+    scorer = PersonScorer(steady=False)
+    for s in samples:
+        s.learned = clean_mask(scorer.score(s.frame), SETTINGS).full("mask")
+
+
+def _truth_iou(samples, fp) -> float:
+    return float(np.mean([iou(s.mask, fp.mask(s.index) > 127) for s in samples]))
+
+
+def auto_table(tmp: Path, quick: bool) -> None:
+    print("\n== 3. auto's plate test: median plate vs the learned matte")
+    crossing = [("idle", 30, 1.0, -0.25), ("wave", 40, 1.0, -0.25), ("idle", 30, 1.0, 0.0),
+                ("squat", 40, 1.0, 0.0), ("idle", 30, 1.0, 0.25), ("kick", 40, 1.0, 0.25)]
+    clips = []
+    for bg, seed in (("textured", 121), ("plain", 122)):
+        fp = generate(size=(320, 240), seed=seed, background=bg, script=crossing)
+        d = tmp / f"cross_{bg}"
+        write_video(fp, str(d) + "/")
+        clips.append((f"generated crossing, {bg}, seed {seed}", str(d), fp))
+    fp = generate(n_frames=240, size=(320, 240), seed=123, background="textured")
+    write_video(fp, str(tmp / "still") + "/")
+    clips.append(("generated standing, textured, seed 123", str(tmp / "still"), fp))
+    for name in ("walk_wall.mp4", "kth_boxing.avi", "lateral_raise.mp4", "group_exercise.avi"):
+        if (SHARED / "footage" / name).exists() and not (quick and name != "walk_wall.mp4"):
+            clips.append((name, str(SHARED / "footage" / name), None))
+    print(f"  {'clip':44s} {'plate check':>24s} {'IoU median~learned':>19s} {'truth: median':>14s} {'learned':>8s}")
+    for label, path, fp in clips:
+        footage = open_footage(path)
+        plate, stack = estimate_median_plate(footage)
+        median = MedianScorer(SETTINGS, plate)
+        problem = median_plate_problem(plate, stack, median, SETTINGS)
+        samples = _sampled_masks(footage, median)
+        _learned(samples)
+        agree = check_matte(samples, np.array([40.0]), False).iou
+        truth_m = truth_l = "-"
+        if fp is not None:
+            truth_m = f"{_truth_iou(samples, fp):.3f}"
+            truth_l = f"{np.mean([iou(s.learned, fp.mask(s.index) > 127) for s in samples]):.3f}"
+        verdict = "passes" if problem is None else "refused"
+        print(f"  {label:44s} {verdict:>24s} {agree if agree is not None else float('nan'):19.3f} "
+              f"{truth_m:>14s} {truth_l:>8s}")
+
+
+def check_table(tmp: Path, quick: bool) -> None:
+    print("\n== 4. matte check: each mode's matte against the learned one (12 sampled frames)")
+    fp = generate(n_frames=150, size=(320, 240), seed=131, background="textured")
+    write_video(fp, str(tmp / "check") + "/")
+    cases = [("generated textured", str(tmp / "check"), "color", dict(color="0,0,0:180,255,255"), None),
+             ("generated textured", str(tmp / "check"), "mog2", {}, None),
+             ("generated textured", str(tmp / "check"), "plate", dict(background=fp.background), None)]
+    real = [("walk_wall.mp4", "median", {}, None), ("walk_wall.mp4", "mog2", {}, None),
+            ("kth_boxing.avi", "color", dict(color="0,0,0:180,255,80"), None),
+            ("kth_boxing.avi", "knn", {}, None), ("lateral_raise.mp4", "knn", {}, None),
+            ("group_exercise.avi", "color", dict(color="purple"), "135,60,100,228"),
+            ("group_exercise.avi", "mog2", {}, None)]
+    for name, mode, kw, roi in real:
+        if (SHARED / "footage" / name).exists():
+            cases.append((name + (f" roi {roi}" if roi else ""), str(SHARED / "footage" / name), mode, kw, roi))
+    if quick:
+        cases = cases[:4]
+    print(f"  {'clip':38s} {'mode':>7s} {'IoU':>6s} {'on person':>10s} {'cover':>6s}  verdict")
+    from peopletex.bake.footage import Roi
+
+    for label, path, mode, kw, roi in cases:
+        footage = open_footage(path, roi=Roi.parse(roi) if roi else None)
+        try:
+            scorer = make_scorer(mode, footage, **kw)
+            scorer.prepare(footage)
+        except BakeError as exc:
+            print(f"  {label:38s} {mode:>7s}  refused by the mode itself: {str(exc)[:60]}...")
+            continue
+        samples = _sampled_masks(footage, scorer)
+        _learned(samples)
+        heights = np.array([s.mask.any(axis=1).sum() for s in samples if s.mask.any()], float)
+        c = check_matte(samples, heights, False)
+        verdict = "refuse" if c.refuse else ("warn" if c.problems else "ok")
+        print(f"  {label:38s} {mode:>7s} {c.iou:6.2f} {c.inside:10.0%} {c.cover:6.0%}  {verdict}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="fewer clips")
+    ap.add_argument("--only", choices=("refine", "flicker", "auto", "check"))
+    args = ap.parse_args()
+    warnings.simplefilter("ignore")
+    with tempfile.TemporaryDirectory() as d:
+        tmp = Path(d)
+        if args.only in (None, "refine"):
+            refinement_table(args.quick)
+        if args.only in (None, "flicker"):
+            flicker_table(args.quick)
+        if args.only in (None, "auto"):
+            auto_table(tmp, args.quick)
+        if args.only in (None, "check"):
+            check_table(tmp, args.quick)
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

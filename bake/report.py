@@ -3,6 +3,11 @@
 Pictures a person would rather look at than read, one file each, shown
 together by an ``index.html`` with a short summary of the bake:
 
+``mattes.png``
+    the matte check's sampled frames: the footage with everything outside
+    the baked matte darkened and tinted, and the learned person matte's
+    outline drawn over it where the bake used another mode, so a matte that
+    cut the background in, or lost part of the person, shows at a glance;
 ``masks.png``
     the mask contact sheet: evenly spaced thumbnails of the person's matte
     (section 2.1, the paper's Figure 1, right), framed in the colour of the
@@ -63,7 +68,9 @@ CELL_MAX_WIDTH = 200
 CHECKER = 8  # checkerboard square, pixels
 DPI = 100
 
-FIGURES = ("masks.png", "series.png", "transition_matrix.png", "trajectories.png")
+FIGURES = ("mattes.png", "masks.png", "series.png", "transition_matrix.png", "trajectories.png")
+OVERLAY_WIDTH = 240  # pixels of a frame in mattes.png
+OVERLAY_COLUMNS = 4
 
 
 def colour(k: int) -> tuple[int, int, int]:
@@ -224,6 +231,54 @@ def mask_sheet(thumbs, motifs, names, columns: int = 8) -> np.ndarray:
         y = rows * ch + pad + 16 + 20 * line
         cv2.rectangle(img, (x, y - 11), (x + 12, y + 1), colour(k), -1)
         _text(img, name, (x + 16, y), 0.4)
+    return img
+
+
+def matte_overlay(frame: np.ndarray, mask: np.ndarray, learned: np.ndarray | None, width: int = OVERLAY_WIDTH,
+                  caption: str = "") -> np.ndarray:
+    """One sampled frame (BGR) as an RGB picture of its matte: outside it darkened and tinted red,
+    the learned matte's outline (if given) in cyan."""
+    h, w = frame.shape[:2]
+    size = (width, max(1, round(h * width / w)))
+    img = cv2.resize(np.ascontiguousarray(frame[..., :3]), size, interpolation=cv2.INTER_AREA)[..., ::-1]
+    m = cv2.resize(mask.view(np.uint8) * 255, size, interpolation=cv2.INTER_AREA).astype(np.float32)[..., None] / 255
+    tint = img.astype(np.float32) * 0.35 + np.array([150, 20, 20], np.float32) * 0.35
+    out = (img * m + tint * (1 - m)).astype(np.uint8)
+    if learned is not None:
+        small = cv2.resize(learned.view(np.uint8) * 255, size, interpolation=cv2.INTER_AREA)
+        contours, _ = cv2.findContours((small > 127).view(np.uint8), cv2.RETR_EXTERNAL, cv2.CHAIN_APPROX_SIMPLE)
+        out = np.ascontiguousarray(out)
+        cv2.drawContours(out, contours, -1, (0, 230, 255), 1, cv2.LINE_AA)
+    if caption:
+        band = np.full((18, size[0], 3), 245, np.uint8)
+        _text(band, caption, (4, 13), 0.4)
+        out = np.concatenate([out, band])
+    return out
+
+
+def matte_sheet(check, columns: int = OVERLAY_COLUMNS) -> np.ndarray:
+    """The matte check's samples as one RGB sheet (see :func:`matte_overlay`)."""
+    samples = check.samples if check is not None else []
+    if not samples:
+        img = np.full((60, 360, 3), 245, np.uint8)
+        _text(img, "no frames were sampled for the matte check", (10, 35), 0.5)
+        return img
+    tiles = []
+    for s in samples:
+        cap = f"frame {s.index}"
+        if s.learned is not None:
+            union = np.count_nonzero(s.mask | s.learned)
+            cap += f", IoU {np.count_nonzero(s.mask & s.learned) / union:.2f}" if union else ""
+        tiles.append(matte_overlay(s.frame, s.mask, s.learned, caption=cap))
+    th, tw = max(t.shape[0] for t in tiles), max(t.shape[1] for t in tiles)
+    pad = 6
+    cols = min(columns, len(tiles))
+    rows = math.ceil(len(tiles) / cols)
+    img = np.full((rows * (th + pad) + pad, cols * (tw + pad) + pad, 3), 245, np.uint8)
+    for j, t in enumerate(tiles):
+        r, c = divmod(j, cols)
+        y, x = pad + r * (th + pad), pad + c * (tw + pad)
+        img[y : y + t.shape[0], x : x + t.shape[1]] = t
     return img
 
 
@@ -608,6 +663,11 @@ def _html(result, asset, sheets: dict[str, str]) -> str:
     else:
         parts.append("<p>none</p>")
     figures = [
+        ("Matte check", "mattes.png",
+         "The frames the matte check sampled: outside the baked matte the footage is darkened and tinted "
+         "red; where the bake used another mode than the learned person matte, that matte's outline is "
+         "drawn in cyan and the caption gives the two mattes' IoU. Background inside the sprite, or a "
+         "part of the person outside it, shows here first."),
         ("Motif signal", "series.png",
          "The bounding box's aspect ratio (height / width) over the clip, in black; the other channels of "
          "the motif signal faintly (standardized, right axis). Each motif's occurrences are coloured spans, "
@@ -671,6 +731,7 @@ def write_report(directory, result, thumbs, features) -> Path:
     Figure, LogNorm, Normalize = _matplotlib()
     d = prepare_report_dir(directory)
     features = {k: np.asarray(v, np.float64) for k, v in features.items()}
+    _write_png(d / "mattes.png", matte_sheet(result.matte_check))
     _write_png(d / "masks.png", mask_sheet(thumbs, result.motifs, result.actions))
     _series_figure(Figure, result, features, d / "series.png")
     _matrix_figure(Figure, LogNorm, Normalize, result, d / "transition_matrix.png")
@@ -694,4 +755,5 @@ def write_report(directory, result, thumbs, features) -> Path:
 
 
 __all__ = ["write_report", "check_report", "prepare_report_dir", "action_filename", "transition_image", "mask_sheet",
+           "matte_sheet", "matte_overlay",
            "action_sheet", "composite", "colour", "PALETTE"]

@@ -178,3 +178,32 @@ def test_missing_matplotlib_says_what_to_install(baked, tmp_path, monkeypatch):
     with pytest.raises(peopletex.BakeError, match=r"pip install 'peopletex\[report\]'"):
         report.check_report(tmp_path / "r")
     assert not (tmp_path / "r").exists()
+
+
+def test_matte_overlay_darkens_what_the_matte_leaves_out_and_outlines_the_learned_one():
+    frame = np.full((120, 160, 3), 200, np.uint8)
+    mask = np.zeros((120, 160), bool)
+    mask[:, :80] = True
+    learned = np.zeros((120, 160), bool)
+    learned[20:100, 100:140] = True
+    img = report.matte_overlay(frame, mask, learned, width=160)
+    assert img.shape == (120, 160, 3)
+    assert (img[60, 20] == 200).all()  # inside the matte: the footage as it is (RGB)
+    out = img[10, 150].astype(int)
+    assert out[0] > out[1] + 30 and out.sum() < 3 * 200 * 0.8  # outside: darker and red
+    cyan = (img[..., 0] < 60) & (img[..., 1] > 150) & (img[..., 2] > 180)
+    assert cyan[15:105, 95:145].any() and not cyan[:, :80].any()
+
+
+def test_matte_sheet_tiles_every_sample_with_its_iou():
+    from peopletex.bake.matte_check import Sample, check_matte
+
+    frame = np.full((60, 80, 3), 128, np.uint8)
+    m = np.zeros((60, 80), bool)
+    m[10:50, 30:50] = True
+    check = check_matte([Sample(i, frame, m, m) for i in range(6)], np.full(6, 40.0), False)
+    sheet = report.matte_sheet(check, columns=3)
+    tile_h = 240 * 60 // 80 + 18
+    assert sheet.shape[0] == 2 * (tile_h + 6) + 6 and sheet.shape[1] == 3 * (240 + 6) + 6
+    empty = report.matte_sheet(None)
+    assert empty.std() > 5  # says so in words

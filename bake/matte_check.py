@@ -20,6 +20,7 @@ import numpy as np
 CHECK_FRAMES = 12  # frames sampled for the check
 WARN_IOU = 0.7  # under this overlap with the learned matte, the bake warns
 REFUSE_INSIDE = 0.5  # under this share of the matte on the person, the background is cut in: refuse
+REFUSE_HELD = 0.15  # under this share of the person in the matte, the person is lost: refuse
 WARN_COVER = 0.6  # a matte covering more of the frame than this has background in it
 REFUSE_COVER = 0.9  # ... and one covering this much is the background
 HEIGHT_SPREAD = 2.5  # box height p90 / p10 above this: the matte is not one steady person
@@ -43,6 +44,7 @@ class MatteCheck:
     samples: list[Sample]
     iou: float | None  # median IoU with the learned matte over samples where it found someone
     inside: float | None  # median share of the matte that lies on the learned matte's person
+    held: float | None  # median share of the learned matte's person that the matte holds
     learned_found: float  # share of samples where the learned matte found a person
     cover: float  # median share of the frame the mode's matte covers (frames with a person)
     spread: float  # p90 / p10 of the box height over all frames with a person
@@ -62,7 +64,9 @@ def iou(a: np.ndarray, b: np.ndarray) -> float:
 
 
 def share_inside(mask: np.ndarray, person: np.ndarray) -> float:
-    """The share of ``mask`` on ``person``, dilated by 1 % of the frame's height (edges differ)."""
+    """The share of ``mask`` on ``person``, dilated by 1 % of the frame's height (edges differ).
+
+    1 when ``mask`` is empty."""
     total = np.count_nonzero(mask)
     if not total:
         return 1.0
@@ -89,13 +93,14 @@ def check_matte(samples: list[Sample], heights: np.ndarray, learned_mode: bool) 
     spread = float(np.percentile(h, 90) / max(1.0, np.percentile(h, 10))) if len(h) else 1.0
     if learned_mode:
         learned_found = len(found) / max(1, len(samples))
-        overlap = None
+        overlap = on = held = None
     else:
         with_person = [s for s in samples if s.learned is not None and s.learned.any()]
         learned_found = len(with_person) / max(1, len(samples))
         overlap = float(np.median([iou(s.mask, s.learned) for s in with_person])) if with_person else None
         on = float(np.median([share_inside(s.mask, s.learned) for s in with_person])) if with_person else None
-    out = MatteCheck(samples, overlap, on if not learned_mode else None, learned_found, cover, spread)
+        held = float(np.median([share_inside(s.learned, s.mask) for s in with_person])) if with_person else None
+    out = MatteCheck(samples, overlap, on, held, learned_found, cover, spread)
     n = len(samples)
     if overlap is not None and learned_found >= LEARNED_FOUND:
         if out.inside < REFUSE_INSIDE:
@@ -103,6 +108,11 @@ def check_matte(samples: list[Sample], heights: np.ndarray, learned_mode: bool) 
             out.problems.append(
                 f"only {out.inside:.0%} of the matte lies on the person found by the learned matte (IoU "
                 f"{overlap:.2f}) on {n} sampled frames: the background is cut into it")
+        elif out.held < REFUSE_HELD:
+            out.refuse = True
+            out.problems.append(
+                f"the matte holds only {out.held:.0%} of the person found by the learned matte (IoU "
+                f"{overlap:.2f}) on {n} sampled frames: the person is lost (only what moves is left?)")
         elif overlap < WARN_IOU:
             out.problems.append(
                 f"the matte overlaps the person found by the learned matte with IoU only {overlap:.2f} on "

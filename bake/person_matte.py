@@ -45,8 +45,8 @@ TRACK_SHARE = 0.3  # when tracking, candidates of at least this share of the las
 CROP_MARGIN = 1.3  # the crop's side over the longer side of the person's box
 CROP_SLACK = 0.04  # the crop holds while the box keeps this share of its side from every edge
 CROP_SHRINK = 0.8  # ... and while the wanted side stays above this share of the crop's
-GUIDE_RADIUS = 2.0  # guided-filter radius in model cells (source pixels per model pixel)
-GUIDE_EPS = 0.02  # guided-filter regularisation, in (guide / 255) squared
+GUIDE_RADIUS = 4.0  # guided-filter radius in model cells (source pixels per model pixel)
+GUIDE_EPS = 0.005  # guided-filter regularisation, in (guide / 255) squared
 STILL_LEVEL = 4.0  # grey levels: a pixel that changed less since the last frame is still
 STILL_BLEND = 0.4  # weight of the new matte on still pixels (the rest is the last frame's)
 

@@ -656,7 +656,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     return Matte((h, w), bbox, (int(ox0), int(oy0)), mask, alpha)
 
 
-AUTO_PLATE_IOU = 0.8  # the median plate's matte must overlap the learned one this much (docs/baking.md)
+AUTO_PLATE_IOU = 0.9  # the median plate's matte must overlap the learned one this much (docs/baking.md)
 AUTO_CHECK_FRAMES = 12  # sampled frames on which the two are compared
 
 

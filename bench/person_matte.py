@@ -42,11 +42,15 @@ SHARED = Path(__file__).resolve().parents[2] / "shared"
 SETTINGS = SegmentSettings()
 
 
-def generated_clips(quick: bool):
-    """Report clips: seeds, sizes, backgrounds and noise none of the tests or the tuning used."""
-    specs = [("green", (320, 240), 101, 2.0), ("plain", (640, 360), 102, 2.0),
-             ("textured", (640, 360), 103, 6.0), ("textured", (480, 360), 104, 2.0),
-             ("plain", (320, 180), 105, 4.0), ("green", (640, 480), 106, 2.0)]
+TUNE = [("textured", (320, 240), 201, 2.0), ("plain", (480, 270), 202, 3.0), ("green", (640, 360), 203, 2.0)]
+REPORT = [("green", (320, 240), 101, 2.0), ("plain", (640, 360), 102, 2.0),
+          ("textured", (640, 360), 103, 6.0), ("textured", (480, 360), 104, 2.0),
+          ("plain", (320, 180), 105, 4.0), ("green", (640, 480), 106, 2.0)]
+
+
+def generated_clips(quick: bool, tune: bool = False):
+    """Report clips (seeds, sizes, backgrounds and noise none of the tests used), or the tuning clips."""
+    specs = TUNE if tune else REPORT
     if quick:
         specs = specs[:3]
     for bg, size, seed, noise in specs:
@@ -69,11 +73,12 @@ class PoseSegmentation:
         return (1 / (1 + np.exp(-seg))).astype(np.float32)
 
 
-def refinement_table(quick: bool) -> None:
-    print("\n== 1. edge refinement on generated footage (truth known), single frames, no steadying")
+def refinement_table(quick: bool, tune: bool = False) -> None:
+    which = "tuning clips" if tune else "report clips"
+    print(f"\n== 1. edge refinement on generated footage ({which}, truth known), single frames, no steadying")
     selfie, pose = Model(), PoseSegmentation()
     variants = [("model output scaled up (bilinear)", "none", None, None)]
-    for r, e in ((1.0, GUIDE_EPS), (2.0, 0.005), (2.0, GUIDE_EPS), (2.0, 0.08), (4.0, GUIDE_EPS)):
+    for r, e in ((1.0, 0.005), (2.0, 0.001), (2.0, 0.005), (2.0, 0.02), (2.0, 0.08), (4.0, 0.005), (8.0, 0.005)):
         variants.append((f"guided filter r={r:g} cells eps={e:g}", "selfie", r, e))
     if pose.net is not None:
         variants += [("BlazePose segmentation scaled up", "pose", None, None),
@@ -81,7 +86,7 @@ def refinement_table(quick: bool) -> None:
                      (f"mean of both + guided r={GUIDE_RADIUS:g}", "both", GUIDE_RADIUS, GUIDE_EPS)]
     stats = {v[0]: ([], []) for v in variants}
     finder_model = Model()
-    for label, fp in generated_clips(quick):
+    for label, fp in generated_clips(quick, tune):
         finder = PersonFinder(finder_model)
         for i in range(5, len(fp), 12):
             frame = fp[i]
@@ -226,7 +231,7 @@ def check_table(tmp: Path, quick: bool) -> None:
             cases.append((name + (f" roi {roi}" if roi else ""), str(SHARED / "footage" / name), mode, kw, roi))
     if quick:
         cases = cases[:4]
-    print(f"  {'clip':38s} {'mode':>7s} {'IoU':>6s} {'on person':>10s} {'cover':>6s}  verdict")
+    print(f"  {'clip':38s} {'mode':>7s} {'IoU':>6s} {'on person':>10s} {'of person':>10s} {'cover':>6s}  verdict")
     from peopletex.bake.footage import Roi
 
     for label, path, mode, kw, roi in cases:
@@ -242,19 +247,20 @@ def check_table(tmp: Path, quick: bool) -> None:
         heights = np.array([s.mask.any(axis=1).sum() for s in samples if s.mask.any()], float)
         c = check_matte(samples, heights, False)
         verdict = "refuse" if c.refuse else ("warn" if c.problems else "ok")
-        print(f"  {label:38s} {mode:>7s} {c.iou:6.2f} {c.inside:10.0%} {c.cover:6.0%}  {verdict}")
+        print(f"  {label:38s} {mode:>7s} {c.iou:6.2f} {c.inside:10.0%} {c.held:10.0%} {c.cover:6.0%}  {verdict}")
 
 
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer clips")
     ap.add_argument("--only", choices=("refine", "flicker", "auto", "check"))
+    ap.add_argument("--tune", action="store_true", help="the refinement table on the tuning clips")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory() as d:
         tmp = Path(d)
         if args.only in (None, "refine"):
-            refinement_table(args.quick)
+            refinement_table(args.quick, args.tune)
         if args.only in (None, "flicker"):
             flicker_table(args.quick)
         if args.only in (None, "auto"):

@@ -221,6 +221,10 @@ def test_matte_check_verdicts():
     unsteady = check_matte([Sample(i, frame, person, person) for i in range(12)],
                            np.r_[np.full(6, 10.0), np.full(6, 40.0)], False)
     assert any("height" in p for p in unsteady.problems)
+    fist = np.zeros((h, w), bool)
+    fist[10:14, 30:34] = True
+    lost = check_matte([Sample(i, frame, fist, person) for i in range(12)], heights, False)
+    assert lost.refuse and lost.inside == 1.0 and any("person is lost" in p for p in lost.problems)
     lonely = check_matte([Sample(i, frame, person if i < 3 else np.zeros_like(person)) for i in range(12)],
                          heights, True)
     assert lonely.iou is None and any("only 25%" in p for p in lonely.problems)

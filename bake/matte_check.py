@@ -114,9 +114,14 @@ def check_matte(samples: list[Sample], heights: np.ndarray, learned_mode: bool) 
                 f"the matte holds only {out.held:.0%} of the person found by the learned matte (IoU "
                 f"{overlap:.2f}) on {n} sampled frames: the person is lost (only what moves is left?)")
         elif overlap < WARN_IOU:
+            what = []
+            if out.inside < 0.9:
+                what.append(f"{1 - out.inside:.0%} of it is background")
+            if out.held < 0.9:
+                what.append(f"it holds only {out.held:.0%} of the person")
             out.problems.append(
                 f"the matte overlaps the person found by the learned matte with IoU only {overlap:.2f} on "
-                f"{n} sampled frames: parts of the background are in it or parts of the person are missing")
+                f"{n} sampled frames: {' and '.join(what) or 'their edges differ'}")
     if cover > REFUSE_COVER:
         out.refuse = True
         out.problems.append(f"the matte covers {cover:.0%} of the frame: that is the background, not a person")

@@ -41,6 +41,7 @@ MODEL = "selfie_segmentation"
 FIND_THRESHOLD = 0.5  # probability above which pass 1 counts a pixel as a person
 MIN_PERSON = 0.002  # smallest person pass 1 keeps, as a fraction of the frame area
 OTHER_SHARE = 0.25  # others at least this share of the chosen person's area count as people in view
+OTHERS_WARN = 0.05  # the bake warns of others in view in at least this share of frames
 TRACK_SHARE = 0.3  # when tracking, candidates of at least this share of the last area are considered
 CROP_MARGIN = 1.3  # the crop's side over the longer side of the person's box
 CROP_SLACK = 0.04  # the crop holds while the box keeps this share of its side from every edge

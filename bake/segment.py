@@ -17,7 +17,7 @@ import numpy as np
 from ..errors import BakeError
 from .footage import Footage
 from .matte_check import iou
-from .person_matte import Model, PersonFinder, PersonMatter, parse_person, smooth_boxes
+from .person_matte import OTHERS_WARN, Model, PersonFinder, PersonMatter, parse_person, smooth_boxes
 from .stages import run_ahead
 
 MODES = ("auto", "person", "plate", "median", "mog2", "knn", "chroma", "color", "alpha")
@@ -380,8 +380,8 @@ class PersonScorer(Scorer):
 
     def notes(self):
         st = self.finder.stats if self.finder else None
-        if not st or not st.with_others:
-            return []
+        if not st or st.with_others < max(2, OTHERS_WARN * st.frames):
+            return []  # a frame or two: the find pass mistaking something for a person
         more = "another person was" if st.most_others == 1 else f"up to {st.most_others} other people were"
         return [f"{more} in view in {st.with_others} of {st.frames} frames; the largest at the start was "
                 "baked and tracked (choose another with --person left/right/centre/x,y or --roi)"]
@@ -687,8 +687,9 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
             median.chosen = (f"auto chose the median plate: its matte overlaps the learned person matte "
                              f"with IoU {overlap:.2f} on {len(ious)} sampled frames")
             return median
-        problem = (f"its matte overlaps the learned person matte with IoU {overlap:.2f} on sampled frames, "
-                   f"under {AUTO_PLATE_IOU:g}")
+        learned.chosen = (f"auto chose the learned person matte: the median plate's matte overlaps it with "
+                          f"IoU {overlap:.2f} on {len(ious)} sampled frames, under {AUTO_PLATE_IOU:g}")
+        return learned
     learned.chosen = f"auto chose the learned person matte: the median plate is not clean ({problem})"
     return learned
 

@@ -14,6 +14,9 @@ Prints four tables (figures for docs/baking.md):
    with the truth where it is known: what AUTO_PLATE_IOU is chosen from.
 4. **Matte check**: each mode's matte against the learned one on real and
    generated clips (IoU, share on the person, verdict).
+5. **Real clips against a second opinion**: with no true matte for real
+   footage, the default bake's matte against BlazePose's own segmentation
+   (another model, run on a crop around the person) on sampled frames.
 
 Usage: python bench/person_matte.py [--quick]
 """
@@ -250,10 +253,47 @@ def check_table(tmp: Path, quick: bool) -> None:
         print(f"  {label:38s} {mode:>7s} {c.iou:6.2f} {c.inside:10.0%} {c.held:10.0%} {c.cover:6.0%}  {verdict}")
 
 
+def second_opinion_table(quick: bool) -> None:
+    print("\n== 5. real clips: the learned matte against BlazePose's segmentation (a second model)")
+    pose = PoseSegmentation()
+    if pose.net is None:
+        print("  ../shared/models/pose_landmark_full.tflite not found: skipped")
+        return
+    clips = [("walk_wall.mp4", None), ("kth_boxing.avi", None), ("lateral_raise.mp4", None),
+             ("group_exercise.avi", "135,60,100,228")]
+    if quick:
+        clips = clips[:2]
+    from peopletex.bake.footage import Roi
+
+    print(f"  {'clip':40s} {'IoU mean':>9s} {'IoU min':>8s} {'frames':>7s}")
+    for name, roi in clips:
+        path = SHARED / "footage" / name
+        if not path.exists():
+            continue
+        footage = open_footage(str(path), roi=Roi.parse(roi) if roi else None)
+        samples = _sampled_masks(footage, PersonScorer())
+        scores = []
+        for s in samples:
+            if not s.mask.any():
+                continue
+            x, y, w, h = cv2.boundingRect(s.mask.view(np.uint8))
+            crop = crop_around((x, y, w, h))
+            p = cv2.resize(pose(cut(s.frame, crop)), (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
+            full = np.zeros(s.mask.shape, np.float32)
+            H, W = full.shape
+            x0, y0 = max(0, crop.x), max(0, crop.y)
+            x1, y1 = min(W, crop.x + crop.side), min(H, crop.y + crop.side)
+            full[y0:y1, x0:x1] = p[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x]
+            other = clean_mask(full, SETTINGS).full("mask")
+            scores.append(iou(s.mask, other))
+        label = name + (f" roi {roi}" if roi else "")
+        print(f"  {label:40s} {np.mean(scores):9.3f} {np.min(scores):8.3f} {len(scores):7d}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer clips")
-    ap.add_argument("--only", choices=("refine", "flicker", "auto", "check"))
+    ap.add_argument("--only", choices=("refine", "flicker", "auto", "check", "real"))
     ap.add_argument("--tune", action="store_true", help="the refinement table on the tuning clips")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
@@ -267,6 +307,8 @@ def main() -> int:
             auto_table(tmp, args.quick)
         if args.only in (None, "check"):
             check_table(tmp, args.quick)
+        if args.only in (None, "real"):
+            second_opinion_table(args.quick)
     return 0
 
 

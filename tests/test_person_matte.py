@@ -165,7 +165,7 @@ def test_default_bake_of_a_still_actor_uses_the_learned_matte(tmp_path):
     video = str(write_video(fp, str(tmp_path / "clip.mp4")))
     r = _bake(video, tmp_path / "a.ptex", motifs=3)
     assert r.segmentation.startswith("learned person matte")
-    assert "median plate is not clean" in r.segmentation_chosen
+    assert r.segmentation_chosen.startswith("auto chose the learned person matte: the median plate")
     assert r.matte_check.cover < 0.3 and not r.matte_check.problems
     with peopletex.load(r.path) as a:
         scores = []

@@ -57,6 +57,8 @@ __all__ = [
     "Action",
     "Transition",
     "Placement",
+    "PoseTrack",
+    "POSE_LANDMARKS",
     "FrameIndexError",
     "load",
 ]
@@ -100,6 +102,9 @@ FEATURE_NAMES = (
 )
 """The per-frame features the baker records (section 2.1); others may be added."""
 
+POSE_LANDMARKS = 33
+"""Landmarks per frame in the optional ``pose`` field: MediaPipe's body landmarks, in its order."""
+
 _TRANSITION_KINDS = ("fork", "exit")
 _USER_FIELDS = (
     "fps",
@@ -108,6 +113,7 @@ _USER_FIELDS = (
     "placement",
     "anchors",
     "features",
+    "pose",
     "motifs",
     "actions",
     "transitions",
@@ -171,6 +177,26 @@ class Placement(NamedTuple):
     centroid_y: float
     feet_x: float
     feet_y: float
+
+
+class PoseTrack(NamedTuple):
+    """The person's 2-D skeleton in every frame (the optional ``pose`` field).
+
+    ``landmarks`` is a read-only float32 (N, 33, 3) array: x and y in source
+    pixels and a visibility in [0, 1], for MediaPipe's 33 body landmarks in
+    its order (0 nose, 11/12 shoulders, 13/14 elbows, 15/16 wrists, 23/24
+    hips, 25/26 knees, 27/28 ankles, ...); all NaN on a frame where no pose
+    was found. ``presence`` is the model's pose-presence probability per
+    frame (0 where it did not run).
+    """
+
+    landmarks: np.ndarray
+    presence: np.ndarray
+
+    @property
+    def found(self) -> np.ndarray:
+        """Bool (N,): frames that have a pose."""
+        return np.isfinite(self.landmarks[:, 0, 0])
 
 
 class FrameIndexError(AssetError, IndexError):
@@ -507,6 +533,28 @@ def _ranges(v: Any, where: str, n: int) -> list[list[int]]:
     return out
 
 
+def _pose(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
+    """The optional ``pose`` field: landmarks (n, 33, 3) and presence (n,)."""
+    p = _map(v, "pose", ("landmarks", "presence"), ("landmarks", "presence"))
+    lm = _array(p["landmarks"], "pose.landmarks", "<f4", (n, POSE_LANDMARKS, 3), stored)
+    pr = _array(p["presence"], "pose.presence", "<f4", (n,), stored)
+    if not (np.isfinite(pr) & (pr >= 0) & (pr <= 1)).all():
+        raise _fail("pose.presence", "holds a value that is not a probability in 0..1")
+    flat = lm.reshape(n, -1)
+    finite = np.isfinite(flat)
+    mixed = finite.any(axis=1) & ~finite.all(axis=1)
+    if mixed.any():
+        raise _fail("pose.landmarks", f"frame {int(np.flatnonzero(mixed)[0])} is partly NaN: a frame has "
+                                      "all its landmarks or none")
+    found = finite.all(axis=1)
+    if (found & empty).any():
+        raise _fail("pose.landmarks", f"frame {int(np.flatnonzero(found & empty)[0])} has a pose but no person")
+    vis = lm[found, :, 2]
+    if vis.size and ((vis < 0) | (vis > 1)).any():
+        raise _fail("pose.landmarks", "a visibility lies outside 0..1")
+    return {"landmarks": lm, "presence": pr}
+
+
 def _validate(h: Any, n: int, stored: bool) -> dict:
     """Check a header against the schema and return it in canonical form.
 
@@ -569,6 +617,9 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     out["features"] = {
         _str(k, "features key"): _array(v, f"features[{k!r}]", "<f4", (n,), stored) for k, v in feats.items()
     }
+
+    if "pose" in h:
+        out["pose"] = _pose(h["pose"], n, stored, empty)
 
     motifs, ids = [], set()
     for j, m in enumerate(_list(h.get("motifs", []), "motifs")):
@@ -671,6 +722,8 @@ def _pack_header(canon: dict, extra: dict) -> bytes:
         if k in ("placement", "anchors"):
             v = _blob(v)
         elif k == "features":
+            v = {name: _blob(a) for name, a in v.items()}
+        elif k == "pose":
             v = {name: _blob(a) for name, a in v.items()}
         elif k == "transitions":
             v = [dict(t, lines=_blob(t["lines"])) for t in v]
@@ -1127,6 +1180,8 @@ class Asset:
             Transition(t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]) for t in canon["transitions"]
         )
         self._features = MappingProxyType(dict(canon["features"]))
+        pose = canon.get("pose")
+        self._pose = PoseTrack(pose["landmarks"], pose["presence"]) if pose else None
 
     # -- header fields -------------------------------------------------------
 
@@ -1219,6 +1274,11 @@ class Asset:
     def features(self) -> Mapping[str, np.ndarray]:
         """Read-only mapping of feature name to read-only float32 (N,)."""
         return self._features
+
+    @property
+    def pose(self) -> PoseTrack | None:
+        """The person's skeleton per frame, or None when the asset was baked without one."""
+        return self._pose
 
     @property
     def bake_settings(self) -> dict:

@@ -71,6 +71,8 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--person", metavar="WHO",
                    help="with several people in view, the one to bake: largest (default), left, right, "
                    "centre, or X,Y (a point on them in the first frame they appear in)")
+    g.add_argument("--pose", action="store_true",
+                   help="also bake the person's 2-D skeleton in every frame (BlazePose's 33 landmarks)")
     g.add_argument("--background", metavar="IMG", help="clean plate image, for --segment plate")
     g.add_argument("--color", default="purple", metavar="RANGE",
                    help="for --segment color: a preset (purple, red, green, blue, yellow) or "

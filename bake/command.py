@@ -14,7 +14,7 @@ def run(args: argparse.Namespace) -> int:
     options = dict(
         motif_length=args.motif_length, motifs=args.motifs, range=args.range, method=args.method,
         signal=args.signal, names=parse_names(args.name), seed=args.seed, segment=args.segment,
-        background=args.background, color=args.color, person=args.person, matte=args.matte, start=args.start,
+        background=args.background, color=args.color, person=args.person, pose=args.pose, matte=args.matte, start=args.start,
         end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
         progress=not args.quiet and sys.stderr.isatty(),
     )

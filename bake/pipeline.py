@@ -33,7 +33,9 @@ from .motif_sax import find_motifs_sax
 from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
 from .options import BakeOptions
 from .matte_check import MatteCheck, Sample, check_matte, sample_indices
+from .pose import NO_POSE, Pose, PoseModel, box_of
 from .segment import PersonScorer, SegmentSettings, clean_mask, make_scorer
+from .stages import run_pool
 from .silhouette import GRID, normalized_silhouette
 from .transitions import Fork, build_transitions
 
@@ -80,6 +82,7 @@ class _Pass:
     silhouettes: list[np.ndarray] = field(default_factory=list)
     thumbs: list[tuple[int, np.ndarray]] = field(default_factory=list)
     samples: list[Sample] = field(default_factory=list)  # for the matte check
+    poses: list[Pose] = field(default_factory=list)  # with --pose
 
 
 def _read_image(path: str, what: str) -> np.ndarray:
@@ -110,6 +113,17 @@ def _checked(footage: Footage):
         yield frame
 
 
+def _pose_stage():
+    """One worker's pose function: (frame, score) -> (frame, score, Pose), with its own network."""
+    model = PoseModel()
+
+    def run(item):
+        frame, score = item
+        return frame, score, model(frame, box_of(score))
+
+    return run
+
+
 def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings) -> _Pass:
     out = _Pass()
     previous = None
@@ -118,8 +132,14 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     picks = sample_indices(n)
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
     frames = scorer.stream(_checked(footage))
-    for i, (frame, score) in enumerate(_progress(frames, n, "segment", opts.progress)):
+    if opts.pose:
+        frames = run_pool(frames, _pose_stage, workers=2, name="peopletex-pose")
+    else:
+        frames = ((frame, score, None) for frame, score in frames)
+    for i, (frame, score, pose) in enumerate(_progress(frames, n, "segment", opts.progress)):
         matte = clean_mask(score, settings, previous)
+        if opts.pose:
+            out.poses.append(pose if matte.bbox is not None else NO_POSE)
         feats = frame_features(matte)
         out.features.append(feats)
         if i in picks:
@@ -409,6 +429,9 @@ def bake(footage, out, **options) -> BakeResult:
             "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
             "anchors": ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps),
             "features": features,
+            **({"pose": {"landmarks": np.stack([p.landmarks for p in got.poses]).reshape(n, -1, 3),
+                         "presence": np.array([p.presence for p in got.poses], np.float32)}}
+               if opts.pose else {}),
             "motifs": [{"id": mo.id, "length": mo.length, "occurrences": [list(o) for o in mo.occurrences]}
                        for mo in motifs],
             "actions": actions,

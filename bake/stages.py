@@ -65,3 +65,40 @@ def run_ahead(items: Iterable, fn: Callable[[Any], Any] | None = None, depth: in
     finally:
         stop.set()
         thread.join()
+
+
+def run_pool(items: Iterable, make_fn: Callable[[], Callable[[Any], Any]], workers: int = 2,
+             depth: int = 8, name: str = "peopletex-pool") -> Iterator:
+    """``fn(item)`` for each item, in order, computed by ``workers`` threads at once.
+
+    Each worker calls ``make_fn()`` once for its own ``fn`` (an OpenCV
+    network is not shared between threads), so the work must not depend on
+    the order of items. Up to ``depth`` items are in flight; an error is
+    raised here, in order.
+    """
+    from concurrent.futures import ThreadPoolExecutor
+
+    local = threading.local()
+
+    def call(item):
+        fn = getattr(local, "fn", None)
+        if fn is None:
+            fn = local.fn = make_fn()
+        return fn(item)
+
+    pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name)
+    pending: "queue.SimpleQueue" = queue.SimpleQueue()
+    in_flight = 0
+    try:
+        it = iter(items)
+        for item in it:
+            pending.put(pool.submit(call, item))
+            in_flight += 1
+            if in_flight >= depth:
+                yield pending.get().result()
+                in_flight -= 1
+        while in_flight:
+            yield pending.get().result()
+            in_flight -= 1
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)

@@ -767,3 +767,51 @@ def test_close_while_other_threads_read(tmp_path):
     for t in ts:
         t.join()
     assert bad == []
+
+
+# ---------------------------------------------------------------------------
+# The optional pose field
+# ---------------------------------------------------------------------------
+
+
+def _pose(n: int, empty=(3,)) -> dict:
+    rng = np.random.default_rng(5)
+    lm = rng.uniform(0, 50, (n, 33, 3)).astype(np.float32)
+    lm[..., 2] = rng.uniform(0, 1, (n, 33))
+    presence = np.full(n, 0.99, np.float32)
+    for i in empty:
+        lm[i] = np.nan
+        presence[i] = 0.0
+    return {"landmarks": lm, "presence": presence}
+
+
+def test_pose_round_trips_and_old_assets_have_none(tmp_path):
+    frames = make_frames()
+    header = make_header(frames)
+    header["pose"] = _pose(len(frames))
+    with peopletex.load(write_asset(tmp_path / "p.ptex", frames, header)) as a:
+        p = a.pose
+        assert p.landmarks.shape == (6, 33, 3) and p.landmarks.dtype == np.float32
+        np.testing.assert_array_equal(p.landmarks, header["pose"]["landmarks"])
+        np.testing.assert_array_equal(p.found, [True, True, True, False, True, True])
+        assert not p.landmarks.flags.writeable and p.presence[3] == 0
+    with peopletex.load(write_asset(tmp_path / "old.ptex")) as a:
+        assert a.pose is None
+
+
+@pytest.mark.parametrize("change,message", [
+    (lambda p: p["landmarks"][1, 4].__setitem__(0, np.nan), "frame 1 is partly NaN"),
+    (lambda p: p["landmarks"].__setitem__(3, 1.0), "frame 3 has a pose but no person"),
+    (lambda p: p["presence"].__setitem__(0, 1.5), "not a probability"),
+    (lambda p: p["landmarks"][0, 0].__setitem__(2, -0.5), "visibility lies outside"),
+    (lambda p: p.update(landmarks=p["landmarks"][:, :30]), r"pose.landmarks: shape \(6, 30, 3\)"),
+    (lambda p: p.pop("presence"), "missing key 'presence'"),
+])
+def test_bad_pose_is_refused(tmp_path, change, message):
+    frames = make_frames()
+    header = make_header(frames)
+    header["pose"] = _pose(len(frames))
+    change(header["pose"])
+    with pytest.raises(AssetError, match=message):
+        write_asset(tmp_path / "p.ptex", frames, header)
+    assert not (tmp_path / "p.ptex").exists()

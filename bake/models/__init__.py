@@ -34,6 +34,11 @@ MODELS = {
     "selfie_segmentation": ModelFile(
         "selfie_segmentation.tflite", 249_505,
         "9ee168ec7c8f2a16c56fe8e1cfbc514974cbbb7e434051b455635f1bd1462f5c", 256),
+    # BlazePose GHUM full: 1x3x256x256 crop around one person -> 39 landmarks x (x, y, z, visibility,
+    # presence logits), a pose-presence probability, a segmentation, heatmaps, world landmarks.
+    "pose_landmark_full": ModelFile(
+        "pose_landmark_full.tflite", 6_440_512,
+        "e9a5c5cb17f736fafd4c2ec1da3b3d331d6edbe8a0d32395855aeb2cdfd64b9f", 256),
 }
 
 

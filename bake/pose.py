@@ -1,0 +1,103 @@
+"""A 2-D skeleton per frame: BlazePose's 33 landmarks on a crop around the person.
+
+Beyond the paper, which drives everything from the bounding box: MediaPipe's
+BlazePose GHUM "full" landmark model (shipped in :mod:`peopletex.bake.models`)
+takes a 256x256 crop around one person and gives 39 landmarks (the 33 of the
+body and 6 helpers) as x, y in crop pixels, a depth, and a visibility and a
+presence logit each, plus a pose-presence probability for the whole crop.
+
+The crop is the person's box from the matte, made square with
+:data:`CROP_MARGIN` to spare, as MediaPipe's own pipeline frames a person for
+this model (upright here: the footage is of people standing, not lying). A
+frame whose presence is under :data:`PRESENCE` is marked as having no pose
+(its landmarks NaN), never filled in.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+
+import cv2
+import numpy as np
+
+from .models import MODELS, load_net
+from .person_matte import Crop, cut
+
+MODEL = "pose_landmark_full"
+LANDMARKS = 33  # MediaPipe's body landmarks (the model's 6 helper points are dropped)
+PRESENCE = 0.5  # pose-presence probability under which a frame has no pose
+CROP_MARGIN = 1.25  # the square crop's side over the longer side of the person's box
+
+# Landmark indices (MediaPipe's order).
+NOSE, L_SHOULDER, R_SHOULDER, L_ELBOW, R_ELBOW, L_WRIST, R_WRIST = 0, 11, 12, 13, 14, 15, 16
+L_HIP, R_HIP, L_KNEE, R_KNEE, L_ANKLE, R_ANKLE = 23, 24, 25, 26, 27, 28
+
+BONES = (  # (from, to): the bones the morph lines and the pose distance use
+    (L_SHOULDER, L_ELBOW), (L_ELBOW, L_WRIST), (R_SHOULDER, R_ELBOW), (R_ELBOW, R_WRIST),
+    (L_HIP, L_KNEE), (L_KNEE, L_ANKLE), (R_HIP, R_KNEE), (R_KNEE, R_ANKLE),
+    (L_SHOULDER, R_SHOULDER), (L_HIP, R_HIP), (L_SHOULDER, L_HIP), (R_SHOULDER, R_HIP),
+)
+JOINTS = (NOSE, L_ELBOW, R_ELBOW, L_WRIST, R_WRIST, L_KNEE, R_KNEE, L_ANKLE, R_ANKLE)
+"""The joints of the pose signal and the pose distance: the ones that move relative to the trunk."""
+
+
+@dataclass
+class Pose:
+    """One frame's skeleton: (33, 3) x, y in source pixels and visibility in [0, 1]; NaN when absent."""
+
+    landmarks: np.ndarray
+    presence: float
+
+
+NO_POSE = Pose(np.full((LANDMARKS, 3), np.nan, np.float32), 0.0)
+
+
+def _sigmoid(x: np.ndarray) -> np.ndarray:
+    return 1.0 / (1.0 + np.exp(-np.clip(x, -60, 60)))
+
+
+def pose_crop(box: tuple[int, int, int, int]) -> Crop:
+    """The square crop around a person's box the landmark model is run on."""
+    x, y, w, h = box
+    side = max(8, int(np.ceil(CROP_MARGIN * max(w, h))))
+    return Crop(int(round(x + w / 2 - side / 2)), int(round(y + h / 2 - side / 2)), side)
+
+
+class PoseModel:
+    """The landmark model on a person's box in a BGR frame. One instance per thread."""
+
+    def __init__(self, net: cv2.dnn.Net | None = None):
+        self.net = net if net is not None else load_net(MODEL)
+        self.side = MODELS[MODEL].input_side
+        self.outputs = self.net.getUnconnectedOutLayersNames()
+
+    def __call__(self, frame: np.ndarray, box: tuple[int, int, int, int] | None) -> Pose:
+        if box is None:
+            return NO_POSE
+        crop = pose_crop(box)
+        img = cv2.resize(cut(frame, crop), (self.side, self.side), interpolation=cv2.INTER_AREA
+                         if crop.side > self.side else cv2.INTER_LINEAR)
+        self.net.setInput(cv2.dnn.blobFromImage(img, 1 / 255, swapRB=True))
+        outs = dict(zip(self.outputs, self.net.forward(self.outputs)))
+        raw = next(o for o in outs.values() if o.size == 39 * 5).reshape(39, 5)[:LANDMARKS]
+        presence = float(next(o for o in outs.values() if o.size == 1).reshape(()))
+        if not presence >= PRESENCE:
+            return Pose(NO_POSE.landmarks, presence)
+        k = crop.side / self.side
+        lm = np.empty((LANDMARKS, 3), np.float32)
+        lm[:, 0] = crop.x + raw[:, 0] * k
+        lm[:, 1] = crop.y + raw[:, 1] * k
+        lm[:, 2] = _sigmoid(raw[:, 3]) * _sigmoid(raw[:, 4])  # visible and present
+        return Pose(lm, presence)
+
+
+def box_of(score: np.ndarray, threshold: float = 0.5) -> tuple[int, int, int, int] | None:
+    """The box of the largest component of a foreground score, found on a grid of at most 320 px a side."""
+    f = max(1, max(score.shape) // 320)
+    small = (score[::f, ::f] > threshold).view(np.uint8)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(small), connectivity=8)
+    if n < 2:
+        return None
+    i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    x, y, w, h = (int(v) * f for v in stats[i, :4])
+    return (x, y, w, h)

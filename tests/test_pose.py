@@ -1,0 +1,103 @@
+"""The skeleton: BlazePose landmarks baked per frame with --pose, and the ordered worker pool it runs on."""
+
+from __future__ import annotations
+
+import threading
+import time
+import warnings
+
+import cv2
+import numpy as np
+import pytest
+
+import peopletex
+from peopletex.bake.pipeline import BakeWarning, bake
+from peopletex.bake.pose import (L_ANKLE, L_HIP, L_SHOULDER, NOSE, R_ANKLE, R_HIP, R_SHOULDER, PoseModel,
+                                 box_of)
+from peopletex.bake.stages import run_pool
+from peopletex.demos.sample_footage import generate
+from peopletex.errors import BakeError
+
+
+def _bake(*args, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        return bake(*args, **kw)
+
+
+def test_pose_of_a_real_person_is_anatomical(shared_footage, tmp_path):
+    r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex", pose=True, end=100, motif_length=8)
+    assert r.path.exists()
+    with peopletex.load(r.path) as a:
+        pose = a.pose
+        assert pose is not None and pose.found.mean() > 0.95
+        lm = pose.landmarks[pose.found]
+        y = np.median(lm[:, :, 1], axis=0)
+        shoulders, hips, ankles = y[[L_SHOULDER, R_SHOULDER]].mean(), y[[L_HIP, R_HIP]].mean(), y[[L_ANKLE, R_ANKLE]].mean()
+        assert y[NOSE] < shoulders < hips < ankles  # head to feet, in image rows
+        boxes = a.placements[pose.found]
+        # The landmarks lie on the person: inside the crop, the ankles near its bottom.
+        x_in = (lm[:, :, 0] >= boxes[:, None, 0] - 5) & (lm[:, :, 0] <= boxes[:, None, 0] + boxes[:, None, 2] + 5)
+        assert x_in.mean() > 0.95
+        bottom = boxes[:, 1] + boxes[:, 3]
+        feet = lm[:, [L_ANKLE, R_ANKLE], 1].max(axis=1)
+        assert np.median(np.abs(bottom - feet) / boxes[:, 3]) < 0.12
+        assert a.bake_settings["pose"] is True
+
+
+def test_frames_without_a_person_have_no_pose(tmp_path):
+    fp = generate(n_frames=70, size=(320, 240), seed=8, background="plain")
+    d = tmp_path / "clip"
+    d.mkdir()
+    for i in range(70):
+        frame = fp.background if 30 <= i < 40 else fp[i]
+        cv2.imwrite(str(d / f"{i:04d}.png"), frame)
+    r = _bake(str(d), tmp_path / "a.ptex", segment="plate", background=str(_plate(tmp_path, fp)),
+              pose=True, motif_length=8)
+    with peopletex.load(r.path) as a:
+        found = a.pose.found
+        assert not found[30:40].any() and (a.pose.presence[30:40] == 0).all()
+        empty = a.placements[:, 2] == 0
+        assert not (found & empty).any()
+
+
+def _plate(tmp_path, fp):
+    path = tmp_path / "plate.png"
+    cv2.imwrite(str(path), fp.background)
+    return path
+
+
+def test_pose_model_on_no_box_is_no_pose():
+    pose = PoseModel()(np.zeros((40, 40, 3), np.uint8), None)
+    assert pose.presence == 0 and np.isnan(pose.landmarks).all()
+
+
+def test_box_of_a_score():
+    s = np.zeros((100, 120), np.float32)
+    s[20:60, 30:50] = 1.0
+    s[0:3, 0:3] = 1.0  # a speck
+    assert box_of(s) == (30, 20, 20, 40)
+    assert box_of(np.zeros((10, 10), np.float32)) is None
+
+
+def test_pool_keeps_order_uses_threads_and_raises_in_order():
+    made = []
+
+    def make():
+        made.append(threading.get_ident())
+
+        def fn(x):
+            time.sleep(0.01 * (x % 3))
+            if x == 7:
+                raise BakeError("seven")
+            return x * x
+
+        return fn
+
+    assert list(run_pool(range(7), make, workers=3, depth=4)) == [x * x for x in range(7)]
+    assert 1 <= len(set(made)) <= 3
+    got = []
+    with pytest.raises(BakeError, match="seven"):
+        for v in run_pool(range(10), make, workers=2, depth=3):
+            got.append(v)
+    assert got == [x * x for x in range(7)]

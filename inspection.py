@@ -98,6 +98,7 @@ def describe(asset: Asset) -> dict:
         ],
         "graph_segments": _src_ranges(asset.graph_segments, s0),
         "features": sorted(asset.features),
+        "pose_frames": int(asset.pose.found.sum()) if asset.pose is not None else None,
         "bake": _plain(asset.bake_settings),
     }
 
@@ -129,6 +130,9 @@ def format_text(d: dict) -> str:
     out.append(f"  playable graph: {covered} frames in {_n(len(d['graph_segments']), 'segment')}: "
                f"{_ranges_text(d['graph_segments'])}")
     out.append(f"  features: {', '.join(d['features']) or 'none'}")
+    pose = d.get("pose_frames")
+    skeleton = "not baked" if pose is None else f"33 landmarks in {pose} of {d['frames']} frames"
+    out.append(f"  skeleton: {skeleton}")
     out.append("")
     out.append(f"alphabet ({_n(len(d['actions']), 'action')}, most significant first; source frames, inclusive):")
     if not d["actions"]:

@@ -87,15 +87,15 @@ def test_steady_crop_and_blend_reduce_edge_flicker():
 
 def test_model_ships_inside_the_package_with_its_licence(tmp_path):
     here = models.resources.files("peopletex.bake.models")
-    for name in ("selfie_segmentation.tflite", "LICENSE", "NOTICE"):
+    for name in ("selfie_segmentation.tflite", "pose_landmark_full.tflite", "LICENSE", "NOTICE"):
         assert (here / name).is_file()
     assert "Apache License" in (here / "LICENSE").read_text()
-    assert "MediaPipe" in (here / "NOTICE").read_text()
+    assert "MediaPipe" in (here / "NOTICE").read_text() and "pose_landmark_full" in (here / "NOTICE").read_text()
     # And an installed package (what a wheel holds: setuptools' build_py) carries them as package data.
     build = tmp_path / "lib"
     subprocess.run([sys.executable, "-c", "from setuptools import setup; setup()", "-q", "build_py",
                     "--build-lib", str(build)], cwd=ROOT, check=True, capture_output=True)
-    for name in ("selfie_segmentation.tflite", "LICENSE", "NOTICE"):
+    for name in ("selfie_segmentation.tflite", "pose_landmark_full.tflite", "LICENSE", "NOTICE"):
         assert (build / "peopletex" / "bake" / "models" / name).is_file()
     data = (build / "peopletex" / "bake" / "models" / "selfie_segmentation.tflite").read_bytes()
     assert data == models.read_model("selfie_segmentation")

@@ -25,7 +25,7 @@ def _bake(*args, **kw):
         return bake(*args, **kw)
 
 
-def test_pose_of_a_real_person_is_anatomical(shared_footage, tmp_path):
+def test_pose_of_a_real_person_is_anatomical(shared_footage, tmp_path, capsys):
     r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex", pose=True, end=100, motif_length=8)
     assert r.path.exists()
     with peopletex.load(r.path) as a:
@@ -43,6 +43,10 @@ def test_pose_of_a_real_person_is_anatomical(shared_footage, tmp_path):
         feet = lm[:, [L_ANKLE, R_ANKLE], 1].max(axis=1)
         assert np.median(np.abs(bottom - feet) / boxes[:, 3]) < 0.12
         assert a.bake_settings["pose"] is True
+    from peopletex.cli import main
+
+    assert main(["inspect", str(r.path)]) == 0
+    assert f"skeleton: 33 landmarks in {int(pose.found.sum())} of 100 frames" in capsys.readouterr().out
 
 
 def test_frames_without_a_person_have_no_pose(tmp_path):

@@ -99,6 +99,12 @@ def person_speed(cache: Path, frames: int = 900) -> None:
         print(f"  {label}: {n} frames")
         print(f"    segment stage {n / seg:6.1f} frames/s, whole bake {n / wall:6.1f} frames/s (goal >= 30)")
         print(f"    decoding alone {n / decode:6.0f} frames/s")
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BakeWarning)
+            t = time.perf_counter()
+            bake(clip, cache / "person.ptex", segment="person", motifs=3, pose=True)
+            wall_pose = time.perf_counter() - t
+        print(f"    with --pose (the skeleton too): whole bake {n / wall_pose:6.1f} frames/s")
     # The floor: two forward passes per frame, one stage on each core.
     img = np.zeros((256, 256, 3), np.uint8)
     nets = [Model(), Model()]
@@ -120,6 +126,20 @@ def person_speed(cache: Path, frames: int = 900) -> None:
     one = time.perf_counter() - t
     print(f"  model floor: one forward pass {one / reps * 1e3:.1f} ms on one core; two passes per frame "
           f"on two cores: {reps / both:.0f} frames/s")
+    from peopletex.bake.pose import PoseModel
+
+    cap = cv2.VideoCapture(str(clips[-1][1]))
+    cap.set(cv2.CAP_PROP_POS_FRAMES, 100)
+    ok, frame = cap.read()
+    cap.release()
+    pm = PoseModel()
+    box = (frame.shape[1] // 3, frame.shape[0] // 10, frame.shape[1] // 3, frame.shape[0] * 8 // 10)
+    pm(frame, box)
+    t = time.perf_counter()
+    for _ in range(40):
+        pm(frame, box)
+    print(f"  pose pass (BlazePose full on a crop, landmarks out): {(time.perf_counter() - t) / 40 * 1e3:.1f} ms "
+          "a frame on one core (goal <= 60)")
 
 
 def main() -> int:

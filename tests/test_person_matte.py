@@ -228,3 +228,35 @@ def test_matte_check_verdicts():
     lonely = check_matte([Sample(i, frame, person if i < 3 else np.zeros_like(person)) for i in range(12)],
                          heights, True)
     assert lonely.iou is None and any("only 25%" in p for p in lonely.problems)
+
+
+def test_guided_refinement_brings_the_edge_closer_to_the_truth():
+    fp = generate(n_frames=60, size=(480, 360), seed=51, background="textured")
+    errors = {}
+    for refine in ("none", "guided"):
+        scorer = PersonScorer(refine=refine, steady=False)
+        err = []
+        for i, (frame, score) in enumerate(scorer.stream(iter(fp))):
+            if i % 6 == 3:
+                alpha = clean_mask(score, SegmentSettings()).full("alpha").astype(np.float32)
+                truth = fp.mask(i).astype(np.float32)
+                band = cv2.dilate(((truth > 0) & (truth < 255)).view(np.uint8), np.ones((5, 5), np.uint8)) > 0
+                err.append(np.abs(alpha - truth)[band].mean())
+        errors[refine] = np.mean(err)
+    assert errors["guided"] < 0.97 * errors["none"], errors
+
+
+def test_edge_colour_is_decontaminated_without_a_plate():
+    h, w = 40, 40
+    person, wall = np.array([40, 60, 200], np.float32), np.array([230, 230, 230], np.float32)
+    a = np.zeros((h, w), np.float32)
+    a[10:30, 10:30] = 1.0
+    a[10:30, 30] = 0.5  # a soft right edge, half wall
+    colour = (a[..., None] * person + (1 - a[..., None]) * wall).round().astype(np.uint8)
+    alpha = (a * 255).round().astype(np.uint8)
+    out, kept = PersonScorer().finish_frame(colour, alpha, (0, 0))
+    assert (kept == alpha).all()
+    edge = out[20, 30].astype(np.float32)
+    assert np.abs(edge - person).max() < 12  # the wall's half taken out
+    assert np.abs(colour[20, 30].astype(np.float32) - person).max() > 60
+    assert (out[20, 15] == colour[20, 15]).all()  # opaque pixels unchanged

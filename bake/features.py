@@ -16,7 +16,7 @@ import numpy as np
 from ..asset_format import FEATURE_NAMES  # the per-frame features the asset stores
 from ..errors import BakeError
 
-SIGNALS = ("aspect", "multi")
+SIGNALS = ("aspect", "multi", "pose")
 # Channels of the multi-feature signal; each is standardized over the clip
 # (motif_signal) so that none dominates by its units.
 MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
@@ -43,8 +43,13 @@ def features_table(rows: list[tuple[float, ...]]) -> dict[str, np.ndarray]:
     return {name: arr[:, k].copy() for k, name in enumerate(FEATURE_NAMES)}
 
 
-def motif_signal(features: dict[str, np.ndarray], signal: str) -> tuple[np.ndarray, np.ndarray]:
+def motif_signal(features: dict[str, np.ndarray], signal: str,
+                 pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The series that drives the motif search, and which frames have a person.
+
+    ``pose`` (the (n, d) channels of :func:`~.pose.pose_channels`, NaN where no
+    pose was found) is the series of ``signal="pose"``; its frames without a
+    pose are not valid.
 
     Returns
     -------
@@ -62,10 +67,19 @@ def motif_signal(features: dict[str, np.ndarray], signal: str) -> tuple[np.ndarr
     valid = np.isfinite(features["aspect"])
     if not valid.any():
         raise BakeError("no person was found in any frame, so there is nothing to search for actions")
+    if signal == "pose":
+        if pose is None:
+            raise BakeError("--signal pose needs the skeleton: bake with --pose")
+        valid = valid & np.isfinite(pose).all(axis=1)
+        if not valid.any():
+            raise BakeError("no skeleton was found in any frame: bake with --signal aspect")
+        columns = [pose[:, k] for k in range(pose.shape[1])]
+    else:
+        columns = [features[name] for name in names]
     cols = []
     idx = np.arange(len(valid))
-    for name in names:
-        v = features[name].astype(np.float64)
+    for v in columns:
+        v = v.astype(np.float64)
         v = np.interp(idx, idx[valid], v[valid])
         sd = v[valid].std()
         cols.append((v - v[valid].mean()) / (sd if sd > 1e-9 else 1.0))

@@ -40,6 +40,8 @@ class BakeOptions:
     progress: bool = False
 
     def check(self) -> None:
+        if self.signal == "pose":
+            self.pose = True  # the pose signal is made from the skeleton
         if self.method not in METHODS:
             raise BakeError(f"--method {self.method!r} is not one of {', '.join(METHODS)}")
         if self.signal not in SIGNALS:

@@ -33,7 +33,7 @@ from .motif_sax import find_motifs_sax
 from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
 from .options import BakeOptions
 from .matte_check import MatteCheck, Sample, check_matte, sample_indices
-from .pose import NO_POSE, Pose, PoseModel, box_of
+from .pose import NO_POSE, Pose, PoseModel, box_of, pose_channels
 from .segment import PersonScorer, SegmentSettings, clean_mask, make_scorer
 from .stages import run_pool
 from .silhouette import GRID, normalized_silhouette
@@ -221,6 +221,7 @@ def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
     return out.astype(np.float32)
 
 
+POSE_SIGNAL_SHARE = 0.8  # --signal pose needs a skeleton in this share of the frames with a person
 AUTO_LENGTHS = (2 / 3, 4 / 3, 8 / 3, 16 / 3)  # seconds tried by --motif-length auto
 
 
@@ -371,7 +372,16 @@ def bake(footage, out, **options) -> BakeResult:
         timings["segment"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        series, valid = motif_signal(features, opts.signal)
+        pose_signal = None
+        if opts.signal == "pose":
+            landmarks = np.stack([p.landmarks for p in got.poses])
+            pose_signal, found = pose_channels(landmarks, fp.fps)
+            share = found[np.isfinite(features["aspect"])].mean()
+            if share < POSE_SIGNAL_SHARE:
+                raise BakeError(
+                    f"the skeleton was found in only {share:.0%} of the frames with a person, too few to "
+                    "drive the motif search: bake with --signal aspect (or multi)")
+        series, valid = motif_signal(features, opts.signal, pose_signal)
         cut = cut_by_frame_edge(features, fp.size)
         if cut.any() and cut[valid].mean() < 0.5:
             # Half in view is no sprite frame (and its box is not the person's):

@@ -101,3 +101,45 @@ def box_of(score: np.ndarray, threshold: float = 0.5) -> tuple[int, int, int, in
     i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
     x, y, w, h = (int(v) * f for v in stats[i, :4])
     return (x, y, w, h)
+
+
+POSE_DIMS = 4  # principal components of the normalised joints kept for the motif search
+TORSO_SECONDS = 0.5  # the torso length that scales the joints is a running median over this either side
+
+
+def pose_channels(landmarks: np.ndarray, fps: float, dims: int = POSE_DIMS) -> tuple[np.ndarray, np.ndarray]:
+    """A body-size-normalised pose signal for the motif search, and the frames that have it.
+
+    Each of :data:`JOINTS` (nose, elbows, wrists, knees, ankles) is taken
+    relative to the midpoint of the hips and divided by the torso length
+    (shoulder midpoint to hip midpoint, a running median over
+    :data:`TORSO_SECONDS` either side, so a bend does not rescale the body);
+    the 18 coordinates are reduced to their ``dims`` principal components over
+    the frames with a pose.
+
+    Returns
+    -------
+    channels : ndarray (n, dims) float64, NaN where there is no pose
+    found : ndarray (n,) bool
+    """
+    n = len(landmarks)
+    found = np.isfinite(landmarks[:, 0, 0])
+    out = np.full((n, dims), np.nan)
+    if found.sum() < dims + 2:
+        return out, found
+    xy = landmarks[:, :, :2].astype(np.float64)
+    hips = (xy[:, L_HIP] + xy[:, R_HIP]) / 2
+    shoulders = (xy[:, L_SHOULDER] + xy[:, R_SHOULDER]) / 2
+    torso = np.linalg.norm(shoulders - hips, axis=1)
+    half = max(1, int(round(TORSO_SECONDS * fps)))
+    smooth = np.full(n, np.nan)
+    idx = np.flatnonzero(found)
+    for i in idx:
+        part = torso[max(0, i - half) : i + half + 1]
+        smooth[i] = np.nanmedian(part)
+    rel = (xy[:, JOINTS] - hips[:, None, :]) / np.maximum(smooth, 1e-6)[:, None, None]
+    flat = rel.reshape(n, -1)[found]
+    centred = flat - flat.mean(axis=0)
+    _, _, vt = np.linalg.svd(centred, full_matrices=False)
+    out[found] = centred @ vt[:dims].T
+    return out, found

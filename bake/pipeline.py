@@ -413,8 +413,10 @@ def bake(footage, out, **options) -> BakeResult:
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
         height = float(np.nanmedian(features["bbox_h"]))
         tally = [0]
+        landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
         forks = build_transitions(sil, valid, features, motifs, ends,
-                                  opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally)
+                                  opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally,
+                                  landmarks, fp.fps)
         comparisons = tally[0]
         timings["transitions"] = time.perf_counter() - t
 

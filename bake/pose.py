@@ -107,15 +107,52 @@ POSE_DIMS = 4  # principal components of the normalised joints kept for the moti
 TORSO_SECONDS = 0.5  # the torso length that scales the joints is a running median over this either side
 
 
+def normalised_joints(landmarks: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
+    """:data:`JOINTS` relative to the hips' midpoint, in torso lengths, and their visibilities.
+
+    The torso length (shoulder midpoint to hip midpoint) is a running median
+    over :data:`TORSO_SECONDS` either side, so a bend does not rescale the body.
+
+    Returns
+    -------
+    joints : ndarray (n, len(JOINTS), 2) float64, NaN where there is no pose
+    visibility : ndarray (n, len(JOINTS)) float64, 0 where there is no pose
+    """
+    n = len(landmarks)
+    found = np.isfinite(landmarks[:, 0, 0])
+    xy = landmarks[:, :, :2].astype(np.float64)
+    hips = (xy[:, L_HIP] + xy[:, R_HIP]) / 2
+    shoulders = (xy[:, L_SHOULDER] + xy[:, R_SHOULDER]) / 2
+    torso = np.linalg.norm(shoulders - hips, axis=1)
+    half = max(1, int(round(TORSO_SECONDS * fps)))
+    smooth = np.full(n, np.nan)
+    for i in np.flatnonzero(found):
+        smooth[i] = np.nanmedian(torso[max(0, i - half) : i + half + 1])
+    joints = (xy[:, JOINTS] - hips[:, None, :]) / np.maximum(smooth, 1e-6)[:, None, None]
+    vis = np.where(found[:, None], landmarks[:, JOINTS, 2].astype(np.float64), 0.0)
+    return joints, np.nan_to_num(vis)
+
+
+def pose_distance(ja: np.ndarray, va: np.ndarray, jb: np.ndarray, vb: np.ndarray) -> np.ndarray:
+    """Mean joint distance in torso lengths between every frame of a and every frame of b.
+
+    Each joint weighs the smaller of its two visibilities. Pairs where either
+    frame has no pose get NaN. Shapes: (A, J, 2), (A, J), (B, J, 2), (B, J) -> (A, B).
+    """
+    d = np.linalg.norm(ja[:, None] - jb[None, :], axis=3)  # (A, B, J)
+    w = np.minimum(va[:, None], vb[None, :])
+    with np.errstate(invalid="ignore", divide="ignore"):
+        out = np.nansum(d * w, axis=2) / w.sum(axis=2)
+    out[~(np.isfinite(ja).all(axis=(1, 2))[:, None] & np.isfinite(jb).all(axis=(1, 2))[None, :])] = np.nan
+    return out
+
+
 def pose_channels(landmarks: np.ndarray, fps: float, dims: int = POSE_DIMS) -> tuple[np.ndarray, np.ndarray]:
     """A body-size-normalised pose signal for the motif search, and the frames that have it.
 
-    Each of :data:`JOINTS` (nose, elbows, wrists, knees, ankles) is taken
-    relative to the midpoint of the hips and divided by the torso length
-    (shoulder midpoint to hip midpoint, a running median over
-    :data:`TORSO_SECONDS` either side, so a bend does not rescale the body);
-    the 18 coordinates are reduced to their ``dims`` principal components over
-    the frames with a pose.
+    :func:`normalised_joints` (nose, elbows, wrists, knees, ankles relative to
+    the hips, in torso lengths), reduced from 18 coordinates to their ``dims``
+    principal components over the frames with a pose.
 
     Returns
     -------
@@ -127,18 +164,8 @@ def pose_channels(landmarks: np.ndarray, fps: float, dims: int = POSE_DIMS) -> t
     out = np.full((n, dims), np.nan)
     if found.sum() < dims + 2:
         return out, found
-    xy = landmarks[:, :, :2].astype(np.float64)
-    hips = (xy[:, L_HIP] + xy[:, R_HIP]) / 2
-    shoulders = (xy[:, L_SHOULDER] + xy[:, R_SHOULDER]) / 2
-    torso = np.linalg.norm(shoulders - hips, axis=1)
-    half = max(1, int(round(TORSO_SECONDS * fps)))
-    smooth = np.full(n, np.nan)
-    idx = np.flatnonzero(found)
-    for i in idx:
-        part = torso[max(0, i - half) : i + half + 1]
-        smooth[i] = np.nanmedian(part)
-    rel = (xy[:, JOINTS] - hips[:, None, :]) / np.maximum(smooth, 1e-6)[:, None, None]
-    flat = rel.reshape(n, -1)[found]
+    joints, _ = normalised_joints(landmarks, fps)
+    flat = joints.reshape(n, -1)[found]
     centred = flat - flat.mean(axis=0)
     _, _, vt = np.linalg.svd(centred, full_matrices=False)
     out[found] = centred @ vt[:dims].T

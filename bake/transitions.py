@@ -15,7 +15,14 @@ of every motif; the best consecutive pair is a fork of kind ``exit``.
 Morph lines: for a fork f -> g, each bounding-box edge (left, right, top,
 bottom) that moves less than the threshold over f - 5 .. f + 5 and over
 g - 5 .. g + 5 is fixed; its line in frame f and its line in frame g make a
-Beier-Neely line pair.
+Beier-Neely line pair. Beyond the paper, where the skeleton was baked, each
+bone (upper and lower arms and legs, shoulders, hips, the sides of the
+torso) seen in both frames adds its pair: limbs that correspond are then
+moved onto each other instead of being cross-dissolved apart (ghosting).
+
+The skeleton also joins the cost (beyond the paper): a pair of frames whose
+limbs are far apart costs more, and a fork whose best pair still has limbs
+more than :data:`POSE_JOIN_MAX` torso lengths apart is not made.
 """
 
 from __future__ import annotations
@@ -28,6 +35,9 @@ from .silhouette import comparison_matrix
 
 LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
 EDGES = ("left", "right", "top", "bottom")
+BONE_VISIBLE = 0.5  # a bone is a morph line where both its ends are at least this visible in both frames
+POSE_SCALE = 0.25  # a pair of frames whose joints lie this many torso lengths apart costs twice as much
+POSE_JOIN_MAX = 0.5  # no fork joins frames whose joints lie more than this many torso lengths apart
 
 
 @dataclass
@@ -90,15 +100,18 @@ class _Comparisons:
     one can be chosen.
     """
 
-    def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]]):
+    def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None):
         self.rows = self._union(rows, len(valid))
         self.cols = self._union(cols, len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
         self.col_at = {f: k for k, f in enumerate(self.cols)}
+        self.pd = None
         if len(self.rows) and len(self.cols):
             self.xi = comparison_matrix(sil[self.rows], sil[self.cols])
             self.xi[~valid[self.rows], :] = np.inf
             self.xi[:, ~valid[self.cols]] = np.inf
+            if joints is not None:
+                self.xi, self.pd = with_pose(self.xi, joints, self.rows, self.cols)
         else:
             self.xi = np.zeros((0, 0), np.float32)
         self.size = self.xi.size
@@ -126,12 +139,37 @@ class _Comparisons:
         f, g, cost = best_consecutive_pair(block)
         if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1):
             return None
+        if self.pd is not None and limbs_apart(self.pd[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)], f, g):
+            return None
         return a0 + f, b0 + g + 1, cost, motif, kind
+
+
+def with_pose(xi: np.ndarray, joints, rows, cols) -> tuple[np.ndarray, np.ndarray]:
+    """The comparison matrix with the pose distance folded in, and that distance.
+
+    ``joints`` is :func:`~.pose.normalised_joints`'s (positions, visibilities)
+    for every frame. Where both frames have a pose, ``xi`` is scaled by
+    ``1 + d / POSE_SCALE`` (d: the mean joint distance in torso lengths);
+    elsewhere it is left as it is and the distance is NaN.
+    """
+    from .pose import pose_distance
+
+    j, v = joints
+    pd = pose_distance(j[rows], v[rows], j[cols], v[cols])
+    scaled = xi * (1.0 + np.nan_to_num(pd, nan=0.0) / POSE_SCALE)
+    return scaled.astype(xi.dtype), pd
+
+
+def limbs_apart(pd: np.ndarray, f: int, g: int) -> bool:
+    """Whether the consecutive pair (f, g), (f + 1, g + 1) joins limbs more than POSE_JOIN_MAX apart."""
+    d = np.array([pd[f, g], pd[f + 1, g + 1]])
+    d = d[np.isfinite(d)]
+    return bool(len(d)) and float(d.mean()) > POSE_JOIN_MAX
 
 
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                exit_window: int, tally: list[int] | None = None,
-               heading: np.ndarray | None = None) -> list[tuple]:
+               heading: np.ndarray | None = None, joints=None) -> list[tuple]:
     """Every fork of the footage (without lines yet).
 
     Parameters
@@ -150,13 +188,16 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         Incremented by the number of frame-to-frame comparisons made.
     heading : ndarray (N,) of -1, 0, +1, optional
         Direction of travel per frame; no fork reverses it.
+    joints : (ndarray (N, J, 2), ndarray (N, J)), optional
+        :func:`~.pose.normalised_joints`: the pose distance joins the cost
+        (:func:`with_pose`) and a fork whose limbs lie apart is not made.
     """
     n = len(valid)
     forks = []
     computed = 0
     for mo in motifs:
         occ = [(max(0, a), min(n, b)) for a, b in mo.occurrences]
-        cmp = _Comparisons(sil, valid, occ, occ)
+        cmp = _Comparisons(sil, valid, occ, occ, joints)
         computed += cmp.size
         for p, a in enumerate(occ):
             for q, b in enumerate(occ):
@@ -169,7 +210,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     w = exit_window
     a_ranges = {e: (max(0, e - 2 * w), min(n, e)) for e in leave}
     b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
-    cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()))
+    cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints)
     computed += cmp.size
     for e in leave:
         for s in starts:
@@ -191,7 +232,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     return sorted(best.values(), key=lambda t: (t[0], t[1]))
 
 
-def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None) -> list[tuple]:
+def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, joints=None) -> list[tuple]:
     """The same forks, one small comparison matrix per pair of ranges (the plain reference)."""
     n = len(valid)
 
@@ -200,11 +241,16 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None) ->
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
             return None
-        xi = comparison_matrix(sil[ia], sil[ib]).astype(np.float64)
+        xi = comparison_matrix(sil[ia], sil[ib])
         xi[~valid[ia], :] = np.inf
         xi[:, ~valid[ib]] = np.inf
-        f, g, cost = best_consecutive_pair(xi)
+        pd = None
+        if joints is not None:
+            xi, pd = with_pose(xi, joints, ia, ib)
+        f, g, cost = best_consecutive_pair(xi.astype(np.float64))
         if not np.isfinite(cost) or turns_round(heading, int(ia[f]), int(ib[g + 1])):
+            return None
+        if pd is not None and limbs_apart(pd, f, g):
             return None
         return int(ia[f]), int(ib[g + 1]), cost, motif, kind
 
@@ -276,13 +322,43 @@ def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: 
     return np.asarray(rows, np.float32).reshape(-1, 8)
 
 
+def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
+    """Beier-Neely line pairs along the bones seen in both frames of a fork, (L, 8) float32.
+
+    ``landmarks`` is the asset's (N, 33, 3) pose (x, y, visibility; NaN where
+    none). A bone counts where both its landmarks are at least
+    :data:`BONE_VISIBLE` visible in frame ``src`` and in frame ``dst``.
+    """
+    from .pose import BONES
+
+    a, b = landmarks[src], landmarks[dst]
+    if not (np.isfinite(a).all() and np.isfinite(b).all()):
+        return np.zeros((0, 8), np.float32)
+    rows = [(*a[i, :2], *a[j, :2], *b[i, :2], *b[j, :2]) for i, j in BONES
+            if min(a[i, 2], a[j, 2], b[i, 2], b[j, 2]) >= BONE_VISIBLE]
+    return np.asarray(rows, np.float32).reshape(-1, 8)
+
+
 def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold,
-                      tally: list[int] | None = None) -> list[Fork]:
-    """All forks with their morph lines."""
+                      tally: list[int] | None = None, landmarks: np.ndarray | None = None,
+                      fps: float = 30.0) -> list[Fork]:
+    """All forks with their morph lines.
+
+    With ``landmarks`` (the (N, 33, 3) skeleton), the pose distance joins the
+    cost, forks whose limbs lie apart are not made, and the bones seen in both
+    frames of a fork join the box edges as morph lines.
+    """
+    from .pose import normalised_joints
+
     out = []
     height = float(np.nanmedian(features["bbox_h"]))
     heading = travel_heading(features["centroid_x"], height)
     edges = edge_positions(features)
-    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading):
-        out.append(Fork(src, dst, cost, motif, kind, morph_lines(features, src, dst, line_threshold, edges)))
+    joints = normalised_joints(landmarks, fps) if landmarks is not None else None
+    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading,
+                                                  joints):
+        lines = morph_lines(features, src, dst, line_threshold, edges)
+        if landmarks is not None:
+            lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
+        out.append(Fork(src, dst, cost, motif, kind, lines))
     return out

@@ -146,3 +146,67 @@ def test_no_fork_turns_a_walker_round():
     within = {(s // 40, d // 40) for s, d, _, _, kind in forks if kind == "fork"}
     assert (0, 1) not in within and (1, 0) not in within  # left walk <-> right walk refused
     assert {(0, 2), (2, 0), (1, 2), (2, 1)} <= within  # to and from standing still is fine
+
+
+def _joints(n, rng, spread=0.05):
+    j = rng.normal(0, spread, (n, 9, 2)) + np.linspace(-1, 1, 18).reshape(9, 2)
+    v = rng.uniform(0.6, 1.0, (n, 9))
+    return j, v
+
+
+def test_batched_forks_with_the_pose_equal_the_reference():
+    from peopletex.bake.transitions import find_forks_reference
+
+    rng = np.random.default_rng(8)
+    sil = rng.random((300, 24)).astype(np.float32)
+    valid = np.ones(300, bool)
+    valid[[57, 140]] = False
+    j, v = _joints(300, rng, spread=0.3)
+    j[60:70] = np.nan  # frames without a pose: the silhouette alone decides there
+    v[60:70] = 0
+    motifs = [Motif(0, 20, 10, [(10, 30), (100, 120), (200, 220)]),
+              Motif(1, 15, 40, [(40, 55), (130, 145), (250, 265)])]
+    fast = find_forks(sil, valid, motifs, ends=[57, 140, 299], exit_window=5, joints=(j, v))
+    ref = find_forks_reference(sil, valid, motifs, ends=[57, 140, 299], exit_window=5, joints=(j, v))
+    # (A fork and an exit between the same two frames at equal cost may swap kinds: float rounding.)
+    assert fast and [f[:2] for f in fast] == [f[:2] for f in ref]
+    np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
+    plain = find_forks(sil, valid, motifs, ends=[57, 140, 299], exit_window=5)
+    assert [f[:2] for f in fast] != [f[:2] for f in plain]  # the pose changed the choice
+
+
+def test_no_fork_joins_limbs_that_do_not_match():
+    from peopletex.bake.transitions import POSE_JOIN_MAX
+
+    rng = np.random.default_rng(9)
+    base = rng.random((20, 16)).astype(np.float32)
+    sil = np.concatenate([base] * 6)  # every occurrence has the same silhouettes
+    n = len(sil)
+    j, v = _joints(n, rng, spread=0.01)
+    j[45:65, 3] += 2 * POSE_JOIN_MAX * 9  # the second occurrence raises a wrist: same box, other limbs
+    motif = Motif(0, 20, 0, [(5, 25), (45, 65), (90, 110)])
+    valid = np.ones(n, bool)
+    forks = find_forks(sil, valid, [motif], ends=[n], exit_window=3, joints=(j, v))
+    pairs = {(s // 40, d // 40) for s, d, _, _, kind in forks if kind == "fork"}
+    assert (0, 2) in pairs and (2, 0) in pairs
+    assert not {(0, 1), (1, 0), (1, 2), (2, 1)} & pairs
+    blind = find_forks(sil, valid, [motif], ends=[n], exit_window=3)
+    assert {(0, 1), (1, 0)} <= {(s // 40, d // 40) for s, d, _, _, kind in blind if kind == "fork"}
+
+
+def test_bone_lines_follow_the_bones_seen_in_both_frames():
+    from peopletex.bake.pose import BONES, L_ELBOW, L_WRIST
+    from peopletex.bake.transitions import bone_lines
+
+    rng = np.random.default_rng(3)
+    lm = rng.uniform(0, 100, (3, 33, 3)).astype(np.float32)
+    lm[..., 2] = 0.9
+    lm[1, L_WRIST, 2] = 0.2  # the left wrist is hidden in frame 1
+    lm[2] = np.nan  # no pose in frame 2
+    lines = bone_lines(lm, 0, 1)
+    kept = [b for b in BONES if L_WRIST not in b]
+    assert lines.shape == (len(kept), 8) and lines.dtype == np.float32
+    for row, (i, k) in zip(lines, kept):
+        np.testing.assert_array_equal(row, [*lm[0, i, :2], *lm[0, k, :2], *lm[1, i, :2], *lm[1, k, :2]])
+    assert (L_ELBOW, L_WRIST) not in kept
+    assert bone_lines(lm, 0, 2).shape == (0, 8)

@@ -133,18 +133,27 @@ def normalised_joints(landmarks: np.ndarray, fps: float) -> tuple[np.ndarray, np
     return joints, np.nan_to_num(vis)
 
 
-def pose_distance(ja: np.ndarray, va: np.ndarray, jb: np.ndarray, vb: np.ndarray) -> np.ndarray:
-    """Mean joint distance in torso lengths between every frame of a and every frame of b.
+JOINT_VISIBLE = 0.5  # joints less visible than this in either frame do not count in the largest gap
 
-    Each joint weighs the smaller of its two visibilities. Pairs where either
-    frame has no pose get NaN. Shapes: (A, J, 2), (A, J), (B, J, 2), (B, J) -> (A, B).
+
+def pose_distance(ja: np.ndarray, va: np.ndarray, jb: np.ndarray, vb: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """How far apart the joints of every frame of a and every frame of b lie, in torso lengths.
+
+    Returns the mean joint distance (each joint weighing the smaller of its
+    two visibilities) and the largest distance of a joint visible in both
+    (:data:`JOINT_VISIBLE`): one raised arm is a small mean but a large gap.
+    Pairs where either frame has no pose get NaN. Shapes: (A, J, 2), (A, J),
+    (B, J, 2), (B, J) -> two (A, B).
     """
     d = np.linalg.norm(ja[:, None] - jb[None, :], axis=3)  # (A, B, J)
     w = np.minimum(va[:, None], vb[None, :])
     with np.errstate(invalid="ignore", divide="ignore"):
-        out = np.nansum(d * w, axis=2) / w.sum(axis=2)
-    out[~(np.isfinite(ja).all(axis=(1, 2))[:, None] & np.isfinite(jb).all(axis=(1, 2))[None, :])] = np.nan
-    return out
+        mean = np.nansum(d * w, axis=2) / w.sum(axis=2)
+    gap = np.where(w >= JOINT_VISIBLE, np.nan_to_num(d, nan=0.0), 0.0).max(axis=2)
+    none = ~(np.isfinite(ja).all(axis=(1, 2))[:, None] & np.isfinite(jb).all(axis=(1, 2))[None, :])
+    mean[none] = np.nan
+    gap[none] = np.nan
+    return mean, gap
 
 
 def pose_channels(landmarks: np.ndarray, fps: float, dims: int = POSE_DIMS) -> tuple[np.ndarray, np.ndarray]:

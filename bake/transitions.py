@@ -22,7 +22,8 @@ moved onto each other instead of being cross-dissolved apart (ghosting).
 
 The skeleton also joins the cost (beyond the paper): a pair of frames whose
 limbs are far apart costs more, and a fork whose best pair still has limbs
-more than :data:`POSE_JOIN_MAX` torso lengths apart is not made.
+more than :data:`POSE_JOIN_MAX` torso lengths apart (one joint is enough:
+a raised arm against a lowered one) is not made.
 """
 
 from __future__ import annotations
@@ -37,7 +38,7 @@ LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
 EDGES = ("left", "right", "top", "bottom")
 BONE_VISIBLE = 0.5  # a bone is a morph line where both its ends are at least this visible in both frames
 POSE_SCALE = 0.25  # a pair of frames whose joints lie this many torso lengths apart costs twice as much
-POSE_JOIN_MAX = 0.5  # no fork joins frames whose joints lie more than this many torso lengths apart
+POSE_JOIN_MAX = 0.5  # no fork joins frames where a joint lies more than this many torso lengths apart
 
 
 @dataclass
@@ -150,18 +151,19 @@ def with_pose(xi: np.ndarray, joints, rows, cols) -> tuple[np.ndarray, np.ndarra
     ``joints`` is :func:`~.pose.normalised_joints`'s (positions, visibilities)
     for every frame. Where both frames have a pose, ``xi`` is scaled by
     ``1 + d / POSE_SCALE`` (d: the mean joint distance in torso lengths);
-    elsewhere it is left as it is and the distance is NaN.
+    elsewhere it is left as it is. The second array is the largest gap of a
+    joint seen in both frames (NaN without a pose), for :func:`limbs_apart`.
     """
     from .pose import pose_distance
 
     j, v = joints
-    pd = pose_distance(j[rows], v[rows], j[cols], v[cols])
-    scaled = xi * (1.0 + np.nan_to_num(pd, nan=0.0) / POSE_SCALE)
-    return scaled.astype(xi.dtype), pd
+    mean, gap = pose_distance(j[rows], v[rows], j[cols], v[cols])
+    scaled = xi * (1.0 + np.nan_to_num(mean, nan=0.0) / POSE_SCALE)
+    return scaled.astype(xi.dtype), gap
 
 
 def limbs_apart(pd: np.ndarray, f: int, g: int) -> bool:
-    """Whether the consecutive pair (f, g), (f + 1, g + 1) joins limbs more than POSE_JOIN_MAX apart."""
+    """Whether the consecutive pair (f, g), (f + 1, g + 1) has a joint more than POSE_JOIN_MAX apart."""
     d = np.array([pd[f, g], pd[f + 1, g + 1]])
     d = d[np.isfinite(d)]
     return bool(len(d)) and float(d.mean()) > POSE_JOIN_MAX

@@ -161,7 +161,7 @@ def test_batched_forks_with_the_pose_equal_the_reference():
     sil = rng.random((300, 24)).astype(np.float32)
     valid = np.ones(300, bool)
     valid[[57, 140]] = False
-    j, v = _joints(300, rng, spread=0.3)
+    j, v = _joints(300, rng, spread=0.08)
     j[60:70] = np.nan  # frames without a pose: the silhouette alone decides there
     v[60:70] = 0
     motifs = [Motif(0, 20, 10, [(10, 30), (100, 120), (200, 220)]),

@@ -43,6 +43,8 @@ def test_pose_of_a_real_person_is_anatomical(shared_footage, tmp_path, capsys):
         feet = lm[:, [L_ANKLE, R_ANKLE], 1].max(axis=1)
         assert np.median(np.abs(bottom - feet) / boxes[:, 3]) < 0.12
         assert a.bake_settings["pose"] is True
+        # Bones seen in both frames of a join are morph lines beside the (at most four) box edges.
+        assert a.transitions and max(len(t.lines) for t in a.transitions) > 4
     from peopletex.cli import main
 
     assert main(["inspect", str(r.path)]) == 0
@@ -105,3 +107,17 @@ def test_pool_keeps_order_uses_threads_and_raises_in_order():
         for v in run_pool(range(10), make, workers=2, depth=3):
             got.append(v)
     assert got == [x * x for x in range(7)]
+
+
+def test_pose_signal_bake_and_its_errors(shared_footage, tmp_path):
+    from peopletex.bake.features import motif_signal
+
+    r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex", signal="pose", end=120, motif_length=8)
+    assert r.motifs and r.series.shape[1] == 4  # four principal components of the joints
+    with peopletex.load(r.path) as a:
+        assert a.pose is not None and a.bake_settings["signal"] == "pose"
+    feats = {"aspect": np.ones(10, np.float32)}
+    with pytest.raises(BakeError, match="--pose"):
+        motif_signal(feats, "pose", None)
+    with pytest.raises(BakeError, match="no skeleton"):
+        motif_signal(feats, "pose", np.full((10, 4), np.nan))

@@ -30,7 +30,7 @@ from peopletex.bake.motif_exact import find_motifs_exact
 from peopletex.bake.motifs import Windows, default_range, merge_split_actions
 from peopletex.bake.pipeline import bake
 from peopletex.bake.pose import pose_channels
-from peopletex.demos.sample_footage import generate, write_video
+from peopletex.demos.sample_footage import actions_found, generate, write_video
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
 REAL = [("lateral_raise.mp4", "4 raises, one every ~120 frames"),
@@ -46,23 +46,6 @@ def search(asset, signal: str, m: int, K: int):
     series, valid = motif_signal(feats, signal, pose)
     win = Windows(series, valid, m)
     return merge_split_actions(find_motifs_exact(win, default_range(win), K), m)
-
-
-def recovered(segments, motifs) -> int:
-    def ov(a, b):
-        return max(0, min(a[1], b[1]) - max(a[0], b[0]))
-
-    found = 0
-    for action in sorted({s.action for s in segments}):
-        segs = [(s.start, s.end) for s in segments if s.action == action]
-        for mo in motifs:
-            rec = np.mean([any(ov(o, s) >= 0.5 * (s[1] - s[0]) for o in mo.occurrences) for s in segs])
-            prec = np.mean([any(ov(o, s) >= 0.5 * min(o[1] - o[0], s[1] - s[0]) for s in segs)
-                            for o in mo.occurrences])
-            if rec >= 0.66 and prec >= 0.66:
-                found += 1
-                break
-    return found
 
 
 def describe(motifs) -> str:
@@ -101,7 +84,7 @@ def main() -> int:
         r = bake(video, out / f"gen_{seed}.ptex", pose=True)
         with peopletex.load(r.path) as a:
             share = a.pose.found[a.placements[:, 2] > 0].mean()
-            got = {s: recovered(fp.segments, search(a, s, 40, 4)) for s in ("aspect", "pose")}
+            got = {s: actions_found(fp.segments, search(a, s, 40, 4)) for s in ("aspect", "pose")}
         print(f"  {bg + ' seed ' + str(seed) + ' ' + 'x'.join(map(str, size)):36s} {got['aspect']:7d} "
               f"{got['pose']:7d} {share:9.0%}")
     return 0

@@ -52,6 +52,7 @@ from ..errors import PeopletexError, UnknownActionError
 
 __all__ = [
     "ACTIONS",
+    "actions_found",
     "ACTION_SECONDS",
     "BACKGROUNDS",
     "IDLE",
@@ -484,6 +485,31 @@ def _make_background(kind: str, size: tuple[int, int], rng: np.random.Generator,
 
 
 # --------------------------------------------------------------------------- scripts
+
+
+def actions_found(segments: Sequence[Segment], motifs) -> int:
+    """How many planted actions one motif captures: most of their segments, few strays.
+
+    An action counts as found when one motif's occurrences (``(start, end)``
+    frame ranges, end exclusive) cover at least two thirds of the action's
+    segments (each by half its length) and at least two thirds of the
+    occurrences lie on a segment of that action.
+    """
+
+    def ov(a, b):
+        return max(0, min(a[1], b[1]) - max(a[0], b[0]))
+
+    found = 0
+    for action in sorted({s.action for s in segments}):
+        segs = [(s.start, s.end) for s in segments if s.action == action]
+        for mo in motifs:
+            rec = np.mean([any(ov(o, s) >= 0.5 * (s[1] - s[0]) for o in mo.occurrences) for s in segs])
+            prec = np.mean([any(ov(o, s) >= 0.5 * min(o[1] - o[0], s[1] - s[0]) for s in segs)
+                            for o in mo.occurrences])
+            if rec >= 0.66 and prec >= 0.66:
+                found += 1
+                break
+    return found
 
 
 def min_frames(fps: float = 30.0) -> int:

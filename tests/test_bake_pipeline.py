@@ -16,27 +16,8 @@ from peopletex.bake.motifs import Windows, default_range, merge_split_actions
 from peopletex.bake.pipeline import BakeWarning, bake
 from peopletex.bake.segment import Matte
 from peopletex.cli import main
-from peopletex.demos.sample_footage import generate, write_video
+from peopletex.demos.sample_footage import actions_found, generate, write_video
 from peopletex.errors import BakeError
-
-
-def recovered(segments, motifs) -> int:
-    """How many planted actions one motif captures: most of its segments, few strays."""
-
-    def ov(a, b):
-        return max(0, min(a[1], b[1]) - max(a[0], b[0]))
-
-    found = 0
-    for action in sorted({s.action for s in segments}):
-        segs = [(s.start, s.end) for s in segments if s.action == action]
-        for mo in motifs:
-            rec = np.mean([any(ov(o, s) >= 0.5 * (s[1] - s[0]) for o in mo.occurrences) for s in segs])
-            prec = np.mean([any(ov(o, s) >= 0.5 * min(o[1] - o[0], s[1] - s[0]) for s in segs)
-                            for o in mo.occurrences])
-            if rec >= 0.66 and prec >= 0.66:
-                found += 1
-                break
-    return found
 
 
 @pytest.fixture(scope="module")
@@ -75,7 +56,7 @@ def test_bake_writes_an_asset_that_loads(baked):
 
 def test_bake_finds_the_planted_actions(baked):
     fp, result, _ = baked
-    assert recovered(fp.segments, result.motifs) >= 3
+    assert actions_found(fp.segments, result.motifs) >= 3
 
 
 def test_default_signal_finds_planted_actions_at_least_as_well_as_the_other():
@@ -96,7 +77,7 @@ def test_default_signal_finds_planted_actions_at_least_as_well_as_the_other():
             series, valid = motif_signal(feats, signal)
             win = Windows(series, valid, 40)
             motifs = merge_split_actions(find_motifs_exact(win, default_range(win), 5), 40)
-            totals[signal] += recovered(fp.segments, motifs)
+            totals[signal] += actions_found(fp.segments, motifs)
     other = "multi" if default == "aspect" else "aspect"
     assert totals[default] >= totals[other], totals
     assert totals[default] >= 9, totals  # of 12 planted actions

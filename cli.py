@@ -56,9 +56,10 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
                    "nearest-neighbour distance)")
     g.add_argument("--method", choices=("exact", "stochastic"), default="exact",
                    help="exhaustive search, or SAX + random projection (default exact)")
-    g.add_argument("--signal", choices=("aspect", "multi", "pose"), default="aspect",
+    g.add_argument("--signal", choices=("aspect", "multi", "pose", "auto"), default="aspect",
                    help="what drives the search: the bbox aspect ratio alone, several "
-                   "standardized features, or the skeleton's joints (implies --pose) (default aspect)")
+                   "standardized features, the skeleton's joints (implies --pose), or auto: the "
+                   "skeleton where --pose found one in 95%% of frames, else the aspect ratio (default aspect)")
     g.add_argument("--name", action="append", default=[], metavar="NAME=K",
                    help="name motif K (0 = most significant) NAME; repeatable")
     g.add_argument("--seed", type=int, default=0, help="seed of the stochastic search (default 0)")

@@ -16,7 +16,7 @@ import numpy as np
 from ..asset_format import FEATURE_NAMES  # the per-frame features the asset stores
 from ..errors import BakeError
 
-SIGNALS = ("aspect", "multi", "pose")
+SIGNALS = ("aspect", "multi", "pose", "auto")
 # Channels of the multi-feature signal; each is standardized over the clip
 # (motif_signal) so that none dominates by its units.
 MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
@@ -61,8 +61,8 @@ def motif_signal(features: dict[str, np.ndarray], signal: str,
         Frames where a person was found. Windows containing an invalid frame
         are never motif candidates nor matches.
     """
-    if signal not in SIGNALS:
-        raise BakeError(f"--signal {signal!r} is not one of {', '.join(SIGNALS)}")
+    if signal not in SIGNALS or signal == "auto":
+        raise BakeError(f"--signal {signal!r} is not one of {', '.join(s for s in SIGNALS if s != 'auto')}")
     names = ("aspect",) if signal == "aspect" else MULTI_CHANNELS
     valid = np.isfinite(features["aspect"])
     if not valid.any():

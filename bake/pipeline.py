@@ -222,6 +222,7 @@ def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
 
 
 POSE_SIGNAL_SHARE = 0.8  # --signal pose needs a skeleton in this share of the frames with a person
+AUTO_POSE_SHARE = 0.95  # --signal auto takes the skeleton where it is found in this share of them
 AUTO_LENGTHS = (2 / 3, 4 / 3, 8 / 3, 16 / 3)  # seconds tried by --motif-length auto
 
 
@@ -372,16 +373,22 @@ def bake(footage, out, **options) -> BakeResult:
         timings["segment"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        pose_signal = None
-        if opts.signal == "pose":
+        pose_signal, signal = None, opts.signal
+        if opts.pose and signal in ("pose", "auto"):
             landmarks = np.stack([p.landmarks for p in got.poses])
             pose_signal, found = pose_channels(landmarks, fp.fps)
             share = found[np.isfinite(features["aspect"])].mean()
-            if share < POSE_SIGNAL_SHARE:
+            if signal == "auto":
+                signal = "pose" if share >= AUTO_POSE_SHARE else "aspect"
+                msgs.append(f"--signal auto used the {'skeleton' if signal == 'pose' else 'aspect ratio'}: "
+                            f"a skeleton was found in {share:.0%} of the frames with a person")
+            elif share < POSE_SIGNAL_SHARE:
                 raise BakeError(
                     f"the skeleton was found in only {share:.0%} of the frames with a person, too few to "
                     "drive the motif search: bake with --signal aspect (or multi)")
-        series, valid = motif_signal(features, opts.signal, pose_signal)
+        elif signal == "auto":
+            signal = "aspect"  # no skeleton baked
+        series, valid = motif_signal(features, signal, pose_signal)
         cut = cut_by_frame_edge(features, fp.size)
         if cut.any() and cut[valid].mean() < 0.5:
             # Half in view is no sprite frame (and its box is not the person's):
@@ -450,7 +457,7 @@ def bake(footage, out, **options) -> BakeResult:
             "transitions": [{"from": f.src, "to": f.dst, "cost": f.cost, "motif": f.motif,
                              "kind": f.kind, "lines": f.lines} for f in forks],
             "graph": {"segments": [list(s) for s in graph.segments]},
-            "bake": {**opts.settings(), "motif_length": m, "range": R,
+            "bake": {**opts.settings(), "motif_length": m, "range": R, "signal_used": signal,
                      "segmentation": scorer.description},
         }
         path = writer.finish(header)

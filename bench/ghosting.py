@@ -9,6 +9,8 @@ alone and once with the asset's lines (edges and bones). Two figures:
 - **semi-transparent share**: pixels with 0.1 < alpha < 0.9 over the pixels
   with alpha > 0.5, in the morph frames: a limb cross-dissolved against
   another that does not lie on it shows as a double, half-transparent limb;
+- **beyond the frames' own**: that share less the mean share of the two source
+  frames it blends (their soft edges are not ghosts), floored at 0;
 - **distance to the nearer source**: the mean absolute difference
   (premultiplied RGBA, 0..1) between the middle morph frames and the nearer of
   their two source frames, over the pixels either covers: a clean morph looks
@@ -63,9 +65,10 @@ def _crop(asset, f):
     return texels_to_float(premultiply(asset.frame(f))), (p.x, p.y), (p.feet_x, p.feet_y)
 
 
-def measure(asset, fork, lines) -> tuple[float, float, np.ndarray]:
-    """Semi-transparent share over the morph frames, distance to the nearer source, the middle frame."""
-    semis, dists, middle = [], [], None
+def measure(asset, fork, lines) -> tuple[float, float, float, np.ndarray]:
+    """Semi-transparent share over the morph frames, distance to the nearer source, the share
+    beyond the two source frames' own, and the middle frame."""
+    semis, excess, dists, middle = [], [], [], None
     n = asset.frame_count
     for j in range(MORPH_FRAMES):
         fa, fb = min(fork.src + 1 + j, n - 1), min(fork.dst + j, n - 1)
@@ -76,7 +79,14 @@ def measure(asset, fork, lines) -> tuple[float, float, np.ndarray]:
         out = morph_anchored(ca, oa, pa, cb, ob, pb, lines, t, gx, gy)
         alpha = out[..., 3]
         body = (alpha > 0.5).sum()
-        semis.append(((alpha > 0.1) & (alpha < 0.9)).sum() / max(1, body))
+        semi = ((alpha > 0.1) & (alpha < 0.9)).sum() / max(1, body)
+        # The frames' own soft edges are not ghosts: count only what the morph adds to them.
+        own = []
+        for crop, origin, feet in ((ca, oa, pa), (cb, ob, pb)):
+            al = frame_anchored(crop, origin, feet, gx, gy)[..., 3]
+            own.append(((al > 0.1) & (al < 0.9)).sum() / max(1, (al > 0.5).sum()))
+        semis.append(semi)
+        excess.append(max(0.0, semi - float(np.mean(own))))
         if j in (1, 2):
             a_img = frame_anchored(ca, oa, pa, gx, gy)
             b_img = frame_anchored(cb, ob, pb, gx, gy)
@@ -87,7 +97,7 @@ def measure(asset, fork, lines) -> tuple[float, float, np.ndarray]:
             dists.append(min(d))
             if j == 1:
                 middle = out
-    return float(np.mean(semis)), float(np.mean(dists)), middle
+    return float(np.mean(semis)), float(np.mean(dists)), float(np.mean(excess)), middle
 
 
 def _rgb(img):
@@ -126,22 +136,23 @@ def main() -> int:
             best = None
             for fk in pick:
                 box_only = morph_lines(feats, fk.src, fk.dst, threshold, edges)
-                sb, db, mb = measure(a, fk, box_only)
-                sa, da, ma = measure(a, fk, fk.lines)
-                lines_only.append((sb, db))
-                after.append((sa, da))
+                sb, db, eb, mb = measure(a, fk, box_only)
+                sa, da, ea, ma = measure(a, fk, fk.lines)
+                lines_only.append((sb, db, eb))
+                after.append((sa, da, ea))
                 nlines.append(len(fk.lines) - len(box_only))
                 if best is None or sb - sa > best[0]:
                     best = (sb - sa, mb, ma, fk)
         with peopletex.load(plain.path) as p:
             old = list(p.transitions)
             pick = [old[i] for i in np.linspace(0, len(old) - 1, min(30, len(old))).round().astype(int)]
-            before = [measure(p, fk, fk.lines)[:2] for fk in pick]
+            before = [measure(p, fk, fk.lines)[:3] for fk in pick]
         b, lo, af = np.mean(before, axis=0), np.mean(lines_only, axis=0), np.mean(after, axis=0)
         print(f"{name:20s} {len(old):5d} -> {len(forks):<5d} {np.mean(nlines):5.1f} bones "
               f"{b[0]:7.3f} -> {af[0]:6.3f} {b[1]:5.3f} -> {af[1]:5.3f} {af[0] / b[0]:18.2f} {af[1] / b[1]:22.2f}")
-        print(f"{'':20s} {'':12s} {'':9s} (same forks as after, box edges only: semi {lo[0]:.3f}, "
-              f"distance {lo[1]:.3f})")
+        print(f"{'':20s} beyond the frames' own soft edges: {b[2]:.3f} -> {af[2]:.3f} ({af[2] / max(b[2], 1e-9):.2f}x)")
+        print(f"{'':20s} same forks as after, box edges only: semi {lo[0]:.3f}, distance {lo[1]:.3f}, "
+              f"beyond {lo[2]:.3f}")
         if args.picture and name == CLIPS[0] and best is not None:
             _, mb, ma, fk = best
             picture = (np.concatenate([_rgb(mb), np.full((mb.shape[0], 6, 3), 255, np.uint8), _rgb(ma)], 1), fk)

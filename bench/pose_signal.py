@@ -38,14 +38,14 @@ REAL = [("lateral_raise.mp4", "4 raises, one every ~120 frames"),
         ("walk_wall.mp4", "steps, one every ~15-20 frames, in two walks")]
 
 
-def search(asset, signal: str, m: int, K: int):
+def search(asset, signal: str, m: int, K: int, range_factor: float = 1.0):
     feats = {k: np.asarray(v) for k, v in asset.features.items()}
     pose = None
     if signal == "pose":
         pose, _ = pose_channels(asset.pose.landmarks, asset.fps)
     series, valid = motif_signal(feats, signal, pose)
     win = Windows(series, valid, m)
-    return merge_split_actions(find_motifs_exact(win, default_range(win), K), m)
+    return merge_split_actions(find_motifs_exact(win, range_factor * default_range(win), K), m)
 
 
 def describe(motifs) -> str:
@@ -77,16 +77,22 @@ def main() -> int:
                 print(f"  {name:20s} {truth:38s} {signal:7s} {describe(search(a, signal, m, 4))}")
             print(f"  {'':20s} skeleton in {share:.0%} of the frames with a person")
     print("\n== generated clips (planted actions; K = 4, length 40): actions found of 4")
-    print(f"  {'clip':36s} {'aspect':>7s} {'pose':>7s} {'skeleton':>9s}")
-    for bg, seed, size in (("green", 61, (320, 240)), ("textured", 62, (320, 240)), ("plain", 63, (480, 360))):
+    print(f"  {'clip':36s} {'aspect':>7s} {'pose':>7s} {'pose, 0.6 R':>12s} {'skeleton':>9s}")
+    totals = np.zeros(3, int)
+    for bg, seed, size in (("green", 61, (320, 240)), ("textured", 62, (320, 240)), ("plain", 63, (480, 360)),
+                           ("textured", 71, (320, 240)), ("plain", 72, (320, 240)), ("green", 73, (320, 240))):
         fp = generate(n_frames=900, size=size, seed=seed, background=bg)
         video = write_video(fp, str(out / f"gen_{seed}.mp4"))
         r = bake(video, out / f"gen_{seed}.ptex", pose=True)
         with peopletex.load(r.path) as a:
             share = a.pose.found[a.placements[:, 2] > 0].mean()
-            got = {s: actions_found(fp.segments, search(a, s, 40, 4)) for s in ("aspect", "pose")}
-        print(f"  {bg + ' seed ' + str(seed) + ' ' + 'x'.join(map(str, size)):36s} {got['aspect']:7d} "
-              f"{got['pose']:7d} {share:9.0%}")
+            got = [actions_found(fp.segments, search(a, "aspect", 40, 4)),
+                   actions_found(fp.segments, search(a, "pose", 40, 4)),
+                   actions_found(fp.segments, search(a, "pose", 40, 4, 0.6))]
+        totals += got
+        print(f"  {bg + ' seed ' + str(seed) + ' ' + 'x'.join(map(str, size)):36s} {got[0]:7d} "
+              f"{got[1]:7d} {got[2]:12d} {share:9.0%}")
+    print(f"  {'total':36s} {totals[0]:7d} {totals[1]:7d} {totals[2]:12d}")
     return 0
 
 

@@ -121,3 +121,15 @@ def test_pose_signal_bake_and_its_errors(shared_footage, tmp_path):
         motif_signal(feats, "pose", None)
     with pytest.raises(BakeError, match="no skeleton"):
         motif_signal(feats, "pose", np.full((10, 4), np.nan))
+
+
+def test_signal_auto_takes_the_skeleton_only_where_one_was_baked(shared_footage, tmp_path):
+    r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "a.ptex", signal="auto", pose=True, end=120,
+              motif_length=8)
+    assert any("--signal auto used the skeleton" in w for w in r.warnings) and r.series.shape[1] == 4
+    with peopletex.load(r.path) as a:
+        assert a.bake_settings["signal"] == "auto" and a.bake_settings["signal_used"] == "pose"
+    r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "b.ptex", signal="auto", end=120, motif_length=8)
+    assert r.series.shape[1] == 1  # no --pose: the aspect ratio
+    with peopletex.load(r.path) as a:
+        assert a.pose is None and a.bake_settings["signal_used"] == "aspect"

@@ -37,6 +37,8 @@ from .silhouette import comparison_matrix
 LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
 EDGES = ("left", "right", "top", "bottom")
 BONE_VISIBLE = 0.5  # a bone is a morph line where both its ends are at least this visible in both frames
+BONE_MIN_LENGTH = 0.25  # ... and where it is at least this many torso lengths long in both (a short line's
+                        # direction is noise: the shoulders or hips of a person seen side on)
 POSE_SCALE = 0.25  # a pair of frames whose joints lie this many torso lengths apart costs twice as much
 POSE_JOIN_MAX = 0.5  # no fork joins frames where a joint lies more than this many torso lengths apart
 
@@ -329,15 +331,25 @@ def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
 
     ``landmarks`` is the asset's (N, 33, 3) pose (x, y, visibility; NaN where
     none). A bone counts where both its landmarks are at least
-    :data:`BONE_VISIBLE` visible in frame ``src`` and in frame ``dst``.
+    :data:`BONE_VISIBLE` visible in frame ``src`` and in frame ``dst``, and it
+    is at least :data:`BONE_MIN_LENGTH` torso lengths long in both.
     """
-    from .pose import BONES
+    from .pose import BONES, L_HIP, L_SHOULDER, R_HIP, R_SHOULDER
 
     a, b = landmarks[src], landmarks[dst]
     if not (np.isfinite(a).all() and np.isfinite(b).all()):
         return np.zeros((0, 8), np.float32)
+
+    def torso(p):
+        return float(np.linalg.norm((p[L_SHOULDER, :2] + p[R_SHOULDER, :2]) / 2 - (p[L_HIP, :2] + p[R_HIP, :2]) / 2))
+
+    def long_enough(p, i, j, t):
+        return float(np.linalg.norm(p[i, :2] - p[j, :2])) >= BONE_MIN_LENGTH * t
+
+    ta, tb = torso(a), torso(b)
     rows = [(*a[i, :2], *a[j, :2], *b[i, :2], *b[j, :2]) for i, j in BONES
-            if min(a[i, 2], a[j, 2], b[i, 2], b[j, 2]) >= BONE_VISIBLE]
+            if min(a[i, 2], a[j, 2], b[i, 2], b[j, 2]) >= BONE_VISIBLE
+            and long_enough(a, i, j, ta) and long_enough(b, i, j, tb)]
     return np.asarray(rows, np.float32).reshape(-1, 8)
 
 

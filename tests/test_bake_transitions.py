@@ -210,3 +210,23 @@ def test_bone_lines_follow_the_bones_seen_in_both_frames():
         np.testing.assert_array_equal(row, [*lm[0, i, :2], *lm[0, k, :2], *lm[1, i, :2], *lm[1, k, :2]])
     assert (L_ELBOW, L_WRIST) not in kept
     assert bone_lines(lm, 0, 2).shape == (0, 8)
+
+
+def test_bones_too_short_to_have_a_direction_are_not_lines():
+    from peopletex.bake.pose import L_HIP, L_SHOULDER, R_HIP, R_SHOULDER
+    from peopletex.bake.transitions import bone_lines
+
+    lm = np.zeros((2, 33, 3), np.float32)
+    lm[..., 2] = 1.0
+    for f in range(2):
+        lm[f, :, 0] = np.arange(33) * 7.0  # every bone long and distinct
+        lm[f, :, 1] = np.arange(33) * 3.0
+        lm[f, [L_HIP, R_HIP], 1] = 200.0
+        lm[f, [L_SHOULDER, R_SHOULDER], 1] = 100.0
+        lm[f, [L_SHOULDER, R_SHOULDER], 0] = (50.0, 110.0)
+        lm[f, [L_HIP, R_HIP], 0] = (60.0, 100.0)
+    lm[1, R_SHOULDER, :2] = lm[1, L_SHOULDER, :2] + 3.0  # seen side on: the shoulders coincide
+    lines = bone_lines(lm, 0, 1)
+    shoulder = [*lm[0, L_SHOULDER, :2], *lm[0, R_SHOULDER, :2]]
+    assert not any(np.allclose(row[:4], shoulder) for row in lines)
+    assert len(bone_lines(lm, 0, 0)) > len(lines)

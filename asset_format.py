@@ -59,6 +59,8 @@ __all__ = [
     "Placement",
     "PoseTrack",
     "POSE_LANDMARKS",
+    "MIN_FPS",
+    "MAX_FPS",
     "FrameIndexError",
     "load",
 ]
@@ -101,6 +103,9 @@ FEATURE_NAMES = (
     "centroid_y",
 )
 """The per-frame features the baker records (section 2.1); others may be added."""
+
+MIN_FPS, MAX_FPS = 0.001, 1000.0
+"""The frame rates an asset may have (and ``bake --fps`` accepts): every time product stays finite."""
 
 POSE_LANDMARKS = 33
 """Landmarks per frame in the optional ``pose`` field: MediaPipe's body landmarks, in its order."""
@@ -579,6 +584,8 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     _check_depth(h, "(top level)")
     out: dict[str, Any] = {}
     out["fps"] = _float(h["fps"], "fps", positive=True)
+    if not MIN_FPS <= out["fps"] <= MAX_FPS:
+        raise _fail("fps", f"{out['fps']:g} is outside {MIN_FPS:g} to {MAX_FPS:g} frames a second")
     ss = _list(h["source_size"], "source_size")
     if len(ss) != 2:
         raise _fail("source_size", f"expected [width, height], got {len(ss)} values")
@@ -1450,7 +1457,9 @@ def load(path: str | os.PathLike, cache_frames: int = 64, readahead: int = 0) ->
         )
     path = Path(path)
     try:
-        fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0))
+        # O_NONBLOCK: opening a FIFO for reading would otherwise wait for a writer forever;
+        # it changes nothing for a regular file, and anything else is refused below.
+        fd = os.open(path, os.O_RDONLY | getattr(os, "O_CLOEXEC", 0) | getattr(os, "O_NONBLOCK", 0))
     except FileNotFoundError:
         raise AssetError(f"{path}: no such asset file; bake one with 'peopletex bake'") from None
     except OSError as exc:
@@ -1458,7 +1467,7 @@ def load(path: str | os.PathLike, cache_frames: int = 64, readahead: int = 0) ->
     try:
         st = os.fstat(fd)
         if not stat.S_ISREG(st.st_mode):
-            raise AssetError(f"{path}: not a regular file")
+            raise AssetError(f"{path}: not a regular file (a folder, a pipe or a device): give an asset file")
         version, data_start, raw = _read_header(fd, path, st.st_size)
         canon, index = _check_stored(raw, path)
         data_size = raw["data_size"]

@@ -16,6 +16,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 
+from ..asset_format import MAX_FPS, MIN_FPS
 from ..errors import BakeError
 from .stages import run_ahead
 
@@ -198,8 +199,8 @@ def _count_video_frames(path: str) -> tuple[int, float, tuple[int, int]]:
         h, w = frame.shape[:2]
     finally:
         cap.release()
-    if not (0 < fps < 1000):
-        fps = 30.0
+    if not (MIN_FPS <= fps <= MAX_FPS):
+        fps = 30.0  # missing or nonsense metadata
     return count, float(fps), (w, h)
 
 

@@ -5,6 +5,7 @@ from __future__ import annotations
 import math
 from dataclasses import asdict, dataclass, field
 
+from ..asset_format import MAX_FPS, MIN_FPS
 from ..errors import BakeError
 from .features import SIGNALS
 from .person_matte import parse_person
@@ -56,8 +57,8 @@ class BakeOptions:
             raise BakeError(f"--motif-length {self.motif_length!r} must be 'auto' or at least 4 frames")
         if self.range is not None and not (isinstance(self.range, (int, float)) and 0 < self.range < math.inf):
             raise BakeError(f"--range {self.range} must be a positive, finite number")
-        if self.fps is not None and not (isinstance(self.fps, (int, float)) and 0 < self.fps <= 1000):
-            raise BakeError(f"--fps {self.fps} must be a frame rate above 0 and at most 1000")
+        if self.fps is not None and not (isinstance(self.fps, (int, float)) and MIN_FPS <= self.fps <= MAX_FPS):
+            raise BakeError(f"--fps {self.fps} must be a frame rate from {MIN_FPS:g} to {MAX_FPS:g}")
         if not isinstance(self.seed, int) or self.seed < 0:
             raise BakeError(f"--seed {self.seed!r} must be a whole number, 0 or more")
         if self.start < 0:

@@ -409,6 +409,8 @@ BAD_HEADERS = {
     "fps type": (lambda h: h.update(fps="fast"), "fps: expected a number, got str"),
     "fps zero": (lambda h: h.update(fps=0.0), "fps: 0.0 must be > 0"),
     "fps nan": (lambda h: h.update(fps=float("nan")), "fps: nan is not finite"),
+    "fps huge": (lambda h: h.update(fps=1e300), "fps: 1e[+]300 is outside 0.001 to 1000"),
+    "fps tiny": (lambda h: h.update(fps=5e-324), "fps: .* is outside 0.001 to 1000"),
     "fps bool": (lambda h: h.update(frame_count=True), "frame_count: expected an integer, got bool"),
     "source size": (lambda h: h.update(source_size=[64]), r"source_size: expected \[width, height\]"),
     "missing field": (lambda h: h.pop("placement"), "missing key 'placement'"),
@@ -815,3 +817,22 @@ def test_bad_pose_is_refused(tmp_path, change, message):
     with pytest.raises(AssetError, match=message):
         write_asset(tmp_path / "p.ptex", frames, header)
     assert not (tmp_path / "p.ptex").exists()
+
+
+@pytest.mark.skipif(not hasattr(os, "mkfifo"), reason="no named pipes on this system")
+def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path):
+    fifo = tmp_path / "f.ptex"
+    os.mkfifo(fifo)
+    result = {}
+
+    def open_it():
+        try:
+            load(fifo)
+        except AssetError as exc:
+            result["error"] = str(exc)
+
+    t = threading.Thread(target=open_it, daemon=True)
+    t.start()
+    t.join(5)
+    assert not t.is_alive(), "opening a FIFO blocked"
+    assert "not a regular file" in result["error"]

@@ -759,6 +759,68 @@ def _remove_quietly(paths: list[str], files: list) -> None:
             pass
 
 
+def _temp_prefix(path: Path) -> str:
+    """Temporary files of a write to ``path`` are named ``NAME.tmp-PID-...``: the writer's process id."""
+    return f"{path.name}.tmp-{os.getpid()}-"
+
+
+def _remove_stale_temps(path: Path) -> None:
+    """Remove temporary files a killed writer left beside ``path`` (their process is gone).
+
+    A write killed by SIGKILL cannot clean up after itself; the next write to
+    the same path does. Files of a writer whose process still runs are kept.
+    """
+    prefix = f"{path.name}.tmp-"
+    try:
+        names = os.listdir(path.parent)
+    except OSError:
+        return
+    for name in names:
+        if not name.startswith(prefix):
+            continue
+        pid_text = name[len(prefix):].split("-", 1)[0]
+        if not pid_text.isdigit() or _process_alive(int(pid_text)):
+            continue
+        try:
+            os.unlink(path.parent / name)
+        except OSError:
+            pass  # gone already, or not ours to remove
+
+
+def _process_alive(pid: int) -> bool:
+    if pid == os.getpid():
+        return True
+    try:
+        os.kill(pid, 0)
+    except ProcessLookupError:
+        return False
+    except (PermissionError, OverflowError):
+        return True  # another user's process, or not a pid: leave its files alone
+    return True
+
+
+def _new_file_mode(path: Path) -> int:
+    """The permissions the written file takes: the old file's, or the umask's for a new one."""
+    try:
+        return stat.S_IMODE(os.stat(path).st_mode)
+    except OSError:
+        return 0o666 & ~_umask()
+
+
+def _umask() -> int:
+    """The process's umask, read without changing it where the system says (Linux), else set back at once."""
+    try:
+        with open("/proc/self/status", encoding="ascii") as f:
+            for line in f:
+                if line.startswith("Umask:"):
+                    return int(line.split()[1], 8)
+    except (OSError, ValueError):
+        pass
+    mask = os.umask(0o022)
+    os.umask(mask)
+    return mask
+
+
 class AssetWriter:
     """Write an asset atomically, frame by frame.
 
@@ -768,7 +830,10 @@ class AssetWriter:
     temporary name, fsyncs it, renames it over the target and fsyncs the
     directory. An exception inside the ``with`` block, or leaving it without
     calling :meth:`finish`, removes the temporary files and leaves any previous
-    file at ``path`` untouched.
+    file at ``path`` untouched. Temporary files are named ``NAME.tmp-PID-...``;
+    those a killed writer left are removed by the next writer of the same path.
+    The file takes the permissions of the one it replaces (the umask's for a
+    new file).
 
     Parameters
     ----------
@@ -805,8 +870,9 @@ class AssetWriter:
             raise AssetError(f"cannot write {self.path}: directory {parent} does not exist; create it first")
         if self.path.is_dir():
             raise AssetError(f"cannot write {self.path}: it is a directory; give a file name")
+        _remove_stale_temps(self.path)
         try:
-            fd, self._spool_path = tempfile.mkstemp(prefix=self.path.name + ".tmp-", suffix=".frames", dir=parent)
+            fd, self._spool_path = tempfile.mkstemp(prefix=_temp_prefix(self.path), suffix=".frames", dir=parent)
         except OSError as exc:
             raise AssetError(f"cannot write {self.path}: {exc.strerror or exc}") from exc
         self._spool = os.fdopen(fd, "wb")
@@ -918,8 +984,9 @@ class AssetWriter:
             raise AssetError(f"header of {len(blob)} bytes is above the {MAX_HEADER_BYTES}-byte limit")
         try:
             self._spool.flush()
-            fd, tmp = tempfile.mkstemp(prefix=self.path.name + ".tmp-", dir=self.path.parent)
+            fd, tmp = tempfile.mkstemp(prefix=_temp_prefix(self.path), dir=self.path.parent)
             self._paths.append(tmp)
+            os.fchmod(fd, _new_file_mode(self.path))
             out = os.fdopen(fd, "wb")
             self._files.append(out)
             out.write(_PREAMBLE.pack(MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)))

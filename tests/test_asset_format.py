@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import os
+import stat
 import struct
 import threading
 import zlib
@@ -836,3 +837,31 @@ def test_a_fifo_is_refused_without_waiting_for_a_writer(tmp_path):
     t.join(5)
     assert not t.is_alive(), "opening a FIFO blocked"
     assert "not a regular file" in result["error"]
+
+
+def test_a_killed_writers_temp_files_are_removed_by_the_next_write(tmp_path):
+    import subprocess
+    import sys
+
+    dead = subprocess.run([sys.executable, "-c", "import os; print(os.getpid())"], capture_output=True,
+                          text=True, check=True)
+    pid = int(dead.stdout)
+    stale = [tmp_path / f"a.ptex.tmp-{pid}-x1y2.frames", tmp_path / f"a.ptex.tmp-{pid}-z3w4"]
+    live = tmp_path / f"a.ptex.tmp-{os.getpid()}-busy.frames"  # a writer that still runs
+    other = tmp_path / "b.ptex.tmp-1-q.frames"  # another asset's
+    for p in stale + [live, other]:
+        p.write_bytes(b"partial")
+    write_asset(tmp_path / "a.ptex")
+    assert not any(p.exists() for p in stale)
+    assert live.exists() and other.exists()
+    assert sorted(p.name for p in tmp_path.iterdir()) == sorted(["a.ptex", live.name, other.name])
+
+
+def test_the_written_file_keeps_the_old_permissions_or_takes_the_umask(tmp_path):
+    path = write_asset(tmp_path / "a.ptex")
+    mask = os.umask(0o022)
+    os.umask(mask)
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o666 & ~mask
+    os.chmod(path, 0o640)
+    write_asset(path)
+    assert stat.S_IMODE(os.stat(path).st_mode) == 0o640

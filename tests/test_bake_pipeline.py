@@ -257,3 +257,25 @@ def test_peopletex_bake_is_callable_whatever_was_imported_first(tmp_path):
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, cwd=tmp_path)
     assert out.returncode == 0, out.stderr
     assert out.stdout.startswith("ok ") and "does not exist" in out.stdout
+
+
+def test_a_terminated_bake_leaves_no_file_behind(tmp_path):
+    import signal
+    import subprocess
+    import sys
+    import time
+
+    fp = generate(n_frames=600, size=(320, 240), seed=5, background="textured")
+    video = write_video(fp, str(tmp_path / "clip.mp4"))
+    out = tmp_path / "out" / "a.ptex"
+    out.parent.mkdir()
+    proc = subprocess.Popen([sys.executable, "-m", "peopletex", "bake", str(video), "-o", str(out),
+                             "--segment", "person", "-q"], stderr=subprocess.PIPE, text=True)
+    deadline = time.time() + 60
+    while not list(out.parent.glob("a.ptex.tmp-*")) and time.time() < deadline and proc.poll() is None:
+        time.sleep(0.05)
+    assert proc.poll() is None, "the bake ended before it could be terminated"
+    proc.send_signal(signal.SIGTERM)
+    _, err = proc.communicate(timeout=60)
+    assert proc.returncode == 143 and "terminated" in err
+    assert list(out.parent.iterdir()) == []

@@ -79,6 +79,17 @@ def _check_float(name, v, *, positive=False, allow_none=False):
     return v
 
 
+MAX_TIME_SCALE = 100.0  # the fastest playback: footage time per real time
+MAX_END_WINDOW = 60.0  # seconds: the longest window before an occurrence's end
+MAX_CLOCK = 1e12  # seconds of footage time a snapshot may hold (some 30,000 years)
+
+
+def _check_at_most(name, v, top):
+    if v > top:
+        raise SpriteError(f"{name} must be at most {top:g}, got {v!r}")
+    return v
+
+
 def _check_exit_time(v) -> float:
     v = _check_float("exit_time", v)
     if not 0 < v <= 1:
@@ -194,10 +205,10 @@ class Sprite:
 
     def _apply_settings(self, s: dict) -> None:
         random = _check_bool("random", s["random"])
-        ts = _check_float("time_scale", s["time_scale"])
+        ts = _check_at_most("time_scale", _check_float("time_scale", s["time_scale"]), MAX_TIME_SCALE)
         k = _check_int("morph_frames", s["morph_frames"], 1, 1024)
         sigma = _check_float("sigma", s["sigma"], positive=True, allow_none=True)
-        ew = _check_float("end_window", s["end_window"])
+        ew = _check_at_most("end_window", _check_float("end_window", s["end_window"]), MAX_END_WINDOW)
         et = _check_exit_time(s["exit_time"])
         max_pending = _check_int("max_pending", s["max_pending"], 1, 1 << 20)
         max_events = _check_int("max_events", s["max_events"], 0, 1 << 30)
@@ -246,7 +257,7 @@ class Sprite:
 
     @time_scale.setter
     def time_scale(self, value: float) -> None:
-        self._ts = _check_float("time_scale", value)
+        self._ts = _check_at_most("time_scale", _check_float("time_scale", value), MAX_TIME_SCALE)
         self._ups = float(self._asset.fps) * self._ts * ONE
 
     @property
@@ -745,19 +756,19 @@ class _Validated:
         if keys != _STATE_KEYS:
             missing, extra = sorted(_STATE_KEYS - keys), sorted(map(str, keys - _STATE_KEYS))
             raise SpriteError(f"sprite snapshot keys are wrong (missing {missing}, unexpected {extra})")
-        if s["format"] != STATE_FORMAT:
+        if not isinstance(s["format"], str) or s["format"] != STATE_FORMAT:
             raise bad("format", f"expected {STATE_FORMAT!r}, got {s['format']!r}")
-        if s["version"] != STATE_VERSION or not _is_int(s["version"]):
+        if not _is_int(s["version"]) or s["version"] != STATE_VERSION:
             raise bad("version", f"this peopletex reads version {STATE_VERSION}, got {s['version']!r}")
         st = s["settings"]
         if not isinstance(st, dict) or set(st) != _SETTING_KEYS:
             raise bad("settings", f"expected a dict with keys {sorted(_SETTING_KEYS)}")
         try:
             _check_bool("random", st["random"])
-            _check_float("time_scale", st["time_scale"])
+            _check_at_most("time_scale", _check_float("time_scale", st["time_scale"]), MAX_TIME_SCALE)
             _check_int("morph_frames", st["morph_frames"], 1, 1024)
             _check_float("sigma", st["sigma"], positive=True, allow_none=True)
-            _check_float("end_window", st["end_window"])
+            _check_at_most("end_window", _check_float("end_window", st["end_window"]), MAX_END_WINDOW)
             _check_exit_time(st["exit_time"])
             _check_int("max_pending", st["max_pending"], 1, 1 << 20)
             _check_int("max_events", st["max_events"], 0, 1 << 30)
@@ -770,8 +781,8 @@ class _Validated:
             raise bad("asset", f"expected [frame_count, fingerprint], got {a!r}")
         self.asset = tuple(int(x) for x in a)
         clock = s["clock"]
-        if isinstance(clock, bool) or not isinstance(clock, (int, float)) or not (0 <= clock < math.inf):
-            raise bad("clock", f"expected a finite number of seconds >= 0, got {clock!r}")
+        if isinstance(clock, bool) or not isinstance(clock, (int, float)) or not (0 <= clock <= MAX_CLOCK):
+            raise bad("clock", f"expected a number of seconds from 0 to {MAX_CLOCK:g}, got {clock!r}")
         self.clock = float(clock)
         self.acc = s["acc"]
         if not _is_int(self.acc) or not -SNAP <= self.acc < ONE:
@@ -836,6 +847,10 @@ class _Validated:
                 raise bad("morph", f"b frames from {mbase} (not before {mbstart}) are not playable frames")
             if self.pos != max(mbase + mj, mbstart):
                 raise bad("morph", f"morph step {mj} puts the b frame at {max(mbase + mj, mbstart)}, not at pos {self.pos}")
+            last_b = max(mbase + k - 1, mbstart)
+            if not (last_b < n and all(g.in_graph[self.pos : last_b + 1])):
+                raise bad("morph", f"the morph's b frames run from {self.pos} to {last_b}, past the playable "
+                                   f"frames {list(g.segments)}")
         try:
             self.pending = [g.action_id(name) for name in self.pending_names]
         except PeopletexError as exc:

@@ -113,6 +113,13 @@ def _mutations():
         "frame count": setk(("asset",), [41, 0]),
         "clock": setk(("clock",), -1.0),
         "clock nan": setk(("clock",), float("nan")),
+        "clock huge": setk(("clock",), 2 ** 1100),
+        "clock too far": setk(("clock",), 1e308),
+        "time scale huge": setk(("settings", "time_scale"), 1e9),
+        "time scale overflow": setk(("settings", "time_scale"), 1e300),
+        "end window huge": setk(("settings", "end_window"), 1e308),
+        "format array": setk(("format",), __import__("numpy").array([1, 2])),
+        "version array": setk(("version",), __import__("numpy").array([1, 2])),
         "acc": setk(("acc",), 1 << 40),
         "acc float": setk(("acc",), 0.5),
         "paused int": setk(("paused",), 1),
@@ -164,3 +171,26 @@ def test_snapshot_of_another_asset_is_refused(tiny, tmp_path):
     st = Sprite(other).get_state()
     with pytest.raises(SpriteError, match="another asset"):
         Sprite(tiny).set_state(st)
+
+
+def test_a_morph_whose_b_frames_run_past_the_playable_frames_is_refused(tiny):
+    s = Sprite(tiny, seed=3)
+    g = s.graph
+    last = max(i for i in range(g.n) if g.in_graph[i])
+    st = s.get_state()
+    st.update(pos=last, morph=[0, last, last, last, last, -2])
+    with pytest.raises(SpriteError, match="b frames run from"):
+        s.set_state(st)
+
+
+def test_time_settings_are_bounded(tiny):
+    from peopletex.runtime.sprite import MAX_END_WINDOW, MAX_TIME_SCALE
+
+    for kw in ({"time_scale": MAX_TIME_SCALE * 2}, {"time_scale": 1e300}, {"end_window": 1e308},
+               {"end_window": MAX_END_WINDOW + 1}):
+        with pytest.raises(SpriteError, match="at most"):
+            Sprite(tiny, **kw)
+    s = Sprite(tiny, time_scale=MAX_TIME_SCALE)
+    s.update(1.0)  # the fastest allowed playback still steps in bounded time
+    with pytest.raises(SpriteError, match="at most"):
+        s.time_scale = 2 ** 31

@@ -259,6 +259,9 @@ def run(args: argparse.Namespace) -> int:
     if args.seconds is not None and not args.seconds > 0:
         raise DemoError(f"--seconds {args.seconds!r} must be a number above 0")
     window.parse_keys(args.keys)
+    # Every argument is checked before the bake, which takes seconds.
+    size = offline.parse_size(args.size) if args.size else None
+    background = offline.parse_background(args.background)
     made = demo_asset(spec)
     with load(made.path) as asset:
         if made.cached:
@@ -286,11 +289,9 @@ def run(args: argparse.Namespace) -> int:
         out = Path(args.output) if args.output else cache_dir() / "demo.mp4"
         if reason != "--no-window":
             print(f"peopletex demo: {reason}; rendering a clip instead")
-        size = offline.parse_size(args.size) if args.size else None
         result = offline.render(asset, out, perform=tour(playback_graph(asset).performable),
                                 seconds=args.seconds or DEFAULT_CLIP_SECONDS, size=size,
-                                background=offline.parse_background(args.background), seed=args.seed,
-                                random=True)
+                                background=background, seed=args.seed, random=True)
         print(f"peopletex demo: {result.summary()}")
         print(result.path)
     return 0

@@ -186,6 +186,17 @@ def test_bad_options_exit_2(cache, capsys):
     assert "--seconds" in capsys.readouterr().err
 
 
+def test_bad_size_or_background_is_refused_before_the_bake(cache, capsys, monkeypatch):
+    def no_bake(*args, **kw):
+        raise AssertionError("the demo baked before checking its arguments")
+
+    monkeypatch.setattr(demo, "demo_asset", no_bake)
+    assert cli.main(["demo", "--sample", TINY, "--size", "0x0"]) == 2
+    assert "--size" in capsys.readouterr().err
+    assert cli.main(["demo", "--sample", TINY, "--background", "not-a-colour-or-file"]) == 2
+    assert "background" in capsys.readouterr().err
+
+
 def test_demo_opens_the_window_under_xvfb(xvfb, warm, tmp_path):  # noqa: F811
     env = dict(os.environ, DISPLAY=xvfb, XDG_CACHE_HOME=str(warm.parent))
     env.pop("WAYLAND_DISPLAY", None)

@@ -7,6 +7,7 @@ frames one at a time, so a long clip is never held in memory.
 
 from __future__ import annotations
 
+import contextlib
 import glob
 import os
 from collections.abc import Iterator
@@ -21,6 +22,28 @@ from ..errors import BakeError
 from .stages import run_ahead
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+
+# FFmpeg's own log lines ("moov atom not found") would print before the bake's one-line
+# error; its level is read when OpenCV first opens a video. A user's own setting wins.
+os.environ.setdefault("OPENCV_FFMPEG_LOGLEVEL", "-8")
+
+
+@contextlib.contextmanager
+def quiet_opencv():
+    """OpenCV's own warnings silenced for a block (a probe whose failure the bake reports itself)."""
+    logging = cv2.utils.logging
+    level = logging.getLogLevel()
+    logging.setLogLevel(logging.LOG_LEVEL_SILENT)
+    try:
+        yield
+    finally:
+        logging.setLogLevel(level)
+
+
+def read_image(path: str, flags: int = cv2.IMREAD_UNCHANGED) -> np.ndarray | None:
+    """``cv2.imread`` without OpenCV's warning line when the file cannot be read (None then)."""
+    with quiet_opencv():
+        return cv2.imread(path, flags)
 
 
 @dataclass(frozen=True)
@@ -152,7 +175,7 @@ def _video_reader_at(path: str):
 def _image_reader(paths: list[str]):
     def read(start: int, end: int) -> Iterator[np.ndarray]:
         for p in paths[start:end]:
-            img = cv2.imread(p, cv2.IMREAD_UNCHANGED)
+            img = read_image(p)
             if img is None:
                 raise BakeError(f"cannot read image {p}: the file is not an image OpenCV can decode")
             yield _to_bgr_or_bgra(img, p)
@@ -180,7 +203,8 @@ def _to_bgr_or_bgra(img: np.ndarray, name: str) -> np.ndarray:
 
 
 def _count_video_frames(path: str) -> tuple[int, float, tuple[int, int]]:
-    cap = cv2.VideoCapture(path)
+    with quiet_opencv():
+        cap = cv2.VideoCapture(path)
     if not cap.isOpened():
         raise BakeError(
             f"cannot open {path} as video: it is not a format OpenCV can read "
@@ -246,7 +270,7 @@ def open_footage(
     spec = os.fspath(spec)
     images = _image_list(spec)
     if images:
-        first = cv2.imread(images[0], cv2.IMREAD_UNCHANGED)
+        first = read_image(images[0])
         if first is None:
             raise BakeError(f"cannot read image {images[0]}: not an image OpenCV can decode")
         first = _to_bgr_or_bgra(first, images[0])
@@ -263,7 +287,7 @@ def open_footage(
     elif os.path.getsize(spec) == 0:
         raise BakeError(f"footage {spec} is an empty file (zero bytes)")
     else:
-        img = cv2.imread(spec, cv2.IMREAD_UNCHANGED) if spec.lower().endswith(IMAGE_SUFFIXES) else None
+        img = read_image(spec) if spec.lower().endswith(IMAGE_SUFFIXES) else None
         if img is not None:
             raise BakeError(f"{spec} is a single image; pass a folder or glob of images, or a video")
         count, rate, size = _count_video_frames(spec)

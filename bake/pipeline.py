@@ -26,7 +26,7 @@ import numpy as np
 from .. import asset_format
 from ..errors import AssetError, BakeError
 from .features import FEATURE_NAMES, features_table, frame_features, motif_signal
-from .footage import Footage, Roi, open_footage
+from .footage import Footage, Roi, open_footage, read_image
 from .graph import prune
 from .motif_exact import find_motifs_exact
 from .motif_sax import find_motifs_sax
@@ -86,7 +86,7 @@ class _Pass:
 
 
 def _read_image(path: str, what: str) -> np.ndarray:
-    img = cv2.imread(path, cv2.IMREAD_COLOR)
+    img = read_image(path, cv2.IMREAD_COLOR)
     if img is None:
         raise BakeError(f"cannot read {what} {path}: not an image OpenCV can decode")
     return img

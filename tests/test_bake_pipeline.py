@@ -279,3 +279,21 @@ def test_a_terminated_bake_leaves_no_file_behind(tmp_path):
     _, err = proc.communicate(timeout=60)
     assert proc.returncode == 143 and "terminated" in err
     assert list(out.parent.iterdir()) == []
+
+
+@pytest.mark.parametrize("what", ["text file named .mp4", "missing background image"])
+def test_bad_input_prints_one_line_without_opencv_noise(tmp_path, what):
+    import subprocess
+    import sys
+
+    bad = tmp_path / "clip.mp4"
+    bad.write_text("not a video\n")
+    args = [str(bad)]
+    if what == "missing background image":
+        fp = generate(n_frames=20, size=(80, 60), seed=1, background="plain")
+        args = [str(write_video(fp, str(tmp_path / "ok.mp4"))), "--segment", "plate",
+                "--background", str(tmp_path / "nope.png")]
+    proc = subprocess.run([sys.executable, "-m", "peopletex", "bake", *args, "-o", str(tmp_path / "a.ptex")],
+                          capture_output=True, text=True, timeout=120)
+    assert proc.returncode == 2
+    assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("peopletex bake: error:"), proc.stderr

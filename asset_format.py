@@ -451,12 +451,17 @@ def _map(v: Any, where: str, allowed: tuple[str, ...], required: tuple[str, ...]
     return v
 
 
-def _check_depth(obj: Any, where: str) -> None:
-    """Reject maps and lists nested deeper than MAX_DEPTH (iteratively, no recursion)."""
+def _check_depth(obj: Any, where: str, string_keys: bool = False) -> None:
+    """Reject maps and lists nested deeper than MAX_DEPTH (iteratively, no recursion).
+
+    With ``string_keys``, also maps at any depth whose keys are not all strings.
+    """
     stack = [(obj, 0)]
     while stack:
         o, d = stack.pop()
         if isinstance(o, Mapping):
+            if string_keys and not all(isinstance(k, str) for k in o):
+                raise _fail(where, "a nested map has a key that is not a string")
             items = list(o.values())
         elif isinstance(o, (list, tuple)):
             items = o
@@ -707,7 +712,7 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     bake = h.get("bake", {})
     if not isinstance(bake, Mapping) or not all(isinstance(k, str) for k in bake):
         raise _fail("bake", "expected a map with string keys")
-    _check_depth(bake, "bake")
+    _check_depth(bake, "bake", string_keys=True)
     out["bake"] = bake
     return out
 

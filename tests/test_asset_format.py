@@ -439,6 +439,7 @@ BAD_HEADERS = {
     "graph segment": (lambda h: h["graph"].update(segments=[[0, 99]]), "graph.segments"),
     "bake not a map": (lambda h: h.update(bake=[1, 2]), "bake: expected a map"),
     "too deep": (lambda h: h["bake"].update(deep=[[[[[[[[[[[[[[1]]]]]]]]]]]]]]), "nested deeper than"),
+    "bake nested byte key": (lambda h: h["bake"].update(nested={b"k": 1}), "key that is not a string"),
 }
 
 

@@ -107,6 +107,9 @@ FEATURE_NAMES = (
 MIN_FPS, MAX_FPS = 0.001, 1000.0
 """The frame rates an asset may have (and ``bake --fps`` accepts): every time product stays finite."""
 
+CACHE_BYTES = 128 << 20
+"""The most decoded bytes one asset's frame cache holds, whatever ``cache_frames`` says."""
+
 POSE_LANDMARKS = 33
 """Landmarks per frame in the optional ``pose`` field: MediaPipe's body landmarks, in its order."""
 
@@ -1046,6 +1049,8 @@ class _FrameStore:
         self.sizes = placement[:, 2:4].tolist()
         self.encoding = encoding
         self.capacity = cache_frames
+        self.budget = CACHE_BYTES
+        self.bytes = 0  # decoded bytes held in the cache
         self.cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
         self.inflight: dict[int, threading.Event] = {}
         self.lock = threading.Lock()
@@ -1105,15 +1110,19 @@ class _FrameStore:
             done.set()
 
     def put(self, i: int, img: np.ndarray, prefetch: bool = False) -> None:
-        if self.capacity <= 0:
-            return
+        if self.capacity <= 0 or img.nbytes > self.budget:
+            return  # a frame larger than the whole budget is decoded for its caller only
         with self.lock:
             if prefetch:
                 self.prefetched += 1
+            old = self.cache.pop(i, None)
+            if old is not None:
+                self.bytes -= old.nbytes
             self.cache[i] = img
-            self.cache.move_to_end(i)
-            while len(self.cache) > self.capacity:
-                self.cache.popitem(last=False)
+            self.bytes += img.nbytes
+            while len(self.cache) > self.capacity or self.bytes > self.budget:
+                _, gone = self.cache.popitem(last=False)
+                self.bytes -= gone.nbytes
 
     def read(self, i: int) -> bytes:
         length = self.lengths[i]
@@ -1157,6 +1166,7 @@ class _FrameStore:
             with self.lock:
                 self.closed = True
                 self.cache.clear()
+                self.bytes = 0
             # Wait for reads on other threads; one on this thread (a finaliser run by
             # the garbage collector inside a read) cannot finish before we return.
             while self.active - getattr(self.mine, "n", 0) > 0:
@@ -1415,11 +1425,11 @@ class Asset:
         return img
 
     def cache_info(self) -> dict:
-        """Cache counters: ``hits``, ``misses``, ``prefetched``, ``size``, ``capacity``."""
+        """Cache counters: ``hits``, ``misses``, ``prefetched``, ``size``, ``capacity``, ``bytes``, ``budget``."""
         s = self._store
         with s.lock:
             return {"hits": s.hits, "misses": s.misses, "prefetched": s.prefetched,
-                    "size": len(s.cache), "capacity": s.capacity}
+                    "size": len(s.cache), "capacity": s.capacity, "bytes": s.bytes, "budget": s.budget}
 
     def wait_readahead(self, timeout: float | None = None) -> bool:
         """Block until the read-ahead thread has nothing left to do; False on timeout."""
@@ -1507,7 +1517,8 @@ def load(path: str | os.PathLike, cache_frames: int = 64, readahead: int = 0) ->
     path
         The ``.ptex`` file.
     cache_frames
-        Most decoded frames kept in the LRU cache (0 disables the cache).
+        Most decoded frames kept in the LRU cache (0 disables the cache); the
+        cache also holds at most :data:`CACHE_BYTES` of decoded pixels.
     readahead
         After ``frame(i)``, decode frames ``i+1 .. i+readahead`` on a
         background thread (0: no thread). Needs ``cache_frames > readahead``.

@@ -866,3 +866,23 @@ def test_the_written_file_keeps_the_old_permissions_or_takes_the_umask(tmp_path)
     os.chmod(path, 0o640)
     write_asset(path)
     assert stat.S_IMODE(os.stat(path).st_mode) == 0o640
+
+
+def test_the_frame_cache_is_bounded_in_bytes(tmp_path, monkeypatch):
+    import peopletex.asset_format as af
+
+    frames = [person_crop(40, 30, i) for i in range(8)]  # 4,800 decoded bytes each
+    header = simple_header(frames)
+    path = write_asset(tmp_path / "a.ptex", frames, header)
+    monkeypatch.setattr(af, "CACHE_BYTES", 3 * 40 * 30 * 4)
+    with af.load(path, cache_frames=64) as a:
+        for i in range(8):
+            a.frame(i)
+        info = a.cache_info()
+        assert info["size"] == 3 and info["bytes"] == 3 * 4800 <= info["budget"]
+        a.frame(7)
+        assert a.cache_info()["hits"] == 1  # the newest frames are the ones kept
+    monkeypatch.setattr(af, "CACHE_BYTES", 1000)
+    with af.load(path, cache_frames=64) as a:
+        a.frame(0)
+        assert a.cache_info()["size"] == 0  # larger than the whole budget: not kept

@@ -73,7 +73,10 @@ def _check_float(name, v, *, positive=False, allow_none=False):
         return None
     if isinstance(v, (bool, np.bool_)) or not isinstance(v, numbers.Real):
         raise SpriteError(f"{name} must be a number, got {v!r}")
-    v = float(v)
+    try:
+        v = float(v)
+    except OverflowError:  # an int beyond any float
+        raise SpriteError(f"{name} must be a finite number, got an integer of {int(v).bit_length()} bits") from None
     if not math.isfinite(v) or v < 0 or (positive and v == 0):
         raise SpriteError(f"{name} must be a finite number {'> 0' if positive else '>= 0'}, got {v!r}")
     return v

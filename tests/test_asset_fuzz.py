@@ -47,6 +47,10 @@ def tiny_asset(path: Path, encoding: str) -> bytes:
         "graph": {"segments": [[0, 5]]},
         "bake": {"seed": 7, "lengths": [40, 80]},
     }
+    lm = rng.uniform(0, 20, (5, 33, 3)).astype(np.float32)
+    lm[..., 2] = rng.uniform(0, 1, (5, 33))
+    lm[2] = np.nan  # the empty frame has no pose
+    header["pose"] = {"landmarks": lm, "presence": np.array([0.9, 0.8, 0.0, 0.95, 0.7], np.float32)}
     with AssetWriter(path, encoding) as w:
         for f in frames:
             w.add_frame(f)

@@ -75,6 +75,10 @@ WEIGHT_ONE = 1 << 24
 _WEIGHT_MAX = 1 << 40
 
 EMPTY_LINES = np.zeros((0, 8), np.float32)
+
+MAX_ACTION_FRAMES = 10_000_000
+"""The most actions x frames a playback graph plans for (each action keeps per-frame tables:
+about 24 bytes an entry, so some 240 MB at the limit)."""
 EMPTY_LINES.flags.writeable = False
 
 
@@ -201,6 +205,11 @@ class PlaybackGraph:
 
         # Actions and their usable occurrences.
         self.actions: tuple[str, ...] = tuple(asset.actions)
+        if len(self.actions) * n > MAX_ACTION_FRAMES:
+            raise AssetError(
+                f"the asset has {len(self.actions)} actions over {n} frames ({len(self.actions) * n:,} "
+                f"planning entries), above the runtime's limit of {MAX_ACTION_FRAMES:,}: bake fewer actions "
+                "(--motifs) or split the footage into several assets")
         self.action_index = {name: i for i, name in enumerate(self.actions)}
         self.occurrences: list[tuple[tuple[int, int], ...]] = []
         self.end_at: list[list[int]] = []

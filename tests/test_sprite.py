@@ -582,3 +582,20 @@ def test_random_draws_follow_the_reference_generator(one_fork):
         assert s.get_state()["rng"] == splitmix64_next(seed)[0]
         seen.add(want)
     assert len(seen) == 2  # both outcomes occur over these seeds
+
+
+def test_an_asset_too_large_to_plan_for_is_a_clear_error(tmp_path, monkeypatch):
+    import peopletex.runtime.graph as graph
+    from peopletex.asset_format import load as load_asset
+    from peopletex.errors import AssetError
+
+    from asset_builders import write_asset
+
+    path = write_asset(tmp_path / "a.ptex", 40, motifs=[(0, [(2, 6)]), (1, [(10, 14)])],
+                       actions=[("a", 0), ("b", 1)])
+    monkeypatch.setattr(graph, "MAX_ACTION_FRAMES", 79)
+    with load_asset(path) as asset, pytest.raises(AssetError, match="2 actions over 40 frames"):
+        Sprite(asset)
+    monkeypatch.setattr(graph, "MAX_ACTION_FRAMES", 80)
+    with load_asset(path) as asset:
+        Sprite(asset)

@@ -677,9 +677,10 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
     if problem is None:
         picks = stack[np.linspace(0, len(stack) - 1, min(AUTO_CHECK_FRAMES, len(stack))).round().astype(int)]
         ious = []
+        probe = PersonScorer(person, steady=False)
         for frame in picks:
             a = clean_mask(median.score(frame), settings)
-            b = clean_mask(PersonScorer(person, steady=False).score(frame), settings)
+            b = clean_mask(probe.score(frame), settings)
             if a.bbox is not None or b.bbox is not None:
                 ious.append(iou(a.full("mask"), b.full("mask")))
         overlap = float(np.median(ious)) if ious else 0.0

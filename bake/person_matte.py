@@ -248,10 +248,10 @@ class Crop:
         return inside and CROP_SHRINK * self.side <= wanted <= self.side
 
 
-def crop_around(box: tuple[int, int, int, int]) -> Crop:
-    """The square crop centred on ``box``, ``CROP_MARGIN`` times its longer side."""
+def crop_around(box: tuple[int, int, int, int], margin: float = CROP_MARGIN) -> Crop:
+    """The square crop centred on ``box``, ``margin`` times its longer side."""
     x, y, w, h = box
-    side = max(8, int(np.ceil(CROP_MARGIN * max(w, h))))
+    side = max(8, int(np.ceil(margin * max(w, h))))
     return Crop(int(round(x + w / 2 - side / 2)), int(round(y + h / 2 - side / 2)), side)
 
 
@@ -337,15 +337,23 @@ class PersonMatter:
                 prob = np.where(still, STILL_BLEND * prob + (1 - STILL_BLEND) * self._last[2], prob)
                 prob = prob.astype(np.float32)
             self._last = (crop, grey, prob)
-        self._box = _main_box(prob, (x0, y0))
+        self._box = largest_box(prob, FIND_THRESHOLD, (x0, y0))
         return PersonMatte(frame, prob, (x0, y0), found.others)
 
 
-def _main_box(prob: np.ndarray, origin: tuple[int, int]) -> tuple[int, int, int, int] | None:
-    """The box of the largest confident part of a matte, in frame pixels."""
-    n, _, stats, _ = cv2.connectedComponentsWithStats((prob > FIND_THRESHOLD).view(np.uint8), connectivity=8)
+def largest_box(score: np.ndarray, threshold: float, origin: tuple[int, int] = (0, 0),
+                max_side: int | None = None) -> tuple[int, int, int, int] | None:
+    """The x, y, w, h box of the largest component of ``score > threshold``, offset by ``origin``.
+
+    With ``max_side``, components are found on every f-th pixel, f chosen so
+    the grid is at most about ``max_side`` a side (a box, not an outline, is wanted).
+    None when nothing is above the threshold.
+    """
+    f = 1 if max_side is None else max(1, max(score.shape) // max_side)
+    small = np.ascontiguousarray(score[::f, ::f] > threshold).view(np.uint8)
+    n, _, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
     if n < 2:
         return None
     i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    x, y, w, h = (int(v) for v in stats[i, :4])
+    x, y, w, h = (int(v) * f for v in stats[i, :4])
     return (origin[0] + x, origin[1] + y, w, h)

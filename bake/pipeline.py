@@ -33,7 +33,8 @@ from .motif_sax import find_motifs_sax
 from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
 from .options import BakeOptions
 from .matte_check import MatteCheck, Sample, check_matte, sample_indices
-from .pose import NO_POSE, Pose, PoseModel, box_of, pose_channels
+from .person_matte import largest_box
+from .pose import NO_POSE, Pose, PoseModel, pose_channels
 from .segment import PersonScorer, SegmentSettings, clean_mask, make_scorer
 from .stages import run_pool
 from .silhouette import GRID, normalized_silhouette
@@ -113,13 +114,17 @@ def _checked(footage: Footage):
         yield frame
 
 
-def _pose_stage():
-    """One worker's pose function: (frame, score) -> (frame, score, Pose), with its own network."""
+def _pose_stage(threshold: float):
+    """One worker's pose function: (frame, score) -> (frame, score, Pose), with its own network.
+
+    The person's box is the largest part of the score above ``threshold``
+    (the clean-up's), found on a grid of about 320 pixels a side.
+    """
     model = PoseModel()
 
     def run(item):
         frame, score = item
-        return frame, score, model(frame, box_of(score))
+        return frame, score, model(frame, largest_box(score, threshold, max_side=320))
 
     return run
 
@@ -133,7 +138,7 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
     frames = scorer.stream(_checked(footage))
     if opts.pose:
-        frames = run_pool(frames, _pose_stage, workers=2, name="peopletex-pose")
+        frames = run_pool(frames, lambda: _pose_stage(settings.threshold), workers=2, name="peopletex-pose")
     else:
         frames = ((frame, score, None) for frame, score in frames)
     for i, (frame, score, pose) in enumerate(_progress(frames, n, "segment", opts.progress)):
@@ -368,6 +373,7 @@ def bake(footage, out, **options) -> BakeResult:
                 "mode, a --background plate, or a --roi around the person"
             )
         msgs.extend(scorer.notes())
+        landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
         check = _check_matte(got.samples, features, scorer, opts, settings)
         msgs.extend(check.problems)
         timings["segment"] = time.perf_counter() - t
@@ -375,7 +381,6 @@ def bake(footage, out, **options) -> BakeResult:
         t = time.perf_counter()
         pose_signal, signal = None, opts.signal
         if opts.pose and signal in ("pose", "auto"):
-            landmarks = np.stack([p.landmarks for p in got.poses])
             pose_signal, found = pose_channels(landmarks, fp.fps)
             share = found[np.isfinite(features["aspect"])].mean()
             if signal == "auto":
@@ -420,7 +425,6 @@ def bake(footage, out, **options) -> BakeResult:
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
         height = float(np.nanmedian(features["bbox_h"]))
         tally = [0]
-        landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
         forks = build_transitions(sil, valid, features, motifs, ends,
                                   opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally,
                                   landmarks, fp.fps)
@@ -448,7 +452,7 @@ def bake(footage, out, **options) -> BakeResult:
             "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
             "anchors": ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps),
             "features": features,
-            **({"pose": {"landmarks": np.stack([p.landmarks for p in got.poses]).reshape(n, -1, 3),
+            **({"pose": {"landmarks": landmarks,
                          "presence": np.array([p.presence for p in got.poses], np.float32)}}
                if opts.pose else {}),
             "motifs": [{"id": mo.id, "length": mo.length, "occurrences": [list(o) for o in mo.occurrences]}

@@ -21,7 +21,7 @@ import cv2
 import numpy as np
 
 from .models import MODELS, load_net
-from .person_matte import Crop, cut
+from .person_matte import crop_around, cut
 
 MODEL = "pose_landmark_full"
 LANDMARKS = 33  # MediaPipe's body landmarks (the model's 6 helper points are dropped)
@@ -56,13 +56,6 @@ def _sigmoid(x: np.ndarray) -> np.ndarray:
     return 1.0 / (1.0 + np.exp(-np.clip(x, -60, 60)))
 
 
-def pose_crop(box: tuple[int, int, int, int]) -> Crop:
-    """The square crop around a person's box the landmark model is run on."""
-    x, y, w, h = box
-    side = max(8, int(np.ceil(CROP_MARGIN * max(w, h))))
-    return Crop(int(round(x + w / 2 - side / 2)), int(round(y + h / 2 - side / 2)), side)
-
-
 class PoseModel:
     """The landmark model on a person's box in a BGR frame. One instance per thread."""
 
@@ -74,7 +67,7 @@ class PoseModel:
     def __call__(self, frame: np.ndarray, box: tuple[int, int, int, int] | None) -> Pose:
         if box is None:
             return NO_POSE
-        crop = pose_crop(box)
+        crop = crop_around(box, CROP_MARGIN)
         img = cv2.resize(cut(frame, crop), (self.side, self.side), interpolation=cv2.INTER_AREA
                          if crop.side > self.side else cv2.INTER_LINEAR)
         self.net.setInput(cv2.dnn.blobFromImage(img, 1 / 255, swapRB=True))
@@ -91,20 +84,15 @@ class PoseModel:
         return Pose(lm, presence)
 
 
-def box_of(score: np.ndarray, threshold: float = 0.5) -> tuple[int, int, int, int] | None:
-    """The box of the largest component of a foreground score, found on a grid of at most 320 px a side."""
-    f = max(1, max(score.shape) // 320)
-    small = (score[::f, ::f] > threshold).view(np.uint8)
-    n, _, stats, _ = cv2.connectedComponentsWithStats(np.ascontiguousarray(small), connectivity=8)
-    if n < 2:
-        return None
-    i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
-    x, y, w, h = (int(v) * f for v in stats[i, :4])
-    return (x, y, w, h)
-
-
 POSE_DIMS = 4  # principal components of the normalised joints kept for the motif search
 TORSO_SECONDS = 0.5  # the torso length that scales the joints is a running median over this either side
+
+
+def torso_length(xy: np.ndarray) -> np.ndarray:
+    """Shoulder midpoint to hip midpoint, for landmark positions (..., 33, 2): shape (...)."""
+    shoulders = (xy[..., L_SHOULDER, :] + xy[..., R_SHOULDER, :]) / 2
+    hips = (xy[..., L_HIP, :] + xy[..., R_HIP, :]) / 2
+    return np.linalg.norm(shoulders - hips, axis=-1)
 
 
 def normalised_joints(landmarks: np.ndarray, fps: float) -> tuple[np.ndarray, np.ndarray]:
@@ -122,8 +110,7 @@ def normalised_joints(landmarks: np.ndarray, fps: float) -> tuple[np.ndarray, np
     found = np.isfinite(landmarks[:, 0, 0])
     xy = landmarks[:, :, :2].astype(np.float64)
     hips = (xy[:, L_HIP] + xy[:, R_HIP]) / 2
-    shoulders = (xy[:, L_SHOULDER] + xy[:, R_SHOULDER]) / 2
-    torso = np.linalg.norm(shoulders - hips, axis=1)
+    torso = torso_length(xy)
     half = max(1, int(round(TORSO_SECONDS * fps)))
     smooth = np.full(n, np.nan)
     for i in np.flatnonzero(found):

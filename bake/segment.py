@@ -16,7 +16,7 @@ import numpy as np
 
 from ..errors import BakeError
 from .footage import Footage
-from .matte_check import iou
+from .matte_check import iou, sample_indices
 from .person_matte import OTHERS_WARN, Model, PersonFinder, PersonMatter, parse_person, smooth_boxes
 from .stages import run_ahead
 
@@ -330,21 +330,17 @@ class MedianScorer(PlateScorer):
     name = "median"
 
     def __init__(self, settings: SegmentSettings, plate: np.ndarray | None = None):
-        super().__init__(np.zeros((1, 1, 3), np.uint8))
+        super().__init__(np.zeros((1, 1, 3), np.uint8) if plate is None else plate)
         self.settings = settings
         self.description = "background plate estimated as the temporal median of the footage"
-        if plate is not None:  # estimated and checked already (by --segment auto)
-            self._use(plate)
-
-    def _use(self, plate):
-        self.plate = plate
-        self._blurred = blur_plate(plate)
+        self._estimated = plate is not None  # estimated and checked already (by --segment auto)
 
     def prepare(self, footage):
-        if self.plate.shape[:2] == (1, 1):
+        if not self._estimated:
             plate, stack = estimate_median_plate(footage)
-            self._use(plate)
+            self.plate, self._blurred = plate, blur_plate(plate)
             check_median_plate(plate, stack, self, self.settings)
+            self._estimated = True
 
 
 class PersonScorer(Scorer):
@@ -675,7 +671,7 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
     learned = PersonScorer(person)
     problem = median_plate_problem(plate, stack, median, settings)
     if problem is None:
-        picks = stack[np.linspace(0, len(stack) - 1, min(AUTO_CHECK_FRAMES, len(stack))).round().astype(int)]
+        picks = stack[sorted(sample_indices(len(stack), AUTO_CHECK_FRAMES))]
         ious = []
         probe = PersonScorer(person, steady=False)
         for frame in picks:

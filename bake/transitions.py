@@ -32,6 +32,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .pose import BONES, normalised_joints, pose_distance, torso_length
 from .silhouette import comparison_matrix
 
 LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
@@ -156,8 +157,6 @@ def with_pose(xi: np.ndarray, joints, rows, cols) -> tuple[np.ndarray, np.ndarra
     elsewhere it is left as it is. The second array is the largest gap of a
     joint seen in both frames (NaN without a pose), for :func:`limbs_apart`.
     """
-    from .pose import pose_distance
-
     j, v = joints
     mean, gap = pose_distance(j[rows], v[rows], j[cols], v[cols])
     scaled = xi * (1.0 + np.nan_to_num(mean, nan=0.0) / POSE_SCALE)
@@ -334,19 +333,14 @@ def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
     :data:`BONE_VISIBLE` visible in frame ``src`` and in frame ``dst``, and it
     is at least :data:`BONE_MIN_LENGTH` torso lengths long in both.
     """
-    from .pose import BONES, L_HIP, L_SHOULDER, R_HIP, R_SHOULDER
-
     a, b = landmarks[src], landmarks[dst]
     if not (np.isfinite(a).all() and np.isfinite(b).all()):
         return np.zeros((0, 8), np.float32)
 
-    def torso(p):
-        return float(np.linalg.norm((p[L_SHOULDER, :2] + p[R_SHOULDER, :2]) / 2 - (p[L_HIP, :2] + p[R_HIP, :2]) / 2))
-
     def long_enough(p, i, j, t):
         return float(np.linalg.norm(p[i, :2] - p[j, :2])) >= BONE_MIN_LENGTH * t
 
-    ta, tb = torso(a), torso(b)
+    ta, tb = float(torso_length(a[:, :2])), float(torso_length(b[:, :2]))
     rows = [(*a[i, :2], *a[j, :2], *b[i, :2], *b[j, :2]) for i, j in BONES
             if min(a[i, 2], a[j, 2], b[i, 2], b[j, 2]) >= BONE_VISIBLE
             and long_enough(a, i, j, ta) and long_enough(b, i, j, tb)]
@@ -362,8 +356,6 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     cost, forks whose limbs lie apart are not made, and the bones seen in both
     frames of a fork join the box edges as morph lines.
     """
-    from .pose import normalised_joints
-
     out = []
     height = float(np.nanmedian(features["bbox_h"]))
     heading = travel_heading(features["centroid_x"], height)

@@ -12,8 +12,8 @@ import pytest
 
 import peopletex
 from peopletex.bake.pipeline import BakeWarning, bake
-from peopletex.bake.pose import (L_ANKLE, L_HIP, L_SHOULDER, NOSE, R_ANKLE, R_HIP, R_SHOULDER, PoseModel,
-                                 box_of)
+from peopletex.bake.person_matte import largest_box
+from peopletex.bake.pose import L_ANKLE, L_HIP, L_SHOULDER, NOSE, R_ANKLE, R_HIP, R_SHOULDER, PoseModel
 from peopletex.bake.stages import run_pool
 from peopletex.demos.sample_footage import generate
 from peopletex.errors import BakeError
@@ -78,12 +78,13 @@ def test_pose_model_on_no_box_is_no_pose():
     assert pose.presence == 0 and np.isnan(pose.landmarks).all()
 
 
-def test_box_of_a_score():
+def test_largest_box_of_a_score():
     s = np.zeros((100, 120), np.float32)
     s[20:60, 30:50] = 1.0
     s[0:3, 0:3] = 1.0  # a speck
-    assert box_of(s) == (30, 20, 20, 40)
-    assert box_of(np.zeros((10, 10), np.float32)) is None
+    assert largest_box(s, 0.5, max_side=320) == (30, 20, 20, 40)
+    assert largest_box(s, 0.5, origin=(5, 7)) == (35, 27, 20, 40)
+    assert largest_box(np.zeros((10, 10), np.float32), 0.5) is None
 
 
 def test_pool_keeps_order_uses_threads_and_raises_in_order():

@@ -736,9 +736,7 @@ def _pack_header(canon: dict, extra: dict) -> bytes:
     for k, v in canon.items():
         if k in ("placement", "anchors"):
             v = _blob(v)
-        elif k == "features":
-            v = {name: _blob(a) for name, a in v.items()}
-        elif k == "pose":
+        elif k in ("features", "pose"):  # maps of name to array
             v = {name: _blob(a) for name, a in v.items()}
         elif k == "transitions":
             v = [dict(t, lines=_blob(t["lines"])) for t in v]

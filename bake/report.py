@@ -50,6 +50,7 @@ import numpy as np
 from .. import asset_format
 from ..errors import AssetError, BakeError
 from .features import MULTI_CHANNELS
+from .matte_check import iou
 
 # Matplotlib's tab10 and the light half of tab20: one colour per motif, the
 # same in every picture. Beyond 20 motifs the colours repeat.
@@ -266,9 +267,8 @@ def matte_sheet(check, columns: int = OVERLAY_COLUMNS) -> np.ndarray:
     tiles = []
     for s in samples:
         cap = f"frame {s.index}"
-        if s.learned is not None:
-            union = np.count_nonzero(s.mask | s.learned)
-            cap += f", IoU {np.count_nonzero(s.mask & s.learned) / union:.2f}" if union else ""
+        if s.learned is not None and (s.mask | s.learned).any():
+            cap += f", IoU {iou(s.mask, s.learned):.2f}"
         tiles.append(matte_overlay(s.frame, s.mask, s.learned, caption=cap))
     th, tw = max(t.shape[0] for t in tiles), max(t.shape[1] for t in tiles)
     pad = 6

@@ -141,40 +141,43 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
         frames = run_pool(frames, lambda: _pose_stage(settings.threshold), workers=2, name="peopletex-pose")
     else:
         frames = ((frame, score, None) for frame, score in frames)
-    for i, (frame, score, pose) in enumerate(_progress(frames, n, "segment", opts.progress)):
-        matte = clean_mask(score, settings, previous)
-        if opts.pose:
-            out.poses.append(pose if matte.bbox is not None else NO_POSE)
-        feats = frame_features(matte)
-        out.features.append(feats)
-        if i in picks:
-            out.samples.append(Sample(i, frame, matte.full("mask")))
-        if i % thumb_every == 0:
-            tw = 64
-            th = max(1, tw * frame.shape[0] // frame.shape[1])
-            out.thumbs.append((i, cv2.resize(matte.full("alpha"), (tw, th), interpolation=cv2.INTER_AREA)))
-        if matte.bbox is None:
-            writer.add_frame(np.zeros((0, 0, 4), np.uint8))
-            out.placement.append((0, 0, 0, 0))
-            out.anchors.append((np.nan,) * 4)
-            out.silhouettes.append(zero)
-            continue
-        x, y, w, h = matte.bbox
-        cx, cy = feats[6], feats[7]
-        previous = (cx, cy)
-        ox, oy = matte.origin
-        rh, rw = matte.alpha.shape
-        x0, y0 = max(ox, x - opts.pad), max(oy, y - opts.pad)
-        x1, y1 = min(ox + rw, x + w + opts.pad), min(oy + rh, y + h + opts.pad)
-        alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
-        colour, alpha = scorer.finish_frame(frame[y0:y1, x0:x1], alpha, (x0, y0))
-        rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
-        rgba[..., :3] = colour[..., ::-1]
-        rgba[..., 3] = alpha
-        writer.add_frame(rgba)
-        out.placement.append((x0, y0, x1 - x0, y1 - y0))
-        out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
-        out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
+    try:
+        for i, (frame, score, pose) in enumerate(_progress(frames, n, "segment", opts.progress)):
+            matte = clean_mask(score, settings, previous)
+            if opts.pose:
+                out.poses.append(pose if matte.bbox is not None else NO_POSE)
+            feats = frame_features(matte)
+            out.features.append(feats)
+            if i in picks:
+                out.samples.append(Sample(i, frame, matte.full("mask")))
+            if i % thumb_every == 0:
+                tw = 64
+                th = max(1, tw * frame.shape[0] // frame.shape[1])
+                out.thumbs.append((i, cv2.resize(matte.full("alpha"), (tw, th), interpolation=cv2.INTER_AREA)))
+            if matte.bbox is None:
+                writer.add_frame(np.zeros((0, 0, 4), np.uint8))
+                out.placement.append((0, 0, 0, 0))
+                out.anchors.append((np.nan,) * 4)
+                out.silhouettes.append(zero)
+                continue
+            x, y, w, h = matte.bbox
+            cx, cy = feats[6], feats[7]
+            previous = (cx, cy)
+            ox, oy = matte.origin
+            rh, rw = matte.alpha.shape
+            x0, y0 = max(ox, x - opts.pad), max(oy, y - opts.pad)
+            x1, y1 = min(ox + rw, x + w + opts.pad), min(oy + rh, y + h + opts.pad)
+            alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
+            colour, alpha = scorer.finish_frame(frame[y0:y1, x0:x1], alpha, (x0, y0))
+            rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
+            rgba[..., :3] = colour[..., ::-1]
+            rgba[..., 3] = alpha
+            writer.add_frame(rgba)
+            out.placement.append((x0, y0, x1 - x0, y1 - y0))
+            out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
+            out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
+    finally:
+        frames.close()  # every stage's thread stops and is joined here, whatever ended the loop
     return out
 
 

@@ -22,13 +22,21 @@ class _Failure:
         self.exc = exc
 
 
+def _close(it) -> None:
+    """Close a generator (finishing its ``finally`` blocks) where it is one."""
+    close = getattr(it, "close", None)
+    if close is not None:
+        close()
+
+
 def run_ahead(items: Iterable, fn: Callable[[Any], Any] | None = None, depth: int = 8,
               name: str = "peopletex-stage") -> Iterator:
     """``fn(item)`` for each item (the item itself without ``fn``), computed on a thread.
 
     The thread runs up to ``depth`` results ahead of the consumer. An error on
     the thread is raised here, in order, after the results before it. When the
-    consumer stops early the thread is told to stop and is waited for.
+    consumer stops early the thread is told to stop and is waited for, and the
+    thread closes ``items`` (a chain of stages shuts down stage by stage).
     """
     q: queue.Queue = queue.Queue(maxsize=depth)
     stop = threading.Event()
@@ -44,13 +52,16 @@ def run_ahead(items: Iterable, fn: Callable[[Any], Any] | None = None, depth: in
         return False
 
     def work():
+        it = iter(items)
         try:
-            for item in items:
+            for item in it:
                 if stop.is_set() or not put(item if fn is None else fn(item)):
                     return
             put(done)
         except BaseException as exc:  # handed to the consumer, raised there
             put(_Failure(exc))
+        finally:
+            _close(it)  # an earlier stage stops and joins its own thread now, not when collected
 
     thread = threading.Thread(target=work, name=name, daemon=True)
     thread.start()
@@ -89,8 +100,8 @@ def run_pool(items: Iterable, make_fn: Callable[[], Callable[[Any], Any]], worke
     pool = ThreadPoolExecutor(max_workers=workers, thread_name_prefix=name)
     pending: "queue.SimpleQueue" = queue.SimpleQueue()
     in_flight = 0
+    it = iter(items)
     try:
-        it = iter(items)
         for item in it:
             pending.put(pool.submit(call, item))
             in_flight += 1
@@ -102,3 +113,4 @@ def run_pool(items: Iterable, make_fn: Callable[[], Callable[[Any], Any]], worke
             in_flight -= 1
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
+        _close(it)

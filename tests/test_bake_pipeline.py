@@ -277,7 +277,7 @@ def test_a_terminated_bake_leaves_no_file_behind(tmp_path):
     assert proc.poll() is None, "the bake ended before it could be terminated"
     proc.send_signal(signal.SIGTERM)
     _, err = proc.communicate(timeout=60)
-    assert proc.returncode == 143 and "terminated" in err
+    assert proc.returncode == 143 and "terminated" in err, (proc.returncode, err[-2000:])
     assert list(out.parent.iterdir()) == []
 
 

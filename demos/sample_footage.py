@@ -55,7 +55,10 @@ __all__ = [
     "actions_found",
     "ACTION_SECONDS",
     "BACKGROUNDS",
+    "FIGURES",
+    "Figure",
     "IDLE",
+    "MORE_ACTIONS",
     "SampleFootage",
     "ScriptItem",
     "Segment",
@@ -72,6 +75,13 @@ IDLE = "idle"
 
 ACTION_SECONDS: Mapping[str, float] = {"wave": 1.5, "squat": 1.3, "kick": 1.0, "jump": 1.4}
 """Nominal length of each action in seconds (each repetition varies it by up to 10 %)."""
+
+MORE_ACTIONS: tuple[str, ...] = ("reach", "punch", "raise", "march", "side_bend", "clap")
+"""Further actions a script may name (the default script uses :data:`ACTIONS` only):
+``reach`` both arms overhead, up on the toes; ``punch`` four punches out to the
+sides from a guard; ``raise`` a lateral raise of both arms; ``march`` four knees
+up toward the camera; ``side_bend`` a lean to each side, the far arm overhead;
+``clap`` three claps overhead, arms in front."""
 
 BACKGROUNDS: tuple[str, ...] = ("green", "plain", "textured")
 
@@ -95,9 +105,6 @@ _SHOULDER = (0.115, 0.275)  # shoulder joints: out, up from the pelvis
 _HEAD = 0.115  # base of the neck to the centre of the head
 _HEAD_R = 0.066
 _UPPER_ARM, _FOREARM = 0.17, 0.15
-# Thigh and shin are equal and just longer than half the standing hip-ankle
-# distance, so the standing knee is nearly straight.
-_LEG = math.hypot(0.5 * math.hypot(_HIP_Y - _ANKLE_Y, _FOOT_X - _HIP_X), 0.008)
 _WIDTH = {"upper_arm": 0.06, "forearm": 0.05, "thigh": 0.088, "shin": 0.07, "neck": 0.052}
 _HAND_R = 0.03
 _IDLE_ARM = (0.10, 0.10)  # shoulder and elbow angle of the rest pose (radians from hanging)
@@ -109,6 +116,43 @@ _TROUSERS = (80, 50, 40)
 _SHOES = (32, 30, 34)
 _HAIR = (30, 45, 75)
 _LIGHT = np.array([-0.45, -0.89])  # light from the upper left (image coordinates, y down)
+
+@dataclass(frozen=True)
+class Figure:
+    """Build and clothes of a drawn person (lengths in units of the standing height S, colours BGR)."""
+
+    hip_y: float = _HIP_Y
+    neck: float = _NECK
+    shoulder: tuple[float, float] = _SHOULDER
+    head: float = _HEAD
+    head_r: float = _HEAD_R
+    upper_arm: float = _UPPER_ARM
+    forearm: float = _FOREARM
+    girth: float = 1.0  # limb and neck widths relative to _WIDTH
+    torso: float = 1.0  # shirt and hips width relative to the default cut
+    skin: tuple[int, int, int] = _SKIN
+    shirt: tuple[int, int, int] = _SHIRT
+    trousers: tuple[int, int, int] = _TROUSERS
+    shoes: tuple[int, int, int] = _SHOES
+    hair: tuple[int, int, int] = _HAIR
+
+    @property
+    def leg(self) -> float:
+        """Thigh and shin length: just over half the standing hip-ankle distance."""
+        return math.hypot(0.5 * math.hypot(self.hip_y - _ANKLE_Y, _FOOT_X - _HIP_X), 0.008)
+
+
+FIGURES: Mapping[str, Figure] = {
+    "ada": Figure(),
+    # Stockier, longer-armed, shorter-legged, in other clothes: footage to report on
+    # when the defaults were tuned on "ada".
+    "ben": Figure(hip_y=0.48, neck=0.32, shoulder=(0.135, 0.29), head=0.11, head_r=0.072,
+                  upper_arm=0.185, forearm=0.165, girth=1.25, torso=1.22,
+                  skin=(95, 125, 175), shirt=(40, 125, 235), trousers=(70, 62, 58),
+                  shoes=(230, 230, 235), hair=(25, 25, 30)),
+}
+"""The drawn people: ``ada`` (the default) and ``ben``."""
+
 
 _SHIFT = 4  # OpenCV fixed-point bits: coordinates are drawn to 1/16 pixel
 _ONE = 1 << _SHIFT
@@ -256,7 +300,81 @@ def _pose_jump(p: _Pose, u: float, a: float) -> None:
         p.splay[k] = _lerp(1.0, 0.6, p.drop / 0.07)
 
 
-_ACTION_POSES = {"wave": _pose_wave, "squat": _pose_squat, "kick": _pose_kick, "jump": _pose_jump}
+def _pose_reach(p: _Pose, u: float, a: float) -> None:
+    up = _keys(u, [(0.0, 0.0), (0.3, 1.0), (0.7, 1.0), (1.0, 0.0)])
+    toes = _keys(u, [(0.25, 0.0), (0.4, 1.0), (0.6, 1.0), (0.75, 0.0)])
+    p.lift = 0.035 * a * toes  # up on the toes at the top
+    for k in range(2):
+        p.arms[k][0] = _lerp(p.arms[k][0], 2.75 + 0.1 * (a - 1.0), up)
+        p.arms[k][1] = _lerp(p.arms[k][1], 0.0, up)
+        p.feet[k][1] = -p.lift * 0.6  # the toes stay down: the heels rise
+
+
+def _pose_punch(p: _Pose, u: float, a: float) -> None:
+    guard = _keys(u, [(0.0, 0.0), (0.12, 1.0), (0.88, 1.0), (1.0, 0.0)])
+    p.drop = 0.03 * guard
+    for k in range(2):
+        p.feet[k][0] = 0.03 * guard
+        p.arms[k][0] = _lerp(p.arms[k][0], 0.7, guard)
+        p.arms[k][1] = _lerp(p.arms[k][1], -2.3, guard)
+        p.arms[k][2] = _lerp(1.0, 0.8, guard)
+    for n in range(4):  # left, right, left, right, straight out to the side
+        k = n % 2
+        c = 0.19 + 0.2 * n
+        hit = _keys(u, [(c - 0.08, 0.0), (c - 0.01, 1.0), (c + 0.02, 1.0), (c + 0.09, 0.0)])
+        if hit > 0.0:
+            arm = p.arms[k]
+            arm[0] = _lerp(arm[0], 1.5 + 0.1 * (a - 1.0), hit)
+            arm[1] = _lerp(arm[1], 0.0, hit)
+            arm[2] = _lerp(arm[2], 1.0, hit)
+            p.lean = 0.08 * hit * (1 if k == 1 else -1)
+
+
+def _pose_raise(p: _Pose, u: float, a: float) -> None:
+    lift = _keys(u, [(0.0, 0.0), (0.1, 0.0), (0.45, 1.0), (0.6, 1.0), (0.95, 0.0), (1.0, 0.0)])
+    for k in range(2):
+        p.arms[k][0] = _lerp(p.arms[k][0], 1.55 * a, lift)
+        p.arms[k][1] = _lerp(p.arms[k][1], 0.15, lift)
+    p.head_tilt = 0.0
+
+
+def _pose_march(p: _Pose, u: float, a: float) -> None:
+    for n in range(4):  # knees up toward the camera, left and right in turn
+        k = n % 2
+        c = 0.125 + 0.25 * n
+        knee = _keys(u, [(c - 0.12, 0.0), (c, 1.0), (c + 0.12, 0.0)])
+        if knee > 0.0:
+            p.feet[k][1] += 0.2 * a * knee
+            p.splay[k] = _lerp(1.0, 0.25, knee)
+            p.arms[1 - k][0] = _lerp(p.arms[1 - k][0], 0.35, knee)
+            p.arms[1 - k][1] = _lerp(p.arms[1 - k][1], -1.4, knee)
+            p.arms[1 - k][2] = _lerp(1.0, 0.6, knee)
+
+
+def _pose_side_bend(p: _Pose, u: float, a: float) -> None:
+    side = _keys(u, [(0.0, 0.0), (0.25, 1.0), (0.4, 1.0), (0.5, 0.0), (0.75, -1.0), (0.9, -1.0), (1.0, 0.0)])
+    p.lean = 0.38 * a * side
+    k_up = 0 if side > 0 else 1  # the arm on the far side goes over the head
+    w = abs(side)
+    p.arms[k_up][0] = _lerp(p.arms[k_up][0], 2.6, w)
+    p.arms[k_up][1] = _lerp(p.arms[k_up][1], 0.5, w)
+    p.head_tilt = 0.1 * side
+
+
+def _pose_clap(p: _Pose, u: float, a: float) -> None:
+    up = _keys(u, [(0.0, 0.0), (0.2, 1.0), (0.8, 1.0), (1.0, 0.0)])
+    beat = 0.5 - 0.5 * math.cos(2 * math.pi * 3 * (u - 0.2) / 0.6) if 0.2 < u < 0.8 else 0.0
+    for k in range(2):
+        arm = p.arms[k]
+        # Arms go up in front toward the camera, opening and meeting overhead three times.
+        arm[0] = _lerp(arm[0], 2.5 + 0.35 * a * (1.0 - beat), up)
+        arm[1] = _lerp(arm[1], 0.35 + 0.25 * beat, up)
+        arm[2] = 1.0 - 0.5 * math.sin(arm[0]) ** 2 * min(1.0, 3.0 * up)
+
+
+_ACTION_POSES = {"wave": _pose_wave, "squat": _pose_squat, "kick": _pose_kick, "jump": _pose_jump,
+                 "reach": _pose_reach, "punch": _pose_punch, "raise": _pose_raise, "march": _pose_march,
+                 "side_bend": _pose_side_bend, "clap": _pose_clap}
 
 
 def _rest_pose(t: float) -> _Pose:
@@ -287,32 +405,32 @@ def _sidestep(p: _Pose, tau: float, x0: float, x1: float, scale: float) -> None:
 # --------------------------------------------------------------------------- the figure
 
 
-def _joints(p: _Pose, scale: float, cx0: float, ground: float) -> dict[str, np.ndarray]:
+def _joints(p: _Pose, scale: float, cx0: float, ground: float, fig: Figure) -> dict[str, np.ndarray]:
     """Joint positions in image pixels for pose ``p``."""
     S = scale
     cx = cx0 + p.x
-    pelvis = np.array([cx, ground - (_HIP_Y - p.drop + p.lift) * S])
+    pelvis = np.array([cx, ground - (fig.hip_y - p.drop + p.lift) * S])
     up = np.array([math.sin(p.lean), -math.cos(p.lean)])
     right = np.array([math.cos(p.lean), math.sin(p.lean)])
 
     def body(a: float, b: float) -> np.ndarray:
         return pelvis + (a * right + b * up) * S
 
-    j: dict[str, np.ndarray] = {"pelvis": pelvis, "neck": body(0.0, _NECK)}
+    j: dict[str, np.ndarray] = {"pelvis": pelvis, "neck": body(0.0, fig.neck)}
     head_up = np.array([math.sin(p.lean + p.head_tilt), -math.cos(p.lean + p.head_tilt)])
-    j["head"] = j["neck"] + head_up * _HEAD * S
+    j["head"] = j["neck"] + head_up * fig.head * S
     j["head_up"] = head_up
     for k, s in enumerate(_SIDES):
         name = "l" if s < 0 else "r"
-        sh = body(s * _SHOULDER[0], _SHOULDER[1])
+        sh = body(s * fig.shoulder[0], fig.shoulder[1])
         th_s, th_e, reach = p.arms[k]
 
         def along(theta: float) -> np.ndarray:
             return s * math.sin(theta) * right - math.cos(theta) * up
 
-        elbow = sh + along(th_s) * _UPPER_ARM * reach * S
+        elbow = sh + along(th_s) * fig.upper_arm * reach * S
         d2 = along(th_s + th_e)
-        wrist = elbow + d2 * _FOREARM * reach * S
+        wrist = elbow + d2 * fig.forearm * reach * S
         j[f"shoulder_{name}"], j[f"elbow_{name}"], j[f"wrist_{name}"] = sh, elbow, wrist
         j[f"hand_{name}"] = wrist + d2 * 0.6 * _HAND_R * S
         # Legs: two-bone IK from the hip to the ankle, the knee bending outward.
@@ -321,12 +439,12 @@ def _joints(p: _Pose, scale: float, cx0: float, ground: float) -> dict[str, np.n
         ankle = np.array([cx + s * (_FOOT_X + fdx) * S, ground - (_ANKLE_Y + fdy + p.lift) * S])
         leg = ankle - hip
         d = float(math.hypot(leg[0], leg[1]))
-        reach_max = 2.0 * _LEG * S * 0.999
+        reach_max = 2.0 * fig.leg * S * 0.999
         if d > reach_max:
             ankle = hip + leg * (reach_max / d)
             leg, d = ankle - hip, reach_max
         v = leg / d
-        h = math.sqrt(max(0.0, (_LEG * S) ** 2 - (0.5 * d) ** 2))
+        h = math.sqrt(max(0.0, (fig.leg * S) ** 2 - (0.5 * d) ** 2))
         knee = hip + 0.5 * leg + np.array([s * v[1], -s * v[0]]) * h * p.splay[k]
         j[f"hip_{name}"], j[f"knee_{name}"], j[f"ankle_{name}"] = hip, knee, ankle
     return j
@@ -385,41 +503,41 @@ class _Ops:
         self.ops.append(("ellipse", silhouette, colour, _fx(c), ax, angle, a0, a1))
 
 
-def _figure_ops(j: dict[str, np.ndarray], S: float) -> list[tuple]:
+def _figure_ops(j: dict[str, np.ndarray], S: float, fig: Figure) -> list[tuple]:
     """The figure as drawing operations, back to front."""
     o = _Ops()
     for name in ("l", "r"):
         s = -1 if name == "l" else 1
         hip, knee, ankle = j[f"hip_{name}"], j[f"knee_{name}"], j[f"ankle_{name}"]
-        o.capsule(hip, knee, _WIDTH["thigh"] * S, _TROUSERS)
-        o.capsule(knee, ankle, _WIDTH["shin"] * S, _TROUSERS)
+        o.capsule(hip, knee, _WIDTH["thigh"] * fig.girth * S, fig.trousers)
+        o.capsule(knee, ankle, _WIDTH["shin"] * fig.girth * S, fig.trousers)
         shin = ankle - knee
         angle = math.degrees(math.atan2(shin[1], shin[0])) - 90.0
         c = ankle + np.array([s * 0.012 * S, 0.018 * S])
-        o.ellipse(c, (0.042 * S, 0.022 * S), angle, 0, 360, _SHOES)
+        o.ellipse(c, (0.042 * S, 0.022 * S), angle, 0, 360, fig.shoes)
     pelvis, neck = j["pelvis"], j["neck"]
-    up = (neck - pelvis) / (_NECK * S)
+    up = (neck - pelvis) / (fig.neck * S)
     right = np.array([-up[1], up[0]])
 
     def body(a: float, b: float) -> np.ndarray:
-        return pelvis + (a * right + b * up) * S
+        return pelvis + (a * fig.torso * right + b * up) * S
 
     # Trousers over the hips, then the shirt from the waist to the shoulders.
     o.poly(np.array([body(-0.095, 0.08), body(0.095, 0.08), body(0.105, -0.035), body(-0.105, -0.035)]),
-           _TROUSERS, S)
+           fig.trousers, S)
     shirt = np.array([body(-0.09, 0.06), body(-0.1, 0.16), body(-0.13, 0.255), body(-0.11, 0.305),
                       body(0.11, 0.305), body(0.13, 0.255), body(0.1, 0.16), body(0.09, 0.06)])
-    o.poly(shirt, _SHIRT, S)
-    o.capsule(neck - up * 0.01 * S, neck + up * 0.05 * S, _WIDTH["neck"] * S, _SKIN)
+    o.poly(shirt, fig.shirt, S)
+    o.capsule(neck - up * 0.01 * S, neck + up * 0.05 * S, _WIDTH["neck"] * fig.girth * S, fig.skin)
     head, head_up = j["head"], j["head_up"]
-    o.disc(head, _HEAD_R * S, _SKIN)
+    o.disc(head, fig.head_r * S, fig.skin)
     hair_angle = math.degrees(math.atan2(head_up[1], head_up[0])) + 90.0
-    o.ellipse(head - head_up * 0.004 * S, (_HEAD_R * 1.06 * S, _HEAD_R * 1.08 * S), hair_angle, 180, 360, _HAIR)
+    o.ellipse(head - head_up * 0.004 * S, (fig.head_r * 1.06 * S, fig.head_r * 1.08 * S), hair_angle, 180, 360, fig.hair)
     for name in ("l", "r"):
         sh, elbow, wrist = j[f"shoulder_{name}"], j[f"elbow_{name}"], j[f"wrist_{name}"]
-        o.capsule(sh, elbow, _WIDTH["upper_arm"] * S, _SHIRT)
-        o.capsule(elbow, wrist, _WIDTH["forearm"] * S, _SKIN)
-        o.disc(j[f"hand_{name}"], _HAND_R * S, _SKIN)
+        o.capsule(sh, elbow, _WIDTH["upper_arm"] * fig.girth * S, fig.shirt)
+        o.capsule(elbow, wrist, _WIDTH["forearm"] * fig.girth * S, fig.skin)
+        o.disc(j[f"hand_{name}"], _HAND_R * fig.girth * S, fig.skin)
     return o.ops
 
 
@@ -572,7 +690,7 @@ def _default_script(n: int, fps: float, rng: np.random.Generator, drift: float) 
 
 def _user_script(script: Sequence[Any], n: int | None) -> tuple[list[ScriptItem], int]:
     """Items from ``(action, frames[, amplitude[, x]])`` tuples, dicts or :class:`ScriptItem`."""
-    known = ACTIONS + (IDLE,)
+    known = ACTIONS + MORE_ACTIONS + (IDLE,)
     items: list[ScriptItem] = []
     t = 0
     for k, entry in enumerate(script):
@@ -665,7 +783,8 @@ class SampleFootage:
     """
 
     def __init__(self, script: list[ScriptItem], n_frames: int, size: tuple[int, int], fps: float,
-                 seed: int, background: str, noise: float) -> None:
+                 seed: int, background: str, noise: float, figure: Figure | None = None,
+                 height: float = _HEIGHT) -> None:
         self.fps = float(fps)
         self.size = (int(size[0]), int(size[1]))
         self.n_frames = int(n_frames)
@@ -678,7 +797,8 @@ class SampleFootage:
         self._starts = [it.start for it in self.script]
         w, h = self.size
         self.ground = _GROUND * h
-        self.scale = min(_HEIGHT * h, 0.5 * w * (1 - 2 * self._max_drift()) / _REACH)
+        self.figure = figure or FIGURES["ada"]
+        self.scale = min(height * h, 0.5 * w * (1 - 2 * self._max_drift()) / _REACH)
         self._cx0 = 0.5 * w
         rngs = [np.random.default_rng([self.seed, k]) for k in range(3)]
         bg = _make_background(background, self.size, rngs[0], self.ground)
@@ -752,11 +872,12 @@ class SampleFootage:
     def joints(self, i: int) -> dict[str, tuple[float, float]]:
         """Joint positions of frame ``i`` in pixels: pelvis, neck, head, and per side
         (``_l`` image left, ``_r`` image right) shoulder, elbow, wrist, hand, hip, knee, ankle."""
-        j = _joints(self._pose(self._index(i)), self.scale, self._cx0, self.ground)
+        j = _joints(self._pose(self._index(i)), self.scale, self._cx0, self.ground, self.figure)
         return {k: (float(v[0]), float(v[1])) for k, v in j.items() if k != "head_up"}
 
     def _ops(self, i: int) -> list[tuple]:
-        return _figure_ops(_joints(self._pose(i), self.scale, self._cx0, self.ground), self.scale)
+        return _figure_ops(_joints(self._pose(i), self.scale, self._cx0, self.ground, self.figure),
+                           self.scale, self.figure)
 
     def _noisy(self, img: np.ndarray, i: int) -> np.ndarray:
         if not self._noise_bank:
@@ -819,7 +940,8 @@ class SampleFootage:
 
 def generate(seconds: float | None = None, n_frames: int | None = None, size: tuple[int, int] = (320, 240),
              fps: float = 30.0, seed: int = 0, background: str = "green", script: Sequence[Any] | None = None,
-             noise: float = 2.0, drift: float = 0.03) -> SampleFootage:
+             noise: float = 2.0, drift: float = 0.03, figure: str = "ada",
+             height: float = _HEIGHT) -> SampleFootage:
     """Make footage of a figure performing the built-in actions.
 
     Parameters
@@ -853,6 +975,11 @@ def generate(seconds: float | None = None, n_frames: int | None = None, size: tu
         clipped at 3 sigma); 0 for none.
     drift : float
         Largest horizontal offset of a repetition from the centre, as a fraction of the width.
+    figure : str
+        Who performs: a name of :data:`FIGURES` (``"ada"``, or the stockier ``"ben"``).
+    height : float
+        The figure's standing height as a fraction of the frame height, 0.2 to 0.8
+        (less when the frame is too narrow for the widest pose).
 
     Returns
     -------
@@ -873,6 +1000,10 @@ def generate(seconds: float | None = None, n_frames: int | None = None, size: tu
         raise PeopletexError(f"fps must be a number from 1 to 1000, not {fps!r}")
     if background not in BACKGROUNDS:
         raise PeopletexError(f"unknown background {background!r}: use one of {', '.join(BACKGROUNDS)}")
+    if figure not in FIGURES:
+        raise PeopletexError(f"unknown figure {figure!r}: use one of {', '.join(FIGURES)}")
+    if not (isinstance(height, (int, float)) and 0.2 <= height <= 0.8):
+        raise PeopletexError(f"height must be 0.2 to 0.8 of the frame height, not {height!r}")
     if not (isinstance(noise, (int, float)) and 0 <= noise <= 50):
         raise PeopletexError(f"noise must be 0 to 50 grey levels, not {noise!r}")
     if not (0 <= drift <= 0.2):
@@ -888,7 +1019,8 @@ def generate(seconds: float | None = None, n_frames: int | None = None, size: tu
         items = _default_script(n, float(fps), np.random.default_rng([int(seed), 99]), drift)
     else:
         items, n = _user_script(script, None if n_frames is None else int(n_frames))
-    return SampleFootage(items, n, (w, h), float(fps), int(seed), background, float(noise))
+    return SampleFootage(items, n, (w, h), float(fps), int(seed), background, float(noise),
+                         FIGURES[figure], float(height))
 
 
 # --------------------------------------------------------------------------- writing

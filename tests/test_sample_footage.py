@@ -14,7 +14,9 @@ from peopletex.demos.sample_footage import (
     ACTION_SECONDS,
     ACTIONS,
     BACKGROUNDS,
+    FIGURES,
     IDLE,
+    MORE_ACTIONS,
     MIN_REPEATS,
     SampleFootage,
     ScriptItem,
@@ -275,6 +277,36 @@ def test_action_signatures(footage, boxes, aspects):
 
 
 # --------------------------------------------------------------------------- writing
+
+
+@pytest.mark.parametrize("action", MORE_ACTIONS)
+def test_more_actions_start_and_end_at_rest_and_move_in_between(action):
+    fp = generate(script=[(IDLE, 10), (action, 60), (IDLE, 10)], size=SIZE, noise=0)
+    rest = fp.mask(9).astype(np.int32)
+    # The first and last frames of the action are within a pixel's edge of the rest pose...
+    for i in (10, 69):
+        assert np.abs(fp.mask(i).astype(np.int32) - rest).sum() < 0.12 * rest.sum(), (action, i)
+    # ...and the middle is a different silhouette.
+    moved = max(np.abs(fp.mask(i).astype(np.int32) - rest).sum() for i in range(20, 60, 5))
+    assert moved > 0.15 * rest.sum(), action
+
+
+def test_figures_and_height_change_the_person():
+    a = generate(script=[("raise", 40)], size=SIZE, noise=0, figure="ada")
+    b = generate(script=[("raise", 40)], size=SIZE, noise=0, figure="ben")
+    small = generate(script=[("raise", 40)], size=SIZE, noise=0, height=0.34)
+    box = {k: cv2.boundingRect((f.mask(20) >= 128).astype(np.uint8)) for k, f in
+           (("a", a), ("b", b), ("small", small))}
+    assert set(FIGURES) == {"ada", "ben"}
+    assert box["b"][2] > box["a"][2]  # longer arms: a wider raise
+    assert abs(box["small"][3] / box["a"][3] - 0.5) < 0.06  # half the height, half the box
+    area = {k: int((f.mask(0) >= 128).sum()) for k, f in (("a", a), ("b", b))}
+    assert area["b"] > 1.1 * area["a"]  # stockier
+    assert not np.array_equal(a.frame(0), b.frame(0))
+    with pytest.raises(PeopletexError, match="unknown figure"):
+        generate(figure="eve")
+    with pytest.raises(PeopletexError, match="height"):
+        generate(height=0.9)
 
 
 def test_write_video_round_trip(tmp_path):

@@ -1,0 +1,260 @@
+"""From the feature signal to the action alphabet: rest pose, search, occurrences.
+
+The paper's search (section 2.2, :mod:`.motifs`) finds the top-K repeated
+windows of one fixed length. Footage of a person doing actions on cue asks
+three more things of it, each answered here:
+
+- **The rest pose** (:mod:`.rest`) repeats more than any action. It is found
+  first, named ``rest`` and not counted in K.
+- **Occurrences span the action.** Where a rest pose was found, the frames
+  between two rests are the candidate occurrences: each such span (plus
+  :data:`SPAN_PAD_SECONDS` of the rest either side) is compared with every
+  other under uniform scaling (Yankov, Keogh, Medina, Chiu and Zordan 2007,
+  "Detecting time series motifs under uniform scaling": each span resampled
+  to one length, so repeats done faster or slower still match, up to
+  :data:`MAX_SCALING`), and the paper's greedy rule picks the motifs among
+  them (:func:`span_motifs`). An action of 1 s and one of 4 s are found
+  alike, each occurrence from leaving the rest pose to coming back.
+  Where no rest pose recurs (a walk, a boxing bout) the paper's window
+  search runs as before, and so it does when ``--motif-length`` gives a
+  window in frames.
+- **A letter needs repeats.** A motif is kept only with at least
+  :data:`MIN_OCCURRENCES` occurrences, so asking for one letter more than the
+  actions filmed does not make a letter of junk.
+
+``K = None`` (``--motifs auto``) keeps every motif that meets those rules, up
+to :data:`MAX_AUTO_K`: the search goes on while the next most repeated
+candidate has :data:`MIN_OCCURRENCES` matches within R and lies more than
+:data:`SEPARATION` R from every earlier motif.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from ..errors import BakeError
+from .motif_exact import find_motifs_exact
+from .motif_sax import find_motifs_sax
+from .motifs import RANGE_FACTOR, Motif, Windows, default_range, match_motif_sets, merge_split_actions
+from .rest import Rest, find_rest
+
+DEFAULT_SECONDS = 4 / 3  # window length of the paper's search when none is given (40 frames at 30 fps)
+AUTO_LENGTHS = (2 / 3, 4 / 3, 8 / 3, 16 / 3)  # seconds tried by --motif-length auto without a rest pose
+MIN_OCCURRENCES = 3
+MAX_AUTO_K = 12
+SPAN_PAD_SECONDS = 0.1  # a span reaches this far into the rest either side
+SPAN_RANGE_FACTOR = 2.5  # span R = this x the median nearest-neighbour distance between spans
+SEPARATION = 2.0  # a new motif's centre lies more than this many R from every earlier one (the paper)
+REST_WINDOW_SHARE = 0.5  # the window search skips windows more than this share at rest
+
+
+@dataclass
+class Discovery:
+    """The action motifs found, and how."""
+
+    motifs: list[Motif]  # the actions, most significant first, then the rest pose's motif if any
+    m: int  # the search window (frames)
+    R: float  # the range
+    rest: Rest | None
+    rest_motif: Motif | None
+    search: str  # "spans" (rest-to-rest spans, where a rest pose was found) or "windows" (the paper's)
+    tried: list = field(default_factory=list)  # (length, score) of --motif-length auto
+    stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
+
+    @property
+    def actions(self) -> list[Motif]:
+        return [mo for mo in self.motifs if mo is not self.rest_motif]
+
+
+def _search(win: Windows, series, R: float, K: int, method: str, seed: int, extra: dict | None,
+            separation: float) -> list[Motif]:
+    if method == "exact":
+        return find_motifs_exact(win, R, K, separation)
+    sax = find_motifs_sax(win, series, R, K, seed=seed, separation=separation)
+    if extra is not None:
+        exact = find_motifs_exact(win, R, K, separation)
+        extra.update(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates,
+                     exact_found=match_motif_sets(sax.motifs, exact), exact_total=len(exact))
+    return sax.motifs
+
+
+def _windows(series, valid, m: int, rest: Rest | None) -> Windows:
+    win = Windows(series, valid, m)
+    if rest is not None:
+        at_rest = np.lib.stride_tricks.sliding_window_view(rest.frames, m).mean(axis=1)
+        win.valid &= at_rest <= REST_WINDOW_SHARE
+        if not win.valid.any():
+            raise BakeError(f"every {m}-frame stretch of the footage is mostly the rest pose: "
+                            "no action to find; use a shorter --motif-length")
+    return win
+
+
+SPAN_SAMPLES = 32  # a span is resampled to this many points before spans are compared
+MAX_SCALING = 2.0  # spans whose lengths differ by more than this factor never match
+MIN_SPAN_SECONDS = 0.3
+
+
+def resample(part: np.ndarray, k: int = SPAN_SAMPLES) -> np.ndarray:
+    """``part`` (length, d) linearly resampled to (k, d): uniform scaling of a span."""
+    t = np.linspace(0.0, len(part) - 1.0, k)
+    return np.stack([np.interp(t, np.arange(len(part)), part[:, c]) for c in range(part.shape[1])], axis=1)
+
+
+def span_distances(series: np.ndarray, spans: list[tuple[int, int]]) -> np.ndarray:
+    """Distances between spans under uniform scaling, in RMS units per sample and channel.
+
+    Each span is resampled to :data:`SPAN_SAMPLES` points (Yankov, Keogh et
+    al. 2007, "Detecting time series motifs under uniform scaling"); pairs whose
+    lengths differ by more than :data:`MAX_SCALING` are infinitely far apart,
+    as is each span from itself.
+    """
+    series = series[:, None] if series.ndim == 1 else series
+    X = np.stack([resample(series[a:b]).ravel() for a, b in spans])
+    sq = np.einsum("ij,ij->i", X, X)
+    D = np.sqrt(np.maximum(sq[:, None] + sq[None, :] - 2.0 * X @ X.T, 0.0) / X.shape[1])
+    lengths = np.array([b - a for a, b in spans], float)
+    ratio = np.maximum(lengths[:, None] / lengths[None, :], lengths[None, :] / lengths[:, None])
+    D[ratio > MAX_SCALING] = np.inf
+    np.fill_diagonal(D, np.inf)
+    return D
+
+
+def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K: int,
+                R: float | None, separation: float, range_factor: float) -> tuple[list[Motif], float, int]:
+    """Motifs whose occurrences are whole rest-to-rest spans.
+
+    The paper's greedy rule on spans instead of windows: motif 1 is the span
+    with the most other spans within R; its matches are its occurrences and
+    leave the running; motif i is the next most matched span more than
+    ``separation`` R from every earlier centre. R defaults to ``range_factor``
+    times the median nearest-neighbour distance between spans.
+    """
+    n = len(valid)
+    pad = max(1, int(round(SPAN_PAD_SECONDS * fps)))
+    shortest = max(4, int(round(MIN_SPAN_SECONDS * fps)))
+    spans = [(max(0, a - pad), min(n, b + pad)) for a, b in rest.active_runs(valid) if b - a >= shortest]
+    if len(spans) < MIN_OCCURRENCES:
+        return [], float(R or 0.0), 0
+    D = span_distances(series, spans)
+    nn = D.min(axis=1)
+    if R is None:
+        finite = nn[np.isfinite(nn)]
+        R = max(range_factor * float(np.median(finite)), 1e-6) if len(finite) else 1e-6
+    free = np.ones(len(spans), bool)
+    motifs: list[Motif] = []
+    centres: list[int] = []
+    while len(motifs) < K:
+        within = (D < R) & free[None, :] & free[:, None]
+        counts = np.where(free, within.sum(axis=1) + 1, 0)
+        order = np.lexsort((nn, -counts))
+        pick = next((int(i) for i in order if counts[i] >= MIN_OCCURRENCES
+                     and all(D[i, c] > separation * R for c in centres)), None)
+        if pick is None:
+            break
+        members = sorted([pick] + np.flatnonzero(within[pick]).tolist(), key=lambda k: spans[k][0])
+        occ = [spans[k] for k in members]
+        motifs.append(Motif(len(motifs), int(np.median([b - a for a, b in occ])), spans[pick][0], occ,
+                            [0.0 if k == pick else float(D[pick, k]) for k in members]))
+        centres.append(pick)
+        free[members] = False
+    return motifs, float(R), int(np.median([b - a for a, b in spans]))
+
+
+def rest_motif(rest: Rest, motif_id: int, fps: float) -> Motif | None:
+    """The rest pose as a motif: its runs less the spans' pads, where still long enough to play
+    (at least 4 frames and 1/3 s)."""
+    pad = max(1, int(round(SPAN_PAD_SECONDS * fps)))
+    runs = [(a + pad, b - pad) for a, b in rest.runs if b - a - 2 * pad >= max(4, round(fps / 3))]
+    if len(runs) < 2:
+        return None
+    return Motif(motif_id, int(np.median([b - a for a, b in runs])), runs[0][0], runs, [0.0] * len(runs))
+
+
+def choose_motif_length(series, valid, fps: float, K: int | None, R: float | None,
+                        rest: Rest | None) -> tuple[int, list]:
+    """The window length whose motifs explain the footage best (``--motif-length auto``).
+
+    Each candidate length (2/3, 4/3, 8/3 and 16/3 s) is searched exactly; the
+    score is the fraction of frames with a person (the rest pose's excluded)
+    covered by the motifs' occurrences, times the fraction of the K motifs
+    found. Too short a length finds K motifs that cover little; too long a
+    length covers much with few motifs. Returns the length and the (length,
+    score) of every candidate tried.
+    """
+    tried = []
+    n = len(valid)
+    target = valid & ~rest.frames if rest is not None else valid
+    for sec in AUTO_LENGTHS:
+        m = max(4, round(sec * fps))
+        if n < 2 * m:
+            continue
+        try:
+            win = _windows(series, valid, m, rest)
+        except BakeError:
+            continue
+        motifs = _finish(find_motifs_exact(win, R if R is not None else default_range(win), K or MAX_AUTO_K), m)
+        cover = np.zeros(n, bool)
+        for mo in motifs:
+            for s, e in mo.occurrences:
+                cover[s:e] = True
+        found = len(motifs) / K if K else 1.0
+        score = float(cover[target].mean()) * min(1.0, found) if target.any() else 0.0
+        tried.append((m, score))
+    if not tried:
+        raise BakeError(f"the footage has {n} frames, too few for any motif length of --motif-length auto")
+    best = max(tried, key=lambda t: (t[1], -t[0]))
+    return best[0], tried
+
+
+def _finish(motifs: list[Motif], m: int) -> list[Motif]:
+    """The window search's motifs, split halves merged, those with too few repeats dropped."""
+    motifs = merge_split_actions(motifs, m)
+    motifs = [mo for mo in motifs if mo.count >= MIN_OCCURRENCES]
+    for k, mo in enumerate(motifs):
+        mo.id = k
+    return motifs
+
+
+def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *,
+             motif_length: int | str | None = None, R: float | None = None, method: str = "exact",
+             seed: int = 0, rest: bool = True, extra: dict | None = None) -> Discovery:
+    """The action motifs of a clip's motif signal.
+
+    Parameters
+    ----------
+    series, valid
+        The standardized signal and the frames with a person (:func:`.features.motif_signal`).
+    fps : float
+    K : int or None
+        How many actions at most (the rest pose not counted); None: every one that repeats.
+    motif_length : int, "auto" or None
+        The search window in frames; None: :data:`DEFAULT_SECONDS`.
+    R : float, optional
+        The range; default from the data (:func:`.motifs.default_range`).
+    method : {"exact", "stochastic"}
+    rest : bool
+        Look for a rest pose first (False: the paper's search alone).
+    extra : dict, optional
+        Filled with the stochastic search's figures.
+    """
+    found_rest = find_rest(series, valid, fps) if rest else None
+    tried: list = []
+    if found_rest is not None and not isinstance(motif_length, int):
+        # The rest pose marks where each action starts and ends: whole spans are
+        # compared, so no window length is needed.
+        motifs, R, m = span_motifs(series, valid, found_rest, fps, K or MAX_AUTO_K, R, SEPARATION,
+                                   SPAN_RANGE_FACTOR)
+        search = "spans"
+    else:
+        if motif_length == "auto":
+            m, tried = choose_motif_length(series, valid, fps, K, R, found_rest)
+        else:
+            m = int(motif_length) if motif_length is not None else max(4, round(fps * DEFAULT_SECONDS))
+        win = _windows(series, valid, m, found_rest)
+        R = R if R is not None else default_range(win, RANGE_FACTOR)
+        motifs = _finish(_search(win, series, R, K or MAX_AUTO_K, method, seed, extra, SEPARATION), m)
+        search = "windows"
+    rm = rest_motif(found_rest, len(motifs), fps) if found_rest is not None else None
+    return Discovery(motifs + ([rm] if rm else []), m, R, found_rest, rm, search, tried, extra or None)

@@ -39,6 +39,15 @@ def _motif_length(text: str) -> int | str:
         raise argparse.ArgumentTypeError(f"{text!r} is not a number of frames or 'auto'") from None
 
 
+def _motifs(text: str) -> int | str:
+    if text == "auto":
+        return text
+    try:
+        return int(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number or 'auto'") from None
+
+
 def _add_bake(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser(
         "bake",
@@ -50,18 +59,23 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-o", "--output", required=True, help="the asset file to write (.ptex)")
     g = p.add_argument_group("actions (motif discovery)")
     g.add_argument("--motif-length", type=_motif_length, metavar="N",
-                   help="motif length in frames, or 'auto' to try 2/3 to 16/3 s and keep the one whose "
-                   "motifs cover the footage best (default: 4/3 s of footage, 40 at 30 fps)")
-    g.add_argument("--motifs", type=int, default=4, metavar="K", help="how many actions to find (default 4)")
+                   help="search window in frames, or 'auto'. Default: where the actor keeps coming back "
+                   "to a rest pose, each action is taken whole from one rest to the next; otherwise "
+                   "windows of 4/3 s (40 frames at 30 fps); auto tries 2/3 to 16/3 s there and keeps "
+                   "the one whose motifs cover the footage best")
+    g.add_argument("--motifs", type=_motifs, default=4, metavar="K",
+                   help="how many actions to find, the rest pose not counted (default 4), or 'auto': "
+                   "every action done at least 3 times")
     g.add_argument("--range", type=float, metavar="R",
                    help="match range in standardized signal units (default: twice the median "
                    "nearest-neighbour distance)")
     g.add_argument("--method", choices=("exact", "stochastic"), default="exact",
                    help="exhaustive search, or SAX + random projection (default exact)")
-    g.add_argument("--signal", choices=("aspect", "multi", "pose", "auto"), default="aspect",
-                   help="what drives the search: the bbox aspect ratio alone, several "
-                   "standardized features, the skeleton's joints (implies --pose), or auto: the "
-                   "skeleton where --pose found one in 95%% of frames, else the aspect ratio (default aspect)")
+    g.add_argument("--signal", choices=("aspect", "multi", "pose", "auto"), default="multi",
+                   help="what drives the search: the bbox aspect ratio alone (the paper's), several "
+                   "standardized features (aspect, box height and width, centroid height, area), the "
+                   "skeleton's joints (implies --pose), or auto: the skeleton where --pose found one in "
+                   "95%% of frames, else multi (default multi)")
     g.add_argument("--name", action="append", default=[], metavar="NAME=K",
                    help="name motif K (0 = most significant) NAME; repeatable")
     g.add_argument("--seed", type=int, default=0, help="seed of the stochastic search (default 0)")

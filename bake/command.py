@@ -41,7 +41,14 @@ def summary(result) -> str:
                    if mc.iou is not None else "")
         verdict = "no problem found" if not mc.problems else f"{len(mc.problems)} problem(s), see the warnings"
         lines.append(f"matte check on {len(mc.samples)} frames: {overlap}covers {mc.cover:.0%} of the frame; {verdict}")
-    lines.append(f"motif length {result.motif_length} frames, range R = {result.range:.3g}")
+    if result.rest is not None:
+        share = result.rest.frames[result.valid].mean() if result.valid is not None else 0.0
+        lines.append(f"rest pose: {len(result.rest.runs)} rests, {share:.0%} of the frames with a person")
+    if result.search == "spans":
+        lines.append(f"actions searched whole, from one rest to the next (median {result.motif_length} "
+                     f"frames), range R = {result.range:.3g}")
+    else:
+        lines.append(f"motif length {result.motif_length} frames, range R = {result.range:.3g}")
     if result.lengths_tried:
         lines.append("motif length chosen from: " + ", ".join(
             f"{m} frames (score {score:.2f})" for m, score in result.lengths_tried))

@@ -15,9 +15,11 @@ three more things of it, each answered here:
   :data:`MAX_SCALING`), and the paper's greedy rule picks the motifs among
   them (:func:`span_motifs`). An action of 1 s and one of 4 s are found
   alike, each occurrence from leaving the rest pose to coming back.
-  Where no rest pose recurs (a walk, a boxing bout) the paper's window
-  search runs as before, and so it does when ``--motif-length`` gives a
-  window in frames.
+  The paper's window search runs too, and the spans are kept where they
+  explain the footage at least as well (:func:`explained`: the share of the
+  frames off the rest pose that the occurrences cover, times the share of
+  the K motifs found); where no rest pose recurs (a walk, a boxing bout), or
+  ``--motif-length`` gives a window in frames, the windows are the result.
 - **A letter needs repeats.** A motif is kept only with at least
   :data:`MIN_OCCURRENCES` occurrences, so asking for one letter more than the
   actions filmed does not make a letter of junk.
@@ -42,7 +44,7 @@ from .rest import Rest, find_rest
 
 DEFAULT_SECONDS = 4 / 3  # window length of the paper's search when none is given (40 frames at 30 fps)
 AUTO_LENGTHS = (2 / 3, 4 / 3, 8 / 3, 16 / 3)  # seconds tried by --motif-length auto without a rest pose
-MIN_OCCURRENCES = 3
+MIN_OCCURRENCES = 2  # a letter needs at least one repeat within range (docs/baking.md: 3 loses actions done only a few times)
 MAX_AUTO_K = 12
 SPAN_PAD_SECONDS = 0.1  # a span reaches this far into the rest either side
 SPAN_RANGE_FACTOR = 2.5  # span R = this x the median nearest-neighbour distance between spans
@@ -195,17 +197,22 @@ def choose_motif_length(series, valid, fps: float, K: int | None, R: float | Non
         except BakeError:
             continue
         motifs = _finish(find_motifs_exact(win, R if R is not None else default_range(win), K or MAX_AUTO_K), m)
-        cover = np.zeros(n, bool)
-        for mo in motifs:
-            for s, e in mo.occurrences:
-                cover[s:e] = True
-        found = len(motifs) / K if K else 1.0
-        score = float(cover[target].mean()) * min(1.0, found) if target.any() else 0.0
-        tried.append((m, score))
+        tried.append((m, explained(motifs, target, K)))
     if not tried:
         raise BakeError(f"the footage has {n} frames, too few for any motif length of --motif-length auto")
     best = max(tried, key=lambda t: (t[1], -t[0]))
     return best[0], tried
+
+
+def explained(motifs: list[Motif], target: np.ndarray, K: int | None) -> float:
+    """How well motifs explain the footage: the share of ``target`` frames their occurrences
+    cover, times the share of the K motifs asked for that were found."""
+    cover = np.zeros(len(target), bool)
+    for mo in motifs:
+        for s, e in mo.occurrences:
+            cover[s:e] = True
+    found = min(1.0, len(motifs) / K) if K else 1.0
+    return float(cover[target].mean()) * found if target.any() else 0.0
 
 
 def _finish(motifs: list[Motif], m: int) -> list[Motif]:
@@ -241,20 +248,25 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
     """
     found_rest = find_rest(series, valid, fps) if rest else None
     tried: list = []
+    spans = None
     if found_rest is not None and not isinstance(motif_length, int):
         # The rest pose marks where each action starts and ends: whole spans are
         # compared, so no window length is needed.
-        motifs, R, m = span_motifs(series, valid, found_rest, fps, K or MAX_AUTO_K, R, SEPARATION,
-                                   SPAN_RANGE_FACTOR)
-        search = "spans"
+        spans = span_motifs(series, valid, found_rest, fps, K or MAX_AUTO_K, R, SEPARATION, SPAN_RANGE_FACTOR)
+    if motif_length == "auto":
+        m, tried = choose_motif_length(series, valid, fps, K, R, found_rest)
     else:
-        if motif_length == "auto":
-            m, tried = choose_motif_length(series, valid, fps, K, R, found_rest)
-        else:
-            m = int(motif_length) if motif_length is not None else max(4, round(fps * DEFAULT_SECONDS))
-        win = _windows(series, valid, m, found_rest)
-        R = R if R is not None else default_range(win, RANGE_FACTOR)
-        motifs = _finish(_search(win, series, R, K or MAX_AUTO_K, method, seed, extra, SEPARATION), m)
-        search = "windows"
+        m = int(motif_length) if motif_length is not None else max(4, round(fps * DEFAULT_SECONDS))
+    win = _windows(series, valid, m, found_rest)
+    win_R = R if R is not None else default_range(win, RANGE_FACTOR)
+    windows = _finish(_search(win, series, win_R, K or MAX_AUTO_K, method, seed, extra, SEPARATION), m)
+    target = valid & ~found_rest.frames if found_rest is not None else valid
+    if spans is not None and explained(spans[0], target, K) >= explained(windows, target, K):
+        motifs, R, m = spans
+        search = "spans"
+        if extra:
+            extra.clear()  # the stochastic search's figures are of the result not kept
+    else:
+        motifs, R, search = windows, win_R, "windows"
     rm = rest_motif(found_rest, len(motifs), fps) if found_rest is not None else None
     return Discovery(motifs + ([rm] if rm else []), m, R, found_rest, rm, search, tried, extra or None)

@@ -16,11 +16,11 @@ METHODS = ("exact", "stochastic")
 
 @dataclass
 class BakeOptions:
-    motif_length: int | str | None = None  # frames; None: 4/3 s (40 at 30 fps); "auto": chosen
-    motifs: int = 4  # K, the size of the action alphabet asked for
+    motif_length: int | str | None = None  # window frames; None: whole spans where a rest pose recurs, else 4/3 s
+    motifs: int | str = 4  # K, the actions asked for (the rest pose not counted); "auto": every repeated one
     range: float | None = None  # R in standardized signal units; None: derived from the data
     method: str = "exact"
-    signal: str = "aspect"  # measured best on generated footage (docs/baking.md)
+    signal: str = "multi"  # measured best on the evaluation set (docs/baking.md, "Finding the actions")
     segment: str = "auto"
     background: str | None = None  # clean plate image, for --segment plate
     color: str = "purple"  # colour range for --segment color
@@ -49,8 +49,9 @@ class BakeOptions:
             raise BakeError(f"--signal {self.signal!r} is not one of {', '.join(SIGNALS)}")
         if self.segment not in MODES:
             raise BakeError(f"--segment {self.segment!r} is not one of {', '.join(MODES)}")
-        if not isinstance(self.motifs, int) or self.motifs < 1:
-            raise BakeError(f"--motifs {self.motifs!r} must be a whole number of at least 1")
+        if self.motifs != "auto" and (not isinstance(self.motifs, int) or isinstance(self.motifs, bool)
+                                      or self.motifs < 1):
+            raise BakeError(f"--motifs {self.motifs!r} must be 'auto' or a whole number of at least 1")
         if self.motif_length == "auto":
             pass
         elif self.motif_length is not None and (not isinstance(self.motif_length, int) or self.motif_length < 4):

@@ -28,9 +28,9 @@ from ..errors import AssetError, BakeError
 from .features import FEATURE_NAMES, features_table, frame_features, motif_signal
 from .footage import Footage, Roi, open_footage, read_image
 from .graph import prune
-from .motif_exact import find_motifs_exact
-from .motif_sax import find_motifs_sax
-from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
+from .discovery import AUTO_LENGTHS, MIN_OCCURRENCES, discover
+from .motifs import Motif
+from .rest import Rest
 from .options import BakeOptions
 from .matte_check import MatteCheck, Sample, check_matte, sample_indices
 from .person_matte import largest_box
@@ -71,6 +71,8 @@ class BakeResult:
     silhouettes: np.ndarray | None = None  # (N, D) normalized silhouettes (section 3.1)
     segmentation_chosen: str | None = None  # why --segment auto chose the mode it did
     matte_check: MatteCheck | None = None
+    rest: Rest | None = None  # the rest pose, where one recurs
+    search: str = "windows"  # "spans": each action from one rest to the next; "windows": the paper's
 
 
 @dataclass
@@ -231,67 +233,30 @@ def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
 
 POSE_SIGNAL_SHARE = 0.8  # --signal pose needs a skeleton in this share of the frames with a person
 AUTO_POSE_SHARE = 0.95  # --signal auto takes the skeleton where it is found in this share of them
-AUTO_LENGTHS = (2 / 3, 4 / 3, 8 / 3, 16 / 3)  # seconds tried by --motif-length auto
+REST_NAME = "rest"
 
 
-def choose_motif_length(series, valid, fps: float, K: int, R: float | None = None) -> tuple[int, list]:
-    """The motif length whose top-K motifs explain the footage best.
-
-    Each candidate length (2/3, 4/3, 8/3 and 16/3 s) is searched exactly; the
-    score is the fraction of frames covered by the motifs' occurrences times
-    the fraction of the K motifs found. Too short a length finds K motifs
-    that cover little; too long a length covers much with few motifs.
-    Returns the length and the (length, score) of every candidate tried.
-    """
-    tried = []
-    n = len(valid)
-    for sec in AUTO_LENGTHS:
-        m = max(4, round(sec * fps))
-        if n < 2 * m:
-            continue
-        win = Windows(series, valid, m)
-        motifs = merge_split_actions(find_motifs_exact(win, R if R is not None else default_range(win), K), m)
-        cover = np.zeros(n, bool)
-        for mo in motifs:
-            for s, e in mo.occurrences:
-                cover[s:e] = True
-        score = float(cover[valid].mean()) * min(1.0, len(motifs) / K) if valid.any() else 0.0
-        tried.append((m, score))
-    if not tried:
-        raise BakeError(f"the footage has {n} frames, too few for any motif length of --motif-length auto")
-    best = max(tried, key=lambda t: (t[1], -t[0]))
-    return best[0], tried
-
-
-def _find_motifs(series, valid, m, opts: BakeOptions, result_extra: dict):
-    win = Windows(series, valid, m)
-    R = opts.range if opts.range is not None else default_range(win)
-    if opts.method == "exact":
-        motifs = find_motifs_exact(win, R, opts.motifs)
-    else:
-        sax = find_motifs_sax(win, series, R, opts.motifs, seed=opts.seed)
-        motifs = sax.motifs
-        exact = find_motifs_exact(win, R, opts.motifs)
-        result_extra.update(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates,
-                            exact_found=match_motif_sets(motifs, exact), exact_total=len(exact))
-    return merge_split_actions(motifs, m), R
-
-
-def _name_actions(motifs: list[Motif], names: dict[str, int]) -> list[dict]:
+def _name_actions(motifs: list[Motif], names: dict[str, int], rest: Motif | None) -> list[dict]:
+    """One action per motif: ``--name`` names (by action index), ``motif_K`` otherwise, ``rest`` for the rest pose."""
+    actions = [mo for mo in motifs if mo is not rest]
     for name, k in names.items():
-        if k >= len(motifs):
+        if k >= len(actions):
             raise BakeError(
-                f"--name {name}={k}: the bake found {len(motifs)} motifs (0..{len(motifs) - 1}); "
+                f"--name {name}={k}: the bake found {len(actions)} action motifs (0..{len(actions) - 1}); "
                 "pick one of those or ask for more with --motifs"
             )
+        if name == REST_NAME and rest is not None:
+            raise BakeError(f"--name {name}={k}: {REST_NAME!r} is the name of the rest pose; choose another")
     by_index = {k: name for name, k in names.items()}
     out = []
     taken = set(names)
-    for mo in motifs:
+    for mo in actions:
         name = by_index.get(mo.id, f"motif_{mo.id}")
         if mo.id not in by_index and name in taken:
             raise BakeError(f"--name {name} clashes with the default name of motif {mo.id}")
         out.append({"name": name, "motif": mo.id})
+    if rest is not None:
+        out.append({"name": REST_NAME, "motif": rest.id})
     return out
 
 
@@ -337,7 +302,7 @@ def bake(footage, out, **options) -> BakeResult:
     if opts.motif_length is None:
         m = max(4, round(fp.fps * 4 / 3))
     elif opts.motif_length == "auto":
-        m = max(4, round(fp.fps * AUTO_LENGTHS[0]))  # the shortest candidate must fit
+        m = max(4, round(fp.fps * AUTO_LENGTHS[0]))  # the shortest candidate window must fit
     else:
         m = opts.motif_length
     if len(fp) < 2 * m:
@@ -387,15 +352,15 @@ def bake(footage, out, **options) -> BakeResult:
             pose_signal, found = pose_channels(landmarks, fp.fps)
             share = found[np.isfinite(features["aspect"])].mean()
             if signal == "auto":
-                signal = "pose" if share >= AUTO_POSE_SHARE else "aspect"
-                msgs.append(f"--signal auto used the {'skeleton' if signal == 'pose' else 'aspect ratio'}: "
+                signal = "pose" if share >= AUTO_POSE_SHARE else "multi"
+                msgs.append(f"--signal auto used the {'skeleton' if signal == 'pose' else 'box features'}: "
                             f"a skeleton was found in {share:.0%} of the frames with a person")
             elif share < POSE_SIGNAL_SHARE:
                 raise BakeError(
                     f"the skeleton was found in only {share:.0%} of the frames with a person, too few to "
                     "drive the motif search: bake with --signal aspect (or multi)")
         elif signal == "auto":
-            signal = "aspect"  # no skeleton baked
+            signal = "multi"  # no skeleton baked
         series, valid = motif_signal(features, signal, pose_signal)
         cut = cut_by_frame_edge(features, fp.size)
         if cut.any() and cut[valid].mean() < 0.5:
@@ -404,26 +369,33 @@ def bake(footage, out, **options) -> BakeResult:
             valid = valid & ~cut
             msgs.append(f"{int(cut.sum())} frames where the person is cut by the frame's edge are left out")
         extra: dict = {}
-        tried: list = []
-        if opts.motif_length == "auto":
-            m, tried = choose_motif_length(series, valid, fp.fps, opts.motifs, opts.range)
-        motifs, R = _find_motifs(series, valid, m, opts, extra)
-        if not motifs:
+        disc = discover(series, valid, fp.fps, None if opts.motifs == "auto" else opts.motifs,
+                         motif_length=opts.motif_length, R=opts.range, method=opts.method, seed=opts.seed,
+                         extra=extra if opts.method == "stochastic" else None)
+        motifs, m, R, tried = disc.motifs, disc.m, disc.R, disc.tried
+        action_motifs = disc.actions
+        if not action_motifs:
+            if disc.search == "spans":
+                raise BakeError(
+                    f"no repeated action was found: of the {len(disc.rest.active_runs(valid))} stretches "
+                    f"between returns to the rest pose, none has {MIN_OCCURRENCES - 1} others within range "
+                    f"R={R:.3g}. Try a larger --range, or footage where each action is done at least "
+                    f"{MIN_OCCURRENCES} times")
             raise BakeError(
-                f"no repeated action was found: no {m}-frame stretch repeats within range R={R:.3g}. "
-                "Try a shorter --motif-length, a larger --range, or footage where actions repeat"
+                f"no repeated action was found: no {m}-frame stretch repeats {MIN_OCCURRENCES} times within "
+                f"range R={R:.3g}. Try a shorter --motif-length, a larger --range, or footage where actions repeat"
             )
-        if len(motifs) < opts.motifs:
-            k = len(motifs)
+        if opts.motifs != "auto" and len(action_motifs) < opts.motifs:
+            k = len(action_motifs)
             msgs.append(
-                f"found {k} motif{'s' if k != 1 else ''} of the {opts.motifs} asked for: at range "
-                f"R = {R:.3g} the rest of the footage matches those or repeats too little; a smaller "
-                "--range or another --motif-length may separate more"
+                f"found {k} action{'s' if k != 1 else ''} of the {opts.motifs} asked for: at range "
+                f"R = {R:.3g} the rest of the footage matches those or repeats fewer than "
+                f"{MIN_OCCURRENCES} times; a smaller --range may separate more"
             )
         timings["motifs"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        actions = _name_actions(motifs, opts.names)
+        actions = _name_actions(motifs, opts.names, disc.rest_motif)
         sil = np.stack(got.silhouettes)
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
         height = float(np.nanmedian(features["bbox_h"]))
@@ -465,6 +437,7 @@ def bake(footage, out, **options) -> BakeResult:
                              "kind": f.kind, "lines": f.lines} for f in forks],
             "graph": {"segments": [list(s) for s in graph.segments]},
             "bake": {**opts.settings(), "motif_length": m, "range": R, "signal_used": signal,
+                     "search": disc.search,
                      "segmentation": scorer.description},
         }
         path = writer.finish(header)
@@ -475,7 +448,7 @@ def bake(footage, out, **options) -> BakeResult:
     result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
                         [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
                         timings, msgs, extra or None, comparisons, tried, fp.start, series, valid, sil,
-                        scorer.chosen, check)
+                        scorer.chosen, check, disc.rest, disc.search)
     if opts.report:
         from .report import write_report
 

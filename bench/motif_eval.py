@@ -1,7 +1,7 @@
 """Motif discovery on a broad evaluation set: found / purity / coverage per clip.
 
 The set (docs/baking.md, "Finding the actions without tuning") is 15 generated
-clips and the real clips with hand-made labels. The generated clips vary the
+clips. They vary the
 seed, the action set, the action length (1 to 4 s), the repeats (3 to 8), the
 background and segmentation (green screen and chroma key; a plain wall or a
 textured plate, given as a clean plate; a textured room with the actor
@@ -33,7 +33,7 @@ Scores, per clip:
 - **rest IoU**: frames called rest against the frames of the rests between
   actions (a dash where no rest was called).
 
-Usage: python bench/motif_eval.py [--out DIR] [--only tune|report|real] [--configs NAME,...]
+Usage: python bench/motif_eval.py [--out DIR] [--only tune|report] [--configs NAME,...]
 """
 
 from __future__ import annotations
@@ -103,13 +103,6 @@ CLIPS = [
     Clip("r-room-5", "report", "ben", ("reach", "march", "clap", "kick", "squat"), (2.0, 3.0), 4, "room", 19,
          drift=0.12),
 ]
-
-# Real clips with hand-made labels: frame ranges (end exclusive) of each action,
-# read off the footage frame by frame (docs/baking.md gives how).
-REAL = {
-    "lateral_raise.mp4": {"raise": [(0, 0)]},  # filled in below once labelled
-}
-
 
 def script_for(clip: Clip) -> list[tuple[str, int]]:
     """Rounds of every action in a new order, rests of 0.5 to 1.5 s between."""
@@ -197,6 +190,7 @@ CONFIGS = {
     "paper-multi": ("multi", paper_search),
     "new-aspect": ("aspect", lambda s, v, fps, K: _new(s, v, fps, K)),
     "new-multi": ("multi", lambda s, v, fps, K: _new(s, v, fps, K)),
+    "new-multi-auto": ("multi", lambda s, v, fps, K: _new(s, v, fps, None)),
 }
 
 
@@ -228,7 +222,7 @@ def fmt(s: dict) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="/tmp/peopletex-motif-eval")
-    ap.add_argument("--only", choices=("tune", "report", "real"))
+    ap.add_argument("--only", choices=("tune", "report"))
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
@@ -240,7 +234,7 @@ def main() -> int:
     print(f"{'clip':18s} {'kind':7s} " + " ".join(f"{c:>22s}" for c in configs))
     table = {}
     for clip in CLIPS:
-        if args.only in ("tune", "report") and clip.split != args.only or args.only == "real":
+        if args.only and clip.split != args.only:
             continue
         asset, segments, rest = baked(clip, out)
         res = evaluate(asset, segments, rest, configs)

@@ -143,6 +143,9 @@ def cache_key(spec: SampleSpec) -> str:
     return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
 
 
+REST = "rest"  # the baker's name for the rest pose it finds
+
+
 def action_names(asset, footage) -> dict[str, int]:
     """Name the asset's motifs after the true actions of ``footage``.
 
@@ -151,7 +154,8 @@ def action_names(asset, footage) -> dict[str, int]:
     before an action and end a little after it, so rest frames are discounted:
     a motif is named after the action that labels most of its frames if that
     is at least :data:`ACTION_FRACTION` of them, else ``idle`` if the rest pose
-    fills at least :data:`IDLE_FRACTION`. Where two motifs would get one name,
+    fills at least :data:`IDLE_FRACTION` (unless the baker found the rest pose
+    itself and named it ``rest``). Where two motifs would get one name,
     the better-matched keeps it; motifs left unnamed keep the baker's ``motif_K``.
 
     Returns
@@ -163,7 +167,10 @@ def action_names(asset, footage) -> dict[str, int]:
 
     start = int(asset.source_start)
     best: dict[str, tuple[float, int]] = {}
+    rest = {asset.action(n).motif for n in asset.actions if n == REST}  # the baker named it already
     for motif in asset.motifs:
+        if motif.id in rest:
+            continue
         labels = Counter(footage.action_at(start + i) for s, e in motif.occurrences for i in range(s, e))
         total = sum(labels.values())
         if not total:
@@ -246,7 +253,7 @@ def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | No
 
 def tour(actions) -> list[str]:
     """The actions a demo clip performs: every one but the rest pose, in alphabet order."""
-    return [a for a in actions if a != "idle"] or list(actions)
+    return [a for a in actions if a not in ("idle", REST)] or list(actions)
 
 
 def run(args: argparse.Namespace) -> int:

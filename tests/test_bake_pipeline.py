@@ -60,7 +60,9 @@ def test_bake_finds_the_planted_actions(baked):
 
 
 def test_default_signal_finds_planted_actions_at_least_as_well_as_the_other():
-    """The default (the paper's aspect ratio) against the multi-feature signal, on true masks."""
+    """The default signal (multi-feature) against the paper's aspect ratio, on true masks, with the
+    default search (the rest pose first, then whole spans)."""
+    from peopletex.bake.discovery import discover
     from peopletex.bake.options import BakeOptions
 
     default = BakeOptions().signal
@@ -75,12 +77,10 @@ def test_default_signal_finds_planted_actions_at_least_as_well_as_the_other():
         feats = features_table(rows)
         for signal in totals:
             series, valid = motif_signal(feats, signal)
-            win = Windows(series, valid, 40)
-            motifs = merge_split_actions(find_motifs_exact(win, default_range(win), 5), 40)
-            totals[signal] += actions_found(fp.segments, motifs)
+            totals[signal] += actions_found(fp.segments, discover(series, valid, 30.0, 5).actions)
     other = "multi" if default == "aspect" else "aspect"
     assert totals[default] >= totals[other], totals
-    assert totals[default] >= 9, totals  # of 12 planted actions
+    assert totals[default] >= 11, totals  # of 12 planted actions
 
 
 def test_inspect_json_lists_actions_in_source_frames(baked, capsys):
@@ -97,7 +97,8 @@ def test_stochastic_bake_reports_how_much_of_the_exact_result_it_found(baked, tm
     _, _, root = baked
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        r = bake(root / "clip.mp4", tmp_path / "s.ptex", motifs=5, method="stochastic", seed=3)
+        r = bake(root / "clip.mp4", tmp_path / "s.ptex", motifs=5, method="stochastic", seed=3, motif_length=40)
+    assert r.search == "windows"  # a window length given: the paper's search
     s = r.stochastic
     assert s["exact_total"] >= 3 and s["exact_found"] >= s["exact_total"] - 1
     assert s["iterations"] >= 8
@@ -184,7 +185,7 @@ def test_a_failed_bake_leaves_the_previous_asset_untouched(baked, tmp_path):
 
 def test_fewer_motifs_than_asked_is_a_warning(baked, tmp_path):
     _, _, root = baked
-    with pytest.warns(BakeWarning, match="motifs of the 40 asked for"):
+    with pytest.warns(BakeWarning, match="actions of the 40 asked for"):
         r = bake(root / "clip.mp4", tmp_path / "w.ptex", motifs=40)
     assert 1 <= len(r.motifs) < 40
 
@@ -219,7 +220,7 @@ def _true_mask_signal(fp):
 
 
 def test_auto_motif_length_follows_the_length_of_the_actions():
-    from peopletex.bake.pipeline import choose_motif_length
+    from peopletex.bake.discovery import choose_motif_length
 
     short = generate(n_frames=1200, size=(160, 120), seed=0, background="plain")  # 30-48 frame actions
     rng = np.random.default_rng(0)
@@ -228,8 +229,8 @@ def test_auto_motif_length_follows_the_length_of_the_actions():
         for a in rng.permutation(["wave", "squat", "kick", "jump"]):
             script += [("idle", int(rng.integers(20, 40))), (str(a), int(80 * rng.uniform(0.9, 1.1)))]
     long = generate(script=script, size=(160, 120), seed=0, background="plain")  # ~80 frame actions
-    m_short, tried = choose_motif_length(*_true_mask_signal(short), fps=30, K=5)
-    m_long, _ = choose_motif_length(*_true_mask_signal(long), fps=30, K=6)
+    m_short, tried = choose_motif_length(*_true_mask_signal(short), fps=30, K=5, R=None, rest=None)
+    m_long, _ = choose_motif_length(*_true_mask_signal(long), fps=30, K=6, R=None, rest=None)
     assert [m for m, _ in tried] == [20, 40, 80, 160]
     assert (m_short, m_long) == (40, 80)
 

@@ -43,7 +43,7 @@ def test_walk_wall_with_a_median_plate_finds_the_walk_cycle(shared_footage, tmp_
 
 def test_kth_boxing_by_colour_tracking(shared_footage, tmp_path):
     r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "k.ptex", segment="color",
-              color="0,0,0:180,255,80", motif_length=8, motifs=3)
+              color="0,0,0:180,255,80", motif_length=8, motifs=3, signal="aspect")
     assert len(r.motifs) == 3 and all(mo.count >= 5 for mo in r.motifs)
     assert sum(e - s for s, e in r.segments) > 300
 

@@ -105,13 +105,20 @@ def test_cache_dir_follows_xdg(monkeypatch, tmp_path):
 
 
 Motif = namedtuple("Motif", "id length occurrences")
+Action = namedtuple("Action", "name motif occurrences")
 
 
 class FakeAsset:
     source_start = 10
 
-    def __init__(self, motifs):
+    def __init__(self, motifs, rest=None):
         self.motifs = motifs
+        self.actions = ["rest"] if rest is not None else []
+        self._rest = rest
+
+    def action(self, name):
+        assert name == "rest"
+        return Action("rest", self._rest, ())
 
 
 class FakeFootage:
@@ -135,10 +142,14 @@ def test_action_names_follow_the_truth():
     ]
     names = demo.action_names(FakeAsset(motifs), FakeFootage(labels))
     assert names == {"idle": 0, "kick": 1, "wave": 3}
+    # A rest pose the baker found and named itself is left alone: motif 5 is then the best idle.
+    names = demo.action_names(FakeAsset(motifs, rest=0), FakeFootage(labels))
+    assert names == {"idle": 5, "kick": 1, "wave": 3}
 
 
 def test_tour_skips_the_rest_pose():
     assert demo.tour(["idle", "kick", "wave"]) == ["kick", "wave"]
+    assert demo.tour(["kick", "wave", "rest"]) == ["kick", "wave"]
     assert demo.tour(["idle"]) == ["idle"]
 
 

@@ -131,6 +131,6 @@ def test_signal_auto_takes_the_skeleton_only_where_one_was_baked(shared_footage,
     with peopletex.load(r.path) as a:
         assert a.bake_settings["signal"] == "auto" and a.bake_settings["signal_used"] == "pose"
     r = _bake(shared_footage / "kth_boxing.avi", tmp_path / "b.ptex", signal="auto", end=120, motif_length=8)
-    assert r.series.shape[1] == 1  # no --pose: the aspect ratio
+    assert r.series.shape[1] == 5  # no --pose: the box features (multi)
     with peopletex.load(r.path) as a:
-        assert a.pose is None and a.bake_settings["signal_used"] == "aspect"
+        assert a.pose is None and a.bake_settings["signal_used"] == "multi"

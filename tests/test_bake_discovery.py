@@ -1,0 +1,117 @@
+"""The rest pose, whole-span occurrences under uniform scaling, and --motifs auto (bake/discovery.py)."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from peopletex.bake.discovery import MIN_OCCURRENCES, discover, resample, span_distances
+from peopletex.bake.rest import find_rest
+
+FPS = 30.0
+
+
+def _shape(kind: str, n: int) -> np.ndarray:
+    """One action's signal over n frames: starts and ends at the rest value 0."""
+    u = np.linspace(0.0, 1.0, n)
+    if kind == "bump":
+        return np.stack([3.0 * np.sin(np.pi * u) ** 2, np.zeros(n)], axis=1)
+    if kind == "dip":
+        return np.stack([-2.5 * np.sin(np.pi * u) ** 2, 1.5 * np.sin(np.pi * u) ** 2], axis=1)
+    # "wiggle": up and down twice, on the second channel
+    return np.stack([0.8 * np.sin(np.pi * u), 2.5 * np.sin(2 * np.pi * u) * np.sin(np.pi * u)], axis=1)
+
+
+def _clip(seed: int = 0, repeats: int = 3):
+    """Rest, then actions of 1 to 4 s in shuffled rounds, rests of 0.6 to 1.4 s between."""
+    rng = np.random.default_rng(seed)
+    lengths = {"bump": 30, "dip": 75, "wiggle": 120}
+    parts, truth, t = [], [], 0
+    for _ in range(repeats):
+        for kind in rng.permutation(list(lengths)):
+            r = int(rng.uniform(0.6, 1.4) * FPS)
+            parts.append(np.zeros((r, 2)))
+            t += r
+            n = int(lengths[kind] * rng.uniform(0.9, 1.1))
+            parts.append(_shape(kind, n) * rng.uniform(0.9, 1.1))
+            truth.append((str(kind), t, t + n))
+            t += n
+    parts.append(np.zeros((30, 2)))
+    series = np.concatenate(parts) + rng.normal(0, 0.02, (t + 30, 2))
+    series = (series - series.mean(0)) / series.std(0)
+    return series, np.ones(len(series), bool), truth
+
+
+def test_the_rest_pose_is_found_between_the_actions():
+    series, valid, truth = _clip()
+    rest = find_rest(series, valid, FPS)
+    assert rest is not None and len(rest.runs) >= 8
+    moving = np.zeros(len(series), bool)
+    for _, a, b in truth:
+        q = (b - a) // 4
+        moving[a + q : b - q] = True  # the eased ends of an action are near the rest pose
+    assert not (rest.frames & moving).any()
+    between = np.ones(len(series), bool)
+    for _, a, b in truth:
+        between[a:b] = False
+    assert rest.frames[between].mean() > 0.8
+
+
+def test_periodic_motion_has_no_rest_pose():
+    t = np.arange(900) / FPS
+    series = np.stack([np.sin(2 * np.pi * t / 0.8), np.cos(2 * np.pi * t / 0.8)], axis=1)
+    assert find_rest(series, np.ones(900, bool), FPS) is None
+
+
+def test_uniform_scaling_matches_a_repeat_done_slower_and_not_beyond_twice():
+    a = _shape("bump", 40)
+    series = np.concatenate([a, np.zeros((10, 2)), resample(a, 70), np.zeros((10, 2)), _shape("dip", 40),
+                             np.zeros((10, 2)), resample(a, 100)])
+    spans = [(0, 40), (50, 120), (130, 170), (180, 280)]
+    D = span_distances(series, spans)
+    assert D[0, 1] < 0.05 and D[0, 2] > 1.0  # the slower repeat is near, another shape is far
+    assert np.isinf(D[0, 3]) and np.isinf(D[0, 0])  # 2.5x longer: never a match; nor itself
+    assert D[1, 3] < 0.05  # 70 and 100 frames: within 2x
+
+
+def test_actions_of_one_to_four_seconds_are_found_whole():
+    series, valid, truth = _clip(seed=3)
+    d = discover(series, valid, FPS, 4)
+    assert d.search == "spans" and d.rest_motif is not None and d.motifs[-1] is d.rest_motif
+    assert len(d.actions) == 3  # the fourth letter asked for is not made of junk
+    for kind in ("bump", "dip", "wiggle"):
+        segs = [(a, b) for k, a, b in truth if k == kind]
+        mo = next(mo for mo in d.actions if any(min(e, b) - max(s, a) > 0 for s, e in mo.occurrences
+                                                 for a, b in segs[:1]))
+        assert len(mo.occurrences) == len(segs)
+        for (s, e), (a, b) in zip(mo.occurrences, segs):
+            tol = max(8, 0.1 * (b - a))  # whole, give or take the pad and the eased ends
+            assert abs(s - a) <= tol and abs(e - b) <= tol, (kind, (s, e), (a, b))
+
+
+def test_motifs_auto_keeps_every_repeated_action():
+    series, valid, _ = _clip(seed=5, repeats=4)
+    d = discover(series, valid, FPS, None)
+    assert len(d.actions) == 3 and all(mo.count >= MIN_OCCURRENCES for mo in d.actions)
+
+
+def test_a_window_length_given_runs_the_paper_search():
+    series, valid, _ = _clip(seed=1)
+    d = discover(series, valid, FPS, 3, motif_length=20)
+    assert d.search == "windows" and d.m == 20 and d.rest is not None
+    assert all(e - s >= 20 for mo in d.actions for s, e in mo.occurrences)
+
+
+def test_without_a_rest_pose_the_window_search_runs():
+    t = np.arange(900) / FPS
+    series = np.stack([np.sin(2 * np.pi * t / 1.5), np.sin(2 * np.pi * t / 0.5)], axis=1)
+    d = discover(series, np.ones(900, bool), FPS, 2)
+    assert d.rest is None and d.rest_motif is None and d.search == "windows" and d.actions
+
+
+@pytest.mark.parametrize("n", [1, 5, 33])
+def test_resample_keeps_the_ends_and_a_straight_line(n):
+    part = np.stack([np.arange(n, dtype=float), np.full(n, 2.0)], axis=1)
+    out = resample(part, 9)
+    assert out.shape == (9, 2) and out[0, 0] == 0 and out[-1, 0] == n - 1
+    assert np.allclose(np.diff(out[:, 0]), (n - 1) / 8) and np.all(out[:, 1] == 2.0)

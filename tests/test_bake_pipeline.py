@@ -56,7 +56,34 @@ def test_bake_writes_an_asset_that_loads(baked):
 
 def test_bake_finds_the_planted_actions(baked):
     fp, result, _ = baked
-    assert actions_found(fp.segments, result.motifs) >= 3
+    assert actions_found(fp.segments, result.motifs) == 4  # every one, with the default options
+
+
+def test_the_rest_pose_is_its_own_action_after_the_named_ones(baked):
+    fp, result, root = baked
+    assert result.search == "spans" and result.rest is not None
+    with peopletex.load(root / "actor.ptex") as asset:
+        assert asset.actions[-1] == "rest" and asset.actions[1] == "hello"
+        assert asset.bake_settings["search"] == "spans"
+        rest = asset.action("rest")
+        idle = np.array([fp.action_at(asset.source_start + i) == "idle" for i in range(asset.frame_count)])
+        frames = np.concatenate([np.arange(s, e) for s, e in rest.occurrences])
+        assert idle[frames].mean() > 0.95  # the rest pose is the rests between actions
+        actions = [asset.action(n) for n in asset.actions[:-1]]
+        assert len(actions) == 4  # five asked for: the fifth is not made of junk
+        # Each action's occurrences span whole repetitions: from the rest before to the rest after.
+        for a in actions:
+            for s, e in a.occurrences:
+                seg = max(fp.segments, key=lambda g: min(e, g.end) - max(s, g.start))
+                assert s - 8 <= seg.start and seg.end <= e + 8, ((s, e), seg)
+                assert min(e, seg.end) - max(s, seg.start) >= 0.9 * (seg.end - seg.start), ((s, e), seg)
+
+
+def test_rest_is_not_a_name_to_give(baked, tmp_path):
+    _, _, root = baked
+    with pytest.raises(BakeError, match="name of the rest pose"):
+        bake(root / "clip.mp4", tmp_path / "n.ptex", motifs=5, names={"rest": 0})
+    assert not (tmp_path / "n.ptex").exists()
 
 
 def test_default_signal_finds_planted_actions_at_least_as_well_as_the_other():

@@ -8,11 +8,14 @@ textured plate, given as a clean plate; a textured room with the actor
 wandering and the segmentation left to ``--segment auto``), the camera noise
 and the figure's size.
 
-They come in two halves that share nothing but the generator's code: the
+They come in parts that share nothing but the generator's code: the
 **tune** clips (the drawn person ``ada`` doing wave, squat, kick, jump and
 reach) are the only ones any default was chosen on; the **report** clips (the
 stockier ``ben`` doing punch, raise, march, side_bend and clap, with a few of
-the tune actions mixed in) are what the defaults are judged on.
+the tune actions mixed in) are what the defaults are judged on; the
+**holdout** clips (``ben`` again, fresh seeds and mixes) were added after the
+defaults were fixed and run once. The real clip lateral_raise.mp4 has
+hand-made labels of its four raises.
 
 Every clip is baked once with the default segmentation (assets cached under
 ``--out``); the motif search then runs on the stored features, once per
@@ -102,7 +105,29 @@ CLIPS = [
          height=0.8),
     Clip("r-room-5", "report", "ben", ("reach", "march", "clap", "kick", "squat"), (2.0, 3.0), 4, "room", 19,
          drift=0.12),
+    # A second report half, made after the defaults were fixed and run once: fresh seeds and mixes.
+    Clip("h-green-5", "holdout", "ben", ("clap", "kick", "raise", "wave", "march"), (1.0, 3.5), 4, "green", 31,
+         noise=3.0),
+    Clip("h-plate-4", "holdout", "ben", ("side_bend", "squat", "punch", "reach"), (1.5, 3.0), 5, "plate", 32,
+         drift=0.0, height=0.55),
+    Clip("h-room-4", "holdout", "ben", ("raise", "jump", "march", "wave"), (1.2, 2.5), 5, "room", 33,
+         drift=0.1),
+    Clip("h-textured-3", "holdout", "ben", ("punch", "clap", "squat"), (2.5, 4.0), 6, "textured", 34,
+         noise=5.0),
+    Clip("h-green-3-small", "holdout", "ben", ("kick", "raise", "reach"), (1.0, 2.0), 4, "green", 35,
+         height=0.4),
+    Clip("h-room-5", "holdout", "ben", ("side_bend", "clap", "punch", "squat", "kick"), (1.5, 2.5), 3, "room",
+         36, drift=0.12),
 ]
+
+# Real clips with hand-made labels, source frames (end exclusive). lateral_raise: the four raises,
+# from the first frame the dumbbells leave the thighs to the last before they are back, read off
+# the skeleton's wrist height (above 10 % of the hip-to-shoulder height) and checked by eye on the
+# frames 5 either side of every boundary.
+REAL = {
+    "lateral_raise.mp4": [Segment("raise", 41, 139), Segment("raise", 164, 263), Segment("raise", 286, 377),
+                          Segment("raise", 404, 489)],
+}
 
 def script_for(clip: Clip) -> list[tuple[str, int]]:
     """Rounds of every action in a new order, rests of 0.5 to 1.5 s between."""
@@ -222,7 +247,7 @@ def fmt(s: dict) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="/tmp/peopletex-motif-eval")
-    ap.add_argument("--only", choices=("tune", "report"))
+    ap.add_argument("--only", choices=("tune", "report", "holdout", "real"))
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
@@ -240,7 +265,22 @@ def main() -> int:
         res = evaluate(asset, segments, rest, configs)
         table[clip.name] = res
         print(f"{clip.name:18s} {clip.kind:7s} " + " ".join(f"{fmt(res[c]):>22s}" for c in configs), flush=True)
-    for split in ("tune", "report"):
+    for name, segments in REAL.items():
+        if args.only not in (None, "real") or not (SHARED / name).exists():
+            continue
+        asset = out / f"real-{Path(name).stem}.ptex"
+        if not asset.exists():
+            bake(SHARED / name, asset)
+        with peopletex.load(asset) as a:
+            n, start = a.frame_count, a.source_start
+        segs = [Segment(g.action, g.start - start, g.end - start) for g in segments]
+        rest = np.ones(n, bool)
+        for g in segs:
+            rest[max(0, g.start):g.end] = False
+        res = evaluate(asset, segs, rest, configs)
+        table[name] = res
+        print(f"{name:18s} {'real':7s} " + " ".join(f"{fmt(res[c]):>22s}" for c in configs), flush=True)
+    for split in ("tune", "report", "holdout"):
         names = [c.name for c in CLIPS if c.split == split and c.name in table]
         if not names:
             continue

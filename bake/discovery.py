@@ -49,6 +49,7 @@ MAX_AUTO_K = 12
 SPAN_PAD_SECONDS = 0.1  # a span reaches this far into the rest either side
 SPAN_RANGE_FACTOR = 2.5  # span R = this x the median nearest-neighbour distance between spans
 SEPARATION = 2.0  # a new motif's centre lies more than this many R from every earlier one (the paper)
+SPAN_ASSIGN = 2.0  # each span joins the nearest motif centre within this many R
 REST_WINDOW_SHARE = 0.5  # the window search skips windows more than this share at rest
 
 
@@ -128,10 +129,12 @@ def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K
     """Motifs whose occurrences are whole rest-to-rest spans.
 
     The paper's greedy rule on spans instead of windows: motif 1 is the span
-    with the most other spans within R; its matches are its occurrences and
-    leave the running; motif i is the next most matched span more than
-    ``separation`` R from every earlier centre. R defaults to ``range_factor``
-    times the median nearest-neighbour distance between spans.
+    with the most other spans within R, and its matches leave the running;
+    motif i is the next most matched span more than ``separation`` R from
+    every earlier centre. Then every span joins the nearest centre within
+    :data:`SPAN_ASSIGN` R, so a repeat a little further from the centre than R
+    (one done with more or less amplitude) still counts. R defaults to
+    ``range_factor`` times the median nearest-neighbour distance between spans.
     """
     n = len(valid)
     pad = max(1, int(round(SPAN_PAD_SECONDS * fps)))
@@ -155,12 +158,25 @@ def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K
                      and all(D[i, c] > separation * R for c in centres)), None)
         if pick is None:
             break
-        members = sorted([pick] + np.flatnonzero(within[pick]).tolist(), key=lambda k: spans[k][0])
-        occ = [spans[k] for k in members]
-        motifs.append(Motif(len(motifs), int(np.median([b - a for a, b in occ])), spans[pick][0], occ,
-                            [0.0 if k == pick else float(D[pick, k]) for k in members]))
+        group = [pick] + np.flatnonzero(within[pick]).tolist()
+        motifs.append(Motif(len(motifs), 0, spans[pick][0], [], []))
         centres.append(pick)
-        free[members] = False
+        free[group] = False
+    # Every span joins the nearest centre within SPAN_ASSIGN x R: a repeat that varies more
+    # than the others still belongs to its action, and no span belongs to two.
+    if centres:
+        C = D[:, centres]
+        C[centres, np.arange(len(centres))] = 0.0
+        near = np.argmin(C, axis=1)
+        ok = C[np.arange(len(spans)), near] < SPAN_ASSIGN * R
+        for k, mo in enumerate(motifs):
+            members = [i for i in range(len(spans)) if ok[i] and near[i] == k]
+            mo.occurrences = [spans[i] for i in members]
+            mo.distances = [float(C[i, k]) for i in members]
+            mo.length = int(np.median([b - a for a, b in mo.occurrences])) if members else 0
+        motifs = [mo for mo in motifs if mo.count >= MIN_OCCURRENCES]
+        for k, mo in enumerate(motifs):
+            mo.id = k
     return motifs, float(R), int(np.median([b - a for a, b in spans]))
 
 

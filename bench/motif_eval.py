@@ -14,7 +14,8 @@ reach) are the only ones any default was chosen on; the **report** clips (the
 stockier ``ben`` doing punch, raise, march, side_bend and clap, with a few of
 the tune actions mixed in) are what the defaults are judged on; the
 **holdout** clips (``ben`` again, fresh seeds and mixes) were added after the
-defaults were fixed and run once. The real clip lateral_raise.mp4 has
+defaults were first fixed; the **fresh** clips after the last change to
+the search, run once. The real clip lateral_raise.mp4 has
 hand-made labels of its four raises.
 
 Every clip is baked once with the default segmentation (assets cached under
@@ -118,6 +119,16 @@ CLIPS = [
          height=0.4),
     Clip("h-room-5", "holdout", "ben", ("side_bend", "clap", "punch", "squat", "kick"), (1.5, 2.5), 3, "room",
          36, drift=0.12),
+    # A third part, made after the last change to the search (each repeat joining its nearest centre) and run once.
+    Clip("f-green-4", "fresh", "ben", ("march", "punch", "squat", "raise"), (1.2, 3.0), 5, "green", 41),
+    Clip("f-plate-5", "fresh", "ben", ("clap", "side_bend", "kick", "reach", "wave"), (1.0, 2.5), 4, "plate", 42,
+         drift=0.0, noise=4.0),
+    Clip("f-room-3", "fresh", "ben", ("punch", "raise", "squat"), (1.5, 3.0), 6, "room", 43, drift=0.08),
+    Clip("f-textured-4", "fresh", "ben", ("jump", "clap", "march", "kick"), (1.0, 2.0), 5, "textured", 44,
+         height=0.5),
+    Clip("f-green-5-long", "fresh", "ben", ("raise", "wave", "side_bend", "reach", "punch"), (2.5, 4.0), 3,
+         "green", 45, noise=5.0),
+    Clip("f-room-4", "fresh", "ben", ("clap", "squat", "march", "kick"), (1.0, 2.0), 7, "room", 46, drift=0.12),
 ]
 
 # Real clips with hand-made labels, source frames (end exclusive). lateral_raise: the four raises,
@@ -247,7 +258,7 @@ def fmt(s: dict) -> str:
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--out", default="/tmp/peopletex-motif-eval")
-    ap.add_argument("--only", choices=("tune", "report", "holdout", "real"))
+    ap.add_argument("--only", choices=("tune", "report", "holdout", "fresh", "real"))
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--json", help="also write the figures to this file")
     args = ap.parse_args()
@@ -280,7 +291,7 @@ def main() -> int:
         res = evaluate(asset, segs, rest, configs)
         table[name] = res
         print(f"{name:18s} {'real':7s} " + " ".join(f"{fmt(res[c]):>22s}" for c in configs), flush=True)
-    for split in ("tune", "report", "holdout"):
+    for split in ("tune", "report", "holdout", "fresh"):
         names = [c.name for c in CLIPS if c.split == split and c.name in table]
         if not names:
             continue

@@ -250,6 +250,24 @@ def evaluate(asset_path: Path, segments, rest_truth, configs) -> dict:
     return out
 
 
+def end_to_end(clip: Clip, out: Path, segments, rest_truth) -> dict:
+    """Bake the clip with only ``--motifs K`` (and its plate, where it has one) and score the asset."""
+    args = {}
+    if clip.kind == "plate":
+        args = {"segment": "plate", "background": str(out / f"{clip.name}-plate.png")}
+    K = len({s.action for s in segments}) + 1
+    r = bake(out / f"{clip.name}.mp4", out / f"{clip.name}-k.ptex", motifs=K, **args)
+    with peopletex.load(r.path) as a:
+        motifs = [a.action(n) for n in a.actions if n != "rest"]
+        rest = a.action("rest") if "rest" in a.actions else None
+        called = None
+        if rest is not None:
+            called = np.zeros(a.frame_count, bool)
+            for s, e in rest.occurrences:
+                called[s:e] = True
+    return scores(segments, motifs, rest_truth, called)
+
+
 def fmt(s: dict) -> str:
     rest = "  -  " if s["rest"] is None else f"{s['rest']:.2f}"
     return f"{s['found']}/{s['of']} {s['purity']:.2f} {s['coverage']:.2f} {rest}"
@@ -261,6 +279,8 @@ def main() -> int:
     ap.add_argument("--only", choices=("tune", "report", "holdout", "fresh", "real"))
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--end-to-end", action="store_true",
+                    help="also bake each clip again with only --motifs K and score the asset's own actions")
     args = ap.parse_args()
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
@@ -274,8 +294,11 @@ def main() -> int:
             continue
         asset, segments, rest = baked(clip, out)
         res = evaluate(asset, segments, rest, configs)
+        if args.end_to_end:
+            res["bake"] = end_to_end(clip, out, segments, rest)
         table[clip.name] = res
-        print(f"{clip.name:18s} {clip.kind:7s} " + " ".join(f"{fmt(res[c]):>22s}" for c in configs), flush=True)
+        print(f"{clip.name:18s} {clip.kind:7s} " + " ".join(f"{fmt(res[c]):>22s}" for c in configs)
+              + (f"   bake: {fmt(res['bake'])}" if args.end_to_end else ""), flush=True)
     for name, segments in REAL.items():
         if args.only not in (None, "real") or not (SHARED / name).exists():
             continue

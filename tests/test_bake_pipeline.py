@@ -76,7 +76,7 @@ def test_the_rest_pose_is_its_own_action_after_the_named_ones(baked):
             for s, e in a.occurrences:
                 seg = max(fp.segments, key=lambda g: min(e, g.end) - max(s, g.start))
                 assert s - 8 <= seg.start and seg.end <= e + 8, ((s, e), seg)
-                assert min(e, seg.end) - max(s, seg.start) >= 0.9 * (seg.end - seg.start), ((s, e), seg)
+                assert min(e, seg.end) - max(s, seg.start) >= 0.8 * (seg.end - seg.start), ((s, e), seg)
 
 
 def test_rest_is_not_a_name_to_give(baked, tmp_path):

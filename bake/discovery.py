@@ -50,6 +50,10 @@ SPAN_PAD_SECONDS = 0.1  # a span reaches this far into the rest either side
 SPAN_RANGE_FACTOR = 2.5  # span R = this x the median nearest-neighbour distance between spans
 SEPARATION = 2.0  # a new motif's centre lies more than this many R from every earlier one (the paper)
 SPAN_ASSIGN = 2.0  # each span joins the nearest motif centre within this many R
+# The span R derived from the data never exceeds this (standardized units, RMS per sample and
+# channel): where few spans repeat, the median nearest neighbour is another action, and twice it
+# would match anything. Repeats on the evaluation set lie within 0.53; R there is 0.11 to 0.54.
+SPAN_MAX_RANGE = 1.0
 REST_WINDOW_SHARE = 0.5  # the window search skips windows more than this share at rest
 
 
@@ -146,7 +150,7 @@ def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K
     nn = D.min(axis=1)
     if R is None:
         finite = nn[np.isfinite(nn)]
-        R = max(range_factor * float(np.median(finite)), 1e-6) if len(finite) else 1e-6
+        R = max(min(range_factor * float(np.median(finite)), SPAN_MAX_RANGE), 1e-6) if len(finite) else 1e-6
     free = np.ones(len(spans), bool)
     motifs: list[Motif] = []
     centres: list[int] = []
@@ -212,7 +216,8 @@ def choose_motif_length(series, valid, fps: float, K: int | None, R: float | Non
             win = _windows(series, valid, m, rest)
         except BakeError:
             continue
-        motifs = _finish(find_motifs_exact(win, R if R is not None else default_range(win), K or MAX_AUTO_K), m)
+        motifs = _finish(find_motifs_exact(win, R if R is not None else default_range(win), K or MAX_AUTO_K), m,
+                         rest, valid)
         tried.append((m, explained(motifs, target, K)))
     if not tried:
         raise BakeError(f"the footage has {n} frames, too few for any motif length of --motif-length auto")
@@ -231,9 +236,37 @@ def explained(motifs: list[Motif], target: np.ndarray, K: int | None) -> float:
     return float(cover[target].mean()) * found if target.any() else 0.0
 
 
-def _finish(motifs: list[Motif], m: int) -> list[Motif]:
-    """The window search's motifs, split halves merged, those with too few repeats dropped."""
+def one_per_performance(motifs: list[Motif], rest: Rest, valid: np.ndarray) -> list[Motif]:
+    """Keep at most one occurrence of a motif per stretch between two rests.
+
+    Two windows that match inside one stretch are one performance that
+    resembles itself (a wave's three swings), not a repeat of the action; the
+    occurrence nearest the motif's centre is kept.
+    """
+    run_at = np.full(len(valid), -1)
+    for k, (a, b) in enumerate(rest.active_runs(valid)):
+        run_at[a:b] = k
+    for mo in motifs:
+        dist = mo.distances or [0.0] * mo.count
+        best: dict[int, tuple[float, tuple[int, int]]] = {}
+        for (s, e), d in zip(mo.occurrences, dist):
+            ids, hits = np.unique(run_at[s:e], return_counts=True)
+            ids, hits = ids[ids >= 0], hits[ids >= 0]
+            key = int(ids[np.argmax(hits)]) if len(ids) else -1 - s  # at rest throughout: its own
+            if key not in best or d < best[key][0]:
+                best[key] = (d, (s, e))
+        kept = sorted(best.values(), key=lambda t: t[1][0])
+        mo.occurrences = [o for _, o in kept]
+        mo.distances = [d for d, _ in kept]
+    return motifs
+
+
+def _finish(motifs: list[Motif], m: int, rest: Rest | None = None, valid: np.ndarray | None = None) -> list[Motif]:
+    """The window search's motifs, split halves merged, one occurrence per performance where
+    a rest pose marks them, those with too few repeats dropped."""
     motifs = merge_split_actions(motifs, m)
+    if rest is not None and valid is not None:
+        motifs = one_per_performance(motifs, rest, valid)
     motifs = [mo for mo in motifs if mo.count >= MIN_OCCURRENCES]
     for k, mo in enumerate(motifs):
         mo.id = k
@@ -275,7 +308,11 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
         m = int(motif_length) if motif_length is not None else max(4, round(fps * DEFAULT_SECONDS))
     win = _windows(series, valid, m, found_rest)
     win_R = R if R is not None else default_range(win, RANGE_FACTOR)
-    windows = _finish(_search(win, series, win_R, K or MAX_AUTO_K, method, seed, extra, SEPARATION), m)
+    if R is None and found_rest is not None:
+        # Off the rest pose, the same bound as the spans': RMS per sample and channel.
+        win_R = min(win_R, SPAN_MAX_RANGE * float(np.sqrt(win.flat.shape[1])))
+    windows = _finish(_search(win, series, win_R, K or MAX_AUTO_K, method, seed, extra, SEPARATION), m,
+                      found_rest, valid)
     target = valid & ~found_rest.frames if found_rest is not None else valid
     if spans is not None and explained(spans[0], target, K) >= explained(windows, target, K):
         motifs, R, m = spans

@@ -378,19 +378,17 @@ def bake(footage, out, **options) -> BakeResult:
             if disc.search == "spans":
                 raise BakeError(
                     f"no repeated action was found: of the {len(disc.rest.active_runs(valid))} stretches "
-                    f"between returns to the rest pose, none has {MIN_OCCURRENCES - 1} others within range "
-                    f"R={R:.3g}. Try a larger --range, or footage where each action is done at least "
-                    f"{MIN_OCCURRENCES} times")
+                    f"between returns to the rest pose, none is repeated within range R={R:.3g}. Try a larger "
+                    f"--range, or footage where each action is done at least {MIN_OCCURRENCES} times")
             raise BakeError(
-                f"no repeated action was found: no {m}-frame stretch repeats {MIN_OCCURRENCES} times within "
-                f"range R={R:.3g}. Try a shorter --motif-length, a larger --range, or footage where actions repeat"
+                f"no repeated action was found: no {m}-frame stretch repeats within range R={R:.3g}. Try a shorter --motif-length, a larger --range, or footage where actions repeat"
             )
         if opts.motifs != "auto" and len(action_motifs) < opts.motifs:
             k = len(action_motifs)
             msgs.append(
                 f"found {k} action{'s' if k != 1 else ''} of the {opts.motifs} asked for: at range "
-                f"R = {R:.3g} the rest of the footage matches those or repeats fewer than "
-                f"{MIN_OCCURRENCES} times; a smaller --range may separate more"
+                f"R = {R:.3g} the rest of the footage matches those or is not repeated; a smaller "
+                "--range may separate more"
             )
         timings["motifs"] = time.perf_counter() - t
 

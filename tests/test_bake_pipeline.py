@@ -325,3 +325,13 @@ def test_bad_input_prints_one_line_without_opencv_noise(tmp_path, what):
                           capture_output=True, text=True, timeout=120)
     assert proc.returncode == 2
     assert proc.stderr.count("\n") == 1 and proc.stderr.startswith("peopletex bake: error:"), proc.stderr
+
+
+def test_footage_where_nothing_repeats_is_refused(tmp_path, capsys):
+    script = [("idle", 25), ("wave", 45), ("idle", 25), ("kick", 35), ("idle", 25), ("squat", 45), ("idle", 30)]
+    fp = generate(script=script, size=(160, 120), seed=2, background="green")
+    video = write_video(fp, str(tmp_path / "once.mp4"))
+    code = main(["bake", str(video), "-o", str(tmp_path / "o.ptex")])
+    err = capsys.readouterr().err
+    assert code == 2 and "no repeated action was found" in err, err
+    assert not (tmp_path / "o.ptex").exists()

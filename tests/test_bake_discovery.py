@@ -115,3 +115,12 @@ def test_resample_keeps_the_ends_and_a_straight_line(n):
     out = resample(part, 9)
     assert out.shape == (9, 2) and out[0, 0] == 0 and out[-1, 0] == n - 1
     assert np.allclose(np.diff(out[:, 0]), (n - 1) / 8) and np.all(out[:, 1] == 2.0)
+
+
+def test_actions_done_once_make_no_letter():
+    rest = np.zeros((40, 2))
+    parts = [rest, _shape("bump", 40), rest, _shape("dip", 60), rest, _shape("wiggle", 90), rest]
+    series = np.concatenate(parts) + np.random.default_rng(0).normal(0, 0.02, (sum(map(len, parts)), 2))
+    series = (series - series.mean(0)) / series.std(0)
+    d = discover(series, np.ones(len(series), bool), FPS, 4)
+    assert d.rest is not None and d.actions == []  # a wiggle resembling itself is no repeat

@@ -56,8 +56,8 @@ __all__ = [
 DEMO_VERSION = 1
 """Bump when the demo's recipe (footage, bake, naming) changes, so caches are rebuilt."""
 
-BAKE_OPTIONS = {"motifs": 5}
-"""Options of the demo's bake: five motifs, so the rest pose and all four actions are found."""
+BAKE_OPTIONS = {"motifs": 4}
+"""Options of the demo's bake: the four actions (the baker finds the rest pose itself, as ``rest``)."""
 
 ACTION_FRACTION = 1 / 3
 """A motif is named after the action that fills the most of its frames, if at least this fraction."""

@@ -30,22 +30,18 @@ def _command(module: str, function: str) -> Callable[[argparse.Namespace], int]:
     return run
 
 
-def _motif_length(text: str) -> int | str:
-    if text == "auto":
-        return text
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a number of frames or 'auto'") from None
+def _int_or_auto(what: str):
+    """An argparse type: a whole number or the word 'auto' (``what`` names the number in errors)."""
 
+    def parse(text: str) -> int | str:
+        if text == "auto":
+            return text
+        try:
+            return int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"{text!r} is not {what} or 'auto'") from None
 
-def _motifs(text: str) -> int | str:
-    if text == "auto":
-        return text
-    try:
-        return int(text)
-    except ValueError:
-        raise argparse.ArgumentTypeError(f"{text!r} is not a whole number or 'auto'") from None
+    return parse
 
 
 def _add_bake(sub: argparse._SubParsersAction) -> None:
@@ -58,12 +54,12 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     p.add_argument("footage", help="a video file, a folder or glob of images, or RGBA PNGs")
     p.add_argument("-o", "--output", required=True, help="the asset file to write (.ptex)")
     g = p.add_argument_group("actions (motif discovery)")
-    g.add_argument("--motif-length", type=_motif_length, metavar="N",
+    g.add_argument("--motif-length", type=_int_or_auto("a number of frames"), metavar="N",
                    help="search window in frames, or 'auto'. Default: where the actor keeps coming back "
                    "to a rest pose, each action is taken whole from one rest to the next; otherwise "
                    "windows of 4/3 s (40 frames at 30 fps); auto tries 2/3 to 16/3 s there and keeps "
                    "the one whose motifs cover the footage best")
-    g.add_argument("--motifs", type=_motifs, default=4, metavar="K",
+    g.add_argument("--motifs", type=_int_or_auto("a whole number"), default=4, metavar="K",
                    help="how many actions to find, the rest pose not counted (default 4), or 'auto': "
                    "every action done at least 3 times")
     g.add_argument("--range", type=float, metavar="R",

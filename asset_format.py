@@ -75,6 +75,13 @@ _PREAMBLE = struct.Struct("<8sIII")  # magic, version, header length, header crc
 PREAMBLE_SIZE = _PREAMBLE.size  # 20
 
 MAX_HEADER_BYTES = 1 << 28
+# A map or list costs 56 to 64 bytes of memory however small it is in the file (an empty one is
+# one byte there). Headers the baker writes hold one per 85 bytes or more (the demo's asset; its
+# per-frame tables are single blobs, each fork one map with a blob of lines); a header with more
+# than one per HEADER_BYTES_PER_CONTAINER bytes is refused as it is read, which keeps a hostile
+# header's memory within about 8 times its size (a list of nils: 8 bytes a slot).
+HEADER_BYTES_PER_CONTAINER = 16
+HEADER_CONTAINERS_FREE = 4096  # maps and lists any header may hold, whatever its size
 """Largest header accepted (256 MiB; a 9,000-frame header is about 1 MB)."""
 
 MAX_DEPTH = 12
@@ -1466,6 +1473,10 @@ def _copy_plain(o: Any) -> Any:
     return o
 
 
+class _TooManyContainers(Exception):
+    """Raised inside the header's unpacking when it holds more maps and lists than its budget."""
+
+
 def _read_header(fd: int, path: Path, size: int) -> tuple[int, int, dict]:
     pre = os.pread(fd, PREAMBLE_SIZE, 0)
     head = pre[: len(MAGIC)]
@@ -1490,6 +1501,16 @@ def _read_header(fd: int, path: Path, size: int) -> tuple[int, int, dict]:
         raise AssetError(f"{path}: truncated while reading the header")
     if zlib.crc32(blob) != hcrc:
         raise AssetError(f"{path}: header checksum mismatch (corrupt file); re-bake the asset")
+    budget = HEADER_CONTAINERS_FREE + hlen // HEADER_BYTES_PER_CONTAINER
+    count = 0
+
+    def counted(obj):
+        nonlocal count
+        count += 1
+        if count > budget:
+            raise _TooManyContainers
+        return obj
+
     try:
         raw = msgpack.unpackb(
             blob,
@@ -1501,7 +1522,13 @@ def _read_header(fd: int, path: Path, size: int) -> tuple[int, int, dict]:
             max_array_len=hlen,
             max_map_len=hlen // 2,
             max_ext_len=0,
+            object_hook=counted,
+            list_hook=counted,
         )
+    except _TooManyContainers:
+        raise AssetError(
+            f"{path}: header holds more than {budget} maps and lists for its {hlen} bytes, far more than a "
+            "baked asset has (corrupt or hostile file); re-bake the asset") from None
     except Exception as exc:  # msgpack raises several unrelated types on bad input
         raise AssetError(f"{path}: header is not valid msgpack ({type(exc).__name__}: {exc})") from exc
     return version, PREAMBLE_SIZE + hlen, raw

@@ -104,6 +104,36 @@ def synthetic_asset(path: Path, n: int = 3000, fps: float = 30.0, seed: int = 0)
     return load(path)
 
 
+def chained_asset(path: Path, segments: int):
+    """Two-frame graph segments, each joined to the next by one transition and the last to the first:
+    the longest chain of forks a plan can need, so the planning tables' worst case."""
+    n = 3 * segments
+    with AssetWriter(path, encoding="png") as w:
+        px = np.full((1, 1, 4), 255, np.uint8)
+        for _ in range(n):
+            w.add_frame(px)
+        w.finish({
+            "fps": 30.0, "source_size": [64, 48],
+            "placement": np.tile(np.array([[10, 10, 1, 1]], np.int32), (n, 1)),
+            "motifs": [{"id": 0, "length": 2, "occurrences": [[0, 2], [3, 5]]}],
+            "actions": [{"name": "a", "motif": 0}],
+            "transitions": [{"from": 3 * i + 1, "to": 3 * (i + 1) % n, "cost": 1.0, "motif": -1, "kind": "exit",
+                             "lines": [[0, 0, 0, 1, 0, 0, 0, 1]]} for i in range(segments)],
+            "graph": {"segments": [[3 * i, 3 * i + 2] for i in range(segments)]},
+        })
+    return load(path)
+
+
+def bench_chain(tmp: Path) -> None:
+    print("\n== playback graph on chained two-frame segments (the planning tables' worst case)")
+    print(f"{'segments':>9} {'Sprite() s':>11}")
+    for k in (250, 500, 1000, 2000, 4000):
+        with chained_asset(tmp / f"chain{k}.ptex", k) as a:
+            t0 = time.perf_counter()
+            Sprite(a)
+            print(f"{k:9d} {time.perf_counter() - t0:11.3f}")
+
+
 def baked_asset(footage: Path, out: Path):
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
@@ -304,6 +334,7 @@ def main(argv=None) -> int:
         print(f"python {sys.version.split()[0]}, peopletex {peopletex.__version__}")
         for label, asset in assets:
             bench_asset(label, asset, counts, args.requests, args.cap, args.seconds)
+        bench_chain(tmp)
     return 0
 
 

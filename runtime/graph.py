@@ -327,7 +327,8 @@ class PlaybackGraph:
         ``V_f`` is ``j + 1`` if the morph's b stream first reaches a start at
         morph frame ``j``, else ``k + D[land_f]``. Solved by relaxing until
         nothing changes (each pass adds one more transition to the paths), with
-        the per-segment chains done as reversed cumulative minima.
+        the per-segment chains done as reversed cumulative minima; a pass
+        recomputes only the segments that a changed landing reaches.
 
         Returns
         -------
@@ -355,22 +356,45 @@ class PlaybackGraph:
             within[ok] = j[ok] + 1
         has_within = np.isfinite(within)
         D = np.full(n, np.inf)
+        # Each pass recomputes only the segments holding a node that launches a fork
+        # whose landing changed in the pass before (a fork's launch nodes lie in its
+        # source's segment), so a long chain of segments costs one segment a pass.
+        n_seg = len(self.segments)
+        cover_seg = self._seg_id[self._cover_node]
+        order = np.argsort(cover_seg, kind="stable")
+        c_node, c_fid = self._cover_node[order], self._cover_fid[order]
+        bounds = np.searchsorted(cover_seg[order], np.arange(n_seg + 1))
+        V = np.where(has_within, within, k + D[self._f_land]) if F else within
+        dirty = np.ones(n_seg, bool)
         for _ in range(F + 2):
-            V = np.where(has_within, within, k + D[self._f_land]) if F else within
-            L = np.full(n, np.inf)
-            if F:
-                np.minimum.at(L, self._cover_node, V[self._cover_fid])
-            newD = np.full(n, np.inf)
-            for s, e in self.segments:
+            todo = np.flatnonzero(dirty)
+            dirty[:] = False
+            changed = []
+            for si in todo:
+                s, e = self.segments[si]
+                a, b = bounds[si], bounds[si + 1]
+                L = np.full(e - s, np.inf)
+                if b > a:
+                    np.minimum.at(L, c_node[a:b] - s, V[c_fid[a:b]])
                 ar = idx[s:e]
-                cy = np.minimum.accumulate((L[s:e] + ar)[::-1])[::-1]
+                cy = np.minimum.accumulate((L + ar)[::-1])[::-1]
                 cz = np.minimum.accumulate(arrive[s:e][::-1])[::-1]
                 nxt = np.full(e - s, np.inf)
                 nxt[:-1] = cz[1:]
-                newD[s:e] = np.minimum(cy, nxt) - ar
-            if np.array_equal(newD, D):
+                seg = np.minimum(cy, nxt) - ar
+                diff = np.flatnonzero(seg != D[s:e])
+                if len(diff):
+                    changed.append(s + diff)
+                    D[s:e] = seg
+            if not changed or not F:
                 break
-            D = newD
+            moved = np.zeros(n, bool)
+            moved[np.concatenate(changed)] = True
+            fa = np.flatnonzero(moved[self._f_land] & ~has_within)
+            if not len(fa):
+                break
+            V[fa] = k + D[self._f_land[fa]]
+            dirty[self._seg_id[self._f_src[fa]]] = True
         V = np.where(has_within, within, k + D[self._f_land]) if F else within
         cont = np.full(n, np.inf)
         for s, e in self.segments:

@@ -459,6 +459,22 @@ def test_hostile_msgpack_lengths_do_not_allocate(asset_path):
             load(asset_path)
 
 
+def test_a_header_of_countless_empty_maps_is_refused_before_it_fills_memory(asset_path):
+    import tracemalloc
+
+    n = 1 << 22  # 4 MiB of file: one array of 4 million one-byte empty maps (about 300 MB as dicts)
+    blob = b"\xdd" + struct.pack(">I", n) + b"\x80" * n
+    asset_path.write_bytes(struct.pack("<8sIII", MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)) + blob)
+    tracemalloc.start()
+    try:
+        with pytest.raises(AssetError, match="maps and lists for its"):
+            load(asset_path)
+        peak = tracemalloc.get_traced_memory()[1]
+    finally:
+        tracemalloc.stop()
+    assert peak < 60 * 2**20, peak  # the file's 4 MiB twice over, and a sixteenth of the maps
+
+
 def test_hostile_msgpack_nesting(asset_path):
     blob = b"\x91" * 100_000 + b"\x90"
     asset_path.write_bytes(struct.pack("<8sIII", MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)) + blob)

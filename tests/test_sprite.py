@@ -293,6 +293,23 @@ def test_unknown_action_lists_the_known_ones(tiny):
     assert s.pending == ()
 
 
+def test_tables_of_a_long_chain_of_segments_match_the_reference(tmp_path):
+    # Two-frame segments, each left for the next by one transition, the last for the first: a plan
+    # may need every transition in turn, so the relaxation runs as many passes as there are segments.
+    k_seg = 40
+    n = 3 * k_seg
+    trans = [(3 * i + 1, 3 * (i + 1) % n, 1.0, "exit") for i in range(k_seg)]
+    a = load(write_asset(tmp_path / "chain.ptex", n, motifs=[(0, [(0, 2)]), (1, [(3 * (k_seg // 2), 3 * (k_seg // 2) + 2)])],
+                         actions=[("a", 0), ("b", 1)], transitions=trans,
+                         segments=[(3 * i, 3 * i + 2) for i in range(k_seg)]))
+    for k in (1, 3):
+        g = playback_graph(a, k, 5)
+        for ai in range(2):
+            ref = reference_distances(g, ai)
+            assert g.dist[ai].tolist() == ref, (k, ai)
+            assert max(x for x in ref if x != math.inf) >= k_seg - 1  # the far end: a transition a segment
+
+
 def test_action_outside_the_graph_is_refused_clearly(tmp_path):
     a = load(write_asset(tmp_path / "u.ptex", 30, motifs=[(0, [(2, 6)]), (1, [(22, 27)])],
                          actions=[("in", 0), ("out", 1)], transitions=[(15, 1, 1.0, "exit")],

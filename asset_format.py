@@ -129,6 +129,7 @@ _USER_FIELDS = (
     "anchors",
     "features",
     "pose",
+    "root_motion",
     "motifs",
     "actions",
     "transitions",
@@ -643,6 +644,15 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     if "pose" in h:
         out["pose"] = _pose(h["pose"], n, stored, empty)
 
+    if "root_motion" in h:
+        rm = _array(h["root_motion"], "root_motion", "<f4", (n, 2), stored)
+        if not np.isfinite(rm).all():
+            raise _fail("root_motion", f"frame {int(np.flatnonzero(~np.isfinite(rm).all(axis=1))[0])} "
+                        "has a non-finite displacement")
+        if (np.abs(rm) > MAX_FRAME_SIDE * 4).any():
+            raise _fail("root_motion", f"a displacement above {MAX_FRAME_SIDE * 4} pixels in one frame")
+        out["root_motion"] = rm
+
     motifs, ids = [], set()
     for j, m in enumerate(_list(h.get("motifs", []), "motifs")):
         where = f"motifs[{j}]"
@@ -741,7 +751,7 @@ def _pack_header(canon: dict, extra: dict) -> bytes:
     """Serialise a canonical header (arrays become typed blobs)."""
     h = dict(extra)
     for k, v in canon.items():
-        if k in ("placement", "anchors"):
+        if k in ("placement", "anchors", "root_motion"):
             v = _blob(v)
         elif k in ("features", "pose"):  # maps of name to array
             v = {name: _blob(a) for name, a in v.items()}
@@ -1276,6 +1286,7 @@ class Asset:
         self._features = MappingProxyType(dict(canon["features"]))
         pose = canon.get("pose")
         self._pose = PoseTrack(pose["landmarks"], pose["presence"]) if pose else None
+        self._root_motion = canon.get("root_motion")
 
     # -- header fields -------------------------------------------------------
 
@@ -1373,6 +1384,12 @@ class Asset:
     def pose(self) -> PoseTrack | None:
         """The person's skeleton per frame, or None when the asset was baked without one."""
         return self._pose
+
+    @property
+    def root_motion(self) -> np.ndarray | None:
+        """Read-only float32 (N, 2): the feet's displacement (dx, dy) since the frame before, in
+        source pixels; None for an asset baked before root motion was stored."""
+        return self._root_motion
 
     @property
     def bake_settings(self) -> dict:

@@ -31,6 +31,7 @@ from .graph import prune
 from .discovery import AUTO_LENGTHS, MIN_OCCURRENCES, discover
 from .motifs import Motif
 from .rest import Rest
+from .root_motion import root_motion, soles_x
 from .options import BakeOptions
 from .matte_check import MatteCheck, Sample, check_matte, sample_indices
 from .person_matte import largest_box
@@ -86,6 +87,7 @@ class _Pass:
     thumbs: list[tuple[int, np.ndarray]] = field(default_factory=list)
     samples: list[Sample] = field(default_factory=list)  # for the matte check
     poses: list[Pose] = field(default_factory=list)  # with --pose
+    soles: list[float] = field(default_factory=list)  # x of the feet on the ground (root motion)
 
 
 def _read_image(path: str, what: str) -> np.ndarray:
@@ -160,6 +162,7 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
                 writer.add_frame(np.zeros((0, 0, 4), np.uint8))
                 out.placement.append((0, 0, 0, 0))
                 out.anchors.append((np.nan,) * 4)
+                out.soles.append(np.nan)
                 out.silhouettes.append(zero)
                 continue
             x, y, w, h = matte.bbox
@@ -177,6 +180,7 @@ def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings)
             writer.add_frame(rgba)
             out.placement.append((x0, y0, x1 - x0, y1 - y0))
             out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
+            out.soles.append(soles_x(matte.mask, ox))
             out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
     finally:
         frames.close()  # every stage's thread stops and is joined here, whatever ended the loop
@@ -418,12 +422,14 @@ def bake(footage, out, **options) -> BakeResult:
         timings["graph"] = time.perf_counter() - t
 
         t = time.perf_counter()
+        anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
         header = {
             "fps": fp.fps,
             "source_size": list(fp.size),
             "source_start": fp.start,
             "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
-            "anchors": ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps),
+            "anchors": anchors,
+            "root_motion": root_motion(np.asarray(got.soles, np.float64), anchors[:, 3], height, fp.fps),
             "features": features,
             **({"pose": {"landmarks": landmarks,
                          "presence": np.array([p.presence for p in got.poses], np.float32)}}

@@ -183,6 +183,10 @@ class PlaybackGraph:
         self.fork_dst = [f.dst for f in forks]
         self.fork_bstart = [f.bstart for f in forks]
         self.fork_lines = [f.lines for f in forks]
+        rm = getattr(asset, "root_motion", None)
+        # The feet's displacement into each frame (source pixels), or None for an asset without it.
+        self.root_dx = [float(v) for v in rm[:, 0]] if rm is not None else None
+        self.root_dy = [float(v) for v in rm[:, 1]] if rm is not None else None
 
         F = len(forks)
         self._f_lo = np.array([f.lo for f in forks], np.int64)

@@ -164,7 +164,7 @@ class Sprite:
         "_acc", "_clock", "_paused",
         "_pos", "_mj", "_ma", "_macap", "_mbase", "_mbstart", "_mf",
         "_act", "_act_start", "_act_end", "_act_rel", "_locked", "_pending", "_target", "_rng",
-        "_max_pending", "_events", "_max_events", "_dropped", "_in_handler",
+        "_max_pending", "_events", "_max_events", "_dropped", "_in_handler", "_rdx", "_rdy",
         "on_event", "__weakref__",
     )
 
@@ -193,6 +193,7 @@ class Sprite:
                     f"the segments {list(g.segments)}"
                 )
         self._rng = int(seed) & _MASK64
+        self._rdx = self._rdy = 0.0
         self._acc = 0
         self._clock = 0.0
         self._paused = False
@@ -291,6 +292,20 @@ class Sprite:
     def frame(self) -> int:
         """The asset frame playback is at: the plain frame, or the morph's b frame."""
         return self._pos
+
+    @property
+    def root_motion(self) -> tuple[float, float]:
+        """How far the filmed person's feet moved during the last :meth:`update`: ``(dx, dy)``
+        in source pixels (scale them to the game's world).
+
+        Add it to the character's position to move the sprite as the footage moves,
+        so a walk does not slide its feet; ignore it to keep the sprite where the
+        game puts it (the behaviour of assets baked without root motion, for which
+        it is always ``(0.0, 0.0)``). Through a morph, each stream's step counts
+        with the weight it is drawn with; the jump of a transition itself moves
+        nothing. Standing still in the footage is no motion (the baker zeroes it).
+        """
+        return (self._rdx, self._rdy)
 
     @property
     def time(self) -> float:
@@ -410,6 +425,7 @@ class Sprite:
             dt = float(dt)
         if not 0.0 <= dt < math.inf:
             raise SpriteError(f"dt must be a finite number of seconds >= 0, got {dt!r}")
+        self._rdx = self._rdy = 0.0
         if self._paused:
             return
         ups = self._ups
@@ -462,6 +478,16 @@ class Sprite:
             mj += 1
             self._mj = mj
             q = self._mbase + mj
+            rx = g.root_dx
+            if rx is not None:  # the blend's motion: each stream's step, weighted as drawn
+                t = (mj + 1) / (self._k + 1)
+                a = self._ma + mj
+                if a <= self._macap:
+                    self._rdx += (1.0 - t) * rx[a]
+                    self._rdy += (1.0 - t) * g.root_dy[a]
+                if q > p and q > self._mbstart:
+                    self._rdx += t * rx[q]
+                    self._rdy += t * g.root_dy[q]
             if q <= p:  # b stream held at its segment's start
                 return
             self._pos = q
@@ -490,12 +516,21 @@ class Sprite:
                 q = p + 1
                 self._pos = q
                 self._mj = -1
+                rx = g.root_dx
+                if rx is not None:
+                    self._rdx += rx[q]
+                    self._rdy += g.root_dy[q]
                 if self._act < 0 and self._target < 0:
                     return
                 launched = False
             else:
                 q = self._launch(c, p)
                 launched = True
+                rx = g.root_dx
+                if rx is not None and p + 1 <= self._macap:  # the a stream steps on; b only jumped
+                    t = 1.0 - 1.0 / (self._k + 1)
+                    self._rdx += t * rx[p + 1]
+                    self._rdy += t * g.root_dy[p + 1]
         if self._act >= 0:
             if launched:
                 self._end_action("finished" if p >= self._act_rel else "interrupted", q)

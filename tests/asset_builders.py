@@ -21,7 +21,7 @@ def line_pair(src: int, dst: int) -> list[float]:
 
 
 def write_asset(path, n: int, *, fps: float = 10.0, source_start: int = 0, motifs=(), actions=(),
-                transitions=(), segments=None, size: int = 1, encoding: str = "png") -> Path:
+                transitions=(), segments=None, size: int = 1, encoding: str = "png", root_motion=None) -> Path:
     """Write an ``n``-frame asset and return its path.
 
     Parameters
@@ -35,6 +35,8 @@ def write_asset(path, n: int, *, fps: float = 10.0, source_start: int = 0, motif
         (default -1). Each gets one :func:`line_pair` line.
     segments
         Graph segments ``[(start, end), ...]``; None: all frames.
+    root_motion
+        (n, 2) displacements per frame, or None for none stored.
     """
     path = Path(path)
     placement = np.zeros((n, 4), np.int32)
@@ -62,6 +64,8 @@ def write_asset(path, n: int, *, fps: float = 10.0, source_start: int = 0, motif
             "graph": {"segments": [list(s) for s in (segments if segments is not None else [(0, n)])]},
             "bake": {"made_by": "tests/asset_builders.py"},
         }
+        if root_motion is not None:
+            header["root_motion"] = root_motion
         w.finish(header)
     return path
 

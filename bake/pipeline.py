@@ -429,7 +429,8 @@ def bake(footage, out, **options) -> BakeResult:
             "source_start": fp.start,
             "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
             "anchors": anchors,
-            "root_motion": root_motion(np.asarray(got.soles, np.float64), anchors[:, 3], height, fp.fps),
+            "root_motion": root_motion(np.asarray(got.soles, np.float64), anchors[:, 2], anchors[:, 3], height,
+                                       fp.fps),
             "features": features,
             **({"pose": {"landmarks": landmarks,
                          "presence": np.array([p.presence for p in got.poses], np.float32)}}

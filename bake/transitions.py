@@ -10,7 +10,10 @@ continues alpha's from f to f + 1, as in video textures).
 Exit forks: so that playback can move on after an action, the frames around
 the end of each occurrence (and the end of each stretch of footage) are
 compared the same way with the frames around the start of every occurrence
-of every motif; the best consecutive pair is a fork of kind ``exit``.
+of every motif; the best consecutive pair is a fork of kind ``exit``, and
+from each place the cheapest :data:`EXITS_PER_MOTIF` into each motif are
+kept. A motif with many occurrences (the rest pose) has forks between at
+most :data:`MAX_FORK_OCCURRENCES` of them.
 
 Morph lines: for a fork f -> g, each bounding-box edge (left, right, top,
 bottom) that moves less than the threshold over f - 5 .. f + 5 and over
@@ -42,6 +45,12 @@ BONE_MIN_LENGTH = 0.25  # ... and where it is at least this many torso lengths l
                         # direction is noise: the shoulders or hips of a person seen side on)
 POSE_SCALE = 0.25  # a pair of frames whose joints lie this many torso lengths apart costs twice as much
 POSE_JOIN_MAX = 0.5  # no fork joins frames where a joint lies more than this many torso lengths apart
+# Forks inside a motif join every ordered pair of its occurrences: a rest pose held 130 times in a
+# 5-minute clip would make 17,000 of them. The occurrences nearest the motif's centre (for the rest
+# pose, which has no centre, the longest) are joined, at most this many.
+MAX_FORK_OCCURRENCES = 24
+# Exit forks from one place to the starts of one motif: the cheapest this many are kept.
+EXITS_PER_MOTIF = 3
 
 
 @dataclass
@@ -170,6 +179,37 @@ def limbs_apart(pd: np.ndarray, f: int, g: int) -> bool:
     return bool(len(d)) and float(d.mean()) > POSE_JOIN_MAX
 
 
+def fork_occurrences(mo) -> list[tuple[int, int]]:
+    """The occurrences of motif ``mo`` that forks join (at most :data:`MAX_FORK_OCCURRENCES`), in order."""
+    occ = list(mo.occurrences)
+    if len(occ) <= MAX_FORK_OCCURRENCES:
+        return occ
+    dist = list(mo.distances) if len(getattr(mo, "distances", []) or []) == len(occ) else [0.0] * len(occ)
+    order = sorted(range(len(occ)), key=lambda i: (dist[i], -(occ[i][1] - occ[i][0]), occ[i][0]))
+    return sorted(occ[i] for i in order[:MAX_FORK_OCCURRENCES])
+
+
+def prune_exits(exits: list[tuple], start_motifs: dict[int, list[int]]) -> list[tuple]:
+    """The cheapest :data:`EXITS_PER_MOTIF` exits from each source frame into each motif's starts."""
+    groups: dict[tuple[int, int], list[tuple]] = {}
+    for fk in exits:
+        for m in start_motifs[fk[5]]:
+            groups.setdefault((fk[0], m), []).append(fk)
+    keep = set()
+    for lst in groups.values():
+        for fk in sorted(lst, key=lambda t: (t[2], t[1]))[:EXITS_PER_MOTIF]:
+            keep.add(fk[:5])
+    return sorted(keep, key=lambda t: (t[0], t[1]))
+
+
+def _start_motifs(motifs) -> dict[int, list[int]]:
+    out: dict[int, list[int]] = {}
+    for mo in motifs:
+        for s, _ in mo.occurrences:
+            out.setdefault(s, []).append(mo.id)
+    return out
+
+
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                exit_window: int, tally: list[int] | None = None,
                heading: np.ndarray | None = None, joints=None) -> list[tuple]:
@@ -199,7 +239,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     forks = []
     computed = 0
     for mo in motifs:
-        occ = [(max(0, a), min(n, b)) for a, b in mo.occurrences]
+        occ = [(max(0, a), min(n, b)) for a, b in fork_occurrences(mo)]
         cmp = _Comparisons(sil, valid, occ, occ, joints)
         computed += cmp.size
         for p, a in enumerate(occ):
@@ -215,13 +255,15 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
     cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints)
     computed += cmp.size
+    exits = []
     for e in leave:
         for s in starts:
             if s - w <= e <= s + w:
                 continue  # already continuous
             fk = cmp.fork(a_ranges[e], b_ranges[s], -1, "exit", heading)
             if fk and fk[0] + 1 != fk[1]:
-                forks.append(fk)
+                exits.append(fk + (s,))
+    forks += prune_exits(exits, _start_motifs(motifs))
     if tally is not None:
         tally[0] += computed
     # One fork per (src, dst); cheapest kept.
@@ -259,19 +301,22 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
 
     forks = []
     for mo in motifs:
-        for p, a in enumerate(mo.occurrences):
-            for q, b in enumerate(mo.occurrences):
+        occ = fork_occurrences(mo)
+        for p, a in enumerate(occ):
+            for q, b in enumerate(occ):
                 if p != q and (fk := pair(a, b, mo.id, "fork")):
                     forks.append(fk)
     starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
     leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
+    exits = []
     for e in leave:
         for s in starts:
             if not (s - w <= e <= s + w):
                 fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, "exit")
                 if fk and fk[0] + 1 != fk[1]:
-                    forks.append(fk)
+                    exits.append(fk + (s,))
+    forks += prune_exits(exits, _start_motifs(motifs))
     best = {}
     for fk in forks:
         if fk[0] + 1 != fk[1] and ((fk[0], fk[1]) not in best or fk[2] < best[(fk[0], fk[1])][2]):

@@ -31,17 +31,19 @@ def test_standing_is_no_motion_and_walking_is():
     soles = 300.0 + rng.normal(0, 1.5, n)  # a standing person, the matte's edge jittering
     soles[60:] += np.arange(60) * 3.0  # then walking right at 3 px a frame (0.45 heights a second)
     floor = np.full(n, 400.0)
-    rm = root_motion(soles, floor, height, fps)
+    anchor = 300.0 + np.where(np.arange(n) >= 60, (np.arange(n) - 60) * 3.0, 0.0)
+    anchor[:60] += 4.0 * np.sin(np.arange(60) / 3)  # the arms swinging move the anchor, not the feet
+    rm = root_motion(soles, anchor, floor, height, fps)
     assert rm.dtype == np.float32 and rm.shape == (n, 2)
-    assert np.all(rm[:50] == 0)  # no drift while standing
-    assert rm[70:115, 0].mean() == pytest.approx(3.0, abs=0.3)
-    assert abs(rm[:, 0].sum() - 3.0 * 59) < 12  # the walk's whole length, give or take its ends
+    assert np.all(rm[:50] == 0)  # no drift while standing, though the anchor swayed
+    assert np.all(rm[70:115, 0] == pytest.approx(3.0))  # walking: the anchor's own steps
+    assert abs(rm[:, 0].sum() - 3.0 * 59) < 12  # the walk's whole length, give or take its start
     assert np.all(rm[:, 1] == 0)
 
 
 def test_frames_without_a_person_have_no_motion():
     soles = np.array([10.0, 20, 30, np.nan, 50, 60, 70, 80])
-    rm = root_motion(soles, np.where(np.isnan(soles), np.nan, 5.0), 10.0, 2.0)
+    rm = root_motion(soles, soles, np.where(np.isnan(soles), np.nan, 5.0), 10.0, 2.0)
     assert rm[3].tolist() == [0, 0] and rm[4].tolist() == [0, 0] and rm[0].tolist() == [0, 0]
 
 

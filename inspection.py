@@ -15,6 +15,8 @@ import math
 import sys
 from typing import Any
 
+import numpy as np
+
 from .asset_format import Asset, load
 
 JSON_SCHEMA_VERSION = 1
@@ -99,6 +101,8 @@ def describe(asset: Asset) -> dict:
         "graph_segments": _src_ranges(asset.graph_segments, s0),
         "features": sorted(asset.features),
         "pose_frames": int(asset.pose.found.sum()) if asset.pose is not None else None,
+        "root_motion_px": (float(np.abs(np.asarray(asset.root_motion, np.float64)).sum(axis=0)[0])
+                           if asset.root_motion is not None else None),
         "bake": _plain(asset.bake_settings),
     }
 
@@ -133,6 +137,9 @@ def format_text(d: dict) -> str:
     pose = d.get("pose_frames")
     skeleton = "not baked" if pose is None else f"33 landmarks in {pose} of {d['frames']} frames"
     out.append(f"  skeleton: {skeleton}")
+    travel = d.get("root_motion_px")
+    out.append("  root motion: " + ("not baked (re-bake for sprite.root_motion)" if travel is None else
+                                    f"{travel:.0f} source pixels of travel in all"))
     out.append("")
     out.append(f"alphabet ({_n(len(d['actions']), 'action')}, most significant first; source frames, inclusive):")
     if not d["actions"]:

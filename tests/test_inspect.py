@@ -68,6 +68,7 @@ def test_json_output(asset, capsys):
     assert d["features"] == ["aspect"] and d["bake"] == {"motif_lengths": [40, 80], "blob": "0102"}
     assert d["empty_frames"] == 0 and d["frame_bytes"] > 0
     assert d["pose_frames"] is None
+    assert d["root_motion_px"] is None  # the test asset stores no root motion
 
 
 def test_text_output(asset, capsys):

@@ -39,7 +39,7 @@ import numpy as np
 import peopletex
 from peopletex.bake.pipeline import bake
 from peopletex.bake.transitions import edge_positions, morph_lines
-from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiply, texels_to_float
+from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
 CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4")
@@ -62,7 +62,7 @@ def _grid(asset, frames):
 
 def _crop(asset, f):
     p = asset.placement(f)
-    return texels_to_float(premultiply(asset.frame(f))), (p.x, p.y), (p.feet_x, p.feet_y)
+    return premultiplied(np.asarray(asset.frame(f))), (p.x, p.y), (p.feet_x, p.feet_y)
 
 
 def measure(asset, fork, lines) -> tuple[float, float, float, np.ndarray]:

@@ -94,6 +94,17 @@ def unpremultiply(rgba: np.ndarray) -> np.ndarray:
     return out
 
 
+def premultiplied(rgba: np.ndarray) -> np.ndarray:
+    """Straight-alpha uint8 RGBA (h, w, 4) -> premultiplied float64 in [0, 1], as the shaders see
+    each texel: the texture holds the straight crop and every fetch multiplies colour by alpha."""
+    rgba = np.asarray(rgba)
+    if rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4:
+        raise ValueError(f"expected a uint8 RGBA image of shape (h, w, 4), got {rgba.dtype} {rgba.shape}")
+    f = rgba.astype(np.float64) / 255.0
+    f[..., :3] *= f[..., 3:4]
+    return f
+
+
 def texels_to_float(premult: np.ndarray) -> np.ndarray:
     """Premultiplied uint8 texels -> float64 in [0, 1], as a shader's texelFetch sees them."""
     return np.asarray(premult, dtype=np.float64) / 255.0

@@ -63,7 +63,7 @@ class DrawStats:
     sprites: int = 0        #: items that put pixels down (empty frames do not)
     draw_calls: int = 0     #: sprite and morph draw calls (the background not counted)
     uploads: int = 0        #: frames decoded and uploaded
-    decode_s: float = 0.0   #: time decoding and premultiplying frames
+    decode_s: float = 0.0   #: time decoding frames
     upload_s: float = 0.0   #: time writing them into the texture array
 
 

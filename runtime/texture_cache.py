@@ -7,9 +7,11 @@ slot as large as the asset's largest crop (known up front from
 the rest of the slot is never read, because the shaders fetch texels by hand
 and treat everything outside the frame's own ``(w, h)`` as transparent.
 
-Colours are premultiplied on upload, in numpy
-(:func:`~peopletex.runtime.morph_reference.premultiply`), so every shader
-reads premultiplied texels and blends with ``(ONE, ONE_MINUS_SRC_ALPHA)``.
+Crops are uploaded as the asset decodes them, straight alpha, with no work
+on the CPU; the shaders premultiply each texel as they fetch it
+(``shaders/bilinear.glsl``; the numpy reference is
+:func:`~peopletex.runtime.morph_reference.premultiplied`) and blend with
+``(ONE, ONE_MINUS_SRC_ALPHA)``.
 
 Uploads are batched: :meth:`TextureCache.prepare` takes every frame one
 draw needs, decodes all the missing ones, then writes them, before any
@@ -29,7 +31,6 @@ from dataclasses import dataclass
 import numpy as np
 
 from ..errors import AssetError, RenderError
-from .morph_reference import premultiply
 
 PARALLEL_DECODE_MIN = 4  # frames in one batch before decoding is spread over threads
 _POOL: ThreadPoolExecutor | None = None
@@ -214,10 +215,10 @@ class TextureCache:
             raise AssetError(
                 f"frame {f} decoded to {img.dtype} {img.shape}, but its placement says ({h}, {w}, 4) uint8"
             )
-        return premultiply(img)
+        return img
 
     def _decode(self, frames) -> list[np.ndarray]:
-        """Decode and premultiply frames, in order; a batch is spread over the CPU cores
+        """Decode frames, in order; a batch is spread over the CPU cores
         (the image decoders release the GIL), an error is raised in order."""
         t0 = time.perf_counter()
         if len(frames) >= PARALLEL_DECODE_MIN:

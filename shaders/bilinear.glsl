@@ -1,4 +1,4 @@
-// Bilinear sampling of one premultiplied RGBA layer of a texture array, by hand.
+// Bilinear sampling of one RGBA layer of a texture array, by hand, premultiplied.
 //
 // The same arithmetic as runtime/morph_reference.py:sample_bilinear. Texel
 // (i, j) of a crop of `size` pixels has its centre at (i + 0.5, j + 0.5) in
@@ -6,12 +6,16 @@
 // transparent zero, so nothing outside a frame is ever smeared in. The
 // fetches are texelFetch, not the hardware filter, so results do not depend
 // on the driver's filtering precision or on what else is stored in the slot.
+// The texture holds straight-alpha texels as the asset decodes them; each
+// fetched texel is premultiplied here, before the interpolation, exactly as
+// runtime/morph_reference.py:premultiplied does in numpy.
 
 vec4 fetch_texel(sampler2DArray frames, ivec2 p, ivec2 size, int layer) {
     if (p.x < 0 || p.y < 0 || p.x >= size.x || p.y >= size.y) {
         return vec4(0.0);
     }
-    return texelFetch(frames, ivec3(p, layer), 0);
+    vec4 t = texelFetch(frames, ivec3(p, layer), 0);
+    return vec4(t.rgb * t.a, t.a);
 }
 
 vec4 sample_bilinear(sampler2DArray frames, vec2 c, ivec2 size, int layer) {

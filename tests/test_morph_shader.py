@@ -36,7 +36,7 @@ def renderer(gl):
 
 
 def crop(asset, i):
-    return mr.texels_to_float(mr.premultiply(np.asarray(asset.frame(i))))
+    return mr.premultiplied(np.asarray(asset.frame(i)))  # as the shaders fetch it
 
 
 def reference(asset, view, pos, scale=1.0, flip=False, params=mr.DEFAULT_PARAMS):

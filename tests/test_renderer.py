@@ -40,6 +40,7 @@ def renderer(gl):
 
 
 def premult(asset, i):
+    """Frame i premultiplied and rounded, as an RGBA8 framebuffer holds it drawn at whole pixels."""
     return mr.premultiply(np.asarray(asset.frame(i)))
 
 
@@ -74,7 +75,7 @@ def test_scale_grows_about_the_feet_and_matches_the_reference(renderer, asset, s
     got = renderer.read_rgba(premultiplied=True)
     p = asset.placement(4)
     gx, gy = mr.sprite_grid((40, 32), (21, 31), scale, flip)
-    ref = mr.to_uint8(mr.frame_anchored(mr.texels_to_float(premult(asset, 4)), (p.x, p.y), (p.feet_x, p.feet_y), gx, gy))
+    ref = mr.to_uint8(mr.frame_anchored(mr.premultiplied(np.asarray(asset.frame(4))), (p.x, p.y), (p.feet_x, p.feet_y), gx, gy))
     assert np.abs(got.astype(np.int16) - ref).max() <= 1
     rows = np.flatnonzero(got[..., 3].max(axis=1))
     cols = np.flatnonzero(got[..., 3].max(axis=0))
@@ -216,7 +217,7 @@ def test_cache_slots_hold_the_premultiplied_frames(gl, asset):
         data = np.frombuffer(cache.texture.read(alignment=1), np.uint8).reshape(cache.capacity, sh, sw, 4)
         for f in (3, 4):
             h, w = asset.placement(f).h, asset.placement(f).w
-            np.testing.assert_array_equal(data[layers[f], :h, :w], premult(asset, f))
+            np.testing.assert_array_equal(data[layers[f], :h, :w], np.asarray(asset.frame(f)))  # straight
     finally:
         cache.release()
 
@@ -288,7 +289,7 @@ def test_batched_decode_on_threads_matches_one_by_one_and_keeps_errors(gl, asset
         assert len(frames) >= tc.PARALLEL_DECODE_MIN
         fast = cache._decode(frames)
         for f, img in zip(frames, fast):
-            np.testing.assert_array_equal(img, mr.premultiply(np.asarray(asset.frame(f))))
+            np.testing.assert_array_equal(img, np.asarray(asset.frame(f)))  # as decoded: no CPU work
     finally:
         cache.release()
     # A chunk that fails its checksum raises AssetError from the threaded path too.

@@ -1,8 +1,8 @@
 """Benchmark of the renderer: sprites per frame at 1280x720, a tenth of them morphing.
 
-Prints, for 1, 10 and 100 sprites of one asset drawn into a 1280x720 target
-over a background image (a tenth of the sprites, rounded down, in a
-Beier-Neely morph, section 3.2 of the paper):
+Prints, for 1, 10, 100 and 1,000 sprites of one asset drawn into a 1280x720
+target over a background image, with none, a tenth or all of them in a
+Beier-Neely morph (section 3.2 of the paper):
 
 * frames per second and milliseconds per frame, and the split of a frame's
   time into decoding frames from the asset (``DrawStats.decode_s``),
@@ -176,9 +176,11 @@ def main(argv=None) -> int:
                 f"{'calls':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} {'x faster':>8} {'decode x':>8}")
         print(head)
         print("-" * len(head))
-        rows = [(1, 0, False), (1, 1, False), (10, 1, False), (100, 10, False), (100, 10, True)]
+        rows = [(1, 0, False), (1, 1, False), (10, 1, False), (10, 10, False), (100, 0, False),
+                (100, 10, False), (100, 100, False), (100, 10, True), (1000, 0, False), (1000, 100, False)]
         for n, k, resident in rows:
-            m, b = measure(ctx, made.path, n, k, args.frames, resident)
+            # a thousand sprites take a second or more a frame in software GL: fewer frames there
+            m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident)
             cv_ms = n * seek_ms + b["draw"]  # seek and decode per sprite, then at least the same drawing
             ratio = f"{m['ms'] / b['ms']:>10.2f}" if k else f"{'-':>10}"
             streamed = m["decode"] + m["upload"]

@@ -377,7 +377,7 @@ def sprite_grid(size, position, scale: float = 1.0, flip: bool = False):
 
 
 def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t, gx, gy,
-                   params: MorphParams = DEFAULT_PARAMS):
+                   params: MorphParams = DEFAULT_PARAMS, mirror_b: bool = False):
     """Morph two placed crops, sampled at anchor-relative points; the renderer's reference.
 
     Each crop sits in its frame's source coordinates with its top-left
@@ -399,6 +399,9 @@ def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t,
     gx, gy : ndarray
         Output points relative to the feet (see :func:`sprite_grid`).
     params : MorphParams
+    mirror_b : bool
+        Frame b is taken as its mirror image about its feet (a mirrored join):
+        the lines' b halves are in that image, and b is sampled at ``-x``.
 
     Returns
     -------
@@ -409,10 +412,10 @@ def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t,
     mid = interpolate_lines(rel_a, rel_b, t)
     rel_a, rel_b, mid = usable_pairs(rel_a, rel_b, mid)
     out = 0.0
-    for crop, origin, feet, rel, weight in ((crop_a, origin_a, feet_a, rel_a, 1.0 - t),
-                                            (crop_b, origin_b, feet_b, rel_b, t)):
+    for crop, origin, feet, rel, weight, sign in ((crop_a, origin_a, feet_a, rel_a, 1.0 - t, 1.0),
+                                                  (crop_b, origin_b, feet_b, rel_b, t, -1.0 if mirror_b else 1.0)):
         xs, ys = warp_points(gx, gy, mid, rel, params)
-        sx = xs + feet[0] - origin[0]
+        sx = sign * xs + feet[0] - origin[0]
         sy = ys + feet[1] - origin[1]
         out = out + weight * sample_bilinear(crop, sx, sy)
     return out

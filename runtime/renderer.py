@@ -289,10 +289,11 @@ class Renderer:
             if isinstance(it.view, MorphView):
                 # The end weights are the end frames: draw them as still frames
                 # (exactly the same pixels, and instanced with their neighbours).
-                if it.view.t <= 0.0:
-                    it = it._replace(view=FrameView(it.view.frame_a))
-                elif it.view.t >= 1.0:
-                    it = it._replace(view=FrameView(it.view.frame_b))
+                v = it.view
+                if v.t <= 0.0:
+                    it = it._replace(view=FrameView(v.frame_a, v.mirrored))
+                elif v.t >= 1.0:
+                    it = it._replace(view=FrameView(v.frame_b, v.mirrored != v.mirror_b))
                 else:
                     groups.append(("morph", it.asset, [it]))
                     continue
@@ -347,7 +348,8 @@ class Renderer:
             if w == 0 or h == 0:
                 continue
             fx, fy = float(anchors[f, 2]), float(anchors[f, 3])
-            rows.append((it.x, it.y, it.scale, -1.0 if it.flip else 1.0, x - fx, y - fy, w, h, layers[f]))
+            flip = bool(it.flip) != bool(it.view.mirrored)
+            rows.append((it.x, it.y, it.scale, -1.0 if flip else 1.0, x - fx, y - fy, w, h, layers[f]))
         if not rows:
             return 0
         data = np.asarray(rows, dtype="f4")
@@ -389,6 +391,8 @@ class Renderer:
         crop_a = pa[:2] - feet_a
         crop_b = pb[:2] - feet_b
         rects = [np.r_[c, c + p[2:4]] for c, p in ((crop_a, pa), (crop_b, pb)) if p[2] > 0 and p[3] > 0]
+        if view.mirror_b and pb[2] > 0 and pb[3] > 0:  # frame b's crop, mirrored about its feet
+            rects[-1] = np.r_[-(crop_b[0] + pb[2]), crop_b[1], -crop_b[0], crop_b[1] + pb[3]]
         if not rects:
             return 0
         lines = np.asarray(view.lines, dtype=np.float64)
@@ -429,7 +433,8 @@ class Renderer:
             return out.tobytes()
 
         prog["u_target_size"].value = tuple(float(v) for v in target_size)
-        prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if item.flip else 1.0)
+        flip = bool(item.flip) != bool(view.mirrored)
+        prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
         prog["u_line_count"].value = n_lines
         prog["u_lines_mid"].write(padded(mid))
@@ -444,6 +449,7 @@ class Renderer:
         prog["u_crop_b"].value = tuple(float(v) for v in crop_b)
         prog["u_size_b"].value = (int(pb[2]), int(pb[3]))
         prog["u_layer_b"].value = int(layers[fb])
+        prog["u_mirror_b"].value = -1.0 if view.mirror_b else 1.0
         prog["u_frames"].value = 0
         cache.use(0)
         vao.render(_gl().TRIANGLE_STRIP, vertices=4)

@@ -11,7 +11,9 @@
 //     weight = (|Q-P|^p / (a + dist))^b
 // The weight depends only on X and PQ, so one loop warps toward both frames.
 // Frame a is sampled at X + sum(w Da)/sum(w), frame b likewise, and the two
-// are cross-dissolved (1 - t) A + t B in premultiplied space.
+// are cross-dissolved (1 - t) A + t B in premultiplied space. In a mirrored
+// join frame b is its mirror image about its feet: its lines are given in
+// that image and it is sampled at (-x, y).
 //
 // MAX_LINES is #defined by the loader.
 
@@ -32,6 +34,7 @@ uniform int u_layer_a;
 uniform vec2 u_crop_b;
 uniform ivec2 u_size_b;
 uniform int u_layer_b;
+uniform float u_mirror_b;             // -1: frame b is its mirror image about its feet (a mirrored join)
 
 in vec2 v_local;
 
@@ -50,7 +53,7 @@ void main() {
         return;
     }
     if (u_t >= 1.0) {
-        f_color = sample_bilinear(u_frames, X - u_crop_b, u_size_b, u_layer_b);
+        f_color = sample_bilinear(u_frames, vec2(u_mirror_b * X.x, X.y) - u_crop_b, u_size_b, u_layer_b);
         return;
     }
     vec2 sum_a = vec2(0.0);
@@ -87,6 +90,6 @@ void main() {
         Sb += sum_b / sum_w;
     }
     vec4 A = sample_bilinear(u_frames, Sa - u_crop_a, u_size_a, u_layer_a);
-    vec4 B = sample_bilinear(u_frames, Sb - u_crop_b, u_size_b, u_layer_b);
+    vec4 B = sample_bilinear(u_frames, vec2(u_mirror_b * Sb.x, Sb.y) - u_crop_b, u_size_b, u_layer_b);
     f_color = (1.0 - u_t) * A + u_t * B;
 }

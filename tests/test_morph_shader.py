@@ -41,11 +41,11 @@ def crop(asset, i):
 
 def reference(asset, view, pos, scale=1.0, flip=False, params=mr.DEFAULT_PARAMS):
     pa, pb = asset.placement(view.frame_a), asset.placement(view.frame_b)
-    gx, gy = mr.sprite_grid(SIZE, pos, scale, flip)
+    gx, gy = mr.sprite_grid(SIZE, pos, scale, flip != view.mirrored)
     out = mr.morph_anchored(
         crop(asset, view.frame_a), (pa.x, pa.y), (pa.feet_x, pa.feet_y),
         crop(asset, view.frame_b), (pb.x, pb.y), (pb.feet_x, pb.feet_y),
-        view.lines, view.t, gx, gy, params,
+        view.lines, view.t, gx, gy, params, mirror_b=view.mirror_b,
     )
     return mr.to_uint8(out)
 
@@ -92,6 +92,8 @@ CASES = [
     ("two", 0.65, (30, 55), 0.8, False, mr.DEFAULT_PARAMS),
     ("none", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
     ("degenerate", 0.4, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
+    ("mirror", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),  # a mirrored join
+    ("mirror", 0.3, (31.4, 60.2), 1.2, True, mr.DEFAULT_PARAMS),  # ... drawn by a sprite facing left
 ]
 
 
@@ -104,9 +106,18 @@ def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
         lines = np.array([[10, 60, 36, 60, 30, 56, 60, 56], [14, 24, 30, 54, 34, 16, 54, 50]], np.float32)
     elif kind == "degenerate":  # the second pair's line in frame b is a point
         lines = np.array([[10, 60, 36, 60, 30, 56, 60, 56], [14, 24, 30, 54, 40, 30, 40, 30]], np.float32)
+    elif kind == "mirror":  # frame b's box edges in its mirror image about its feet, paired side to side
+        fb = asset.placement(1)
+        lines = box_lines(asset, 0, 1)
+        b = lines[:, 4:].copy()
+        b[:, 0::2] = 2 * fb.feet_x - b[:, 0::2]  # mirrored: left and right swap places
+        lines[:, 4:] = b[[0, 3, 2, 1]]  # top, right <- mirrored left, bottom, left <- mirrored right
+        lines[[0, 2], 4:] = lines[[0, 2], 4:][:, [2, 3, 0, 1]]  # horizontal edges run left to right again
     else:
         lines = np.zeros((0, 8), np.float32)
-    view = MorphView(0, 1, t, lines)
+    view = MorphView(0, 1, t, lines, mirrored=(kind == "mirror" and flip), mirror_b=(kind == "mirror"))
+    if kind == "mirror" and flip:
+        flip = False  # the sprite's facing flips it instead of the draw item
     with Renderer(gl, SIZE, morph_params=params) as r:
         r.draw([(asset, view, pos[0], pos[1], scale, flip)])
         got = r.read_rgba(premultiplied=True)
@@ -118,6 +129,20 @@ def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
     assert err[keep].max() <= 2, f"max abs error {err[keep].max()}/255 away from edges"
     # and everywhere (edges included) it is at least close
     assert err.max() <= 16
+
+
+def test_a_mirrored_join_ends_on_the_mirror_image_of_frame_b(renderer, asset):
+    lines = np.zeros((0, 8), np.float32)
+    renderer.draw([(asset, MorphView(0, 1, 1.0, lines, mirror_b=True), 32, 60)])
+    end = renderer.read_rgba(premultiplied=True)
+    renderer.draw([(asset, FrameView(1, mirrored=True), 32, 60)])
+    mirrored = renderer.read_rgba(premultiplied=True)
+    renderer.draw([(asset, FrameView(1), 32, 60, 1.0, True)])
+    flipped = renderer.read_rgba(premultiplied=True)
+    np.testing.assert_array_equal(end, mirrored)
+    np.testing.assert_array_equal(mirrored, flipped)  # a mirrored view is the draw item's flip
+    renderer.draw([(asset, FrameView(1), 32, 60)])
+    assert not np.array_equal(renderer.read_rgba(premultiplied=True), mirrored)
 
 
 def test_pixels_warped_from_outside_a_frame_are_transparent(renderer, asset):

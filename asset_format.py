@@ -120,7 +120,7 @@ CACHE_BYTES = 128 << 20
 POSE_LANDMARKS = 33
 """Landmarks per frame in the optional ``pose`` field: MediaPipe's body landmarks, in its order."""
 
-_TRANSITION_KINDS = ("fork", "exit")
+_TRANSITION_KINDS = ("fork", "exit", "mirror")
 _USER_FIELDS = (
     "fps",
     "source_size",

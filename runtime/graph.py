@@ -183,6 +183,15 @@ class PlaybackGraph:
         self.fork_dst = [f.dst for f in forks]
         self.fork_bstart = [f.bstart for f in forks]
         self.fork_lines = [f.lines for f in forks]
+        # Mirrored joins: after one, the sprite faces the other way. Per free node, the
+        # mirrored joins it can launch, cheapest first (for Sprite.face).
+        self.fork_mirror = [f.kind == "mirror" for f in forks]
+        mirror_at: dict[int, list[int]] = {}
+        for fid in sorted((i for i, f in enumerate(forks) if f.kind == "mirror"), key=lambda i: (forks[i].cost, i)):
+            f = forks[fid]
+            for u in range(f.lo, f.src + 1):
+                mirror_at.setdefault(u, []).append(fid)
+        self.mirror_at = mirror_at
         rm = getattr(asset, "root_motion", None)
         # The feet's displacement into each frame (source pixels), or None for an asset without it.
         self.root_dx = [float(v) for v in rm[:, 0]] if rm is not None else None

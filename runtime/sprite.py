@@ -45,6 +45,7 @@ _STATE_KEYS = frozenset(
     ("format", "version", "asset", "settings", "clock", "acc", "paused", "rng",
      "pos", "morph", "action", "occurrence", "locked", "pending")
 )
+_FACING_KEYS = frozenset(("facing", "turn"))  # absent from snapshots made before sprites could turn
 _SETTING_KEYS = frozenset(
     ("random", "time_scale", "morph_frames", "sigma", "end_window", "exit_time", "max_pending", "max_events")
 )
@@ -165,6 +166,7 @@ class Sprite:
         "_pos", "_mj", "_ma", "_macap", "_mbase", "_mbstart", "_mf",
         "_act", "_act_start", "_act_end", "_act_rel", "_locked", "_pending", "_target", "_rng",
         "_max_pending", "_events", "_max_events", "_dropped", "_in_handler", "_rdx", "_rdy",
+        "_facing", "_mmirror", "_turn",
         "on_event", "__weakref__",
     )
 
@@ -194,6 +196,9 @@ class Sprite:
                 )
         self._rng = int(seed) & _MASK64
         self._rdx = self._rdy = 0.0
+        self._facing = 1
+        self._mmirror = False
+        self._turn = 0
         self._acc = 0
         self._clock = 0.0
         self._paused = False
@@ -280,13 +285,14 @@ class Sprite:
         """What to draw now: a :class:`FrameView`, or a :class:`MorphView` during a morph."""
         mj = self._mj
         if mj < 0:
-            return FrameView(self._pos)
+            return FrameView(self._pos, self._facing < 0)
         a = self._ma + mj
         if a > self._macap:
             a = self._macap
         mf = self._mf
         lines = self._g.fork_lines[mf] if mf >= 0 else EMPTY_LINES
-        return MorphView(a, self._pos, (mj + 1) / (self._k + 1), lines)
+        facing_a = -self._facing if self._mmirror else self._facing
+        return MorphView(a, self._pos, (mj + 1) / (self._k + 1), lines, facing_a < 0, self._mmirror)
 
     @property
     def frame(self) -> int:
@@ -294,11 +300,34 @@ class Sprite:
         return self._pos
 
     @property
+    def facing(self) -> int:
+        """+1 while the sprite faces as the footage was filmed, -1 after a mirrored join."""
+        return self._facing
+
+    def face(self, direction: int) -> None:
+        """Turn to ``direction`` (+1 as filmed, -1 mirrored) at the first mirrored join that
+        playback comes to, or stop waiting to turn when the sprite already faces that way.
+
+        The turn waits while a performed action is still protected, as other
+        commands do; an asset baked without mirrored joins never turns (see
+        ``graph.fork_mirror``).
+        """
+        if isinstance(direction, bool) or not _is_int(direction) or direction not in (1, -1):
+            raise SpriteError(f"face() takes +1 or -1, got {direction!r}")
+        self._turn = 0 if int(direction) == self._facing else int(direction)
+
+    @property
+    def turning(self) -> bool:
+        """Whether a :meth:`face` request waits for a mirrored join."""
+        return self._turn != 0
+
+    @property
     def root_motion(self) -> tuple[float, float]:
         """How far the filmed person's feet moved during the last :meth:`update`: ``(dx, dy)``
         in source pixels (scale them to the game's world).
 
-        Add it to the character's position to move the sprite as the footage moves,
+        The sprite's facing applies: after a mirrored join, dx is the footage's
+        reversed. Add it to the character's position to move the sprite as the footage moves,
         so a walk does not slide its feet; ignore it to keep the sprite where the
         game puts it (the behaviour of assets baked without root motion, for which
         it is always ``(0.0, 0.0)``). Through a morph, each stream's step counts
@@ -482,11 +511,12 @@ class Sprite:
             if rx is not None:  # the blend's motion: each stream's step, weighted as drawn
                 t = (mj + 1) / (self._k + 1)
                 a = self._ma + mj
+                fb = self._facing
                 if a <= self._macap:
-                    self._rdx += (1.0 - t) * rx[a]
+                    self._rdx += (1.0 - t) * (-fb if self._mmirror else fb) * rx[a]
                     self._rdy += (1.0 - t) * g.root_dy[a]
                 if q > p and q > self._mbstart:
-                    self._rdx += t * rx[q]
+                    self._rdx += t * fb * rx[q]
                     self._rdy += t * g.root_dy[q]
             if q <= p:  # b stream held at its segment's start
                 return
@@ -495,6 +525,8 @@ class Sprite:
         else:
             if self._act >= 0 and self._locked and p < self._act_rel:
                 c = CONTINUE
+            elif self._turn and p in g.mirror_at:  # face(): the first mirrored join that comes
+                c = g.mirror_at[p][0]
             elif self._target >= 0:
                 c = g.plan[self._target][p]
             elif self._random:
@@ -518,7 +550,7 @@ class Sprite:
                 self._mj = -1
                 rx = g.root_dx
                 if rx is not None:
-                    self._rdx += rx[q]
+                    self._rdx += self._facing * rx[q]
                     self._rdy += g.root_dy[q]
                 if self._act < 0 and self._target < 0:
                     return
@@ -529,7 +561,8 @@ class Sprite:
                 rx = g.root_dx
                 if rx is not None and p + 1 <= self._macap:  # the a stream steps on; b only jumped
                     t = 1.0 - 1.0 / (self._k + 1)
-                    self._rdx += t * rx[p + 1]
+                    fa = -self._facing if self._mmirror else self._facing
+                    self._rdx += t * fa * rx[p + 1]
                     self._rdy += t * g.root_dy[p + 1]
         if self._act >= 0:
             if launched:
@@ -569,6 +602,12 @@ class Sprite:
             dst = g.first_start[self._target]
             bstart = g.seg_start[dst]
         self._mf = c
+        mirror = c >= 0 and g.fork_mirror[c]
+        self._mmirror = mirror
+        if mirror:
+            self._facing = -self._facing
+            if self._turn == self._facing:
+                self._turn = 0
         self._ma = p + 1
         self._macap = acap
         base = dst - self._k
@@ -741,6 +780,8 @@ class Sprite:
             "occurrence": [self._act_start, self._act_end] if self._act >= 0 else None,
             "locked": self._locked,
             "pending": [names[a] for a in self._pending],
+            "facing": self._facing,
+            "turn": self._turn,
         }
 
     def set_state(self, state: dict) -> None:
@@ -778,6 +819,8 @@ class Sprite:
         self._locked = v.locked
         self._pending = list(v.pending)
         self._target = self._pending[0] if self._pending else -1
+        self._facing, self._turn = v.facing, v.turn
+        self._mmirror = self._mj >= 0 and self._mf >= 0 and self._g.fork_mirror[self._mf]
         self._events.clear()
 
 
@@ -791,9 +834,10 @@ class _Validated:
         if not isinstance(s, dict):
             raise SpriteError(f"a sprite snapshot is a dict from Sprite.get_state(), got {type(s).__name__}")
         keys = set(s)
-        if keys != _STATE_KEYS:
-            missing, extra = sorted(_STATE_KEYS - keys), sorted(map(str, keys - _STATE_KEYS))
-            raise SpriteError(f"sprite snapshot keys are wrong (missing {missing}, unexpected {extra})")
+        if not (_STATE_KEYS <= keys <= _STATE_KEYS | _FACING_KEYS) or len(keys & _FACING_KEYS) == 1:
+            missing, extra = sorted(_STATE_KEYS - keys), sorted(map(str, keys - _STATE_KEYS - _FACING_KEYS))
+            raise SpriteError(f"sprite snapshot keys are wrong (missing {missing}, unexpected {extra}; "
+                              "'facing' and 'turn' come together or not at all)")
         if not isinstance(s["format"], str) or s["format"] != STATE_FORMAT:
             raise bad("format", f"expected {STATE_FORMAT!r}, got {s['format']!r}")
         if not _is_int(s["version"]) or s["version"] != STATE_VERSION:
@@ -862,6 +906,12 @@ class _Validated:
         if len(p) > st["max_pending"]:
             raise bad("pending", f"{len(p)} actions pending, above max_pending={st['max_pending']}")
         self.pending_names = list(p)
+        self.facing, self.turn = s.get("facing", 1), s.get("turn", 0)
+        if not _is_int(self.facing) or self.facing not in (1, -1):
+            raise bad("facing", f"expected 1 or -1, got {self.facing!r}")
+        if not _is_int(self.turn) or self.turn not in (0, 1, -1) or self.turn == self.facing:
+            raise bad("turn", f"expected 0 or the other facing than {self.facing!r}, got {self.turn!r}")
+        self.facing, self.turn = int(self.facing), int(self.turn)
         self._bad = bad
 
     def check_against(self, g) -> None:

@@ -1,0 +1,107 @@
+"""Facing and mirrored joins: Sprite.face, the views' mirror flags, root motion and snapshots."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+from asset_builders import TINY, write_asset
+
+from peopletex import SpriteError
+from peopletex.asset_format import load
+from peopletex.runtime.sprite import Sprite
+from peopletex.runtime.views import FrameView, MorphView
+
+# TINY plus one mirrored join: playing frame 9, the next frame may be frame 30 mirrored.
+MIRROR = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror")])
+
+
+@pytest.fixture
+def asset(tmp_path):
+    n = TINY["n"]
+    rm = np.zeros((n, 2), np.float32)
+    rm[:, 0] = 1.0  # the person walks right 1 px a frame throughout
+    a = load(write_asset(tmp_path / "mirror.ptex", **dict(MIRROR, root_motion=rm)))
+    yield a
+    a.close()
+
+
+def test_face_takes_the_first_mirrored_join_and_the_views_say_so(asset):
+    s = Sprite(asset, start_frame=2, morph_frames=4)
+    assert s.facing == 1 and s.graph.mirror_at[9] and not s.turning
+    s.face(-1)
+    assert s.turning and s.facing == 1
+    views, motion = [], []
+    for _ in range(14):
+        s.update(0.1)
+        views.append(s.current)
+        motion.append(s.root_motion[0])
+    first = next(i for i, v in enumerate(views) if isinstance(v, MorphView))
+    end = next(i for i in range(first, len(views)) if isinstance(views[i], FrameView))
+    morph = views[first:end]
+    # launched from the join's window (frames 5..9): a as filmed, b mirrored, b's stream running up to 30
+    assert len(morph) == 4 and all(v.mirror_b and not v.mirrored for v in morph)
+    assert [v.frame_b for v in morph] == [26, 27, 28, 29] and views[end] == FrameView(30, mirrored=True)
+    assert s.facing == -1 and not s.turning
+    assert motion[:first] == [1.0] * first  # walking right as filmed
+    assert motion[end] == -1.0  # and left once mirrored
+    s.face(-1)
+    assert not s.turning  # already facing that way
+
+
+def test_idle_playback_without_a_request_keeps_facing_past_the_join(asset):
+    s = Sprite(asset, start_frame=2)
+    for _ in range(10):
+        s.update(0.1)
+    assert s.facing == 1 and s.frame == 12
+
+
+def test_facing_is_part_of_a_snapshot(asset):
+    s = Sprite(asset, start_frame=2)
+    s.face(-1)
+    for _ in range(12):
+        s.update(0.1)
+    state = s.get_state()
+    assert state["facing"] == -1 and state["turn"] == 0
+    t = Sprite(asset)
+    t.set_state(state)
+    assert t.facing == -1 and t.current == s.current
+    s.update(0.3)
+    t.update(0.3)
+    assert t.current == s.current and t.root_motion == s.root_motion
+    # a snapshot made before sprites could turn faces as filmed
+    old = {k: v for k, v in state.items() if k not in ("facing", "turn")}
+    t.set_state(old)
+    assert t.facing == 1
+
+
+@pytest.mark.parametrize("field, value, message", [
+    ("facing", 0, "expected 1 or -1"),
+    ("facing", True, "expected 1 or -1"),
+    ("turn", -1, "other facing"),
+    ("turn", 7, "other facing"),
+])
+def test_bad_facing_in_a_snapshot_is_refused(asset, field, value, message):
+    s = Sprite(asset, start_frame=2)
+    state = s.get_state()
+    state[field] = value
+    if field == "turn" and value == -1:
+        state["facing"] = -1  # turning to where it already faces
+    with pytest.raises(SpriteError, match=message):
+        s.set_state(state)
+    half = {k: v for k, v in s.get_state().items() if k != "turn"}
+    with pytest.raises(SpriteError, match="come together"):
+        s.set_state(half)
+
+
+@pytest.mark.parametrize("bad", [0, 2, True, 1.0, "left", None])
+def test_face_takes_plus_or_minus_one(asset, bad):
+    with pytest.raises(SpriteError, match=r"face\(\) takes"):
+        Sprite(asset).face(bad)
+
+
+def test_an_asset_without_mirrored_joins_never_turns(tmp_path):
+    s = Sprite(load(write_asset(tmp_path / "plain.ptex", **TINY)), start_frame=2)
+    s.face(-1)
+    for _ in range(100):
+        s.update(0.1)
+    assert s.facing == 1 and s.turning and not s.graph.mirror_at

@@ -402,9 +402,10 @@ def bake(footage, out, **options) -> BakeResult:
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
         height = float(np.nanmedian(features["bbox_h"]))
         tally = [0]
+        anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
         forks = build_transitions(sil, valid, features, motifs, ends,
                                   opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally,
-                                  landmarks, fp.fps)
+                                  landmarks, fp.fps, anchors[:, 2])
         comparisons = tally[0]
         timings["transitions"] = time.perf_counter() - t
 
@@ -422,7 +423,6 @@ def bake(footage, out, **options) -> BakeResult:
         timings["graph"] = time.perf_counter() - t
 
         t = time.perf_counter()
-        anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
         header = {
             "fps": fp.fps,
             "source_size": list(fp.size),

@@ -36,7 +36,7 @@ from dataclasses import dataclass
 import numpy as np
 
 from .pose import BONES, normalised_joints, pose_distance, torso_length
-from .silhouette import comparison_matrix
+from .silhouette import GRID, comparison_matrix
 
 LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
 EDGES = ("left", "right", "top", "bottom")
@@ -98,9 +98,10 @@ def travel_heading(centroid_x: np.ndarray, height: float, window: int = 5,
     return out
 
 
-def turns_round(heading, src: int, dst: int) -> bool:
-    """True when a fork from ``src`` to ``dst`` would reverse the direction of travel."""
-    return heading is not None and int(heading[src]) * int(heading[dst]) < 0
+def turns_round(heading, src: int, dst: int, mirror: bool = False) -> bool:
+    """True when a fork from ``src`` to ``dst`` (into its mirror image with ``mirror``) would
+    reverse the direction of travel."""
+    return heading is not None and int(heading[src]) * int(heading[dst]) * (-1 if mirror else 1) < 0
 
 
 class _Comparisons:
@@ -113,14 +114,15 @@ class _Comparisons:
     one can be chosen.
     """
 
-    def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None):
+    def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None,
+                 cols_sil=None):
         self.rows = self._union(rows, len(valid))
         self.cols = self._union(cols, len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
         self.col_at = {f: k for k, f in enumerate(self.cols)}
         self.pd = None
         if len(self.rows) and len(self.cols):
-            self.xi = comparison_matrix(sil[self.rows], sil[self.cols])
+            self.xi = comparison_matrix(sil[self.rows], (sil if cols_sil is None else cols_sil)[self.cols])
             self.xi[~valid[self.rows], :] = np.inf
             self.xi[:, ~valid[self.cols]] = np.inf
             if joints is not None:
@@ -150,7 +152,7 @@ class _Comparisons:
         r0, c0 = self.row_at[a0], self.col_at[b0]
         block = self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)]
         f, g, cost = best_consecutive_pair(block)
-        if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1):
+        if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1, kind == "mirror"):
             return None
         if self.pd is not None and limbs_apart(self.pd[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)], f, g):
             return None
@@ -177,6 +179,12 @@ def limbs_apart(pd: np.ndarray, f: int, g: int) -> bool:
     d = np.array([pd[f, g], pd[f + 1, g + 1]])
     d = d[np.isfinite(d)]
     return bool(len(d)) and float(d.mean()) > POSE_JOIN_MAX
+
+
+def mirror_silhouettes(sil: np.ndarray, grid: tuple[int, int] = GRID) -> np.ndarray:
+    """Each normalized silhouette mirrored left to right about its centroid (the grid's centre)."""
+    w, h = grid
+    return np.ascontiguousarray(sil.reshape(len(sil), h, w)[:, :, ::-1].reshape(len(sil), -1))
 
 
 def fork_occurrences(mo) -> list[tuple[int, int]]:
@@ -212,7 +220,7 @@ def _start_motifs(motifs) -> dict[int, list[int]]:
 
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                exit_window: int, tally: list[int] | None = None,
-               heading: np.ndarray | None = None, joints=None) -> list[tuple]:
+               heading: np.ndarray | None = None, joints=None, mirror: bool = False) -> list[tuple]:
     """Every fork of the footage (without lines yet).
 
     Parameters
@@ -234,6 +242,9 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     joints : (ndarray (N, J, 2), ndarray (N, J)), optional
         :func:`~.pose.normalised_joints`: the pose distance joins the cost
         (:func:`with_pose`) and a fork whose limbs lie apart is not made.
+    mirror : bool
+        Also make mirrored joins (kind ``mirror``): from the same places as
+        the exits into the mirror image of every occurrence's start.
     """
     n = len(valid)
     forks = []
@@ -264,38 +275,54 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
             if fk and fk[0] + 1 != fk[1]:
                 exits.append(fk + (s,))
     forks += prune_exits(exits, _start_motifs(motifs))
+    if mirror:
+        mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
+                            cols_sil=mirror_silhouettes(sil))
+        computed += mcmp.size
+        turns = []
+        for e in leave:
+            for s in starts:
+                fk = mcmp.fork(a_ranges[e], b_ranges[s], -1, "mirror", heading)
+                if fk:
+                    turns.append(fk + (s,))
+        forks += prune_exits(turns, _start_motifs(motifs))
     if tally is not None:
         tally[0] += computed
-    # One fork per (src, dst); cheapest kept.
+    # One fork per (src, dst, mirrored or not); cheapest kept.
     best = {}
     for fk in forks:
-        key = (fk[0], fk[1])
-        if fk[0] + 1 == fk[1]:
+        key = (fk[0], fk[1], fk[4] == "mirror")
+        if fk[0] + 1 == fk[1] and fk[4] != "mirror":
             continue
         if key not in best or fk[2] < best[key][2]:
             best[key] = fk
-    return sorted(best.values(), key=lambda t: (t[0], t[1]))
+    return sorted(best.values(), key=lambda t: (t[0], t[1], t[4]))
 
 
-def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, joints=None) -> list[tuple]:
+def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, joints=None,
+                         mirror: bool = False) -> list[tuple]:
     """The same forks, one small comparison matrix per pair of ranges (the plain reference)."""
     n = len(valid)
+
+    msil = mirror_silhouettes(sil) if mirror else None
 
     def pair(a_range, b_range, motif, kind):
         ia = np.arange(*a_range)
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
             return None
-        xi = comparison_matrix(sil[ia], sil[ib])
+        xi = comparison_matrix(sil[ia], (msil if kind == "mirror" else sil)[ib])
         xi[~valid[ia], :] = np.inf
         xi[:, ~valid[ib]] = np.inf
         pd = None
         if joints is not None:
             xi, pd = with_pose(xi, joints, ia, ib)
         f, g, cost = best_consecutive_pair(xi.astype(np.float64))
-        if not np.isfinite(cost) or turns_round(heading, int(ia[f]), int(ib[g + 1])):
+        if not np.isfinite(cost):
             return None
         if pd is not None and limbs_apart(pd, f, g):
+            return None
+        if turns_round(heading, int(ia[f]), int(ib[g + 1]), kind == "mirror"):
             return None
         return int(ia[f]), int(ib[g + 1]), cost, motif, kind
 
@@ -317,11 +344,20 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
                 if fk and fk[0] + 1 != fk[1]:
                     exits.append(fk + (s,))
     forks += prune_exits(exits, _start_motifs(motifs))
+    if mirror:
+        turns = []
+        for e in leave:
+            for s in starts:
+                fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, "mirror")
+                if fk:
+                    turns.append(fk + (s,))
+        forks += prune_exits(turns, _start_motifs(motifs))
     best = {}
     for fk in forks:
-        if fk[0] + 1 != fk[1] and ((fk[0], fk[1]) not in best or fk[2] < best[(fk[0], fk[1])][2]):
-            best[(fk[0], fk[1])] = fk
-    return sorted(best.values(), key=lambda t: (t[0], t[1]))
+        key = (fk[0], fk[1], fk[4] == "mirror")
+        if (fk[0] + 1 != fk[1] or fk[4] == "mirror") and (key not in best or fk[2] < best[key][2]):
+            best[key] = fk
+    return sorted(best.values(), key=lambda t: (t[0], t[1], t[4]))
 
 
 def edge_positions(features: dict[str, np.ndarray]) -> np.ndarray:
@@ -370,6 +406,32 @@ def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: 
     return np.asarray(rows, np.float32).reshape(-1, 8)
 
 
+_MIRROR_EDGE = {"left": "right", "right": "left", "top": "top", "bottom": "bottom"}
+
+
+def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
+                       edges: np.ndarray, feet_x: float) -> np.ndarray:
+    """Line pairs of a mirrored join: frame a's fixed box edges against those of frame b's mirror image.
+
+    Mirrored about b's feet (``x -> 2 feet_x - x``), b's right edge becomes its
+    left and the horizontal edges run the other way; each b line is given in
+    that mirror image, as ``MorphView.mirror_b`` draws it.
+    """
+    fixed_a = fixed_edges(edges, src, threshold)
+    fixed_b = fixed_edges(edges, dst, threshold)
+    rows = []
+    for k, name in enumerate(EDGES):
+        partner = _MIRROR_EDGE[name]
+        if not (fixed_a[k] and fixed_b[EDGES.index(partner)]):
+            continue
+        x0, y0, x1, y1 = edge_line(features, dst, partner)
+        m = (2 * feet_x - x0, y0, 2 * feet_x - x1, y1)
+        if name in ("top", "bottom"):
+            m = (m[2], m[3], m[0], m[1])
+        rows.append(edge_line(features, src, name) + m)
+    return np.asarray(rows, np.float32).reshape(-1, 8)
+
+
 def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
     """Beier-Neely line pairs along the bones seen in both frames of a fork, (L, 8) float32.
 
@@ -394,7 +456,7 @@ def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
 
 def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold,
                       tally: list[int] | None = None, landmarks: np.ndarray | None = None,
-                      fps: float = 30.0) -> list[Fork]:
+                      fps: float = 30.0, feet_x: np.ndarray | None = None) -> list[Fork]:
     """All forks with their morph lines.
 
     With ``landmarks`` (the (N, 33, 3) skeleton), the pose distance joins the
@@ -406,10 +468,14 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     heading = travel_heading(features["centroid_x"], height)
     edges = edge_positions(features)
     joints = normalised_joints(landmarks, fps) if landmarks is not None else None
+    feet = features["centroid_x"] if feet_x is None else feet_x
     for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading,
-                                                  joints):
-        lines = morph_lines(features, src, dst, line_threshold, edges)
-        if landmarks is not None:
-            lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
+                                                  joints, mirror=True):
+        if kind == "mirror":  # box edges only: the skeleton's sides would need swapping too
+            lines = mirror_morph_lines(features, src, dst, line_threshold, edges, float(feet[dst]))
+        else:
+            lines = morph_lines(features, src, dst, line_threshold, edges)
+            if landmarks is not None:
+                lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
         out.append(Fork(src, dst, cost, motif, kind, lines))
     return out

@@ -49,7 +49,7 @@ def test_bake_writes_an_asset_that_loads(baked):
         assert p.x <= xs.min() and p.x + p.w >= xs.max() and p.y <= ys.min() and p.y + p.h >= ys.max()
         assert asset.bake_settings["motifs"] == 5 and asset.bake_settings["method"] == "exact"
         for t in asset.transitions:
-            assert t.src + 1 != t.dst and t.lines.shape[1] == 8
+            assert (t.src + 1 != t.dst or t.kind == "mirror") and t.lines.shape[1] == 8  # a turn may be in place
         seg_frames = sum(e - s for s, e in asset.graph_segments)
         assert seg_frames > 0.9 * asset.frame_count
 

@@ -230,3 +230,42 @@ def test_bones_too_short_to_have_a_direction_are_not_lines():
     shoulder = [*lm[0, L_SHOULDER, :2], *lm[0, R_SHOULDER, :2]]
     assert not any(np.allclose(row[:4], shoulder) for row in lines)
     assert len(bone_lines(lm, 0, 0)) > len(lines)
+
+
+def test_mirrored_joins_find_the_mirror_image_and_equal_the_reference():
+    from peopletex.bake.silhouette import GRID
+    from peopletex.bake.transitions import find_forks_reference, mirror_silhouettes
+
+    rng = np.random.default_rng(11)
+    d = GRID[0] * GRID[1]
+    sil = rng.random((120, d)).astype(np.float32)
+    sil[55:85] = mirror_silhouettes(sil[22:52])  # the second walk starts as the mirror image of the first's end
+    valid = np.ones(len(sil), bool)
+    motifs = [Motif(0, 30, 0, [(0, 30)]), Motif(1, 30, 60, [(60, 90)])]
+    plain = find_forks(sil, valid, motifs, ends=[120], exit_window=5)
+    fast = find_forks(sil, valid, motifs, ends=[120], exit_window=5, mirror=True)
+    ref = find_forks_reference(sil, valid, motifs, ends=[120], exit_window=5, mirror=True)
+    assert [f[:2] + f[3:] for f in fast] == [f[:2] + f[3:] for f in ref]
+    np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
+    assert not [f for f in plain if f[4] == "mirror"]
+    mirrors = [f for f in fast if f[4] == "mirror"]
+    # leaving the first walk's end into the start of its mirror image costs nothing
+    best = min((f for f in mirrors if 20 <= f[0] < 30 and 55 <= f[1] < 62), key=lambda f: f[2])
+    assert best[2] == pytest.approx(0.0, abs=1e-6) and best[1] == best[0] + 33 + 1
+    np.testing.assert_array_equal(mirror_silhouettes(mirror_silhouettes(sil)), sil)
+
+
+def test_mirrored_join_lines_pair_each_edge_with_its_mirror_image():
+    from peopletex.bake.transitions import edge_positions, mirror_morph_lines
+
+    n = 20
+    feats = {"bbox_x": np.full(n, 10.0), "bbox_y": np.full(n, 20.0),
+             "bbox_w": np.full(n, 40.0), "bbox_h": np.full(n, 100.0)}
+    feats["bbox_x"][10:] = 100.0  # frame b's box: 100..140, feet at 110 (left of its middle)
+    lines = mirror_morph_lines(feats, 3, 15, 1.0, edge_positions(feats), feet_x=110.0)
+    by_a = {tuple(row[:4]): row[4:] for row in lines.tolist()}
+    # mirrored about 110, b's box 100..140 becomes 80..120: a's left (x 10) pairs with x 80, a's right with 120
+    assert by_a[(10.0, 20.0, 10.0, 120.0)] == [80.0, 20.0, 80.0, 120.0]
+    assert by_a[(50.0, 20.0, 50.0, 120.0)] == [120.0, 20.0, 120.0, 120.0]
+    assert by_a[(10.0, 20.0, 50.0, 20.0)] == [80.0, 20.0, 120.0, 20.0]  # the top, still left to right
+    assert len(lines) == 4

@@ -39,7 +39,8 @@ class Event:
         For ``transition`` only: the transition's source frames (``src``, the
         last frame of the footage left, and ``dst``, the first frame shown
         after the morph), its cost from the asset (None for the fallback
-        dissolves) and its kind: ``"fork"`` or ``"exit"`` as baked, ``"wrap"``
+        dissolves) and its kind: ``"fork"``, ``"exit"`` or ``"mirror"`` as baked
+        (after a ``"mirror"`` the sprite faces the other way), ``"wrap"``
         for the dead-end dissolve, ``"dissolve"`` for the straight dissolve
         into an action no transition reaches.
     """

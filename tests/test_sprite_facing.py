@@ -48,6 +48,14 @@ def test_face_takes_the_first_mirrored_join_and_the_views_say_so(asset):
     assert not s.turning  # already facing that way
 
 
+def test_a_turn_is_reported_as_a_mirror_transition(asset):
+    s = Sprite(asset, start_frame=2)
+    s.face(-1)
+    s.update(0.5)
+    turns = [e for e in s.poll_events() if e.kind == "transition"]
+    assert [(e.via, e.src, e.dst) for e in turns] == [("mirror", asset.source_start + 9, asset.source_start + 30)]
+
+
 def test_idle_playback_without_a_request_keeps_facing_past_the_join(asset):
     s = Sprite(asset, start_frame=2)
     for _ in range(10):

@@ -6,7 +6,11 @@ behaviour of section 3 of the paper) starting at its own frame of the
 playable graph, at its own speed (plus or minus 8 %), now and then performing
 a random action, so no two move in step. Extras stand in depth rows between
 a horizon and the bottom of the picture, smaller and higher the farther they
-are, some mirrored, and are drawn back to front. The renderer draws runs of
+are, some mirrored, and are drawn back to front. Each moves across the stage
+by its own root motion (``sprite.root_motion``, scaled with the extra), so a
+walking extra walks instead of sliding, and one walking off either edge of
+the picture asks to turn round (``sprite.face``), which it does at the next
+mirrored join its footage offers. The renderer draws runs of
 still frames of one asset with one instanced draw call, so the crowd costs a
 few draw calls plus one per extra that is morphing.
 
@@ -38,6 +42,8 @@ HORIZON = 0.5
 GROUND = 0.97
 #: Mean seconds between an extra's own random actions.
 ACTION_EVERY = 6.0
+#: Extras closer than this fraction of the width to an edge turn back toward the middle.
+EDGE = 0.06
 
 
 @dataclass
@@ -107,6 +113,12 @@ class Crowd:
                 e.next_action = self.time + float(self.rng.exponential(ACTION_EVERY))
             e.sprite.update(dt)
             e.sprite.poll_events()  # extras report to nobody
+            dx = e.sprite.root_motion[0] * e.scale * (-1.0 if e.flip else 1.0)  # as drawn
+            w = self.size[0]
+            e.x = min(max(e.x + dx, 0.0), float(w))
+            if (e.x < EDGE * w and dx < 0) or (e.x > (1.0 - EDGE) * w and dx > 0):
+                if not e.sprite.turning:  # walking off the stage: turn round at the next mirrored join
+                    e.sprite.face(-e.sprite.facing)
 
     def items(self) -> list[DrawItem]:
         """What to draw now, back to front."""

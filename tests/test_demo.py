@@ -13,6 +13,7 @@ import sys
 from collections import namedtuple
 
 import cv2
+import numpy as np
 import pytest
 from test_window import xvfb  # noqa: F401  (the Xvfb fixture)
 
@@ -285,3 +286,30 @@ def test_cache_key_follows_the_baker_source(monkeypatch):
     base = demo.cache_key(demo.SampleSpec())
     monkeypatch.setattr(demo, "code_fingerprint", lambda: "0" * 16)
     assert demo.cache_key(demo.SampleSpec()) != base
+
+
+def test_crowd_extras_walk_by_root_motion_and_turn_at_the_edges(tmp_path):
+    from asset_builders import TINY, write_asset
+
+    from peopletex.demos.crowd import EDGE, Crowd
+
+    n = TINY["n"]
+    rm = np.zeros((n, 2), np.float32)
+    rm[:, 0] = 2.0  # the footage walks right, 2 px a frame
+    spec = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror"), (29, 10, 0.4, "mirror")],
+                root_motion=rm)
+    with peopletex.load(write_asset(tmp_path / "walker.ptex", **spec)) as asset:
+        crowd = Crowd(asset, count=1, size=(200, 100), seed=1, actions=False)
+        e = crowd.extras[0]
+        e.x, e.flip = 0.95 * 200, False  # near the right edge, walking right
+        xs, facings, joining = [], [], []
+        for _ in range(200):
+            crowd.update(0.1)
+            xs.append(e.x)
+            facings.append(e.sprite.facing)
+            joining.append(e.sprite.in_transition)
+        assert -1 in facings and max(xs) <= 200 and min(xs) >= 0  # it turned round and stayed on stage
+        steps, f, plain = np.diff(xs), np.array(facings[1:]), ~np.array(joining[1:])
+        # outside joins it moved by its root motion: right facing as filmed, left turned round
+        assert (steps[plain & (f == 1)] >= 0).all() and (steps[plain & (f == -1)] <= 0).all()
+        assert (steps != 0).any() and EDGE < 0.5

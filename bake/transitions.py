@@ -51,6 +51,8 @@ POSE_JOIN_MAX = 0.5  # no fork joins frames where a joint lies more than this ma
 MAX_FORK_OCCURRENCES = 24
 # Exit forks from one place to the starts of one motif: the cheapest this many are kept.
 EXITS_PER_MOTIF = 3
+# Mirrored joins from one place into one motif's mirrored starts: the cheapest this many.
+MIRRORS_PER_MOTIF = 1
 
 
 @dataclass
@@ -197,15 +199,15 @@ def fork_occurrences(mo) -> list[tuple[int, int]]:
     return sorted(occ[i] for i in order[:MAX_FORK_OCCURRENCES])
 
 
-def prune_exits(exits: list[tuple], start_motifs: dict[int, list[int]]) -> list[tuple]:
-    """The cheapest :data:`EXITS_PER_MOTIF` exits from each source frame into each motif's starts."""
+def prune_exits(exits: list[tuple], start_motifs: dict[int, list[int]], keep_n: int = EXITS_PER_MOTIF) -> list[tuple]:
+    """The cheapest ``keep_n`` exits from each source frame into each motif's starts."""
     groups: dict[tuple[int, int], list[tuple]] = {}
     for fk in exits:
         for m in start_motifs[fk[5]]:
             groups.setdefault((fk[0], m), []).append(fk)
     keep = set()
     for lst in groups.values():
-        for fk in sorted(lst, key=lambda t: (t[2], t[1]))[:EXITS_PER_MOTIF]:
+        for fk in sorted(lst, key=lambda t: (t[2], t[1]))[:keep_n]:
             keep.add(fk[:5])
     return sorted(keep, key=lambda t: (t[0], t[1]))
 
@@ -285,7 +287,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                 fk = mcmp.fork(a_ranges[e], b_ranges[s], -1, "mirror", heading)
                 if fk:
                     turns.append(fk + (s,))
-        forks += prune_exits(turns, _start_motifs(motifs))
+        forks += prune_exits(turns, _start_motifs(motifs), MIRRORS_PER_MOTIF)
     if tally is not None:
         tally[0] += computed
     # One fork per (src, dst, mirrored or not); cheapest kept.
@@ -351,7 +353,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
                 fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, "mirror")
                 if fk:
                     turns.append(fk + (s,))
-        forks += prune_exits(turns, _start_motifs(motifs))
+        forks += prune_exits(turns, _start_motifs(motifs), MIRRORS_PER_MOTIF)
     best = {}
     for fk in forks:
         key = (fk[0], fk[1], fk[4] == "mirror")

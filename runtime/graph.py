@@ -218,7 +218,7 @@ class PlaybackGraph:
 
         # Actions and their usable occurrences.
         self.actions: tuple[str, ...] = tuple(asset.actions)
-        if len(self.actions) * n > MAX_ACTION_FRAMES:
+        if (len(self.actions) + bool(self.mirror_at)) * n > MAX_ACTION_FRAMES:
             raise AssetError(
                 f"the asset has {len(self.actions)} actions over {n} frames ({len(self.actions) * n:,} "
                 f"planning entries), above the runtime's limit of {MAX_ACTION_FRAMES:,}: bake fewer actions "
@@ -246,6 +246,12 @@ class PlaybackGraph:
             plan, dist = self._plan_table(np.array([s for s, _ in occ], np.int64))
             self.plan.append(plan)
             self.dist.append(dist)
+        #: Per node, the way to the nearest launch of a mirrored join (as ``plan`` is for an
+        #: action), or None without mirrored joins: what ``Sprite.face`` follows.
+        self.turn_plan: list[int] | None = None
+        self.turn_dist: np.ndarray | None = None  # frames from each node to such a launch (inf: none)
+        if self.mirror_at:
+            self.turn_plan, self.turn_dist = self._plan_table(np.array(sorted(self.mirror_at), np.int64))
         #: The actions with an occurrence inside the playable graph, in alphabet order:
         #: the ones ``perform`` accepts (a user interface offers these).
         self.performable: tuple[str, ...] = tuple(

@@ -25,7 +25,7 @@ import numpy as np
 
 from ..errors import PeopletexError, SpriteError
 from .events import Event, PathStep
-from .graph import CONTINUE, DISSOLVE, EMPTY_LINES, WRAP, UnreachableActionError, playback_graph
+from .graph import CONTINUE, DISSOLVE, EMPTY_LINES, UNREACHABLE, WRAP, UnreachableActionError, playback_graph
 from .views import FrameView, MorphView
 
 __all__ = ["Sprite", "SpriteError", "UnreachableActionError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
@@ -305,12 +305,15 @@ class Sprite:
         return self._facing
 
     def face(self, direction: int) -> None:
-        """Turn to ``direction`` (+1 as filmed, -1 mirrored) at the first mirrored join that
-        playback comes to, or stop waiting to turn when the sprite already faces that way.
+        """Turn to ``direction`` (+1 as filmed, -1 mirrored) by the nearest mirrored join, or stop
+        waiting to turn when the sprite already faces that way.
 
-        The turn waits while a performed action is still protected, as other
-        commands do; an asset baked without mirrored joins never turns (see
-        ``graph.fork_mirror``).
+        Playback heads for the nearest place a mirrored join can launch from
+        (``graph.turn_plan``, planned as ``perform`` plans an action: fewest
+        frames, through forks where that is shorter) and takes the cheapest join
+        there. The turn waits while a performed action is still protected and
+        comes before pending actions; an asset baked without mirrored joins
+        never turns (see ``graph.fork_mirror``).
         """
         if isinstance(direction, bool) or not _is_int(direction) or direction not in (1, -1):
             raise SpriteError(f"face() takes +1 or -1, got {direction!r}")
@@ -525,8 +528,9 @@ class Sprite:
         else:
             if self._act >= 0 and self._locked and p < self._act_rel:
                 c = CONTINUE
-            elif self._turn and p in g.mirror_at:  # face(): the first mirrored join that comes
-                c = g.mirror_at[p][0]
+            elif self._turn and (p in g.mirror_at or (g.turn_plan is not None and g.turn_plan[p] != UNREACHABLE)):
+                # face(): the cheapest mirrored join here, or the way to the nearest one
+                c = g.mirror_at[p][0] if p in g.mirror_at else g.turn_plan[p]
             elif self._target >= 0:
                 c = g.plan[self._target][p]
             elif self._random:

@@ -48,6 +48,31 @@ def test_face_takes_the_first_mirrored_join_and_the_views_say_so(asset):
     assert not s.turning  # already facing that way
 
 
+def test_a_turn_from_far_away_follows_the_plan_to_the_nearest_mirrored_join(asset):
+    from peopletex.runtime.graph import reference_distances  # noqa: F401  (the plan tables' reference)
+
+    g = Sprite(asset).graph
+    start = 20  # past the join's window (5..9): the way there runs through a fork or the footage's end
+    steps = g.turn_dist[start]
+    assert 0 < steps < float("inf")
+    s = Sprite(asset, start_frame=start)
+    s.face(-1)
+    for k in range(60):
+        s.update(0.1)
+        if s.facing == -1:
+            break
+    assert s.facing == -1
+    # on the planned way (through the fork 27 -> 8: frame 5 of the join's window shows after `steps`
+    # frames, mid-morph), launched at the first free node in the window, when that morph is over
+    assert k + 1 <= int(steps) + s.morph_frames + 1
+    idle = Sprite(asset, start_frame=start)
+    for j in range(60):
+        idle.update(0.1)
+        if idle.current == FrameView(idle.frame) and 5 <= idle.frame <= 9:
+            break
+    assert j > k  # left to itself it would have come by later
+
+
 def test_a_turn_is_reported_as_a_mirror_transition(asset):
     s = Sprite(asset, start_frame=2)
     s.face(-1)

@@ -375,7 +375,7 @@ class Sprite:
 
     # -- commands -------------------------------------------------------------
 
-    def perform(self, action: str, *, queue: bool = False) -> None:
+    def perform(self, action: str, *, queue: bool = False, facing: int | None = None) -> None:
         """Play ``action`` at its next reachable occurrence.
 
         The sprite plans the fewest frames until the action's first frame,
@@ -391,6 +391,10 @@ class Sprite:
             stops being protected, so it is interrupted if the path leaves it
             early (a morph under way always completes first). True: append,
             to start after the playing and pending actions have finished.
+        facing
+            +1 or -1: turn to face that way first (:meth:`face`), then go for
+            the action. The way to the action is planned as usual and may cross
+            another mirrored join; read :attr:`facing` at the ``started`` event.
 
         Raises
         ------
@@ -402,6 +406,8 @@ class Sprite:
             ``queue=True`` with ``max_pending`` actions already pending.
         """
         a = self._g.action_id(action)
+        if facing is not None:
+            self.face(facing)
         if queue:
             if len(self._pending) >= self._max_pending:
                 raise SpriteError(

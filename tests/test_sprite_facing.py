@@ -73,6 +73,19 @@ def test_a_turn_from_far_away_follows_the_plan_to_the_nearest_mirrored_join(asse
     assert j > k  # left to itself it would have come by later
 
 
+def test_perform_with_a_facing_turns_first(asset):
+    s = Sprite(asset, start_frame=2)
+    s.perform("kick", facing=-1)
+    assert s.turning and list(s.pending) == ["kick"]
+    kinds = []
+    for _ in range(40):
+        s.update(0.1)
+        kinds += [(e.kind, e.via) for e in s.poll_events()]
+    assert kinds.index(("transition", "mirror")) < kinds.index(("started", None))
+    with pytest.raises(SpriteError, match=r"face\(\) takes"):
+        s.perform("kick", facing=0)
+
+
 def test_a_turn_is_reported_as_a_mirror_transition(asset):
     s = Sprite(asset, start_frame=2)
     s.face(-1)

@@ -338,7 +338,7 @@ def _matrix_figure(Figure, LogNorm, Normalize, result, path: Path) -> None:
         dst = np.array([f.dst for f in forks]) + 0.5
         kinds = np.array([f.kind for f in forks])
         sc = None
-        for kind, marker in (("fork", "o"), ("exit", "^")):
+        for kind, marker in (("fork", "o"), ("exit", "^"), ("mirror", "s")):
             sel = kinds == kind
             if sel.any():
                 sc = ax.scatter(dst[sel], src[sel], c=cost[sel], cmap="viridis", norm=norm, s=14,
@@ -610,6 +610,7 @@ def _html(result, asset, sheets: dict[str, str]) -> str:
     e = html.escape
     forks = [f for f in result.transitions if f.kind == "fork"]
     exits = [f for f in result.transitions if f.kind == "exit"]
+    mirrors = [f for f in result.transitions if f.kind == "mirror"]
     costs = np.array([f.cost for f in result.transitions], np.float64)
     covered = sum(b - a for a, b in result.segments)
     summary = [
@@ -622,7 +623,8 @@ def _html(result, asset, sheets: dict[str, str]) -> str:
         ("motif length", f"{result.motif_length} frames ({result.motif_length / result.fps:.2f} s)"),
         ("range R", f"{result.range:.4g}"),
         ("actions", str(len(result.actions))),
-        ("transitions", f"{len(result.transitions)} ({len(forks)} forks inside motifs, {len(exits)} exits)"
+        ("transitions", f"{len(result.transitions)} ({len(forks)} forks inside motifs, {len(exits)} exits, "
+                        f"{len(mirrors)} mirrored joins)"
          + (f"; cost min {costs.min():.3g}, median {np.median(costs):.3g}, max {costs.max():.3g}"
             if len(costs) else "")),
         ("playable", f"{covered} of {result.frames} frames in {len(result.segments)} segment(s): "

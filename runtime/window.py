@@ -41,7 +41,7 @@ MIN_WINDOW_HEIGHT = 480
 #: Background behind the sprite when none is given (straight RGB in [0, 1]).
 DEFAULT_BACKGROUND = (0.13, 0.14, 0.16)
 
-_KEY_NAMES = {"space": "SPACE", "esc": "ESCAPE", "escape": "ESCAPE", "r": "R"}
+_KEY_NAMES = {"space": "SPACE", "esc": "ESCAPE", "escape": "ESCAPE", "r": "R", "t": "T"}
 
 
 class WindowError(PeopletexError):
@@ -162,7 +162,7 @@ class Player:
     # ----------------------------------------------------------------- events
 
     def on_key(self, window, key, scancode, action, mods) -> None:
-        """glfw key callback: 1-9 perform, R random, space pause, Esc quit."""
+        """glfw key callback: 1-9 perform, R random, T turn round, space pause, Esc quit."""
         glfw = self._glfw
         if action != glfw.PRESS:
             return
@@ -175,6 +175,8 @@ class Player:
                 self.sprite.pause()
         elif key == glfw.KEY_R:
             self.sprite.random = not self.sprite.random
+        elif key == glfw.KEY_T:  # turn round at the nearest mirrored join (or stop waiting to)
+            self.sprite.face(self.sprite.facing if self.sprite.turning else -self.sprite.facing)
         else:
             n = None
             if glfw.KEY_1 <= key <= glfw.KEY_9:
@@ -186,11 +188,11 @@ class Player:
         self.update_title()
 
     def press(self, name: str) -> None:
-        """Send a key press through :meth:`on_key`: ``"1"``..``"9"``, ``"r"``, ``"space"``, ``"esc"``."""
+        """Send a key press through :meth:`on_key`: ``"1"``..``"9"``, ``"r"``, ``"t"``, ``"space"``, ``"esc"``."""
         glfw = self._glfw
         key = getattr(glfw, "KEY_" + _KEY_NAMES.get(name.lower(), name.upper()), None)
         if key is None or not (name.isdigit() or name.lower() in _KEY_NAMES):
-            raise WindowError(f"unknown key {name!r}: use 1 to 9, r, space or esc")
+            raise WindowError(f"unknown key {name!r}: use 1 to 9, r, t, space or esc")
         self.on_key(self.window, key, 0, glfw.PRESS, 0)
 
     def on_framebuffer_size(self, window, width: int, height: int) -> None:
@@ -228,8 +230,9 @@ class Player:
     def title_text(self) -> str:
         keys = "  ".join(f"{i + 1} {name}" for i, name in enumerate(self.actions))
         mode = "random" if self.sprite.random else "footage"
-        return (f"{self.title_prefix} | {self.state_text()} | {mode} | {keys}  R random  "
-                "space pause  Esc quit")
+        facing = "mirrored" if self.sprite.facing < 0 else "as filmed"
+        return (f"{self.title_prefix} | {self.state_text()} | {mode}, {facing} | {keys}  R random  "
+                "T turn  space pause  Esc quit")
 
     def update_title(self) -> None:
         text = self.title_text()

@@ -126,6 +126,14 @@ def test_window_shows_the_sprite_and_keys_drive_it(player):
     player.press("r")
     assert not player.sprite.random and "footage" in player.title
 
+    # T asks to turn round, and again takes the request back
+    assert "as filmed" in player.title and not player.sprite.turning
+    player.press("t")
+    assert player.sprite.turning or player.sprite.facing == -1
+    if player.sprite.turning:
+        player.press("t")
+        assert not player.sprite.turning
+
     # space pauses: frames stop changing; space again resumes
     player.press("space")
     assert player.sprite.paused and "paused" in player.title

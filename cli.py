@@ -61,10 +61,11 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
                    "the one whose motifs cover the footage best")
     g.add_argument("--motifs", type=_int_or_auto("a whole number"), default=4, metavar="K",
                    help="how many actions to find, the rest pose not counted (default 4), or 'auto': "
-                   "every action done at least 3 times")
+                   "every action that is repeated")
     g.add_argument("--range", type=float, metavar="R",
-                   help="match range in standardized signal units (default: twice the median "
-                   "nearest-neighbour distance)")
+                   help="match range in standardized signal units (default from the data: 2.5x the median "
+                   "nearest-neighbour distance between whole actions, at most 1, where a rest pose "
+                   "recurs; twice that between windows otherwise)")
     g.add_argument("--method", choices=("exact", "stochastic"), default="exact",
                    help="exhaustive search, or SAX + random projection (default exact)")
     g.add_argument("--signal", choices=("aspect", "multi", "pose", "auto"), default="multi",

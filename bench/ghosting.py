@@ -1,6 +1,7 @@
 """Ghosting of morphed joins: box-edge lines (the paper) against bone lines (the skeleton).
 
-Each clip is baked with ``--pose``. For its forks (up to 30, evenly chosen),
+Each clip is baked with ``--pose``. For its forks and exits (up to 30, evenly
+chosen; mirrored joins are left out, as they take box edges only),
 the four morph frames the runtime draws by default (frame a = src + 1 + j,
 frame b = dst + j, t = (j + 1) / 5) are computed with the numpy reference of
 the morph shader (``runtime/morph_reference.py``), once with the box edges
@@ -130,7 +131,7 @@ def main() -> int:
             height = float(np.nanmedian(feats["bbox_h"]))
             edges = edge_positions(feats)
             threshold = float(a.bake_settings.get("line_threshold", 0.03)) * height
-            forks = list(a.transitions)
+            forks = [t for t in a.transitions if t.kind != "mirror"]  # mirrored joins carry no bones
             pick = [forks[i] for i in np.linspace(0, len(forks) - 1, min(30, len(forks))).round().astype(int)]
             lines_only, after, nlines = [], [], []
             best = None
@@ -144,7 +145,7 @@ def main() -> int:
                 if best is None or sb - sa > best[0]:
                     best = (sb - sa, mb, ma, fk)
         with peopletex.load(plain.path) as p:
-            old = list(p.transitions)
+            old = [t for t in p.transitions if t.kind != "mirror"]
             pick = [old[i] for i in np.linspace(0, len(old) - 1, min(30, len(old))).round().astype(int)]
             before = [measure(p, fk, fk.lines)[:3] for fk in pick]
         b, lo, af = np.mean(before, axis=0), np.mean(lines_only, axis=0), np.mean(after, axis=0)

@@ -30,7 +30,7 @@ from peopletex.errors import UnknownActionError
 from peopletex.runtime.sprite import Sprite, SpriteError
 from peopletex.runtime.views import FrameView, MorphView
 
-from asset_builders import tiny_asset, write_asset
+from asset_builders import TINY, tiny_asset, write_asset
 
 _ASSETS: list = []
 
@@ -50,6 +50,10 @@ def assets():
             segments=[(0, 20), (23, 30)])))
         # no transitions at all: only the wrap dissolve
         _ASSETS.append(load(write_asset(d / "bare.ptex", 9, motifs=[(0, [(2, 5)])], actions=[("a", 0)])))
+        # mirrored joins: into the mirror image, one of them a turn in place
+        _ASSETS.append(load(write_asset(d / "mirror.ptex", **dict(
+            TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror"), (29, 10, 0.5, "mirror"),
+                                                     (20, 21, 0.3, "mirror")]))))
     return _ASSETS
 
 
@@ -57,7 +61,7 @@ STEPS = [0.0, 1 / 60, 1 / 30, 0.1, 0.35, 1.0, 4.0]
 
 
 class SpriteMachine(RuleBasedStateMachine):
-    @initialize(which=st.integers(0, 2), k=st.integers(1, 4), random=st.booleans(),
+    @initialize(which=st.integers(0, 3), k=st.integers(1, 4), random=st.booleans(),
                 seed=st.integers(0, (1 << 64) - 1), exit_time=st.sampled_from([0.5, 0.75, 1.0]),
                 max_pending=st.integers(1, 4))
     def setup(self, which, k, random, seed, exit_time, max_pending):
@@ -70,7 +74,7 @@ class SpriteMachine(RuleBasedStateMachine):
         self.names = list(self.asset.actions) + ["no_such_action"]
         self.open = None
         self.saved = None
-        self.baked = {(t.src, t.dst): t for t in self.asset.transitions}
+        self.baked = {(t.src, t.dst, t.kind == "mirror"): t for t in self.asset.transitions}
 
     # -- commands ---------------------------------------------------------------
 
@@ -90,6 +94,12 @@ class SpriteMachine(RuleBasedStateMachine):
         assert outcomes[0] == outcomes[1]
         if outcomes[0] == "unknown":
             assert name == "no_such_action" or not self.g.occurrences[self.g.action_index[name]]
+
+    @rule(direction=st.sampled_from([1, -1]))
+    def face(self, direction):
+        for sp in (self.s, self.twin):
+            sp.face(direction)
+        assert self.s.turning == (direction != self.s.facing)
 
     @rule(dt=st.sampled_from(STEPS))
     def update(self, dt):
@@ -183,8 +193,8 @@ class SpriteMachine(RuleBasedStateMachine):
                 self.open = None
             else:
                 assert e.kind == "transition"
-                if e.via in ("fork", "exit"):
-                    t = self.baked[(e.src - ss, e.dst - ss)]
+                if e.via in ("fork", "exit", "mirror"):
+                    t = self.baked[(e.src - ss, e.dst - ss, e.via == "mirror")]
                     assert e.cost == t.cost and e.via == t.kind
                 else:
                     assert e.via in ("wrap", "dissolve") and e.cost is None
@@ -199,7 +209,10 @@ class SpriteMachine(RuleBasedStateMachine):
         mj, ma, macap, mbase, mbstart, mf = state["morph"]
         if isinstance(v, FrameView):
             assert mj == -1 and g.in_graph[v.frame] and v.frame == self.s.frame
+            assert v.mirrored == (self.s.facing < 0)
             return
+        mirror = mf >= 0 and g.fork_mirror[mf]
+        assert v.mirror_b == mirror and v.mirrored == ((-self.s.facing if mirror else self.s.facing) < 0)
         assert isinstance(v, MorphView) and 0 <= mj < g.k
         assert g.in_graph[v.frame_a] and g.in_graph[v.frame_b]
         assert v.t == (mj + 1) / (g.k + 1) and 0 < v.t < 1

@@ -1,9 +1,11 @@
 """Game code driving one sprite: a fixed-step loop, commands out, events back.
 
 A tiny "coach says" game. Every round the coach calls out one action of the
-asset's alphabet; the game tells the sprite to ``perform`` it, asks how long
-until it starts (``time_until``), and scores the round when the sprite reports
-the action ``started`` and ``finished``. Game code never looks at frames: it
+asset's alphabet (never its rest pose); the game tells the sprite to
+``perform`` it, asks how long until it starts (``time_until``), and scores the
+round when the sprite reports the action ``started`` and ``finished``. Where
+the footage has mirrored joins, every third call is "turn round" instead: the
+game calls ``face`` and waits for the ``mirror`` transition. Game code never looks at frames: it
 sends commands and reads events, and the sprite finds its way through the
 footage's forks and morphs on its own (sections 3 to 3.2 of the paper). The
 frames are only drawn if an output is given.
@@ -22,6 +24,7 @@ import numpy as np
 from ..errors import PeopletexError
 
 STEP = 1.0 / 60.0  # the game's fixed tick; the sprite converts it to footage frames itself
+TURN_GIVE_UP = 20.0  # seconds the coach waits for a turn
 
 
 def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> list[tuple[str, float]]:
@@ -34,9 +37,29 @@ def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> 
     rng = np.random.default_rng(seed)
     sprite = Sprite(asset, seed=seed)
     performable = sprite.graph.performable
-    calls = [a for a in performable if a != "idle"] or list(performable)
+    calls = [a for a in performable if a not in ("idle", "rest")] or list(performable)
+    can_turn = bool(sprite.graph.mirror_at)
     clock, results = 0.0, []
     for r in range(rounds):
+        if can_turn and r % 3 == 2:
+            sprite.face(-sprite.facing)             # turn round at the nearest mirrored join
+            say(f"{clock:6.2f}s  round {r + 1}: coach says 'turn round'")
+            called = clock
+            while sprite.turning and clock - called < TURN_GIVE_UP:
+                sprite.update(STEP)
+                clock += STEP
+                if draw is not None:
+                    draw(sprite)
+                for ev in sprite.poll_events():
+                    if ev.kind == "transition":
+                        say(f"{ev.time:6.2f}s    morph across the {ev.via} join {ev.src} -> {ev.dst}")
+            if sprite.turning:
+                sprite.face(sprite.facing)          # no mirrored join within reach: stop waiting
+                say(f"{clock:6.2f}s    no mirrored join within {TURN_GIVE_UP:g}s; the coach gives up")
+            else:
+                way = "as filmed" if sprite.facing > 0 else "mirrored"
+                say(f"{clock:6.2f}s    turned round, now {way} ({clock - called:.2f}s after the call)")
+            continue
         action = calls[int(rng.integers(len(calls)))]
         sprite.perform(action)                      # the command: replaces anything pending
         eta = sprite.time_until()                   # exact while nothing else is commanded

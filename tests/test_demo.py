@@ -313,3 +313,18 @@ def test_crowd_extras_walk_by_root_motion_and_turn_at_the_edges(tmp_path):
         # outside joins it moved by its root motion: right facing as filmed, left turned round
         assert (steps[plain & (f == 1)] >= 0).all() and (steps[plain & (f == -1)] <= 0).all()
         assert (steps != 0).any() and EDGE < 0.5
+
+
+def test_game_loop_turns_round_where_the_footage_has_mirrored_joins(tmp_path):
+    from asset_builders import TINY, write_asset
+
+    from peopletex.demos.game_loop import play_rounds
+
+    spec = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror"), (29, 10, 0.4, "mirror")])
+    said = []
+    with peopletex.load(write_asset(tmp_path / "turns.ptex", **spec)) as asset:
+        results = play_rounds(asset, rounds=3, seed=2, say=said.append)
+    assert len(results) == 2 and all(a in ("wave", "kick") for a, _ in results)  # rounds 1, 2: actions
+    assert any("coach says 'turn round'" in line for line in said)
+    assert any("morph across the mirror join" in line for line in said)
+    assert any("turned round, now mirrored" in line for line in said)

@@ -39,7 +39,7 @@ import numpy as np
 from ..errors import BakeError
 from .motif_exact import find_motifs_exact
 from .motif_sax import find_motifs_sax
-from .motifs import RANGE_FACTOR, Motif, Windows, default_range, match_motif_sets, merge_split_actions
+from .motifs import Motif, Windows, default_range, match_motif_sets, merge_split_actions
 from .rest import Rest, find_rest
 
 DEFAULT_SECONDS = 4 / 3  # window length of the paper's search when none is given (40 frames at 30 fps)
@@ -48,7 +48,7 @@ MIN_OCCURRENCES = 2  # a letter needs at least one repeat within range (docs/bak
 MAX_AUTO_K = 12
 SPAN_PAD_SECONDS = 0.1  # a span reaches this far into the rest either side
 SPAN_RANGE_FACTOR = 2.5  # span R = this x the median nearest-neighbour distance between spans
-SEPARATION = 2.0  # a new motif's centre lies more than this many R from every earlier one (the paper)
+SEPARATION = 2.0  # a new motif's centre lies more than this many R from every earlier one (the paper's rule)
 SPAN_ASSIGN = 2.0  # each span joins the nearest motif centre within this many R
 # The span R derived from the data never exceeds this (standardized units, RMS per sample and
 # channel): where few spans repeat, the median nearest neighbour is another action, and twice it
@@ -75,16 +75,20 @@ class Discovery:
         return [mo for mo in self.motifs if mo is not self.rest_motif]
 
 
-def _search(win: Windows, series, R: float, K: int, method: str, seed: int, extra: dict | None,
-            separation: float) -> list[Motif]:
+def _search(win: Windows, series, R: float, K: int, method: str, seed: int) -> tuple[list[Motif], dict | None]:
+    """The window search's motifs, and for the stochastic search its figures (rounds,
+    iterations, candidates, and how many of the exact search's motifs it found)."""
     if method == "exact":
-        return find_motifs_exact(win, R, K, separation)
-    sax = find_motifs_sax(win, series, R, K, seed=seed, separation=separation)
-    if extra is not None:
-        exact = find_motifs_exact(win, R, K, separation)
-        extra.update(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates,
-                     exact_found=match_motif_sets(sax.motifs, exact), exact_total=len(exact))
-    return sax.motifs
+        return find_motifs_exact(win, R, K), None
+    sax = find_motifs_sax(win, series, R, K, seed=seed)
+    exact = find_motifs_exact(win, R, K)
+    return sax.motifs, dict(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates,
+                            exact_found=match_motif_sets(sax.motifs, exact), exact_total=len(exact))
+
+
+def _pad(fps: float) -> int:
+    """Frames of rest a span reaches into either side (:data:`SPAN_PAD_SECONDS`)."""
+    return max(1, int(round(SPAN_PAD_SECONDS * fps)))
 
 
 def _windows(series, valid, m: int, rest: Rest | None) -> Windows:
@@ -129,19 +133,20 @@ def span_distances(series: np.ndarray, spans: list[tuple[int, int]]) -> np.ndarr
 
 
 def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K: int,
-                R: float | None, separation: float, range_factor: float) -> tuple[list[Motif], float, int]:
+                R: float | None) -> tuple[list[Motif], float, int]:
     """Motifs whose occurrences are whole rest-to-rest spans.
 
     The paper's greedy rule on spans instead of windows: motif 1 is the span
     with the most other spans within R, and its matches leave the running;
-    motif i is the next most matched span more than ``separation`` R from
+    motif i is the next most matched span more than :data:`SEPARATION` R from
     every earlier centre. Then every span joins the nearest centre within
     :data:`SPAN_ASSIGN` R, so a repeat a little further from the centre than R
     (one done with more or less amplitude) still counts. R defaults to
-    ``range_factor`` times the median nearest-neighbour distance between spans.
+    :data:`SPAN_RANGE_FACTOR` times the median nearest-neighbour distance
+    between spans, at most :data:`SPAN_MAX_RANGE`.
     """
     n = len(valid)
-    pad = max(1, int(round(SPAN_PAD_SECONDS * fps)))
+    pad = _pad(fps)
     shortest = max(4, int(round(MIN_SPAN_SECONDS * fps)))
     spans = [(max(0, a - pad), min(n, b + pad)) for a, b in rest.active_runs(valid) if b - a >= shortest]
     if len(spans) < MIN_OCCURRENCES:
@@ -150,7 +155,7 @@ def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K
     nn = D.min(axis=1)
     if R is None:
         finite = nn[np.isfinite(nn)]
-        R = max(min(range_factor * float(np.median(finite)), SPAN_MAX_RANGE), 1e-6) if len(finite) else 1e-6
+        R = max(min(SPAN_RANGE_FACTOR * float(np.median(finite)), SPAN_MAX_RANGE), 1e-6) if len(finite) else 1e-6
     free = np.ones(len(spans), bool)
     motifs: list[Motif] = []
     centres: list[int] = []
@@ -159,7 +164,7 @@ def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K
         counts = np.where(free, within.sum(axis=1) + 1, 0)
         order = np.lexsort((nn, -counts))
         pick = next((int(i) for i in order if counts[i] >= MIN_OCCURRENCES
-                     and all(D[i, c] > separation * R for c in centres)), None)
+                     and all(D[i, c] > SEPARATION * R for c in centres)), None)
         if pick is None:
             break
         group = [pick] + np.flatnonzero(within[pick]).tolist()
@@ -187,7 +192,7 @@ def span_motifs(series: np.ndarray, valid: np.ndarray, rest: Rest, fps: float, K
 def rest_motif(rest: Rest, motif_id: int, fps: float) -> Motif | None:
     """The rest pose as a motif: its runs less the spans' pads, where still long enough to play
     (at least 4 frames and 1/3 s)."""
-    pad = max(1, int(round(SPAN_PAD_SECONDS * fps)))
+    pad = _pad(fps)
     runs = [(a + pad, b - pad) for a, b in rest.runs if b - a - 2 * pad >= max(4, round(fps / 3))]
     if len(runs) < 2:
         return None
@@ -275,7 +280,7 @@ def _finish(motifs: list[Motif], m: int, rest: Rest | None = None, valid: np.nda
 
 def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *,
              motif_length: int | str | None = None, R: float | None = None, method: str = "exact",
-             seed: int = 0, rest: bool = True, extra: dict | None = None) -> Discovery:
+             seed: int = 0, rest: bool = True) -> Discovery:
     """The action motifs of a clip's motif signal.
 
     Parameters
@@ -292,8 +297,6 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
     method : {"exact", "stochastic"}
     rest : bool
         Look for a rest pose first (False: the paper's search alone).
-    extra : dict, optional
-        Filled with the stochastic search's figures.
     """
     found_rest = find_rest(series, valid, fps) if rest else None
     tried: list = []
@@ -301,25 +304,24 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
     if found_rest is not None and not isinstance(motif_length, int):
         # The rest pose marks where each action starts and ends: whole spans are
         # compared, so no window length is needed.
-        spans = span_motifs(series, valid, found_rest, fps, K or MAX_AUTO_K, R, SEPARATION, SPAN_RANGE_FACTOR)
+        spans = span_motifs(series, valid, found_rest, fps, K or MAX_AUTO_K, R)
     if motif_length == "auto":
         m, tried = choose_motif_length(series, valid, fps, K, R, found_rest)
     else:
         m = int(motif_length) if motif_length is not None else max(4, round(fps * DEFAULT_SECONDS))
     win = _windows(series, valid, m, found_rest)
-    win_R = R if R is not None else default_range(win, RANGE_FACTOR)
+    win_R = R if R is not None else default_range(win)
     if R is None and found_rest is not None:
         # Off the rest pose, the same bound as the spans': RMS per sample and channel.
         win_R = min(win_R, SPAN_MAX_RANGE * float(np.sqrt(win.flat.shape[1])))
-    windows = _finish(_search(win, series, win_R, K or MAX_AUTO_K, method, seed, extra, SEPARATION), m,
-                      found_rest, valid)
+    found, stochastic = _search(win, series, win_R, K or MAX_AUTO_K, method, seed)
+    windows = _finish(found, m, found_rest, valid)
     target = valid & ~found_rest.frames if found_rest is not None else valid
     if spans is not None and explained(spans[0], target, K) >= explained(windows, target, K):
         motifs, R, m = spans
         search = "spans"
-        if extra:
-            extra.clear()  # the stochastic search's figures are of the result not kept
+        stochastic = None  # its figures are of the result not kept
     else:
         motifs, R, search = windows, win_R, "windows"
     rm = rest_motif(found_rest, len(motifs), fps) if found_rest is not None else None
-    return Discovery(motifs + ([rm] if rm else []), m, R, found_rest, rm, search, tried, extra or None)
+    return Discovery(motifs + ([rm] if rm else []), m, R, found_rest, rm, search, tried, stochastic)

@@ -53,8 +53,8 @@ def match_counts(win: Windows, R: float, rows: np.ndarray | None = None,
     return counts, nearest
 
 
-def find_motifs_exact(win: Windows, R: float, K: int, separation: float = 2.0) -> list[Motif]:
-    """The top-K motifs by exhaustive search (``separation``: see :func:`.motifs.select_motifs`)."""
+def find_motifs_exact(win: Windows, R: float, K: int) -> list[Motif]:
+    """The top-K motifs by exhaustive search."""
     counts, nearest = match_counts(win, R)
     cand = np.flatnonzero(counts >= 2)
-    return select_motifs(win, R, K, cand, counts[cand], nearest[cand], separation)
+    return select_motifs(win, R, K, cand, counts[cand], nearest[cand])

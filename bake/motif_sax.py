@@ -110,7 +110,7 @@ def _signature(motifs: list[Motif]) -> list[tuple[int, ...]]:
 
 
 def find_motifs_sax(win: Windows, series: np.ndarray, R: float, K: int, seed: int = 0,
-                    settings: SaxSettings | None = None, separation: float = 2.0) -> SaxResult:
+                    settings: SaxSettings | None = None) -> SaxResult:
     """Top-K motifs by the stochastic search, halted when the result is stable."""
     settings = settings or SaxSettings()
     rng = np.random.default_rng(seed)
@@ -131,7 +131,7 @@ def find_motifs_sax(win: Windows, series: np.ndarray, R: float, K: int, seed: in
         top = np.argsort(-hits, kind="stable")[: settings.candidates_per_motif * K * rounds]
         cand = np.unique(np.concatenate([keys[top] // L, keys[top] % L]))
         counts, nearest = match_counts(win, R, rows=cand)  # verified in the original space
-        motifs = select_motifs(win, R, K, cand, counts, nearest, separation)
+        motifs = select_motifs(win, R, K, cand, counts, nearest)
         sig = _signature(motifs)
         same = same + 1 if sig == previous else 0
         previous = sig

@@ -93,8 +93,8 @@ class Windows:
         return float(np.sqrt(diff @ diff))
 
 
-def default_range(win: Windows, factor: float = RANGE_FACTOR) -> float:
-    """A range R derived from the data: ``factor`` (default twice) the median nearest-neighbour distance.
+def default_range(win: Windows) -> float:
+    """A range R derived from the data: twice the median nearest-neighbour distance.
 
     The nearest non-trivial neighbour of each of up to 256 evenly spaced
     windows is found exactly. Repeats of one action lie about that far apart;
@@ -115,7 +115,7 @@ def default_range(win: Windows, factor: float = RANGE_FACTOR) -> float:
             nn.append(best)
     if not nn:
         raise BakeError("the footage holds no two non-overlapping windows to compare")
-    r = factor * float(np.median(nn))
+    r = RANGE_FACTOR * float(np.median(nn))
     return max(r, 1e-6)
 
 
@@ -171,7 +171,7 @@ TIE_RESOLUTION = 1e-4  # nearest-neighbour distances closer than this x R are a 
 
 
 def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
-                  counts: np.ndarray, tiebreak: np.ndarray, separation: float = 2.0) -> list[Motif]:
+                  counts: np.ndarray, tiebreak: np.ndarray) -> list[Motif]:
     """The top-K motifs among ``candidates`` (paper section 2.2).
 
     Parameters
@@ -188,9 +188,6 @@ def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
         motif was chosen, itself included).
     tiebreak : ndarray of float
         Smaller first among equal counts (the nearest-neighbour distance).
-    separation : float
-        A new motif's centre lies more than this many R from every earlier
-        one's (the paper: 2).
 
     Counts only fall as motifs are chosen and windows leave the running, so a
     candidate is re-counted when it reaches the top of the queue and chosen
@@ -219,7 +216,7 @@ def select_motifs(win: Windows, R: float, K: int, candidates: np.ndarray,
         if heap and (-fresh, tb, i) > heap[0]:
             heapq.heappush(heap, (-fresh, tb, i))  # another may now rank higher
             continue
-        if any(profile[mo.center] <= separation * R for mo in motifs):
+        if any(profile[mo.center] <= 2 * R for mo in motifs):
             continue  # too close to an earlier motif: not a new action
         starts, dists = select_occurrences(profile, i, R, m, eligible)
         motifs.append(Motif(len(motifs), m, i, [(s, s + m) for s in starts], dists))

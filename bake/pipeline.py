@@ -372,10 +372,8 @@ def bake(footage, out, **options) -> BakeResult:
             # such frames stay in the asset but out of the search and the graph.
             valid = valid & ~cut
             msgs.append(f"{int(cut.sum())} frames where the person is cut by the frame's edge are left out")
-        extra: dict = {}
         disc = discover(series, valid, fp.fps, None if opts.motifs == "auto" else opts.motifs,
-                         motif_length=opts.motif_length, R=opts.range, method=opts.method, seed=opts.seed,
-                         extra=extra if opts.method == "stochastic" else None)
+                        motif_length=opts.motif_length, R=opts.range, method=opts.method, seed=opts.seed)
         motifs, m, R, tried = disc.motifs, disc.m, disc.R, disc.tried
         action_motifs = disc.actions
         if not action_motifs:
@@ -452,7 +450,7 @@ def bake(footage, out, **options) -> BakeResult:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = BakeResult(Path(path), n, fp.fps, scorer.description, m, R, motifs,
                         [a["name"] for a in actions], forks, graph.segments, graph.unreachable,
-                        timings, msgs, extra or None, comparisons, tried, fp.start, series, valid, sil,
+                        timings, msgs, disc.stochastic, comparisons, tried, fp.start, series, valid, sil,
                         scorer.chosen, check, disc.rest, disc.search)
     if opts.report:
         from .report import write_report

@@ -22,6 +22,24 @@ SIGNALS = ("aspect", "multi", "pose", "auto")
 MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
 
 
+def running_median(v: np.ndarray, half: int) -> np.ndarray:
+    """Each finite value of ``v`` replaced by the median of the finite values within ``half``
+    frames of it (float64; NaN stays NaN)."""
+    v = np.asarray(v, np.float64)
+    out = v.copy()
+    n = len(v)
+    for i in np.flatnonzero(np.isfinite(v)):
+        out[i] = np.nanmedian(v[max(0, i - half) : min(n, i + half + 1)])
+    return out
+
+
+def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """(start, end) of each run of True in a boolean vector, end exclusive."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.flatnonzero(m[1:] != m[:-1])
+    return list(zip(d[::2].tolist(), d[1::2].tolist()))
+
+
 def frame_features(matte) -> tuple[float, ...]:
     """The features of one frame (a :class:`~.segment.Matte`) in :data:`FEATURE_NAMES` order.
 

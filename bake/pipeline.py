@@ -25,7 +25,7 @@ import numpy as np
 
 from .. import asset_format
 from ..errors import AssetError, BakeError
-from .features import FEATURE_NAMES, features_table, frame_features, motif_signal
+from .features import FEATURE_NAMES, features_table, frame_features, motif_signal, running_median
 from .footage import Footage, Roi, open_footage, read_image
 from .graph import prune
 from .discovery import AUTO_LENGTHS, MIN_OCCURRENCES, discover
@@ -226,12 +226,7 @@ def ground_anchors(anchors: np.ndarray, fps: float) -> np.ndarray:
     but a walk toward or away from the camera does. Returns float32 (N, 4).
     """
     out = anchors.copy()
-    bottom = anchors[:, 3]
-    half = max(1, int(round(fps)))
-    n = len(bottom)
-    for i in np.flatnonzero(np.isfinite(bottom)):
-        part = bottom[max(0, i - half) : min(n, i + half + 1)]
-        out[i, 3] = np.nanmedian(part)
+    out[:, 3] = running_median(anchors[:, 3], max(1, int(round(fps))))
     return out.astype(np.float32)
 
 

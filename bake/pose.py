@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from .features import running_median
 from .models import MODELS, load_net
 from .person_matte import crop_around, cut
 
@@ -106,15 +107,11 @@ def normalised_joints(landmarks: np.ndarray, fps: float) -> tuple[np.ndarray, np
     joints : ndarray (n, len(JOINTS), 2) float64, NaN where there is no pose
     visibility : ndarray (n, len(JOINTS)) float64, 0 where there is no pose
     """
-    n = len(landmarks)
     found = np.isfinite(landmarks[:, 0, 0])
     xy = landmarks[:, :, :2].astype(np.float64)
     hips = (xy[:, L_HIP] + xy[:, R_HIP]) / 2
     torso = torso_length(xy)
-    half = max(1, int(round(TORSO_SECONDS * fps)))
-    smooth = np.full(n, np.nan)
-    for i in np.flatnonzero(found):
-        smooth[i] = np.nanmedian(torso[max(0, i - half) : i + half + 1])
+    smooth = running_median(np.where(found, torso, np.nan), max(1, int(round(TORSO_SECONDS * fps))))
     joints = (xy[:, JOINTS] - hips[:, None, :]) / np.maximum(smooth, 1e-6)[:, None, None]
     vis = np.where(found[:, None], landmarks[:, JOINTS, 2].astype(np.float64), 0.0)
     return joints, np.nan_to_num(vis)

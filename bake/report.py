@@ -49,7 +49,7 @@ import numpy as np
 
 from .. import asset_format
 from ..errors import AssetError, BakeError
-from .features import MULTI_CHANNELS
+from .features import MULTI_CHANNELS, true_runs
 from .matte_check import iou
 
 # Matplotlib's tab10 and the light half of tab20: one colour per motif, the
@@ -171,13 +171,6 @@ def _membership(n: int, motifs) -> np.ndarray:
         for s, e in motifs[k].occurrences:
             out[max(0, s) : min(n, e)] = k
     return out
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    """(start, end) of each run of True in a boolean vector."""
-    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
-    d = np.flatnonzero(m[1:] != m[:-1])
-    return list(zip(d[::2].tolist(), d[1::2].tolist()))
 
 
 # --------------------------------------------------------------------------- masks.png
@@ -385,7 +378,7 @@ def _series_figure(Figure, result, features, path: Path) -> None:
     ax = fig.add_subplot(gs[0])
     lanes = fig.add_subplot(gs[1], sharex=ax)
     valid = result.valid if result.valid is not None else np.isfinite(features["aspect"])
-    for s, e in _runs(~np.asarray(valid, bool)):
+    for s, e in true_runs(~np.asarray(valid, bool)):
         ax.axvspan(s, e, color="0.85", hatch="//", lw=0, zorder=0)
     for k, mo in enumerate(result.motifs):
         ranges = [(s, e - s) for s, e in mo.occurrences]

@@ -29,6 +29,8 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from .features import true_runs
+
 SMOOTH_SECONDS = 0.2
 STILL_SPEED = 1.0  # standardized units (per channel, RMS) per second
 POSE_RADIUS = 0.3  # standardized units (per channel, RMS)
@@ -49,12 +51,7 @@ class Rest:
 
     def active_runs(self, valid: np.ndarray) -> list[tuple[int, int]]:
         """Runs of frames with a person that are not at rest: the actions, and moves between them."""
-        return _runs(valid & ~self.frames)
-
-
-def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
-    d = np.diff(np.r_[0, mask.astype(np.int8), 0])
-    return list(zip(np.flatnonzero(d == 1).tolist(), np.flatnonzero(d == -1).tolist()))
+        return true_runs(valid & ~self.frames)
 
 
 def _smooth(series: np.ndarray, k: int) -> np.ndarray:
@@ -108,11 +105,11 @@ def find_rest(series: np.ndarray, valid: np.ndarray, fps: float) -> Rest | None:
     pose = np.median(pts[best], axis=0)
     at = valid & (_rms(s - pose) < POSE_RADIUS)
     gap = max(1, int(round(MAX_GAP_SECONDS * fps)))
-    for a, b in _runs(~at):
+    for a, b in true_runs(~at):
         if b - a <= gap and a > 0 and b < n and valid[a:b].all():
             at[a:b] = True
     min_run = max(2, int(round(MIN_RUN_SECONDS * fps)))
-    runs = [(a, b) for a, b in _runs(at) if b - a >= min_run]
+    runs = [(a, b) for a, b in true_runs(at) if b - a >= min_run]
     frames = np.zeros(n, bool)
     for a, b in runs:
         frames[a:b] = True

@@ -28,6 +28,8 @@ from __future__ import annotations
 
 import numpy as np
 
+from .features import running_median
+
 SOLE_BAND = 0.06
 SMOOTH_SECONDS = 0.2
 STILL_SECONDS = 0.5
@@ -43,15 +45,6 @@ def soles_x(mask: np.ndarray, origin_x: float) -> float:
     band = max(2, int(round(SOLE_BAND * (bottom - top))))
     ys, xs = np.nonzero(mask[max(top, bottom - band):bottom])
     return float(origin_x + xs.mean())
-
-
-def _running_median(v: np.ndarray, half: int) -> np.ndarray:
-    out = v.copy()
-    n = len(v)
-    for i in np.flatnonzero(np.isfinite(v)):
-        part = v[max(0, i - half): min(n, i + half + 1)]
-        out[i] = np.nanmedian(part)
-    return out
 
 
 def root_motion(soles: np.ndarray, anchor_x: np.ndarray, floor_y: np.ndarray, height: float,
@@ -73,7 +66,7 @@ def root_motion(soles: np.ndarray, anchor_x: np.ndarray, floor_y: np.ndarray, he
     if n < 2:
         return out
     half = max(1, int(round(SMOOTH_SECONDS * fps / 2)))
-    feet = _running_median(np.asarray(soles, np.float64), half)
+    feet = running_median(soles, half)
     step = np.zeros(n)
     step[1:] = feet[1:] - feet[:-1]
     step[~np.isfinite(step)] = 0.0

@@ -194,7 +194,7 @@ def fork_occurrences(mo) -> list[tuple[int, int]]:
     occ = list(mo.occurrences)
     if len(occ) <= MAX_FORK_OCCURRENCES:
         return occ
-    dist = list(mo.distances) if len(getattr(mo, "distances", []) or []) == len(occ) else [0.0] * len(occ)
+    dist = mo.distances if len(mo.distances) == len(occ) else [0.0] * len(occ)
     order = sorted(range(len(occ)), key=lambda i: (dist[i], -(occ[i][1] - occ[i][0]), occ[i][0]))
     return sorted(occ[i] for i in order[:MAX_FORK_OCCURRENCES])
 
@@ -268,26 +268,26 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
     cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints)
     computed += cmp.size
-    exits = []
-    for e in leave:
-        for s in starts:
-            if s - w <= e <= s + w:
-                continue  # already continuous
-            fk = cmp.fork(a_ranges[e], b_ranges[s], -1, "exit", heading)
-            if fk and fk[0] + 1 != fk[1]:
-                exits.append(fk + (s,))
-    forks += prune_exits(exits, _start_motifs(motifs))
+    start_motifs = _start_motifs(motifs)
+
+    def joins(c: _Comparisons, kind: str) -> list[tuple]:
+        """From every place playback leaves into every start, pruned: exits, or mirrored joins."""
+        found = []
+        for e in leave:
+            for s in starts:
+                if kind == "exit" and s - w <= e <= s + w:
+                    continue  # already continuous (a mirrored join may still turn round there)
+                fk = c.fork(a_ranges[e], b_ranges[s], -1, kind, heading)
+                if fk and (kind == "mirror" or fk[0] + 1 != fk[1]):
+                    found.append(fk + (s,))
+        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)
+
+    forks += joins(cmp, "exit")
     if mirror:
         mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
                             cols_sil=mirror_silhouettes(sil))
         computed += mcmp.size
-        turns = []
-        for e in leave:
-            for s in starts:
-                fk = mcmp.fork(a_ranges[e], b_ranges[s], -1, "mirror", heading)
-                if fk:
-                    turns.append(fk + (s,))
-        forks += prune_exits(turns, _start_motifs(motifs), MIRRORS_PER_MOTIF)
+        forks += joins(mcmp, "mirror")
     if tally is not None:
         tally[0] += computed
     # One fork per (src, dst, mirrored or not); cheapest kept.
@@ -338,22 +338,22 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
     starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
     leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
-    exits = []
-    for e in leave:
-        for s in starts:
-            if not (s - w <= e <= s + w):
-                fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, "exit")
-                if fk and fk[0] + 1 != fk[1]:
-                    exits.append(fk + (s,))
-    forks += prune_exits(exits, _start_motifs(motifs))
-    if mirror:
-        turns = []
+    start_motifs = _start_motifs(motifs)
+
+    def joins(kind: str) -> list[tuple]:
+        found = []
         for e in leave:
             for s in starts:
-                fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, "mirror")
-                if fk:
-                    turns.append(fk + (s,))
-        forks += prune_exits(turns, _start_motifs(motifs), MIRRORS_PER_MOTIF)
+                if kind == "exit" and s - w <= e <= s + w:
+                    continue
+                fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, kind)
+                if fk and (kind == "mirror" or fk[0] + 1 != fk[1]):
+                    found.append(fk + (s,))
+        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)
+
+    forks += joins("exit")
+    if mirror:
+        forks += joins("mirror")
     best = {}
     for fk in forks:
         key = (fk[0], fk[1], fk[4] == "mirror")

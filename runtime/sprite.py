@@ -166,7 +166,7 @@ class Sprite:
         "_pos", "_mj", "_ma", "_macap", "_mbase", "_mbstart", "_mf",
         "_act", "_act_start", "_act_end", "_act_rel", "_locked", "_pending", "_target", "_rng",
         "_max_pending", "_events", "_max_events", "_dropped", "_in_handler", "_rdx", "_rdy",
-        "_facing", "_mmirror", "_turn",
+        "_facing", "_turn",
         "on_event", "__weakref__",
     )
 
@@ -197,7 +197,6 @@ class Sprite:
         self._rng = int(seed) & _MASK64
         self._rdx = self._rdy = 0.0
         self._facing = 1
-        self._mmirror = False
         self._turn = 0
         self._acc = 0
         self._clock = 0.0
@@ -291,8 +290,8 @@ class Sprite:
             a = self._macap
         mf = self._mf
         lines = self._g.fork_lines[mf] if mf >= 0 else EMPTY_LINES
-        facing_a = -self._facing if self._mmirror else self._facing
-        return MorphView(a, self._pos, (mj + 1) / (self._k + 1), lines, facing_a < 0, self._mmirror)
+        mirror = mf >= 0 and self._g.fork_mirror[mf]
+        return MorphView(a, self._pos, (mj + 1) / (self._k + 1), lines, self._facing_a() < 0, mirror)
 
     @property
     def frame(self) -> int:
@@ -522,7 +521,7 @@ class Sprite:
                 a = self._ma + mj
                 fb = self._facing
                 if a <= self._macap:
-                    self._rdx += (1.0 - t) * (-fb if self._mmirror else fb) * rx[a]
+                    self._rdx += (1.0 - t) * self._facing_a() * rx[a]
                     self._rdy += (1.0 - t) * g.root_dy[a]
                 if q > p and q > self._mbstart:
                     self._rdx += t * fb * rx[q]
@@ -571,8 +570,7 @@ class Sprite:
                 rx = g.root_dx
                 if rx is not None and p + 1 <= self._macap:  # the a stream steps on; b only jumped
                     t = 1.0 - 1.0 / (self._k + 1)
-                    fa = -self._facing if self._mmirror else self._facing
-                    self._rdx += t * fa * rx[p + 1]
+                    self._rdx += t * self._facing_a() * rx[p + 1]
                     self._rdy += t * g.root_dy[p + 1]
         if self._act >= 0:
             if launched:
@@ -612,9 +610,7 @@ class Sprite:
             dst = g.first_start[self._target]
             bstart = g.seg_start[dst]
         self._mf = c
-        mirror = c >= 0 and g.fork_mirror[c]
-        self._mmirror = mirror
-        if mirror:
+        if c >= 0 and g.fork_mirror[c]:
             self._facing = -self._facing
             if self._turn == self._facing:
                 self._turn = 0
@@ -627,6 +623,12 @@ class Sprite:
         q = base if base > bstart else bstart
         self._pos = q
         return q
+
+    def _facing_a(self) -> int:
+        """During a morph, the facing its a frames are drawn with: the other way across a
+        mirrored join (the sprite's facing flipped when the join launched)."""
+        mf = self._mf
+        return -self._facing if mf >= 0 and self._g.fork_mirror[mf] else self._facing
 
     def _release(self, s: int, e: int) -> int:
         """The first node from which leaving occurrence ``[s, e)`` counts as finishing it."""
@@ -830,7 +832,6 @@ class Sprite:
         self._pending = list(v.pending)
         self._target = self._pending[0] if self._pending else -1
         self._facing, self._turn = v.facing, v.turn
-        self._mmirror = self._mj >= 0 and self._mf >= 0 and self._g.fork_mirror[self._mf]
         self._events.clear()
 
 

@@ -101,7 +101,7 @@ def describe(asset: Asset) -> dict:
         "graph_segments": _src_ranges(asset.graph_segments, s0),
         "features": sorted(asset.features),
         "pose_frames": int(asset.pose.found.sum()) if asset.pose is not None else None,
-        "root_motion_px": (float(np.abs(np.asarray(asset.root_motion, np.float64)).sum(axis=0)[0])
+        "root_motion_px": (float(np.abs(np.asarray(asset.root_motion[:, 0], np.float64)).sum())
                            if asset.root_motion is not None else None),
         "bake": _plain(asset.bake_settings),
     }

@@ -218,9 +218,10 @@ class PlaybackGraph:
 
         # Actions and their usable occurrences.
         self.actions: tuple[str, ...] = tuple(asset.actions)
-        if (len(self.actions) + bool(self.mirror_at)) * n > MAX_ACTION_FRAMES:
+        tables = len(self.actions) + bool(self.mirror_at)  # one planning table per action, one for turning
+        if tables * n > MAX_ACTION_FRAMES:
             raise AssetError(
-                f"the asset has {len(self.actions)} actions over {n} frames ({len(self.actions) * n:,} "
+                f"the asset has {len(self.actions)} actions over {n} frames ({tables * n:,} "
                 f"planning entries), above the runtime's limit of {MAX_ACTION_FRAMES:,}: bake fewer actions "
                 "(--motifs) or split the footage into several assets")
         self.action_index = {name: i for i, name in enumerate(self.actions)}

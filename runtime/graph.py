@@ -261,6 +261,7 @@ class PlaybackGraph:
         costs = self._f_cost[self._f_cost > 0]
         self.default_sigma = float(np.median(costs)) if costs.size else 1.0
         self._random_tables: dict[float, tuple[list, list]] = {}
+        self._steady: dict[int, list[int]] = {}
         self._lock = threading.Lock()
         self.fingerprint = self._fingerprint(asset)
 
@@ -339,7 +340,19 @@ class PlaybackGraph:
                     idle[u] = best if u >= self.forks[best].lo else CONTINUE
         return idle
 
-    def _plan_table(self, starts: np.ndarray) -> tuple[list[int], np.ndarray]:
+    def steady_plan(self, action: int) -> list[int]:
+        """As ``plan[action]``, through no mirrored join: the way to the action that keeps the
+        sprite's facing (what ``perform(..., facing=...)`` follows once turned). Made on first
+        use and kept; UNREACHABLE where only a mirrored join leads to the action."""
+        with self._lock:
+            table = self._steady.get(action)
+            if table is None:
+                starts = np.array([s for s, _ in self.occurrences[action]], np.int64)
+                table = self._plan_table(starts, np.asarray(self.fork_mirror, bool))[0]
+                self._steady[action] = table
+            return table
+
+    def _plan_table(self, starts: np.ndarray, blocked: np.ndarray | None = None) -> tuple[list[int], np.ndarray]:
         """Fewest frames from each free node until an action's first frame is shown.
 
         ``D[u] = min(1 + E[u + 1], min over launchable f of V_f)`` where
@@ -349,6 +362,8 @@ class PlaybackGraph:
         nothing changes (each pass adds one more transition to the paths), with
         the per-segment chains done as reversed cumulative minima; a pass
         recomputes only the segments that a changed landing reaches.
+
+        ``blocked`` (bool per fork), where given, marks forks the paths may not take.
 
         Returns
         -------
@@ -374,6 +389,8 @@ class PlaybackGraph:
             # b_j = max(dst - k + j, bstart): b_0 is reached at j = 0, later frames at s - (dst - k)
             j = np.where(s == self._f_b0, 0, s - (self._f_dst - k))
             within[ok] = j[ok] + 1
+        off = np.zeros(F) if blocked is None else np.where(blocked, np.inf, 0.0)  # added to a blocked V
+        within += off
         has_within = np.isfinite(within)
         D = np.full(n, np.inf)
         # Each pass recomputes only the segments holding a node that launches a fork
@@ -384,7 +401,7 @@ class PlaybackGraph:
         order = np.argsort(cover_seg, kind="stable")
         c_node, c_fid = self._cover_node[order], self._cover_fid[order]
         bounds = np.searchsorted(cover_seg[order], np.arange(n_seg + 1))
-        V = np.where(has_within, within, k + D[self._f_land]) if F else within
+        V = np.where(has_within, within, k + D[self._f_land] + off) if F else within
         dirty = np.ones(n_seg, bool)
         for _ in range(F + 2):
             todo = np.flatnonzero(dirty)
@@ -413,9 +430,9 @@ class PlaybackGraph:
             fa = np.flatnonzero(moved[self._f_land] & ~has_within)
             if not len(fa):
                 break
-            V[fa] = k + D[self._f_land[fa]]
+            V[fa] = k + D[self._f_land[fa]] + off[fa]
             dirty[self._seg_id[self._f_src[fa]]] = True
-        V = np.where(has_within, within, k + D[self._f_land]) if F else within
+        V = np.where(has_within, within, k + D[self._f_land] + off) if F else within
         cont = np.full(n, np.inf)
         for s, e in self.segments:
             cont[s : e - 1] = 1 + np.where(is_start[s + 1 : e], 0.0, D[s + 1 : e])
@@ -461,6 +478,27 @@ class PlaybackGraph:
                 f"the actions this asset can perform are {ok}"
             )
         return a
+
+    def travel(self, name) -> tuple[float, float]:
+        """How far the filmed person's feet travel during one occurrence of action ``name``:
+        ``(dx, dy)`` in source pixels, the mean over its playable occurrences, as filmed
+        (a sprite facing -1 travels ``-dx``). ``(0.0, 0.0)`` for an asset without root motion.
+
+        Game code steering a character picks the action (and the facing) that carries it the
+        right way: the walk-to demo (``peopletex.demos.game_loop --walk``) does.
+
+        Raises
+        ------
+        UnknownActionError, UnreachableActionError
+            As :meth:`action_id`.
+        """
+        a = self.action_id(name)
+        if self.root_dx is None:
+            return (0.0, 0.0)
+        occ = self.occurrences[a]
+        dx = sum(sum(self.root_dx[s + 1:e]) for s, e in occ) / len(occ)
+        dy = sum(sum(self.root_dy[s + 1:e]) for s, e in occ) / len(occ)
+        return (float(dx), float(dy))
 
     def random_tables(self, sigma: float) -> tuple[list, list]:
         """Video-texture choices for ``sigma`` (cached): ``(options, fallback)`` per node.

@@ -46,6 +46,7 @@ _STATE_KEYS = frozenset(
      "pos", "morph", "action", "occurrence", "locked", "pending")
 )
 _FACING_KEYS = frozenset(("facing", "turn"))  # absent from snapshots made before sprites could turn
+_HOLD_KEY = "hold"  # optional beside them: absent from snapshots made before perform(facing=) held it
 _SETTING_KEYS = frozenset(
     ("random", "time_scale", "morph_frames", "sigma", "end_window", "exit_time", "max_pending", "max_events")
 )
@@ -166,7 +167,7 @@ class Sprite:
         "_pos", "_mj", "_ma", "_macap", "_mbase", "_mbstart", "_mf",
         "_act", "_act_start", "_act_end", "_act_rel", "_locked", "_pending", "_target", "_rng",
         "_max_pending", "_events", "_max_events", "_dropped", "_in_handler", "_rdx", "_rdy",
-        "_facing", "_turn",
+        "_facing", "_turn", "_hold",
         "on_event", "__weakref__",
     )
 
@@ -198,6 +199,7 @@ class Sprite:
         self._rdx = self._rdy = 0.0
         self._facing = 1
         self._turn = 0
+        self._hold = 0  # the facing the next action must start with (perform's facing=), or 0
         self._acc = 0
         self._clock = 0.0
         self._paused = False
@@ -392,8 +394,11 @@ class Sprite:
             to start after the playing and pending actions have finished.
         facing
             +1 or -1: turn to face that way first (:meth:`face`), then go for
-            the action. The way to the action is planned as usual and may cross
-            another mirrored join; read :attr:`facing` at the ``started`` event.
+            the action by a way that crosses no further mirrored join
+            (``graph.steady_plan``), so the action starts facing that way;
+            only where no such way exists does it take the usual one and turn
+            again after. With ``queue=True`` it is only accepted when nothing
+            is pending (it applies to the next action to start).
 
         Raises
         ------
@@ -406,6 +411,11 @@ class Sprite:
         """
         a = self._g.action_id(action)
         if facing is not None:
+            if queue and self._pending:
+                raise SpriteError(
+                    f"perform({action!r}, queue=True, facing=...) with {len(self._pending)} action(s) "
+                    "pending: facing= applies to the next action to start; queue without it and call "
+                    "face() at that action's 'finished' event, or perform with queue=False")
             self.face(facing)
         if queue:
             if len(self._pending) >= self._max_pending:
@@ -415,8 +425,11 @@ class Sprite:
                     "queue=False, or make the sprite with a larger max_pending"
                 )
             self._pending.append(a)
+            if facing is not None:
+                self._hold = int(facing)
         else:
             self._pending = [a]
+            self._hold = 0 if facing is None else int(facing)
             if self._act >= 0:
                 self._locked = False
         self._target = self._pending[0]
@@ -425,6 +438,7 @@ class Sprite:
         """Forget every pending action; an action already playing plays to its end."""
         self._pending = []
         self._target = -1
+        self._hold = 0
         self._locked = True
 
     def pause(self) -> None:
@@ -538,6 +552,14 @@ class Sprite:
                 c = g.mirror_at[p][0] if p in g.mirror_at else g.turn_plan[p]
             elif self._target >= 0:
                 c = g.plan[self._target][p]
+                hold = self._hold
+                if hold:  # perform(facing=): keep the facing on the way, or turn again after
+                    if hold == self._facing:
+                        steady = g.steady_plan(self._target)[p]
+                        if steady != UNREACHABLE:
+                            c = steady
+                    else:
+                        self._turn = hold
             elif self._random:
                 opt = self._rtab[p]
                 if opt is None:
@@ -580,13 +602,14 @@ class Sprite:
         if launched and (self._max_events or self.on_event is not None):
             self._emit_transition(q)
         t = self._target
-        if t >= 0 and (self._act < 0 or not self._locked):
+        if t >= 0 and (self._act < 0 or not self._locked) and (not self._hold or self._hold == self._facing):
             e = g.end_at[t][q]
             if e:
                 if self._act >= 0:
                     self._end_action("finished" if p >= self._act_rel else "interrupted", q)
                 self._pending.pop(0)
                 self._target = self._pending[0] if self._pending else -1
+                self._hold = 0
                 self._act = t
                 self._act_start = q
                 self._act_end = e
@@ -794,6 +817,7 @@ class Sprite:
             "pending": [names[a] for a in self._pending],
             "facing": self._facing,
             "turn": self._turn,
+            "hold": self._hold,
         }
 
     def set_state(self, state: dict) -> None:
@@ -831,7 +855,7 @@ class Sprite:
         self._locked = v.locked
         self._pending = list(v.pending)
         self._target = self._pending[0] if self._pending else -1
-        self._facing, self._turn = v.facing, v.turn
+        self._facing, self._turn, self._hold = v.facing, v.turn, v.hold
         self._events.clear()
 
 
@@ -845,10 +869,12 @@ class _Validated:
         if not isinstance(s, dict):
             raise SpriteError(f"a sprite snapshot is a dict from Sprite.get_state(), got {type(s).__name__}")
         keys = set(s)
-        if not (_STATE_KEYS <= keys <= _STATE_KEYS | _FACING_KEYS) or len(keys & _FACING_KEYS) == 1:
-            missing, extra = sorted(_STATE_KEYS - keys), sorted(map(str, keys - _STATE_KEYS - _FACING_KEYS))
+        optional = _FACING_KEYS | {_HOLD_KEY}
+        if (not (_STATE_KEYS <= keys <= _STATE_KEYS | optional) or len(keys & _FACING_KEYS) == 1
+                or (_HOLD_KEY in keys and not _FACING_KEYS <= keys)):
+            missing, extra = sorted(_STATE_KEYS - keys), sorted(map(str, keys - _STATE_KEYS - optional))
             raise SpriteError(f"sprite snapshot keys are wrong (missing {missing}, unexpected {extra}; "
-                              "'facing' and 'turn' come together or not at all)")
+                              "'facing' and 'turn' come together or not at all, and 'hold' only with them)")
         if not isinstance(s["format"], str) or s["format"] != STATE_FORMAT:
             raise bad("format", f"expected {STATE_FORMAT!r}, got {s['format']!r}")
         if not _is_int(s["version"]) or s["version"] != STATE_VERSION:
@@ -923,6 +949,12 @@ class _Validated:
         if not _is_int(self.turn) or self.turn not in (0, 1, -1) or self.turn == self.facing:
             raise bad("turn", f"expected 0 or the other facing than {self.facing!r}, got {self.turn!r}")
         self.facing, self.turn = int(self.facing), int(self.turn)
+        self.hold = s.get(_HOLD_KEY, 0)
+        if not _is_int(self.hold) or self.hold not in (0, 1, -1):
+            raise bad("hold", f"expected 0, 1 or -1, got {self.hold!r}")
+        if self.hold and not p:
+            raise bad("hold", "a facing is held only for a pending action, and none is pending")
+        self.hold = int(self.hold)
         self._bad = bad
 
     def check_against(self, g) -> None:

@@ -115,7 +115,7 @@ def test_facing_is_part_of_a_snapshot(asset):
     t.update(0.3)
     assert t.current == s.current and t.root_motion == s.root_motion
     # a snapshot made before sprites could turn faces as filmed
-    old = {k: v for k, v in state.items() if k not in ("facing", "turn")}
+    old = {k: v for k, v in state.items() if k not in ("facing", "turn", "hold")}
     t.set_state(old)
     assert t.facing == 1
 
@@ -151,3 +151,83 @@ def test_an_asset_without_mirrored_joins_never_turns(tmp_path):
     for _ in range(100):
         s.update(0.1)
     assert s.facing == 1 and s.turning and not s.graph.mirror_at
+
+
+# Two mirrored joins: after turning at 9 -> 30, the quickest way back to "wave" (5..9) is the second
+# join 31 -> 4, which would turn the sprite round again.
+TWO_MIRRORS = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror"), (31, 4, 0.4, "mirror")])
+
+
+@pytest.fixture
+def two_mirrors(tmp_path):
+    a = load(write_asset(tmp_path / "two.ptex", **TWO_MIRRORS))
+    yield a
+    a.close()
+
+
+def _facing_at_start(sprite, action, steps=120):
+    for _ in range(steps):
+        sprite.update(0.1)
+        for e in sprite.poll_events():
+            if e.kind == "started" and e.action == action:
+                return sprite.facing
+    raise AssertionError(f"{action} never started")
+
+
+def test_perform_with_a_facing_keeps_it_on_the_way_to_the_action(two_mirrors):
+    held = Sprite(two_mirrors, start_frame=2)
+    held.perform("wave", facing=-1)
+    assert _facing_at_start(held, "wave") == -1
+    # The same request without facing=, made once turned, takes the second join and starts mirrored back.
+    free = Sprite(two_mirrors, start_frame=2)
+    free.face(-1)
+    while free.turning:
+        free.update(0.1)
+    free.perform("wave")
+    assert _facing_at_start(free, "wave") == 1
+
+
+def test_the_steady_plan_is_the_plan_of_the_footage_without_its_mirrored_joins(two_mirrors, tmp_path):
+    from peopletex.runtime.graph import playback_graph, reference_distances
+
+    g = playback_graph(two_mirrors)
+    plain = dict(TWO_MIRRORS, transitions=[t for t in TWO_MIRRORS["transitions"] if t[-1] != "mirror"])
+    with load(write_asset(tmp_path / "plain.ptex", **plain)) as a:
+        ref = playback_graph(a)
+        for k, name in enumerate(g.actions):
+            starts = np.array([s for s, _ in g.occurrences[k]], np.int64)
+            dist = g._plan_table(starts, np.asarray(g.fork_mirror, bool))[1]
+            assert list(dist) == reference_distances(ref, k), name
+            steady = g.steady_plan(k)
+            # the same choices where they launch a fork: the fork of the same ends
+            for u, c in enumerate(steady):
+                r = ref.plan[k][u]
+                assert (c < 0) == (r < 0) and (c < 0 and c == r or (g.fork_src[c], g.fork_dst[c]) ==
+                                                (ref.fork_src[r], ref.fork_dst[r])), u
+            assert g.steady_plan(k) is steady  # made once
+
+
+def test_a_held_facing_is_part_of_a_snapshot(two_mirrors):
+    s = Sprite(two_mirrors, start_frame=2)
+    s.perform("wave", facing=-1)
+    s.update(0.2)
+    state = s.get_state()
+    assert state["hold"] == -1
+    t = Sprite(two_mirrors)
+    t.set_state(state)
+    assert _facing_at_start(t, "wave") == _facing_at_start(s, "wave") == -1
+    for bad, message in ((2, "expected 0, 1 or -1"), (True, "expected 0, 1 or -1")):
+        with pytest.raises(SpriteError, match=message):
+            t.set_state(dict(state, hold=bad))
+    with pytest.raises(SpriteError, match="none is pending"):
+        t.set_state(dict(state, pending=[]))
+    with pytest.raises(SpriteError, match="only with them"):
+        t.set_state({k: v for k, v in state.items() if k not in ("facing", "turn")})
+
+
+def test_facing_with_a_queue_applies_to_the_next_action_only(two_mirrors):
+    s = Sprite(two_mirrors, start_frame=2)
+    s.perform("wave", queue=True, facing=-1)  # nothing pending: it is the next action
+    with pytest.raises(SpriteError, match="applies to the next action"):
+        s.perform("kick", queue=True, facing=1)
+    assert list(s.pending) == ["wave"] and s.get_state()["hold"] == -1

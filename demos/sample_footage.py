@@ -59,11 +59,14 @@ __all__ = [
     "Figure",
     "IDLE",
     "MORE_ACTIONS",
+    "STRIDE",
+    "WALKS",
     "SampleFootage",
     "ScriptItem",
     "Segment",
     "generate",
     "min_frames",
+    "walking_script",
     "write_video",
 ]
 
@@ -82,6 +85,15 @@ MORE_ACTIONS: tuple[str, ...] = ("reach", "punch", "raise", "march", "side_bend"
 sides from a guard; ``raise`` a lateral raise of both arms; ``march`` four knees
 up toward the camera; ``side_bend`` a lean to each side, the far arm overhead;
 ``clap`` three claps overhead, arms in front."""
+
+WALKS: tuple[str, ...] = ("walk_left", "walk_right")
+"""Actions that travel: the figure side-steps, stride by stride, from the previous
+item's ``x`` to its own (to image left or right, as named; a stride covers at most
+:data:`STRIDE` of the width), arms swinging. A script may name them; the default
+script does not."""
+
+STRIDE = 0.07
+"""The longest stride of a walk, as a fraction of the frame width."""
 
 BACKGROUNDS: tuple[str, ...] = ("green", "plain", "textured")
 
@@ -375,6 +387,18 @@ def _pose_clap(p: _Pose, u: float, a: float) -> None:
 _ACTION_POSES = {"wave": _pose_wave, "squat": _pose_squat, "kick": _pose_kick, "jump": _pose_jump,
                  "reach": _pose_reach, "punch": _pose_punch, "raise": _pose_raise, "march": _pose_march,
                  "side_bend": _pose_side_bend, "clap": _pose_clap}
+
+
+def _walk(p: _Pose, u: float, x0: float, x1: float, scale: float, width: int) -> None:
+    """Walk from ``x0`` to ``x1`` (pixels) at phase ``u``: equal strides of at most
+    :data:`STRIDE` of the ``width``, each a side-step, arms swinging."""
+    strides = max(2, math.ceil(abs(x1 - x0) / (STRIDE * width) - 1e-9))
+    j = min(int(u * strides), strides - 1)
+    a, b = x0 + (x1 - x0) * j / strides, x0 + (x1 - x0) * (j + 1) / strides
+    _sidestep(p, u * strides - j, a, b, scale)
+    swing = 0.18 * math.sin(math.pi * _smooth(u * strides - j)) * math.sin(math.pi * min(1.0, 4 * u, 4 * (1 - u)))
+    for k, s in enumerate(_SIDES):
+        p.arms[k][0] += swing * (1 if (j + k) % 2 else -0.5)
 
 
 def _rest_pose(t: float) -> _Pose:
@@ -688,9 +712,41 @@ def _default_script(n: int, fps: float, rng: np.random.Generator, drift: float) 
     return items
 
 
+def walking_script(rounds: int = 3, fps: float = 30.0, seed: int = 0, span: float = 0.2,
+                   actions: Sequence[str] = ("squat", "kick")) -> list[tuple[str, int, float, float]]:
+    """A script of walks across the frame and back, with actions done in place at each end.
+
+    Each round walks right from ``-span`` to ``+span`` (a fraction of the width
+    from the centre), does ``actions[0]`` there, walks back left and does
+    ``actions[1]`` (cycling through ``actions``), with rests of 0.8 to 1.3 s
+    between and walks and actions varied in tempo by up to
+    :data:`TEMPO_VARIATION`. Give it to :func:`generate` as ``script``.
+    """
+    if not (0.05 <= span <= 0.25):
+        raise PeopletexError(f"span must be 0.05 to 0.25 of the width, not {span!r}")
+    if rounds < 1 or not actions:
+        raise PeopletexError("a walking script needs at least one round and one action")
+    rng = np.random.default_rng([int(seed), 5])
+    fps = float(fps)
+    walk_frames = 2 * span * fps / 0.15  # 0.15 of the width a second
+    # The footage starts with the figure at the centre: the first rest side-steps to -span and
+    # then stands long enough to be a rest of its own before the first walk.
+    script: list[tuple[str, int, float, float]] = [(IDLE, int(2.5 * fps), 1.0, -span)]
+    todo = list(actions)
+    for r in range(rounds):
+        for way, x in (("walk_right", span), ("walk_left", -span)):
+            action = todo[(2 * r + (way == "walk_left")) % len(todo)]
+            vary = lambda: float(rng.uniform(1 - TEMPO_VARIATION, 1 + TEMPO_VARIATION))  # noqa: E731
+            script.append((way, int(round(walk_frames * vary())), 1.0, x))
+            script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
+            script.append((action, int(round(ACTION_SECONDS.get(action, 1.3) * fps * vary())), 1.0, x))
+            script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
+    return script
+
+
 def _user_script(script: Sequence[Any], n: int | None) -> tuple[list[ScriptItem], int]:
     """Items from ``(action, frames[, amplitude[, x]])`` tuples, dicts or :class:`ScriptItem`."""
-    known = ACTIONS + MORE_ACTIONS + (IDLE,)
+    known = ACTIONS + MORE_ACTIONS + WALKS + (IDLE,)
     items: list[ScriptItem] = []
     t = 0
     for k, entry in enumerate(script):
@@ -717,6 +773,13 @@ def _user_script(script: Sequence[Any], n: int | None) -> tuple[list[ScriptItem]
             raise PeopletexError(f"script entry {k}: amplitude {amp} is outside 0.2 to 2.0")
         if not (-0.25 <= float(x) <= 0.25):
             raise PeopletexError(f"script entry {k}: x {x} is outside -0.25 to 0.25 (fraction of the width)")
+        if action in WALKS:
+            x0 = items[-1].x if items else 0.0
+            way = float(x) - x0 if action == "walk_right" else x0 - float(x)
+            if way < 0.02:
+                raise PeopletexError(
+                    f"script entry {k}: {action} from x {x0:g} to x {float(x):g} does not walk "
+                    f"{action.split('_')[1]}; give an x at least 0.02 of the width that way")
         items.append(ScriptItem(str(action), t, t + int(frames), float(amp), float(x)))
         t += int(frames)
     if not items:
@@ -864,6 +927,8 @@ class SampleFootage:
         if item.action == IDLE:
             x0 = self.script[k - 1].x if k > 0 else 0.0
             _sidestep(p, tau, x0 * w, item.x * w, self.scale)
+        elif item.action in WALKS:
+            _walk(p, tau, self.script[k - 1].x * w if k > 0 else 0.0, item.x * w, self.scale, w)
         else:
             p.x = item.x * w
             _ACTION_POSES[item.action](p, tau, item.amplitude)

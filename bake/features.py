@@ -5,7 +5,11 @@ series: it mixes vertical and horizontal motion and is blind to the actor
 moving toward or away from the camera. The multi-feature signal adds the
 box's height and width, the centroid's height and the area, each
 standardized over the clip (the paper's "more information than the aspect
-ratio", named there as future work).
+ratio", named there as future work). Where the person travels across the
+frame (a walk), both signals beyond ``aspect`` also carry the travel channel
+(:func:`travel_channel`): which way and how fast the feet move, so that a
+walk is not taken for standing and a walk to the left is not the same
+action as a walk to the right.
 """
 
 from __future__ import annotations
@@ -20,6 +24,11 @@ SIGNALS = ("aspect", "multi", "pose", "auto")
 # Channels of the multi-feature signal; each is standardized over the clip
 # (motif_signal) so that none dominates by its units.
 MULTI_CHANNELS = ("aspect", "bbox_h", "bbox_w", "centroid_y", "area")
+TRAVEL_SECONDS = 0.5  # the travel channel's smoothing
+TRAVEL_UNIT = 0.25  # person heights per second that make one unit of the travel channel
+TRAVEL_MIN_SECONDS = 1.5  # shorter travel (a step to a new place between actions) is not a walk
+TRAVEL_MIN_HEIGHTS = 0.5  # nor is travel that ends less than this many person heights from its start
+TRAVEL_GAP_SECONDS = 0.2  # pauses this short inside travel do not end it
 
 
 def running_median(v: np.ndarray, half: int) -> np.ndarray:
@@ -61,13 +70,54 @@ def features_table(rows: list[tuple[float, ...]]) -> dict[str, np.ndarray]:
     return {name: arr[:, k].copy() for k, name in enumerate(FEATURE_NAMES)}
 
 
+def travel_channel(root_dx: np.ndarray | None, height: float, fps: float) -> np.ndarray | None:
+    """The person's horizontal travel per frame, in units of :data:`TRAVEL_UNIT`, or None
+    where they never travel.
+
+    ``root_dx`` is the root motion's horizontal step per frame (source pixels,
+    zero where the person stands: :func:`.root_motion.root_motion`); the
+    channel is its speed in person heights per second, averaged over
+    :data:`TRAVEL_SECONDS` and signed (+ toward image right). It is in fixed
+    units rather than standardized over the clip, so a little travel stays
+    small however rarely the person travels. Only sustained travel counts:
+    runs of moving frames one way (a run splits where the travel reverses)
+    that are shorter than :data:`TRAVEL_MIN_SECONDS` or end less than
+    :data:`TRAVEL_MIN_HEIGHTS` from where they began (a step or two to a new
+    place between actions, feet shuffling in place) are left out, pauses of up to
+    :data:`TRAVEL_GAP_SECONDS` inside a run not ending it.
+    """
+    if root_dx is None:
+        return None
+    height = max(float(height), 1.0)
+    dx = np.asarray(root_dx, np.float64).copy()
+    moving = dx != 0
+    gap = TRAVEL_GAP_SECONDS * fps
+    for a, b in true_runs(~moving):
+        if b - a <= gap and a > 0 and b < len(dx):
+            moving[a:b] = True  # a stride's planted moment inside a walk
+    k = max(1, int(round(TRAVEL_SECONDS * fps)))
+    way = np.sign(np.convolve(dx, np.ones(k) / k, mode="same"))
+    for a, b in true_runs(moving):
+        # one way at a time: a run splits where the smoothed travel reverses
+        cuts = [a] + [i for i in range(a + 1, b) if way[i] and way[i] != way[i - 1] and way[i - 1]] + [b]
+        for lo, hi in zip(cuts, cuts[1:]):
+            if hi - lo < TRAVEL_MIN_SECONDS * fps or abs(dx[lo:hi].sum()) < TRAVEL_MIN_HEIGHTS * height:
+                dx[lo:hi] = 0.0
+    if not np.any(dx):
+        return None
+    speed = np.convolve(dx, np.ones(k) / k, mode="same") * fps / height
+    return speed / TRAVEL_UNIT
+
+
 def motif_signal(features: dict[str, np.ndarray], signal: str,
-                 pose: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
+                 pose: np.ndarray | None = None,
+                 travel: np.ndarray | None = None) -> tuple[np.ndarray, np.ndarray]:
     """The series that drives the motif search, and which frames have a person.
 
     ``pose`` (the (n, d) channels of :func:`~.pose.pose_channels`, NaN where no
     pose was found) is the series of ``signal="pose"``; its frames without a
-    pose are not valid.
+    pose are not valid. ``travel`` (:func:`travel_channel`), where given, is
+    one more channel of the ``multi`` and ``pose`` signals, as it is.
 
     Returns
     -------
@@ -101,4 +151,6 @@ def motif_signal(features: dict[str, np.ndarray], signal: str,
         v = np.interp(idx, idx[valid], v[valid])
         sd = v[valid].std()
         cols.append((v - v[valid].mean()) / (sd if sd > 1e-9 else 1.0))
+    if travel is not None and signal != "aspect":
+        cols.append(np.where(valid, np.asarray(travel, np.float64), 0.0))
     return np.stack(cols, axis=1), valid

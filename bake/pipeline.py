@@ -25,7 +25,8 @@ import numpy as np
 
 from .. import asset_format
 from ..errors import AssetError, BakeError
-from .features import FEATURE_NAMES, features_table, frame_features, motif_signal, running_median
+from .features import (FEATURE_NAMES, features_table, frame_features, motif_signal, running_median,
+                       travel_channel)
 from .footage import Footage, Roi, open_footage, read_image
 from .graph import prune
 from .discovery import AUTO_LENGTHS, MIN_OCCURRENCES, discover
@@ -360,7 +361,13 @@ def bake(footage, out, **options) -> BakeResult:
                     "drive the motif search: bake with --signal aspect (or multi)")
         elif signal == "auto":
             signal = "multi"  # no skeleton baked
-        series, valid = motif_signal(features, signal, pose_signal)
+        height = float(np.nanmedian(features["bbox_h"]))
+        anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
+        motion = root_motion(np.asarray(got.soles, np.float64), anchors[:, 2], anchors[:, 3], height, fp.fps)
+        travel = travel_channel(motion[:, 0], height, fp.fps)
+        series, valid = motif_signal(features, signal, pose_signal, travel)
+        if travel is not None and signal != "aspect":
+            signal += "+travel"
         cut = cut_by_frame_edge(features, fp.size)
         if cut.any() and cut[valid].mean() < 0.5:
             # Half in view is no sprite frame (and its box is not the person's):
@@ -393,9 +400,7 @@ def bake(footage, out, **options) -> BakeResult:
         actions = _name_actions(motifs, opts.names, disc.rest_motif)
         sil = np.stack(got.silhouettes)
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
-        height = float(np.nanmedian(features["bbox_h"]))
         tally = [0]
-        anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
         forks = build_transitions(sil, valid, features, motifs, ends,
                                   opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally,
                                   landmarks, fp.fps, anchors[:, 2])
@@ -422,8 +427,7 @@ def bake(footage, out, **options) -> BakeResult:
             "source_start": fp.start,
             "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
             "anchors": anchors,
-            "root_motion": root_motion(np.asarray(got.soles, np.float64), anchors[:, 2], anchors[:, 3], height,
-                                       fp.fps),
+            "root_motion": motion,
             "features": features,
             **({"pose": {"landmarks": landmarks,
                          "presence": np.array([p.presence for p in got.poses], np.float32)}}

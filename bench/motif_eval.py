@@ -54,7 +54,7 @@ import numpy as np
 
 import peopletex
 from peopletex.bake.discovery import discover
-from peopletex.bake.features import motif_signal
+from peopletex.bake.features import motif_signal, travel_channel
 from peopletex.bake.motif_exact import find_motifs_exact
 from peopletex.bake.motifs import Windows, default_range, merge_split_actions
 from peopletex.bake.pipeline import bake
@@ -227,6 +227,8 @@ CONFIGS = {
     "new-aspect": ("aspect", lambda s, v, fps, K: _new(s, v, fps, K)),
     "new-multi": ("multi", lambda s, v, fps, K: _new(s, v, fps, K)),
     "new-multi-auto": ("multi", lambda s, v, fps, K: _new(s, v, fps, None)),
+    # the default since the travel channel: multi, plus the feet's travel where the person travels
+    "new-multi-travel": ("multi+travel", lambda s, v, fps, K: _new(s, v, fps, K)),
 }
 
 
@@ -240,11 +242,14 @@ def evaluate(asset_path: Path, segments, rest_truth, configs) -> dict:
     with peopletex.load(asset_path) as a:
         feats = {k: np.asarray(v) for k, v in a.features.items()}
         fps = a.fps
+        rm = a.root_motion
+        travel = None if rm is None else travel_channel(rm[:, 0], float(np.nanmedian(feats["bbox_h"])), fps)
     K = len({s.action for s in segments}) + 1
     out = {}
     for name in configs:
         signal, fn = CONFIGS[name]
-        series, valid = motif_signal(feats, signal)
+        base, _, extra = signal.partition("+")
+        series, valid = motif_signal(feats, base, None, travel if extra == "travel" else None)
         motifs, rest = fn(series, valid, fps, K)
         out[name] = scores(segments, motifs, rest_truth, rest)
     return out

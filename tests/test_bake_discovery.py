@@ -124,3 +124,24 @@ def test_actions_done_once_make_no_letter():
     series = (series - series.mean(0)) / series.std(0)
     d = discover(series, np.ones(len(series), bool), FPS, 4)
     assert d.rest is not None and d.actions == []  # a wiggle resembling itself is no repeat
+
+
+def test_the_travel_channel_counts_only_sustained_travel_one_way():
+    from peopletex.bake.features import TRAVEL_UNIT, travel_channel
+
+    fps, h = 30.0, 100.0
+    dx = np.zeros(300)
+    assert travel_channel(dx, h, fps) is None and travel_channel(None, h, fps) is None
+    dx[20:35] = 3.0  # a side-step: 45 px in 0.5 s, too short to be a walk
+    assert travel_channel(dx, h, fps) is None
+    dx[100:160] = np.tile([2.0, -2.0], 30)  # feet shuffling for 2 s: long, but it ends where it began
+    assert travel_channel(dx, h, fps) is None
+    dx[200:260] = 1.0  # 60 px in 2 s: a walk
+    t = travel_channel(dx, h, fps)
+    assert t is not None and np.allclose(t[215:245], 1.0 * fps / h / TRAVEL_UNIT)
+    assert not t[:90].any() and not t[110:150].any()
+    # there and back without stopping: each way counts on its own
+    back = np.zeros(300)
+    back[50:110], back[110:170] = 1.0, -1.0
+    t = travel_channel(back, h, fps)
+    assert t is not None and t[80] > 0 > t[140]

@@ -20,11 +20,19 @@ def _bake(path, out, **kw):
 
 def test_walk_wall_with_a_median_plate_finds_the_walk_cycle(shared_footage, tmp_path):
     r = _bake(shared_footage / "walk_wall.mp4", tmp_path / "w.ptex", segment="median", motif_length=30)
-    walk = r.motifs[0]
-    assert walk.count >= 5
+    # The travel channel keeps her two walks apart: steps to the left (frames about 60-150) are one
+    # action, steps back to the right (about 190-330) another.
+    left, right = sorted(r.motifs[:2], key=lambda mo: mo.occurrences[0][0])
+    assert left.count >= 3 and right.count >= 3
+    assert all(e <= 170 for _, e in left.occurrences) and all(s >= 170 for s, _ in right.occurrences)
     # Occurrences lie where she is walking in full view, never in the empty end.
-    assert all(16 <= s and e <= 345 for s, e in walk.occurrences)
+    assert all(16 <= s and e <= 345 for mo in (left, right) for s, e in mo.occurrences)
     with peopletex.load(r.path) as a:
+        assert a.bake_settings["signal_used"] == "multi+travel"
+        from peopletex.runtime.graph import playback_graph
+        g = playback_graph(a)
+        names = {a.action(n).motif: n for n in a.actions}
+        assert g.travel(names[left.id])[0] < -100 < 100 < g.travel(names[right.id])[0]
         empty = [i for i in range(a.frame_count) if a.placement(i).w == 0]
         assert set(range(360, 401)) <= set(empty)
         # In the first frames she is already half in view at the right edge:

@@ -46,6 +46,7 @@ __all__ = [
     "DEMO_VERSION",
     "DemoAsset",
     "SampleSpec",
+    "WALKING_SAMPLE",
     "action_names",
     "cache_dir",
     "cache_key",
@@ -82,6 +83,7 @@ class SampleSpec:
     fps: float = 30.0
     seed: int = 0
     background: str = "green"
+    script: str = "actions"  #: "actions": the shuffled built-in actions; "walking": walks back and forth
 
     @classmethod
     def parse(cls, text: str) -> SampleSpec:
@@ -92,7 +94,27 @@ class SampleSpec:
         return cls(int(m.group(1)), (int(m.group(2)), int(m.group(3))), float(m.group(4)))
 
     def describe(self) -> str:
+        if self.script == "walking":
+            return f"walks with squats and kicks, {self.size[0]}x{self.size[1]} at {self.fps:g} fps"
         return f"{self.frames} frames, {self.size[0]}x{self.size[1]} at {self.fps:g} fps"
+
+    def footage(self):
+        """Make the footage (:func:`~peopletex.demos.sample_footage.generate`)."""
+        from .sample_footage import generate, walking_script
+
+        if self.script == "walking":
+            return generate(script=walking_script(seed=self.seed, fps=self.fps), size=self.size, fps=self.fps,
+                            seed=self.seed, background=self.background, drift=0.2)
+        if self.script != "actions":
+            raise DemoError(f"sample script {self.script!r} is not 'actions' or 'walking'")
+        return generate(n_frames=self.frames, size=self.size, fps=self.fps, seed=self.seed,
+                        background=self.background)
+
+
+WALKING_SAMPLE = SampleSpec(script="walking")
+"""The walking sample (``game_loop --walk``): a figure walking right and left across the frame
+(:func:`~peopletex.demos.sample_footage.walking_script`, about 38 s), a squat or a kick at
+each end; ``frames`` does not apply to it."""
 
 
 @dataclass
@@ -219,7 +241,7 @@ def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | No
     """
     from ..asset_format import load
     from ..bake.pipeline import BakeWarning, bake
-    from .sample_footage import generate, write_video
+    from .sample_footage import write_video
 
     log = log or (lambda line: print(line, file=sys.stderr))
     t0 = time.perf_counter()
@@ -237,8 +259,7 @@ def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | No
                         "set XDG_CACHE_HOME to a writable folder") from None
     try:
         log(f"making the sample footage ({spec.describe()}) and baking it; later runs use the cache")
-        footage = generate(n_frames=spec.frames, size=spec.size, fps=spec.fps, seed=spec.seed,
-                           background=spec.background)
+        footage = spec.footage()
         video = write_video(footage, work / "sample.mp4")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BakeWarning)  # fewer motifs in tiny test clips is fine

@@ -10,7 +10,18 @@ sends commands and reads events, and the sprite finds its way through the
 footage's forks and morphs on its own (sections 3 to 3.2 of the paper). The
 frames are only drawn if an output is given.
 
-Run ``python -m peopletex.demos.game_loop [ASSET] [--rounds 6] [-o game.mp4]``
+With ``--walk`` the game is "walk to where I click": the player clicks a
+spot (here a seeded list of clicks, or ``--clicks X,X,...`` in source pixels
+from where the character starts) and the character walks there by its own
+root motion. The game adds ``sprite.root_motion`` to the character's position
+every tick, picks the action that carries it the right way
+(``graph.travel``; facing -1 reverses it), turns round with
+``perform(..., facing=...)`` when the spot is behind it, and stands at rest
+once the spot is within half a walk. The asset must hold an action that
+travels (without ASSET: the baked walking sample, a figure walking back and
+forth across the frame).
+
+Run ``python -m peopletex.demos.game_loop [ASSET] [--rounds 6] [--walk [--clicks X,...]] [-o game.mp4]``
 (without ASSET: the baked demo sample).
 """
 
@@ -25,6 +36,8 @@ from ..errors import PeopletexError
 
 STEP = 1.0 / 60.0  # the game's fixed tick; the sprite converts it to footage frames itself
 TURN_GIVE_UP = 20.0  # seconds the coach waits for a turn
+WALK_GIVE_UP = 60.0  # seconds the character may take to reach one click
+MIN_WALK = 0.1  # an action travels when it carries the feet this share of the longest travel or more
 
 
 def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> list[tuple[str, float]]:
@@ -82,6 +95,96 @@ def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> 
     return results
 
 
+def walks_of(graph) -> dict[str, float]:
+    """The performable actions that carry the character, and how far (source pixels, as filmed).
+
+    Raises
+    ------
+    PeopletexError
+        No action travels: the asset has no root motion, or its person never walks.
+    """
+    travel = {a: graph.travel(a)[0] for a in graph.performable}
+    longest = max((abs(v) for v in travel.values()), default=0.0)
+    if longest < 1.0:
+        raise PeopletexError(
+            "no action of this asset travels (its root motion is zero or absent), so the character "
+            "cannot walk anywhere: bake footage of the person walking, with a baker that stores root motion")
+    return {a: v for a, v in travel.items() if abs(v) >= MIN_WALK * longest}
+
+
+def walk_to_clicks(asset, clicks, seed: int = 0, draw=None, say=print) -> list[tuple[float, float, float]]:
+    """Walk the character to each click in turn; returns (click, where it stopped, seconds) per click.
+
+    Positions are source pixels from where the character starts (+ toward image
+    right). ``draw``, if given, is called with the sprite, its position and the
+    click after every tick.
+    """
+    from ..runtime.sprite import Sprite
+
+    sprite = Sprite(asset, seed=seed)
+    g = sprite.graph
+    walks = walks_of(g)
+    can_turn = bool(g.mirror_at)
+    rest = "rest" if "rest" in g.performable else None
+    x, clock, results = 0.0, 0.0, []
+    say("actions that travel: " + ", ".join(f"{a} {v:+.0f} px" for a, v in walks.items()) +
+        ("; mirrored joins turn the character round" if can_turn else ""))
+
+    def tick():
+        nonlocal x, clock
+        sprite.update(STEP)
+        clock += STEP
+        x += sprite.root_motion[0]          # the footage moves the character: no foot sliding
+        if draw is not None:
+            draw(sprite, x, target)
+        return sprite.poll_events()
+
+    for target in clicks:
+        say(f"{clock:6.2f}s  the player clicks at x = {target:+.0f} px (the character is at {x:+.0f})")
+        called, failed = clock, set()
+        while clock - called < WALK_GIVE_UP:
+            d = target - x
+            # (action, facing) pairs and where one performance takes the character
+            options = [(a, f, f * v) for a, v in walks.items() for f in ((1, -1) if can_turn else (sprite.facing,))]
+            ahead = [o for o in options if o[2] * d > 0]
+            if not ahead or abs(d) <= 0.5 * min(abs(o[2]) for o in ahead):
+                break                                # within half a walk: stop here
+            ahead = [o for o in ahead if o[:2] not in failed]
+            if not ahead:
+                say(f"{clock:6.2f}s    no walk toward the click starts from here facing the right way "
+                    "(the footage never turns round between its walks); the character stops trying")
+                break
+            action, facing, step = min(ahead, key=lambda o: (o[1] != sprite.facing, abs(abs(o[2]) - abs(d))))
+            turn = facing != sprite.facing
+            sprite.perform(action, facing=facing)  # the action starts facing this way
+            say(f"{clock:6.2f}s    {action}" + (" after turning round" if turn else "") + f" ({step:+.0f} px)")
+            done = False
+            while not done and clock - called < WALK_GIVE_UP:
+                for ev in tick():
+                    if ev.kind == "started" and ev.action == action and sprite.facing != facing:
+                        # only a mirrored join led there: it walks the other way, so choose again
+                        say(f"{ev.time:6.2f}s    {action} started facing the other way; choosing again")
+                        failed.add((action, facing))
+                        done = True
+                    elif ev.kind in ("finished", "interrupted") and ev.action == action:
+                        done = True
+        if rest is not None:
+            sprite.perform(rest)                     # stand at rest until the next click
+        results.append((target, x, clock - called))
+        say(f"{clock:6.2f}s    stopped at x = {x:+.0f} px, {abs(target - x):.0f} px from the click, "
+            f"{clock - called:.1f}s after it")
+        for _ in range(int(0.5 / STEP)):            # a moment at rest before the next click
+            tick()
+    return results
+
+
+def default_clicks(asset, count: int, seed: int) -> list[float]:
+    """``count`` seeded clicks within a source frame's width either side of the start."""
+    rng = np.random.default_rng(seed)
+    w = float(asset.source_size[0])
+    return [float(v) for v in np.round(rng.uniform(-w, w, count))]
+
+
 def main(argv=None) -> int:
     from ..asset_format import load
 
@@ -89,23 +192,41 @@ def main(argv=None) -> int:
     ap.add_argument("asset", nargs="?", help="a .ptex asset (default: the baked demo sample)")
     ap.add_argument("--rounds", type=int, default=6)
     ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--walk", action="store_true",
+                    help="walk to where the player clicks (--rounds clicks) instead of the coach's calls")
+    ap.add_argument("--clicks", help="with --walk: the clicks, source pixels from the start, e.g. 300,-150")
     ap.add_argument("-o", "--output", help="also draw the game: a video (.mp4) or DIR/%%05d.png")
     args = ap.parse_args(argv)
     try:
+        clicks = None
+        if args.clicks is not None:
+            if not args.walk:
+                raise PeopletexError("--clicks is for --walk")
+            try:
+                clicks = [float(v) for v in args.clicks.split(",")]
+            except ValueError:
+                raise PeopletexError(f"--clicks {args.clicks!r} is not a list of numbers like 300,-150") from None
         if args.asset is None:
-            from .demo import demo_asset
+            from .demo import WALKING_SAMPLE, demo_asset
 
-            path = demo_asset().path
+            path = (demo_asset(WALKING_SAMPLE) if args.walk else demo_asset()).path
         else:
             path = args.asset
         with load(path) as asset:
-            if args.output is None:
+            if args.walk:
+                clicks = clicks if clicks is not None else default_clicks(asset, args.rounds, args.seed)
+                walked = _walk_and_draw(asset, clicks, args) if args.output else walk_to_clicks(asset, clicks, args.seed)
+            elif args.output is None:
                 results = play_rounds(asset, args.rounds, args.seed)
             else:
                 results = _play_and_draw(asset, args)
     except PeopletexError as exc:
         print(f"game_loop: error: {exc}", file=sys.stderr)
         return 2
+    if args.walk:
+        off = [abs(t - x) for t, x, _ in walked]
+        print(f"{len(walked)} clicks, mean distance from the click when stopped {sum(off) / max(1, len(off)):.0f} px")
+        return 0
     waits = [w for _, w in results]
     print(f"{len(results)} rounds, mean wait from call to start {sum(waits) / max(1, len(waits)):.2f}s")
     return 0
@@ -126,6 +247,34 @@ def _play_and_draw(asset, args):
                 sink.write(r.read_rgba(premultiplied=True))
 
             results = play_rounds(asset, args.rounds, args.seed, draw=draw)
+    finally:
+        sink.close()
+    print(f"wrote {args.output}: {sink.count} frames at 60 fps")
+    return results
+
+
+def _walk_and_draw(asset, clicks, args):
+    """The walk, drawn on a stage three source frames wide, the click marked on the floor."""
+    from ..runtime.offline import DEFAULT_BACKGROUND, _FrameSink, headless_context, stage_for
+    from ..runtime.renderer import Renderer
+
+    sw, sh = (int(v) for v in asset.source_size)
+    size = (3 * sw, sh)
+    place = stage_for(asset, size)
+    sink = _FrameSink(args.output, size, 60.0)
+    try:
+        with headless_context() as ctx, Renderer(ctx, size=size) as r:
+            def draw(sprite, x, target):
+                r.draw([(asset, sprite.current, place.x + x * place.scale, place.y, place.scale)],
+                       background=DEFAULT_BACKGROUND)
+                img = r.read_rgba(premultiplied=True)
+                cx = int(round(place.x + target * place.scale))
+                y = int(round(place.y))
+                if 0 <= cx < size[0]:                # the click: a mark on the floor
+                    img[max(0, y - 3):y + 3, max(0, cx - 6):cx + 6] = (255, 60, 40, 255)
+                sink.write(img)
+
+            results = walk_to_clicks(asset, clicks, args.seed, draw=draw)
     finally:
         sink.close()
     print(f"wrote {args.output}: {sink.count} frames at 60 fps")

@@ -328,3 +328,67 @@ def test_game_loop_turns_round_where_the_footage_has_mirrored_joins(tmp_path):
     assert any("coach says 'turn round'" in line for line in said)
     assert any("morph across the mirror join" in line for line in said)
     assert any("turned round, now mirrored" in line for line in said)
+
+
+def _travelling_asset(tmp_path):
+    from asset_builders import TINY, write_asset
+
+    rm = np.zeros((TINY["n"], 2), np.float32)
+    rm[6:10, 0] = rm[26:30, 0] = 10.0   # a wave carries the feet 40 px right; nothing else travels
+    spec = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror"), (29, 10, 0.4, "mirror")],
+                root_motion=rm)
+    return peopletex.load(write_asset(tmp_path / "travel.ptex", **spec))
+
+
+def test_the_graph_says_how_far_each_action_travels(tmp_path):
+    from peopletex.runtime.sprite import Sprite
+
+    with _travelling_asset(tmp_path) as asset:
+        g = Sprite(asset).graph
+        assert g.travel("wave") == (40.0, 0.0) and g.travel("kick") == (0.0, 0.0)
+        with pytest.raises(peopletex.UnknownActionError):
+            g.travel("fly")
+
+
+def test_walk_to_clicks_reaches_each_click_by_root_motion(tmp_path):
+    from peopletex.demos.game_loop import walk_to_clicks, walks_of
+
+    said, seen = [], []
+    with _travelling_asset(tmp_path) as asset:
+        from peopletex.runtime.sprite import Sprite
+
+        assert walks_of(Sprite(asset).graph) == {"wave": 40.0}
+        clicks = [150.0, -40.0, 10.0]  # the second is behind it: it must turn round to walk left
+        results = walk_to_clicks(asset, clicks, seed=1, say=said.append,
+                                 draw=lambda s, x, t: seen.append((x, t, s.root_motion[0])))
+    assert [t for t, _, _ in results] == clicks
+    for target, x, _ in results:
+        assert abs(target - x) <= 0.5 * 40.0 + 2.0, (target, x)  # stopped within half a walk
+    # the position is the sum of the root motion the game read off the sprite every tick
+    assert np.isclose(seen[-1][0], sum(m for _, _, m in seen))
+    assert sum("the player clicks" in line for line in said) == 3
+    assert any("after turning round" in line for line in said)
+
+
+def test_walk_to_clicks_refuses_an_asset_that_never_travels(figure):
+    from peopletex.demos.game_loop import walk_to_clicks
+
+    with pytest.raises(peopletex.PeopletexError, match="no action of this asset travels"):
+        walk_to_clicks(figure, [100.0], say=lambda line: None)
+
+
+def test_the_walking_sample_bakes_its_walks_apart_and_the_character_walks_to_clicks(tmp_path):
+    from peopletex.demos.game_loop import walk_to_clicks, walks_of
+    from peopletex.runtime.sprite import Sprite
+
+    made = demo.demo_asset(demo.WALKING_SAMPLE, cache=tmp_path, log=lambda line: None)
+    with peopletex.load(made.path) as asset:
+        # the travel channel tells the two walks apart and from standing
+        assert asset.bake_settings["signal_used"] == "multi+travel"
+        assert {"walk_left", "walk_right", "squat", "kick", "rest"} <= set(asset.actions)
+        walks = walks_of(Sprite(asset).graph)
+        assert set(walks) == {"walk_left", "walk_right"}
+        assert walks["walk_right"] > 100 and walks["walk_left"] < -100  # about 0.4 of the 320 px width
+        results = walk_to_clicks(asset, [200.0, -150.0], seed=0, say=lambda line: None)
+    for target, x, _ in results:
+        assert abs(target - x) <= 0.5 * max(abs(v) for v in walks.values()) + 4

@@ -395,9 +395,10 @@ class Sprite:
         facing
             +1 or -1: turn to face that way first (:meth:`face`), then go for
             the action by a way that crosses no further mirrored join
-            (``graph.steady_plan``), so the action starts facing that way;
-            only where no such way exists does it take the usual one and turn
-            again after. With ``queue=True`` it is only accepted when nothing
+            (``graph.steady_plan``), so the action starts facing that way.
+            Where only a mirrored join leads to the action, it takes the
+            usual way and starts facing the other way (read :attr:`facing` at
+            the ``started`` event). With ``queue=True`` it is only accepted when nothing
             is pending (it applies to the next action to start).
 
         Raises
@@ -553,13 +554,12 @@ class Sprite:
             elif self._target >= 0:
                 c = g.plan[self._target][p]
                 hold = self._hold
-                if hold:  # perform(facing=): keep the facing on the way, or turn again after
-                    if hold == self._facing:
-                        steady = g.steady_plan(self._target)[p]
-                        if steady != UNREACHABLE:
-                            c = steady
-                    else:
-                        self._turn = hold
+                if hold:  # perform(facing=): keep the facing on the way there
+                    steady = g.steady_plan(self._target)[p]
+                    if steady != UNREACHABLE:
+                        c = steady
+                    else:  # only a mirrored join leads there: the action starts facing the other way
+                        self._hold = 0
             elif self._random:
                 opt = self._rtab[p]
                 if opt is None:
@@ -602,7 +602,9 @@ class Sprite:
         if launched and (self._max_events or self.on_event is not None):
             self._emit_transition(q)
         t = self._target
-        if t >= 0 and (self._act < 0 or not self._locked) and (not self._hold or self._hold == self._facing):
+        if t >= 0 and (self._act < 0 or not self._locked) and not (
+                self._hold and self._turn and g.turn_plan is not None and g.turn_plan[q] != UNREACHABLE):
+            # (an action held to a facing starts only once turned, where a turn can be made)
             e = g.end_at[t][q]
             if e:
                 if self._act >= 0:

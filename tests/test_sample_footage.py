@@ -388,3 +388,25 @@ def test_bad_write_targets(tmp_path):
         write_video(fp, tmp_path / "a.mp4", start=1, end=9)
     with pytest.raises(PeopletexError, match="pattern"):
         write_video(fp, tmp_path / "x%q.png")
+
+
+def test_walks_carry_the_figure_from_the_last_place_to_the_next():
+    from peopletex.demos.sample_footage import walking_script
+
+    fp = generate(script=[(IDLE, 10, 1.0, -0.2), ("walk_right", 60, 1.0, 0.2), (IDLE, 10, 1.0, 0.2),
+                          ("walk_left", 60, 1.0, 0.0), (IDLE, 10)], size=SIZE, noise=0)
+    w = SIZE[0]
+    ankles = [0.5 * (fp.joints(i)["ankle_l"][0] + fp.joints(i)["ankle_r"][0]) for i in (10, 69, 80, 139)]
+    assert abs(ankles[0] - (0.5 - 0.2) * w) < 0.02 * w and abs(ankles[1] - (0.5 + 0.2) * w) < 0.02 * w
+    assert abs(ankles[2] - ankles[1]) < 0.01 * w and abs(ankles[3] - 0.5 * w) < 0.02 * w
+    xs = [fp.joints(i)["pelvis"][0] for i in range(10, 70)]
+    assert all(b >= a - 0.5 for a, b in zip(xs, xs[1:]))  # never steps back on the way
+    # stride by stride: the feet part and close again, more than once
+    gap = [abs(fp.joints(i)["ankle_r"][0] - fp.joints(i)["ankle_l"][0]) for i in range(10, 70)]
+    assert sum(1 for a, b in zip(gap, gap[1:]) if a <= gap[0] + 1 < b) >= 2
+    with pytest.raises(PeopletexError, match="does not walk right"):
+        generate(script=[(IDLE, 10, 1.0, 0.1), ("walk_right", 30, 1.0, 0.0)], size=SIZE)
+    script = walking_script(rounds=2, seed=3)
+    assert [a for a, *_ in script if a.startswith("walk")] == ["walk_right", "walk_left"] * 2
+    with pytest.raises(PeopletexError, match="span"):
+        walking_script(span=0.4)

@@ -230,15 +230,60 @@ def choose_motif_length(series, valid, fps: float, K: int | None, R: float | Non
     return best[0], tried
 
 
-def explained(motifs: list[Motif], target: np.ndarray, K: int | None) -> float:
+def explained(motifs: list[Motif], target: np.ndarray, K: int | None, letters: int | None = None) -> float:
     """How well motifs explain the footage: the share of ``target`` frames their occurrences
-    cover, times the share of the K motifs asked for that were found."""
+    cover, times the share of the K motifs asked for that were found (``letters`` of them,
+    default all)."""
     cover = np.zeros(len(target), bool)
     for mo in motifs:
         for s, e in mo.occurrences:
             cover[s:e] = True
-    found = min(1.0, len(motifs) / K) if K else 1.0
+    n = len(motifs) if letters is None else letters
+    found = min(1.0, n / K) if K else 1.0
     return float(cover[target].mean()) * found if target.any() else 0.0
+
+
+def distinct_actions(motifs: list[Motif], rest: Rest, valid: np.ndarray) -> int:
+    """How many actions the motifs stand for: motifs whose occurrences lie in the same
+    stretches between rests (each in at least half of the other's) are pieces of one
+    action (a window search cutting a long raise in two), and count once."""
+    run_at = np.full(len(valid), -1)
+    for k, (a, b) in enumerate(rest.active_runs(valid)):
+        run_at[a:b] = k
+    where = []
+    for mo in motifs:
+        ids = set()
+        for s, e in mo.occurrences:
+            r = run_at[s:e]
+            r = r[r >= 0]
+            if len(r):
+                ids.add(int(np.bincount(r).argmax()))
+        where.append(ids)
+    group = list(range(len(motifs)))
+
+    def root(i: int) -> int:
+        while group[i] != i:
+            i = group[i]
+        return i
+
+    for i in range(len(motifs)):
+        for j in range(i):
+            a, b = where[i], where[j]
+            shared = len(a & b)
+            if a and b and shared >= 0.5 * len(a) and shared >= 0.5 * len(b):
+                group[root(i)] = root(j)
+    return len({root(i) for i in range(len(motifs))})
+
+
+def spans_explain_better(spans: list[Motif], windows: list[Motif], rest: Rest, valid: np.ndarray,
+                         K: int | None) -> bool:
+    """Whether the whole-span motifs explain the footage at least as well as the windows'
+    (:func:`explained`, off the rest pose). Window motifs that are pieces of one action
+    count as one letter (:func:`distinct_actions`), so cutting an action into pieces
+    earns nothing."""
+    target = valid & ~rest.frames
+    return (explained(spans, target, K) >=
+            explained(windows, target, K, distinct_actions(windows, rest, valid)))
 
 
 def one_per_performance(motifs: list[Motif], rest: Rest, valid: np.ndarray) -> list[Motif]:
@@ -317,7 +362,7 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
     found, stochastic = _search(win, series, win_R, K or MAX_AUTO_K, method, seed)
     windows = _finish(found, m, found_rest, valid)
     target = valid & ~found_rest.frames if found_rest is not None else valid
-    if spans is not None and explained(spans[0], target, K) >= explained(windows, target, K):
+    if spans is not None and spans_explain_better(spans[0], windows, found_rest, valid, K):
         motifs, R, m = spans
         search = "spans"
         stochastic = None  # its figures are of the result not kept

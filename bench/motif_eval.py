@@ -238,13 +238,13 @@ def _new(series, valid, fps, K):
     return [mo for mo in d.motifs if mo is not d.rest_motif], rest
 
 
-def evaluate(asset_path: Path, segments, rest_truth, configs) -> dict:
+def evaluate(asset_path: Path, segments, rest_truth, configs, extra: int = 1) -> dict:
     with peopletex.load(asset_path) as a:
         feats = {k: np.asarray(v) for k, v in a.features.items()}
         fps = a.fps
         rm = a.root_motion
         travel = None if rm is None else travel_channel(rm[:, 0], float(np.nanmedian(feats["bbox_h"])), fps)
-    K = len({s.action for s in segments}) + 1
+    K = len({s.action for s in segments}) + extra
     out = {}
     for name in configs:
         signal, fn = CONFIGS[name]
@@ -284,6 +284,8 @@ def main() -> int:
     ap.add_argument("--only", choices=("tune", "report", "holdout", "fresh", "real"))
     ap.add_argument("--configs", default=",".join(CONFIGS))
     ap.add_argument("--json", help="also write the figures to this file")
+    ap.add_argument("--extra", type=int, default=1,
+                    help="ask for K = actions + EXTRA motifs (default 1; more: a user asking for too many)")
     ap.add_argument("--end-to-end", action="store_true",
                     help="also bake each clip again with only --motifs K and score the asset's own actions")
     args = ap.parse_args()
@@ -291,14 +293,14 @@ def main() -> int:
     out.mkdir(parents=True, exist_ok=True)
     configs = args.configs.split(",")
     warnings.simplefilter("ignore")
-    print("per clip: found/actions, purity, coverage, rest IoU; K = actions + 1\n")
+    print(f"per clip: found/actions, purity, coverage, rest IoU; K = actions + {args.extra}\n")
     print(f"{'clip':18s} {'kind':7s} " + " ".join(f"{c:>22s}" for c in configs))
     table = {}
     for clip in CLIPS:
         if args.only and clip.split != args.only:
             continue
         asset, segments, rest = baked(clip, out)
-        res = evaluate(asset, segments, rest, configs)
+        res = evaluate(asset, segments, rest, configs, args.extra)
         if args.end_to_end:
             res["bake"] = end_to_end(clip, out, segments, rest)
         table[clip.name] = res
@@ -316,7 +318,7 @@ def main() -> int:
         rest = np.ones(n, bool)
         for g in segs:
             rest[max(0, g.start):g.end] = False
-        res = evaluate(asset, segs, rest, configs)
+        res = evaluate(asset, segs, rest, configs, args.extra)
         table[name] = res
         print(f"{name:18s} {'real':7s} " + " ".join(f"{fmt(res[c]):>22s}" for c in configs), flush=True)
     for split in ("tune", "report", "holdout", "fresh"):

@@ -145,3 +145,39 @@ def test_the_travel_channel_counts_only_sustained_travel_one_way():
     back[50:110], back[110:170] = 1.0, -1.0
     t = travel_channel(back, h, fps)
     assert t is not None and t[80] > 0 > t[140]
+
+
+def test_window_pieces_of_one_action_count_once_against_the_spans():
+    from peopletex.bake.discovery import distinct_actions
+    from peopletex.bake.motifs import Motif
+    from peopletex.bake.rest import Rest
+
+    valid = np.ones(600, bool)
+    frames = np.ones(600, bool)
+    stretches = [(20, 80), (120, 180), (220, 280), (320, 380), (420, 480), (520, 580)]
+    for a, b in stretches:
+        frames[a:b] = False
+    rest = Rest(np.zeros(1), frames, [])
+
+    def motif(i, occ):
+        return Motif(i, 20, occ[0][0], occ, [0.0] * len(occ))
+
+    first = motif(0, [(a, a + 30) for a, _ in stretches[:4]])  # the first half of four performances
+    second = motif(1, [(a + 30, a + 55) for a, _ in stretches[:4]])  # and their second half
+    other = motif(2, [(a, a + 30) for a, _ in stretches[3:]])  # another action, sharing one stretch
+    assert distinct_actions([first, second], rest, valid) == 1
+    assert distinct_actions([first, other], rest, valid) == 2
+    assert distinct_actions([first, second, other], rest, valid) == 2
+
+
+def test_asked_for_more_letters_than_actions_one_long_action_stays_whole():
+    rng = np.random.default_rng(2)
+    parts = []
+    for _ in range(4):  # one 4 s action, four times (a lateral raise), and nothing else
+        parts += [np.zeros((int(rng.uniform(0.8, 1.2) * FPS), 2)), _shape("wiggle", 120) * rng.uniform(0.9, 1.1)]
+    parts.append(np.zeros((30, 2)))
+    series = np.concatenate(parts) + rng.normal(0, 0.02, (sum(len(p) for p in parts), 2))
+    series = (series - series.mean(0)) / series.std(0)
+    for K in (2, 4, 6):
+        d = discover(series, np.ones(len(series), bool), FPS, K)
+        assert d.search == "spans" and len(d.actions) == 1 and d.actions[0].count == 4, K

@@ -269,6 +269,22 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return out
 
 
+def encode_frame(encoding: str, quality: int | None, rgba: np.ndarray) -> tuple[bytes, tuple[int, int]]:
+    """One RGBA crop as the bytes an :class:`AssetWriter` spools, and its (w, h).
+
+    ``rgba`` is uint8 (h, w, 4), straight alpha; (0, 0, 4) is an empty frame (no bytes).
+    """
+    if not isinstance(rgba, np.ndarray) or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4:
+        got = f"{rgba.dtype} {rgba.shape}" if isinstance(rgba, np.ndarray) else type(rgba).__name__
+        raise _ArgumentError(f"add_frame needs a uint8 (h, w, 4) RGBA array, got {got}")
+    h, w = rgba.shape[:2]
+    if (h == 0) != (w == 0):
+        raise _ArgumentError(f"frame of shape {rgba.shape}: use (0, 0, 4) for an empty frame")
+    if h > MAX_FRAME_SIDE or w > MAX_FRAME_SIDE:
+        raise _ArgumentError(f"frame of shape {rgba.shape} is above the {MAX_FRAME_SIDE}-pixel limit")
+    return (b"" if h == 0 else _encode(encoding, quality, rgba)), (w, h)
+
+
 def _encode(encoding: str, quality: int | None, rgba: np.ndarray) -> bytes:
     """Encode one non-empty RGBA crop as one chunk."""
     cv2 = _cv2()
@@ -933,15 +949,18 @@ class AssetWriter:
             alpha. A (0, 0, 4) array is an empty frame (no person in view).
         """
         self._check_open()
-        if not isinstance(rgba, np.ndarray) or rgba.dtype != np.uint8 or rgba.ndim != 3 or rgba.shape[2] != 4:
-            got = f"{rgba.dtype} {rgba.shape}" if isinstance(rgba, np.ndarray) else type(rgba).__name__
-            raise _ArgumentError(f"add_frame needs a uint8 (h, w, 4) RGBA array, got {got}")
-        h, w = rgba.shape[:2]
-        if (h == 0) != (w == 0):
-            raise _ArgumentError(f"frame of shape {rgba.shape}: use (0, 0, 4) for an empty frame")
-        if h > MAX_FRAME_SIDE or w > MAX_FRAME_SIDE:
-            raise _ArgumentError(f"frame of shape {rgba.shape} is above the {MAX_FRAME_SIDE}-pixel limit")
-        chunk = b"" if h == 0 else _encode(self.encoding, self.quality, rgba)
+        chunk, size = encode_frame(self.encoding, self.quality, rgba)
+        return self.add_encoded(chunk, size)
+
+    def add_encoded(self, chunk: bytes, size: tuple[int, int]) -> int:
+        """Spool one frame already encoded by :func:`encode_frame` with this writer's
+        ``encoding`` and ``quality`` (on another process, say); return its index."""
+        self._check_open()
+        w, h = size
+        if not isinstance(chunk, bytes) or (len(chunk) == 0) != (w == 0 or h == 0):
+            raise _ArgumentError(f"add_encoded needs the bytes and (w, h) of encode_frame, got "
+                                 f"{type(chunk).__name__} of {len(chunk) if isinstance(chunk, bytes) else '?'} "
+                                 f"bytes for {size}")
         try:
             self._spool.write(chunk)
         except OSError as exc:

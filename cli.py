@@ -96,6 +96,13 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--end", type=int, help="source frame to stop before (default: the end)")
     g.add_argument("--roi", metavar="X,Y,W,H", help="bake only this region of the frame")
     g.add_argument("--fps", type=float, help="frame rate of an image sequence (default 30)")
+    g = p.add_argument_group("where the work runs (the asset is the same byte for byte whichever)")
+    g.add_argument("--workers", type=int, metavar="N",
+                   help="processes for the per-frame pass (default: every core; 1: all in this process)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the per-frame pass on the Dask cluster whose scheduler is at ADDRESS "
+                   "(tcp://host:8786; needs peopletex[cluster]); its workers must reach the footage "
+                   "at the same path")
     g = p.add_argument_group("output")
     g.add_argument("--encoding", help="frame encoding in the asset (default: the format's default)")
     g.add_argument("--report", metavar="DIR", help="write a picture report (index.html) into DIR")

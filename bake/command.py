@@ -5,9 +5,14 @@ from __future__ import annotations
 import argparse
 import sys
 import warnings
+from contextlib import contextmanager
+
+from ..errors import BakeError
 
 from .options import parse_names
 from .pipeline import BakeWarning, bake
+
+CONNECT_SECONDS = 10  # how long --scheduler waits for the scheduler to answer
 
 
 def run(args: argparse.Namespace) -> int:
@@ -16,16 +21,37 @@ def run(args: argparse.Namespace) -> int:
         signal=args.signal, names=parse_names(args.name), seed=args.seed, segment=args.segment,
         background=args.background, color=args.color, person=args.person, pose=args.pose, matte=args.matte, start=args.start,
         end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
-        progress=not args.quiet and sys.stderr.isatty(),
+        progress=not args.quiet and sys.stderr.isatty(), workers=args.workers,
     )
-    with warnings.catch_warnings(record=True) as caught:
+    with warnings.catch_warnings(record=True) as caught, cluster(args.scheduler) as executor:
         warnings.simplefilter("always", BakeWarning)
-        result = bake(args.footage, args.output, **options)
+        result = bake(args.footage, args.output, executor=executor, **options)
     for w in caught:
         print(f"peopletex bake: warning: {w.message}", file=sys.stderr)
     if not args.quiet:
         print(summary(result))
     return 0
+
+
+@contextmanager
+def cluster(address: str | None):
+    """The executor of the Dask cluster at ``address`` (None: no cluster, the bake's own pool)."""
+    if address is None:
+        yield None
+        return
+    try:
+        from distributed import Client
+    except ImportError:
+        raise BakeError("--scheduler needs Dask's distributed package: pip install 'peopletex[cluster]'") from None
+    try:
+        client = Client(address, timeout=CONNECT_SECONDS)
+    except (OSError, TimeoutError, ValueError) as exc:
+        raise BakeError(f"--scheduler {address}: cannot reach a Dask scheduler there ({exc}); start one with "
+                        "'dask scheduler' and workers with 'dask worker ADDRESS'") from None
+    try:
+        yield client.get_executor()
+    finally:
+        client.close()
 
 
 def summary(result) -> str:

@@ -361,7 +361,6 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
         win_R = min(win_R, SPAN_MAX_RANGE * float(np.sqrt(win.flat.shape[1])))
     found, stochastic = _search(win, series, win_R, K or MAX_AUTO_K, method, seed)
     windows = _finish(found, m, found_rest, valid)
-    target = valid & ~found_rest.frames if found_rest is not None else valid
     if spans is not None and spans_explain_better(spans[0], windows, found_rest, valid, K):
         motifs, R, m = spans
         search = "spans"

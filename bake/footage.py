@@ -83,7 +83,7 @@ class Footage:
         True when frames carry a matte (4 channels).
     """
 
-    def __init__(self, source, fps, size, start, end, has_alpha, reader, roi=None, reader_at=None):
+    def __init__(self, source, fps, size, start, end, has_alpha, reader, roi=None, reader_at=None, kind=None):
         self.source = source
         self.fps = float(fps)
         self.size = size
@@ -93,6 +93,22 @@ class Footage:
         self.roi = roi
         self._reader = reader
         self._reader_at = reader_at
+        self._kind = kind  # ("video", path) or ("images", paths): how another process opens it again
+
+    def window(self, a: int, b: int) -> "Footage":
+        """Frames ``a`` to ``b`` (end exclusive) of this footage, as footage of their own."""
+        if not 0 <= a < b <= len(self):
+            raise ValueError(f"window {a}..{b} is outside 0..{len(self)}")
+        return Footage(self.source, self.fps, self.size, self.start + a, self.start + b, self.has_alpha,
+                       self._reader, self.roi, self._reader_at, self._kind)
+
+    def __reduce__(self):
+        """Footage travels to another process (a bake worker) as how to open it again: the
+        worker reads the same file, so it must reach the same path."""
+        if self._kind is None:
+            raise TypeError(f"footage {self.source} cannot be sent to another process")
+        return (_reopen, (self._kind, self.source, self.fps, self.size, self.start, self.end,
+                          self.has_alpha, self.roi))
 
     def __len__(self) -> int:
         return self.end - self.start
@@ -123,6 +139,17 @@ class Footage:
             return [self._crop(f) for f in self._reader_at([self.start + p for p in positions])]
         wanted = set(positions)
         return [f for i, f in enumerate(self) if i in wanted]
+
+
+def _reopen(kind, source, fps, size, start, end, has_alpha, roi) -> Footage:
+    what, where = kind
+    if what == "video":
+        if not os.access(where, os.R_OK):
+            raise BakeError(f"a bake worker cannot read the footage {where}: workers must reach the same path")
+        reader, reader_at = _video_reader(where), _video_reader_at(where)
+    else:
+        reader, reader_at = _image_reader(where), _image_reader_at(where)
+    return Footage(source, fps, size, start, end, has_alpha, reader, roi, reader_at, kind)
 
 
 def _video_reader(path: str):
@@ -278,6 +305,7 @@ def open_footage(
         has_alpha = first.ndim == 3 and first.shape[2] == 4
         reader = _image_reader(images)
         reader_at = _image_reader_at(images)
+        kind = ("images", images)
     elif os.path.isdir(spec) or any(c in spec for c in "*?["):
         raise BakeError(f"{spec} holds no images ({', '.join(IMAGE_SUFFIXES)})")
     elif not os.path.exists(spec):
@@ -295,6 +323,7 @@ def open_footage(
         has_alpha = False
         reader = _video_reader(spec)
         reader_at = _video_reader_at(spec)
+        kind = ("video", os.path.abspath(spec))
     end = count if end is None else min(end, count)
     if start < 0 or start >= count:
         raise BakeError(f"--start {start} is outside the clip, which has {count} frames (0..{count - 1})")
@@ -306,4 +335,4 @@ def open_footage(
                 f"--roi {roi.x},{roi.y},{roi.w},{roi.h} does not fit inside the {size[0]}x{size[1]} frame"
             )
         size = (roi.w, roi.h)
-    return Footage(spec, rate, size, start, end, has_alpha, reader, roi, reader_at)
+    return Footage(spec, rate, size, start, end, has_alpha, reader, roi, reader_at, kind)

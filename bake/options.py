@@ -39,6 +39,7 @@ class BakeOptions:
     exit_window: int | None = None  # frames searched around occurrence ends/starts; None: m/4
     report: str | None = None  # folder for the picture report
     progress: bool = False
+    workers: int | None = None  # processes for the per-frame pass; None: every core. Not in the asset
 
     def check(self) -> None:
         if self.signal == "pose":
@@ -68,6 +69,9 @@ class BakeOptions:
             raise BakeError(f"--end {self.end} must be after --start {self.start}")
         if self.person is not None:
             parse_person(self.person)
+        if self.workers is not None and (not isinstance(self.workers, int) or isinstance(self.workers, bool)
+                                         or self.workers < 1):
+            raise BakeError(f"--workers {self.workers!r} must be a whole number of at least 1")
         if self.pad < 0:
             raise BakeError(f"--pad {self.pad} must be 0 or more")
         for name, k in self.names.items():
@@ -81,7 +85,7 @@ class BakeOptions:
     def settings(self) -> dict:
         """The settings recorded in the asset for reproducibility."""
         d = asdict(self)
-        for k in ("report", "progress"):
+        for k in ("report", "progress", "workers"):  # how it was run, not what it made
             d.pop(k)
         d["names"] = dict(self.names)
         return {k: v for k, v in d.items() if v is not None}

@@ -25,21 +25,18 @@ import numpy as np
 
 from .. import asset_format
 from ..errors import AssetError, BakeError
-from .features import (FEATURE_NAMES, features_table, frame_features, motif_signal, running_median,
-                       travel_channel)
-from .footage import Footage, Roi, open_footage, read_image
+from .features import FEATURE_NAMES, features_table, motif_signal, running_median, travel_channel
+from .footage import Roi, open_footage, read_image
 from .graph import prune
 from .discovery import AUTO_LENGTHS, MIN_OCCURRENCES, discover
 from .motifs import Motif
 from .rest import Rest
-from .root_motion import root_motion, soles_x
+from .root_motion import root_motion
 from .options import BakeOptions
 from .matte_check import MatteCheck, Sample, check_matte, sample_indices
-from .person_matte import largest_box
-from .pose import NO_POSE, Pose, PoseModel, pose_channels
+from .pose import pose_channels
 from .segment import PersonScorer, SegmentSettings, clean_mask, make_scorer
-from .stages import run_pool
-from .silhouette import GRID, normalized_silhouette
+from .frame_pass import default_workers, frame_pass
 from .transitions import Fork, build_transitions
 
 
@@ -77,20 +74,6 @@ class BakeResult:
     search: str = "windows"  # "spans": each action from one rest to the next; "windows": the paper's
 
 
-@dataclass
-class _Pass:
-    """What the segmentation pass keeps of each frame."""
-
-    features: list[tuple[float, ...]] = field(default_factory=list)
-    placement: list[tuple[int, int, int, int]] = field(default_factory=list)
-    anchors: list[tuple[float, float, float, float]] = field(default_factory=list)
-    silhouettes: list[np.ndarray] = field(default_factory=list)
-    thumbs: list[tuple[int, np.ndarray]] = field(default_factory=list)
-    samples: list[Sample] = field(default_factory=list)  # for the matte check
-    poses: list[Pose] = field(default_factory=list)  # with --pose
-    soles: list[float] = field(default_factory=list)  # x of the feet on the ground (root motion)
-
-
 def _read_image(path: str, what: str) -> np.ndarray:
     img = read_image(path, cv2.IMREAD_COLOR)
     if img is None:
@@ -99,93 +82,12 @@ def _read_image(path: str, what: str) -> np.ndarray:
 
 
 def _progress(iterable, total, desc, enabled):
+    """A progress bar over ``iterable`` (None: one to ``update`` by hand), or None when not enabled."""
     if not enabled:
         return iterable
     from tqdm import tqdm
 
     return tqdm(iterable, total=total, desc=desc, unit="frame", leave=False)
-
-
-def _checked(footage: Footage):
-    """The footage's frames, each checked to match the first in size and channels."""
-    for i, frame in enumerate(footage.prefetch()):
-        if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
-            raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
-        if (frame.ndim == 3 and frame.shape[2] == 4) != footage.has_alpha:
-            raise BakeError(
-                f"frame {footage.start + i} of {footage.source} "
-                f"{'has' if not footage.has_alpha else 'lacks'} an alpha channel unlike the first; "
-                "give images that all have a matte or none")
-        yield frame
-
-
-def _pose_stage(threshold: float):
-    """One worker's pose function: (frame, score) -> (frame, score, Pose), with its own network.
-
-    The person's box is the largest part of the score above ``threshold``
-    (the clean-up's), found on a grid of about 320 pixels a side.
-    """
-    model = PoseModel()
-
-    def run(item):
-        frame, score = item
-        return frame, score, model(frame, largest_box(score, threshold, max_side=320))
-
-    return run
-
-
-def _segment_pass(footage: Footage, opts: BakeOptions, writer, scorer, settings) -> _Pass:
-    out = _Pass()
-    previous = None
-    n = len(footage)
-    thumb_every = max(1, n // 48)
-    picks = sample_indices(n)
-    zero = np.zeros(GRID[0] * GRID[1], np.float32)
-    frames = scorer.stream(_checked(footage))
-    if opts.pose:
-        frames = run_pool(frames, lambda: _pose_stage(settings.threshold), workers=2, name="peopletex-pose")
-    else:
-        frames = ((frame, score, None) for frame, score in frames)
-    try:
-        for i, (frame, score, pose) in enumerate(_progress(frames, n, "segment", opts.progress)):
-            matte = clean_mask(score, settings, previous)
-            if opts.pose:
-                out.poses.append(pose if matte.bbox is not None else NO_POSE)
-            feats = frame_features(matte)
-            out.features.append(feats)
-            if i in picks:
-                out.samples.append(Sample(i, frame, matte.full("mask")))
-            if i % thumb_every == 0:
-                tw = 64
-                th = max(1, tw * frame.shape[0] // frame.shape[1])
-                out.thumbs.append((i, cv2.resize(matte.full("alpha"), (tw, th), interpolation=cv2.INTER_AREA)))
-            if matte.bbox is None:
-                writer.add_frame(np.zeros((0, 0, 4), np.uint8))
-                out.placement.append((0, 0, 0, 0))
-                out.anchors.append((np.nan,) * 4)
-                out.soles.append(np.nan)
-                out.silhouettes.append(zero)
-                continue
-            x, y, w, h = matte.bbox
-            cx, cy = feats[6], feats[7]
-            previous = (cx, cy)
-            ox, oy = matte.origin
-            rh, rw = matte.alpha.shape
-            x0, y0 = max(ox, x - opts.pad), max(oy, y - opts.pad)
-            x1, y1 = min(ox + rw, x + w + opts.pad), min(oy + rh, y + h + opts.pad)
-            alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
-            colour, alpha = scorer.finish_frame(frame[y0:y1, x0:x1], alpha, (x0, y0))
-            rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
-            rgba[..., :3] = colour[..., ::-1]
-            rgba[..., 3] = alpha
-            writer.add_frame(rgba)
-            out.placement.append((x0, y0, x1 - x0, y1 - y0))
-            out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
-            out.soles.append(soles_x(matte.mask, ox))
-            out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
-    finally:
-        frames.close()  # every stage's thread stops and is joined here, whatever ended the loop
-    return out
 
 
 def _check_matte(samples: list[Sample], features, scorer, opts: BakeOptions, settings) -> MatteCheck:
@@ -260,7 +162,7 @@ def _name_actions(motifs: list[Motif], names: dict[str, int], rest: Motif | None
     return out
 
 
-def bake(footage, out, **options) -> BakeResult:
+def bake(footage, out, *, executor=None, **options) -> BakeResult:
     """Bake footage of a person into an asset file.
 
     Parameters
@@ -269,6 +171,10 @@ def bake(footage, out, **options) -> BakeResult:
         A video, a folder or glob of images, or RGBA images.
     out : str or path
         The asset to write; replaced atomically, untouched on any error.
+    executor : concurrent.futures.Executor, optional
+        Runs the per-frame pass's chunks (:mod:`.frame_pass`): a process pool, a
+        Dask ``Client``'s executor, ... Its workers must reach the footage at the
+        same path. Default: a local process pool of ``workers`` processes.
     **options
         Any field of :class:`~peopletex.bake.options.BakeOptions`.
 
@@ -329,7 +235,18 @@ def bake(footage, out, **options) -> BakeResult:
         raise BakeError(str(exc)) from None
     with writer:
         t = time.perf_counter()
-        got = _segment_pass(fp, opts, writer, scorer, settings)
+        bar = _progress(None, len(fp), "segment", opts.progress)
+        try:
+            got = frame_pass(fp, scorer, settings, pad=opts.pad, pose=opts.pose, encoding=writer.encoding,
+                             quality=writer.quality, picks=sample_indices(len(fp)), executor=executor,
+                             workers=opts.workers or default_workers(),
+                             progress=bar.update if bar is not None else None)
+        finally:
+            if bar is not None:
+                bar.close()
+        for chunk, size in got.frames:
+            writer.add_encoded(chunk, size)
+        got.frames.clear()
         n = len(got.features)
         if n == 0:
             raise BakeError(f"{fp.source} yielded no frames in the range {fp.start}..{fp.end}")
@@ -340,7 +257,7 @@ def bake(footage, out, **options) -> BakeResult:
                 f"no person was found in any frame by {scorer.description}; try another --segment "
                 "mode, a --background plate, or a --roi around the person"
             )
-        msgs.extend(scorer.notes())
+        msgs.extend(scorer.notes(got.stats))
         landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
         check = _check_matte(got.samples, features, scorer, opts, settings)
         msgs.extend(check.problems)

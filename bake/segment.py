@@ -9,6 +9,7 @@ score inside the kept region, feathered at its edge.
 
 from __future__ import annotations
 
+import copy
 from dataclasses import dataclass
 
 import cv2
@@ -17,7 +18,8 @@ import numpy as np
 from ..errors import BakeError
 from .footage import Footage
 from .matte_check import iou, sample_indices
-from .person_matte import OTHERS_WARN, Model, PersonFinder, PersonMatter, parse_person, smooth_boxes
+from .person_matte import (OTHERS_WARN, Model, PersonFinder, PersonMatter, PersonStats, parse_person,
+                           smooth_boxes)
 from .stages import run_ahead
 
 MODES = ("auto", "person", "plate", "median", "mog2", "knn", "chroma", "color", "alpha")
@@ -127,9 +129,22 @@ class Scorer:
     name = "?"
     description = ""
     chosen: str | None = None  # why --segment auto chose this scorer, when it weighed others
+    chunkable = True  # a frame's score depends on a short past only: the pass may restart it per chunk
 
     def prepare(self, footage: Footage) -> None:
         """Look at the footage before the main pass (estimate a plate, learn a model)."""
+
+    def for_chunk(self) -> "Scorer":
+        """A copy, prepared, to score one chunk of the clip with (:mod:`.frame_pass`), in this
+        process or sent to another: it holds nothing that cannot be pickled."""
+        return copy.copy(self)
+
+    def start(self, footage: Footage) -> None:
+        """Get ready to score the frames of ``footage`` (a chunk of the clip), in order."""
+
+    def stats(self):
+        """What the scorer counted over the frames it scored, for :meth:`notes` (None: nothing)."""
+        return None
 
     def score(self, frame: np.ndarray) -> np.ndarray:
         raise NotImplementedError
@@ -139,8 +154,9 @@ class Scorer:
         for frame in frames:
             yield frame, self.score(frame)
 
-    def notes(self) -> list[str]:
-        """Warnings about what the scorer saw over the clip (others in view, say)."""
+    def notes(self, stats=()) -> list[str]:
+        """Warnings about what the scorer saw over the clip (others in view, say), from the
+        :meth:`stats` of every chunk."""
         return []
 
     def finish_frame(self, frame: np.ndarray, alpha: np.ndarray, origin: tuple[int, int]) -> np.ndarray:
@@ -361,6 +377,20 @@ class PersonScorer(Scorer):
         self.finder = PersonFinder(Model(), self.choose)
         self.matter = PersonMatter(Model(), refine=self.refine, steady=self.steady)
 
+    def for_chunk(self):
+        """A fresh scorer of the same choice: each chunk loads its own networks and tracks on its own.
+        With others in view, a chunk takes the person its choice picks at the chunk's first frame."""
+        twin = copy.copy(self)
+        twin.finder = twin.matter = None
+        return twin
+
+    def start(self, footage):
+        if self.finder is None:
+            self.prepare()
+
+    def stats(self):
+        return self.finder.stats if self.finder is not None else None
+
     def score(self, frame):
         """One frame on its own (no look-ahead: its box is not smoothed over later frames)."""
         if self.finder is None:
@@ -374,9 +404,14 @@ class PersonScorer(Scorer):
         for matte in run_ahead(found, self.matter, depth=4, name="peopletex-matte"):
             yield matte.frame, matte.full()
 
-    def notes(self):
-        st = self.finder.stats if self.finder else None
-        if not st or st.with_others < max(2, OTHERS_WARN * st.frames):
+    def notes(self, stats=()):
+        stats = [s for s in stats if s is not None]
+        if not stats:
+            return []
+        st = PersonStats(frames=sum(s.frames for s in stats), found=sum(s.found for s in stats),
+                         with_others=sum(s.with_others for s in stats),
+                         most_others=max(s.most_others for s in stats))
+        if st.with_others < max(2, OTHERS_WARN * st.frames):
             return []  # a frame or two: the find pass mistaking something for a person
         more = "another person was" if st.most_others == 1 else f"up to {st.most_others} other people were"
         return [f"{more} in view in {st.with_others} of {st.frames} frames; the largest at the start was "
@@ -411,6 +446,8 @@ class SubtractorScorer(Scorer):
         self.kind = kind
         self.description = f"OpenCV {kind.upper()} background subtractor"
         self.model = None
+
+    chunkable = False  # the model learns the scene frame by frame: one pass over the whole clip
 
     def _new(self):
         if self.kind == "mog2":
@@ -531,12 +568,23 @@ class AlphaScorer(Scorer):
                 f"--segment alpha needs a matte: {footage.source} has no alpha channel; "
                 "give RGBA PNGs or --matte PATH (a mask video or images)"
             )
+        self._first = footage.start  # the clip's first frame: chunks find their matte frames from it
         if self.matte is not None:
             if len(self.matte) < len(footage):
                 raise BakeError(
                     f"the matte has {len(self.matte)} frames but the footage range has {len(footage)}"
                 )
             self._matte_iter = iter(self.matte)
+
+    def for_chunk(self):
+        twin = copy.copy(self)
+        twin._matte_iter = None
+        return twin
+
+    def start(self, footage):
+        if self.matte is not None:  # the matte's frames of the chunk: frame k of the footage is frame k of it
+            a = footage.start - self._first
+            self._matte_iter = iter(self.matte.window(a, a + len(footage)))
 
     def score(self, frame):
         if self._matte_iter is not None:

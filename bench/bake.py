@@ -12,7 +12,13 @@ Prints
   real (goal: at least 30 frames/s on 2 cores), beside its floor: the model's
   own forward passes (two per frame) on both cores, and decoding alone.
 
-Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person]
+- where the per-frame pass runs (``--only workers``): the chroma bake on 1
+  process, on every core (the default) and on a 2-worker Dask LocalCluster,
+  against the floors (decoding alone; decoding plus ``cv2.inRange`` and
+  ``cv2.boundingRect`` per frame) measured in the same run, and whether the
+  assets are byte-identical.
+
+Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person|workers]
 stumpy is installed for this benchmark only (pip install stumpy); without it
 that line is skipped.
 """
@@ -142,12 +148,72 @@ def person_speed(cache: Path, frames: int = 900) -> None:
           "a frame on one core (goal <= 60)")
 
 
+def floors(clip: Path) -> tuple[float, float]:
+    """Decoding the clip with OpenCV; and decoding plus a plain chroma key and box per frame."""
+    import cv2
+
+    t = time.perf_counter()
+    cap = cv2.VideoCapture(str(clip))
+    while cap.grab():
+        cap.retrieve()
+    cap.release()
+    decode = time.perf_counter() - t
+    t = time.perf_counter()
+    cap = cv2.VideoCapture(str(clip))
+    while True:
+        ok, f = cap.read()
+        if not ok:
+            break
+        key = cv2.inRange(f, (0, 100, 0), (120, 255, 120))
+        cv2.boundingRect(cv2.bitwise_not(key))
+    cap.release()
+    return decode, time.perf_counter() - t
+
+
+def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
+    """The bake on 1 process, on every core and on a 2-worker Dask LocalCluster, beside the floors."""
+    import hashlib
+
+    from peopletex.bake.frame_pass import default_workers
+    from peopletex.bake.pipeline import BakeWarning, bake
+
+    cores = default_workers()
+    decode, keyed = floors(clip)
+    print(f"\n== where the per-frame pass runs: {clip.name}, --segment {segment}, {cores} cores")
+    print(f"  floor: decode alone {decode:6.2f} s; decode + cv2.inRange key + boundingRect {keyed:6.2f} s")
+    runs = [("1 worker", dict(workers=1)), (f"{cores} workers (the default)", {})]
+    try:
+        import distributed
+    except ImportError:
+        distributed = None
+        print("  distributed not installed (pip install 'peopletex[cluster]'): no LocalCluster line")
+    digests = {}
+    for label, kw in runs + ([("2-worker Dask LocalCluster", None)] if distributed else []):
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", BakeWarning)
+            out = cache / "workers.ptex"
+            t = time.perf_counter()
+            if kw is None:
+                with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
+                                              silence_logs=40) as cl, distributed.Client(cl) as client:
+                    t = time.perf_counter()  # the cluster's start is not the bake's
+                    r = bake(clip, out, motifs=5, segment=segment, executor=client.get_executor())
+            else:
+                r = bake(clip, out, motifs=5, segment=segment, **kw)
+            wall = time.perf_counter() - t
+        digests[label] = hashlib.sha256(out.read_bytes()).hexdigest()
+        stages = ", ".join(f"{k} {v:.2f}" for k, v in r.timings.items() if k != "total")
+        print(f"  {label:28s} {wall:7.2f} s  ({wall / keyed:4.1f}x the key floor; {stages})")
+    same = len(set(digests.values())) == 1
+    print(f"  assets byte-identical across all of them: {'yes' if same else 'NO'}")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=9000)
     ap.add_argument("--size", default="720x480")
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "peopletex-bench"))
-    ap.add_argument("--only", choices=("person",), help="run only this part")
+    ap.add_argument("--only", choices=("person", "workers"), help="run only this part")
     args = ap.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     cache = Path(args.cache)
@@ -156,6 +222,9 @@ def main() -> int:
         person_speed(cache)
         return 0
     clip = make_clip(cache, args.frames, size)
+    if args.only == "workers":
+        workers_speed(cache, clip)
+        return 0
 
     from peopletex.bake.motif_exact import find_motifs_exact, match_counts
     from peopletex.bake.motifs import Windows, default_range

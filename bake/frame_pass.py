@@ -1,0 +1,252 @@
+"""The per-frame pass: every frame segmented, measured, cut out and encoded, in chunks.
+
+The footage is cut into chunks of :data:`CHUNK_FRAMES` frames counted from
+its first frame. Each chunk is read and processed on its own (in this
+process, or on a worker of any ``concurrent.futures.Executor``), starting
+:data:`WARMUP_FRAMES` frames early so that whatever the segmentation carries
+from frame to frame (the person tracked from the frame before, the learned
+matte's steady crop) has settled by the chunk's first frame; the warm-up
+frames' results are dropped. The results come back in order and are
+written in order. Chunk boundaries depend on the footage alone, so the asset
+is the same byte for byte whatever the number of workers or the executor.
+
+A scorer that learns the scene as it goes (MOG2, KNN) cannot restart
+mid-clip; its footage is one chunk, done in this process.
+"""
+
+from __future__ import annotations
+
+import os
+from collections import deque
+from concurrent.futures.process import BrokenProcessPool
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .. import asset_format
+from ..errors import BakeError
+from .features import frame_features
+from .footage import Footage
+from .matte_check import Sample
+from .person_matte import largest_box
+from .pose import NO_POSE, Pose, PoseModel
+from .root_motion import soles_x
+from .segment import Scorer, SegmentSettings, clean_mask
+from .silhouette import GRID, normalized_silhouette
+from .stages import run_pool
+
+CHUNK_FRAMES = 600  # frames a worker segments at a time
+WARMUP_FRAMES = 30  # frames read before a chunk's first, so its first frame has a past
+THUMB_COUNT = 48  # frames kept small for the report
+
+
+@dataclass
+class FramePass:
+    """What the per-frame pass keeps of each frame, in frame order."""
+
+    features: list[tuple[float, ...]] = field(default_factory=list)
+    placement: list[tuple[int, int, int, int]] = field(default_factory=list)
+    anchors: list[tuple[float, float, float, float]] = field(default_factory=list)
+    silhouettes: list[np.ndarray] = field(default_factory=list)
+    thumbs: list[tuple[int, np.ndarray]] = field(default_factory=list)
+    samples: list[Sample] = field(default_factory=list)  # for the matte check
+    poses: list[Pose] = field(default_factory=list)  # with --pose
+    soles: list[float] = field(default_factory=list)  # x of the feet on the ground (root motion)
+    frames: list[tuple[bytes, tuple[int, int]]] = field(default_factory=list)  # encoded crop, (w, h)
+    stats: list = field(default_factory=list)  # the scorer's stats() of each chunk, for its notes()
+
+    def extend(self, other: "FramePass") -> None:
+        for name in ("features", "placement", "anchors", "silhouettes", "thumbs", "samples", "poses",
+                     "soles", "frames", "stats"):
+            getattr(self, name).extend(getattr(other, name))
+
+
+@dataclass
+class Chunk:
+    """One chunk's work: everything a worker needs, and nothing it cannot be sent."""
+
+    footage: Footage  # the chunk's frames, warm-up included
+    first: int  # index in the whole footage of the footage's first frame
+    skip: int  # warm-up frames at the front whose results are dropped
+    scorer: Scorer
+    settings: SegmentSettings
+    pad: int
+    pose: bool
+    encoding: str
+    quality: int | None
+    picks: frozenset[int]  # frame indices (whole footage) kept as samples for the matte check
+    thumb_every: int
+
+
+def chunks(n: int) -> list[tuple[int, int]]:
+    """The chunks of ``n`` frames, ``(start, end)``, end exclusive."""
+    return [(a, min(n, a + CHUNK_FRAMES)) for a in range(0, n, CHUNK_FRAMES)]
+
+
+def default_workers() -> int:
+    """The cores this process may run on."""
+    try:
+        return max(1, len(os.sched_getaffinity(0)))
+    except AttributeError:  # not Linux
+        return max(1, os.cpu_count() or 1)
+
+
+def _checked(footage: Footage, full: tuple[int, int], has_alpha: bool):
+    """The footage's frames, each checked to match the clip's first in size and channels."""
+    for i, frame in enumerate(footage.prefetch()):
+        if frame.shape[1] != full[0] or frame.shape[0] != full[1]:
+            raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
+        if (frame.ndim == 3 and frame.shape[2] == 4) != has_alpha:
+            raise BakeError(
+                f"frame {footage.start + i} of {footage.source} "
+                f"{'has' if not has_alpha else 'lacks'} an alpha channel unlike the first; "
+                "give images that all have a matte or none")
+        yield frame
+
+
+def _pose_stage(threshold: float):
+    """One worker's pose function: (frame, score) -> (frame, score, Pose), with its own network.
+
+    The person's box is the largest part of the score above ``threshold``
+    (the clean-up's), found on a grid of about 320 pixels a side.
+    """
+    model = PoseModel()
+
+    def run(item):
+        frame, score = item
+        return frame, score, model(frame, largest_box(score, threshold, max_side=320))
+
+    return run
+
+
+def run_chunk(job: Chunk, tick=None) -> FramePass:
+    """Segment, measure, cut out and encode the frames of one chunk (warm-up results dropped).
+
+    ``tick``, if given, is called once per frame kept (a progress bar).
+    """
+    out = FramePass()
+    scorer, settings = job.scorer, job.settings
+    scorer.start(job.footage)
+    previous = None
+    zero = np.zeros(GRID[0] * GRID[1], np.float32)
+    frames = scorer.stream(_checked(job.footage, job.footage.size, job.footage.has_alpha))
+    if job.pose:
+        frames = run_pool(frames, lambda: _pose_stage(settings.threshold), workers=2, name="peopletex-pose")
+    else:
+        frames = ((frame, score, None) for frame, score in frames)
+    try:
+        for k, (frame, score, pose) in enumerate(frames):
+            i = job.first + k
+            matte = clean_mask(score, settings, previous)
+            feats = frame_features(matte)
+            if matte.bbox is not None:
+                previous = (feats[6], feats[7])
+            if k < job.skip:
+                continue
+            if tick is not None:
+                tick()
+            if job.pose:
+                out.poses.append(pose if matte.bbox is not None else NO_POSE)
+            out.features.append(feats)
+            if i in job.picks:
+                out.samples.append(Sample(i, frame, matte.full("mask")))
+            if i % job.thumb_every == 0:
+                tw = 64
+                th = max(1, tw * frame.shape[0] // frame.shape[1])
+                out.thumbs.append((i, cv2.resize(matte.full("alpha"), (tw, th), interpolation=cv2.INTER_AREA)))
+            if matte.bbox is None:
+                out.frames.append((b"", (0, 0)))
+                out.placement.append((0, 0, 0, 0))
+                out.anchors.append((np.nan,) * 4)
+                out.soles.append(np.nan)
+                out.silhouettes.append(zero)
+                continue
+            x, y, w, h = matte.bbox
+            cx, cy = feats[6], feats[7]
+            ox, oy = matte.origin
+            rh, rw = matte.alpha.shape
+            x0, y0 = max(ox, x - job.pad), max(oy, y - job.pad)
+            x1, y1 = min(ox + rw, x + w + job.pad), min(oy + rh, y + h + job.pad)
+            alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
+            colour, alpha = scorer.finish_frame(frame[y0:y1, x0:x1], alpha, (x0, y0))
+            rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
+            rgba[..., :3] = colour[..., ::-1]
+            rgba[..., 3] = alpha
+            out.frames.append(asset_format.encode_frame(job.encoding, job.quality, rgba))
+            out.placement.append((x0, y0, x1 - x0, y1 - y0))
+            out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
+            out.soles.append(soles_x(matte.mask, ox))
+            out.silhouettes.append(normalized_silhouette(frame, matte, (cx, cy)))
+    finally:
+        frames.close()  # every stage's thread stops and is joined here, whatever ended the loop
+    out.stats = [scorer.stats()]
+    return out
+
+
+def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, pad: int, pose: bool,
+               encoding: str, quality: int | None, picks, executor=None, workers: int = 1,
+               progress=None) -> FramePass:
+    """Every frame of ``footage``, chunk by chunk (see the module docstring).
+
+    Parameters
+    ----------
+    executor : concurrent.futures.Executor, optional
+        Runs the chunks; default: a local process pool of ``workers`` processes,
+        or this process where ``workers`` is 1 or the footage is one chunk.
+    progress : callable, optional
+        Called with the number of frames done as each chunk finishes.
+    """
+    n = len(footage)
+    parts = chunks(n) if scorer.chunkable else [(0, n)]
+    thumb_every = max(1, n // THUMB_COUNT)
+    picks = frozenset(int(p) for p in picks)
+
+    def job(a: int, b: int) -> Chunk:
+        lo = max(0, a - WARMUP_FRAMES) if len(parts) > 1 else a
+        return Chunk(footage.window(lo, b), lo, a - lo, scorer.for_chunk(), settings, pad, pose, encoding,
+                     quality, picks, thumb_every)
+
+    out = FramePass()
+    if len(parts) == 1 or (executor is None and workers <= 1):
+        for a, b in parts:
+            tick = (lambda: progress(1)) if progress is not None else None
+            out.extend(run_chunk(job(a, b), tick))
+        return out
+    own = executor is None
+    if own:
+        import multiprocessing
+        from concurrent.futures import ProcessPoolExecutor
+
+        # spawn: a fresh interpreter per worker, never a fork of this process's threads
+        executor = ProcessPoolExecutor(max_workers=min(workers, len(parts)),
+                                       mp_context=multiprocessing.get_context("spawn"))
+    pending: deque = deque()
+    try:
+        ahead = 2 * max(1, workers) + 1  # chunks in flight: bounds the memory results take
+        todo = iter(parts)
+        for a, b in todo:
+            pending.append((b - a, executor.submit(run_chunk, job(a, b))))
+            if len(pending) >= ahead:
+                break
+        while pending:
+            size, fut = pending.popleft()
+            out.extend(fut.result())
+            if progress is not None:
+                progress(size)
+            nxt = next(todo, None)
+            if nxt is not None:
+                pending.append((nxt[1] - nxt[0], executor.submit(run_chunk, job(*nxt))))
+    except BrokenProcessPool as exc:
+        raise BakeError(
+            "a bake worker process stopped before finishing its chunk (out of memory, killed, or a script "
+            "that calls bake() outside an 'if __name__ == \"__main__\":' block, which the worker processes "
+            "import again); bake with workers=1 (--workers 1) to stay in one process") from exc
+    except BaseException:
+        for _, fut in pending:
+            fut.cancel()
+        raise
+    finally:
+        if own:
+            executor.shutdown(wait=True, cancel_futures=True)
+    return out

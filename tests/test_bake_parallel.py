@@ -1,0 +1,95 @@
+"""The per-frame pass in chunks: the same asset byte for byte on one process, a pool or a cluster."""
+
+from __future__ import annotations
+
+import pickle
+import shutil
+import warnings
+from concurrent.futures import ThreadPoolExecutor
+
+import pytest
+
+from peopletex.bake import frame_pass
+from peopletex.bake.footage import open_footage
+from peopletex.bake.pipeline import BakeWarning, bake
+from peopletex.demos.sample_footage import generate, write_video
+from peopletex.errors import BakeError
+
+
+@pytest.fixture(scope="module")
+def clip(tmp_path_factory):
+    script = [("idle", 20), ("kick", 30), ("idle", 20), ("squat", 39)] * 2 + [("idle", 32)]
+    fp = generate(script=script, size=(160, 120), seed=3, background="green")
+    assert len(fp) == 250
+    return write_video(fp, tmp_path_factory.mktemp("parallel") / "clip.mp4")
+
+
+@pytest.fixture
+def small_chunks(monkeypatch):
+    # 250 frames in five chunks (the workers never read these: the chunks are cut here)
+    monkeypatch.setattr(frame_pass, "CHUNK_FRAMES", 50)
+    monkeypatch.setattr(frame_pass, "WARMUP_FRAMES", 10)
+
+
+def _bake(clip, out, **kw):
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        return bake(clip, out, motifs=2, **kw)
+
+
+def test_chunks_cover_the_footage_once(small_chunks):
+    assert frame_pass.chunks(200) == [(0, 50), (50, 100), (100, 150), (150, 200)]
+    assert frame_pass.chunks(51) == [(0, 50), (50, 51)]
+
+
+def test_the_asset_is_the_same_whatever_the_workers_or_the_executor(clip, tmp_path, small_chunks):
+    one = _bake(clip, tmp_path / "one.ptex", workers=1)
+    pool = _bake(clip, tmp_path / "pool.ptex", workers=2)  # a pool of two spawned processes
+    with ThreadPoolExecutor(3) as ex:
+        threads = _bake(clip, tmp_path / "threads.ptex", executor=ex)
+    data = one.path.read_bytes()
+    assert pool.path.read_bytes() == data and threads.path.read_bytes() == data
+    assert one.frames == 250 and one.motifs
+
+
+def test_a_dask_local_cluster_bakes_the_same_asset(clip, tmp_path, small_chunks):
+    distributed = pytest.importorskip("distributed", reason="the cluster extra (peopletex[cluster]) is not installed")
+    one = _bake(clip, tmp_path / "one.ptex", workers=1)
+    with distributed.LocalCluster(n_workers=2, threads_per_worker=1, processes=True, dashboard_address=None,
+                                  silence_logs=40) as cluster, distributed.Client(cluster) as client:
+        on_cluster = _bake(clip, tmp_path / "cluster.ptex", executor=client.get_executor())
+    assert on_cluster.path.read_bytes() == one.path.read_bytes()
+
+
+def test_a_scene_learning_scorer_is_one_chunk(clip, small_chunks, monkeypatch):
+    from peopletex.bake.segment import SegmentSettings, make_scorer
+
+    runs = []
+    real = frame_pass.run_chunk
+    monkeypatch.setattr(frame_pass, "run_chunk", lambda job, tick=None: runs.append(job.first) or real(job, tick))
+    fp = open_footage(clip)
+    for mode, firsts in (("mog2", [0]), ("chroma", [0, 40, 90, 140, 190])):  # each chunk read from 10 before
+        runs.clear()
+        scorer = make_scorer(mode, fp)
+        scorer.prepare(fp)
+        got = frame_pass.frame_pass(fp, scorer, SegmentSettings(), pad=4, pose=False, encoding="png",
+                                    quality=None, picks=[], workers=1)
+        assert runs == firsts and len(got.features) == len(got.frames) == 250, mode
+
+
+def test_footage_sent_to_a_worker_that_cannot_reach_it_says_so(clip, tmp_path):
+    copy = tmp_path / "gone.mp4"
+    shutil.copy(clip, copy)
+    fp = open_footage(copy)
+    sent = pickle.dumps(fp.window(10, 20))
+    back = pickle.loads(sent)
+    assert (back.start, back.end, back.size) == (10, 20, fp.size) and len(list(back)) == 10
+    copy.unlink()
+    with pytest.raises(BakeError, match="workers must reach the same path"):
+        pickle.loads(sent)
+
+
+def test_bad_worker_counts_are_refused(clip, tmp_path):
+    for bad in (0, -2, 1.5, True):
+        with pytest.raises(BakeError, match="--workers"):
+            _bake(clip, tmp_path / "x.ptex", workers=bad)

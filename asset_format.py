@@ -285,6 +285,46 @@ def encode_frame(encoding: str, quality: int | None, rgba: np.ndarray) -> tuple[
     return (b"" if h == 0 else _encode(encoding, quality, rgba)), (w, h)
 
 
+def encode_crop(encoding: str, quality: int | None, bgr: np.ndarray, alpha: np.ndarray) -> tuple[bytes, tuple[int, int]]:
+    """As :func:`encode_frame` for the crop whose colour is ``bgr`` (uint8 (h, w, 3), OpenCV's
+    channel order) and whose alpha is ``alpha`` (uint8 (h, w)): the same bytes, without
+    assembling an RGBA array the coder would take apart again (what the baker holds)."""
+    h, w = alpha.shape[:2]
+    if bgr.shape[:2] != (h, w) or bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8 or alpha.dtype != np.uint8:
+        raise _ArgumentError(f"encode_crop needs uint8 (h, w, 3) colour and (h, w) alpha, got {bgr.dtype} "
+                             f"{bgr.shape} and {alpha.dtype} {alpha.shape}")
+    if h == 0 or w == 0:
+        return encode_frame(encoding, quality, np.zeros((0, 0, 4), np.uint8))
+    if h > MAX_FRAME_SIDE or w > MAX_FRAME_SIDE:
+        raise _ArgumentError(f"frame of {w}x{h} is above the {MAX_FRAME_SIDE}-pixel limit")
+    cv2 = _cv2()
+    alpha = np.ascontiguousarray(alpha)
+    bgr = np.ascontiguousarray(bgr)
+    if encoding == "jpeg":
+        ok, jpg = cv2.imencode(".jpg", _fill_transparent(bgr, alpha), [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
+        if not ok:
+            raise AssetError(f"OpenCV could not encode a {w}x{h} frame as JPEG")
+        jpg = jpg.tobytes()
+        return struct.pack("<I", len(jpg)) + jpg + zlib.compress(alpha.tobytes(), 6), (w, h)
+    if encoding == "webp":
+        bgr = _fill_transparent(bgr, alpha)
+    return _encode_bgra(encoding, quality, np.dstack([bgr, alpha])), (w, h)
+
+
+def _encode_bgra(encoding: str, quality: int | None, bgra: np.ndarray) -> bytes:
+    cv2 = _cv2()
+    if encoding == "png":
+        ext, params = ".png", [cv2.IMWRITE_PNG_COMPRESSION, 3]
+    elif encoding == "webp_lossless":
+        ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, 101]
+    else:
+        ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, int(quality)]
+    ok, buf = cv2.imencode(ext, bgra, params)
+    if not ok:
+        raise AssetError(f"OpenCV could not encode a {bgra.shape[1]}x{bgra.shape[0]} frame as {encoding}")
+    return buf.tobytes()
+
+
 def _encode(encoding: str, quality: int | None, rgba: np.ndarray) -> bytes:
     """Encode one non-empty RGBA crop as one chunk."""
     cv2 = _cv2()
@@ -301,17 +341,7 @@ def _encode(encoding: str, quality: int | None, rgba: np.ndarray) -> bytes:
     if encoding == "webp":  # lossy colour; libwebp keeps the alpha plane lossless
         alpha = np.ascontiguousarray(rgba[..., 3])
         rgba = np.dstack([_fill_transparent(np.ascontiguousarray(rgba[..., :3]), alpha), alpha])
-    bgra = cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2BGRA)
-    if encoding == "png":
-        ext, params = ".png", [cv2.IMWRITE_PNG_COMPRESSION, 3]
-    elif encoding == "webp_lossless":
-        ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, 101]
-    else:
-        ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, int(quality)]
-    ok, buf = cv2.imencode(ext, bgra, params)
-    if not ok:
-        raise AssetError(f"OpenCV could not encode a {rgba.shape[1]}x{rgba.shape[0]} frame as {encoding}")
-    return buf.tobytes()
+    return _encode_bgra(encoding, quality, cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2BGRA))
 
 
 def _be16(b: bytes, i: int) -> int:

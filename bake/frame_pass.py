@@ -170,10 +170,7 @@ def run_chunk(job: Chunk, tick=None) -> FramePass:
             x1, y1 = min(ox + rw, x + w + job.pad), min(oy + rh, y + h + job.pad)
             alpha = matte.alpha[y0 - oy : y1 - oy, x0 - ox : x1 - ox]
             colour, alpha = scorer.finish_frame(frame[y0:y1, x0:x1], alpha, (x0, y0))
-            rgba = np.empty((y1 - y0, x1 - x0, 4), np.uint8)
-            rgba[..., :3] = colour[..., ::-1]
-            rgba[..., 3] = alpha
-            out.frames.append(asset_format.encode_frame(job.encoding, job.quality, rgba))
+            out.frames.append(asset_format.encode_crop(job.encoding, job.quality, colour, alpha))
             out.placement.append((x0, y0, x1 - x0, y1 - y0))
             out.anchors.append((cx, cy, cx, float(y + h)))  # feet on the floor: ground_anchors
             out.soles.append(soles_x(matte.mask, ox))

@@ -902,3 +902,18 @@ def test_the_frame_cache_is_bounded_in_bytes(tmp_path, monkeypatch):
     with af.load(path, cache_frames=64) as a:
         a.frame(0)
         assert a.cache_info()["size"] == 0  # larger than the whole budget: not kept
+
+
+@pytest.mark.parametrize("encoding", ["jpeg", "webp", "webp_lossless", "png"])
+def test_encoding_a_crop_from_its_planes_gives_the_bytes_of_its_rgba(encoding):
+    from peopletex.asset_format import _DEFAULT_QUALITY, encode_crop, encode_frame
+
+    rng = np.random.default_rng(5)
+    rgba = rng.integers(0, 256, (37, 23, 4), dtype=np.uint8)
+    rgba[:10, :, 3] = 0  # a transparent band, which the lossy coders fill first
+    rgba[20:, 5:9, 3] = 255
+    q = _DEFAULT_QUALITY[encoding]
+    bgr = np.ascontiguousarray(rgba[..., 2::-1])
+    assert encode_crop(encoding, q, bgr, rgba[..., 3]) == encode_frame(encoding, q, rgba)
+    empty = encode_crop(encoding, q, np.zeros((0, 0, 3), np.uint8), np.zeros((0, 0), np.uint8))
+    assert empty == (b"", (0, 0))

@@ -51,8 +51,12 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
         description="Segment the person, find the repeated actions (motifs), "
         "build transitions and morph lines, and write one .ptex asset.",
     )
-    p.add_argument("footage", help="a video file, a folder or glob of images, or RGBA PNGs")
-    p.add_argument("-o", "--output", required=True, help="the asset file to write (.ptex)")
+    p.add_argument("footage", nargs="+",
+                   help="a video file, a folder or glob of images, or RGBA PNGs; several clips bake one "
+                   "after another into the folder -o names")
+    p.add_argument("-o", "--output", required=True,
+                   help="the asset file to write (.ptex); with several clips, or given a folder, the "
+                   "folder to write NAME.ptex into for each clip NAME")
     g = p.add_argument_group("actions (motif discovery)")
     g.add_argument("--motif-length", type=_int_or_auto("a number of frames"), metavar="N",
                    help="search window in frames, or 'auto'. Default: where the actor keeps coming back "

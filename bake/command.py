@@ -6,8 +6,10 @@ import argparse
 import sys
 import warnings
 from contextlib import contextmanager
+from dataclasses import dataclass
+from pathlib import Path
 
-from ..errors import BakeError
+from ..errors import BakeError, PeopletexError
 
 from .options import parse_names
 from .pipeline import BakeWarning, bake
@@ -23,14 +25,101 @@ def run(args: argparse.Namespace) -> int:
         end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
         progress=not args.quiet and sys.stderr.isatty(), workers=args.workers,
     )
-    with warnings.catch_warnings(record=True) as caught, cluster(args.scheduler) as executor:
+    jobs = plan(args.footage, args.output, args.report)
+    if len(jobs) == 1:
+        with cluster(args.scheduler) as executor:
+            _bake_one(jobs[0], options, executor, args.quiet)
+        return 0
+    failed = []
+    with cluster(args.scheduler) as executor, _shared_pool(executor, args.workers) as shared:
+        for k, job in enumerate(_overall(jobs, options["progress"])):
+            if not args.quiet:
+                print(f"[{k + 1}/{len(jobs)}] {job.footage} -> {job.output}")
+            try:
+                _bake_one(job, options, shared, args.quiet)
+            except PeopletexError as exc:  # this clip fails; the others still bake
+                failed.append(job.footage)
+                print(f"peopletex bake: error: {job.footage}: {exc}", file=sys.stderr)
+    if failed:
+        print(f"peopletex bake: {len(failed)} of {len(jobs)} clips failed: {', '.join(failed)}", file=sys.stderr)
+        return 2
+    return 0
+
+
+@dataclass(frozen=True)
+class Job:
+    footage: str
+    output: Path
+    report: str | None
+
+
+def clip_name(footage: str) -> str:
+    """The asset name for a clip: a video's file name without its suffix, a folder's or a glob's folder name."""
+    path = Path(footage)
+    if any(c in footage for c in "*?["):
+        path = path.parent
+    return path.stem if path.suffix and not path.is_dir() else path.name
+
+
+def plan(footage: list[str], output: str, report: str | None) -> list[Job]:
+    """Where each clip's asset (and report) goes; refuses outputs that would collide."""
+    out = Path(output)
+    if len(footage) == 1 and not out.is_dir():
+        return [Job(footage[0], out, report)]
+    if out.exists() and not out.is_dir():
+        raise BakeError(f"-o {output} is a file; with several clips give a folder to write NAME.ptex into")
+    jobs, seen = [], {}
+    for f in footage:
+        name = clip_name(f)
+        if not name:
+            raise BakeError(f"cannot name an asset after {f!r}; bake it on its own with -o FILE.ptex")
+        if name in seen:
+            raise BakeError(f"{seen[name]} and {f} would both write {out / (name + '.ptex')}; "
+                            "rename one or bake them into different folders")
+        seen[name] = f
+        jobs.append(Job(f, out / f"{name}.ptex", str(Path(report) / name) if report else None))
+    try:
+        out.mkdir(parents=True, exist_ok=True)
+    except OSError as exc:
+        raise BakeError(f"cannot make the output folder {out}: {exc.strerror}") from None
+    return jobs
+
+
+def _bake_one(job: Job, options: dict, executor, quiet: bool) -> None:
+    with warnings.catch_warnings(record=True) as caught:
         warnings.simplefilter("always", BakeWarning)
-        result = bake(args.footage, args.output, executor=executor, **options)
+        result = bake(job.footage, job.output, executor=executor, **dict(options, report=job.report))
     for w in caught:
         print(f"peopletex bake: warning: {w.message}", file=sys.stderr)
-    if not args.quiet:
+    if not quiet:
         print(summary(result))
-    return 0
+
+
+def _overall(jobs: list[Job], enabled: bool):
+    if not enabled:
+        return jobs
+    from tqdm import tqdm
+
+    return tqdm(jobs, desc="clips", unit="clip", position=0)
+
+
+@contextmanager
+def _shared_pool(executor, workers: int | None):
+    """One process pool for every clip (workers start once), unless a cluster or one worker is asked for."""
+    if executor is not None or workers == 1:
+        yield executor
+        return
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    from .frame_pass import default_workers
+
+    pool = ProcessPoolExecutor(max_workers=workers or default_workers(),
+                               mp_context=multiprocessing.get_context("spawn"))
+    try:
+        yield pool
+    finally:
+        pool.shutdown(wait=True, cancel_futures=True)
 
 
 @contextmanager

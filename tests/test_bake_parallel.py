@@ -93,3 +93,37 @@ def test_bad_worker_counts_are_refused(clip, tmp_path):
     for bad in (0, -2, 1.5, True):
         with pytest.raises(BakeError, match="--workers"):
             _bake(clip, tmp_path / "x.ptex", workers=bad)
+
+
+def test_many_clips_bake_into_a_folder_and_a_bad_one_fails_alone(clip, tmp_path, capsys):
+    from peopletex import cli
+
+    a, b = tmp_path / "ada.mp4", tmp_path / "ben.mp4"
+    shutil.copy(clip, a)
+    shutil.copy(clip, b)
+    bad = tmp_path / "broken.mp4"
+    bad.write_bytes(b"not a video")
+    rc = cli.main(["bake", str(a), str(bad), str(b), "-o", str(tmp_path / "out"), "--motifs", "2", "-q"])
+    err = capsys.readouterr().err
+    assert rc == 2
+    assert f"{bad}: cannot open" in err and "1 of 3 clips failed" in err
+    single = _bake(clip, tmp_path / "single.ptex")
+    for name in ("ada", "ben"):
+        assert (tmp_path / "out" / f"{name}.ptex").read_bytes() == single.path.read_bytes()
+    assert not (tmp_path / "out" / "broken.ptex").exists()
+
+
+def test_two_clips_that_would_write_one_asset_are_refused_before_any_work(clip, tmp_path, capsys):
+    from peopletex import cli
+
+    for sub in ("x", "y"):
+        (tmp_path / sub).mkdir()
+        shutil.copy(clip, tmp_path / sub / "take.mp4")
+    rc = cli.main(["bake", str(tmp_path / "x" / "take.mp4"), str(tmp_path / "y" / "take.mp4"),
+                   "-o", str(tmp_path / "out"), "-q"])
+    assert rc == 2 and "would both write" in capsys.readouterr().err
+    assert not (tmp_path / "out").exists()
+    target = tmp_path / "file.ptex"
+    target.write_bytes(b"")
+    rc = cli.main(["bake", str(clip), str(clip), "-o", str(target), "-q"])
+    assert rc == 2 and "is a file" in capsys.readouterr().err

@@ -70,8 +70,10 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
                    help="match range in standardized signal units (default from the data: 2.5x the median "
                    "nearest-neighbour distance between whole actions, at most 1, where a rest pose "
                    "recurs; twice that between windows otherwise)")
-    g.add_argument("--method", choices=("exact", "stochastic"), default="exact",
-                   help="exhaustive search, or SAX + random projection (default exact)")
+    g.add_argument("--method", choices=("auto", "exact", "stochastic"), default="auto",
+                   help="the window search: exhaustive, SAX + random projection (checked against the "
+                   "exhaustive one), or auto: exhaustive up to 20,000 windows (about 11 minutes at "
+                   "30 fps), SAX beyond (default auto)")
     g.add_argument("--signal", choices=("aspect", "multi", "pose", "auto"), default="multi",
                    help="what drives the search: the bbox aspect ratio alone (the paper's), several "
                    "standardized features (aspect, box height and width, centroid height, area), the "

@@ -169,10 +169,9 @@ def summary(result) -> str:
             f"{m} frames (score {score:.2f})" for m, score in result.lengths_tried))
     if result.stochastic:
         s = result.stochastic
-        lines.append(
-            f"stochastic search: {s['iterations']} iterations in {s['rounds']} rounds, "
-            f"found {s['exact_found']} of the exact search's {s['exact_total']} motifs"
-        )
+        check = (f", found {s['exact_found']} of the exact search's {s['exact_total']} motifs"
+                 if "exact_found" in s else "")
+        lines.append(f"stochastic search: {s['iterations']} iterations in {s['rounds']} rounds{check}")
     lines.append("actions (source frames, inclusive):")
     for name, mo in zip(result.actions, result.motifs):
         first = result.source_start  # as `peopletex inspect` prints them: source frames, inclusive

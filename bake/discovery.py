@@ -75,15 +75,28 @@ class Discovery:
         return [mo for mo in self.motifs if mo is not self.rest_motif]
 
 
+def search_method(method: str, windows: int) -> str:
+    """The window search to run: ``auto`` is the exact search up to :data:`EXACT_MAX_WINDOWS`
+    windows and the stochastic one beyond, where the exact search's cost (every window against
+    every other) grows with the square of the footage (docs/baking.md, "Long footage")."""
+    if method != "auto":
+        return method
+    return "exact" if windows <= EXACT_MAX_WINDOWS else "stochastic"
+
+
 def _search(win: Windows, series, R: float, K: int, method: str, seed: int) -> tuple[list[Motif], dict | None]:
     """The window search's motifs, and for the stochastic search its figures (rounds,
-    iterations, candidates, and how many of the exact search's motifs it found)."""
-    if method == "exact":
+    iterations, candidates, and, where asked for by name, how many of the exact search's
+    motifs it found: ``auto`` does not run the exact search it was chosen to avoid)."""
+    used = search_method(method, win.count)
+    if used == "exact":
         return find_motifs_exact(win, R, K), None
     sax = find_motifs_sax(win, series, R, K, seed=seed)
-    exact = find_motifs_exact(win, R, K)
-    return sax.motifs, dict(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates,
-                            exact_found=match_motif_sets(sax.motifs, exact), exact_total=len(exact))
+    figures = dict(rounds=sax.rounds, iterations=sax.iterations, candidates=sax.candidates)
+    if method == "stochastic":
+        exact = find_motifs_exact(win, R, K)
+        figures.update(exact_found=match_motif_sets(sax.motifs, exact), exact_total=len(exact))
+    return sax.motifs, figures
 
 
 def _pad(fps: float) -> int:
@@ -102,6 +115,7 @@ def _windows(series, valid, m: int, rest: Rest | None) -> Windows:
     return win
 
 
+EXACT_MAX_WINDOWS = 20_000  # the exact window search up to this many windows (method "auto")
 SPAN_SAMPLES = 32  # a span is resampled to this many points before spans are compared
 MAX_SCALING = 2.0  # spans whose lengths differ by more than this factor never match
 MIN_SPAN_SECONDS = 0.3
@@ -324,7 +338,7 @@ def _finish(motifs: list[Motif], m: int, rest: Rest | None = None, valid: np.nda
 
 
 def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *,
-             motif_length: int | str | None = None, R: float | None = None, method: str = "exact",
+             motif_length: int | str | None = None, R: float | None = None, method: str = "auto",
              seed: int = 0, rest: bool = True) -> Discovery:
     """The action motifs of a clip's motif signal.
 
@@ -339,7 +353,8 @@ def discover(series: np.ndarray, valid: np.ndarray, fps: float, K: int | None, *
         The search window in frames; None: :data:`DEFAULT_SECONDS`.
     R : float, optional
         The range; default from the data (:func:`.motifs.default_range`).
-    method : {"exact", "stochastic"}
+    method : {"auto", "exact", "stochastic"}
+        The window search (:func:`search_method`).
     rest : bool
         Look for a rest pose first (False: the paper's search alone).
     """

@@ -11,7 +11,7 @@ from .features import SIGNALS
 from .person_matte import parse_person
 from .segment import MODES
 
-METHODS = ("exact", "stochastic")
+METHODS = ("auto", "exact", "stochastic")
 
 
 @dataclass
@@ -19,7 +19,7 @@ class BakeOptions:
     motif_length: int | str | None = None  # window frames; None: whole spans where a rest pose recurs, else 4/3 s
     motifs: int | str = 4  # K, the actions asked for (the rest pose not counted); "auto": every repeated one
     range: float | None = None  # R in standardized signal units; None: derived from the data
-    method: str = "exact"
+    method: str = "auto"  # exact up to 20,000 windows, stochastic beyond (docs/baking.md, "Long footage")
     signal: str = "multi"  # measured best on the evaluation set (docs/baking.md, "Finding the actions")
     segment: str = "auto"
     background: str | None = None  # clean plate image, for --segment plate

@@ -47,7 +47,8 @@ POSE_SCALE = 0.25  # a pair of frames whose joints lie this many torso lengths a
 POSE_JOIN_MAX = 0.5  # no fork joins frames where a joint lies more than this many torso lengths apart
 # Forks inside a motif join every ordered pair of its occurrences: a rest pose held 130 times in a
 # 5-minute clip would make 17,000 of them. The occurrences nearest the motif's centre (for the rest
-# pose, which has no centre, the longest) are joined, at most this many.
+# pose, which has no centre, the longest) are joined, at most this many; exits and mirrored joins
+# go into their starts only, so no stage compares every place with every start of a long clip.
 MAX_FORK_OCCURRENCES = 24
 # Exit forks from one place to the starts of one motif: the cheapest this many are kept.
 EXITS_PER_MOTIF = 3
@@ -199,6 +200,13 @@ def fork_occurrences(mo) -> list[tuple[int, int]]:
     return sorted(occ[i] for i in order[:MAX_FORK_OCCURRENCES])
 
 
+def join_starts(motifs) -> list[int]:
+    """The starts exits and mirrored joins go into: those of the occurrences forks join
+    (:func:`fork_occurrences`), so the joins from one place are bounded by the number of
+    motifs, not by the length of the footage."""
+    return sorted({s for mo in motifs for s, _ in fork_occurrences(mo)})
+
+
 def prune_exits(exits: list[tuple], start_motifs: dict[int, list[int]], keep_n: int = EXITS_PER_MOTIF) -> list[tuple]:
     """The cheapest ``keep_n`` exits from each source frame into each motif's starts."""
     groups: dict[tuple[int, int], list[tuple]] = {}
@@ -261,7 +269,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                     fk = cmp.fork(a, b, mo.id, "fork", heading)
                     if fk:
                         forks.append(fk)
-    starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
+    starts = join_starts(motifs)
     leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
     a_ranges = {e: (max(0, e - 2 * w), min(n, e)) for e in leave}
@@ -335,7 +343,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
             for q, b in enumerate(occ):
                 if p != q and (fk := pair(a, b, mo.id, "fork")):
                     forks.append(fk)
-    starts = sorted({s for mo in motifs for s, _ in mo.occurrences})
+    starts = join_starts(motifs)
     leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
     start_motifs = _start_motifs(motifs)

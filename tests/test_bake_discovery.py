@@ -181,3 +181,14 @@ def test_asked_for_more_letters_than_actions_one_long_action_stays_whole():
     for K in (2, 4, 6):
         d = discover(series, np.ones(len(series), bool), FPS, K)
         assert d.search == "spans" and len(d.actions) == 1 and d.actions[0].count == 4, K
+
+
+def test_auto_is_the_exact_window_search_until_the_footage_is_long():
+    from peopletex.bake.discovery import EXACT_MAX_WINDOWS, search_method
+
+    assert search_method("auto", EXACT_MAX_WINDOWS) == "exact"
+    assert search_method("auto", EXACT_MAX_WINDOWS + 1) == "stochastic"
+    assert search_method("exact", 10 * EXACT_MAX_WINDOWS) == "exact"
+    series, valid, _ = _clip(seed=1)
+    d = discover(series, valid, FPS, 3, motif_length=20, method="stochastic")
+    assert {"exact_found", "exact_total"} <= set(d.stochastic)  # asked for by name: checked

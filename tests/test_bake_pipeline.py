@@ -47,7 +47,7 @@ def test_bake_writes_an_asset_that_loads(baked):
         # The crop holds the person: it covers the true mask's bounding box.
         ys, xs = np.nonzero(fp.mask(i) > 127)
         assert p.x <= xs.min() and p.x + p.w >= xs.max() and p.y <= ys.min() and p.y + p.h >= ys.max()
-        assert asset.bake_settings["motifs"] == 5 and asset.bake_settings["method"] == "exact"
+        assert asset.bake_settings["motifs"] == 5 and asset.bake_settings["method"] == "auto"
         for t in asset.transitions:
             assert (t.src + 1 != t.dst or t.kind == "mirror") and t.lines.shape[1] == 8  # a turn may be in place
         seg_frames = sum(e - s for s, e in asset.graph_segments)

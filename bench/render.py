@@ -89,14 +89,32 @@ class Scene:
             out.append(DrawItem(self.asset, view, x, y, self.scale, bool(k % 2)))
         return out
 
+    def upcoming(self, ticks: int, morph: bool) -> list[int]:
+        """The frames the next ``ticks`` frames will draw, soonest first (``Sprite.upcoming``'s part)."""
+        now = self.tick
+        frames: dict[int, None] = {}
+        for t in range(1, ticks + 1):
+            self.tick = now + t
+            for it in self.items(morph):
+                v = it.view
+                for f in ((v.frame_a, v.frame_b) if isinstance(v, MorphView) else (v.frame,)):
+                    frames.setdefault(int(f))
+        self.tick = now
+        return list(frames)
 
-def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool = False) -> tuple[dict, dict]:
+
+def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool = False,
+            prefetch: bool = False) -> tuple[dict, dict]:
     """Median frame times (ms) of the scene drawn with morphs and drawn as plain blits.
 
     The two are drawn from two loads of the asset with two renderers (so
     neither finds frames the other decoded), tick by tick, alternating which
     goes first. ``resident``: the scene does not advance, so after the first
-    frame nothing is decoded or uploaded (the draw cost alone).
+    frame nothing is decoded or uploaded (the draw cost alone). ``prefetch``:
+    after each draw the frames of the next two are handed to
+    ``Renderer.prefetch``, as a game passes ``Sprite.upcoming``, and decode on
+    the shared pool while the game does other work (here: nothing; the next
+    frame's timer starts at once).
     """
     runs = {}
     for key in ("morph", "blit"):
@@ -114,12 +132,17 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
                 st = r.draw(items, background=bg)
                 ctx.finish()
                 dt = time.perf_counter() - t0
+                if prefetch and not resident:
+                    r.prefetch(asset, scene.upcoming(2, key == "morph"))
                 if tick >= 3:  # the first frames compile programs and fill the caches
                     samples.append((dt, st.decode_s, st.upload_s, st.draw_calls))
                 if not resident:
                     scene.tick += 1
     finally:
-        for asset, r, scene, bg, samples in runs.values():
+        caught = {}
+        for key, (asset, r, scene, bg, samples) in runs.items():
+            st = r.cache(asset).stats  # GPU hits, and the misses whose decode had begun ahead
+            caught[key] = (st.hit_rate, st.prefetch_hits / st.misses if st.misses else 0.0)
             bg.release()
             r.release()
             asset.close()
@@ -127,7 +150,8 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
     for key in ("morph", "blit"):
         a = np.asarray(runs[key][4]) * (1000.0, 1000.0, 1000.0, 1.0)
         ms, dec, upl = np.median(a[:, 0]), np.median(a[:, 1]), np.median(a[:, 2])
-        out.append({"ms": ms, "decode": dec, "upload": upl, "draw": ms - dec - upl, "calls": np.median(a[:, 3])})
+        out.append({"ms": ms, "decode": dec, "upload": upl, "draw": ms - dec - upl, "calls": np.median(a[:, 3]),
+                    "hit": caught[key][0], "ahead": caught[key][1]})
     return out[0], out[1]
 
 
@@ -173,25 +197,33 @@ def main(argv=None) -> int:
               f"sequential decode {seq_ms:.2f} ms/frame")
         print()
         head = (f"{'sprites':>7} {'morph':>5} {'fps':>7} {'ms':>7} {'decode':>7} {'upload':>7} {'draw':>7} "
-                f"{'calls':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} {'x faster':>8} {'decode x':>8}")
+                f"{'calls':>5} {'GPU hit':>7} {'ahead':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} "
+                f"{'x faster':>8} {'decode x':>8}")
         print(head)
         print("-" * len(head))
-        rows = [(1, 0, False), (1, 1, False), (10, 1, False), (10, 10, False), (100, 0, False),
-                (100, 10, False), (100, 100, False), (100, 10, True), (1000, 0, False), (1000, 100, False)]
-        for n, k, resident in rows:
+        rows = [(1, 0, False, False), (1, 1, False, False), (10, 1, False, False), (10, 10, False, False),
+                (100, 0, False, False), (100, 10, False, False), (100, 10, False, True), (100, 100, False, False),
+                (100, 10, True, False), (1000, 0, False, False), (1000, 100, False, False)]
+        for n, k, resident, ahead in rows:
             # a thousand sprites take a second or more a frame in software GL: fewer frames there
-            m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident)
+            m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident, ahead)
             cv_ms = n * seek_ms + b["draw"]  # seek and decode per sprite, then at least the same drawing
             ratio = f"{m['ms'] / b['ms']:>10.2f}" if k else f"{'-':>10}"
             streamed = m["decode"] + m["upload"]
             decode_x = f"{n * seek_ms / streamed:>8.1f}" if streamed > 0.01 else f"{'-':>8}"
             label = f"{n:>7}" if not resident else f"{str(n) + '*':>7}"
+            label = label if not ahead else f"{str(n) + '+':>7}"
             print(f"{label} {k:>5} {1000 / m['ms']:>7.1f} {m['ms']:>7.2f} {m['decode']:>7.2f} "
-                  f"{m['upload']:>7.2f} {m['draw']:>7.2f} {m['calls']:>5.0f} | {1000 / b['ms']:>8.1f} "
+                  f"{m['upload']:>7.2f} {m['draw']:>7.2f} {m['calls']:>5.0f} {m['hit']:>7.0%} {m['ahead']:>5.0%} | "
+                  f"{1000 / b['ms']:>8.1f} "
                   f"{ratio} | {cv_ms:>9.1f} {cv_ms / m['ms']:>8.1f} {decode_x}")
     ctx.release()
     print()
     print("100*: the same frame drawn again and again, its frames already on the GPU (the draw cost alone).")
+    print("100+: after each draw, the next two frames' crops handed to Renderer.prefetch (decoded ahead on "
+          "the shared pool).")
+    print("GPU hit: share of the frames draws needed that were on the GPU already; ahead: share of the "
+          "others whose decode prefetch had begun.")
     print("ms: one frame's median time, split into decode (asset frames to RGBA), upload (into the texture "
           "array) and draw (to ctx.finish()).")
     print("morph/blit: the frame time with the morphing tenth drawn as morphs, over the same frames "

@@ -193,6 +193,12 @@ class Renderer:
             self._caches[id(asset)] = entry
         return entry[1]
 
+    def prefetch(self, asset, frames) -> int:
+        """Begin decoding ``asset``'s ``frames`` for a later draw (:meth:`TextureCache.prefetch`):
+        pass what the sprites will show next (``Sprite.upcoming``) after each draw, and the next
+        draw finds them decoded. Returns how many decodes began."""
+        return self.cache(asset).prefetch(frames)
+
     def forget(self, asset) -> None:
         """Free ``asset``'s GPU frames (it is uploaded again if drawn later)."""
         entry = self._caches.pop(id(asset), None)

@@ -17,6 +17,7 @@ are in ``docs/runtime.md``.
 
 from __future__ import annotations
 
+import copy
 import math
 import numbers
 from collections import deque
@@ -294,6 +295,29 @@ class Sprite:
         lines = self._g.fork_lines[mf] if mf >= 0 else EMPTY_LINES
         mirror = mf >= 0 and self._g.fork_mirror[mf]
         return MorphView(a, self._pos, (mj + 1) / (self._k + 1), lines, self._facing_a() < 0, mirror)
+
+    def upcoming(self, n: int = 8) -> tuple[int, ...]:
+        """The asset frames the sprite will show over its next ``n`` footage frames, as things
+        stand (no new command, no pause), soonest first, each once: what a renderer can decode
+        ahead (``Renderer.prefetch``). Exact: a twin of the sprite plays them; the sprite itself
+        does not change."""
+        if isinstance(n, bool) or not _is_int(n) or not 0 <= n <= 10_000:
+            raise SpriteError(f"upcoming() takes a number of frames from 0 to 10000, got {n!r}")
+        twin = copy.copy(self)
+        twin._pending = list(self._pending)
+        twin._events = deque()
+        twin.on_event = None
+        twin._max_events = 0
+        seen: dict[int, None] = {}
+        for _ in range(int(n)):
+            twin._tick()
+            v = twin.current
+            if isinstance(v, MorphView):
+                seen.setdefault(v.frame_a)
+                seen.setdefault(v.frame_b)
+            else:
+                seen.setdefault(v.frame)
+        return tuple(seen)
 
     @property
     def frame(self) -> int:

@@ -52,6 +52,9 @@ DEFAULT_SLOTS = 64
 #: The texture array never takes more than this many bytes (it gets fewer slots).
 MAX_CACHE_BYTES = 256 << 20
 
+#: Frames decoded ahead (:meth:`TextureCache.prefetch`) that may wait for a draw, per cache.
+PREFETCH_LIMIT = 256
+
 
 @dataclass
 class CacheStats:
@@ -62,8 +65,17 @@ class CacheStats:
     uploads: int = 0
     evictions: int = 0
     upload_bytes: int = 0
-    decode_s: float = 0.0
+    decode_s: float = 0.0  # time a draw spent decoding (or waiting for a decode begun ahead)
     upload_s: float = 0.0
+    prefetched: int = 0  # decodes begun ahead by prefetch()
+    prefetch_hits: int = 0  # frames a draw needed that prefetch() had begun decoding
+    prefetch_dropped: int = 0  # begun ahead but dropped unused (more than PREFETCH_LIMIT waited)
+
+    @property
+    def hit_rate(self) -> float:
+        """Share of the frames draws needed that were on the GPU already (0 before any draw)."""
+        total = self.hits + self.misses
+        return self.hits / total if total else 0.0
 
 
 class TextureCache:
@@ -123,6 +135,7 @@ class TextureCache:
             self.texture.repeat_y = False
         self._lru: OrderedDict[int, int] = OrderedDict()  # frame -> slot, oldest first
         self._free = list(range(self.capacity - 1, -1, -1))
+        self._ahead: OrderedDict[int, object] = OrderedDict()  # frame -> Future of its decode, oldest first
         self.stats = CacheStats()
 
     # ------------------------------------------------------------------ queries
@@ -208,6 +221,30 @@ class TextureCache:
             layers[f] = self._lru[f]
         return layers
 
+    def prefetch(self, frames) -> int:
+        """Begin decoding frames a later draw will need, on the shared decode pool.
+
+        ``frames`` are asset frame indices, soonest first (``Sprite.upcoming``
+        says which). Frames on the GPU, already begun or empty are skipped;
+        past :data:`PREFETCH_LIMIT` waiting decodes the oldest is dropped. A
+        draw that needs a frame begun here takes its decode (waiting for it if
+        it is still running) instead of decoding it again; a decode that
+        failed raises then, as a draw's own would. Returns how many began.
+        """
+        started = 0
+        for f in frames:
+            f = self._check(f)
+            if f in self._lru or f in self._ahead or self.is_empty(f):
+                continue
+            if len(self._ahead) >= PREFETCH_LIMIT:
+                _, old = self._ahead.popitem(last=False)
+                old.cancel()
+                self.stats.prefetch_dropped += 1
+            self._ahead[f] = _decoder_pool().submit(self._decode_one, f)
+            started += 1
+        self.stats.prefetched += started
+        return started
+
     def _decode_one(self, f: int) -> np.ndarray:
         img = np.asarray(self.asset.frame(f))
         w, h = (int(v) for v in self._sizes[f])
@@ -221,10 +258,14 @@ class TextureCache:
         """Decode frames, in order; a batch is spread over the CPU cores
         (the image decoders release the GIL), an error is raised in order."""
         t0 = time.perf_counter()
-        if len(frames) >= PARALLEL_DECODE_MIN:
-            images = list(_decoder_pool().map(self._decode_one, frames))
+        ahead = {f: self._ahead.pop(f) for f in frames if f in self._ahead}
+        self.stats.prefetch_hits += len(ahead)
+        rest = [f for f in frames if f not in ahead]
+        if len(rest) >= PARALLEL_DECODE_MIN:
+            fresh = dict(zip(rest, _decoder_pool().map(self._decode_one, rest)))
         else:
-            images = [self._decode_one(f) for f in frames]
+            fresh = {f: self._decode_one(f) for f in rest}
+        images = [ahead[f].result() if f in ahead else fresh[f] for f in frames]
         self.stats.decode_s += time.perf_counter() - t0
         return images
 
@@ -250,7 +291,10 @@ class TextureCache:
         self.stats = CacheStats()
 
     def clear(self) -> None:
-        """Forget every resident frame (the texture stays allocated)."""
+        """Forget every resident frame and every decode begun ahead (the texture stays allocated)."""
+        for fut in self._ahead.values():
+            fut.cancel()
+        self._ahead.clear()
         self._lru.clear()
         self._free = list(range(self.capacity - 1, -1, -1))
 

@@ -314,3 +314,55 @@ def test_empty_frames_take_no_slot_when_draws_are_grouped(gl, asset):
         assert stats.draw_calls == 1  # frames 0 and 1 fit two slots; the empty frame 5 needs none
         items.append(DrawItem(asset, FrameView(2), 40, 50))
         assert r.draw(items).draw_calls == 2
+
+
+def test_frames_decoded_ahead_are_taken_by_the_draw_that_needs_them(gl, asset, tmp_path):
+    from peopletex.runtime import texture_cache as tc
+
+    cache = TextureCache(gl, asset, slots=4)
+    try:
+        assert cache.prefetch([1, 2, 5, 2]) == 2  # 5 is empty, 2 asked twice
+        assert cache.stats.prefetched == 2
+        layers = cache.prepare([1, 2, 3])
+        assert cache.stats.prefetch_hits == 2 and cache.stats.misses == 3
+        sw, sh = cache.slot_size
+        data = np.frombuffer(cache.texture.read(alignment=1), np.uint8).reshape(cache.capacity, sh, sw, 4)
+        for f in (1, 2, 3):  # the same pixels as decoded in the draw
+            p = asset.placement(f)
+            np.testing.assert_array_equal(data[layers[f], :p.h, :p.w], np.asarray(asset.frame(f)))
+        assert cache.prefetch([1, 2]) == 0  # resident: nothing to do
+        cache.prepare([1])
+        assert cache.stats.hit_rate == 1 / 4
+    finally:
+        cache.release()
+    # Past the limit the oldest waiting decode is dropped.
+    cache = TextureCache(gl, asset, slots=4)
+    try:
+        old = tc.PREFETCH_LIMIT
+        tc.PREFETCH_LIMIT = 2
+        try:
+            cache.prefetch([0, 1, 2])
+        finally:
+            tc.PREFETCH_LIMIT = old
+        assert cache.stats.prefetch_dropped == 1
+        cache.prepare([0, 1, 2])
+        assert cache.stats.prefetch_hits == 2  # 1 and 2 waited; 0 was dropped and decoded in the draw
+    finally:
+        cache.release()
+    # A frame that fails to decode ahead raises in the draw that needs it.
+    data = bytearray(asset.path.read_bytes())
+    data[-3] ^= 0xFF
+    bad = tmp_path / "bad.ptex"
+    bad.write_bytes(bytes(data))
+    with peopletex.load(bad, cache_frames=0) as broken:
+        cache = TextureCache(gl, broken, slots=8)
+        try:
+            last = broken.frame_count - 1
+            while cache.is_empty(last):
+                last -= 1
+            cache.prefetch([last])
+            with pytest.raises(peopletex.AssetError):
+                cache.prepare([last])
+            assert cache.resident == ()
+        finally:
+            cache.release()

@@ -616,3 +616,24 @@ def test_an_asset_too_large_to_plan_for_is_a_clear_error(tmp_path, monkeypatch):
     monkeypatch.setattr(graph, "MAX_ACTION_FRAMES", 80)
     with load_asset(path) as asset:
         Sprite(asset)
+
+
+def test_upcoming_frames_are_the_ones_the_sprite_then_shows(tmp_path):
+    from asset_builders import tiny_asset
+
+    with tiny_asset(tmp_path) as asset:
+        s = Sprite(asset, seed=4, start_frame=2)
+        s.perform("kick")
+        before = s.get_state()
+        ahead = s.upcoming(12)
+        assert s.get_state() == before and s.poll_events() == []  # asking changes nothing
+        shown: dict[int, None] = {}
+        for _ in range(12):
+            s.update(1.0 / asset.fps)
+            v = s.current
+            for f in ((v.frame_a, v.frame_b) if hasattr(v, "frame_a") else (v.frame,)):
+                shown.setdefault(f)
+        assert ahead == tuple(shown) and len(ahead) >= 12  # a morph shows two frames a tick
+        assert s.upcoming(0) == ()
+        with pytest.raises(SpriteError, match="upcoming"):
+            s.upcoming(-1)

@@ -392,3 +392,14 @@ def test_the_walking_sample_bakes_its_walks_apart_and_the_character_walks_to_cli
         results = walk_to_clicks(asset, [200.0, -150.0], seed=0, say=lambda line: None)
     for target, x, _ in results:
         assert abs(target - x) <= 0.5 * max(abs(v) for v in walks.values()) + 4
+
+
+def test_the_crowd_says_what_its_extras_show_next(figure):
+    from peopletex.demos.crowd import Crowd
+
+    crowd = Crowd(figure, count=5, size=(320, 180), seed=2)
+    ahead = crowd.upcoming(3)
+    union = []
+    for e in crowd.extras:  # each extra's own forecast (held to what it then shows in test_sprite)
+        union += [f for f in e.sprite.upcoming(3) if f not in union]
+    assert ahead == union and len(ahead) >= 3

@@ -96,6 +96,8 @@ class Renderer:
         default target of :meth:`draw` and :meth:`read_rgba`.
     cache_slots : int, optional
         Frames of each asset kept on the GPU (see :class:`TextureCache`).
+    cache_bytes : int, optional
+        The most GPU memory each asset's frames may take (default 256 MiB).
     morph_params : MorphParams, optional
         The Beier-Neely weights a, b, p.
     morph_margin : float, optional
@@ -110,7 +112,7 @@ class Renderer:
     by :meth:`release`.
     """
 
-    def __init__(self, ctx, size=(640, 480), *, cache_slots: int | None = None,
+    def __init__(self, ctx, size=(640, 480), *, cache_slots: int | None = None, cache_bytes: int | None = None,
                  morph_params: MorphParams = DEFAULT_PARAMS, morph_margin: float = DEFAULT_MORPH_MARGIN):
         if not isinstance(morph_params, MorphParams):
             raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
@@ -120,6 +122,7 @@ class Renderer:
         self.morph_params = morph_params
         self.morph_margin = float(morph_margin)
         self.cache_slots = cache_slots
+        self.cache_bytes = cache_bytes
         self.programs = ProgramCache(ctx)
         self._caches: dict[int, tuple[Any, TextureCache]] = {}
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
@@ -189,7 +192,7 @@ class Renderer:
         """The GPU frame cache of ``asset`` (made on first use)."""
         entry = self._caches.get(id(asset))
         if entry is None or entry[0] is not asset:
-            entry = (asset, TextureCache(self.ctx, asset, self.cache_slots))
+            entry = (asset, TextureCache(self.ctx, asset, self.cache_slots, self.cache_bytes))
             self._caches[id(asset)] = entry
         return entry[1]
 

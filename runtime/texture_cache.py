@@ -89,9 +89,12 @@ class TextureCache:
         (uint8 RGBA (h, w, 4), straight alpha).
     slots : int, optional
         Number of frames held at once, >= 2 (a morph needs two). Fewer are
-        made where the texture array would pass ``MAX_CACHE_BYTES`` or the
+        made where the texture array would pass ``max_bytes`` or the
         driver's layer limit. Default ``DEFAULT_SLOTS`` (or the frame count
         when that is smaller).
+    max_bytes : int, optional
+        The most GPU memory the texture array may take (default
+        ``MAX_CACHE_BYTES``, 256 MiB); never fewer than 2 slots.
 
     Attributes
     ----------
@@ -101,12 +104,17 @@ class TextureCache:
         Width and height of a slot (the largest crop).
     capacity : int
         Number of slots.
+    nbytes : int
+        GPU memory the texture array takes.
     stats : CacheStats
     """
 
-    def __init__(self, ctx, asset, slots: int | None = None):
+    def __init__(self, ctx, asset, slots: int | None = None, max_bytes: int | None = None):
         if slots is not None and (not isinstance(slots, (int, np.integer)) or slots < 2):
             raise RenderError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {slots!r}")
+        if max_bytes is not None and (isinstance(max_bytes, bool) or not isinstance(max_bytes, (int, np.integer))
+                                      or max_bytes <= 0):
+            raise RenderError(f"max_bytes must be a whole number of bytes above 0, got {max_bytes!r}")
         self.ctx = ctx
         self.asset = asset
         placements = np.asarray(asset.placements)
@@ -125,8 +133,10 @@ class TextureCache:
         if slots is None:
             want = max(2, min(want, self.frame_count))
         max_layers = int(ctx.info.get("GL_MAX_ARRAY_TEXTURE_LAYERS", 256))
-        by_memory = max(2, MAX_CACHE_BYTES // max(1, sw * sh * 4))
+        budget = MAX_CACHE_BYTES if max_bytes is None else int(max_bytes)
+        by_memory = max(2, budget // max(1, sw * sh * 4))
         self.capacity = int(max(2, min(want, max_layers, by_memory)))
+        self.nbytes = self.capacity * sw * sh * 4 if sw and sh else 0
         self.texture = None
         if sw > 0 and sh > 0:
             self.texture = ctx.texture_array((sw, sh, self.capacity), 4, dtype="f1")
@@ -149,6 +159,11 @@ class TextureCache:
     def resident(self) -> tuple[int, ...]:
         """Frames on the GPU now, least recently used first."""
         return tuple(self._lru)
+
+    @property
+    def fill(self) -> float:
+        """How full the cache is: resident frames over slots (0 to 1)."""
+        return len(self._lru) / self.capacity
 
     def slot_of(self, frame: int) -> int | None:
         """The slot holding ``frame``, or None when it is not resident (no upload)."""
@@ -308,7 +323,8 @@ class TextureCache:
     def __repr__(self) -> str:
         return (
             f"TextureCache(slots={self.capacity}, slot_size={self.slot_size[0]}x{self.slot_size[1]}, "
-            f"resident={len(self._lru)})"
+            f"resident={len(self._lru)} ({self.fill:.0%} of {self.nbytes / 2**20:.1f} MiB), "
+            f"hit rate {self.stats.hit_rate:.0%})"
         )
 
 

@@ -366,3 +366,23 @@ def test_frames_decoded_ahead_are_taken_by_the_draw_that_needs_them(gl, asset, t
             assert cache.resident == ()
         finally:
             cache.release()
+
+
+def test_the_cache_is_sized_in_bytes_and_says_how_full_it_is(gl, asset):
+    sw, sh = 10, 18  # the asset's largest crop (test_cache_is_bounded...)
+    cache = TextureCache(gl, asset, slots=8, max_bytes=3 * sw * sh * 4)
+    try:
+        assert cache.capacity == 3 and cache.nbytes == 3 * sw * sh * 4 and cache.fill == 0.0
+        cache.prepare([0, 1])
+        assert cache.fill == 2 / 3 and "67% of" in repr(cache)
+    finally:
+        cache.release()
+    tiny = TextureCache(gl, asset, max_bytes=1)
+    try:
+        assert tiny.capacity == 2  # never fewer than a morph needs
+    finally:
+        tiny.release()
+    with pytest.raises(RenderError, match="max_bytes"):
+        TextureCache(gl, asset, max_bytes=0)
+    with Renderer(gl, (32, 32), cache_bytes=4 * sw * sh * 4) as r:
+        assert r.cache(asset).capacity == 4

@@ -161,6 +161,9 @@ def _add_play(sub: argparse._SubParsersAction) -> None:
     )
     p.add_argument("asset", help="a .ptex asset file")
     p.add_argument("--random", action="store_true", help="start in random mode")
+    p.add_argument("--walk", action="store_true",
+                   help="click to walk the character there by its own root motion (the asset needs an "
+                   "action that travels)")
     _add_window_options(p)
     p.set_defaults(run=_command("peopletex.runtime.window", "run"))
 

@@ -194,9 +194,17 @@ def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
             out = cache / "workers.ptex"
             t = time.perf_counter()
             if kw is None:
+                import dask
+
+                # Dask's nanny gives its workers MALLOC_TRIM_THRESHOLD_=65536, which makes glibc hand
+                # back every large array freed; the per-frame pass frees several a frame and runs a
+                # third slower so (docs/baking.md, "Where the work runs"). Unset, as the docs advise.
+                dask.config.set({"distributed.nanny.pre-spawn-environ.MALLOC_TRIM_THRESHOLD_": None})
                 with distributed.LocalCluster(n_workers=2, threads_per_worker=1, dashboard_address=None,
                                               silence_logs=40) as cl, distributed.Client(cl) as client:
-                    t = time.perf_counter()  # the cluster's start is not the bake's
+                    # the cluster's start and its workers' first imports are not the bake's
+                    client.run(lambda: __import__("peopletex.bake.frame_pass"))
+                    t = time.perf_counter()
                     r = bake(clip, out, motifs=5, segment=segment, executor=client.get_executor())
             else:
                 r = bake(clip, out, motifs=5, segment=segment, **kw)

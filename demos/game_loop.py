@@ -13,11 +13,11 @@ frames are only drawn if an output is given.
 With ``--walk`` the game is "walk to where I click": the player clicks a
 spot (here a seeded list of clicks, or ``--clicks X,X,...`` in source pixels
 from where the character starts) and the character walks there by its own
-root motion. The game adds ``sprite.root_motion`` to the character's position
-every tick, picks the action that carries it the right way
-(``graph.travel``; facing -1 reverses it), turns round with
-``perform(..., facing=...)`` when the spot is behind it, and stands at rest
-once the spot is within half a walk. The asset must hold an action that
+root motion, steered by :class:`~peopletex.runtime.steering.WalkTo`: it adds
+``sprite.root_motion`` to the character's position every tick, picks the
+action that carries it the right way (``graph.travel``; facing -1 reverses
+it), turns round with ``perform(..., facing=...)`` when the spot is behind
+it, and stands at rest once the spot is within half a walk. The asset must hold an action that
 travels (without ASSET: the baked walking sample, a figure walking back and
 forth across the frame).
 
@@ -37,7 +37,6 @@ from ..errors import PeopletexError
 STEP = 1.0 / 60.0  # the game's fixed tick; the sprite converts it to footage frames itself
 TURN_GIVE_UP = 20.0  # seconds the coach waits for a turn
 WALK_GIVE_UP = 60.0  # seconds the character may take to reach one click
-MIN_WALK = 0.1  # an action travels when it carries the feet this share of the longest travel or more
 
 
 def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> list[tuple[str, float]]:
@@ -95,86 +94,45 @@ def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> 
     return results
 
 
-def walks_of(graph) -> dict[str, float]:
-    """The performable actions that carry the character, and how far (source pixels, as filmed).
-
-    Raises
-    ------
-    PeopletexError
-        No action travels: the asset has no root motion, or its person never walks.
-    """
-    travel = {a: graph.travel(a)[0] for a in graph.performable}
-    longest = max((abs(v) for v in travel.values()), default=0.0)
-    if longest < 1.0:
-        raise PeopletexError(
-            "no action of this asset travels (its root motion is zero or absent), so the character "
-            "cannot walk anywhere: bake footage of the person walking, with a baker that stores root motion")
-    return {a: v for a, v in travel.items() if abs(v) >= MIN_WALK * longest}
-
-
 def walk_to_clicks(asset, clicks, seed: int = 0, draw=None, say=print) -> list[tuple[float, float, float]]:
     """Walk the character to each click in turn; returns (click, where it stopped, seconds) per click.
 
     Positions are source pixels from where the character starts (+ toward image
-    right). ``draw``, if given, is called with the sprite, its position and the
-    click after every tick.
+    right). The steering is :class:`~peopletex.runtime.steering.WalkTo`'s.
+    ``draw``, if given, is called with the sprite, its position and the click
+    after every tick.
     """
     from ..runtime.sprite import Sprite
+    from ..runtime.steering import WalkTo
 
     sprite = Sprite(asset, seed=seed)
-    g = sprite.graph
-    walks = walks_of(g)
-    can_turn = bool(g.mirror_at)
-    rest = "rest" if "rest" in g.performable else None
-    x, clock, results = 0.0, 0.0, []
-    say("actions that travel: " + ", ".join(f"{a} {v:+.0f} px" for a, v in walks.items()) +
-        ("; mirrored joins turn the character round" if can_turn else ""))
+    walker = WalkTo(sprite)
+    say("actions that travel: " + ", ".join(f"{a} {v:+.0f} px" for a, v in walker.walks.items()) +
+        ("; mirrored joins turn the character round" if walker.can_turn else ""))
+    clock, results = 0.0, []
 
-    def tick():
-        nonlocal x, clock
-        sprite.update(STEP)
+    def tick(target):
+        nonlocal clock
+        walker.update(STEP)                 # the footage moves the character: no foot sliding
         clock += STEP
-        x += sprite.root_motion[0]          # the footage moves the character: no foot sliding
         if draw is not None:
-            draw(sprite, x, target)
-        return sprite.poll_events()
+            draw(sprite, walker.x, target)
+        for line in walker.log:
+            say(line)
+        walker.log.clear()
 
     for target in clicks:
-        say(f"{clock:6.2f}s  the player clicks at x = {target:+.0f} px (the character is at {x:+.0f})")
-        called, failed = clock, set()
-        while clock - called < WALK_GIVE_UP:
-            d = target - x
-            # (action, facing) pairs and where one performance takes the character
-            options = [(a, f, f * v) for a, v in walks.items() for f in ((1, -1) if can_turn else (sprite.facing,))]
-            ahead = [o for o in options if o[2] * d > 0]
-            if not ahead or abs(d) <= 0.5 * min(abs(o[2]) for o in ahead):
-                break                                # within half a walk: stop here
-            ahead = [o for o in ahead if o[:2] not in failed]
-            if not ahead:
-                say(f"{clock:6.2f}s    no walk toward the click starts from here facing the right way "
-                    "(the footage never turns round between its walks); the character stops trying")
-                break
-            action, facing, step = min(ahead, key=lambda o: (o[1] != sprite.facing, abs(abs(o[2]) - abs(d))))
-            turn = facing != sprite.facing
-            sprite.perform(action, facing=facing)  # the action starts facing this way
-            say(f"{clock:6.2f}s    {action}" + (" after turning round" if turn else "") + f" ({step:+.0f} px)")
-            done = False
-            while not done and clock - called < WALK_GIVE_UP:
-                for ev in tick():
-                    if ev.kind == "started" and ev.action == action and sprite.facing != facing:
-                        # only a mirrored join led there: it walks the other way, so choose again
-                        say(f"{ev.time:6.2f}s    {action} started facing the other way; choosing again")
-                        failed.add((action, facing))
-                        done = True
-                    elif ev.kind in ("finished", "interrupted") and ev.action == action:
-                        done = True
-        if rest is not None:
-            sprite.perform(rest)                     # stand at rest until the next click
-        results.append((target, x, clock - called))
-        say(f"{clock:6.2f}s    stopped at x = {x:+.0f} px, {abs(target - x):.0f} px from the click, "
-            f"{clock - called:.1f}s after it")
-        for _ in range(int(0.5 / STEP)):            # a moment at rest before the next click
-            tick()
+        say(f"{clock:6.2f}s  the player clicks at x = {target:+.0f} px (the character is at {walker.x:+.0f})")
+        called = clock
+        walker.go(target)
+        for line in walker.log:
+            say(line)
+        walker.log.clear()
+        while walker.walking and clock - called < WALK_GIVE_UP:
+            tick(target)
+        results.append((target, walker.x, clock - called))
+        for _ in range(int(0.5 / STEP)):    # a moment at rest before the next click
+            tick(target)
     return results
 
 

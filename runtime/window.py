@@ -100,7 +100,7 @@ class Player:
     """
 
     def __init__(self, asset, *, size=None, seed: int = 0, random: bool = False, background=None,
-                 title: str = "peopletex", visible: bool = True, vsync: bool = True):
+                 title: str = "peopletex", visible: bool = True, vsync: bool = True, walk: bool = False):
         import moderngl
 
         from .renderer import Renderer
@@ -109,6 +109,11 @@ class Player:
         glfw = self._glfw = _glfw()
         self.asset = asset
         self.sprite = Sprite(asset, seed=int(seed), random=bool(random))
+        self.walker = None
+        if walk:  # click to walk there: the sprite moves by its own root motion
+            from .steering import WalkTo
+
+            self.walker = WalkTo(self.sprite)
         self.actions = list(self.sprite.graph.performable)[:9]
         self.title_prefix = title
         self.window = None
@@ -153,6 +158,7 @@ class Player:
             self.renderer = Renderer(self.ctx, size=_at_least_1(self.fb_size))
             self._place()
             glfw.set_key_callback(self.window, self.on_key)
+            glfw.set_mouse_button_callback(self.window, self.on_mouse_button)
             glfw.set_framebuffer_size_callback(self.window, self.on_framebuffer_size)
             self.update_title()
         except BaseException:
@@ -185,6 +191,23 @@ class Player:
                 n = key - glfw.KEY_KP_1
             if n is not None and n < len(self.actions):
                 self.sprite.perform(self.actions[n])
+        self.update_title()
+
+    def on_mouse_button(self, window, button, action, mods) -> None:
+        """glfw mouse callback: with ``walk``, a left click sends the character there."""
+        glfw = self._glfw
+        if self.walker is None or button != glfw.MOUSE_BUTTON_LEFT or action != glfw.PRESS:
+            return
+        cx, _ = glfw.get_cursor_pos(window)
+        ww, _ = glfw.get_window_size(window)
+        self.click(cx * self.fb_size[0] / max(1, ww))  # window coordinates to framebuffer pixels
+
+    def click(self, x: float) -> None:
+        """Walk to framebuffer pixel column ``x`` (what a left click does with ``walk``)."""
+        if self.walker is None:
+            raise WindowError("clicks walk the character only in a player made with walk=True (play --walk)")
+        st = self.stage
+        self.walker.go((float(x) - st.x) / st.scale)  # to source pixels, where the character's x lives
         self.update_title()
 
     def press(self, name: str) -> None:
@@ -225,14 +248,18 @@ class Player:
             doing = "idle"
         if s.in_transition:
             doing += ", morphing"
+        w = self.walker
+        if w is not None and w.target is not None:
+            doing += ", can't walk that way" if w.stuck else f", walking to x={w.target:+.0f}"
         return doing
 
     def title_text(self) -> str:
         keys = "  ".join(f"{i + 1} {name}" for i, name in enumerate(self.actions))
         mode = "random" if self.sprite.random else "footage"
         facing = "mirrored" if self.sprite.facing < 0 else "as filmed"
+        click = "  click: walk there" if self.walker is not None else ""
         return (f"{self.title_prefix} | {self.state_text()} | {mode}, {facing} | {keys}  R random  "
-                "T turn  space pause  Esc quit")
+                f"T turn  space pause  Esc quit{click}")
 
     def update_title(self) -> None:
         text = self.title_text()
@@ -248,8 +275,12 @@ class Player:
 
     def step(self, dt: float) -> None:
         """Advance the sprite by ``dt`` seconds and draw the frame into the back buffer."""
-        self.sprite.update(dt)
-        self.sprite.poll_events()  # the title reads the sprite's state; nothing waits on events
+        if self.walker is not None:
+            self.walker.update(dt)  # moves the character by the root motion, chooses the next walk
+            self.walker.log.clear()
+        else:
+            self.sprite.update(dt)
+            self.sprite.poll_events()  # the title reads the sprite's state; nothing waits on events
         self.draw()
         self.update_title()
         self.frames += 1
@@ -264,7 +295,8 @@ class Player:
                 self._background = self.renderer.background_image(bg)
             bg = self._background
         st = self.stage
-        self.renderer.draw([(self.asset, self.sprite.current, st.x, st.y, st.scale)],
+        x = st.x + (self.walker.x * st.scale if self.walker is not None else 0.0)
+        self.renderer.draw([(self.asset, self.sprite.current, x, st.y, st.scale)],
                            background=bg, target=self.ctx.screen, size=(w, h))
 
     def read_rgba(self) -> np.ndarray:
@@ -388,7 +420,8 @@ def open_player(asset, args: argparse.Namespace, *, title: str, random: bool = F
     background = parse_background(getattr(args, "background", None))
     if background is not None and not isinstance(background, np.ndarray):
         background = tuple(background)
-    return Player(asset, size=size, seed=args.seed, random=random, background=background, title=title)
+    return Player(asset, size=size, seed=args.seed, random=random, background=background, title=title,
+                  walk=bool(getattr(args, "walk", False)))
 
 
 def play(player: Player, args: argparse.Namespace, seconds: float | None = None) -> int:

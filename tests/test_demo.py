@@ -351,7 +351,8 @@ def test_the_graph_says_how_far_each_action_travels(tmp_path):
 
 
 def test_walk_to_clicks_reaches_each_click_by_root_motion(tmp_path):
-    from peopletex.demos.game_loop import walk_to_clicks, walks_of
+    from peopletex.demos.game_loop import walk_to_clicks
+    from peopletex.runtime.steering import walks_of
 
     said, seen = [], []
     with _travelling_asset(tmp_path) as asset:
@@ -372,13 +373,15 @@ def test_walk_to_clicks_reaches_each_click_by_root_motion(tmp_path):
 
 def test_walk_to_clicks_refuses_an_asset_that_never_travels(figure):
     from peopletex.demos.game_loop import walk_to_clicks
+    from peopletex.runtime.steering import NoWalkError
 
-    with pytest.raises(peopletex.PeopletexError, match="no action of this asset travels"):
+    with pytest.raises(NoWalkError, match="no action of this asset travels"):
         walk_to_clicks(figure, [100.0], say=lambda line: None)
 
 
 def test_the_walking_sample_bakes_its_walks_apart_and_the_character_walks_to_clicks(tmp_path):
-    from peopletex.demos.game_loop import walk_to_clicks, walks_of
+    from peopletex.demos.game_loop import walk_to_clicks
+    from peopletex.runtime.steering import walks_of
     from peopletex.runtime.sprite import Sprite
 
     made = demo.demo_asset(demo.WALKING_SAMPLE, cache=tmp_path, log=lambda line: None)

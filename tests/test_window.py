@@ -256,3 +256,46 @@ def test_a_window_opens_beside_a_headless_context_and_gives_it_back(gl, xvfb, fi
     gl.detect_framebuffer(0).use()  # never leave a released framebuffer bound
     fbo.release()
     before.release()
+
+
+def test_a_click_walks_the_character_there_by_its_root_motion(xvfb, tmp_path, monkeypatch, figure):
+    from asset_builders import TINY, write_asset
+
+    from peopletex.runtime.steering import NoWalkError
+    from peopletex.runtime.window import Player, WindowError
+
+    monkeypatch.setenv("DISPLAY", xvfb)
+    monkeypatch.delenv("WAYLAND_DISPLAY", raising=False)
+    rm = np.zeros((TINY["n"], 2), np.float32)
+    rm[6:10, 0] = rm[26:30, 0] = 3.0  # a wave carries the feet 12 source px right
+    spec = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror"), (29, 10, 0.4, "mirror")],
+                root_motion=rm)
+    with load(write_asset(tmp_path / "walker.ptex", **spec)) as asset:
+        p = Player(asset, size=(192, 144), vsync=False, title="test", walk=True)
+        try:
+            st = p.stage
+            goal = st.x + 30 * st.scale  # 30 source px to the right of where it starts
+            p.click(goal)
+            assert "walking to x=+30" in p.title and "click: walk there" in p.title
+            for _ in range(200):
+                frame(p, 1 / asset.fps)
+                if not p.walker.walking:
+                    break
+            assert abs(p.walker.x - 30) <= 0.5 * 12 + 1  # stopped within half a walk
+            p.click(st.x - 20 * st.scale)  # behind it: it turns round to walk left
+            for _ in range(300):
+                frame(p, 1 / asset.fps)
+                if not p.walker.walking:
+                    break
+            assert abs(p.walker.x + 20) <= 0.5 * 12 + 1 and p.sprite.facing == -1
+        finally:
+            p.close()
+    with load(figure) as asset:
+        with pytest.raises(NoWalkError):
+            Player(asset, size=(64, 64), vsync=False, walk=True)
+        p = Player(asset, size=(64, 64), vsync=False)
+        try:
+            with pytest.raises(WindowError, match="walk=True"):
+                p.click(10)
+        finally:
+            p.close()

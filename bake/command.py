@@ -109,13 +109,9 @@ def _shared_pool(executor, workers: int | None):
     if executor is not None or workers == 1:
         yield executor
         return
-    import multiprocessing
-    from concurrent.futures import ProcessPoolExecutor
+    from .frame_pass import default_workers, process_pool
 
-    from .frame_pass import default_workers
-
-    pool = ProcessPoolExecutor(max_workers=workers or default_workers(),
-                               mp_context=multiprocessing.get_context("spawn"))
+    pool = process_pool(workers or default_workers())
     try:
         yield pool
     finally:

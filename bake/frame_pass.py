@@ -212,12 +212,7 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
         return out
     own = executor is None
     if own:
-        import multiprocessing
-        from concurrent.futures import ProcessPoolExecutor
-
-        # spawn: a fresh interpreter per worker, never a fork of this process's threads
-        executor = ProcessPoolExecutor(max_workers=min(workers, len(parts)),
-                                       mp_context=multiprocessing.get_context("spawn"))
+        executor = process_pool(min(workers, len(parts)))
     pending: deque = deque()
     try:
         ahead = 2 * max(1, workers) + 1  # chunks in flight: bounds the memory results take
@@ -247,3 +242,21 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
     return out
+
+
+def _quiet_worker() -> None:
+    """A pool worker leaves Ctrl-C to the process that started it, which stops the bake and the pool
+    (without this, every worker would print its own KeyboardInterrupt)."""
+    import signal
+
+    signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def process_pool(workers: int):
+    """A local pool of ``workers`` fresh processes (spawned: never a fork of this process's threads)
+    that leave Ctrl-C to this one."""
+    import multiprocessing
+    from concurrent.futures import ProcessPoolExecutor
+
+    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=_quiet_worker)

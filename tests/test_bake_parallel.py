@@ -127,3 +127,10 @@ def test_two_clips_that_would_write_one_asset_are_refused_before_any_work(clip, 
     target.write_bytes(b"")
     rc = cli.main(["bake", str(clip), str(clip), "-o", str(target), "-q"])
     assert rc == 2 and "is a file" in capsys.readouterr().err
+
+
+def test_pool_workers_leave_ctrl_c_to_the_bake():
+    import signal
+
+    with frame_pass.process_pool(1) as pool:
+        assert pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN

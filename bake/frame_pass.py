@@ -183,7 +183,7 @@ def run_chunk(job: Chunk, tick=None) -> FramePass:
 
 def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, pad: int, pose: bool,
                encoding: str, quality: int | None, picks, executor=None, workers: int = 1,
-               progress=None) -> FramePass:
+               progress=None, write=None) -> FramePass:
     """Every frame of ``footage``, chunk by chunk (see the module docstring).
 
     Parameters
@@ -193,6 +193,10 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
         or this process where ``workers`` is 1 or the footage is one chunk.
     progress : callable, optional
         Called with the number of frames done as each chunk finishes.
+    write : callable, optional
+        Given each frame's encoded crop and (w, h), in frame order, as each chunk comes back
+        (``AssetWriter.add_encoded``); the crops are then not kept in the result, so they take
+        the memory of the chunks in flight, not of the footage.
     """
     n = len(footage)
     parts = chunks(n) if scorer.chunkable else [(0, n)]
@@ -205,10 +209,18 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
                      quality, picks, thumb_every)
 
     out = FramePass()
+
+    def merge(part: FramePass) -> None:
+        if write is not None:
+            for chunk, size in part.frames:
+                write(chunk, size)
+            part.frames = []
+        out.extend(part)
+
     if len(parts) == 1 or (executor is None and workers <= 1):
         for a, b in parts:
             tick = (lambda: progress(1)) if progress is not None else None
-            out.extend(run_chunk(job(a, b), tick))
+            merge(run_chunk(job(a, b), tick))
         return out
     own = executor is None
     if own:
@@ -223,7 +235,7 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
                 break
         while pending:
             size, fut = pending.popleft()
-            out.extend(fut.result())
+            merge(fut.result())
             if progress is not None:
                 progress(size)
             nxt = next(todo, None)

@@ -240,13 +240,10 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
             got = frame_pass(fp, scorer, settings, pad=opts.pad, pose=opts.pose, encoding=writer.encoding,
                              quality=writer.quality, picks=sample_indices(len(fp)), executor=executor,
                              workers=opts.workers or default_workers(),
-                             progress=bar.update if bar is not None else None)
+                             progress=bar.update if bar is not None else None, write=writer.add_encoded)
         finally:
             if bar is not None:
                 bar.close()
-        for chunk, size in got.frames:
-            writer.add_encoded(chunk, size)
-        got.frames.clear()
         n = len(got.features)
         if n == 0:
             raise BakeError(f"{fp.source} yielded no frames in the range {fp.start}..{fp.end}")
@@ -316,6 +313,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         t = time.perf_counter()
         actions = _name_actions(motifs, opts.names, disc.rest_motif)
         sil = np.stack(got.silhouettes)
+        got.silhouettes.clear()  # held once, as the one (N, D) array
         ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
         tally = [0]
         forks = build_transitions(sil, valid, features, motifs, ends,

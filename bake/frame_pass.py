@@ -17,6 +17,7 @@ mid-clip; its footage is one chunk, done in this process.
 from __future__ import annotations
 
 import os
+import sys
 from collections import deque
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
@@ -217,7 +218,7 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
             part.frames = []
         out.extend(part)
 
-    if len(parts) == 1 or (executor is None and workers <= 1):
+    if len(parts) == 1 or (executor is None and (workers <= 1 or not _main_reimportable())):
         for a, b in parts:
             tick = (lambda: progress(1)) if progress is not None else None
             merge(run_chunk(job(a, b), tick))
@@ -254,6 +255,17 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
     return out
+
+
+def _main_reimportable() -> bool:
+    """Whether a spawned worker can import this process's main module again, as spawning does:
+    not where it was read from standard input (``python - < script``), which a worker cannot
+    read again. There the chunks run in this process instead (the same bytes, one core)."""
+    main = sys.modules.get("__main__")
+    if main is None or getattr(main, "__spec__", None) is not None:
+        return True
+    path = getattr(main, "__file__", None)
+    return path is None or os.path.exists(path)
 
 
 def _quiet_worker() -> None:

@@ -134,3 +134,18 @@ def test_pool_workers_leave_ctrl_c_to_the_bake():
 
     with frame_pass.process_pool(1) as pool:
         assert pool.submit(signal.getsignal, signal.SIGINT).result() == signal.SIG_IGN
+
+
+def test_a_main_module_read_from_stdin_bakes_in_this_process(clip, tmp_path, small_chunks, monkeypatch):
+    import sys
+    import types
+
+    one = _bake(clip, tmp_path / "one.ptex", workers=1)
+    fake = types.ModuleType("__main__")
+    fake.__file__ = "<stdin>"  # what `python - < script.py` leaves: nothing a worker could import again
+    monkeypatch.setitem(sys.modules, "__main__", fake)
+    runs = []
+    real = frame_pass.run_chunk
+    monkeypatch.setattr(frame_pass, "run_chunk", lambda job, tick=None: runs.append(job.first) or real(job, tick))
+    again = _bake(clip, tmp_path / "stdin.ptex", workers=2)
+    assert again.path.read_bytes() == one.path.read_bytes() and len(runs) == 5  # all five here, none spawned

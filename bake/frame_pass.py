@@ -218,14 +218,20 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
             part.frames = []
         out.extend(part)
 
-    if len(parts) == 1 or (executor is None and (workers <= 1 or not _main_reimportable())):
+    def serial() -> FramePass:
         for a, b in parts:
             tick = (lambda: progress(1)) if progress is not None else None
             merge(run_chunk(job(a, b), tick))
         return out
+
+    if len(parts) == 1 or (executor is None and (workers <= 1 or not _main_reimportable())):
+        return serial()
     own = executor is None
     if own:
-        executor = process_pool(min(workers, len(parts)))
+        try:
+            executor = process_pool(min(workers, len(parts)))
+        except OSError:  # no process pool on this machine (no shared memory for its locks): one process
+            return serial()
     pending: deque = deque()
     try:
         ahead = 2 * max(1, workers) + 1  # chunks in flight: bounds the memory results take

@@ -149,3 +149,15 @@ def test_a_main_module_read_from_stdin_bakes_in_this_process(clip, tmp_path, sma
     monkeypatch.setattr(frame_pass, "run_chunk", lambda job, tick=None: runs.append(job.first) or real(job, tick))
     again = _bake(clip, tmp_path / "stdin.ptex", workers=2)
     assert again.path.read_bytes() == one.path.read_bytes() and len(runs) == 5  # all five here, none spawned
+
+
+def test_where_no_process_pool_can_be_made_the_bake_runs_in_this_process(clip, tmp_path, small_chunks,
+                                                                          monkeypatch):
+    one = _bake(clip, tmp_path / "one.ptex", workers=1)
+
+    def no_pool(workers):
+        raise PermissionError(13, "no /dev/shm for the pool's locks")
+
+    monkeypatch.setattr(frame_pass, "process_pool", no_pool)
+    again = _bake(clip, tmp_path / "again.ptex", workers=2)
+    assert again.path.read_bytes() == one.path.read_bytes()

@@ -111,7 +111,11 @@ def _shared_pool(executor, workers: int | None):
         return
     from .frame_pass import default_workers, process_pool
 
-    pool = process_pool(workers or default_workers())
+    try:
+        pool = process_pool(workers or default_workers())
+    except OSError:  # no process pool here: each bake runs in this process
+        yield None
+        return
     try:
         yield pool
     finally:

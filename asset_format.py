@@ -269,6 +269,11 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     return out
 
 
+def _check_side(w: int, h: int, shape) -> None:
+    if h > MAX_FRAME_SIDE or w > MAX_FRAME_SIDE:
+        raise _ArgumentError(f"frame of shape {shape} is above the {MAX_FRAME_SIDE}-pixel limit")
+
+
 def encode_frame(encoding: str, quality: int | None, rgba: np.ndarray) -> tuple[bytes, tuple[int, int]]:
     """One RGBA crop as the bytes an :class:`AssetWriter` spools, and its (w, h).
 
@@ -280,9 +285,10 @@ def encode_frame(encoding: str, quality: int | None, rgba: np.ndarray) -> tuple[
     h, w = rgba.shape[:2]
     if (h == 0) != (w == 0):
         raise _ArgumentError(f"frame of shape {rgba.shape}: use (0, 0, 4) for an empty frame")
-    if h > MAX_FRAME_SIDE or w > MAX_FRAME_SIDE:
-        raise _ArgumentError(f"frame of shape {rgba.shape} is above the {MAX_FRAME_SIDE}-pixel limit")
-    return (b"" if h == 0 else _encode(encoding, quality, rgba)), (w, h)
+    _check_side(w, h, rgba.shape)
+    if h == 0:
+        return b"", (0, 0)
+    return _encode(encoding, quality, rgba[..., 2::-1], rgba[..., 3]), (w, h)
 
 
 def encode_crop(encoding: str, quality: int | None, bgr: np.ndarray, alpha: np.ndarray) -> tuple[bytes, tuple[int, int]]:
@@ -293,55 +299,35 @@ def encode_crop(encoding: str, quality: int | None, bgr: np.ndarray, alpha: np.n
     if bgr.shape[:2] != (h, w) or bgr.ndim != 3 or bgr.shape[2] != 3 or bgr.dtype != np.uint8 or alpha.dtype != np.uint8:
         raise _ArgumentError(f"encode_crop needs uint8 (h, w, 3) colour and (h, w) alpha, got {bgr.dtype} "
                              f"{bgr.shape} and {alpha.dtype} {alpha.shape}")
+    _check_side(w, h, bgr.shape)
     if h == 0 or w == 0:
-        return encode_frame(encoding, quality, np.zeros((0, 0, 4), np.uint8))
-    if h > MAX_FRAME_SIDE or w > MAX_FRAME_SIDE:
-        raise _ArgumentError(f"frame of {w}x{h} is above the {MAX_FRAME_SIDE}-pixel limit")
+        return b"", (0, 0)
+    return _encode(encoding, quality, bgr, alpha), (w, h)
+
+
+def _encode(encoding: str, quality: int | None, bgr: np.ndarray, alpha: np.ndarray) -> bytes:
+    """Encode one non-empty crop, its colour in OpenCV's channel order, as one chunk."""
     cv2 = _cv2()
     alpha = np.ascontiguousarray(alpha)
     bgr = np.ascontiguousarray(bgr)
     if encoding == "jpeg":
         ok, jpg = cv2.imencode(".jpg", _fill_transparent(bgr, alpha), [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
         if not ok:
-            raise AssetError(f"OpenCV could not encode a {w}x{h} frame as JPEG")
+            raise AssetError(f"OpenCV could not encode a {bgr.shape[1]}x{bgr.shape[0]} frame as JPEG")
         jpg = jpg.tobytes()
-        return struct.pack("<I", len(jpg)) + jpg + zlib.compress(alpha.tobytes(), 6), (w, h)
-    if encoding == "webp":
+        return struct.pack("<I", len(jpg)) + jpg + zlib.compress(alpha.tobytes(), 6)
+    if encoding == "webp":  # lossy colour; libwebp keeps the alpha plane lossless
         bgr = _fill_transparent(bgr, alpha)
-    return _encode_bgra(encoding, quality, np.dstack([bgr, alpha])), (w, h)
-
-
-def _encode_bgra(encoding: str, quality: int | None, bgra: np.ndarray) -> bytes:
-    cv2 = _cv2()
     if encoding == "png":
         ext, params = ".png", [cv2.IMWRITE_PNG_COMPRESSION, 3]
     elif encoding == "webp_lossless":
         ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, 101]
     else:
         ext, params = ".webp", [cv2.IMWRITE_WEBP_QUALITY, int(quality)]
-    ok, buf = cv2.imencode(ext, bgra, params)
+    ok, buf = cv2.imencode(ext, np.dstack([bgr, alpha]), params)
     if not ok:
-        raise AssetError(f"OpenCV could not encode a {bgra.shape[1]}x{bgra.shape[0]} frame as {encoding}")
+        raise AssetError(f"OpenCV could not encode a {bgr.shape[1]}x{bgr.shape[0]} frame as {encoding}")
     return buf.tobytes()
-
-
-def _encode(encoding: str, quality: int | None, rgba: np.ndarray) -> bytes:
-    """Encode one non-empty RGBA crop as one chunk."""
-    cv2 = _cv2()
-    if encoding == "jpeg":
-        alpha = np.ascontiguousarray(rgba[..., 3])
-        rgb = _fill_transparent(np.ascontiguousarray(rgba[..., :3]), alpha)
-        bgr = cv2.cvtColor(rgb, cv2.COLOR_RGB2BGR)
-        ok, jpg = cv2.imencode(".jpg", bgr, [cv2.IMWRITE_JPEG_QUALITY, int(quality)])
-        if not ok:
-            raise AssetError(f"OpenCV could not encode a {rgba.shape[1]}x{rgba.shape[0]} frame as JPEG")
-        zalpha = zlib.compress(alpha.tobytes(), 6)
-        jpg = jpg.tobytes()
-        return struct.pack("<I", len(jpg)) + jpg + zalpha
-    if encoding == "webp":  # lossy colour; libwebp keeps the alpha plane lossless
-        alpha = np.ascontiguousarray(rgba[..., 3])
-        rgba = np.dstack([_fill_transparent(np.ascontiguousarray(rgba[..., :3]), alpha), alpha])
-    return _encode_bgra(encoding, quality, cv2.cvtColor(np.ascontiguousarray(rgba), cv2.COLOR_RGBA2BGRA))
 
 
 def _be16(b: bytes, i: int) -> int:

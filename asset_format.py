@@ -251,7 +251,7 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """
     cv2 = _cv2()
     h, w = alpha.shape
-    seen = cv2.compare(alpha, 0, cv2.CMP_GT)  # 255 where visible
+    seen = (alpha > 0).view(np.uint8) * np.uint8(255)  # 255 where visible (cv2.compare takes a 1x1 array for a scalar)
     visible = cv2.countNonZero(seen)
     if visible == h * w:
         return rgb

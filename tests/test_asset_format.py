@@ -917,3 +917,14 @@ def test_encoding_a_crop_from_its_planes_gives_the_bytes_of_its_rgba(encoding):
     assert encode_crop(encoding, q, bgr, rgba[..., 3]) == encode_frame(encoding, q, rgba)
     empty = encode_crop(encoding, q, np.zeros((0, 0, 3), np.uint8), np.zeros((0, 0), np.uint8))
     assert empty == (b"", (0, 0))
+
+
+@pytest.mark.parametrize("encoding", ["jpeg", "webp", "webp_lossless", "png"])
+def test_a_one_pixel_crop_encodes_and_decodes(encoding):
+    from peopletex.asset_format import _DEFAULT_QUALITY, _decode, encode_frame
+
+    for alpha in (0, 200):  # OpenCV takes a 1x1 array for a scalar; the fill must not
+        rgba = np.array([[[10, 120, 230, alpha]]], np.uint8)
+        chunk, size = encode_frame(encoding, _DEFAULT_QUALITY[encoding], rgba)
+        back = _decode(encoding, chunk, *size)
+        assert size == (1, 1) and back.shape == (1, 1, 4) and back[0, 0, 3] == alpha

@@ -93,15 +93,15 @@ def default_workers() -> int:
         return max(1, os.cpu_count() or 1)
 
 
-def _checked(footage: Footage, full: tuple[int, int], has_alpha: bool):
+def _checked(footage: Footage):
     """The footage's frames, each checked to match the clip's first in size and channels."""
     for i, frame in enumerate(footage.prefetch()):
-        if frame.shape[1] != full[0] or frame.shape[0] != full[1]:
+        if frame.shape[1] != footage.size[0] or frame.shape[0] != footage.size[1]:
             raise BakeError(f"frame {footage.start + i} of {footage.source} changes size mid-clip")
-        if (frame.ndim == 3 and frame.shape[2] == 4) != has_alpha:
+        if (frame.ndim == 3 and frame.shape[2] == 4) != footage.has_alpha:
             raise BakeError(
                 f"frame {footage.start + i} of {footage.source} "
-                f"{'has' if not has_alpha else 'lacks'} an alpha channel unlike the first; "
+                f"{'has' if not footage.has_alpha else 'lacks'} an alpha channel unlike the first; "
                 "give images that all have a matte or none")
         yield frame
 
@@ -131,7 +131,7 @@ def run_chunk(job: Chunk, tick=None) -> FramePass:
     scorer.start(job.footage)
     previous = None
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
-    frames = scorer.stream(_checked(job.footage, job.footage.size, job.footage.has_alpha))
+    frames = scorer.stream(_checked(job.footage))
     if job.pose:
         frames = run_pool(frames, lambda: _pose_stage(settings.threshold), workers=2, name="peopletex-pose")
     else:
@@ -205,7 +205,7 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
     picks = frozenset(int(p) for p in picks)
 
     def job(a: int, b: int) -> Chunk:
-        lo = max(0, a - WARMUP_FRAMES) if len(parts) > 1 else a
+        lo = max(0, a - WARMUP_FRAMES)  # the first chunk (a = 0) has no warm-up
         return Chunk(footage.window(lo, b), lo, a - lo, scorer.for_chunk(), settings, pad, pose, encoding,
                      quality, picks, thumb_every)
 

@@ -114,18 +114,20 @@ class _Comparisons:
     union of all ranges on each side once (one matrix product) and slicing it
     per pair keeps the work in BLAS instead of thousands of tiny products.
     Frames without a person get an infinite error, so no pair that involves
-    one can be chosen.
+    one can be chosen. With ``mirror_cols`` the column frames are compared as
+    their mirror images (the mirrored joins), mirrored here and only they.
     """
 
     def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None,
-                 cols_sil=None):
+                 mirror_cols: bool = False):
         self.rows = self._union(rows, len(valid))
         self.cols = self._union(cols, len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
         self.col_at = {f: k for k, f in enumerate(self.cols)}
         self.pd = None
         if len(self.rows) and len(self.cols):
-            self.xi = comparison_matrix(sil[self.rows], (sil if cols_sil is None else cols_sil)[self.cols])
+            b = sil[self.cols]
+            self.xi = comparison_matrix(sil[self.rows], mirror_silhouettes(b) if mirror_cols else b)
             self.xi[~valid[self.rows], :] = np.inf
             self.xi[:, ~valid[self.cols]] = np.inf
             if joints is not None:
@@ -293,7 +295,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     forks += joins(cmp, "exit")
     if mirror:
         mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
-                            cols_sil=mirror_silhouettes(sil))
+                            mirror_cols=True)
         computed += mcmp.size
         forks += joins(mcmp, "mirror")
     if tally is not None:

@@ -278,9 +278,10 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         height = float(np.nanmedian(features["bbox_h"]))
         anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
         motion = root_motion(np.asarray(got.soles, np.float64), anchors[:, 2], anchors[:, 3], height, fp.fps)
-        travel = travel_channel(motion[:, 0], height, fp.fps)
+        # the aspect signal stays the paper's one channel
+        travel = travel_channel(motion[:, 0], height, fp.fps) if signal != "aspect" else None
         series, valid = motif_signal(features, signal, pose_signal, travel)
-        if travel is not None and signal != "aspect":
+        if travel is not None:
             signal += "+travel"
         cut = cut_by_frame_edge(features, fp.size)
         if cut.any() and cut[valid].mean() < 0.5:

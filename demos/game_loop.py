@@ -106,7 +106,7 @@ def walk_to_clicks(asset, clicks, seed: int = 0, draw=None, say=print) -> list[t
     from ..runtime.steering import WalkTo
 
     sprite = Sprite(asset, seed=seed)
-    walker = WalkTo(sprite)
+    walker = WalkTo(sprite, say=say)
     say("actions that travel: " + ", ".join(f"{a} {v:+.0f} px" for a, v in walker.walks.items()) +
         ("; mirrored joins turn the character round" if walker.can_turn else ""))
     clock, results = 0.0, []
@@ -117,17 +117,11 @@ def walk_to_clicks(asset, clicks, seed: int = 0, draw=None, say=print) -> list[t
         clock += STEP
         if draw is not None:
             draw(sprite, walker.x, target)
-        for line in walker.log:
-            say(line)
-        walker.log.clear()
 
     for target in clicks:
         say(f"{clock:6.2f}s  the player clicks at x = {target:+.0f} px (the character is at {walker.x:+.0f})")
         called = clock
         walker.go(target)
-        for line in walker.log:
-            say(line)
-        walker.log.clear()
         while walker.walking and clock - called < WALK_GIVE_UP:
             tick(target)
         results.append((target, walker.x, clock - called))

@@ -52,6 +52,8 @@ class WalkTo:
     sprite : Sprite
     x : float
         Where the character is, in source pixels (any origin; + toward image right).
+    say : callable, optional
+        Given a line of text for each choice it makes (a game's debug overlay, a demo's printout).
 
     Attributes
     ----------
@@ -63,11 +65,9 @@ class WalkTo:
         The actions that travel and how far, as filmed (:func:`walks_of`).
     stuck : bool
         No walk toward the target starts facing the right way from here.
-    log : list of str
-        What it chose, for a game's debug overlay or a demo's printout (cleared by the caller).
     """
 
-    def __init__(self, sprite, x: float = 0.0):
+    def __init__(self, sprite, x: float = 0.0, say=None):
         self.sprite = sprite
         self.walks = walks_of(sprite.graph)
         self.can_turn = bool(sprite.graph.mirror_at)
@@ -75,7 +75,7 @@ class WalkTo:
         self.x = float(x)
         self.target: float | None = None
         self.stuck = False
-        self.log: list[str] = []
+        self._say = say if say is not None else (lambda line: None)
         self._doing: tuple[str, int] | None = None  # the walk performed and its facing
         self._failed: set[tuple[str, int]] = set()
 
@@ -98,7 +98,7 @@ class WalkTo:
                 continue
             if ev.kind == "started" and self.sprite.facing != self._doing[1]:
                 # only a mirrored join led there: it walks the other way, so choose again
-                self.log.append(f"{ev.time:6.2f}s    {ev.action} started facing the other way; choosing again")
+                self._say(f"{ev.time:6.2f}s    {ev.action} started facing the other way; choosing again")
                 self._failed.add(self._doing)
                 self._doing = None
                 self._choose()
@@ -119,7 +119,7 @@ class WalkTo:
         facings = (1, -1) if self.can_turn else (s.facing,)
         ahead = [(a, f, f * v) for a, v in self.walks.items() for f in facings if f * v * d > 0]
         if not ahead or abs(d) <= ARRIVE * min(abs(o[2]) for o in ahead):
-            self.log.append(f"{s.time:6.2f}s    stopped at x = {self.x:+.0f} px, {abs(d):.0f} px from the spot")
+            self._say(f"{s.time:6.2f}s    stopped at x = {self.x:+.0f} px, {abs(d):.0f} px from the spot")
             self.target = None
             if self.rest is not None:
                 s.perform(self.rest)  # stand at rest until the next spot
@@ -127,11 +127,11 @@ class WalkTo:
         ahead = [o for o in ahead if o[:2] not in self._failed]
         if not ahead:
             self.stuck = True
-            self.log.append(f"{s.time:6.2f}s    no walk toward the spot starts from here facing the right way "
+            self._say(f"{s.time:6.2f}s    no walk toward the spot starts from here facing the right way "
                             "(the footage never turns round between its walks); the character stops trying")
             return
         action, facing, step = min(ahead, key=lambda o: (o[1] != s.facing, abs(abs(o[2]) - abs(d))))
         turn = facing != s.facing
         s.perform(action, facing=facing)  # the walk starts facing this way
         self._doing = (action, facing)
-        self.log.append(f"{s.time:6.2f}s    {action}" + (" after turning round" if turn else "") + f" ({step:+.0f} px)")
+        self._say(f"{s.time:6.2f}s    {action}" + (" after turning round" if turn else "") + f" ({step:+.0f} px)")

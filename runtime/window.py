@@ -277,7 +277,6 @@ class Player:
         """Advance the sprite by ``dt`` seconds and draw the frame into the back buffer."""
         if self.walker is not None:
             self.walker.update(dt)  # moves the character by the root motion, chooses the next walk
-            self.walker.log.clear()
         else:
             self.sprite.update(dt)
             self.sprite.poll_events()  # the title reads the sprite's state; nothing waits on events

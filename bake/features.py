@@ -49,6 +49,17 @@ def true_runs(mask: np.ndarray) -> list[tuple[int, int]]:
     return list(zip(d[::2].tolist(), d[1::2].tolist()))
 
 
+def close_gaps(mask: np.ndarray, gap: float, inside: np.ndarray | None = None) -> np.ndarray:
+    """``mask`` with its runs of False no longer than ``gap`` frames set True, where they lie
+    between two runs of True (not at either end) and, with ``inside``, wholly within it."""
+    out = np.asarray(mask, bool).copy()
+    n = len(out)
+    for a, b in true_runs(~out):
+        if b - a <= gap and a > 0 and b < n and (inside is None or inside[a:b].all()):
+            out[a:b] = True
+    return out
+
+
 def frame_features(matte) -> tuple[float, ...]:
     """The features of one frame (a :class:`~.segment.Matte`) in :data:`FEATURE_NAMES` order.
 
@@ -90,11 +101,7 @@ def travel_channel(root_dx: np.ndarray | None, height: float, fps: float) -> np.
         return None
     height = max(float(height), 1.0)
     dx = np.asarray(root_dx, np.float64).copy()
-    moving = dx != 0
-    gap = TRAVEL_GAP_SECONDS * fps
-    for a, b in true_runs(~moving):
-        if b - a <= gap and a > 0 and b < len(dx):
-            moving[a:b] = True  # a stride's planted moment inside a walk
+    moving = close_gaps(dx != 0, TRAVEL_GAP_SECONDS * fps)  # a stride's planted moment inside a walk
     k = max(1, int(round(TRAVEL_SECONDS * fps)))
     way = np.sign(np.convolve(dx, np.ones(k) / k, mode="same"))
     for a, b in true_runs(moving):

@@ -29,7 +29,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from .features import true_runs
+from .features import close_gaps, true_runs
 
 SMOOTH_SECONDS = 0.2
 STILL_SPEED = 1.0  # standardized units (per channel, RMS) per second
@@ -104,10 +104,7 @@ def find_rest(series: np.ndarray, valid: np.ndarray, fps: float) -> Rest | None:
             best, best_count = near, c
     pose = np.median(pts[best], axis=0)
     at = valid & (_rms(s - pose) < POSE_RADIUS)
-    gap = max(1, int(round(MAX_GAP_SECONDS * fps)))
-    for a, b in true_runs(~at):
-        if b - a <= gap and a > 0 and b < n and valid[a:b].all():
-            at[a:b] = True
+    at = close_gaps(at, max(1, int(round(MAX_GAP_SECONDS * fps))), inside=valid)
     min_run = max(2, int(round(MIN_RUN_SECONDS * fps)))
     runs = [(a, b) for a, b in true_runs(at) if b - a >= min_run]
     frames = np.zeros(n, bool)

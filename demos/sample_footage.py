@@ -733,10 +733,13 @@ def walking_script(rounds: int = 3, fps: float = 30.0, seed: int = 0, span: floa
     # then stands long enough to be a rest of its own before the first walk.
     script: list[tuple[str, int, float, float]] = [(IDLE, int(2.5 * fps), 1.0, -span)]
     todo = list(actions)
+
+    def vary() -> float:
+        return float(rng.uniform(1 - TEMPO_VARIATION, 1 + TEMPO_VARIATION))
+
     for r in range(rounds):
         for way, x in (("walk_right", span), ("walk_left", -span)):
             action = todo[(2 * r + (way == "walk_left")) % len(todo)]
-            vary = lambda: float(rng.uniform(1 - TEMPO_VARIATION, 1 + TEMPO_VARIATION))  # noqa: E731
             script.append((way, int(round(walk_frames * vary())), 1.0, x))
             script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
             script.append((action, int(round(ACTION_SECONDS.get(action, 1.3) * fps * vary())), 1.0, x))
@@ -924,11 +927,11 @@ class SampleFootage:
         p = _rest_pose(i / self.fps)
         w = self.size[0]
         tau = (i - item.start + 0.5) / item.frames
+        x0 = self.script[k - 1].x if k > 0 else 0.0  # where a rest or a walk sets out from
         if item.action == IDLE:
-            x0 = self.script[k - 1].x if k > 0 else 0.0
             _sidestep(p, tau, x0 * w, item.x * w, self.scale)
         elif item.action in WALKS:
-            _walk(p, tau, self.script[k - 1].x * w if k > 0 else 0.0, item.x * w, self.scale, w)
+            _walk(p, tau, x0 * w, item.x * w, self.scale, w)
         else:
             p.x = item.x * w
             _ACTION_POSES[item.action](p, tau, item.amplitude)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from contextlib import contextmanager
 
 import numpy as np
 
@@ -184,53 +185,48 @@ def main(argv=None) -> int:
     return 0
 
 
-def _play_and_draw(asset, args):
-    """The same game, drawn at the asset's frame rate with the offline renderer's pieces."""
+@contextmanager
+def _drawing(asset, output, size):
+    """A headless renderer of ``size``, the sprite's place on it, and ``frame(items, mark=None)``,
+    which draws the items and writes the picture (with an optional floor mark at x) to ``output``."""
     from ..runtime.offline import DEFAULT_BACKGROUND, _FrameSink, headless_context, stage_for
     from ..runtime.renderer import Renderer
 
-    size = tuple(int(v) for v in asset.source_size)
     place = stage_for(asset, size)
-    sink = _FrameSink(args.output, size, 60.0)
+    sink = _FrameSink(output, size, 60.0)
     try:
         with headless_context() as ctx, Renderer(ctx, size=size) as r:
-            def draw(sprite):
-                r.draw([(asset, sprite.current, place.x, place.y, place.scale)], background=DEFAULT_BACKGROUND)
-                sink.write(r.read_rgba(premultiplied=True))
+            def frame(items, mark=None):
+                r.draw(items, background=DEFAULT_BACKGROUND)
+                img = r.read_rgba(premultiplied=True)
+                if mark is not None:
+                    cx, y = int(round(mark)), int(round(place.y))
+                    if 0 <= cx < size[0]:            # the click: a mark on the floor
+                        img[max(0, y - 3):y + 3, max(0, cx - 6):cx + 6] = (255, 60, 40, 255)
+                sink.write(img)
 
-            results = play_rounds(asset, args.rounds, args.seed, draw=draw)
+            yield place, frame
     finally:
         sink.close()
-    print(f"wrote {args.output}: {sink.count} frames at 60 fps")
-    return results
+    print(f"wrote {output}: {sink.count} frames at 60 fps")
+
+
+def _play_and_draw(asset, args):
+    """The same game, drawn at the asset's frame rate with the offline renderer's pieces."""
+    with _drawing(asset, args.output, tuple(int(v) for v in asset.source_size)) as (place, frame):
+        return play_rounds(asset, args.rounds, args.seed,
+                           draw=lambda sprite: frame([(asset, sprite.current, place.x, place.y, place.scale)]))
 
 
 def _walk_and_draw(asset, clicks, args):
     """The walk, drawn on a stage three source frames wide, the click marked on the floor."""
-    from ..runtime.offline import DEFAULT_BACKGROUND, _FrameSink, headless_context, stage_for
-    from ..runtime.renderer import Renderer
-
     sw, sh = (int(v) for v in asset.source_size)
-    size = (3 * sw, sh)
-    place = stage_for(asset, size)
-    sink = _FrameSink(args.output, size, 60.0)
-    try:
-        with headless_context() as ctx, Renderer(ctx, size=size) as r:
-            def draw(sprite, x, target):
-                r.draw([(asset, sprite.current, place.x + x * place.scale, place.y, place.scale)],
-                       background=DEFAULT_BACKGROUND)
-                img = r.read_rgba(premultiplied=True)
-                cx = int(round(place.x + target * place.scale))
-                y = int(round(place.y))
-                if 0 <= cx < size[0]:                # the click: a mark on the floor
-                    img[max(0, y - 3):y + 3, max(0, cx - 6):cx + 6] = (255, 60, 40, 255)
-                sink.write(img)
+    with _drawing(asset, args.output, (3 * sw, sh)) as (place, frame):
+        def draw(sprite, x, target):
+            frame([(asset, sprite.current, place.x + x * place.scale, place.y, place.scale)],
+                  mark=place.x + target * place.scale)
 
-            results = walk_to_clicks(asset, clicks, args.seed, draw=draw)
-    finally:
-        sink.close()
-    print(f"wrote {args.output}: {sink.count} frames at 60 fps")
-    return results
+        return walk_to_clicks(asset, clicks, args.seed, draw=draw)
 
 
 if __name__ == "__main__":

@@ -21,7 +21,6 @@ import os
 import random
 import sys
 import tempfile
-import time
 import warnings
 from pathlib import Path
 
@@ -71,9 +70,7 @@ def main() -> int:
         try:
             with warnings.catch_warnings():
                 warnings.simplefilter("ignore", BakeWarning)
-                t = time.perf_counter()
                 r = bake(clip, cache / "caps.ptex", motifs=5, segment="chroma")
-                _ = time.perf_counter() - t
         finally:
             setattr(transitions, name, defaults[name])
         costs = np.array([f.cost for f in r.transitions])

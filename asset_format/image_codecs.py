@@ -214,6 +214,8 @@ def _decode(encoding: str, chunk: bytes, w: int, h: int) -> np.ndarray:
         out[..., 3] = np.frombuffer(alpha, np.uint8).reshape(h, w)
         return out
     img = cv2.imdecode(np.frombuffer(chunk, np.uint8), cv2.IMREAD_UNCHANGED)
+    if img is not None and encoding != "png" and img.shape == (h, w, 3) and img.dtype == np.uint8:
+        return cv2.cvtColor(img, cv2.COLOR_BGR2RGBA)  # libwebp leaves out an alpha plane that is all opaque
     if img is None or img.shape != (h, w, 4) or img.dtype != np.uint8:
         raise ValueError(f"{encoding} chunk did not decode to a {w}x{h} 8-bit RGBA image")
     return cv2.cvtColor(img, cv2.COLOR_BGRA2RGBA)

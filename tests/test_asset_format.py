@@ -1093,3 +1093,18 @@ def test_a_one_pixel_crop_encodes_and_decodes(encoding):
         chunk, size = encode_frame(encoding, _DEFAULT_QUALITY[encoding], rgba)
         back = _decode(encoding, chunk, *size)
         assert size == (1, 1) and back.shape == (1, 1, 4) and back[0, 0, 3] == alpha
+
+
+@pytest.mark.parametrize("encoding", ["jpeg", "webp", "webp_lossless", "png"])
+def test_a_wholly_opaque_crop_reads_back(encoding, tmp_path):
+    # libwebp writes no alpha plane when every pixel is opaque; the reader takes that as alpha 255
+    from peopletex.asset_format import encode_frame
+    from peopletex.asset_format.image_codecs import _decode
+    from peopletex.asset_format.values import _DEFAULT_QUALITY
+
+    rgba = np.full((6, 5, 4), 255, np.uint8)
+    rgba[..., :3] = (10, 120, 230)
+    chunk, size = encode_frame(encoding, _DEFAULT_QUALITY[encoding], rgba)
+    back = _decode(encoding, chunk, *size)
+    assert back.shape == (6, 5, 4) and (back[..., 3] == 255).all()
+    assert np.abs(back[..., :3].astype(int) - (10, 120, 230)).max() <= 4

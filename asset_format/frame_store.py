@@ -38,8 +38,8 @@ class _FrameStore:
         self.capacity = cache_frames
         self.budget = CACHE_BYTES
         self.bytes = 0  # decoded bytes held in the cache
-        self.cache: collections.OrderedDict[int, np.ndarray] = collections.OrderedDict()
-        self.inflight: dict[int, threading.Event] = {}
+        self.cache: collections.OrderedDict[tuple[int, int], np.ndarray] = collections.OrderedDict()  # (frame, level)
+        self.inflight: dict[tuple[int, int], threading.Event] = {}
         self.lock = threading.Lock()
         self.io = threading.Condition()
         self.active = 0
@@ -47,65 +47,67 @@ class _FrameStore:
         self.closed = False
         self.hits = self.misses = self.prefetched = 0
 
-    def get(self, i: int) -> np.ndarray:
-        """Frame i from the cache, or decoded now (waiting for a decode already under way)."""
+    def get(self, i: int, level: int = 0) -> np.ndarray:
+        """Frame i (at detail ``level``) from the cache, or decoded now (waiting for a decode already under way)."""
+        key = (i, level)
         while True:
             with self.lock:
                 if self.closed:
                     raise AssetError(f"{self.path}: the asset is closed; load it again to read frames")
-                img = self.cache.get(i)
+                img = self.cache.get(key)
                 if img is not None:
-                    self.cache.move_to_end(i)
+                    self.cache.move_to_end(key)
                     self.hits += 1
                     return img
-                busy = self.inflight.get(i)
+                busy = self.inflight.get(key)
                 if busy is None:
                     self.misses += 1
                     break
-            busy.wait()  # another thread is decoding frame i: use its result
+            busy.wait()  # another thread is decoding this frame: use its result
             with self.lock:
-                img = self.cache.get(i)
+                img = self.cache.get(key)
                 if img is not None:
-                    self.cache.move_to_end(i)
+                    self.cache.move_to_end(key)
                     self.hits += 1
                     return img
             # it failed or was evicted already: decode it here (the loop rechecks)
-        return self._decode_once(i)
+        return self._decode_once(key)
 
-    def prefetch(self, i: int) -> None:
-        """Decode frame i into the cache unless it is cached or being decoded."""
+    def prefetch(self, i: int, level: int = 0) -> None:
+        """Decode frame i (at detail ``level``) into the cache unless it is cached or being decoded."""
+        key = (i, level)
         with self.lock:
-            if self.closed or i in self.cache or i in self.inflight:
+            if self.closed or key in self.cache or key in self.inflight:
                 return
-        self._decode_once(i, prefetch=True)
+        self._decode_once(key, prefetch=True)
 
-    def _decode_once(self, i: int, prefetch: bool = False) -> np.ndarray:
+    def _decode_once(self, key: tuple[int, int], prefetch: bool = False) -> np.ndarray:
         with self.lock:
-            busy = self.inflight.get(i)
+            busy = self.inflight.get(key)
             if busy is not None and prefetch:
                 return None
             done = threading.Event()
-            self.inflight[i] = done
+            self.inflight[key] = done
         try:
-            img = self.decode(i)
-            self.put(i, img, prefetch)
+            img = self.decode(*key)
+            self.put(key, img, prefetch)
             return img
         finally:
             with self.lock:
-                if self.inflight.get(i) is done:
-                    del self.inflight[i]
+                if self.inflight.get(key) is done:
+                    del self.inflight[key]
             done.set()
 
-    def put(self, i: int, img: np.ndarray, prefetch: bool = False) -> None:
+    def put(self, key: tuple[int, int], img: np.ndarray, prefetch: bool = False) -> None:
         if self.capacity <= 0 or img.nbytes > self.budget:
             return  # a frame larger than the whole budget is decoded for its caller only
         with self.lock:
             if prefetch:
                 self.prefetched += 1
-            old = self.cache.pop(i, None)
+            old = self.cache.pop(key, None)
             if old is not None:
                 self.bytes -= old.nbytes
-            self.cache[i] = img
+            self.cache[key] = img
             self.bytes += img.nbytes
             while len(self.cache) > self.capacity or self.bytes > self.budget:
                 _, gone = self.cache.popitem(last=False)
@@ -131,7 +133,7 @@ class _FrameStore:
             raise AssetError(f"{self.path}: frame {i} is truncated ({len(data)} of {length} bytes); re-bake the asset")
         return data
 
-    def decode(self, i: int) -> np.ndarray:
+    def decode(self, i: int, level: int = 0) -> np.ndarray:
         data = self.read(i)
         if zlib.crc32(data) != self.crcs[i]:
             raise AssetError(f"{self.path}: frame {i} chunk checksum mismatch (corrupt file); re-bake the asset")
@@ -140,7 +142,7 @@ class _FrameStore:
             img = np.zeros((0, 0, 4), np.uint8)
         else:
             try:
-                img = _decode(self.encoding, data, w, h)
+                img = _decode(self.encoding, data, w, h, level)
             except Exception as exc:  # OpenCV raises cv2.error, parsers ValueError/IndexError
                 raise AssetError(f"{self.path}: frame {i} chunk cannot be decoded as {self.encoding}: {exc}") from exc
         img.flags.writeable = False
@@ -168,17 +170,17 @@ class _ReadAhead:
         self.store = store
         self.depth = depth
         self.cond = threading.Condition()
-        self.wanted: collections.deque[int] = collections.deque()
+        self.wanted: collections.deque[tuple[int, int]] = collections.deque()  # (frame, level)
         self.stopping = False
         self.busy = False
         self.thread = threading.Thread(target=self._run, name="peopletex-readahead", daemon=True)
         self.thread.start()
 
-    def request(self, indices: range) -> None:
+    def request(self, indices: range, level: int = 0) -> None:
         with self.cond:
             for i in indices:
-                if i not in self.wanted:
-                    self.wanted.append(i)
+                if (i, level) not in self.wanted:
+                    self.wanted.append((i, level))
             while len(self.wanted) > 2 * self.depth:
                 self.wanted.popleft()
             self.cond.notify_all()
@@ -192,10 +194,10 @@ class _ReadAhead:
                     self.cond.wait()
                 if self.stopping:
                     return
-                i = self.wanted.popleft()
+                i, level = self.wanted.popleft()
                 self.busy = True
             try:
-                self.store.prefetch(i)
+                self.store.prefetch(i, level)
             except AssetError:
                 # Not cached: the same error is raised when frame(i) is asked for.
                 continue

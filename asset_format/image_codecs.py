@@ -13,7 +13,7 @@ import zlib
 import numpy as np
 
 from ..errors import AssetError
-from .values import MAX_FRAME_SIDE, _ArgumentError
+from .values import MAX_DETAIL_LEVEL, MAX_FRAME_SIDE, _ArgumentError
 
 
 def _cv2():
@@ -175,12 +175,63 @@ def _peek_webp(b: bytes) -> tuple[int, int]:
     raise ValueError("unknown WebP chunk")
 
 
-def _decode(encoding: str, chunk: bytes, w: int, h: int) -> np.ndarray:
-    """Decode one chunk into a (h, w, 4) uint8 RGBA array.
+def level_size(w: int, h: int, level: int) -> tuple[int, int]:
+    """The (w, h) of a ``w`` x ``h`` crop at detail ``level``: each side over 2**level, rounded up."""
+    f = 1 << level
+    return -(-w // f), -(-h // f)
+
+
+def reduce_alpha(alpha: np.ndarray, level: int) -> np.ndarray:
+    """``alpha`` (uint8 (h, w)) at detail ``level``: the rounded mean of each 2**level square block,
+    the crop padded with transparent pixels to whole blocks (one texel, one block)."""
+    cv2 = _cv2()
+    f = 1 << level
+    h, w = alpha.shape
+    rw, rh = level_size(w, h, level)
+    if (rw * f, rh * f) != (w, h):
+        alpha = cv2.copyMakeBorder(alpha, 0, rh * f - h, 0, rw * f - w, cv2.BORDER_CONSTANT, value=0)
+    return cv2.resize(alpha, (rw, rh), interpolation=cv2.INTER_AREA)  # whole-block means, rounded
+
+
+def reduce_rgba(rgba: np.ndarray, level: int) -> np.ndarray:
+    """A straight-alpha uint8 (h, w, 4) crop at detail ``level``: each texel is one 2**level square
+    block (the crop padded with transparent pixels), its alpha the block's mean alpha and its colour
+    the block's colour weighted by alpha (the mean of the premultiplied block, un-premultiplied), so
+    what lies under transparent pixels never bleeds in."""
+    cv2 = _cv2()
+    f = 1 << level
+    h, w = rgba.shape[:2]
+    rw, rh = level_size(w, h, level)
+    a = rgba[..., 3:4].astype(np.float32)
+    pre = np.concatenate([rgba[..., :3] * a, a], axis=2)
+    if (rw * f, rh * f) != (w, h):
+        pre = cv2.copyMakeBorder(pre, 0, rh * f - h, 0, rw * f - w, cv2.BORDER_CONSTANT, value=0)
+    sums = cv2.resize(pre, (rw, rh), interpolation=cv2.INTER_AREA)  # block means of colour x alpha, alpha
+    mean_a = sums[..., 3:4]
+    out = np.empty((rh, rw, 4), np.uint8)
+    out[..., :3] = np.clip(sums[..., :3] / np.maximum(mean_a, 1e-6) + 0.5, 0, 255)
+    out[..., :3][mean_a[..., 0] <= 0] = 0
+    out[..., 3] = np.clip(mean_a[..., 0] + 0.5, 0, 255)
+    return out
+
+
+#: OpenCV's reduced JPEG decodes, by detail level (libjpeg's scaled inverse DCT).
+_JPEG_REDUCED = {1: "IMREAD_REDUCED_COLOR_2", 2: "IMREAD_REDUCED_COLOR_4", 3: "IMREAD_REDUCED_COLOR_8"}
+
+
+def _decode(encoding: str, chunk: bytes, w: int, h: int, level: int = 0) -> np.ndarray:
+    """Decode one chunk into a (h, w, 4) uint8 RGBA array, or at detail ``level`` into
+    :func:`level_size` (each texel one 2**level square block of the crop).
 
     The image size is read from the chunk's own header and checked against the
     placement before anything is decoded, so a hostile chunk cannot make the
     decoder allocate more than the placement promises.
+
+    At a level above 0 a JPEG chunk's colour comes from the decoder's own
+    scaled inverse DCT, which averages each block without weighting it by
+    alpha (close to :func:`reduce_rgba`'s weighted mean, because the baker
+    fills transparent pixels with nearby visible colour); its alpha and every
+    other encoding are reduced as :func:`reduce_alpha` and :func:`reduce_rgba` say.
 
     Raises
     ------
@@ -202,21 +253,28 @@ def _decode(encoding: str, chunk: bytes, w: int, h: int) -> np.ndarray:
         size = _peek_webp(chunk)
     if size != (w, h):
         raise ValueError(f"chunk holds a {size[0]}x{size[1]} image but the placement says {w}x{h}")
+    if not 0 <= level <= MAX_DETAIL_LEVEL:
+        raise ValueError(f"detail level {level} is not in 0..{MAX_DETAIL_LEVEL}")
+    rw, rh = level_size(w, h, level)
     if encoding == "jpeg":
-        bgr = cv2.imdecode(np.frombuffer(jpg, np.uint8), cv2.IMREAD_COLOR)
-        if bgr is None or bgr.shape != (h, w, 3) or bgr.dtype != np.uint8:
+        flag = getattr(cv2, _JPEG_REDUCED[level]) if level else cv2.IMREAD_COLOR
+        bgr = cv2.imdecode(np.frombuffer(jpg, np.uint8), flag)
+        if bgr is None or bgr.shape != (rh, rw, 3) or bgr.dtype != np.uint8:
             raise ValueError("JPEG colour did not decode")
         dec = zlib.decompressobj()
         alpha = dec.decompress(zalpha, w * h + 1)
         if len(alpha) != w * h or not dec.eof or dec.unconsumed_tail or dec.unused_data:
             raise ValueError("alpha plane did not decode to the crop's size")
         out = cv2.cvtColor(bgr, cv2.COLOR_BGR2RGBA)
-        out[..., 3] = np.frombuffer(alpha, np.uint8).reshape(h, w)
+        alpha = np.frombuffer(alpha, np.uint8).reshape(h, w)
+        out[..., 3] = reduce_alpha(alpha, level) if level else alpha
         return out
     img = cv2.imdecode(np.frombuffer(chunk, np.uint8), cv2.IMREAD_UNCHANGED)
     if img is not None and encoding != "png" and img.shape == (h, w, 3) and img.dtype == np.uint8:
-        return cv2.cvtColor(img, cv2.COLOR_BGR2RGBA)  # libwebp leaves out an alpha plane that is all opaque
-    if img is None or img.shape != (h, w, 4) or img.dtype != np.uint8:
+        out = cv2.cvtColor(img, cv2.COLOR_BGR2RGBA)  # libwebp leaves out an alpha plane that is all opaque
+    elif img is None or img.shape != (h, w, 4) or img.dtype != np.uint8:
         raise ValueError(f"{encoding} chunk did not decode to a {w}x{h} 8-bit RGBA image")
-    return cv2.cvtColor(img, cv2.COLOR_BGRA2RGBA)
+    else:
+        out = cv2.cvtColor(img, cv2.COLOR_BGRA2RGBA)
+    return reduce_rgba(out, level) if level else out
 

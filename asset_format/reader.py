@@ -26,6 +26,7 @@ from .values import (
     HEADER_BYTES_PER_CONTAINER,
     HEADER_CONTAINERS_FREE,
     MAGIC,
+    MAX_DETAIL_LEVEL,
     MAX_HEADER_BYTES,
     PREAMBLE_SIZE,
     Action,
@@ -213,23 +214,37 @@ class Asset:
 
     # -- frames --------------------------------------------------------------
 
-    def frame(self, i: int) -> np.ndarray:
-        """Frame ``i``'s crop as a read-only uint8 (h, w, 4) RGBA array.
+    def frame(self, i: int, level: int = 0) -> np.ndarray:
+        """Frame ``i``'s crop as a read-only uint8 (h, w, 4) RGBA array, straight alpha.
 
         Decoded on demand through the LRU cache; with read-ahead on, the next
         frames are then decoded on the background thread.
+
+        Parameters
+        ----------
+        i : int
+            The frame number.
+        level : int, optional
+            Detail level 0 (default, the crop itself) to
+            :data:`~peopletex.asset_format.values.MAX_DETAIL_LEVEL`: the crop
+            at 1/2**level of each side, rounded up, each texel one square
+            block of the crop (the renderer draws small sprites from these;
+            a JPEG chunk decodes that much faster). Each level is cached apart.
 
         Raises
         ------
         FrameIndexError
             ``i`` is not a frame number of this asset (an AssetError and an IndexError).
         AssetError
-            The chunk is corrupt (checksum, size or decoding), or the asset is closed.
+            ``level`` is not a detail level, the chunk is corrupt (checksum,
+            size or decoding), or the asset is closed.
         """
         i = self._frame_index(i)
-        img = self._store.get(i)
+        if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or not 0 <= level <= MAX_DETAIL_LEVEL:
+            raise AssetError(f"detail level must be a whole number 0..{MAX_DETAIL_LEVEL}, got {level!r}")
+        img = self._store.get(i, int(level))
         if self._readahead is not None:
-            self._readahead.request(range(i + 1, min(i + 1 + self._readahead_depth, self._n)))
+            self._readahead.request(range(i + 1, min(i + 1 + self._readahead_depth, self._n)), int(level))
         return img
 
     def cache_info(self) -> dict:

@@ -19,9 +19,14 @@ Beier-Neely morph (section 3.2 of the paper):
   renderer's decode and upload.
 
 Every sprite is at its own phase and advances one footage frame per drawn
-frame, as sprites playing at the footage's rate do, so each frame decodes and
-uploads one new frame per sprite: the streaming worst case. Morphing sprites
-step through the asset's forks, four frames per join.
+frame, as sprites playing at the footage's rate do, so each frame needs one
+new frame per sprite. Morphing sprites step through the asset's forks, four
+frames per join. Sprites drawn small read their frames at a detail level
+(``Renderer.max_level``; the 100-sprite grid draws at about 1/4 scale, level
+2), and the cache's memory, ``2 n + 8`` full-size frames, then holds 4**level
+times as many: the whole 600-frame asset, once drawn. Rows marked ``~`` hold
+only ``2 n + 8`` frames at the level drawn, so every frame streams (decode and
+upload each time): the worst case, as with footage too long for the cache.
 
 On a machine without a GPU the numbers are Mesa's llvmpipe (software GL on
 the CPU cores): read them as ratios. The asset is the sample footage
@@ -40,12 +45,13 @@ from pathlib import Path
 import cv2
 import numpy as np
 
-from peopletex.asset_format import load
+from peopletex.asset_format import MAX_DETAIL_LEVEL, load
+from peopletex.asset_format.image_codecs import level_size
 from peopletex.demos.crowd import backdrop
 from peopletex.demos.demo import SampleSpec, demo_asset
 from peopletex.sample_footage import generate, write_video
 from peopletex.runtime.gl_context import standalone_context
-from peopletex.runtime.renderer import DrawItem, Renderer
+from peopletex.runtime.renderer import DrawItem, Renderer, detail_level
 from peopletex.runtime.views import FrameView, MorphView
 
 TARGET = (1280, 720)
@@ -104,7 +110,7 @@ class Scene:
 
 
 def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool = False,
-            prefetch: bool = False) -> tuple[dict, dict]:
+            prefetch: bool = False, max_level: int = MAX_DETAIL_LEVEL, stream: bool = False) -> tuple[dict, dict]:
     """Median frame times (ms) of the scene drawn with morphs and drawn as plain blits.
 
     The two are drawn from two loads of the asset with two renderers (so
@@ -114,13 +120,22 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
     after each draw the frames of the next two are handed to
     ``Renderer.prefetch``, as a game passes ``Sprite.upcoming``, and decode on
     the shared pool while the game does other work (here: nothing; the next
-    frame's timer starts at once).
+    frame's timer starts at once). ``max_level``: the renderer's coarsest detail
+    level (0: every sprite from its full-size crop). The cache has ``2 n + 8``
+    full-size slots' memory, which at a detail level holds 4**level times as
+    many frames (here: the whole asset, once drawn); ``stream``: it holds
+    ``2 n + 8`` frames at the level drawn, so the scene streams as at full size.
     """
     runs = {}
+    level = 0
     for key in ("morph", "blit"):
         asset = load(path, cache_frames=0)
-        r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
-        runs[key] = (asset, r, Scene(asset, n, morphing), r.background_image(backdrop(TARGET)), [])
+        scene = Scene(asset, n, morphing)
+        level = detail_level(scene.scale, max_level)
+        slot = level_size(*np.asarray(asset.placements)[:, 2:].max(axis=0), level)
+        budget = (2 * n + 8) * slot[0] * slot[1] * 4 if stream else None
+        r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8, cache_bytes=budget, max_level=max_level)
+        runs[key] = (asset, r, scene, r.background_image(backdrop(TARGET)), [])
     try:
         for tick in range(frames + 3):
             order = ("morph", "blit") if tick % 2 else ("blit", "morph")
@@ -133,7 +148,7 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
                 ctx.finish()
                 dt = time.perf_counter() - t0
                 if prefetch and not resident:
-                    r.prefetch(asset, scene.upcoming(2, key == "morph"))
+                    r.prefetch(asset, scene.upcoming(2, key == "morph"), scene.scale)
                 if tick >= 3:  # the first frames compile programs and fill the caches
                     samples.append((dt, st.decode_s, st.upload_s, st.draw_calls))
                 if not resident:
@@ -141,7 +156,7 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
     finally:
         caught = {}
         for key, (asset, r, scene, bg, samples) in runs.items():
-            st = r.cache(asset).stats  # GPU hits, and the misses whose decode had begun ahead
+            st = r.cache_stats(asset)  # GPU hits, and the misses whose decode had begun ahead
             caught[key] = (st.hit_rate, st.prefetch_hits / st.misses if st.misses else 0.0)
             bg.release()
             r.release()
@@ -151,7 +166,7 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
         a = np.asarray(runs[key][4]) * (1000.0, 1000.0, 1000.0, 1.0)
         ms, dec, upl = np.median(a[:, 0]), np.median(a[:, 1]), np.median(a[:, 2])
         out.append({"ms": ms, "decode": dec, "upload": upl, "draw": ms - dec - upl, "calls": np.median(a[:, 3]),
-                    "hit": caught[key][0], "ahead": caught[key][1]})
+                    "hit": caught[key][0], "ahead": caught[key][1], "level": level})
     return out[0], out[1]
 
 
@@ -196,24 +211,33 @@ def main(argv=None) -> int:
               f"up to {crop[0]}x{crop[1]}; OpenCV mp4v: seek+decode {seek_ms:.2f} ms/frame, "
               f"sequential decode {seq_ms:.2f} ms/frame")
         print()
-        head = (f"{'sprites':>7} {'morph':>5} {'fps':>7} {'ms':>7} {'decode':>7} {'upload':>7} {'draw':>7} "
+        head = (f"{'sprites':>7} {'morph':>5} {'lvl':>3} {'fps':>7} {'ms':>7} {'decode':>7} {'upload':>7} {'draw':>7} "
                 f"{'calls':>5} {'GPU hit':>7} {'ahead':>5} | {'blit fps':>8} {'morph/blit':>10} | {'OpenCV ms':>9} "
                 f"{'x faster':>8} {'decode x':>8}")
         print(head)
         print("-" * len(head))
-        rows = [(1, 0, False, False), (1, 1, False, False), (10, 1, False, False), (10, 10, False, False),
-                (100, 0, False, False), (100, 10, False, False), (100, 10, False, True), (100, 100, False, False),
-                (100, 10, True, False), (1000, 0, False, False), (1000, 100, False, False)]
-        for n, k, resident, ahead in rows:
+        # (sprites, morphing, resident, prefetch, coarsest detail level, streamed at the level)
+        top = MAX_DETAIL_LEVEL
+        rows = [(1, 0, False, False, top, False), (1, 1, False, False, top, False), (10, 1, False, False, top, False),
+                (10, 10, False, False, top, False), (100, 0, False, False, top, False),
+                (100, 10, False, False, top, False), (100, 10, False, False, top, True),
+                (100, 10, False, True, top, True), (100, 100, False, False, top, False),
+                (100, 10, True, False, top, False), (100, 10, False, False, 0, False),
+                (100, 10, False, True, 0, False), (100, 10, True, False, 0, False),
+                (1000, 0, False, False, top, False), (1000, 100, False, False, top, False)]
+        for n, k, resident, ahead, max_level, stream in rows:
             # a thousand sprites take a second or more a frame in software GL: fewer frames there
-            m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident, ahead)
+            m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident, ahead,
+                           max_level, stream)
             cv_ms = n * seek_ms + b["draw"]  # seek and decode per sprite, then at least the same drawing
             ratio = f"{m['ms'] / b['ms']:>10.2f}" if k else f"{'-':>10}"
             streamed = m["decode"] + m["upload"]
             decode_x = f"{n * seek_ms / streamed:>8.1f}" if streamed > 0.01 else f"{'-':>8}"
             label = f"{n:>7}" if not resident else f"{str(n) + '*':>7}"
             label = label if not ahead else f"{str(n) + '+':>7}"
-            print(f"{label} {k:>5} {1000 / m['ms']:>7.1f} {m['ms']:>7.2f} {m['decode']:>7.2f} "
+            label = label if max_level else f"{label.strip() + '^':>7}"
+            label = label if not stream else f"{label.strip() + '~':>7}"
+            print(f"{label} {k:>5} {m['level']:>3} {1000 / m['ms']:>7.1f} {m['ms']:>7.2f} {m['decode']:>7.2f} "
                   f"{m['upload']:>7.2f} {m['draw']:>7.2f} {m['calls']:>5.0f} {m['hit']:>7.0%} {m['ahead']:>5.0%} | "
                   f"{1000 / b['ms']:>8.1f} "
                   f"{ratio} | {cv_ms:>9.1f} {cv_ms / m['ms']:>8.1f} {decode_x}")
@@ -222,6 +246,11 @@ def main(argv=None) -> int:
     print("100*: the same frame drawn again and again, its frames already on the GPU (the draw cost alone).")
     print("100+: after each draw, the next two frames' crops handed to Renderer.prefetch (decoded ahead on "
           "the shared pool).")
+    print("100~: the cache holds 2n+8 frames at the level drawn (at level 0 that is its memory anyway): "
+          "every frame streams, the worst case; elsewhere 2n+8 full-size frames' memory, which at a detail "
+          "level holds the whole 600-frame asset once it has been drawn.")
+    print("100^: every sprite drawn from its full-size crop (max_level=0); elsewhere sprites drawn small read "
+          "their frames at the detail level in column 'lvl' (Renderer.max_level, the default).")
     print("GPU hit: share of the frames draws needed that were on the GPU already; ahead: share of the "
           "others whose decode prefetch had begun.")
     print("ms: one frame's median time, split into decode (asset frames to RGBA), upload (into the texture "

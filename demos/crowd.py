@@ -124,14 +124,15 @@ class Crowd:
         """What to draw now, back to front."""
         return [DrawItem(self.asset, e.sprite.current, e.x, e.y, e.scale, e.flip) for e in self.extras]
 
-    def upcoming(self, n: int = 2) -> list[int]:
-        """The frames the extras will show over their next ``n`` footage frames (``Sprite.upcoming``),
-        for ``Renderer.prefetch``: decoded while the current frame is written out."""
-        frames: dict[int, None] = {}
+    def upcoming(self, n: int = 2) -> tuple[list[int], list[float]]:
+        """The frames the extras will show over their next ``n`` footage frames (``Sprite.upcoming``)
+        and the scale each is drawn at, for ``Renderer.prefetch(asset, frames, scales)``: decoded,
+        at the detail level each extra's scale needs, while the current frame is written out."""
+        wanted: dict[tuple[int, float], None] = {}
         for e in self.extras:
             for f in e.sprite.upcoming(n):
-                frames.setdefault(f)
-        return list(frames)
+                wanted.setdefault((f, e.scale))
+        return [f for f, _ in wanted], [s for _, s in wanted]
 
     @property
     def cache_slots(self) -> int:
@@ -182,7 +183,7 @@ def main(argv=None) -> int:
                     bg = r.background_image(backdrop(size))
                     for _ in range(frames):
                         r.draw(crowd.items(), background=bg)
-                        r.prefetch(asset, crowd.upcoming())  # decode the next frames while this one is written
+                        r.prefetch(asset, *crowd.upcoming())  # decode the next frames while this one is written
                         sink.write(r.read_rgba(premultiplied=True))
                         crowd.update(1.0 / fps)
                     bg.release()

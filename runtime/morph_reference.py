@@ -397,7 +397,7 @@ def sprite_grid(size, position, scale: float = 1.0, flip: bool = False):
 
 
 def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t, gx, gy,
-                   params: MorphParams = DEFAULT_PARAMS, mirror_b: bool = False):
+                   params: MorphParams = DEFAULT_PARAMS, mirror_b: bool = False, texel: int = 1):
     """Morph two placed crops, sampled at anchor-relative points; the renderer's reference.
 
     Each crop sits in its frame's source coordinates with its top-left
@@ -422,6 +422,10 @@ def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t,
     mirror_b : bool
         Frame b is taken as its mirror image about its feet (a mirrored join):
         the lines' b halves are in that image, and b is sampled at ``-x``.
+    texel : int
+        Crop pixels per texel along a side: the crops are held at a detail
+        level (2**level; ``Asset.frame(i, level)``), and a point ``c`` of the
+        crop is sampled at ``c / texel``.
 
     Returns
     -------
@@ -435,12 +439,14 @@ def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t,
     for crop, origin, feet, rel, weight, sign in ((crop_a, origin_a, feet_a, rel_a, 1.0 - t, 1.0),
                                                   (crop_b, origin_b, feet_b, rel_b, t, -1.0 if mirror_b else 1.0)):
         xs, ys = warp_points(gx, gy, mid, rel, params)
-        sx = sign * xs + feet[0] - origin[0]
-        sy = ys + feet[1] - origin[1]
+        sx = (sign * xs + feet[0] - origin[0]) / texel
+        sy = (ys + feet[1] - origin[1]) / texel
         out = out + weight * sample_bilinear(crop, sx, sy)
     return out
 
 
-def frame_anchored(crop, origin, feet, gx, gy):
-    """One placed crop sampled at anchor-relative points (what ``sprite.frag`` draws)."""
-    return sample_bilinear(crop, np.asarray(gx) + feet[0] - origin[0], np.asarray(gy) + feet[1] - origin[1])
+def frame_anchored(crop, origin, feet, gx, gy, texel: int = 1):
+    """One placed crop sampled at anchor-relative points (what ``sprite.frag`` draws); ``crop``
+    held at a detail level of ``texel`` crop pixels per texel (see :func:`morph_anchored`)."""
+    return sample_bilinear(crop, (np.asarray(gx) + feet[0] - origin[0]) / texel,
+                           (np.asarray(gy) + feet[1] - origin[1]) / texel)

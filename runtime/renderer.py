@@ -6,6 +6,14 @@ order (later items over earlier ones), with premultiplied alpha. Runs of
 consecutive still-frame items of one asset are drawn as one instanced draw
 call; each morphing item is one draw call.
 
+Detail levels: a sprite drawn smaller than its footage reads its frames at
+a detail level (``Asset.frame(i, level)``, each side 1/2**level): level
+``floor(log2(1 / scale))``, at most ``max_level``, so a texel never covers
+more than one target pixel. A JPEG crop decodes that much faster, uploads
+1/4**level of the texels, and samples a block average of the crop instead of
+skipping over most of its pixels. Each level of an asset has its own
+:class:`TextureCache`.
+
 Placement (the contract's renderer rule): a sprite at world position
 ``(x, y)`` (target pixels, origin top-left, y down) maps its frame's feet
 point to ``(x, y)``; a source offset ``d`` from the feet lands at
@@ -23,6 +31,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..asset_format.values import MAX_DETAIL_LEVEL
 from ..errors import AssetError, RenderError
 from .morph_reference import (
     DEFAULT_PARAMS,
@@ -35,7 +44,7 @@ from .morph_reference import (
     usable_pairs,
 )
 from .shader_loader import ProgramCache
-from .texture_cache import TextureCache
+from .texture_cache import DEFAULT_SLOTS, CacheStats, TextureCache
 from .views import FrameView, MorphView
 
 #: Most line pairs one morph may use (uniform arrays of the morph shader).
@@ -44,7 +53,16 @@ MAX_MORPH_LINES = 64
 #: A morph quad covers both frames' crops plus this fraction of their size on each side.
 DEFAULT_MORPH_MARGIN = 0.25
 
-_FLOATS_PER_INSTANCE = 9  # x, y, scale, flip sign, crop x, crop y, w, h, layer
+_FLOATS_PER_INSTANCE = 10  # x, y, scale, flip sign, crop x, crop y, w, h, layer, crop pixels per texel
+
+
+def detail_level(scale: float, max_level: int = MAX_DETAIL_LEVEL) -> int:
+    """The detail level a sprite drawn at ``scale`` reads its frames at: the coarsest whose texel
+    is at most one target pixel (``floor(log2(1 / scale))``), from 0 to ``max_level``."""
+    level = 0
+    while level < max_level and scale * (2 << level) <= 1.0:
+        level += 1
+    return level
 
 
 class DrawItem(NamedTuple):
@@ -97,14 +115,24 @@ class Renderer:
         Width and height of the renderer's own offscreen framebuffer, the
         default target of :meth:`draw` and :meth:`read_rgba`.
     cache_slots : int, optional
-        Frames of each asset kept on the GPU (see :class:`TextureCache`).
+        Full-size frames of each asset kept on the GPU (see
+        :class:`TextureCache`; default ``DEFAULT_SLOTS`` or the frame count).
+        At detail level L the same memory holds 4**L times as many frames,
+        and the level's cache gets that many slots (never more than the
+        asset has frames).
     cache_bytes : int, optional
-        The most GPU memory each asset's frames may take (default 256 MiB).
+        The most GPU memory each asset's frames may take at each detail
+        level in use (default 256 MiB).
     morph_params : MorphParams, optional
         The Beier-Neely weights a, b, p.
     morph_margin : float, optional
         How far beyond the two crops a morph is drawn, as a fraction of
         their size; warped pixels beyond it are cut off.
+    max_level : int, optional
+        The coarsest detail level sprites drawn small read their frames at
+        (:func:`detail_level`; default
+        :data:`~peopletex.asset_format.values.MAX_DETAIL_LEVEL`); 0 draws
+        every sprite from its full-size crops.
 
     Notes
     -----
@@ -115,18 +143,26 @@ class Renderer:
     """
 
     def __init__(self, ctx, size=(640, 480), *, cache_slots: int | None = None, cache_bytes: int | None = None,
-                 morph_params: MorphParams = DEFAULT_PARAMS, morph_margin: float = DEFAULT_MORPH_MARGIN):
+                 morph_params: MorphParams = DEFAULT_PARAMS, morph_margin: float = DEFAULT_MORPH_MARGIN,
+                 max_level: int = MAX_DETAIL_LEVEL):
         if not isinstance(morph_params, MorphParams):
             raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
         if not (math.isfinite(morph_margin) and morph_margin >= 0):
             raise RenderError(f"morph_margin must be a finite number >= 0, got {morph_margin!r}")
+        if isinstance(max_level, bool) or not isinstance(max_level, (int, np.integer)) \
+                or not 0 <= max_level <= MAX_DETAIL_LEVEL:
+            raise RenderError(f"max_level must be a whole number 0..{MAX_DETAIL_LEVEL}, got {max_level!r}")
+        if cache_slots is not None and (isinstance(cache_slots, bool) or not isinstance(cache_slots, (int, np.integer))
+                                        or cache_slots < 2):
+            raise RenderError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {cache_slots!r}")
         self.ctx = ctx
+        self.max_level = int(max_level)
         self.morph_params = morph_params
         self.morph_margin = float(morph_margin)
         self.cache_slots = cache_slots
         self.cache_bytes = cache_bytes
         self.programs = ProgramCache(ctx)
-        self._caches: dict[int, tuple[Any, TextureCache]] = {}
+        self._caches: dict[tuple[int, int], tuple[Any, TextureCache]] = {}  # (id(asset), level)
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
         self._instances = None
         self._sprite_vao = None
@@ -190,25 +226,52 @@ class Renderer:
 
     # ------------------------------------------------------------------ assets
 
-    def cache(self, asset) -> TextureCache:
-        """The GPU frame cache of ``asset`` (made on first use)."""
-        entry = self._caches.get(id(asset))
+    def cache(self, asset, level: int = 0) -> TextureCache:
+        """The GPU frame cache of ``asset`` at detail ``level`` (made on first use)."""
+        key = (id(asset), int(level))
+        entry = self._caches.get(key)
         if entry is None or entry[0] is not asset:
-            entry = (asset, TextureCache(self.ctx, asset, self.cache_slots, self.cache_bytes))
-            self._caches[id(asset)] = entry
+            if entry is not None:  # another asset at a reused id: the old one is gone
+                entry[1].release()
+            entry = (asset, TextureCache(self.ctx, asset, self._slots_at(asset, level), self.cache_bytes, level))
+            self._caches[key] = entry
         return entry[1]
 
-    def prefetch(self, asset, frames) -> int:
-        """Begin decoding ``asset``'s ``frames`` for a later draw (:meth:`TextureCache.prefetch`):
-        pass what the sprites will show next (``Sprite.upcoming``) after each draw, and the next
-        draw finds them decoded. Returns how many decodes began."""
-        return self.cache(asset).prefetch(frames)
+    def _slots_at(self, asset, level: int) -> int | None:
+        """Slots of ``asset``'s cache at ``level``: the memory of ``cache_slots`` full-size frames."""
+        if level == 0:
+            return self.cache_slots
+        full = DEFAULT_SLOTS if self.cache_slots is None else self.cache_slots
+        return max(2, min(full << (2 * level), len(asset.placements)))
+
+    def cache_stats(self, asset) -> CacheStats:
+        """``asset``'s cache counters, summed over its detail levels."""
+        total = CacheStats()
+        for (key, _), (owner, cache) in self._caches.items():
+            if key == id(asset) and owner is asset:
+                for name, value in vars(cache.stats).items():
+                    setattr(total, name, getattr(total, name) + value)
+        return total
+
+    def prefetch(self, asset, frames, scale=1.0) -> int:
+        """Begin decoding ``asset``'s ``frames`` for a later draw, on the shared decode pool
+        (:meth:`TextureCache.prefetch`): pass what the sprites will show next (``Sprite.upcoming``)
+        after each draw, and the next draw finds them decoded. ``scale``, the scale they will be
+        drawn at, picks the detail level (:func:`detail_level`): one number for every frame, or
+        one per frame. Returns how many decodes began."""
+        frames = list(frames)
+        scales = [scale] * len(frames) if np.ndim(scale) == 0 else list(scale)
+        if len(scales) != len(frames):
+            raise RenderError(f"prefetch got {len(frames)} frames but {len(scales)} scales; give one scale, or one per frame")
+        by_level: dict[int, list[int]] = {}
+        for f, s in zip(frames, scales):
+            by_level.setdefault(detail_level(float(s), self.max_level), []).append(f)
+        return sum(self.cache(asset, level).prefetch(fs) for level, fs in by_level.items())
 
     def forget(self, asset) -> None:
-        """Free ``asset``'s GPU frames (it is uploaded again if drawn later)."""
-        entry = self._caches.pop(id(asset), None)
-        if entry is not None:
-            entry[1].release()
+        """Free ``asset``'s GPU frames at every level (they are uploaded again if drawn later)."""
+        for key in [k for k in self._caches if k[0] == id(asset)]:
+            self._caches.pop(key)[1].release()
 
     def background_image(self, image) -> BackgroundImage:
         """Upload a background picture once, to pass to :meth:`draw` every frame.
@@ -263,14 +326,12 @@ class Renderer:
         before = {}
         groups = self._plan(items, before)
         layers_all = {}
-        for key, (asset, frames) in _frames_by_asset(groups).items():
-            cache = self.cache(asset)
+        for cache, frames in _frames_by_cache(groups).values():
             live = {f for f in frames if not cache.is_empty(f)}
             if len(live) <= cache.capacity:
-                layers_all[key] = cache.prepare(frames)
-        for kind, asset, group in groups:
-            cache = self.cache(asset)
-            layers = layers_all.get(id(asset))
+                layers_all[id(cache)] = cache.prepare(frames)
+        for kind, cache, group in groups:
+            layers = layers_all.get(id(cache))
             if layers is None:
                 layers = cache.prepare(_group_frames(kind, group))
             if kind == "frames":
@@ -279,8 +340,8 @@ class Renderer:
                 n = self._draw_morph(cache, group[0], layers, (width, height))
             stats.sprites += n
             stats.draw_calls += 1 if n else 0
-        for key, (asset, s0) in before.items():
-            s1 = self.cache(asset).stats
+        for cache, s0 in before.values():
+            s1 = cache.stats
             stats.uploads += s1.uploads - s0.uploads
             stats.decode_s += s1.decode_s - s0.decode_s
             stats.upload_s += s1.upload_s - s0.upload_s
@@ -288,15 +349,14 @@ class Renderer:
         return stats
 
     def _plan(self, items, before):
-        """Items -> draw groups: runs of frame items of one asset that fit its cache, and lone morphs."""
+        """Items -> draw groups ``(kind, cache, items)``: runs of frame items of one asset at one
+        detail level that fit its cache, and lone morphs."""
         groups = []
         live: set[int] = set()  # distinct non-empty frames of the last frame group
         for it in items:
-            cache = self.cache(it.asset)
-            key = id(it.asset)
-            if key not in before:
-                s = cache.stats
-                before[key] = (it.asset, _copy_stats(s))
+            cache = self.cache(it.asset, detail_level(it.scale, self.max_level))
+            if id(cache) not in before:
+                before[id(cache)] = (cache, _copy_stats(cache.stats))
             if isinstance(it.view, MorphView):
                 # The end weights are the end frames: draw them as still frames
                 # (exactly the same pixels, and instanced with their neighbours).
@@ -306,17 +366,17 @@ class Renderer:
                 elif v.t >= 1.0:
                     it = it._replace(view=FrameView(v.frame_b, v.mirrored != v.mirror_b))
                 else:
-                    groups.append(("morph", it.asset, [it]))
+                    groups.append(("morph", cache, [it]))
                     continue
             last = groups[-1] if groups else None
             f = it.view.frame
             new = () if cache.is_empty(f) or f in live else (f,)
-            if last is not None and last[0] == "frames" and last[1] is it.asset:
+            if last is not None and last[0] == "frames" and last[1] is cache:
                 if len(live) + len(new) <= cache.capacity:
                     last[2].append(it)
                     live.update(new)
                     continue
-            groups.append(("frames", it.asset, [it]))
+            groups.append(("frames", cache, [it]))
             live = set() if cache.is_empty(f) else {f}
         return groups
 
@@ -360,7 +420,7 @@ class Renderer:
                 continue
             fx, fy = float(anchors[f, 2]), float(anchors[f, 3])
             flip = bool(it.flip) != bool(it.view.mirrored)
-            rows.append((it.x, it.y, it.scale, -1.0 if flip else 1.0, x - fx, y - fy, w, h, layers[f]))
+            rows.append((it.x, it.y, it.scale, -1.0 if flip else 1.0, x - fx, y - fy, w, h, layers[f], cache.texel))
         if not rows:
             return 0
         data = np.asarray(rows, dtype="f4")
@@ -386,7 +446,7 @@ class Renderer:
         self._instances = self.ctx.buffer(reserve=cap, dynamic=True)
         self._sprite_vao = self.ctx.vertex_array(
             prog,
-            [(self._quad, "2f", "in_corner"), (self._instances, "4f 4f 1f/i", "in_place", "in_crop", "in_layer")],
+            [(self._quad, "2f", "in_corner"), (self._instances, "4f 4f 2f/i", "in_place", "in_crop", "in_texture")],
         )
 
     def _draw_morph(self, cache: TextureCache, item: DrawItem, layers, target_size) -> int:
@@ -435,7 +495,7 @@ class Renderer:
         rect = (x0 - m, y0 - m, x1 + m, y1 + m)
         # Within that quad, the morph draws only near the crops, as far out as the warp can carry
         # a sample: the fragments beyond would all be transparent, and software GL pays for each.
-        rect = morph_support(rect, framed, rel_a, rel_b, mid)
+        rect = morph_support(rect, framed, rel_a, rel_b, mid, cache.texel)
 
         n_lines = len(mid)
         max_lines = 8
@@ -464,10 +524,12 @@ class Renderer:
         prog["u_abp"].value = (p.a, p.b, p.p)
         prog["u_t"].value = float(view.t)
         prog["u_crop_a"].value = tuple(float(v) for v in crop_a)
-        prog["u_size_a"].value = (int(pa[2]), int(pa[3]))
+        texel = cache.texel
+        prog["u_texel"].value = float(texel)
+        prog["u_size_a"].value = (-(-int(pa[2]) // texel), -(-int(pa[3]) // texel))
         prog["u_layer_a"].value = int(layers[fa])
         prog["u_crop_b"].value = tuple(float(v) for v in crop_b)
-        prog["u_size_b"].value = (int(pb[2]), int(pb[3]))
+        prog["u_size_b"].value = (-(-int(pb[2]) // texel), -(-int(pb[3]) // texel))
         prog["u_layer_b"].value = int(layers[fb])
         prog["u_mirror_b"].value = -1.0 if view.mirror_b else 1.0
         prog["u_frames"].value = 0
@@ -522,14 +584,16 @@ def max_displacement(mid: np.ndarray, src: np.ndarray, points: np.ndarray) -> fl
     return far
 
 
-def morph_support(quad, framed, lines_a: np.ndarray, lines_b: np.ndarray, mid: np.ndarray) -> tuple:
+def morph_support(quad, framed, lines_a: np.ndarray, lines_b: np.ndarray, mid: np.ndarray,
+                  texel: int = 1) -> tuple:
     """The part of ``quad`` (x0, y0, x1, y1) where a morph can draw anything.
 
     ``framed`` lists each frame with a crop, ``("a" or "b", its rectangle in the quad's
-    coordinates)``. A fragment shows frame a where its warped point lands within a pixel of
-    frame a's crop (bilinear sampling reaches one texel out), and likewise b; every other
-    fragment is transparent. So the support is each crop grown by the most the warp can move a
-    point inside the quad (:func:`max_displacement`, at the quad's corners), plus 2 pixels.
+    coordinates)``. A fragment shows frame a where its warped point lands within one texel
+    (``texel`` crop pixels at the frames' detail level) of frame a's crop (bilinear sampling
+    reaches one texel out), and likewise b; every other fragment is transparent. So the support
+    is each crop grown by the most the warp can move a point inside the quad
+    (:func:`max_displacement`, at the quad's corners), plus one texel and one pixel.
     """
     la, lb, lm = usable_pairs(np.asarray(lines_a, np.float64).reshape(-1, 4),
                               np.asarray(lines_b, np.float64).reshape(-1, 4),
@@ -538,7 +602,7 @@ def morph_support(quad, framed, lines_a: np.ndarray, lines_b: np.ndarray, mid: n
     corners = np.array([[qx0, qy0], [qx1, qy0], [qx0, qy1], [qx1, qy1]], np.float64)
     box = None
     for which, (x0, y0, x1, y1) in framed:
-        reach = 2.0 + max_displacement(lm, la if which == "a" else lb, corners)
+        reach = 1.0 + texel + max_displacement(lm, la if which == "a" else lb, corners)
         # Out to whole pixels: a quad's corners move where its fragments interpolate between them.
         grown = (math.floor(x0 - reach), math.floor(y0 - reach), math.ceil(x1 + reach), math.ceil(y1 + reach))
         box = grown if box is None else (min(box[0], grown[0]), min(box[1], grown[1]),
@@ -617,10 +681,10 @@ def _group_frames(kind: str, group) -> list[int]:
     return [it.view.frame for it in group]
 
 
-def _frames_by_asset(groups) -> dict[int, tuple[Any, list[int]]]:
-    out: dict[int, tuple[Any, list[int]]] = {}
-    for kind, asset, group in groups:
-        out.setdefault(id(asset), (asset, []))[1].extend(_group_frames(kind, group))
+def _frames_by_cache(groups) -> dict[int, tuple[TextureCache, list[int]]]:
+    out: dict[int, tuple[TextureCache, list[int]]] = {}
+    for kind, cache, group in groups:
+        out.setdefault(id(cache), (cache, []))[1].extend(_group_frames(kind, group))
     return out
 
 

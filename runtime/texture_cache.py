@@ -1,9 +1,10 @@
-"""A bounded GPU cache of one asset's frames: a texture array of slots, LRU.
+"""A bounded GPU cache of one asset's frames at one detail level: a texture array of slots, LRU.
 
-The asset's frames are decoded on demand (``asset.frame(i)``) and uploaded
-into the layers ("slots") of one fixed-size ``RGBA8`` texture array, each
-slot as large as the asset's largest crop (known up front from
-``asset.placements``). A frame's crop sits at the slot's top-left corner;
+The asset's frames are decoded on demand (``asset.frame(i)``, or
+``asset.frame(i, level)`` at a detail level above 0: each side 1/2**level)
+and uploaded into the layers ("slots") of one fixed-size ``RGBA8`` texture
+array, each slot as large as the asset's largest crop at that level (known
+up front from ``asset.placements``). A frame's crop sits at the slot's top-left corner;
 the rest of the slot is never read, because the shaders fetch texels by hand
 and treat everything outside the frame's own ``(w, h)`` as transparent.
 
@@ -30,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..asset_format.values import MAX_DETAIL_LEVEL
 from ..errors import AssetError, RenderError
 
 PARALLEL_DECODE_MIN = 4  # frames in one batch before decoding is spread over threads
@@ -86,7 +88,8 @@ class TextureCache:
     ctx : moderngl.Context
     asset : peopletex.Asset
         Anything with ``placements`` ((N, 4) x, y, w, h) and ``frame(i)``
-        (uint8 RGBA (h, w, 4), straight alpha).
+        (uint8 RGBA (h, w, 4), straight alpha); above level 0, ``frame(i, level)``
+        (the crop at :func:`~peopletex.asset_format.image_codecs.level_size`).
     slots : int, optional
         Number of frames held at once, >= 2 (a morph needs two). Fewer are
         made where the texture array would pass ``max_bytes`` or the
@@ -95,13 +98,18 @@ class TextureCache:
     max_bytes : int, optional
         The most GPU memory the texture array may take (default
         ``MAX_CACHE_BYTES``, 256 MiB); never fewer than 2 slots.
+    level : int, optional
+        The detail level its frames are held at (default 0, full size).
 
     Attributes
     ----------
     texture : moderngl.TextureArray or None
         The slots; None when every frame of the asset is empty.
+    level : int
+    texel : int
+        Crop pixels per texel along each side, 2**level.
     slot_size : (int, int)
-        Width and height of a slot (the largest crop).
+        Width and height of a slot (the largest crop, at the cache's level).
     capacity : int
         Number of slots.
     nbytes : int
@@ -109,16 +117,21 @@ class TextureCache:
     stats : CacheStats
     """
 
-    def __init__(self, ctx, asset, slots: int | None = None, max_bytes: int | None = None):
+    def __init__(self, ctx, asset, slots: int | None = None, max_bytes: int | None = None, level: int = 0):
         if slots is not None and (not isinstance(slots, (int, np.integer)) or slots < 2):
             raise RenderError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {slots!r}")
         if max_bytes is not None and (isinstance(max_bytes, bool) or not isinstance(max_bytes, (int, np.integer))
                                       or max_bytes <= 0):
             raise RenderError(f"max_bytes must be a whole number of bytes above 0, got {max_bytes!r}")
+        if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or not 0 <= level <= MAX_DETAIL_LEVEL:
+            raise RenderError(f"detail level must be a whole number 0..{MAX_DETAIL_LEVEL}, got {level!r}")
         self.ctx = ctx
         self.asset = asset
+        self.level = int(level)
+        self.texel = 1 << self.level
         placements = np.asarray(asset.placements)
-        self._sizes = placements[:, 2:4].astype(np.int64) if len(placements) else np.zeros((0, 2), np.int64)
+        sizes = placements[:, 2:4].astype(np.int64) if len(placements) else np.zeros((0, 2), np.int64)
+        self._sizes = -(-sizes // self.texel)  # each side at the level, rounded up (level_size)
         self.frame_count = len(placements)
         sw = int(self._sizes[:, 0].max()) if self.frame_count else 0
         sh = int(self._sizes[:, 1].max()) if self.frame_count else 0
@@ -261,11 +274,12 @@ class TextureCache:
         return started
 
     def _decode_one(self, f: int) -> np.ndarray:
-        img = np.asarray(self.asset.frame(f))
+        img = np.asarray(self.asset.frame(f, self.level) if self.level else self.asset.frame(f))
         w, h = (int(v) for v in self._sizes[f])
         if img.shape != (h, w, 4) or img.dtype != np.uint8:
             raise AssetError(
                 f"frame {f} decoded to {img.dtype} {img.shape}, but its placement says ({h}, {w}, 4) uint8"
+                + (f" at detail level {self.level}" if self.level else "")
             )
         return img
 
@@ -322,7 +336,7 @@ class TextureCache:
 
     def __repr__(self) -> str:
         return (
-            f"TextureCache(slots={self.capacity}, slot_size={self.slot_size[0]}x{self.slot_size[1]}, "
+            f"TextureCache(level={self.level}, slots={self.capacity}, slot_size={self.slot_size[0]}x{self.slot_size[1]}, "
             f"resident={len(self._lru)} ({self.fill:.0%} of {self.nbytes / 2**20:.1f} MiB), "
             f"hit rate {self.stats.hit_rate:.0%})"
         )

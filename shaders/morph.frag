@@ -13,7 +13,9 @@
 // Frame a is sampled at X + sum(w Da)/sum(w), frame b likewise, and the two
 // are cross-dissolved (1 - t) A + t B in premultiplied space. In a mirrored
 // join frame b is its mirror image about its feet: its lines are given in
-// that image and it is sampled at (-x, y).
+// that image and it is sampled at (-x, y). Both frames are held at one
+// detail level: a texel covers u_texel x u_texel crop pixels, so crop
+// coordinates are divided by it before sampling.
 //
 // MAX_LINES is #defined by the loader.
 
@@ -29,12 +31,13 @@ uniform vec3 u_abp;                   // the weight parameters a, b, p
 uniform float u_t;                    // 0: all frame a, 1: all frame b
 
 uniform vec2 u_crop_a;                // frame a's crop top-left relative to its feet
-uniform ivec2 u_size_a;               // frame a's crop width, height
+uniform ivec2 u_size_a;               // frame a's crop width, height, in texels
 uniform int u_layer_a;
 uniform vec2 u_crop_b;
 uniform ivec2 u_size_b;
 uniform int u_layer_b;
 uniform float u_mirror_b;             // -1: frame b is its mirror image about its feet (a mirrored join)
+uniform float u_texel;                // crop pixels per texel along a side (2**detail level)
 
 in vec2 v_local;
 
@@ -49,11 +52,11 @@ vec2 perp(vec2 v) {
 void main() {
     vec2 X = v_local;
     if (u_t <= 0.0) {
-        f_color = sample_bilinear(u_frames, X - u_crop_a, u_size_a, u_layer_a);
+        f_color = sample_bilinear(u_frames, (X - u_crop_a) / u_texel, u_size_a, u_layer_a);
         return;
     }
     if (u_t >= 1.0) {
-        f_color = sample_bilinear(u_frames, vec2(u_mirror_b * X.x, X.y) - u_crop_b, u_size_b, u_layer_b);
+        f_color = sample_bilinear(u_frames, (vec2(u_mirror_b * X.x, X.y) - u_crop_b) / u_texel, u_size_b, u_layer_b);
         return;
     }
     vec2 sum_a = vec2(0.0);
@@ -89,7 +92,7 @@ void main() {
         Sa += sum_a / sum_w;
         Sb += sum_b / sum_w;
     }
-    vec4 A = sample_bilinear(u_frames, Sa - u_crop_a, u_size_a, u_layer_a);
-    vec4 B = sample_bilinear(u_frames, vec2(u_mirror_b * Sb.x, Sb.y) - u_crop_b, u_size_b, u_layer_b);
+    vec4 A = sample_bilinear(u_frames, (Sa - u_crop_a) / u_texel, u_size_a, u_layer_a);
+    vec4 B = sample_bilinear(u_frames, (vec2(u_mirror_b * Sb.x, Sb.y) - u_crop_b) / u_texel, u_size_b, u_layer_b);
     f_color = (1.0 - u_t) * A + u_t * B;
 }

@@ -401,8 +401,8 @@ def test_the_crowd_says_what_its_extras_show_next(figure):
     from peopletex.demos.crowd import Crowd
 
     crowd = Crowd(figure, count=5, size=(320, 180), seed=2)
-    ahead = crowd.upcoming(3)
+    frames, scales = crowd.upcoming(3)
     union = []
     for e in crowd.extras:  # each extra's own forecast (held to what it then shows in test_sprite)
-        union += [f for f in e.sprite.upcoming(3) if f not in union]
-    assert ahead == union and len(ahead) >= 3
+        union += [(f, e.scale) for f in e.sprite.upcoming(3) if (f, e.scale) not in union]
+    assert list(zip(frames, scales)) == union and len(frames) >= 3

@@ -7,7 +7,7 @@ import pytest
 from test_renderer_support import person, solid, write_asset
 
 from peopletex.runtime import morph_reference as mr
-from peopletex.runtime.renderer import Renderer
+from peopletex.runtime.renderer import Renderer, detail_level
 from peopletex.runtime.views import FrameView, MorphView
 
 SIZE = (64, 64)
@@ -35,17 +35,19 @@ def renderer(gl):
     r.release()
 
 
-def crop(asset, i):
-    return mr.premultiplied(np.asarray(asset.frame(i)))  # as the shaders fetch it
+def crop(asset, i, level=0):
+    return mr.premultiplied(np.asarray(asset.frame(i, level)))  # as the shaders fetch it
 
 
 def reference(asset, view, pos, scale=1.0, flip=False, params=mr.DEFAULT_PARAMS):
+    """The numpy morph of the view drawn at ``scale``, from the frames at the detail level it draws from."""
+    level = detail_level(scale)
     pa, pb = asset.placement(view.frame_a), asset.placement(view.frame_b)
     gx, gy = mr.sprite_grid(SIZE, pos, scale, flip != view.mirrored)
     out = mr.morph_anchored(
-        crop(asset, view.frame_a), (pa.x, pa.y), (pa.feet_x, pa.feet_y),
-        crop(asset, view.frame_b), (pb.x, pb.y), (pb.feet_x, pb.feet_y),
-        view.lines, view.t, gx, gy, params, mirror_b=view.mirror_b,
+        crop(asset, view.frame_a, level), (pa.x, pa.y), (pa.feet_x, pa.feet_y),
+        crop(asset, view.frame_b, level), (pb.x, pb.y), (pb.feet_x, pb.feet_y),
+        view.lines, view.t, gx, gy, params, mirror_b=view.mirror_b, texel=2 ** level,
     )
     return mr.to_uint8(out)
 
@@ -94,6 +96,9 @@ CASES = [
     ("degenerate", 0.4, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
     ("mirror", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),  # a mirrored join
     ("mirror", 0.3, (31.4, 60.2), 1.2, True, mr.DEFAULT_PARAMS),  # ... drawn by a sprite facing left
+    ("box", 0.5, (32, 60), 0.5, False, mr.DEFAULT_PARAMS),  # frames at detail level 1
+    ("two", 0.35, (30.3, 61), 0.45, True, mr.DEFAULT_PARAMS),
+    ("mirror", 0.5, (32, 60), 0.45, False, mr.DEFAULT_PARAMS),
 ]
 
 
@@ -124,7 +129,8 @@ def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
     ref = reference(asset, view, pos, scale, flip, params)
     keep = ~edge_mask(ref)
     visible = ref[..., 3] > 0
-    assert (keep & visible).sum() > 0.5 * visible.sum() > 50, "the comparison must cover most of the sprite"
+    share = 0.5 if scale >= 0.8 else 0.4  # a small sprite is mostly edge
+    assert (keep & visible).sum() > share * visible.sum() > 50, "the comparison must cover most of the sprite"
     err = np.abs(got.astype(np.int16) - ref.astype(np.int16))
     assert err[keep].max() <= 2, f"max abs error {err[keep].max()}/255 away from edges"
     # and everywhere (edges included) it is at least close

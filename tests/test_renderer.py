@@ -9,7 +9,7 @@ from test_renderer_support import compare_golden, person, solid, write_asset
 import peopletex
 from peopletex.errors import RenderError
 from peopletex.runtime import morph_reference as mr
-from peopletex.runtime.renderer import DrawItem, Renderer
+from peopletex.runtime.renderer import DrawItem, Renderer, detail_level
 from peopletex.runtime.texture_cache import TextureCache
 from peopletex.runtime.views import FrameView, MorphView
 
@@ -69,14 +69,21 @@ def test_flip_mirrors_about_the_feet(renderer, asset):
     assert got[..., 3].sum() == premult(asset, 3)[..., 3].sum()
 
 
-@pytest.mark.parametrize("scale, flip", [(1.6, False), (1.5, True), (0.5, False)])
+@pytest.mark.parametrize("scale, flip", [(1.6, False), (1.5, True), (0.5, False), (0.3, True), (0.24, False),
+                                         (0.1, False)])
 def test_scale_grows_about_the_feet_and_matches_the_reference(renderer, asset, scale, flip):
     renderer.draw([(asset, FrameView(4), 21, 31, scale, flip)])
     got = renderer.read_rgba(premultiplied=True)
     p = asset.placement(4)
+    level = detail_level(scale)
+    assert level == {1.6: 0, 1.5: 0, 0.5: 1, 0.3: 1, 0.24: 2, 0.1: 3}[scale]
     gx, gy = mr.sprite_grid((40, 32), (21, 31), scale, flip)
-    ref = mr.to_uint8(mr.frame_anchored(mr.premultiplied(np.asarray(asset.frame(4))), (p.x, p.y), (p.feet_x, p.feet_y), gx, gy))
+    held = mr.premultiplied(np.asarray(asset.frame(4, level)))  # the frame at the sprite's detail level
+    ref = mr.to_uint8(mr.frame_anchored(held, (p.x, p.y), (p.feet_x, p.feet_y), gx, gy, texel=2 ** level))
     assert np.abs(got.astype(np.int16) - ref).max() <= 1
+    if level:  # drawn from the full-size crop it would differ
+        full = mr.frame_anchored(mr.premultiplied(np.asarray(asset.frame(4))), (p.x, p.y), (p.feet_x, p.feet_y), gx, gy)
+        assert np.abs(got.astype(np.int16) - mr.to_uint8(full)).max() > 1
     rows = np.flatnonzero(got[..., 3].max(axis=1))
     cols = np.flatnonzero(got[..., 3].max(axis=0))
     # the bottom of the sprite is at the feet line (row 30 ends at y = 31; the
@@ -133,11 +140,12 @@ def test_empty_frames_draw_nothing(renderer, asset):
 
 # ----------------------------------------------------------------- instancing
 
-def scene(asset, n=24, seed=0):
+def scene(asset, n=24, seed=0, scales=(0.75, 1.0, 1.25, 2.0)):
+    """``n`` random sprites; the default scales all draw from full-size frames (detail level 0)."""
     rng = np.random.default_rng(seed)
     return [
         DrawItem(asset, FrameView(int(rng.integers(0, 5))), float(rng.uniform(0, 40)), float(rng.uniform(8, 36)),
-                 float(rng.choice([0.5, 1.0, 1.25, 2.0])), bool(rng.integers(0, 2)))
+                 float(rng.choice(scales)), bool(rng.integers(0, 2)))
         for _ in range(n)
     ]
 
@@ -152,6 +160,45 @@ def test_instanced_draw_matches_drawing_one_by_one(renderer, asset):
         assert renderer.draw([it], background=None).draw_calls == 1
     one_by_one = renderer.read_rgba(premultiplied=True)
     np.testing.assert_array_equal(together, one_by_one)
+
+
+def test_sprites_at_several_detail_levels_draw_one_call_per_run_of_a_level(renderer, asset):
+    items = sorted(scene(asset, 24, seed=4, scales=(0.2, 0.3, 0.5, 1.0)), key=lambda it: it.scale)
+    levels = [detail_level(it.scale) for it in items]
+    assert sorted(set(levels)) == [0, 1, 2]
+    stats = renderer.draw(items, background=(0.2, 0.3, 0.4, 1.0))
+    assert stats.draw_calls == 3 and stats.sprites == len(items)
+    assert stats.uploads == len({(it.view.frame, lv) for it, lv in zip(items, levels)})
+    together = renderer.read_rgba(premultiplied=True)
+    renderer.draw([], background=(0.2, 0.3, 0.4, 1.0))
+    for it in items:
+        renderer.draw([it], background=None)
+    np.testing.assert_array_equal(together, renderer.read_rgba(premultiplied=True))
+    assert {renderer.cache(asset, lv).level for lv in (0, 1, 2)} == {0, 1, 2}
+    assert renderer.cache_stats(asset).uploads == stats.uploads
+
+
+def test_a_detail_level_holds_as_many_more_frames_as_fit_the_same_memory(gl, tmp_path):
+    many = write_asset(tmp_path, [(person(40, 24, i), 0, 0, 12.0, 40.0) for i in range(40)])
+    try:
+        with Renderer(gl, (40, 32), cache_slots=2) as r:
+            assert [r.cache(many, lv).capacity for lv in (0, 1, 2, 3)] == [2, 8, 32, 40]  # 40 frames in all
+        with pytest.raises(RenderError, match="at least 2 slots"):
+            Renderer(gl, (8, 8), cache_slots=1)
+    finally:
+        many.close()
+
+
+def test_max_level_0_draws_every_sprite_from_the_full_size_crop(gl, asset):
+    with Renderer(gl, (40, 32), max_level=0) as r:
+        r.draw([(asset, FrameView(4), 21, 31, 0.2)])
+        got = r.read_rgba(premultiplied=True)
+    p = asset.placement(4)
+    gx, gy = mr.sprite_grid((40, 32), (21, 31), 0.2)
+    ref = mr.frame_anchored(mr.premultiplied(np.asarray(asset.frame(4))), (p.x, p.y), (p.feet_x, p.feet_y), gx, gy)
+    assert np.abs(got.astype(np.int16) - mr.to_uint8(ref)).max() <= 1
+    with pytest.raises(RenderError, match="max_level"):
+        Renderer(gl, (8, 8), max_level=4)
 
 
 def test_morphs_between_frame_runs_keep_the_order(renderer, asset):
@@ -366,6 +413,18 @@ def test_frames_decoded_ahead_are_taken_by_the_draw_that_needs_them(gl, asset, t
             assert cache.resident == ()
         finally:
             cache.release()
+
+
+def test_the_renderer_prefetches_each_frame_at_the_level_its_scale_draws_at(gl, asset):
+    with Renderer(gl, (40, 32)) as r:
+        assert r.prefetch(asset, [1, 2, 3], [1.0, 0.25, 0.25]) == 3
+        assert r.prefetch(asset, [4], 0.3) == 1
+        assert r.cache(asset, 0).stats.prefetched == 1 and r.cache(asset, 2).stats.prefetched == 2
+        assert r.cache(asset, 1).stats.prefetched == 1
+        r.draw([(asset, FrameView(2), 20, 30, 0.25), (asset, FrameView(3), 20, 30, 0.25)])
+        assert r.cache(asset, 2).stats.prefetch_hits == 2
+        with pytest.raises(RenderError, match="one per frame"):
+            r.prefetch(asset, [1, 2], [1.0])
 
 
 def test_the_cache_is_sized_in_bytes_and_says_how_full_it_is(gl, asset):

@@ -501,7 +501,7 @@ class Renderer:
         max_lines = 8
         while max_lines < n_lines:
             max_lines *= 2
-        prog = self.programs.get("morph.vert", "morph.frag", {"MAX_LINES": max_lines})
+        prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(max_lines))
         vao = self._morph_vaos.get(max_lines)
         if vao is None:
             vao = self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")])
@@ -536,6 +536,16 @@ class Renderer:
         cache.use(0)
         vao.render(_gl().TRIANGLE_STRIP, vertices=4)
         return 1
+
+    def _morph_defines(self, max_lines: int) -> dict:
+        """The morph program's #defines: its uniform arrays' size, and the weight's exponents
+        where they have a cheaper exact form (``line_weight`` in ``morph.frag``)."""
+        defines = {"MAX_LINES": max_lines}
+        if self.morph_params.b == 2.0:
+            defines["MORPH_SQUARE"] = 1
+        if self.morph_params.p == 0.5:
+            defines["MORPH_ROOT_LENGTH"] = 1
+        return defines
 
     # ----------------------------------------------------------------- upkeep
 

@@ -17,7 +17,7 @@
 // detail level: a texel covers u_texel x u_texel crop pixels, so crop
 // coordinates are divided by it before sampling.
 //
-// MAX_LINES is #defined by the loader.
+// MAX_LINES is #defined by the loader (and MORPH_SQUARE, MORPH_ROOT_LENGTH: see line_weight).
 
 #include "bilinear.glsl"
 
@@ -47,6 +47,22 @@ const float MIN_LINE_LENGTH = 1e-3;
 
 vec2 perp(vec2 v) {
     return vec2(-v.y, v.x);
+}
+
+// (len^p / (a + dist))^b. The loader #defines MORPH_SQUARE where b is 2 and
+// MORPH_ROOT_LENGTH where p is 1/2 (the defaults), so those powers become a
+// product and a square root: the same weight, fewer instructions per line.
+float line_weight(float len, float dist) {
+#ifdef MORPH_ROOT_LENGTH
+    float k = sqrt(len) / (u_abp.x + dist);
+#else
+    float k = pow(len, u_abp.z) / (u_abp.x + dist);
+#endif
+#ifdef MORPH_SQUARE
+    return k * k;
+#else
+    return pow(k, u_abp.y);
+#endif
 }
 
 void main() {
@@ -81,7 +97,7 @@ void main() {
         vec2 Xa = Pa + u * Ea + v * perp(Ea) / len_a;
         vec2 Xb = Pb + u * Eb + v * perp(Eb) / len_b;
         float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - u_lines_mid[i].zw) : abs(v));
-        float w = pow(pow(len, u_abp.z) / (u_abp.x + dist), u_abp.y);
+        float w = line_weight(len, dist);
         sum_a += w * (Xa - X);
         sum_b += w * (Xb - X);
         sum_w += w;

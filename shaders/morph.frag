@@ -17,6 +17,11 @@
 // detail level: a texel covers u_texel x u_texel crop pixels, so crop
 // coordinates are divided by it before sampling.
 //
+// The renderer draws the end weights (t = 0 or 1) as still frames, so t is
+// strictly between them here. (No early-out branch for them: software GL runs
+// every branch of a shader for every fragment, masked, and such a branch cost
+// two more samples a pixel.)
+//
 // MAX_LINES is #defined by the loader (and MORPH_SQUARE, MORPH_ROOT_LENGTH: see line_weight).
 
 #include "bilinear.glsl"
@@ -28,7 +33,7 @@ uniform vec4 u_lines_mid[MAX_LINES];  // interpolated lines (x0, y0, x1, y1)
 uniform vec4 u_lines_a[MAX_LINES];    // the same lines in frame a
 uniform vec4 u_lines_b[MAX_LINES];    // the same lines in frame b
 uniform vec3 u_abp;                   // the weight parameters a, b, p
-uniform float u_t;                    // 0: all frame a, 1: all frame b
+uniform float u_t;                    // in (0, 1): 0 would be all frame a, 1 all frame b
 
 uniform vec2 u_crop_a;                // frame a's crop top-left relative to its feet
 uniform ivec2 u_size_a;               // frame a's crop width, height, in texels
@@ -67,14 +72,6 @@ float line_weight(float len, float dist) {
 
 void main() {
     vec2 X = v_local;
-    if (u_t <= 0.0) {
-        f_color = sample_bilinear(u_frames, (X - u_crop_a) / u_texel, u_size_a, u_layer_a);
-        return;
-    }
-    if (u_t >= 1.0) {
-        f_color = sample_bilinear(u_frames, (vec2(u_mirror_b * X.x, X.y) - u_crop_b) / u_texel, u_size_b, u_layer_b);
-        return;
-    }
     vec2 sum_a = vec2(0.0);
     vec2 sum_b = vec2(0.0);
     float sum_w = 0.0;

@@ -223,9 +223,9 @@ def relative_lines(lines, feet_a, feet_b) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros((0, 4)), np.zeros((0, 4))
     if arr.ndim != 2 or arr.shape[1] != 8:
         raise ValueError(f"morph lines must have shape (L, 8), got {arr.shape}")
-    fa = np.tile(np.asarray(feet_a, dtype=np.float64), 2)
-    fb = np.tile(np.asarray(feet_b, dtype=np.float64), 2)
-    return arr[:, 0:4] - fa, arr[:, 4:8] - fb
+    (fax, fay), (fbx, fby) = feet_a, feet_b
+    rel = arr - np.array([fax, fay, fax, fay, fbx, fby, fbx, fby], dtype=np.float64)
+    return rel[:, 0:4], rel[:, 4:8]
 
 
 def _perp(vx, vy):

@@ -166,7 +166,7 @@ class Renderer:
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
         self._instances = None
         self._sprite_vao = None
-        self._morph_vaos: dict[int, Any] = {}
+        self._morph_vaos: dict[int, tuple[Any, Any]] = {}  # MAX_LINES -> (program, vertex array)
         self._blit_vao = None
         self.framebuffer = None
         self.size = None
@@ -455,42 +455,47 @@ class Renderer:
         placements = np.asarray(asset.placements)
         anchors = np.asarray(asset.anchors)
         fa, fb = view.frame_a, view.frame_b
-        pa = placements[fa].astype(np.float64)
-        pb = placements[fb].astype(np.float64)
-        feet_a = anchors[fa, 2:4].astype(np.float64)
-        feet_b = anchors[fb, 2:4].astype(np.float64)
-        crop_a = pa[:2] - feet_a
-        crop_b = pb[:2] - feet_b
+        # Plain floats: a morph's set-up is a few dozen numbers, where numpy's per-call cost would
+        # be most of the renderer's time in a crowd of morphing sprites.
+        xa, ya, wa, ha = (float(v) for v in placements[fa])
+        xb, yb, wb, hb = (float(v) for v in placements[fb])
+        feet_ax, feet_ay = (float(v) for v in anchors[fa, 2:4])
+        feet_bx, feet_by = (float(v) for v in anchors[fb, 2:4])
+        crop_a = (xa - feet_ax, ya - feet_ay)
+        crop_b = (xb - feet_bx, yb - feet_by)
         # Each frame with a crop, and the crop's rectangle relative to the feet.
         framed = []
-        if pa[2] > 0 and pa[3] > 0:
-            framed.append(("a", np.r_[crop_a, crop_a + pa[2:4]]))
-        if pb[2] > 0 and pb[3] > 0:
+        if wa > 0 and ha > 0:
+            framed.append(("a", (crop_a[0], crop_a[1], crop_a[0] + wa, crop_a[1] + ha)))
+        if wb > 0 and hb > 0:
             if view.mirror_b:  # frame b's crop, mirrored about its feet
-                framed.append(("b", np.r_[-(crop_b[0] + pb[2]), crop_b[1], -crop_b[0], crop_b[1] + pb[3]]))
+                framed.append(("b", (-(crop_b[0] + wb), crop_b[1], -crop_b[0], crop_b[1] + hb)))
             else:
-                framed.append(("b", np.r_[crop_b, crop_b + pb[2:4]]))
+                framed.append(("b", (crop_b[0], crop_b[1], crop_b[0] + wb, crop_b[1] + hb)))
         if not framed:
             return 0
         lines = np.asarray(view.lines, dtype=np.float64)
-        if lines.size and (lines.ndim != 2 or lines.shape[1] != 8):
+        if lines.size == 0:
+            lines = lines.reshape(0, 8)
+        if lines.ndim != 2 or lines.shape[1] != 8:
             raise AssetError(f"morph lines must have shape (L, 8), got {lines.shape}")
         if len(lines) > MAX_MORPH_LINES:
             raise AssetError(
                 f"a morph from frame {fa} to {fb} has {len(lines)} line pairs; "
                 f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
             )
-        rel_a, rel_b = relative_lines(lines, feet_a, feet_b)
+        rel_a, rel_b = relative_lines(lines, (feet_ax, feet_ay), (feet_bx, feet_by))
         mid = interpolate_lines(rel_a, rel_b, view.t)
         # The quad: both crops (and the blended lines), plus a margin.
-        r = np.array([box for _, box in framed])
-        x0, y0 = r[:, 0].min(), r[:, 1].min()
-        x1, y1 = r[:, 2].max(), r[:, 3].max()
+        x0 = min(box[0] for _, box in framed)
+        y0 = min(box[1] for _, box in framed)
+        x1 = max(box[2] for _, box in framed)
+        y1 = max(box[3] for _, box in framed)
         if len(mid):
-            x0 = min(x0, mid[:, 0::2].min())
-            x1 = max(x1, mid[:, 0::2].max())
-            y0 = min(y0, mid[:, 1::2].min())
-            y1 = max(y1, mid[:, 1::2].max())
+            x0 = min(x0, float(mid[:, 0::2].min()))
+            x1 = max(x1, float(mid[:, 0::2].max()))
+            y0 = min(y0, float(mid[:, 1::2].min()))
+            y1 = max(y1, float(mid[:, 1::2].max()))
         m = 1.0 + self.morph_margin * max(x1 - x0, y1 - y0)
         rect = (x0 - m, y0 - m, x1 + m, y1 + m)
         # Within that quad, the morph draws only near the crops, as far out as the warp can carry
@@ -501,11 +506,12 @@ class Renderer:
         max_lines = 8
         while max_lines < n_lines:
             max_lines *= 2
-        prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(max_lines))
-        vao = self._morph_vaos.get(max_lines)
-        if vao is None:
-            vao = self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")])
-            self._morph_vaos[max_lines] = vao
+        made = self._morph_vaos.get(max_lines)
+        if made is None:
+            prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(max_lines))
+            made = (prog, self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")]))
+            self._morph_vaos[max_lines] = made
+        prog, vao = made
 
         def padded(a):
             out = np.zeros((max_lines, 4), dtype="f4")
@@ -526,10 +532,10 @@ class Renderer:
         prog["u_crop_a"].value = tuple(float(v) for v in crop_a)
         texel = cache.texel
         prog["u_texel"].value = float(texel)
-        prog["u_size_a"].value = (-(-int(pa[2]) // texel), -(-int(pa[3]) // texel))
+        prog["u_size_a"].value = (-(-int(wa) // texel), -(-int(ha) // texel))
         prog["u_layer_a"].value = int(layers[fa])
         prog["u_crop_b"].value = tuple(float(v) for v in crop_b)
-        prog["u_size_b"].value = (-(-int(pb[2]) // texel), -(-int(pb[3]) // texel))
+        prog["u_size_b"].value = (-(-int(wb) // texel), -(-int(hb) // texel))
         prog["u_layer_b"].value = int(layers[fb])
         prog["u_mirror_b"].value = -1.0 if view.mirror_b else 1.0
         prog["u_frames"].value = 0
@@ -554,7 +560,7 @@ class Renderer:
         for _, cache in self._caches.values():
             cache.release()
         self._caches.clear()
-        for vao in list(self._morph_vaos.values()) + [self._sprite_vao, self._blit_vao]:
+        for vao in [v for _, v in self._morph_vaos.values()] + [self._sprite_vao, self._blit_vao]:
             if vao is not None:
                 vao.release()
         self._morph_vaos.clear()
@@ -575,22 +581,22 @@ class Renderer:
 
 # ---------------------------------------------------------------------- helpers
 
-def max_displacement(mid: np.ndarray, src: np.ndarray, points: np.ndarray) -> float:
-    """The largest distance any one line pair carries any of ``points`` (n, 2): ``|X' - X|`` with
-    X' where the pair's line in the in-between image (``mid``) and in the source frame (``src``),
-    both (L, 4) of usable pairs, take it (:func:`~peopletex.runtime.morph_reference.pair_map`,
-    the shader's formula).
+def max_displacement(mid: np.ndarray, src: np.ndarray, points) -> float:
+    """The largest distance any one line pair carries any of ``points`` (a few (x, y)): ``|X' - X|``
+    with X' where the pair's line in the in-between image (``mid``) and in the source frame
+    (``src``), both (L, 4) of usable pairs, take it
+    (:func:`~peopletex.runtime.morph_reference.pair_map`, the shader's formula).
 
     Each pair's X' - X is an affine function of X, and the shader's warp is a weighted mean of
     them with positive weights, so over a rectangle the warp never moves a point further than
     this is at the rectangle's corners.
     """
-    x, y = points[:, 0], points[:, 1]
     far = 0.0
-    for line, sline in zip(mid, src):
-        mapped = pair_map(x, y, line, sline)
-        if mapped is not None:
-            far = max(far, float(np.hypot(mapped[0] - x, mapped[1] - y).max()))
+    for line, sline in zip(np.asarray(mid, np.float64).tolist(), np.asarray(src, np.float64).tolist()):
+        for x, y in points:
+            mapped = pair_map(x, y, line, sline)
+            if mapped is not None:
+                far = max(far, math.hypot(mapped[0] - x, mapped[1] - y))
     return far
 
 
@@ -609,7 +615,7 @@ def morph_support(quad, framed, lines_a: np.ndarray, lines_b: np.ndarray, mid: n
                               np.asarray(lines_b, np.float64).reshape(-1, 4),
                               np.asarray(mid, np.float64).reshape(-1, 4))
     qx0, qy0, qx1, qy1 = quad
-    corners = np.array([[qx0, qy0], [qx1, qy0], [qx0, qy1], [qx1, qy1]], np.float64)
+    corners = ((qx0, qy0), (qx1, qy0), (qx0, qy1), (qx1, qy1))
     box = None
     for which, (x0, y0, x1, y1) in framed:
         reach = 1.0 + texel + max_displacement(lm, la if which == "a" else lb, corners)

@@ -133,6 +133,36 @@ class Scorer:
         return frame[..., :3], alpha
 
 
+def grid_components(grid: np.ndarray, open_r: int, close_r: int):
+    """``grid`` (uint8 0/1) opened by a disc of ``open_r``, closed by one of ``close_r``, and its
+    8-connected components: ``cv2.connectedComponentsWithStats``'s ``(n, labels, stats, centroids)``.
+
+    The work is done on the bounding box of the set pixels, widened by ``2 * close_r + 1`` and
+    its corner put on even coordinates, which gives the whole grid's result: the opening cannot
+    grow past the set pixels; where the box cuts the grid, OpenCV pads the closing's erosion with
+    ones, but a pixel whose disc reaches past the cut also reaches a pixel more than ``close_r``
+    from every set pixel, which the dilation left 0; and the labelling scans 2 x 2 blocks aligned
+    as in the whole grid, so it numbers the components in the same order. Outside the box the
+    labels are 0; the background's own stats (label 0) are the box's.
+    """
+    x, y, bw, bh = cv2.boundingRect(grid)
+    pad = 2 * close_r + 1
+    x0, y0 = max(0, x - pad) & ~1, max(0, y - pad) & ~1
+    x1, y1 = min(grid.shape[1], x + bw + pad), min(grid.shape[0], y + bh + pad)
+    box = grid[y0:y1, x0:x1]
+    if open_r:
+        box = cv2.morphologyEx(box, cv2.MORPH_OPEN, ellipse(open_r))
+    if close_r:
+        box = cv2.morphologyEx(box, cv2.MORPH_CLOSE, ellipse(close_r))
+    n, box_labels, stats, centroids = cv2.connectedComponentsWithStats(box, connectivity=8)
+    labels = np.zeros(grid.shape, np.int32)
+    labels[y0:y1, x0:x1] = box_labels
+    stats[:, 0] += x0
+    stats[:, 1] += y0
+    centroids += (x0, y0)
+    return n, labels, stats, centroids
+
+
 def clean_mask(score: np.ndarray, settings: SegmentSettings,
                previous: tuple[float, float] | None = None) -> Matte:
     """Threshold, clean and keep the person (paper section 2.1).
@@ -152,19 +182,14 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     person, so the cost of the soft edge does not grow with the frame.
     """
     h, w = score.shape
-    binary = (score > settings.threshold).view(np.uint8)
     open_px, close_px = settings.radii(h, w)
     # Components are found on every f-th pixel of a large frame, cleaned by
     # morphology at that scale; the person's outline is then refined at full
     # resolution inside its region only.
     f = max(1, max(h, w) // ANALYSIS_SIDE)
-    small = np.ascontiguousarray(binary[::f, ::f]) if f > 1 else binary
+    small = (score[::f, ::f] > settings.threshold).view(np.uint8)
     so, sc = max(0, round(open_px / f)), max(0, round(close_px / f))
-    if so:
-        small = cv2.morphologyEx(small, cv2.MORPH_OPEN, ellipse(so))
-    if sc:
-        small = cv2.morphologyEx(small, cv2.MORPH_CLOSE, ellipse(sc))
-    n, labels, stats, centroids = cv2.connectedComponentsWithStats(small, connectivity=8)
+    n, labels, stats, centroids = grid_components(small, so, sc)
     min_area = settings.min_area * h * w / (f * f)
     areas = stats[:, cv2.CC_STAT_AREA]
     candidates = [i for i in range(1, n) if areas[i] >= min_area]
@@ -204,7 +229,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
         up = np.repeat(np.repeat(region.view(np.uint8), f, axis=0), f, axis=1)
         up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
         up = cv2.dilate(np.ascontiguousarray(up), ellipse(f))
-        part = binary[oy0:oy1, ox0:ox1]
+        part = (score[oy0:oy1, ox0:ox1] > settings.threshold).view(np.uint8)
         if open_px:
             part = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(open_px))
         if close_px:

@@ -287,3 +287,33 @@ def test_plate_edges_are_refined_and_decontaminated():
     # Alpha follows the true coverage at the edge.
     cov = cover[y0 : y0 + h, x0 : x0 + w]
     assert np.abs(alpha[edge] / 255.0 - cov[edge]).mean() < 0.15
+
+
+def random_blobs(rng, h, w):
+    """A 0/1 grid of a few filled ellipses, some at the border, and speckle."""
+    grid = np.zeros((h, w), np.uint8)
+    for _ in range(rng.integers(0, 6)):
+        centre = (int(rng.integers(-5, w + 5)), int(rng.integers(-5, h + 5)))
+        axes = (int(rng.integers(1, w // 3)), int(rng.integers(1, h // 3)))
+        cv2.ellipse(grid, centre, axes, float(rng.uniform(0, 180)), 0, 360, 1, -1)
+    grid[rng.random((h, w)) < rng.choice([0.0, 0.01, 0.05])] = 1
+    return grid
+
+
+def test_grid_components_match_the_whole_grid_worked():
+    """The components found on the set pixels' box are the whole grid's, numbered alike."""
+    from reference_frame_pass import grid_components_reference
+
+    from peopletex.bake.matte import grid_components
+
+    rng = np.random.default_rng(0)
+    for _ in range(2000):
+        h, w = int(rng.integers(8, 70)), int(rng.integers(8, 70))
+        grid = random_blobs(rng, h, w)
+        open_r, close_r = int(rng.integers(0, 3)), int(rng.integers(0, 4))
+        n, labels, stats, centroids = grid_components(grid, open_r, close_r)
+        n_ref, labels_ref, stats_ref, centroids_ref = grid_components_reference(grid, open_r, close_r)
+        assert n == n_ref
+        assert np.array_equal(labels, labels_ref)
+        assert np.array_equal(stats[1:], stats_ref[1:])
+        assert np.allclose(centroids[1:], centroids_ref[1:])

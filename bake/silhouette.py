@@ -31,25 +31,40 @@ def normalized_silhouette(frame_bgr: np.ndarray, matte, centroid: tuple[float, f
     The grid spans the centroid plus or minus the bounding box's width and
     height, so the whole person fits whatever their centroid's place in the
     box. Area averaging (``INTER_AREA``) does the downsampling without aliasing.
+    It shrinks the span's width on the rows the person's region covers alone,
+    then its height, the other rows being empty: two one-way passes that cost a
+    fraction of one over the whole span.
     """
     x, y, w, h = matte.bbox
     cx, cy = int(round(centroid[0])), int(round(centroid[1]))
     ox, oy = matte.origin
     rh, rw = matte.alpha.shape
-    grey = cv2.cvtColor(np.ascontiguousarray(frame_bgr[oy : oy + rh, ox : ox + rw, :3]), cv2.COLOR_BGR2GRAY)
-    # Half shape, half shading: alpha x (1 + grey) / 2, so a person in black
-    # still has a silhouette and the limbs in front of the body still show.
-    sil = (grey.astype(np.float32) * np.float32(1 / 255.0) + 1.0) * (
-        matte.alpha.astype(np.float32) * np.float32(0.5 / 255.0))
-    canvas = np.zeros((2 * h, 2 * w), np.float32)
-    # Place the region into a canvas whose top-left is (cx - w, cy - h).
+    # The span's top-left is (cx - w, cy - h); the region's part inside it, in frame pixels.
     cx0, cy0 = cx - w, cy - h
     sx0, sy0 = max(ox, cx0), max(oy, cy0)
     sx1, sy1 = min(ox + rw, cx0 + 2 * w), min(oy + rh, cy0 + 2 * h)
-    if sx1 > sx0 and sy1 > sy0:
-        canvas[sy0 - cy0 : sy1 - cy0, sx0 - cx0 : sx1 - cx0] = sil[sy0 - oy : sy1 - oy, sx0 - ox : sx1 - ox]
-    interp = cv2.INTER_AREA if 2 * w >= grid[0] and 2 * h >= grid[1] else cv2.INTER_LINEAR
-    return cv2.resize(canvas, grid, interpolation=interp).reshape(-1)
+    if sx1 <= sx0 or sy1 <= sy0:
+        return np.zeros(grid[0] * grid[1], np.float32)
+    band = np.zeros((sy1 - sy0, 2 * w), np.float32)
+    _shade(frame_bgr[sy0:sy1, sx0:sx1], matte.alpha[sy0 - oy : sy1 - oy, sx0 - ox : sx1 - ox],
+           band[:, sx0 - cx0 : sx1 - cx0])
+    if not (2 * w >= grid[0] and 2 * h >= grid[1]):  # a box smaller than the grid: interpolated up
+        canvas = np.zeros((2 * h, 2 * w), np.float32)
+        canvas[sy0 - cy0 : sy1 - cy0] = band
+        return cv2.resize(canvas, grid, interpolation=cv2.INTER_LINEAR).reshape(-1)
+    span = np.zeros((2 * h, grid[0]), np.float32)
+    span[sy0 - cy0 : sy1 - cy0] = cv2.resize(band, (grid[0], sy1 - sy0), interpolation=cv2.INTER_AREA)
+    return cv2.resize(span, grid, interpolation=cv2.INTER_AREA).reshape(-1)
+
+
+def _shade(colour: np.ndarray, alpha: np.ndarray, out: np.ndarray) -> None:
+    """``out`` (float32) = alpha x (1 + grey) / 2 of a crop's colour (BGR, maybe with a fourth
+    channel) and alpha (uint8, 0..255 for 0..1): half shape, half shading, so a person in black
+    still has a silhouette and the limbs in front of the body still show."""
+    grey = cv2.cvtColor(np.ascontiguousarray(colour[..., :3]), cv2.COLOR_BGR2GRAY)
+    np.multiply(grey, np.float32(1 / 255.0), out=out)
+    out += 1.0
+    out *= alpha.astype(np.float32) * np.float32(0.5 / 255.0)
 
 
 def comparison_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:

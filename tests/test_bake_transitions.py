@@ -11,6 +11,7 @@ from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
 from peopletex.bake.silhouette import comparison_matrix, normalized_silhouette
 from peopletex.bake.transitions import best_consecutive_pair, find_forks, fixed_edges, edge_positions, morph_lines
+from reference_frame_pass import normalized_silhouette_reference
 from reference_transitions import comparison_matrix_reference, find_forks_reference
 
 
@@ -52,6 +53,25 @@ def test_silhouettes_are_aligned_by_centroid_and_scaled_by_bbox():
     xi = comparison_matrix(np.stack([a]), np.stack([b, c, d]))[0]
     assert xi[0] < 1e-3 and xi[1] < 0.01
     assert xi[2] > 5 * max(xi[0], xi[1])
+
+
+@pytest.mark.parametrize("seed", range(24))
+def test_silhouettes_equal_the_whole_span_shrunk_at_once(seed):
+    """The two one-way passes over the person's rows give the one resize of the whole span,
+    wherever the centroid sits in the box, for small boxes (interpolated up) and BGRA frames."""
+    rng = np.random.default_rng(seed)
+    axes = (int(rng.integers(2, 40)), int(rng.integers(2, 80)))
+    score = np.zeros((240, 320), np.float32)
+    cv2.ellipse(score, (int(rng.integers(0, 320)), int(rng.integers(0, 240))), axes, float(rng.uniform(0, 180)),
+                0, 360, 1.0, -1)
+    matte = clean_mask(cv2.GaussianBlur(score, (0, 0), 2.0), SegmentSettings(min_area=0))
+    frame = rng.integers(0, 256, (240, 320, 4 if seed % 3 == 0 else 3), dtype=np.uint8)
+    if seed % 3 == 0:
+        frame = np.dstack([frame, np.full(frame.shape[:2], 255, np.uint8)])
+    x, y, w, h = matte.bbox
+    centroid = (x + rng.uniform(0, w), y + rng.uniform(0, h))
+    got = normalized_silhouette(frame, matte, centroid)
+    np.testing.assert_allclose(got, normalized_silhouette_reference(frame, matte, centroid), atol=1e-6)
 
 
 def test_best_consecutive_pair_is_the_brute_force_minimum():

@@ -15,6 +15,8 @@ import numpy as np
 from ..errors import AssetError
 from .values import MAX_FRAME_SIDE, _ArgumentError
 
+ALPHA_ZLIB_LEVEL = 3  # the jpeg encoding's alpha plane (docs/baking.md, "The alpha plane's zlib level")
+
 
 def _cv2():
     import cv2
@@ -103,7 +105,7 @@ def _encode(encoding: str, quality: int | None, bgr: np.ndarray, alpha: np.ndarr
         if not ok:
             raise AssetError(f"OpenCV could not encode a {bgr.shape[1]}x{bgr.shape[0]} frame as JPEG")
         jpg = jpg.tobytes()
-        return struct.pack("<I", len(jpg)) + jpg + zlib.compress(alpha.tobytes(), 6)
+        return struct.pack("<I", len(jpg)) + jpg + zlib.compress(alpha.tobytes(), ALPHA_ZLIB_LEVEL)
     if encoding == "webp":  # lossy colour; libwebp keeps the alpha plane lossless
         bgr = _fill_transparent(bgr, alpha)
     if encoding == "png":

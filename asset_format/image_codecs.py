@@ -28,9 +28,9 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """Spread visible colours into fully transparent pixels before lossy coding.
 
     Lossy coders smear colour across edges; filling the transparent area with
-    nearby visible colour (a local average taken at 1/8 scale, then scaled
-    back up) keeps dark fringes out of the soft alpha edge and makes the chunk
-    smaller. Pixels with alpha > 0 are left untouched.
+    nearby visible colour (the mean visible colour of each 8 x 8 block, scaled
+    back up bilinearly) keeps dark fringes out of the soft alpha edge and makes
+    the chunk smaller. Pixels with alpha > 0 are left untouched.
 
     Parameters
     ----------
@@ -47,16 +47,24 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
         return rgb
     if visible == 0:
         return np.zeros_like(rgb)
-    col = cv2.bitwise_and(rgb, rgb, mask=seen)
-    small = (max(1, w // 8), max(1, h // 8))
-    ws = cv2.resize(seen, small, interpolation=cv2.INTER_AREA).astype(np.float32).reshape(small[1], small[0], 1)
-    cs = cv2.resize(col, small, interpolation=cv2.INTER_AREA).astype(np.float32).reshape(small[1], small[0], 3)
-    mean = np.array(cv2.mean(rgb, mask=seen)[:3], np.float32)
-    avg = np.where(ws > 0.5, cs * 255 / np.maximum(ws, 0.5), mean)
-    up = cv2.resize(np.clip(avg + 0.5, 0, 255).astype(np.uint8), (w, h), interpolation=cv2.INTER_LINEAR)
-    out = rgb.copy()
-    cv2.copyTo(up.reshape(h, w, 3), cv2.bitwise_not(seen), out)
+    bh, bw = -(-h // 8), -(-w // 8)
+    weight = _block_means(seen, bh, bw)
+    colour = _block_means(cv2.bitwise_and(rgb, rgb, mask=seen), bh, bw)
+    mean = colour.sum(axis=(0, 1)) * 255 / weight.sum()  # for blocks with nothing visible
+    avg = np.where(weight > 0.5, colour * 255 / np.maximum(weight, 0.5), mean)
+    up = cv2.resize(np.clip(avg + 0.5, 0, 255).astype(np.uint8), (8 * bw, 8 * bh), interpolation=cv2.INTER_LINEAR)
+    out = np.ascontiguousarray(up[:h, :w])
+    cv2.copyTo(rgb, seen, out)
     return out
+
+
+def _block_means(img: np.ndarray, bh: int, bw: int) -> np.ndarray:
+    """The mean of each 8 x 8 block of ``img`` (uint8, h x w x c, zero-padded to ``8 bh x 8 bw``)
+    as float32 (bh, bw, c), each rounded to a whole level."""
+    cv2 = _cv2()
+    h, w = img.shape[:2]
+    padded = cv2.copyMakeBorder(img, 0, 8 * bh - h, 0, 8 * bw - w, cv2.BORDER_CONSTANT, value=0)
+    return cv2.resize(padded, (bw, bh), interpolation=cv2.INTER_AREA).astype(np.float32).reshape(bh, bw, -1)
 
 
 def _check_side(w: int, h: int, shape) -> None:

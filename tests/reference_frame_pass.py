@@ -1,8 +1,10 @@
 """Plain references for the per-frame pass's fast kernels, worked over the whole image.
 
 The baker works on the part of each frame where the person is (``bake/matte.py``
-``grid_components``, ``bake/silhouette.py`` ``normalized_silhouette``); these
-compute the straightforward way, and the tests hold the fast ones to them.
+``grid_components``, ``bake/silhouette.py`` ``normalized_silhouette``) and fills
+a crop's transparent pixels with OpenCV's resizes (``asset_format/image_codecs.py``
+``_fill_transparent``); these compute the straightforward way, and the tests hold
+the fast ones to them.
 """
 
 from __future__ import annotations
@@ -40,3 +42,45 @@ def normalized_silhouette_reference(frame_bgr: np.ndarray, matte, centroid, grid
                 canvas[v, u] = sil[yy, xx]
     interp = cv2.INTER_AREA if 2 * w >= grid[0] and 2 * h >= grid[1] else cv2.INTER_LINEAR
     return cv2.resize(canvas, grid, interpolation=interp).reshape(-1)
+
+
+def _bilinear_x8(img: np.ndarray) -> np.ndarray:
+    """``img`` (h, w, c) scaled up 8 times, bilinearly, pixel centres aligned, edges held."""
+    def axis(n):
+        pos = np.clip((np.arange(8 * n) + 0.5) / 8 - 0.5, 0, n - 1)
+        lo = np.floor(pos).astype(int)
+        hi = np.minimum(lo + 1, n - 1)
+        return lo, hi, pos - lo
+
+    (y0, y1, fy), (x0, x1, fx) = axis(img.shape[0]), axis(img.shape[1])
+    fy, fx = fy[:, None, None], fx[None, :, None]
+    rows = img[y0] * (1 - fy) + img[y1] * fy
+    return rows[:, x0] * (1 - fx) + rows[:, x1] * fx
+
+
+def fill_transparent_reference(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """Visible pixels (alpha > 0) as they are; the others the visible colour's mean over their
+    8 x 8 block (the crop zero-padded to whole blocks; the block means of colour and of
+    visibility each rounded to a whole level first, as the fill keeps them in uint8), scaled
+    up bilinearly; blocks with nothing visible take the crop's mean visible colour."""
+    h, w = alpha.shape
+    visible = alpha > 0
+    if visible.all():
+        return rgb
+    if not visible.any():
+        return np.zeros_like(rgb)
+    bh, bw = -(-h // 8), -(-w // 8)
+    seen = np.zeros((8 * bh, 8 * bw, 1))
+    seen[:h, :w, 0] = visible * 255.0
+    colour = np.zeros((8 * bh, 8 * bw, 3))
+    colour[:h, :w] = rgb * visible[..., None]
+
+    def block_means(img):
+        return np.round(img.reshape(bh, 8, bw, 8, -1).mean(axis=(1, 3)))
+
+    weight, means = block_means(seen), block_means(colour)
+    fallback = means.sum(axis=(0, 1)) * 255 / weight.sum()
+    avg = np.where(weight > 0.5, means * 255 / np.maximum(weight, 0.5), fallback)
+    avg = np.clip(avg + 0.5, 0, 255).astype(np.uint8)
+    up = np.clip(np.round(_bilinear_x8(avg.astype(np.float64))), 0, 255).astype(np.uint8)[:h, :w]
+    return np.where(visible[..., None], rgb, up)

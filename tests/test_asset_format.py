@@ -1093,3 +1093,25 @@ def test_a_one_pixel_crop_encodes_and_decodes(encoding):
         chunk, size = encode_frame(encoding, _DEFAULT_QUALITY[encoding], rgba)
         back = _decode(encoding, chunk, *size)
         assert size == (1, 1) and back.shape == (1, 1, 4) and back[0, 0, 3] == alpha
+
+
+def test_the_transparent_fill_is_the_block_means_scaled_up():
+    """The lossy coders' fill of transparent pixels, against its plain computation: visible pixels
+    untouched, the others within a level of the reference (OpenCV's bilinear works in fixed point)."""
+    from reference_frame_pass import fill_transparent_reference
+
+    from peopletex.asset_format.image_codecs import _fill_transparent
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        h, w = int(rng.integers(1, 60)), int(rng.integers(1, 60))
+        rgb = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        alpha = np.zeros((h, w), np.uint8)
+        for _ in range(rng.integers(0, 4)):
+            y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+            alpha[y : y + int(rng.integers(1, 30)), x : x + int(rng.integers(1, 30))] = rng.integers(1, 256)
+        got = _fill_transparent(rgb, alpha)
+        ref = fill_transparent_reference(rgb, alpha)
+        assert got.shape == rgb.shape and got.dtype == np.uint8
+        assert np.array_equal(got[alpha > 0], rgb[alpha > 0])
+        assert np.abs(got.astype(int) - ref).max() <= 1

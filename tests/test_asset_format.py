@@ -1108,3 +1108,25 @@ def test_a_wholly_opaque_crop_reads_back(encoding, tmp_path):
     back = _decode(encoding, chunk, *size)
     assert back.shape == (6, 5, 4) and (back[..., 3] == 255).all()
     assert np.abs(back[..., :3].astype(int) - (10, 120, 230)).max() <= 4
+
+
+def test_the_transparent_fill_is_the_block_means_scaled_up():
+    """The lossy coders' fill of transparent pixels, against its plain computation: visible pixels
+    untouched, the others within a level of the reference (OpenCV's bilinear works in fixed point)."""
+    from reference_frame_pass import fill_transparent_reference
+
+    from peopletex.asset_format.image_codecs import _fill_transparent
+
+    rng = np.random.default_rng(3)
+    for _ in range(200):
+        h, w = int(rng.integers(1, 60)), int(rng.integers(1, 60))
+        rgb = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
+        alpha = np.zeros((h, w), np.uint8)
+        for _ in range(rng.integers(0, 4)):
+            y, x = int(rng.integers(0, h)), int(rng.integers(0, w))
+            alpha[y : y + int(rng.integers(1, 30)), x : x + int(rng.integers(1, 30))] = rng.integers(1, 256)
+        got = _fill_transparent(rgb, alpha)
+        ref = fill_transparent_reference(rgb, alpha)
+        assert got.shape == rgb.shape and got.dtype == np.uint8
+        assert np.array_equal(got[alpha > 0], rgb[alpha > 0])
+        assert np.abs(got.astype(int) - ref).max() <= 1

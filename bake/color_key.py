@@ -12,7 +12,7 @@ import cv2
 import numpy as np
 
 from ..errors import BakeError
-from .matte import Scorer, smoothstep_lut
+from .matte import PixelScore, Scorer, smoothstep_lut
 
 # Named colour ranges for `--segment color` in OpenCV HSV (H 0..180, S and V 0..255).
 COLOR_PRESETS = {
@@ -44,6 +44,11 @@ class ChromaScorer(Scorer):
         key, other = (g, cv2.max(r, b)) if self.screen == "green" else (b, cv2.max(r, g))
         screenness = cv2.subtract(key, other)  # how much greener (bluer), saturating at 0
         return cv2.LUT(screenness, self._lut)
+
+    def scores(self, frames):
+        # The key is a function of each pixel alone: worked out only where the clean-up reads it.
+        for frame in frames:
+            yield frame, PixelScore(frame, self.score)
 
     def finish_frame(self, frame, alpha, origin):
         out = frame[..., :3].copy()

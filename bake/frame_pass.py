@@ -131,11 +131,11 @@ def run_chunk(job: Chunk, tick=None) -> FramePass:
     scorer.start(job.footage)
     previous = None
     zero = np.zeros(GRID[0] * GRID[1], np.float32)
-    frames = scorer.stream(_checked(job.footage))
-    if job.pose:
-        frames = run_pool(frames, lambda: _pose_stage(settings.threshold), workers=2, name="peopletex-pose")
+    if job.pose:  # the pose stage finds the person's box on the whole score
+        frames = run_pool(scorer.stream(_checked(job.footage)), lambda: _pose_stage(settings.threshold),
+                          workers=2, name="peopletex-pose")
     else:
-        frames = ((frame, score, None) for frame, score in frames)
+        frames = ((frame, score, None) for frame, score in scorer.scores(_checked(job.footage)))
     try:
         for k, (frame, score, pose) in enumerate(frames):
             i = job.first + k

@@ -87,8 +87,47 @@ def smoothstep_lut(lo: float, hi: float, invert: bool = False) -> np.ndarray:
     return 1.0 - t if invert else t
 
 
+class PixelScore:
+    """A score that is a function of each pixel alone, worked out only where :func:`clean_mask`
+    reads it: every ``f``-th pixel, and the person's region. The same values as
+    ``fn(frame)`` there, for a fraction of the pixels.
+    """
+
+    def __init__(self, frame: np.ndarray, fn):
+        self.frame = frame
+        self.fn = fn  # image (h, w, c) -> score (h, w) float32, pixel by pixel
+        self.shape = frame.shape[:2]
+
+    def sampled(self, f: int) -> np.ndarray:
+        """The score at every ``f``-th pixel of every ``f``-th row (``score[::f, ::f]``)."""
+        h, w = self.shape
+        if f > 1 and h % f == 0 and w % f == 0:
+            # OpenCV's nearest-neighbour shrink by a whole factor takes exactly those pixels,
+            # several times faster than numpy's strided copy of a colour frame
+            picked = cv2.resize(self.frame, (w // f, h // f), interpolation=cv2.INTER_NEAREST)
+        else:
+            picked = np.ascontiguousarray(self.frame[::f, ::f])
+        return self.fn(picked)
+
+    def region(self, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+        """The score of ``frame[y0:y1, x0:x1]`` (copied first: OpenCV is slower on a strided view)."""
+        return self.fn(np.ascontiguousarray(self.frame[y0:y1, x0:x1]))
+
+
+def _sampled(score, f: int) -> np.ndarray:
+    return score.sampled(f) if isinstance(score, PixelScore) else score[::f, ::f]
+
+
+def _region(score, y0: int, y1: int, x0: int, x1: int) -> np.ndarray:
+    return score.region(y0, y1, x0, x1) if isinstance(score, PixelScore) else score[y0:y1, x0:x1]
+
+
 class Scorer:
-    """Base class: ``score(frame)`` gives the foreground score in [0, 1]."""
+    """Base class: ``score(frame)`` gives the foreground score in [0, 1].
+
+    The frame pass reads scores through :meth:`scores`, where a scorer whose score is a function of
+    each pixel alone hands out :class:`PixelScore`, worked out only where it is read.
+    """
 
     name = "?"
     description = ""
@@ -117,6 +156,10 @@ class Scorer:
         """``(frame, score)`` for each frame, in order; a scorer may compute ahead on threads."""
         for frame in frames:
             yield frame, self.score(frame)
+
+    def scores(self, frames):
+        """As :meth:`stream`, for :func:`clean_mask` alone: a score may be a :class:`PixelScore`."""
+        return self.stream(frames)
 
     def notes(self, stats=()) -> list[str]:
         """Warnings about what the scorer saw over the clip (others in view, say), from the
@@ -169,7 +212,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
 
     Parameters
     ----------
-    score : ndarray (H, W) float32
+    score : ndarray (H, W) float32, or PixelScore
         Foreground score in [0, 1].
     settings : SegmentSettings
     previous : (x, y), optional
@@ -187,7 +230,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     # morphology at that scale; the person's outline is then refined at full
     # resolution inside its region only.
     f = max(1, max(h, w) // ANALYSIS_SIDE)
-    small = (score[::f, ::f] > settings.threshold).view(np.uint8)
+    small = (_sampled(score, f) > settings.threshold).view(np.uint8)
     so, sc = max(0, round(open_px / f)), max(0, round(close_px / f))
     n, labels, stats, centroids = grid_components(small, so, sc)
     min_area = settings.min_area * h * w / (f * f)
@@ -222,6 +265,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     ox0, oy0 = max(0, boxes[:, 0].min() - margin), max(0, boxes[:, 1].min() - margin)
     ox1, oy1 = min(w, boxes[:, 2].max() + margin), min(h, boxes[:, 3].max() + margin)
     lab = labels[oy0 // f : -(-oy1 // f), ox0 // f : -(-ox1 // f)]
+    local = _region(score, oy0, oy1, ox0, ox1)
     region = lab == kept[0]
     for i in kept[1:]:
         region |= lab == i
@@ -229,7 +273,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
         up = np.repeat(np.repeat(region.view(np.uint8), f, axis=0), f, axis=1)
         up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
         up = cv2.dilate(np.ascontiguousarray(up), ellipse(f))
-        part = (score[oy0:oy1, ox0:ox1] > settings.threshold).view(np.uint8)
+        part = (local > settings.threshold).view(np.uint8)
         if open_px:
             part = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(open_px))
         if close_px:
@@ -251,7 +295,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
                                 cv2.getStructuringElement(cv2.MORPH_RECT, (1, bridge))).astype(bool)
     # Soft alpha: opaque inside the person, the raw score in a thin band at
     # the edge, feathered, and nothing beyond the band.
-    sc = np.clip(score[oy0:oy1, ox0:ox1], 0.0, 1.0)
+    sc = np.clip(local, 0.0, 1.0)
     m8 = mask.view(np.uint8)
     inner = cv2.erode(m8, ellipse(1)).astype(np.float32)
     band = cv2.dilate(m8, ellipse(2)).astype(np.float32)

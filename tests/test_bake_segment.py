@@ -317,3 +317,30 @@ def test_grid_components_match_the_whole_grid_worked():
         assert np.array_equal(labels, labels_ref)
         assert np.array_equal(stats[1:], stats_ref[1:])
         assert np.allclose(centroids[1:], centroids_ref[1:])
+
+
+@pytest.mark.parametrize("size", [(720, 480), (721, 483), (1280, 720), (200, 150)])
+def test_a_key_worked_out_only_where_the_clean_up_reads_it_gives_the_same_matte(size):
+    # The chroma key hands clean_mask a PixelScore: the score of every f-th pixel and of the
+    # person's region only. The matte must be the one the whole frame's score gives.
+    from peopletex.bake.color_key import ChromaScorer
+    from peopletex.bake.matte import ANALYSIS_SIDE, PixelScore
+
+    w, h = size
+    fp = generate(n_frames=6, size=size, seed=4, background="green")
+    scorer = ChromaScorer("green")
+    settings = SegmentSettings()
+    f = max(1, max(h, w) // ANALYSIS_SIDE)
+    for i in range(6):
+        frame = fp.frame(i)
+        full = scorer.score(frame)
+        lazy = PixelScore(frame, scorer.score)
+        np.testing.assert_array_equal(lazy.sampled(f), full[::f, ::f])
+        np.testing.assert_array_equal(lazy.sampled(3), full[::3, ::3])
+        np.testing.assert_array_equal(lazy.region(7, h - 5, 11, w - 2), full[7 : h - 5, 11 : w - 2])
+        a, b = clean_mask(full, settings), clean_mask(lazy, settings)
+        assert a.bbox == b.bbox and a.bbox is not None and a.origin == b.origin
+        np.testing.assert_array_equal(a.alpha, b.alpha)
+        np.testing.assert_array_equal(a.mask, b.mask)
+    frames = [fp.frame(i) for i in range(2)]
+    assert all(isinstance(s, PixelScore) for _, s in scorer.scores(frames))

@@ -131,7 +131,7 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
     for key in ("morph", "blit"):
         asset = load(path, cache_frames=0)
         scene = Scene(asset, n, morphing)
-        level = detail_level(scene.scale, max_level)
+        level = detail_level(scene.scale, max_level)  # the renderer's default bias
         slot = level_size(*np.asarray(asset.placements)[:, 2:].max(axis=0), level)
         budget = (2 * n + 8) * slot[0] * slot[1] * 4 if stream else None
         r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8, cache_bytes=budget, max_level=max_level)

@@ -8,8 +8,8 @@ call; each morphing item is one draw call.
 
 Detail levels: a sprite drawn smaller than its footage reads its frames at
 a detail level (``Asset.frame(i, level)``, each side 1/2**level): level
-``floor(log2(1 / scale))``, at most ``max_level``, so a texel never covers
-more than one target pixel. A JPEG crop decodes that much faster, uploads
+``floor(log2(1 / scale) - 0.25)`` (:data:`DETAIL_BIAS`), at most ``max_level``, so a
+texel covers a little under one target pixel. A JPEG crop decodes that much faster, uploads
 1/4**level of the texels, and samples a block average of the crop instead of
 skipping over most of its pixels. Each level of an asset has its own
 :class:`TextureCache`.
@@ -56,11 +56,20 @@ DEFAULT_MORPH_MARGIN = 0.25
 _FLOATS_PER_INSTANCE = 10  # x, y, scale, flip sign, crop x, crop y, w, h, layer, crop pixels per texel
 
 
-def detail_level(scale: float, max_level: int = MAX_DETAIL_LEVEL) -> int:
-    """The detail level a sprite drawn at ``scale`` reads its frames at: the coarsest whose texel
-    is at most one target pixel (``floor(log2(1 / scale))``), from 0 to ``max_level``."""
+#: Octaves a sprite must shrink past a level's own scale before it reads that level:
+#: ``floor(log2(1 / scale) - DETAIL_BIAS)``. Bilinear sampling of block means blurs over two
+#: texels, so a texel a little under a target pixel is closest to the true picture (measured in
+#: ``bench/detail_levels.py``; the table is in docs/renderer.md, "Detail levels").
+DETAIL_BIAS = 0.25
+
+
+def detail_level(scale: float, max_level: int = MAX_DETAIL_LEVEL, bias: float = DETAIL_BIAS) -> int:
+    """The detail level a sprite drawn at ``scale`` reads its frames at, from 0 to ``max_level``:
+    ``floor(log2(1 / scale) - bias)``; with the default bias a texel covers at most 2**-0.25
+    (0.84) target pixels."""
     level = 0
-    while level < max_level and scale * (2 << level) <= 1.0:
+    limit = 2.0 ** -bias
+    while level < max_level and scale * (2 << level) <= limit:
         level += 1
     return level
 
@@ -133,6 +142,10 @@ class Renderer:
         (:func:`detail_level`; default
         :data:`~peopletex.asset_format.values.MAX_DETAIL_LEVEL`); 0 draws
         every sprite from its full-size crops.
+    detail_bias : float, optional
+        Octaves past a level's own scale before a sprite reads it (default
+        :data:`DETAIL_BIAS`, 0.25, the closest to the true picture as
+        measured); larger is sharper, smaller is smoother and cheaper.
 
     Notes
     -----
@@ -144,7 +157,7 @@ class Renderer:
 
     def __init__(self, ctx, size=(640, 480), *, cache_slots: int | None = None, cache_bytes: int | None = None,
                  morph_params: MorphParams = DEFAULT_PARAMS, morph_margin: float = DEFAULT_MORPH_MARGIN,
-                 max_level: int = MAX_DETAIL_LEVEL):
+                 max_level: int = MAX_DETAIL_LEVEL, detail_bias: float = DETAIL_BIAS):
         if not isinstance(morph_params, MorphParams):
             raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
         if not (math.isfinite(morph_margin) and morph_margin >= 0):
@@ -155,8 +168,12 @@ class Renderer:
         if cache_slots is not None and (isinstance(cache_slots, bool) or not isinstance(cache_slots, (int, np.integer))
                                         or cache_slots < 2):
             raise RenderError(f"a texture cache needs at least 2 slots (a morph shows two frames), got {cache_slots!r}")
+        if isinstance(detail_bias, bool) or not isinstance(detail_bias, (int, float, np.integer, np.floating)) \
+                or not math.isfinite(detail_bias):
+            raise RenderError(f"detail_bias must be a finite number of octaves, got {detail_bias!r}")
         self.ctx = ctx
         self.max_level = int(max_level)
+        self.detail_bias = float(detail_bias)
         self.morph_params = morph_params
         self.morph_margin = float(morph_margin)
         self.cache_slots = cache_slots
@@ -265,7 +282,7 @@ class Renderer:
             raise RenderError(f"prefetch got {len(frames)} frames but {len(scales)} scales; give one scale, or one per frame")
         by_level: dict[int, list[int]] = {}
         for f, s in zip(frames, scales):
-            by_level.setdefault(detail_level(float(s), self.max_level), []).append(f)
+            by_level.setdefault(detail_level(float(s), self.max_level, self.detail_bias), []).append(f)
         return sum(self.cache(asset, level).prefetch(fs) for level, fs in by_level.items())
 
     def forget(self, asset) -> None:
@@ -354,7 +371,7 @@ class Renderer:
         groups = []
         live: set[int] = set()  # distinct non-empty frames of the last frame group
         for it in items:
-            cache = self.cache(it.asset, detail_level(it.scale, self.max_level))
+            cache = self.cache(it.asset, detail_level(it.scale, self.max_level, self.detail_bias))
             if id(cache) not in before:
                 before[id(cache)] = (cache, _copy_stats(cache.stats))
             if isinstance(it.view, MorphView):

@@ -96,9 +96,9 @@ CASES = [
     ("degenerate", 0.4, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),
     ("mirror", 0.5, (32, 60), 1.0, False, mr.DEFAULT_PARAMS),  # a mirrored join
     ("mirror", 0.3, (31.4, 60.2), 1.2, True, mr.DEFAULT_PARAMS),  # ... drawn by a sprite facing left
-    ("box", 0.5, (32, 60), 0.5, False, mr.DEFAULT_PARAMS),  # frames at detail level 1
-    ("two", 0.35, (30.3, 61), 0.45, True, mr.DEFAULT_PARAMS),
-    ("mirror", 0.5, (32, 60), 0.45, False, mr.DEFAULT_PARAMS),
+    ("box", 0.5, (32, 60), 0.4, False, mr.DEFAULT_PARAMS),  # frames at detail level 1
+    ("two", 0.35, (30.3, 61), 0.38, True, mr.DEFAULT_PARAMS),
+    ("mirror", 0.5, (32, 60), 0.4, False, mr.DEFAULT_PARAMS),
 ]
 
 
@@ -129,7 +129,7 @@ def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
     ref = reference(asset, view, pos, scale, flip, params)
     keep = ~edge_mask(ref)
     visible = ref[..., 3] > 0
-    share = 0.5 if scale >= 0.8 else 0.4  # a small sprite is mostly edge
+    share = 0.5 if scale >= 0.8 else 0.35  # a small sprite is mostly edge
     assert (keep & visible).sum() > share * visible.sum() > 50, "the comparison must cover most of the sprite"
     err = np.abs(got.astype(np.int16) - ref.astype(np.int16))
     assert err[keep].max() <= 2, f"max abs error {err[keep].max()}/255 away from edges"

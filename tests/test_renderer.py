@@ -69,14 +69,14 @@ def test_flip_mirrors_about_the_feet(renderer, asset):
     assert got[..., 3].sum() == premult(asset, 3)[..., 3].sum()
 
 
-@pytest.mark.parametrize("scale, flip", [(1.6, False), (1.5, True), (0.5, False), (0.3, True), (0.24, False),
+@pytest.mark.parametrize("scale, flip", [(1.6, False), (1.5, True), (0.5, False), (0.3, True), (0.2, False),
                                          (0.1, False)])
 def test_scale_grows_about_the_feet_and_matches_the_reference(renderer, asset, scale, flip):
     renderer.draw([(asset, FrameView(4), 21, 31, scale, flip)])
     got = renderer.read_rgba(premultiplied=True)
     p = asset.placement(4)
     level = detail_level(scale)
-    assert level == {1.6: 0, 1.5: 0, 0.5: 1, 0.3: 1, 0.24: 2, 0.1: 3}[scale]
+    assert level == {1.6: 0, 1.5: 0, 0.5: 0, 0.3: 1, 0.2: 2, 0.1: 3}[scale]
     gx, gy = mr.sprite_grid((40, 32), (21, 31), scale, flip)
     held = mr.premultiplied(np.asarray(asset.frame(4, level)))  # the frame at the sprite's detail level
     ref = mr.to_uint8(mr.frame_anchored(held, (p.x, p.y), (p.feet_x, p.feet_y), gx, gy, texel=2 ** level))
@@ -163,7 +163,7 @@ def test_instanced_draw_matches_drawing_one_by_one(renderer, asset):
 
 
 def test_sprites_at_several_detail_levels_draw_one_call_per_run_of_a_level(renderer, asset):
-    items = sorted(scene(asset, 24, seed=4, scales=(0.2, 0.3, 0.5, 1.0)), key=lambda it: it.scale)
+    items = sorted(scene(asset, 24, seed=4, scales=(0.2, 0.3, 0.4, 1.0)), key=lambda it: it.scale)
     levels = [detail_level(it.scale) for it in items]
     assert sorted(set(levels)) == [0, 1, 2]
     stats = renderer.draw(items, background=(0.2, 0.3, 0.4, 1.0))
@@ -417,11 +417,11 @@ def test_frames_decoded_ahead_are_taken_by_the_draw_that_needs_them(gl, asset, t
 
 def test_the_renderer_prefetches_each_frame_at_the_level_its_scale_draws_at(gl, asset):
     with Renderer(gl, (40, 32)) as r:
-        assert r.prefetch(asset, [1, 2, 3], [1.0, 0.25, 0.25]) == 3
+        assert r.prefetch(asset, [1, 2, 3], [1.0, 0.2, 0.2]) == 3
         assert r.prefetch(asset, [4], 0.3) == 1
         assert r.cache(asset, 0).stats.prefetched == 1 and r.cache(asset, 2).stats.prefetched == 2
         assert r.cache(asset, 1).stats.prefetched == 1
-        r.draw([(asset, FrameView(2), 20, 30, 0.25), (asset, FrameView(3), 20, 30, 0.25)])
+        r.draw([(asset, FrameView(2), 20, 30, 0.2), (asset, FrameView(3), 20, 30, 0.2)])
         assert r.cache(asset, 2).stats.prefetch_hits == 2
         with pytest.raises(RenderError, match="one per frame"):
             r.prefetch(asset, [1, 2], [1.0])
@@ -445,3 +445,25 @@ def test_the_cache_is_sized_in_bytes_and_says_how_full_it_is(gl, asset):
         TextureCache(gl, asset, max_bytes=0)
     with Renderer(gl, (32, 32), cache_bytes=4 * sw * sh * 4) as r:
         assert r.cache(asset).capacity == 4
+
+
+def test_the_detail_level_switches_a_quarter_octave_past_each_halving():
+    from peopletex.runtime.renderer import DETAIL_BIAS
+
+    assert DETAIL_BIAS == 0.25
+    for level in range(4):
+        edge = 2.0 ** -(level + DETAIL_BIAS)  # the largest scale that reads this level
+        assert detail_level(edge) == level and detail_level(edge * 1.001) == max(0, level - 1)
+    assert detail_level(0.01) == 3 and detail_level(0.01, max_level=1) == 1
+
+
+def test_a_detail_bias_moves_where_levels_switch(gl, asset):
+    # at scale 0.45 (log2(1 / 0.45) = 1.15) the default bias reads level 0, a bias of 0 level 1
+    with Renderer(gl, (40, 32), detail_bias=0.0) as coarse, Renderer(gl, (40, 32), detail_bias=1.0) as fine:
+        coarse.draw([(asset, FrameView(2), 20, 30, 0.45)])
+        fine.draw([(asset, FrameView(2), 20, 30, 0.45)])
+        assert coarse.cache(asset, 1).stats.uploads == 1 and coarse.cache(asset, 0).stats.uploads == 0
+        assert fine.cache(asset, 0).stats.uploads == 1 and fine.cache(asset, 1).stats.uploads == 0
+    assert detail_level(0.45) == 0 and detail_level(0.45, bias=0.0) == 1 and detail_level(0.45, bias=-1.0) == 2
+    with pytest.raises(RenderError, match="detail_bias"):
+        Renderer(gl, (8, 8), detail_bias=float("nan"))

@@ -22,8 +22,8 @@ Every sprite is at its own phase and advances one footage frame per drawn
 frame, as sprites playing at the footage's rate do, so each frame needs one
 new frame per sprite. Morphing sprites step through the asset's forks, four
 frames per join. Sprites drawn small read their frames at a detail level
-(``Renderer.max_level``; the 100-sprite grid draws at about 1/4 scale, level
-2), and the cache's memory, ``2 n + 8`` full-size frames, then holds 4**level
+(``detail_level``; the 100-sprite grid draws at about 1/4 scale, level 1),
+and the cache's memory, ``2 n + 8`` full-size frames, then holds 4**level
 times as many: the whole 600-frame asset, once drawn. Rows marked ``~`` hold
 only ``2 n + 8`` frames at the level drawn, so every frame streams (decode and
 upload each time): the worst case, as with footage too long for the cache.

@@ -33,11 +33,11 @@ MAX_DEPTH = 12
 """Deepest nesting of maps and lists accepted in a header (the schema needs 6)."""
 
 MAX_FRAME_SIDE = 8192
-
-#: Frames decode at detail levels 0 (full size) to this: level L is 1/2**L of each side
-#: (``Asset.frame(i, level)``), what a sprite drawn that much smaller needs.
-MAX_DETAIL_LEVEL = 3
 """Largest crop width or height accepted, in pixels (bounds what one decode allocates)."""
+
+MAX_DETAIL_LEVEL = 3
+"""Frames decode at detail levels 0 (full size) to this: level L is 1/2**L of each side
+(``Asset.frame(i, level)``), what a sprite drawn that much smaller needs."""
 
 ENCODINGS = ("jpeg", "webp", "webp_lossless", "png")
 """Frame encodings. ``jpeg`` is JPEG colour plus a zlib-coded alpha plane."""

@@ -47,24 +47,15 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
         return rgb
     if visible == 0:
         return np.zeros_like(rgb)
-    bh, bw = -(-h // 8), -(-w // 8)
-    weight = _block_means(seen, bh, bw)
-    colour = _block_means(cv2.bitwise_and(rgb, rgb, mask=seen), bh, bw)
+    weight = block_means(seen, 8).astype(np.float32)[..., None]  # (bh, bw, 1): 8 x 8 blocks
+    colour = block_means(cv2.bitwise_and(rgb, rgb, mask=seen), 8).astype(np.float32)
+    bh, bw = weight.shape[:2]
     mean = colour.sum(axis=(0, 1)) * 255 / weight.sum()  # for blocks with nothing visible
     avg = np.where(weight > 0.5, colour * 255 / np.maximum(weight, 0.5), mean)
     up = cv2.resize(np.clip(avg + 0.5, 0, 255).astype(np.uint8), (8 * bw, 8 * bh), interpolation=cv2.INTER_LINEAR)
     out = np.ascontiguousarray(up[:h, :w])
     cv2.copyTo(rgb, seen, out)
     return out
-
-
-def _block_means(img: np.ndarray, bh: int, bw: int) -> np.ndarray:
-    """The mean of each 8 x 8 block of ``img`` (uint8, h x w x c, zero-padded to ``8 bh x 8 bw``)
-    as float32 (bh, bw, c), each rounded to a whole level."""
-    cv2 = _cv2()
-    h, w = img.shape[:2]
-    padded = cv2.copyMakeBorder(img, 0, 8 * bh - h, 0, 8 * bw - w, cv2.BORDER_CONSTANT, value=0)
-    return cv2.resize(padded, (bw, bh), interpolation=cv2.INTER_AREA).astype(np.float32).reshape(bh, bw, -1)
 
 
 def _check_side(w: int, h: int, shape) -> None:
@@ -191,16 +182,22 @@ def level_size(w: int, h: int, level: int) -> tuple[int, int]:
     return -(-w // f), -(-h // f)
 
 
+def block_means(img: np.ndarray, f: int) -> np.ndarray:
+    """The mean of each ``f`` x ``f`` block of ``img`` ((h, w) or (h, w, c)), the image padded with
+    zeros to whole blocks: OpenCV's area shrink by a whole factor, in ``img``'s dtype (uint8 means
+    rounded to a whole level)."""
+    cv2 = _cv2()
+    h, w = img.shape[:2]
+    bw, bh = -(-w // f), -(-h // f)
+    if (bw * f, bh * f) != (w, h):
+        img = cv2.copyMakeBorder(img, 0, bh * f - h, 0, bw * f - w, cv2.BORDER_CONSTANT, value=0)
+    return cv2.resize(img, (bw, bh), interpolation=cv2.INTER_AREA)
+
+
 def reduce_alpha(alpha: np.ndarray, level: int) -> np.ndarray:
     """``alpha`` (uint8 (h, w)) at detail ``level``: the rounded mean of each 2**level square block,
     the crop padded with transparent pixels to whole blocks (one texel, one block)."""
-    cv2 = _cv2()
-    f = 1 << level
-    h, w = alpha.shape
-    rw, rh = level_size(w, h, level)
-    if (rw * f, rh * f) != (w, h):
-        alpha = cv2.copyMakeBorder(alpha, 0, rh * f - h, 0, rw * f - w, cv2.BORDER_CONSTANT, value=0)
-    return cv2.resize(alpha, (rw, rh), interpolation=cv2.INTER_AREA)  # whole-block means, rounded
+    return block_means(alpha, 1 << level)
 
 
 def reduce_rgba(rgba: np.ndarray, level: int) -> np.ndarray:
@@ -208,17 +205,10 @@ def reduce_rgba(rgba: np.ndarray, level: int) -> np.ndarray:
     block (the crop padded with transparent pixels), its alpha the block's mean alpha and its colour
     the block's colour weighted by alpha (the mean of the premultiplied block, un-premultiplied), so
     what lies under transparent pixels never bleeds in."""
-    cv2 = _cv2()
-    f = 1 << level
-    h, w = rgba.shape[:2]
-    rw, rh = level_size(w, h, level)
     a = rgba[..., 3:4].astype(np.float32)
-    pre = np.concatenate([rgba[..., :3] * a, a], axis=2)
-    if (rw * f, rh * f) != (w, h):
-        pre = cv2.copyMakeBorder(pre, 0, rh * f - h, 0, rw * f - w, cv2.BORDER_CONSTANT, value=0)
-    sums = cv2.resize(pre, (rw, rh), interpolation=cv2.INTER_AREA)  # block means of colour x alpha, alpha
+    sums = block_means(np.concatenate([rgba[..., :3] * a, a], axis=2), 1 << level)  # colour x alpha, alpha
     mean_a = sums[..., 3:4]
-    out = np.empty((rh, rw, 4), np.uint8)
+    out = np.empty(sums.shape, np.uint8)
     out[..., :3] = np.clip(sums[..., :3] / np.maximum(mean_a, 1e-6) + 0.5, 0, 255)
     out[..., :3][mean_a[..., 0] <= 0] = 0
     out[..., 3] = np.clip(mean_a[..., 0] + 0.5, 0, 255)

@@ -36,6 +36,7 @@ from .values import (
     PoseTrack,
     Transition,
     _ArgumentError,
+    is_detail_level,
 )
 
 
@@ -240,7 +241,7 @@ class Asset:
             size or decoding), or the asset is closed.
         """
         i = self._frame_index(i)
-        if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or not 0 <= level <= MAX_DETAIL_LEVEL:
+        if not is_detail_level(level):
             raise AssetError(f"detail level must be a whole number 0..{MAX_DETAIL_LEVEL}, got {level!r}")
         img = self._store.get(i, int(level))
         if self._readahead is not None:

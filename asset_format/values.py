@@ -39,6 +39,11 @@ MAX_DETAIL_LEVEL = 3
 """Frames decode at detail levels 0 (full size) to this: level L is 1/2**L of each side
 (``Asset.frame(i, level)``), what a sprite drawn that much smaller needs."""
 
+
+def is_detail_level(value) -> bool:
+    """Whether ``value`` is a detail level: a whole number (not a bool) from 0 to ``MAX_DETAIL_LEVEL``."""
+    return not isinstance(value, bool) and isinstance(value, (int, np.integer)) and 0 <= value <= MAX_DETAIL_LEVEL
+
 ENCODINGS = ("jpeg", "webp", "webp_lossless", "png")
 """Frame encodings. ``jpeg`` is JPEG colour plus a zlib-coded alpha plane."""
 

@@ -31,7 +31,7 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
-from ..asset_format.values import MAX_DETAIL_LEVEL
+from ..asset_format.values import MAX_DETAIL_LEVEL, is_detail_level
 from ..errors import AssetError, RenderError
 from .morph_reference import (
     DEFAULT_PARAMS,
@@ -162,8 +162,7 @@ class Renderer:
             raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
         if not (math.isfinite(morph_margin) and morph_margin >= 0):
             raise RenderError(f"morph_margin must be a finite number >= 0, got {morph_margin!r}")
-        if isinstance(max_level, bool) or not isinstance(max_level, (int, np.integer)) \
-                or not 0 <= max_level <= MAX_DETAIL_LEVEL:
+        if not is_detail_level(max_level):
             raise RenderError(f"max_level must be a whole number 0..{MAX_DETAIL_LEVEL}, got {max_level!r}")
         if cache_slots is not None and (isinstance(cache_slots, bool) or not isinstance(cache_slots, (int, np.integer))
                                         or cache_slots < 2):

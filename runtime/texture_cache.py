@@ -31,7 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..asset_format.values import MAX_DETAIL_LEVEL
+from ..asset_format.values import MAX_DETAIL_LEVEL, is_detail_level
 from ..errors import AssetError, RenderError
 
 PARALLEL_DECODE_MIN = 4  # frames in one batch before decoding is spread over threads
@@ -123,7 +123,7 @@ class TextureCache:
         if max_bytes is not None and (isinstance(max_bytes, bool) or not isinstance(max_bytes, (int, np.integer))
                                       or max_bytes <= 0):
             raise RenderError(f"max_bytes must be a whole number of bytes above 0, got {max_bytes!r}")
-        if isinstance(level, bool) or not isinstance(level, (int, np.integer)) or not 0 <= level <= MAX_DETAIL_LEVEL:
+        if not is_detail_level(level):
             raise RenderError(f"detail level must be a whole number 0..{MAX_DETAIL_LEVEL}, got {level!r}")
         self.ctx = ctx
         self.asset = asset

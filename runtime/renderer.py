@@ -546,12 +546,11 @@ class Renderer:
         prog["u_abp"].value = (p.a, p.b, p.p)
         prog["u_t"].value = float(view.t)
         prog["u_crop_a"].value = tuple(float(v) for v in crop_a)
-        texel = cache.texel
-        prog["u_texel"].value = float(texel)
-        prog["u_size_a"].value = (-(-int(wa) // texel), -(-int(ha) // texel))
+        prog["u_texel"].value = float(cache.texel)
+        prog["u_size_a"].value = cache.size_of(fa)
         prog["u_layer_a"].value = int(layers[fa])
         prog["u_crop_b"].value = tuple(float(v) for v in crop_b)
-        prog["u_size_b"].value = (-(-int(wb) // texel), -(-int(hb) // texel))
+        prog["u_size_b"].value = cache.size_of(fb)
         prog["u_layer_b"].value = int(layers[fb])
         prog["u_mirror_b"].value = -1.0 if view.mirror_b else 1.0
         prog["u_frames"].value = 0

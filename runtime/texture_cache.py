@@ -163,6 +163,11 @@ class TextureCache:
 
     # ------------------------------------------------------------------ queries
 
+    def size_of(self, frame: int) -> tuple[int, int]:
+        """Asset frame ``frame``'s (w, h) in texels, at the cache's level."""
+        w, h = self._sizes[self._check(frame)]
+        return int(w), int(h)
+
     def is_empty(self, frame: int) -> bool:
         """Whether asset frame ``frame`` has no pixels (no person)."""
         w, h = self._sizes[self._check(frame)]

@@ -31,14 +31,34 @@ TRAVEL_MIN_HEIGHTS = 0.5  # nor is travel that ends less than this many person h
 TRAVEL_GAP_SECONDS = 0.2  # pauses this short inside travel do not end it
 
 
+#: Frames whose windows :func:`running_median` sorts at once (bounds its memory on long footage).
+MEDIAN_BLOCK = 4096
+
+
 def running_median(v: np.ndarray, half: int) -> np.ndarray:
     """Each finite value of ``v`` replaced by the median of the finite values within ``half``
-    frames of it (float64; NaN stays NaN)."""
+    frames of it (float64; NaN stays NaN).
+
+    The same numbers as ``np.nanmedian`` of each window: the windows (NaN beyond the ends) are
+    sorted, NaN last, a block of frames at a time, and the middle finite value is taken, or the
+    mean of the middle two.
+    """
     v = np.asarray(v, np.float64)
     out = v.copy()
     n = len(v)
-    for i in np.flatnonzero(np.isfinite(v)):
-        out[i] = np.nanmedian(v[max(0, i - half) : min(n, i + half + 1)])
+    if n == 0:
+        return out
+    padded = np.concatenate([np.full(half, np.nan), v, np.full(half, np.nan)])
+    windows = np.lib.stride_tricks.sliding_window_view(padded, 2 * half + 1)
+    for a in range(0, n, MEDIAN_BLOCK):
+        rows = np.flatnonzero(np.isfinite(v[a : a + MEDIAN_BLOCK])) + a
+        if not len(rows):
+            continue
+        part = np.sort(windows[rows], axis=1)  # NaN sort last
+        k = np.isfinite(part).sum(axis=1)  # >= 1: the window's own value is finite
+        at = np.arange(len(rows))
+        lo, hi = part[at, (k - 1) // 2], part[at, k // 2]
+        out[rows] = np.where(k % 2 == 1, lo, (lo + hi) / 2)
     return out
 
 

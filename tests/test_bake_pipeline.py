@@ -333,3 +333,21 @@ def test_footage_where_nothing_repeats_is_refused(tmp_path, capsys):
     err = capsys.readouterr().err
     assert code == 2 and "no repeated action was found" in err, err
     assert not (tmp_path / "o.ptex").exists()
+
+
+@pytest.mark.parametrize("block", [4096, 7])
+def test_running_median_is_the_nanmedian_of_each_window(monkeypatch, block):
+    from peopletex.bake import features
+
+    monkeypatch.setattr(features, "MEDIAN_BLOCK", block)  # 7: windows sorted a few frames at a time
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        n, half = int(rng.integers(0, 120)), int(rng.integers(1, 20))
+        v = rng.normal(size=n) * 50
+        if trial % 2:
+            v = np.round(v)  # ties
+        v[rng.random(n) < rng.random()] = np.nan
+        want = v.copy()
+        for i in np.flatnonzero(np.isfinite(v)):
+            want[i] = np.nanmedian(v[max(0, i - half): i + half + 1])
+        assert np.array_equal(features.running_median(v, half), want, equal_nan=True), (trial, n, half)

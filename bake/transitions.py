@@ -318,6 +318,25 @@ def fixed_edges(edges: np.ndarray, frame: int, threshold: float, window: int = L
     return (part.max(axis=0) - part.min(axis=0)) < threshold
 
 
+def fixed_edge_table(edges: np.ndarray, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:
+    """:func:`fixed_edges` of every frame at once, (N, 4) bool: each edge's highest and lowest
+    place over frame +- window (frames with a non-finite edge left out) from sliding windows."""
+    n = len(edges)
+    if n == 0:
+        return np.zeros((0, 4), bool)
+    ok = np.isfinite(edges).all(axis=1)[:, None]
+    pad = np.full((window, 4), np.nan)
+
+    def windows(fill):
+        v = np.concatenate([pad, np.where(ok, edges, fill), pad])
+        v[np.isnan(v)] = fill
+        return np.lib.stride_tricks.sliding_window_view(v, 2 * window + 1, axis=0)  # (N, 4, 2w + 1)
+
+    top, bottom = windows(-np.inf).max(axis=2), windows(np.inf).min(axis=2)
+    seen = np.isfinite(top).all(axis=1)  # some frame of the window has all four edges
+    return seen[:, None] & ((top - bottom) < threshold)
+
+
 def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[float, float, float, float]:
     """The line (x0, y0, x1, y1) of one bbox edge of a frame, in source pixels."""
     x = float(features["bbox_x"][frame])
@@ -333,15 +352,19 @@ def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[f
 
 
 def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
-                edges: np.ndarray | None = None) -> np.ndarray:
+                edges: np.ndarray | None = None, fixed_table: np.ndarray | None = None) -> np.ndarray:
     """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2).
 
-    ``edges`` is :func:`edge_positions` of ``features``, passed in when many
-    forks of one footage are done at once.
+    ``edges`` is :func:`edge_positions` of ``features``, and ``fixed_table`` its
+    :func:`fixed_edge_table` at ``threshold``, passed in when many forks of one
+    footage are done at once.
     """
-    if edges is None:
-        edges = edge_positions(features)
-    fixed = fixed_edges(edges, src, threshold) & fixed_edges(edges, dst, threshold)
+    if fixed_table is not None:
+        fixed = fixed_table[src] & fixed_table[dst]
+    else:
+        if edges is None:
+            edges = edge_positions(features)
+        fixed = fixed_edges(edges, src, threshold) & fixed_edges(edges, dst, threshold)
     rows = [edge_line(features, src, name) + edge_line(features, dst, name)
             for name, keep in zip(EDGES, fixed) if keep]
     return np.asarray(rows, np.float32).reshape(-1, 8)
@@ -351,15 +374,17 @@ _MIRROR_EDGE = {"left": "right", "right": "left", "top": "top", "bottom": "botto
 
 
 def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
-                       edges: np.ndarray, feet_x: float) -> np.ndarray:
+                       edges: np.ndarray, feet_x: float, fixed_table: np.ndarray | None = None) -> np.ndarray:
     """Line pairs of a mirrored join: frame a's fixed box edges against those of frame b's mirror image.
 
     Mirrored about b's feet (``x -> 2 feet_x - x``), b's right edge becomes its
     left and the horizontal edges run the other way; each b line is given in
     that mirror image, as ``MorphView.mirror_b`` draws it.
     """
-    fixed_a = fixed_edges(edges, src, threshold)
-    fixed_b = fixed_edges(edges, dst, threshold)
+    if fixed_table is not None:
+        fixed_a, fixed_b = fixed_table[src], fixed_table[dst]
+    else:
+        fixed_a, fixed_b = fixed_edges(edges, src, threshold), fixed_edges(edges, dst, threshold)
     rows = []
     for k, name in enumerate(EDGES):
         partner = _MIRROR_EDGE[name]
@@ -415,14 +440,15 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     height = float(np.nanmedian(features["bbox_h"]))
     heading = travel_heading(features["centroid_x"], height)
     edges = edge_positions(features)
+    fixed = fixed_edge_table(edges, line_threshold)
     joints = normalised_joints(landmarks, fps) if landmarks is not None else None
     feet = features["centroid_x"] if feet_x is None else feet_x
     for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading,
                                                   joints, mirror=True):
         if kind == "mirror":  # box edges only: the skeleton's sides would need swapping too
-            lines = mirror_morph_lines(features, src, dst, line_threshold, edges, float(feet[dst]))
+            lines = mirror_morph_lines(features, src, dst, line_threshold, edges, float(feet[dst]), fixed)
         else:
-            lines = morph_lines(features, src, dst, line_threshold, edges)
+            lines = morph_lines(features, src, dst, line_threshold, edges, fixed)
             if landmarks is not None:
                 lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
         out.append(Transition(src, dst, cost, motif, kind, lines))

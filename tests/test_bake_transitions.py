@@ -10,7 +10,8 @@ from peopletex.bake.pruning import prune
 from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
 from peopletex.bake.silhouette import comparison_matrix, normalized_silhouette
-from peopletex.bake.transitions import best_consecutive_pair, find_forks, fixed_edges, edge_positions, morph_lines
+from peopletex.bake.transitions import (best_consecutive_pair, edge_positions, find_forks, fixed_edge_table, fixed_edges,
+                                        morph_lines)
 from reference_frame_pass import normalized_silhouette_reference
 from reference_transitions import comparison_matrix_reference, find_forks_reference
 
@@ -98,6 +99,18 @@ def test_forks_jump_between_occurrences_where_silhouettes_match():
     exits = [f for f in forks if f[4] == "exit"]
     assert exits and all(f[3] == -1 for f in exits)
     assert all(s + 1 != d for s, d, *_ in forks)
+
+
+def test_the_fixed_edge_table_is_fixed_edges_of_every_frame():
+    rng = np.random.default_rng(1)
+    for trial in range(200):
+        n, window, threshold = int(rng.integers(0, 50)), int(rng.integers(1, 7)), float(rng.uniform(0.5, 5))
+        edges = np.round(rng.normal(size=(n, 4)) * 3, int(rng.integers(0, 3))) + 100
+        edges[rng.random((n, 4)) < rng.random() * 0.5] = np.nan  # frames without a person
+        if trial % 4 == 0:
+            edges[rng.random((n, 4)) < 0.05] = np.inf
+        want = np.array([fixed_edges(edges, f, threshold, window) for f in range(n)], bool).reshape(n, 4)
+        assert np.array_equal(fixed_edge_table(edges, threshold, window), want), trial
 
 
 def test_fixed_edges_over_plus_minus_five_frames():

@@ -54,6 +54,9 @@ def _fail(where: str, what: str) -> AssetError:
 
 
 def _is_int(v: Any) -> bool:
+    t = type(v)
+    if t is int:  # most of a header: a plain int is checked without the slower isinstance
+        return True
     return isinstance(v, (int, np.integer)) and not isinstance(v, (bool, np.bool_))
 
 
@@ -107,6 +110,9 @@ def _map(v: Any, where: str, allowed: tuple[str, ...], required: tuple[str, ...]
     return v
 
 
+_SCALARS = frozenset({int, float, str, bytes, bool, type(None)})  # what msgpack gives besides maps and lists
+
+
 def _check_depth(obj: Any, where: str, string_keys: bool = False) -> None:
     """Reject maps and lists nested deeper than MAX_DEPTH (iteratively, no recursion).
 
@@ -116,16 +122,17 @@ def _check_depth(obj: Any, where: str, string_keys: bool = False) -> None:
     while stack:
         o, d = stack.pop()
         if isinstance(o, Mapping):
-            if string_keys and not all(isinstance(k, str) for k in o):
+            if string_keys and not all(type(k) is str or isinstance(k, str) for k in o):
                 raise _fail(where, "a nested map has a key that is not a string")
-            items = list(o.values())
+            items = o.values()
         elif isinstance(o, (list, tuple)):
             items = o
         else:
             continue
         if d >= MAX_DEPTH:
             raise _fail(where, f"nested deeper than {MAX_DEPTH} levels")
-        stack.extend((x, d + 1) for x in items)
+        # plain scalars, most of a header, hold nothing: only what may nest is looked into
+        stack.extend((x, d + 1) for x in items if type(x) not in _SCALARS)
 
 
 def _blob(arr: np.ndarray) -> dict:
@@ -415,9 +422,11 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
         if kind not in _TRANSITION_KINDS:
             raise _fail(f"{where}.kind", f"{kind!r} is not one of {_TRANSITION_KINDS}")
         lines = t["lines"]
-        if stored:
+        if stored:  # a blob comes out a fresh read-only float32 array: only its shape is left to check
             lines = _unblob(lines, f"{where}.lines", "<f4")
             lshape = (lines.shape[0], 8) if lines.ndim == 2 else (-1, 8)
+            if lines.shape != lshape:
+                raise _fail(f"{where}.lines", f"shape {lines.shape}, expected {lshape}")
         else:
             try:
                 lines = np.asarray(lines, dtype=np.float32)
@@ -426,7 +435,7 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
             if lines.size == 0:
                 lines = lines.reshape(0, 8)
             lshape = (lines.shape[0], 8) if lines.ndim == 2 else (-1, 8)
-        lines = _array(lines, f"{where}.lines", "<f4", lshape, False)
+            lines = _array(lines, f"{where}.lines", "<f4", lshape, False)
         if not np.isfinite(lines).all():
             raise _fail(f"{where}.lines", "holds a non-finite value")
         trans.append(

@@ -441,6 +441,10 @@ BAD_HEADERS = {
         lambda h: h["transitions"][0].update(lines={"dtype": "<f4", "shape": [7], "bytes": b"\0" * 28}),
         r"lines: shape \(7,\)",
     ),
+    "transition lines width": (
+        lambda h: h["transitions"][0].update(lines={"dtype": "<f4", "shape": [3, 7], "bytes": b"\0" * 84}),
+        r"transitions\[0\]\.lines: shape \(3, 7\), expected \(3, 8\)",
+    ),
     "graph segment": (lambda h: h["graph"].update(segments=[[0, 99]]), "graph.segments"),
     "bake not a map": (lambda h: h.update(bake=[1, 2]), "bake: expected a map"),
     "too deep": (lambda h: h["bake"].update(deep=[[[[[[[[[[[[[[1]]]]]]]]]]]]]]), "nested deeper than"),

@@ -182,7 +182,7 @@ class Renderer:
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
         self._instances = None
         self._sprite_vao = None
-        self._morph_vaos: dict[int, tuple[Any, Any]] = {}  # MAX_LINES -> (program, vertex array)
+        self._morph_vaos: dict[int, tuple[Any, Any]] = {}  # line count -> (program, vertex array)
         self._blit_vao = None
         self.framebuffer = None
         self.size = None
@@ -501,7 +501,9 @@ class Renderer:
                 f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
             )
         rel_a, rel_b = relative_lines(lines, (feet_ax, feet_ay), (feet_bx, feet_by))
-        mid = interpolate_lines(rel_a, rel_b, view.t)
+        # Pairs with a line too short to warp along are left out for both frames (the reference's rule),
+        # here rather than in the shader, whose loop then runs a count fixed when it is compiled.
+        rel_a, rel_b, mid = usable_pairs(rel_a, rel_b, interpolate_lines(rel_a, rel_b, view.t))
         # The quad: both crops (and the blended lines), plus a margin.
         x0 = min(box[0] for _, box in framed)
         y0 = min(box[1] for _, box in framed)
@@ -519,31 +521,23 @@ class Renderer:
         rect = morph_support(rect, framed, rel_a, rel_b, mid, cache.texel)
 
         n_lines = len(mid)
-        max_lines = 8
-        while max_lines < n_lines:
-            max_lines *= 2
-        made = self._morph_vaos.get(max_lines)
+        made = self._morph_vaos.get(n_lines)
         if made is None:
-            prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(max_lines))
+            prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(n_lines))
             made = (prog, self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")]))
-            self._morph_vaos[max_lines] = made
+            self._morph_vaos[n_lines] = made
         prog, vao = made
-
-        def padded(a):
-            out = np.zeros((max_lines, 4), dtype="f4")
-            out[: len(a)] = a
-            return out.tobytes()
 
         prog["u_target_size"].value = tuple(float(v) for v in target_size)
         flip = bool(item.flip) != bool(view.mirrored)
         prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
-        prog["u_line_count"].value = n_lines
-        prog["u_lines_mid"].write(padded(mid))
-        prog["u_lines_a"].write(padded(rel_a))
-        prog["u_lines_b"].write(padded(rel_b))
-        p = self.morph_params
-        prog["u_abp"].value = (p.a, p.b, p.p)
+        if n_lines:  # with none, the program has no line uniforms
+            prog["u_lines_mid"].write(mid.astype("f4").tobytes())
+            prog["u_lines_a"].write(rel_a.astype("f4").tobytes())
+            prog["u_lines_b"].write(rel_b.astype("f4").tobytes())
+            p = self.morph_params
+            prog["u_abp"].value = (p.a, p.b, p.p)
         prog["u_t"].value = float(view.t)
         prog["u_crop_a"].value = tuple(float(v) for v in crop_a)
         prog["u_texel"].value = float(cache.texel)
@@ -558,10 +552,10 @@ class Renderer:
         vao.render(_gl().TRIANGLE_STRIP, vertices=4)
         return 1
 
-    def _morph_defines(self, max_lines: int) -> dict:
-        """The morph program's #defines: its uniform arrays' size, and the weight's exponents
-        where they have a cheaper exact form (``line_weight`` in ``morph.frag``)."""
-        defines = {"MAX_LINES": max_lines}
+    def _morph_defines(self, n_lines: int) -> dict:
+        """The morph program's #defines: its line count and uniform arrays' size, and the weight's
+        exponents where they have a cheaper exact form (``line_weight`` in ``morph.frag``)."""
+        defines = {"LINE_COUNT": n_lines, "LINE_SLOTS": max(1, n_lines)}
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
         if self.morph_params.p == 0.5:

@@ -22,16 +22,22 @@
 // every branch of a shader for every fragment, masked, and such a branch cost
 // two more samples a pixel.)
 //
-// MAX_LINES is #defined by the loader (and MORPH_SQUARE, MORPH_ROOT_LENGTH: see line_weight).
+// LINE_COUNT, the number of line pairs, is #defined by the loader: the
+// renderer builds one program per line count, because software GL runs a loop
+// whose bound is known when the shader is compiled about a fifth faster than
+// one bounded by a uniform (bench/render.py's ten morphing sprites), and it
+// leaves out the pairs with a line too short to warp along before drawing
+// (runtime/morph_reference.py:usable_pairs), so the loop has no test for them.
+// LINE_SLOTS (LINE_COUNT, or 1 for none) sizes the uniform arrays; MORPH_SQUARE
+// and MORPH_ROOT_LENGTH: see line_weight.
 
 #include "bilinear.glsl"
 
 uniform sampler2DArray u_frames;
 
-uniform int u_line_count;
-uniform vec4 u_lines_mid[MAX_LINES];  // interpolated lines (x0, y0, x1, y1)
-uniform vec4 u_lines_a[MAX_LINES];    // the same lines in frame a
-uniform vec4 u_lines_b[MAX_LINES];    // the same lines in frame b
+uniform vec4 u_lines_mid[LINE_SLOTS];  // interpolated lines (x0, y0, x1, y1)
+uniform vec4 u_lines_a[LINE_SLOTS];    // the same lines in frame a
+uniform vec4 u_lines_b[LINE_SLOTS];    // the same lines in frame b
 uniform vec3 u_abp;                   // the weight parameters a, b, p
 uniform float u_t;                    // in (0, 1): 0 would be all frame a, 1 all frame b
 
@@ -47,8 +53,6 @@ uniform float u_texel;                // crop pixels per texel along a side (2**
 in vec2 v_local;
 
 out vec4 f_color;
-
-const float MIN_LINE_LENGTH = 1e-3;
 
 vec2 perp(vec2 v) {
     return vec2(-v.y, v.x);
@@ -75,7 +79,7 @@ void main() {
     vec2 sum_a = vec2(0.0);
     vec2 sum_b = vec2(0.0);
     float sum_w = 0.0;
-    for (int i = 0; i < u_line_count; ++i) {
+    for (int i = 0; i < LINE_COUNT; ++i) {
         vec2 P = u_lines_mid[i].xy;
         vec2 E = u_lines_mid[i].zw - P;
         vec2 Pa = u_lines_a[i].xy;
@@ -85,9 +89,6 @@ void main() {
         float len = length(E);
         float len_a = length(Ea);
         float len_b = length(Eb);
-        if (len < MIN_LINE_LENGTH || len_a < MIN_LINE_LENGTH || len_b < MIN_LINE_LENGTH) {
-            continue;
-        }
         vec2 R = X - P;
         float u = dot(R, E) / (len * len);
         float v = dot(R, perp(E)) / len;

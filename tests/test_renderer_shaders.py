@@ -32,8 +32,8 @@ def test_every_package_shader_compiles_and_links(gl):
     try:
         for vert, frag, defines in (
             ("sprite.vert", "sprite.frag", None),
-            ("morph.vert", "morph.frag", {"MAX_LINES": 8}),
-            ("morph.vert", "morph.frag", {"MAX_LINES": 64}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": 0, "LINE_SLOTS": 1}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_SLOTS": 64}),
             ("blit.vert", "blit.frag", None),
         ):
             prog = cache.get(vert, frag, defines)

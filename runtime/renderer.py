@@ -35,13 +35,10 @@ from ..asset_format.values import MAX_DETAIL_LEVEL, is_detail_level
 from ..errors import AssetError, RenderError
 from .morph_reference import (
     DEFAULT_PARAMS,
+    MIN_LINE_LENGTH,
     MorphParams,
-    interpolate_lines,
-    pair_map,
     premultiply,
-    relative_lines,
     unpremultiply,
-    usable_pairs,
 )
 from .shader_loader import ProgramCache
 from .texture_cache import DEFAULT_SLOTS, CacheStats, TextureCache
@@ -495,25 +492,21 @@ class Renderer:
             lines = lines.reshape(0, 8)
         if lines.ndim != 2 or lines.shape[1] != 8:
             raise AssetError(f"morph lines must have shape (L, 8), got {lines.shape}")
+        if not np.isfinite(lines).all():
+            raise AssetError(f"a morph from frame {fa} to {fb} has a line with a non-finite coordinate")
         if len(lines) > MAX_MORPH_LINES:
             raise AssetError(
                 f"a morph from frame {fa} to {fb} has {len(lines)} line pairs; "
                 f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
             )
-        rel_a, rel_b = relative_lines(lines, (feet_ax, feet_ay), (feet_bx, feet_by))
         # Pairs with a line too short to warp along are left out for both frames (the reference's rule),
         # here rather than in the shader, whose loop then runs a count fixed when it is compiled.
-        rel_a, rel_b, mid = usable_pairs(rel_a, rel_b, interpolate_lines(rel_a, rel_b, view.t))
+        rel_a, rel_b, mid = placed_pairs(lines.tolist(), (feet_ax, feet_ay), (feet_bx, feet_by), float(view.t))
         # The quad: both crops (and the blended lines), plus a margin.
-        x0 = min(box[0] for _, box in framed)
-        y0 = min(box[1] for _, box in framed)
-        x1 = max(box[2] for _, box in framed)
-        y1 = max(box[3] for _, box in framed)
-        if len(mid):
-            x0 = min(x0, float(mid[:, 0::2].min()))
-            x1 = max(x1, float(mid[:, 0::2].max()))
-            y0 = min(y0, float(mid[:, 1::2].min()))
-            y1 = max(y1, float(mid[:, 1::2].max()))
+        x0 = min([box[0] for _, box in framed] + [v for m in mid for v in m[0::2]])
+        y0 = min([box[1] for _, box in framed] + [v for m in mid for v in m[1::2]])
+        x1 = max([box[2] for _, box in framed] + [v for m in mid for v in m[0::2]])
+        y1 = max([box[3] for _, box in framed] + [v for m in mid for v in m[1::2]])
         m = 1.0 + self.morph_margin * max(x1 - x0, y1 - y0)
         rect = (x0 - m, y0 - m, x1 + m, y1 + m)
         # Within that quad, the morph draws only near the crops, as far out as the warp can carry
@@ -533,9 +526,9 @@ class Renderer:
         prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
         if n_lines:  # with none, the program has no line uniforms
-            prog["u_lines_mid"].write(mid.astype("f4").tobytes())
-            prog["u_lines_a"].write(rel_a.astype("f4").tobytes())
-            prog["u_lines_b"].write(rel_b.astype("f4").tobytes())
+            prog["u_lines_mid"].write(np.array(mid, "f4").tobytes())
+            prog["u_lines_a"].write(np.array(rel_a, "f4").tobytes())
+            prog["u_lines_b"].write(np.array(rel_b, "f4").tobytes())
             p = self.morph_params
             prog["u_abp"].value = (p.a, p.b, p.p)
         prog["u_t"].value = float(view.t)
@@ -590,44 +583,76 @@ class Renderer:
 
 # ---------------------------------------------------------------------- helpers
 
-def max_displacement(mid: np.ndarray, src: np.ndarray, points) -> float:
+def placed_pairs(lines, feet_a, feet_b, t: float) -> tuple[list, list, list]:
+    """A morph's usable line pairs relative to each frame's feet, and the lines between them at
+    ``t``: ``usable_pairs(*relative_lines(lines, feet_a, feet_b), interpolate_lines(...))`` of
+    :mod:`~peopletex.runtime.morph_reference`, in plain floats (lists of ``(x0, y0, x1, y1)``).
+
+    ``lines`` are rows ``(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1)`` (the asset's (L, 8), as a list).
+    A morph's set-up is a few dozen numbers, where numpy's cost per call would be most of the
+    renderer's time in a crowd of morphing sprites.
+    """
+    (fax, fay), (fbx, fby) = feet_a, feet_b
+    u = 1.0 - t
+    rel_a, rel_b, mid = [], [], []
+    for ax0, ay0, ax1, ay1, bx0, by0, bx1, by1 in lines:
+        a = (ax0 - fax, ay0 - fay, ax1 - fax, ay1 - fay)
+        b = (bx0 - fbx, by0 - fby, bx1 - fbx, by1 - fby)
+        m = (u * a[0] + t * b[0], u * a[1] + t * b[1], u * a[2] + t * b[2], u * a[3] + t * b[3])
+        if (math.hypot(a[2] - a[0], a[3] - a[1]) >= MIN_LINE_LENGTH  # (false for NaN, as in usable_pairs)
+                and math.hypot(b[2] - b[0], b[3] - b[1]) >= MIN_LINE_LENGTH
+                and math.hypot(m[2] - m[0], m[3] - m[1]) >= MIN_LINE_LENGTH):
+            rel_a.append(a)
+            rel_b.append(b)
+            mid.append(m)
+    return rel_a, rel_b, mid
+
+
+def max_displacement(mid, src, points) -> float:
     """The largest distance any one line pair carries any of ``points`` (a few (x, y)): ``|X' - X|``
     with X' where the pair's line in the in-between image (``mid``) and in the source frame
-    (``src``), both (L, 4) of usable pairs, take it
-    (:func:`~peopletex.runtime.morph_reference.pair_map`, the shader's formula).
+    (``src``), each a sequence of usable pairs' ``(x0, y0, x1, y1)``, take it
+    (:func:`~peopletex.runtime.morph_reference.pair_map`, the shader's formula, here in plain
+    floats).
 
     Each pair's X' - X is an affine function of X, and the shader's warp is a weighted mean of
     them with positive weights, so over a rectangle the warp never moves a point further than
     this is at the rectangle's corners.
     """
     far = 0.0
-    for line, sline in zip(np.asarray(mid, np.float64).tolist(), np.asarray(src, np.float64).tolist()):
+    for (px, py, qx, qy), (spx, spy, sqx, sqy) in zip(mid, src):
+        ex, ey = qx - px, qy - py
+        sex, sey = sqx - spx, sqy - spy
+        length = math.hypot(ex, ey)
+        slength = math.hypot(sex, sey)
+        if length < MIN_LINE_LENGTH or slength < MIN_LINE_LENGTH:
+            continue
         for x, y in points:
-            mapped = pair_map(x, y, line, sline)
-            if mapped is not None:
-                far = max(far, math.hypot(mapped[0] - x, mapped[1] - y))
+            rx, ry = x - px, y - py
+            u = (rx * ex + ry * ey) / (length * length)
+            v = (rx * -ey + ry * ex) / length  # perp(E) = (-ey, ex)
+            mx = spx + u * sex + v * -sey / slength
+            my = spy + u * sey + v * sex / slength
+            far = max(far, math.hypot(mx - x, my - y))
     return far
 
 
-def morph_support(quad, framed, lines_a: np.ndarray, lines_b: np.ndarray, mid: np.ndarray,
-                  texel: int = 1) -> tuple:
+def morph_support(quad, framed, lines_a, lines_b, mid, texel: int = 1) -> tuple:
     """The part of ``quad`` (x0, y0, x1, y1) where a morph can draw anything.
 
     ``framed`` lists each frame with a crop, ``("a" or "b", its rectangle in the quad's
-    coordinates)``. A fragment shows frame a where its warped point lands within one texel
+    coordinates)``; ``lines_a``, ``lines_b``, ``mid`` are the usable pairs (:func:`placed_pairs`).
+    A fragment shows frame a where its warped point lands within one texel
     (``texel`` crop pixels at the frames' detail level) of frame a's crop (bilinear sampling
     reaches one texel out), and likewise b; every other fragment is transparent. So the support
     is each crop grown by the most the warp can move a point inside the quad
     (:func:`max_displacement`, at the quad's corners), plus one texel and one pixel.
     """
-    la, lb, lm = usable_pairs(np.asarray(lines_a, np.float64).reshape(-1, 4),
-                              np.asarray(lines_b, np.float64).reshape(-1, 4),
-                              np.asarray(mid, np.float64).reshape(-1, 4))
     qx0, qy0, qx1, qy1 = quad
     corners = ((qx0, qy0), (qx1, qy0), (qx0, qy1), (qx1, qy1))
     box = None
     for which, (x0, y0, x1, y1) in framed:
-        reach = 1.0 + texel + max_displacement(lm, la if which == "a" else lb, corners)
+        reach = 1.0 + texel + max_displacement(mid, lines_a if which == "a" else lines_b, corners)
         # Out to whole pixels: a quad's corners move where its fragments interpolate between them.
         grown = (math.floor(x0 - reach), math.floor(y0 - reach), math.ceil(x1 + reach), math.ceil(y1 + reach))
         box = grown if box is None else (min(box[0], grown[0]), min(box[1], grown[1]),

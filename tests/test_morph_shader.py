@@ -233,6 +233,60 @@ def test_a_degenerate_line_is_dropped_for_both_frames_as_in_the_shader():
     assert ka.tolist() == [a[0].tolist()] and kb.tolist() == [b[0].tolist()] and len(km) == 1
 
 
+def test_the_renderers_plain_float_line_set_up_is_the_references():
+    # placed_pairs (the renderer's, in plain floats) against relative_lines, interpolate_lines and
+    # usable_pairs (the reference's, numpy), on lines with degenerate pairs among them.
+    from peopletex.runtime.renderer import placed_pairs
+
+    rng = np.random.default_rng(5)
+    for trial in range(200):
+        n = int(rng.integers(0, 7))
+        lines = rng.uniform(-50, 150, (n, 8))
+        if n and trial % 3 == 0:
+            k = int(rng.integers(0, n))
+            lines[k, 2:4] = lines[k, 0:2]  # a point in frame a
+        if n and trial % 7 == 0:
+            k = int(rng.integers(0, n))
+            lines[k, 4:8] = lines[k, [2, 3, 0, 1]] + (3.0, -2.0, 3.0, -2.0)  # runs the other way: the blend
+                                                                           # at t = 0.5 is a point
+        feet_a, feet_b = tuple(rng.uniform(0, 100, 2)), tuple(rng.uniform(0, 100, 2))
+        t = 0.5 if trial % 7 == 0 else float(rng.uniform(0, 1))
+        ra, rb = mr.relative_lines(lines, feet_a, feet_b)
+        want = mr.usable_pairs(ra, rb, mr.interpolate_lines(ra, rb, t))
+        got = placed_pairs(lines.tolist(), feet_a, feet_b, t)
+        for g, w in zip(got, want):
+            np.testing.assert_allclose(np.array(g, np.float64).reshape(-1, 4), w, rtol=0, atol=1e-9)
+
+
+def test_a_morph_line_that_is_not_finite_is_refused(renderer, asset):
+    from peopletex.errors import AssetError
+
+    lines = box_lines(asset, 0, 1)
+    lines[1, 5] = np.nan
+    with pytest.raises(AssetError, match="non-finite"):
+        renderer.draw([(asset, MorphView(0, 1, 0.5, lines), 32, 60)])
+
+
+def test_max_displacement_is_the_largest_pair_map_move():
+    from peopletex.runtime.renderer import max_displacement
+
+    rng = np.random.default_rng(4)
+    for _ in range(50):
+        n = int(rng.integers(0, 5))
+        src = rng.uniform(-40, 40, (n, 4))
+        mid = src + rng.uniform(-8, 8, (n, 4))
+        if n:
+            src[0, 2:] = src[0, :2]  # a degenerate line moves nothing
+        points = [tuple(p) for p in rng.uniform(-60, 60, (4, 2))]
+        want = 0.0
+        for line, sline in zip(mid.tolist(), src.tolist()):
+            for x, y in points:
+                mapped = mr.pair_map(x, y, line, sline)
+                if mapped is not None:
+                    want = max(want, float(np.hypot(mapped[0] - x, mapped[1] - y)))
+        assert max_displacement(mid.tolist(), src.tolist(), points) == pytest.approx(want, rel=1e-12, abs=1e-12)
+
+
 def test_the_morph_quad_bound_holds_every_warped_point():
     # No point of the quad is carried further than the bound worked out at its corners, so the
     # fragments the renderer leaves out would all have sampled outside both crops.

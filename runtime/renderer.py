@@ -179,7 +179,8 @@ class Renderer:
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
         self._instances = None
         self._sprite_vao = None
-        self._morph_vaos: dict[int, tuple[Any, Any]] = {}  # line count -> (program, vertex array)
+        self._morph_vaos: dict[tuple[int, MorphParams], tuple[Any, Any]] = {}  # (lines, weights) -> program, vao
+        self._morph_uniforms: dict[int, dict] = {}  # id(program) -> the seldom-changing uniforms last set
         self._blit_vao = None
         self.framebuffer = None
         self.size = None
@@ -514,33 +515,32 @@ class Renderer:
         rect = morph_support(rect, framed, rel_a, rel_b, mid, cache.texel)
 
         n_lines = len(mid)
-        made = self._morph_vaos.get(n_lines)
+        key = (n_lines, self.morph_params)  # the weights' exponents are compiled in (see _morph_defines)
+        made = self._morph_vaos.get(key)
         if made is None:
             prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(n_lines))
+            prog["u_frames"].value = 0
             made = (prog, self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")]))
-            self._morph_vaos[n_lines] = made
+            self._morph_vaos[key] = made
         prog, vao = made
-
-        prog["u_target_size"].value = tuple(float(v) for v in target_size)
+        # Uniforms that seldom change are set only when they do (per program: two keys may share one).
+        last = self._morph_uniforms.setdefault(id(prog), {})
+        if last.get("target") != target_size:
+            prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
+            last["target"] = target_size
+        if n_lines and last.get("abp") != self.morph_params:  # with no lines, the program has no weights
+            p = self.morph_params
+            prog["u_abp"].value = (p.a, p.b, p.p)
+            last["abp"] = p
         flip = bool(item.flip) != bool(view.mirrored)
         prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
-        if n_lines:  # with none, the program has no line uniforms
-            prog["u_lines_mid"].write(np.array(mid, "f4").tobytes())
-            prog["u_lines_a"].write(np.array(rel_a, "f4").tobytes())
-            prog["u_lines_b"].write(np.array(rel_b, "f4").tobytes())
-            p = self.morph_params
-            prog["u_abp"].value = (p.a, p.b, p.p)
-        prog["u_t"].value = float(view.t)
-        prog["u_crop_a"].value = tuple(float(v) for v in crop_a)
-        prog["u_texel"].value = float(cache.texel)
-        prog["u_size_a"].value = cache.size_of(fa)
-        prog["u_layer_a"].value = int(layers[fa])
-        prog["u_crop_b"].value = tuple(float(v) for v in crop_b)
-        prog["u_size_b"].value = cache.size_of(fb)
-        prog["u_layer_b"].value = int(layers[fb])
-        prog["u_mirror_b"].value = -1.0 if view.mirror_b else 1.0
-        prog["u_frames"].value = 0
+        if n_lines:
+            prog["u_lines"].write(np.array([v for row in zip(mid, rel_a, rel_b) for v in row], "f4").tobytes())
+        prog["u_crops"].value = (crop_a[0], crop_a[1], crop_b[0], crop_b[1])
+        prog["u_sizes"].value = cache.size_of(fa) + cache.size_of(fb)
+        prog["u_layers"].value = (int(layers[fa]), int(layers[fb]))
+        prog["u_blend"].value = (float(view.t), float(cache.texel), -1.0 if view.mirror_b else 1.0)
         cache.use(0)
         vao.render(_gl().TRIANGLE_STRIP, vertices=4)
         return 1
@@ -566,6 +566,7 @@ class Renderer:
             if vao is not None:
                 vao.release()
         self._morph_vaos.clear()
+        self._morph_uniforms.clear()
         self._sprite_vao = self._blit_vao = None
         for buf in (self._instances, self._quad):
             if buf is not None:

@@ -35,20 +35,17 @@
 
 uniform sampler2DArray u_frames;
 
-uniform vec4 u_lines_mid[LINE_SLOTS];  // interpolated lines (x0, y0, x1, y1)
-uniform vec4 u_lines_a[LINE_SLOTS];    // the same lines in frame a
-uniform vec4 u_lines_b[LINE_SLOTS];    // the same lines in frame b
-uniform vec3 u_abp;                   // the weight parameters a, b, p
-uniform float u_t;                    // in (0, 1): 0 would be all frame a, 1 all frame b
-
-uniform vec2 u_crop_a;                // frame a's crop top-left relative to its feet
-uniform ivec2 u_size_a;               // frame a's crop width, height, in texels
-uniform int u_layer_a;
-uniform vec2 u_crop_b;
-uniform ivec2 u_size_b;
-uniform int u_layer_b;
-uniform float u_mirror_b;             // -1: frame b is its mirror image about its feet (a mirrored join)
-uniform float u_texel;                // crop pixels per texel along a side (2**detail level)
+// Per draw, a few vectors (software GL pays for every uniform set, a crowd sets them per sprite):
+uniform vec4 u_lines[3 * LINE_SLOTS];  // per pair i: [3i] the interpolated line (x0, y0, x1, y1),
+                                       // [3i + 1] the same line in frame a, [3i + 2] in frame b
+uniform vec4 u_crops;                  // frames a's and b's crop top-left relative to its feet (ax, ay, bx, by)
+uniform ivec4 u_sizes;                 // their crops' width, height in texels (aw, ah, bw, bh)
+uniform ivec2 u_layers;                // their texture array layers (a, b)
+uniform vec3 u_blend;                  // t in (0, 1) (0 would be all frame a, 1 all frame b);
+                                       // crop pixels per texel along a side (2**detail level);
+                                       // -1 where frame b is its mirror image about its feet (a mirrored join)
+// Per program:
+uniform vec3 u_abp;                    // the weight parameters a, b, p
 
 in vec2 v_local;
 
@@ -80,12 +77,15 @@ void main() {
     vec2 sum_b = vec2(0.0);
     float sum_w = 0.0;
     for (int i = 0; i < LINE_COUNT; ++i) {
-        vec2 P = u_lines_mid[i].xy;
-        vec2 E = u_lines_mid[i].zw - P;
-        vec2 Pa = u_lines_a[i].xy;
-        vec2 Ea = u_lines_a[i].zw - Pa;
-        vec2 Pb = u_lines_b[i].xy;
-        vec2 Eb = u_lines_b[i].zw - Pb;
+        vec4 mid = u_lines[3 * i];
+        vec4 la = u_lines[3 * i + 1];
+        vec4 lb = u_lines[3 * i + 2];
+        vec2 P = mid.xy;
+        vec2 E = mid.zw - P;
+        vec2 Pa = la.xy;
+        vec2 Ea = la.zw - Pa;
+        vec2 Pb = lb.xy;
+        vec2 Eb = lb.zw - Pb;
         float len = length(E);
         float len_a = length(Ea);
         float len_b = length(Eb);
@@ -94,7 +94,7 @@ void main() {
         float v = dot(R, perp(E)) / len;
         vec2 Xa = Pa + u * Ea + v * perp(Ea) / len_a;
         vec2 Xb = Pb + u * Eb + v * perp(Eb) / len_b;
-        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - u_lines_mid[i].zw) : abs(v));
+        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - mid.zw) : abs(v));
         float w = line_weight(len, dist);
         sum_a += w * (Xa - X);
         sum_b += w * (Xb - X);
@@ -106,7 +106,9 @@ void main() {
         Sa += sum_a / sum_w;
         Sb += sum_b / sum_w;
     }
-    vec4 A = sample_bilinear(u_frames, (Sa - u_crop_a) / u_texel, u_size_a, u_layer_a);
-    vec4 B = sample_bilinear(u_frames, (vec2(u_mirror_b * Sb.x, Sb.y) - u_crop_b) / u_texel, u_size_b, u_layer_b);
-    f_color = (1.0 - u_t) * A + u_t * B;
+    float t = u_blend.x;
+    float texel = u_blend.y;
+    vec4 A = sample_bilinear(u_frames, (Sa - u_crops.xy) / texel, u_sizes.xy, u_layers.x);
+    vec4 B = sample_bilinear(u_frames, (vec2(u_blend.z * Sb.x, Sb.y) - u_crops.zw) / texel, u_sizes.zw, u_layers.y);
+    f_color = (1.0 - t) * A + t * B;
 }

@@ -137,6 +137,22 @@ def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
     assert err.max() <= 16
 
 
+def test_new_weights_on_a_renderer_take_effect_on_its_next_morph(gl, asset):
+    # The renderer sets the weights once per program; a change of Renderer.morph_params must still reach it.
+    view = MorphView(0, 1, 0.35, np.array([[10, 60, 36, 60, 30, 56, 60, 56], [14, 24, 30, 54, 34, 16, 54, 50]],
+                                          np.float32))
+    with Renderer(gl, SIZE) as r:
+        r.draw([(asset, view, 30, 62)])
+        one, other = mr.MorphParams(a=2.0, b=1.0, p=1.0), mr.MorphParams(a=0.5, b=1.0, p=1.0)  # one program
+        for params in (one, other, one):
+            r.morph_params = params
+            r.draw([(asset, view, 30, 62)])
+            got = r.read_rgba(premultiplied=True)
+            ref = reference(asset, view, (30, 62), params=params)
+            keep = ~edge_mask(ref)
+            assert np.abs(got.astype(np.int16) - ref)[keep].max() <= 2
+
+
 def test_a_mirrored_join_ends_on_the_mirror_image_of_frame_b(renderer, asset):
     lines = np.zeros((0, 8), np.float32)
     renderer.draw([(asset, MorphView(0, 1, 1.0, lines, mirror_b=True), 32, 60)])

@@ -134,18 +134,60 @@ class _Comparisons:
                 marks[b] -= 1
         return np.flatnonzero(np.cumsum(marks)[:n] > 0)
 
-    def fork(self, a_range, b_range, motif, kind, heading=None):
+    def best_pairs(self, a_ranges, b_ranges) -> list[list[tuple[int, int, float]]]:
+        """:func:`best_consecutive_pair` of the block of every range of ``a_ranges`` against every
+        range of ``b_ranges``, as ``out[i][j] = (f, g, cost)`` (None where a range has fewer than
+        two frames): the same pairs, ties broken alike, found for one range of rows against all the
+        column ranges at once instead of one small block at a time.
+
+        The consecutive pairs' sums ``xi[f, g] + xi[f + 1, g + 1]`` are formed for the rows of one
+        range against every column; each column range's block of them (padded on the right with
+        infinity to the longest) is then one row of a matrix whose argmin, row-major as
+        ``np.argmin`` of the block, gives its pair.
+        """
+        starts = [self.col_at[b0] if b1 - b0 >= 2 else -1 for b0, b1 in b_ranges]
+        widths = [b1 - b0 - 1 for b0, b1 in b_ranges]
+        width = max([w for w, c in zip(widths, starts) if c >= 0], default=0)
+        cols = self.xi.shape[1]
+        # Each column range's pair columns, or the padding column (index cols - 1 of the sums plus one).
+        idx = np.full((len(b_ranges), max(width, 1)), cols - 1, np.int64)
+        for j, (c0, wj) in enumerate(zip(starts, widths)):
+            if c0 >= 0:
+                idx[j, :wj] = np.arange(c0, c0 + wj)
+        usable = np.array([c >= 0 for c in starts], bool)
+        out = []
+        for a0, a1 in a_ranges:
+            if a1 - a0 < 2 or not usable.any():
+                out.append([None] * len(b_ranges))
+                continue
+            r0 = self.row_at[a0]
+            rows = self.xi[r0 : r0 + (a1 - a0)]
+            sums = np.empty((len(rows) - 1, cols), self.xi.dtype)
+            sums[:, :-1] = rows[:-1, :-1] + rows[1:, 1:]
+            sums[:, -1] = np.inf  # the padding column
+            blocks = sums[:, idx].transpose(1, 0, 2).reshape(len(b_ranges), -1)  # (B, rows - 1, width)
+            k = np.argmin(blocks, axis=1)
+            cost = blocks[np.arange(len(b_ranges)), k].tolist()
+            f, g = np.divmod(k, idx.shape[1])
+            out.append([(fi, gi, ci) if ok else None
+                        for fi, gi, ci, ok in zip(f.tolist(), g.tolist(), cost, usable.tolist())])
+        return out
+
+    def fork(self, a_range, b_range, motif, kind, heading=None, best=None):
         """The best consecutive pair between two ranges as a fork tuple, or None.
 
         With ``heading`` (per frame: -1, 0 or +1, see :func:`travel_heading`),
-        a pair whose frames travel in opposite directions is refused.
+        a pair whose frames travel in opposite directions is refused. ``best`` is the pair's
+        ``(f, g, cost)`` when :meth:`best_pairs` has found it already.
         """
         (a0, a1), (b0, b1) = a_range, b_range
         if a1 - a0 < 2 or b1 - b0 < 2:
             return None
         r0, c0 = self.row_at[a0], self.col_at[b0]
-        block = self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)]
-        f, g, cost = best_consecutive_pair(block)
+        if best is None:
+            f, g, cost = best_consecutive_pair(self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)])
+        else:
+            f, g, cost = best
         if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1, kind == "mirror"):
             return None
         if self.pd is not None and limbs_apart(self.pd[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)], f, g):
@@ -273,11 +315,13 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     def joins(c: _Comparisons, kind: str) -> list[tuple]:
         """From every place playback leaves into every start, pruned: exits, or mirrored joins."""
         found = []
-        for e in leave:
-            for s in starts:
+        rows, cols = [a_ranges[e] for e in leave], [b_ranges[s] for s in starts]
+        pairs = c.best_pairs(rows, cols)
+        for i, e in enumerate(leave):
+            for j, s in enumerate(starts):
                 if kind == "exit" and s - w <= e <= s + w:
                     continue  # already continuous (a mirrored join may still turn round there)
-                fk = c.fork(a_ranges[e], b_ranges[s], -1, kind, heading)
+                fk = c.fork(rows[i], cols[j], -1, kind, heading, pairs[i][j])
                 if fk and (kind == "mirror" or fk[0] + 1 != fk[1]):
                     found.append(fk + (s,))
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)

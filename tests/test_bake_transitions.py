@@ -101,6 +101,33 @@ def test_forks_jump_between_occurrences_where_silhouettes_match():
     assert all(s + 1 != d for s, d, *_ in forks)
 
 
+def test_best_pairs_of_all_ranges_at_once_are_each_blocks_best_consecutive_pair():
+    from peopletex.bake.transitions import _Comparisons
+
+    rng = np.random.default_rng(2)
+    for trial in range(40):
+        n = int(rng.integers(20, 80))
+        sil = np.round(rng.random((n, 6)) * 3).astype(np.float32)  # coarse values: many ties
+        valid = rng.random(n) > 0.15  # frames without a person: infinite errors
+        def some_ranges(k):
+            out = []
+            for _ in range(k):
+                a = int(rng.integers(0, n))
+                out.append((a, min(n, a + int(rng.integers(0, 12)))))  # some of fewer than two frames
+            return out
+        rows, cols = some_ranges(int(rng.integers(1, 8))), some_ranges(int(rng.integers(1, 8)))
+        c = _Comparisons(sil, valid, rows, cols)
+        got = c.best_pairs(rows, cols)
+        for i, (a0, a1) in enumerate(rows):
+            for j, (b0, b1) in enumerate(cols):
+                if a1 - a0 < 2 or b1 - b0 < 2:
+                    assert got[i][j] is None
+                    continue
+                r0, c0 = c.row_at[a0], c.col_at[b0]
+                want = best_consecutive_pair(c.xi[r0:r0 + a1 - a0, c0:c0 + b1 - b0])
+                assert got[i][j] == want, (trial, i, j)
+
+
 def test_the_fixed_edge_table_is_fixed_edges_of_every_frame():
     rng = np.random.default_rng(1)
     for trial in range(200):

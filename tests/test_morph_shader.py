@@ -283,14 +283,19 @@ def test_a_morph_line_that_is_not_finite_is_refused(renderer, asset):
         renderer.draw([(asset, MorphView(0, 1, 0.5, lines), 32, 60)])
 
 
+def random_pairs(rng, n):
+    """``n`` random source-frame lines and in-between lines a few pixels from them, (n, 4) each."""
+    src = rng.uniform(-40, 40, (n, 4))
+    return src, src + rng.uniform(-8, 8, (n, 4))
+
+
 def test_max_displacement_is_the_largest_pair_map_move():
     from peopletex.runtime.renderer import max_displacement
 
     rng = np.random.default_rng(4)
     for _ in range(50):
         n = int(rng.integers(0, 5))
-        src = rng.uniform(-40, 40, (n, 4))
-        mid = src + rng.uniform(-8, 8, (n, 4))
+        src, mid = random_pairs(rng, n)
         if n:
             src[0, 2:] = src[0, :2]  # a degenerate line moves nothing
         points = [tuple(p) for p in rng.uniform(-60, 60, (4, 2))]
@@ -310,9 +315,7 @@ def test_the_morph_quad_bound_holds_every_warped_point():
 
     rng = np.random.default_rng(3)
     for _ in range(20):
-        n = int(rng.integers(1, 6))
-        src = rng.uniform(-40, 40, (n, 4))
-        mid = src + rng.uniform(-8, 8, (n, 4))
+        src, mid = random_pairs(rng, int(rng.integers(1, 6)))
         quad = (-60.0, -70.0, 50.0, 30.0)
         corners = np.array([[quad[0], quad[1]], [quad[2], quad[1]], [quad[0], quad[3]], [quad[2], quad[3]]])
         bound = max_displacement(mid, src, corners)

@@ -292,6 +292,45 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
     return h, action_occurrences
 
 
+_TRANSITION_FIELDS = frozenset(("from", "to", "cost", "motif", "kind", "lines"))
+_BLOB_FIELDS = frozenset(("dtype", "shape", "bytes"))
+
+
+def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
+    """A transition in canonical form where every field is plainly right (the common case: a
+    few checks of exact types), or None to check it field by field.
+
+    It accepts only what the full check accepts and gives the same result; anything else (a
+    wrong or odd value, an int where a float is usual) goes the full way, which also words the
+    error. ``stored``: the lines are a file's blob; else a float32 (L, 8) array (the baker's),
+    copied so the caller's array is never frozen.
+    """
+    if type(t) is not dict or t.keys() != _TRANSITION_FIELDS:
+        return None
+    src, dst, cost, motif, kind, lines = t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]
+    if not (type(src) is int and 0 <= src < n and type(dst) is int and 0 <= dst < n
+            and type(cost) is float and math.isfinite(cost)
+            and type(motif) is int and (motif == -1 or motif in ids) and kind in _TRANSITION_KINDS):
+        return None
+    if stored:
+        if not (type(lines) is dict and lines.keys() == _BLOB_FIELDS and lines["dtype"] == "<f4"):
+            return None
+        shape, data = lines["shape"], lines["bytes"]
+        if not (type(shape) is list and len(shape) == 2 and type(shape[0]) is int and shape[1] == 8
+                and type(shape[1]) is int and type(data) is bytes and len(data) == 32 * shape[0] >= 0):
+            return None
+        arr = np.frombuffer(data, "<f4").reshape(shape[0], 8)
+    else:
+        if not (type(lines) is np.ndarray and lines.dtype == np.float32 and lines.ndim == 2
+                and lines.shape[1] == 8):
+            return None
+        arr = lines.copy()
+        arr.flags.writeable = False
+    if not np.isfinite(arr).all():
+        return None
+    return {"from": src, "to": dst, "cost": cost, "motif": motif, "kind": kind, "lines": arr}
+
+
 def _validate(h: Any, n: int, stored: bool) -> dict:
     """Check a header against the schema and return it in canonical form.
 
@@ -413,6 +452,10 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     trans = []
     fields = ("from", "to", "cost", "motif", "kind", "lines")
     for j, t in enumerate(_list(h.get("transitions", []), "transitions")):
+        quick = _quick_transition(t, n, ids, stored)
+        if quick is not None:
+            trans.append(quick)
+            continue
         where = f"transitions[{j}]"
         t = _map(t, where, fields, fields)
         mid = _int(t["motif"], f"{where}.motif", -1, _INT32_MAX)

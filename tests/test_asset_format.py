@@ -123,6 +123,74 @@ def asset_path(tmp_path) -> Path:
 # ---------------------------------------------------------------------------
 
 
+STORED_TRANSITION_VARIANTS = {
+    "as written": lambda t: None,
+    "an int cost": lambda t: t.update(cost=2),
+    "a float frame index": lambda t: t.update({"from": 1.0}),
+    "a bool motif": lambda t: t.update(motif=True),
+    "a motif not in motifs": lambda t: t.update(motif=3),
+    "a frame past the end": lambda t: t.update(to=99),
+    "an unknown kind": lambda t: t.update(kind="jump"),
+    "a non-finite line": lambda t: t["lines"].update(bytes=struct.pack("<8f", *([0.0] * 7 + [float("nan")]))),
+    "lines of 7 columns": lambda t: t["lines"].update(shape=[1, 7], bytes=b"\0" * 28),
+    "a short blob": lambda t: t["lines"].update(bytes=b"\0" * 31),
+    "an extra key": lambda t: t.update(note="x"),
+    "float64 lines": lambda t: t["lines"].update(dtype="<f8", bytes=b"\0" * 64),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(STORED_TRANSITION_VARIANTS))
+def test_a_stored_transition_reads_the_same_through_the_quick_check(tmp_path, monkeypatch, variant):
+    # _quick_transition takes plainly right transitions at a glance; whatever it takes must come
+    # out as the field-by-field check gives it, and whatever it passes on is that check's to word.
+    from peopletex.asset_format import schema
+
+    path = rewrite(write_asset(tmp_path / "a.ptex"), lambda h: STORED_TRANSITION_VARIANTS[variant](h["transitions"][0]))
+
+    def read():
+        try:
+            with peopletex.load(path) as a:
+                return [(t.src, t.dst, t.cost, t.motif, t.kind, t.lines.tolist(), t.lines.dtype.str) for t in a.transitions]
+        except AssetError as exc:
+            return str(exc)
+
+    quick = read()
+    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
+    assert read() == quick
+
+
+WRITTEN_TRANSITION_VARIANTS = {
+    "float32 lines": lambda t: t.update(lines=np.array(t["lines"], np.float32).reshape(-1, 8)),
+    "listed lines": lambda t: None,
+    "float64 lines": lambda t: t.update(lines=np.array(t["lines"], np.float64).reshape(-1, 8)),
+    "big-endian lines": lambda t: t.update(lines=np.array(t["lines"], ">f4").reshape(-1, 8)),
+    "a numpy int frame": lambda t: t.update(lines=np.array(t["lines"], np.float32).reshape(-1, 8), to=np.int64(3)),
+    "an int cost": lambda t: t.update(lines=np.array(t["lines"], np.float32).reshape(-1, 8), cost=2),
+    "a non-finite line": lambda t: t.update(lines=np.full((1, 8), np.inf, np.float32)),
+    "lines of 7 columns": lambda t: t.update(lines=np.zeros((1, 7), np.float32)),
+    "a frame past the end": lambda t: t.update(lines=np.zeros((0, 8), np.float32), to=99),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(WRITTEN_TRANSITION_VARIANTS))
+def test_a_written_transition_makes_the_same_file_through_the_quick_check(tmp_path, monkeypatch, variant):
+    from peopletex.asset_format import schema
+
+    def written(name):
+        frames = make_frames()
+        header = make_header(frames)
+        for t in header["transitions"]:
+            WRITTEN_TRANSITION_VARIANTS[variant](t)
+        try:
+            return write_asset(tmp_path / name, frames, header).read_bytes()
+        except AssetError as exc:
+            return str(exc)
+
+    quick = written("quick.ptex")
+    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
+    assert written("full.ptex") == quick
+
+
 def test_round_trip_lossless_header_and_frames(tmp_path):
     frames = make_frames()
     header = make_header(frames)

@@ -218,13 +218,15 @@ def main(argv=None) -> int:
         print("-" * len(head))
         # (sprites, morphing, resident, prefetch, coarsest detail level, streamed at the level)
         top = MAX_DETAIL_LEVEL
-        rows = [(1, 0, False, False, top, False), (1, 1, False, False, top, False), (10, 1, False, False, top, False),
+        rows = [(1, 0, False, False, top, False), (1, 1, False, False, top, False), (10, 0, False, False, top, False),
+                (10, 1, False, False, top, False),
                 (10, 10, False, False, top, False), (100, 0, False, False, top, False),
                 (100, 10, False, False, top, False), (100, 10, False, False, top, True),
                 (100, 10, False, True, top, True), (100, 100, False, False, top, False),
                 (100, 10, True, False, top, False), (100, 10, False, False, 0, False),
                 (100, 10, False, True, 0, False), (100, 10, True, False, 0, False),
-                (1000, 0, False, False, top, False), (1000, 100, False, False, top, False)]
+                (1000, 0, False, False, top, False), (1000, 100, False, False, top, False),
+                (1000, 1000, False, False, top, False)]
         for n, k, resident, ahead, max_level, stream in rows:
             # a thousand sprites take a second or more a frame in software GL: fewer frames there
             m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident, ahead,

@@ -181,6 +181,7 @@ class Renderer:
         self._sprite_vao = None
         self._morph_vaos: dict[tuple[int, MorphParams], tuple[Any, Any]] = {}  # (lines, weights) -> program, vao
         self._morph_uniforms: dict[int, dict] = {}  # id(program) -> the seldom-changing uniforms last set
+        self._flat_lines = flat_line_limit(ctx.info)  # morphs with at most this many pairs read them flat
         self._blit_vao = None
         self.framebuffer = None
         self.size = None
@@ -549,6 +550,8 @@ class Renderer:
         """The morph program's #defines: its line count and uniform arrays' size, and the weight's
         exponents where they have a cheaper exact form (``line_weight`` in ``morph.frag``)."""
         defines = {"LINE_COUNT": n_lines, "LINE_SLOTS": max(1, n_lines)}
+        if 0 < n_lines <= self._flat_lines:
+            defines["LINES_FLAT"] = 1
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
         if self.morph_params.p == 0.5:
@@ -583,6 +586,17 @@ class Renderer:
 
 
 # ---------------------------------------------------------------------- helpers
+
+def flat_line_limit(info) -> int:
+    """The most line pairs a morph hands from its vertex to its fragment shader as flat inputs
+    (``LINES_FLAT`` in ``morph.frag``: three vec4 a pair), from the context's ``info``: what both
+    the vertex outputs and the fragment inputs hold, less one vec4 for the point and one for
+    the position (which some drivers count among the outputs). Morphs with more pairs read them
+    from uniforms."""
+    comps = min(int(info.get("GL_MAX_VERTEX_OUTPUT_COMPONENTS") or 64),
+                int(info.get("GL_MAX_FRAGMENT_INPUT_COMPONENTS") or 64))
+    return max(0, (comps // 4 - 2) // 3)
+
 
 def placed_pairs(lines, feet_a, feet_b, t: float) -> tuple[list, list, list]:
     """A morph's usable line pairs relative to each frame's feet, and the lines between them at

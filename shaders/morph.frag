@@ -36,8 +36,16 @@
 uniform sampler2DArray u_frames;
 
 // Per draw, a few vectors (software GL pays for every uniform set, a crowd sets them per sprite):
-uniform vec4 u_lines[3 * LINE_SLOTS];  // per pair i: [3i] the interpolated line (x0, y0, x1, y1),
-                                       // [3i + 1] the same line in frame a, [3i + 2] in frame b
+// The line pairs: per pair i, [3i] the interpolated line (x0, y0, x1, y1), [3i + 1] the same line
+// in frame a, [3i + 2] in frame b. With LINES_FLAT (where the driver has the inputs for them),
+// morph.vert hands them on from its uniforms as flat inputs, which software GL reads faster.
+#ifdef LINES_FLAT
+flat in vec4 v_lines[3 * LINE_SLOTS];
+#define LINE(k) v_lines[k]
+#else
+uniform vec4 u_lines[3 * LINE_SLOTS];
+#define LINE(k) u_lines[k]
+#endif
 uniform vec4 u_crops;                  // frames a's and b's crop top-left relative to its feet (ax, ay, bx, by)
 uniform ivec4 u_sizes;                 // their crops' width, height in texels (aw, ah, bw, bh)
 uniform ivec2 u_layers;                // their texture array layers (a, b)
@@ -77,9 +85,9 @@ void main() {
     vec2 sum_b = vec2(0.0);
     float sum_w = 0.0;
     for (int i = 0; i < LINE_COUNT; ++i) {
-        vec4 mid = u_lines[3 * i];
-        vec4 la = u_lines[3 * i + 1];
-        vec4 lb = u_lines[3 * i + 2];
+        vec4 mid = LINE(3 * i);
+        vec4 la = LINE(3 * i + 1);
+        vec4 lb = LINE(3 * i + 2);
         vec2 P = mid.xy;
         vec2 E = mid.zw - P;
         vec2 Pa = la.xy;

@@ -10,7 +10,19 @@ uniform vec4 u_rect;         // x0, y0, x1, y1 relative to the feet
 
 out vec2 v_local;            // this point relative to the feet, source pixels
 
+#ifdef LINES_FLAT
+// The line pairs (see morph.frag) handed on to the fragments as flat inputs: software GL reads
+// those in the warp's loop faster than the same uniforms (about a third, measured).
+uniform vec4 u_lines[3 * LINE_SLOTS];
+flat out vec4 v_lines[3 * LINE_SLOTS];
+#endif
+
 void main() {
+#ifdef LINES_FLAT
+    for (int k = 0; k < 3 * LINE_COUNT; ++k) {
+        v_lines[k] = u_lines[k];
+    }
+#endif
     vec2 local = mix(u_rect.xy, u_rect.zw, in_corner);
     vec2 world = u_place.xy + u_place.z * vec2(u_place.w * local.x, local.y);
     v_local = local;

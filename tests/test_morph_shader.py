@@ -102,8 +102,15 @@ CASES = [
 ]
 
 
+@pytest.mark.parametrize("flat", [True, False], ids=["flat lines", "uniform lines"])
 @pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-t{c[1]}-s{c[3]}-f{int(c[4])}" for c in CASES])
-def test_glsl_morph_matches_the_numpy_reference(gl, asset, case):
+def test_glsl_morph_matches_the_numpy_reference(gl, asset, case, flat, monkeypatch):
+    # Both ways the shader gets its lines: as flat inputs from morph.vert (a few pairs, the
+    # default where the driver has the inputs) and as uniforms (more pairs than that).
+    import peopletex.runtime.renderer as renderer_module
+
+    if not flat:
+        monkeypatch.setattr(renderer_module, "flat_line_limit", lambda info: 0)
     kind, t, pos, scale, flip, params = case
     if kind == "box":
         lines = box_lines(asset, 0, 1)
@@ -227,15 +234,27 @@ def test_a_morph_with_an_empty_frame_fades_the_other(renderer, asset):
     assert np.abs(got - np.floor(still * 0.75 + 0.5)).max() <= 1
 
 
-def test_more_lines_than_the_smallest_program_takes(renderer, asset):
-    base = box_lines(asset, 0, 1)
-    lines = np.concatenate([base] * 3)  # 12 lines: the 16-line variant of the shader
+def test_more_lines_than_the_flat_inputs_hold(renderer, asset):
+    from peopletex.runtime.renderer import flat_line_limit
+
+    limit = flat_line_limit(renderer.ctx.info)  # 10 on llvmpipe
+    lines = np.concatenate([box_lines(asset, 0, 1)] * (limit // 4 + 1))[: limit + 2]  # read from uniforms
     view = MorphView(0, 1, 0.5, lines)
     renderer.draw([(asset, view, 32, 60)])
     got = renderer.read_rgba(premultiplied=True)
     ref = reference(asset, view, (32, 60))
     keep = ~edge_mask(ref)
     assert np.abs(got.astype(np.int16) - ref)[keep].max() <= 2
+
+
+def test_the_flat_line_limit_leaves_room_for_the_point_and_the_position():
+    from peopletex.runtime.renderer import flat_line_limit
+
+    llvmpipe = {"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 128, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 128}
+    assert flat_line_limit(llvmpipe) == 10  # 32 vec4, less 2, three a pair
+    assert flat_line_limit({**llvmpipe, "GL_MAX_VERTEX_OUTPUT_COMPONENTS": 64}) == 4  # the smaller side
+    assert flat_line_limit({}) == 4  # unsaid: GL 3.3's least vertex outputs
+    assert flat_line_limit({"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 8, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 8}) == 0
 
 
 def test_a_degenerate_line_is_dropped_for_both_frames_as_in_the_shader():

@@ -34,6 +34,8 @@ def test_every_package_shader_compiles_and_links(gl):
             ("sprite.vert", "sprite.frag", None),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 0, "LINE_SLOTS": 1}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_SLOTS": 64}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": 1, "LINE_SLOTS": 1, "LINES_FLAT": 1}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": 10, "LINE_SLOTS": 10, "LINES_FLAT": 1}),
             ("blit.vert", "blit.frag", None),
         ):
             prog = cache.get(vert, frag, defines)

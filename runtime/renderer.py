@@ -587,15 +587,19 @@ class Renderer:
 
 # ---------------------------------------------------------------------- helpers
 
+#: vec4 vertex outputs the morph uses besides its lines: the point, the five flat values
+#: (``morph.vert``), and the position, which some drivers count among the outputs.
+_MORPH_OUTPUTS = 7
+
+
 def flat_line_limit(info) -> int:
     """The most line pairs a morph hands from its vertex to its fragment shader as flat inputs
     (``LINES_FLAT`` in ``morph.frag``: three vec4 a pair), from the context's ``info``: what both
-    the vertex outputs and the fragment inputs hold, less one vec4 for the point and one for
-    the position (which some drivers count among the outputs). Morphs with more pairs read them
-    from uniforms."""
+    the vertex outputs and the fragment inputs hold, less the morph's other outputs. Morphs
+    with more pairs read them from uniforms."""
     comps = min(int(info.get("GL_MAX_VERTEX_OUTPUT_COMPONENTS") or 64),
                 int(info.get("GL_MAX_FRAGMENT_INPUT_COMPONENTS") or 64))
-    return max(0, (comps // 4 - 2) // 3)
+    return max(0, (comps // 4 - _MORPH_OUTPUTS) // 3)
 
 
 def placed_pairs(lines, feet_a, feet_b, t: float) -> tuple[list, list, list]:

@@ -14,7 +14,7 @@
 // are cross-dissolved (1 - t) A + t B in premultiplied space. In a mirrored
 // join frame b is its mirror image about its feet: its lines are given in
 // that image and it is sampled at (-x, y). Both frames are held at one
-// detail level: a texel covers u_texel x u_texel crop pixels, so crop
+// detail level: a texel covers `texel` x `texel` crop pixels, so crop
 // coordinates are divided by it before sampling.
 //
 // The renderer draws the end weights (t = 0 or 1) as still frames, so t is
@@ -28,17 +28,21 @@
 // one bounded by a uniform (bench/render.py's ten morphing sprites), and it
 // leaves out the pairs with a line too short to warp along before drawing
 // (runtime/morph_reference.py:usable_pairs), so the loop has no test for them.
-// LINE_SLOTS (LINE_COUNT, or 1 for none) sizes the uniform arrays; MORPH_SQUARE
+// LINE_SLOTS (LINE_COUNT, or 1 for none) sizes the line arrays; MORPH_SQUARE
 // and MORPH_ROOT_LENGTH: see line_weight.
+//
+// Everything per draw reaches this shader as flat inputs that morph.vert hands
+// on from its uniforms: software GL reads a flat input faster than a uniform
+// (the ten morphing sprites' draw, measured: about a tenth for these values,
+// a third for the lines in the loop).
 
 #include "bilinear.glsl"
 
 uniform sampler2DArray u_frames;
 
-// Per draw, a few vectors (software GL pays for every uniform set, a crowd sets them per sprite):
 // The line pairs: per pair i, [3i] the interpolated line (x0, y0, x1, y1), [3i + 1] the same line
-// in frame a, [3i + 2] in frame b. With LINES_FLAT (where the driver has the inputs for them),
-// morph.vert hands them on from its uniforms as flat inputs, which software GL reads faster.
+// in frame a, [3i + 2] in frame b. Flat inputs with LINES_FLAT (where the driver has the inputs
+// for them: flat_line_limit in runtime/renderer.py), else uniforms.
 #ifdef LINES_FLAT
 flat in vec4 v_lines[3 * LINE_SLOTS];
 #define LINE(k) v_lines[k]
@@ -46,14 +50,13 @@ flat in vec4 v_lines[3 * LINE_SLOTS];
 uniform vec4 u_lines[3 * LINE_SLOTS];
 #define LINE(k) u_lines[k]
 #endif
-uniform vec4 u_crops;                  // frames a's and b's crop top-left relative to its feet (ax, ay, bx, by)
-uniform ivec4 u_sizes;                 // their crops' width, height in texels (aw, ah, bw, bh)
-uniform ivec2 u_layers;                // their texture array layers (a, b)
-uniform vec3 u_blend;                  // t in (0, 1) (0 would be all frame a, 1 all frame b);
+flat in vec4 v_crops;                  // frames a's and b's crop top-left relative to its feet (ax, ay, bx, by)
+flat in ivec4 v_sizes;                 // their crops' width, height in texels (aw, ah, bw, bh)
+flat in ivec2 v_layers;                // their texture array layers (a, b)
+flat in vec3 v_blend;                  // t in (0, 1) (0 would be all frame a, 1 all frame b);
                                        // crop pixels per texel along a side (2**detail level);
                                        // -1 where frame b is its mirror image about its feet (a mirrored join)
-// Per program:
-uniform vec3 u_abp;                    // the weight parameters a, b, p
+flat in vec3 v_abp;                    // the weight parameters a, b, p
 
 in vec2 v_local;
 
@@ -68,14 +71,14 @@ vec2 perp(vec2 v) {
 // product and a square root: the same weight, fewer instructions per line.
 float line_weight(float len, float dist) {
 #ifdef MORPH_ROOT_LENGTH
-    float k = sqrt(len) / (u_abp.x + dist);
+    float k = sqrt(len) / (v_abp.x + dist);
 #else
-    float k = pow(len, u_abp.z) / (u_abp.x + dist);
+    float k = pow(len, v_abp.z) / (v_abp.x + dist);
 #endif
 #ifdef MORPH_SQUARE
     return k * k;
 #else
-    return pow(k, u_abp.y);
+    return pow(k, v_abp.y);
 #endif
 }
 
@@ -114,9 +117,9 @@ void main() {
         Sa += sum_a / sum_w;
         Sb += sum_b / sum_w;
     }
-    float t = u_blend.x;
-    float texel = u_blend.y;
-    vec4 A = sample_bilinear(u_frames, (Sa - u_crops.xy) / texel, u_sizes.xy, u_layers.x);
-    vec4 B = sample_bilinear(u_frames, (vec2(u_blend.z * Sb.x, Sb.y) - u_crops.zw) / texel, u_sizes.zw, u_layers.y);
+    float t = v_blend.x;
+    float texel = v_blend.y;
+    vec4 A = sample_bilinear(u_frames, (Sa - v_crops.xy) / texel, v_sizes.xy, v_layers.x);
+    vec4 B = sample_bilinear(u_frames, (vec2(v_blend.z * Sb.x, Sb.y) - v_crops.zw) / texel, v_sizes.zw, v_layers.y);
     f_color = (1.0 - t) * A + t * B;
 }

@@ -237,7 +237,7 @@ def test_a_morph_with_an_empty_frame_fades_the_other(renderer, asset):
 def test_more_lines_than_the_flat_inputs_hold(renderer, asset):
     from peopletex.runtime.renderer import flat_line_limit
 
-    limit = flat_line_limit(renderer.ctx.info)  # 10 on llvmpipe
+    limit = flat_line_limit(renderer.ctx.info)  # 8 on llvmpipe
     lines = np.concatenate([box_lines(asset, 0, 1)] * (limit // 4 + 1))[: limit + 2]  # read from uniforms
     view = MorphView(0, 1, 0.5, lines)
     renderer.draw([(asset, view, 32, 60)])
@@ -247,14 +247,14 @@ def test_more_lines_than_the_flat_inputs_hold(renderer, asset):
     assert np.abs(got.astype(np.int16) - ref)[keep].max() <= 2
 
 
-def test_the_flat_line_limit_leaves_room_for_the_point_and_the_position():
+def test_the_flat_line_limit_leaves_room_for_the_morphs_other_outputs():
     from peopletex.runtime.renderer import flat_line_limit
 
     llvmpipe = {"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 128, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 128}
-    assert flat_line_limit(llvmpipe) == 10  # 32 vec4, less 2, three a pair
-    assert flat_line_limit({**llvmpipe, "GL_MAX_VERTEX_OUTPUT_COMPONENTS": 64}) == 4  # the smaller side
-    assert flat_line_limit({}) == 4  # unsaid: GL 3.3's least vertex outputs
-    assert flat_line_limit({"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 8, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 8}) == 0
+    assert flat_line_limit(llvmpipe) == 8  # 32 vec4, less 7 for the rest, three a pair
+    assert flat_line_limit({**llvmpipe, "GL_MAX_VERTEX_OUTPUT_COMPONENTS": 64}) == 3  # the smaller side
+    assert flat_line_limit({}) == 3  # unsaid: GL 3.3's least vertex outputs
+    assert flat_line_limit({"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 16, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 16}) == 0
 
 
 def test_a_degenerate_line_is_dropped_for_both_frames_as_in_the_shader():

@@ -28,6 +28,9 @@ def names_line(message: str, name: str, line: int) -> bool:
 
 
 def test_every_package_shader_compiles_and_links(gl):
+    from peopletex.runtime.renderer import flat_line_limit
+
+    most = flat_line_limit(gl.info)  # the most pairs a morph reads as flat inputs on this driver
     cache = sl.ProgramCache(gl)
     try:
         for vert, frag, defines in (
@@ -35,7 +38,7 @@ def test_every_package_shader_compiles_and_links(gl):
             ("morph.vert", "morph.frag", {"LINE_COUNT": 0, "LINE_SLOTS": 1}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_SLOTS": 64}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 1, "LINE_SLOTS": 1, "LINES_FLAT": 1}),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": 10, "LINE_SLOTS": 10, "LINES_FLAT": 1}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": most, "LINE_SLOTS": most, "LINES_FLAT": 1}),
             ("blit.vert", "blit.frag", None),
         ):
             prog = cache.get(vert, frag, defines)

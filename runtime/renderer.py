@@ -529,15 +529,14 @@ class Renderer:
         if last.get("target") != target_size:
             prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
             last["target"] = target_size
-        if n_lines and last.get("abp") != self.morph_params:  # with no lines, the program has no weights
-            p = self.morph_params
-            prog["u_abp"].value = (p.a, p.b, p.p)
-            last["abp"] = p
+        if n_lines and last.get("weights") != self.morph_params:  # with no lines, the program has no weights
+            prog["u_weights"].value = (self.morph_params.a, self.morph_params.b)
+            last["weights"] = self.morph_params
         flip = bool(item.flip) != bool(view.mirrored)
         prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
         if n_lines:
-            prog["u_lines"].write(np.array([v for row in zip(mid, rel_a, rel_b) for v in row], "f4").tobytes())
+            prog["u_lines"].write(np.array(line_constants(mid, rel_a, rel_b, self.morph_params.p), "f4").tobytes())
         prog["u_crops"].value = (crop_a[0], crop_a[1], crop_b[0], crop_b[1])
         prog["u_sizes"].value = cache.size_of(fa) + cache.size_of(fb)
         prog["u_layers"].value = (int(layers[fa]), int(layers[fb]))
@@ -547,15 +546,14 @@ class Renderer:
         return 1
 
     def _morph_defines(self, n_lines: int) -> dict:
-        """The morph program's #defines: its line count and uniform arrays' size, and the weight's
-        exponents where they have a cheaper exact form (``line_weight`` in ``morph.frag``)."""
-        defines = {"LINE_COUNT": n_lines, "LINE_SLOTS": max(1, n_lines)}
+        """The morph program's #defines: its line count and line arrays' size, whether the lines are
+        flat inputs, and the weight's exponent where it has a cheaper exact form (``line_weight``
+        in ``morph.frag``)."""
+        defines = {"LINE_COUNT": n_lines, "LINE_VEC4S": max(1, LINE_VEC4 * n_lines)}
         if 0 < n_lines <= self._flat_lines:
             defines["LINES_FLAT"] = 1
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
-        if self.morph_params.p == 0.5:
-            defines["MORPH_ROOT_LENGTH"] = 1
         return defines
 
     # ----------------------------------------------------------------- upkeep
@@ -592,14 +590,48 @@ class Renderer:
 _MORPH_OUTPUTS = 7
 
 
+#: vec4 a morph's line pair takes in its shaders (:func:`line_constants`).
+LINE_VEC4 = 6
+
+
 def flat_line_limit(info) -> int:
     """The most line pairs a morph hands from its vertex to its fragment shader as flat inputs
-    (``LINES_FLAT`` in ``morph.frag``: three vec4 a pair), from the context's ``info``: what both
-    the vertex outputs and the fragment inputs hold, less the morph's other outputs. Morphs
-    with more pairs read them from uniforms."""
+    (``LINES_FLAT`` in ``morph.frag``: :data:`LINE_VEC4` vec4 a pair), from the context's ``info``:
+    what both the vertex outputs and the fragment inputs hold, less the morph's other outputs.
+    Morphs with more pairs read them from uniforms."""
     comps = min(int(info.get("GL_MAX_VERTEX_OUTPUT_COMPONENTS") or 64),
                 int(info.get("GL_MAX_FRAGMENT_INPUT_COMPONENTS") or 64))
-    return max(0, (comps // 4 - _MORPH_OUTPUTS) // 3)
+    return max(0, (comps // 4 - _MORPH_OUTPUTS) // LINE_VEC4)
+
+
+def line_constants(mid, rel_a, rel_b, p: float) -> list[float]:
+    """What ``morph.frag`` reads of each usable line pair (:func:`placed_pairs`): the terms of
+    :func:`~peopletex.runtime.morph_reference.pair_map` and of the weight that do not depend on the
+    point, :data:`LINE_VEC4` vec4 a pair, flattened::
+
+        P, E / |E|^2        (E = Q - P, the in-between line)
+        perp(E) / |E|, Q
+        P'a, E'a            (the line in frame a)
+        perp(E'a) / |E'a|, P'b
+        E'b, perp(E'b) / |E'b|
+        |E|^p, 0, 0, 0
+
+    so that ``u = (X - P) . E / |E|^2``, ``v = (X - P) . perp(E) / |E|`` and
+    ``X' = P' + u E' + v perp(E') / |E'|`` with ``perp(x, y) = (-y, x)``.
+    """
+    out: list[float] = []
+    for (px, py, qx, qy), (ax, ay, aqx, aqy), (bx, by, bqx, bqy) in zip(mid, rel_a, rel_b):
+        ex, ey = qx - px, qy - py
+        eax, eay = aqx - ax, aqy - ay
+        ebx, eby = bqx - bx, bqy - by
+        length, la, lb = math.hypot(ex, ey), math.hypot(eax, eay), math.hypot(ebx, eby)
+        out += [px, py, ex / (length * length), ey / (length * length),
+                -ey / length, ex / length, qx, qy,
+                ax, ay, eax, eay,
+                -eay / la, eax / la, bx, by,
+                ebx, eby, -eby / lb, ebx / lb,
+                length ** p, 0.0, 0.0, 0.0]
+    return out
 
 
 def placed_pairs(lines, feet_a, feet_b, t: float) -> tuple[list, list, list]:

@@ -28,26 +28,28 @@
 // one bounded by a uniform (bench/render.py's ten morphing sprites), and it
 // leaves out the pairs with a line too short to warp along before drawing
 // (runtime/morph_reference.py:usable_pairs), so the loop has no test for them.
-// LINE_SLOTS (LINE_COUNT, or 1 for none) sizes the line arrays; MORPH_SQUARE
-// and MORPH_ROOT_LENGTH: see line_weight.
+// Each pair comes as the constants of the formulas above that do not depend
+// on X, worked out once on the CPU (runtime/renderer.py:line_constants): six
+// vec4, LINE_VEC4S in all (at least 1). MORPH_SQUARE: see line_weight.
 //
 // Everything per draw reaches this shader as flat inputs that morph.vert hands
 // on from its uniforms: software GL reads a flat input faster than a uniform
 // (the ten morphing sprites' draw, measured: about a tenth for these values,
-// a third for the lines in the loop).
+// a third for the lines in the loop). Where the driver has too few inputs for
+// the lines (flat_line_limit in runtime/renderer.py), they stay uniforms.
 
 #include "bilinear.glsl"
 
 uniform sampler2DArray u_frames;
 
-// The line pairs: per pair i, [3i] the interpolated line (x0, y0, x1, y1), [3i + 1] the same line
-// in frame a, [3i + 2] in frame b. Flat inputs with LINES_FLAT (where the driver has the inputs
-// for them: flat_line_limit in runtime/renderer.py), else uniforms.
+// Per pair i, from LINE(6 i): the interpolated line's P and E / |E|^2 (E = Q - P); perp(E) / |E|
+// and Q; frame a's P' and E'; perp(E') / |E'| and frame b's P'; its E' and perp(E') / |E'|;
+// |E|^p (the weight's length term) and three zeros. Flat inputs with LINES_FLAT, else uniforms.
 #ifdef LINES_FLAT
-flat in vec4 v_lines[3 * LINE_SLOTS];
+flat in vec4 v_lines[LINE_VEC4S];
 #define LINE(k) v_lines[k]
 #else
-uniform vec4 u_lines[3 * LINE_SLOTS];
+uniform vec4 u_lines[LINE_VEC4S];
 #define LINE(k) u_lines[k]
 #endif
 flat in vec4 v_crops;                  // frames a's and b's crop top-left relative to its feet (ax, ay, bx, by)
@@ -56,29 +58,20 @@ flat in ivec2 v_layers;                // their texture array layers (a, b)
 flat in vec3 v_blend;                  // t in (0, 1) (0 would be all frame a, 1 all frame b);
                                        // crop pixels per texel along a side (2**detail level);
                                        // -1 where frame b is its mirror image about its feet (a mirrored join)
-flat in vec3 v_abp;                    // the weight parameters a, b, p
+flat in vec2 v_weights;                // the weight parameters a, b
 
 in vec2 v_local;
 
 out vec4 f_color;
 
-vec2 perp(vec2 v) {
-    return vec2(-v.y, v.x);
-}
-
-// (len^p / (a + dist))^b. The loader #defines MORPH_SQUARE where b is 2 and
-// MORPH_ROOT_LENGTH where p is 1/2 (the defaults), so those powers become a
-// product and a square root: the same weight, fewer instructions per line.
-float line_weight(float len, float dist) {
-#ifdef MORPH_ROOT_LENGTH
-    float k = sqrt(len) / (v_abp.x + dist);
-#else
-    float k = pow(len, v_abp.z) / (v_abp.x + dist);
-#endif
+// (|E|^p / (a + dist))^b, from |E|^p. The loader #defines MORPH_SQUARE where b is 2 (the default),
+// so that power is a product: the same weight, fewer instructions per line.
+float line_weight(float len_p, float dist) {
+    float k = len_p / (v_weights.x + dist);
 #ifdef MORPH_SQUARE
     return k * k;
 #else
-    return pow(k, v_abp.y);
+    return pow(k, v_weights.y);
 #endif
 }
 
@@ -88,25 +81,18 @@ void main() {
     vec2 sum_b = vec2(0.0);
     float sum_w = 0.0;
     for (int i = 0; i < LINE_COUNT; ++i) {
-        vec4 mid = LINE(3 * i);
-        vec4 la = LINE(3 * i + 1);
-        vec4 lb = LINE(3 * i + 2);
-        vec2 P = mid.xy;
-        vec2 E = mid.zw - P;
-        vec2 Pa = la.xy;
-        vec2 Ea = la.zw - Pa;
-        vec2 Pb = lb.xy;
-        vec2 Eb = lb.zw - Pb;
-        float len = length(E);
-        float len_a = length(Ea);
-        float len_b = length(Eb);
-        vec2 R = X - P;
-        float u = dot(R, E) / (len * len);
-        float v = dot(R, perp(E)) / len;
-        vec2 Xa = Pa + u * Ea + v * perp(Ea) / len_a;
-        vec2 Xb = Pb + u * Eb + v * perp(Eb) / len_b;
-        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - mid.zw) : abs(v));
-        float w = line_weight(len, dist);
+        vec4 c0 = LINE(6 * i);      // P, E / |E|^2
+        vec4 c1 = LINE(6 * i + 1);  // perp(E) / |E|, Q
+        vec4 c2 = LINE(6 * i + 2);  // frame a: P', E'
+        vec4 c3 = LINE(6 * i + 3);  // frame a: perp(E') / |E'|; frame b: P'
+        vec4 c4 = LINE(6 * i + 4);  // frame b: E', perp(E') / |E'|
+        vec2 R = X - c0.xy;
+        float u = dot(R, c0.zw);
+        float v = dot(R, c1.xy);
+        vec2 Xa = c2.xy + u * c2.zw + v * c3.xy;
+        vec2 Xb = c3.zw + u * c4.xy + v * c4.zw;
+        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - c1.zw) : abs(v));
+        float w = line_weight(LINE(6 * i + 5).x, dist);
         sum_a += w * (Xa - X);
         sum_b += w * (Xb - X);
         sum_w += w;

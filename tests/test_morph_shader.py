@@ -237,7 +237,7 @@ def test_a_morph_with_an_empty_frame_fades_the_other(renderer, asset):
 def test_more_lines_than_the_flat_inputs_hold(renderer, asset):
     from peopletex.runtime.renderer import flat_line_limit
 
-    limit = flat_line_limit(renderer.ctx.info)  # 8 on llvmpipe
+    limit = flat_line_limit(renderer.ctx.info)  # 4 on llvmpipe
     lines = np.concatenate([box_lines(asset, 0, 1)] * (limit // 4 + 1))[: limit + 2]  # read from uniforms
     view = MorphView(0, 1, 0.5, lines)
     renderer.draw([(asset, view, 32, 60)])
@@ -247,14 +247,36 @@ def test_more_lines_than_the_flat_inputs_hold(renderer, asset):
     assert np.abs(got.astype(np.int16) - ref)[keep].max() <= 2
 
 
+def test_the_line_constants_give_the_references_pair_map():
+    # What morph.frag works out from line_constants, per pair and point, is pair_map's u, v and X'
+    # toward both frames, and the weight's |E|^p.
+    from peopletex.runtime.renderer import LINE_VEC4, line_constants
+
+    rng = np.random.default_rng(6)
+    n = 5
+    mid, rel_a, rel_b = (rng.uniform(-60, 60, (n, 4)) for _ in range(3))
+    c = np.array(line_constants(mid.tolist(), rel_a.tolist(), rel_b.tolist(), 0.7)).reshape(n, LINE_VEC4, 4)
+    for i in range(n):
+        for x, y in rng.uniform(-80, 80, (6, 2)):
+            r = np.array([x, y]) - c[i, 0, :2]
+            u, v = r @ c[i, 0, 2:], r @ c[i, 1, :2]
+            xa = c[i, 2, :2] + u * c[i, 2, 2:] + v * c[i, 3, :2]
+            xb = c[i, 3, 2:] + u * c[i, 4, :2] + v * c[i, 4, 2:]
+            for got, src in ((xa, rel_a[i]), (xb, rel_b[i])):
+                want = mr.pair_map(x, y, mid[i], src)
+                np.testing.assert_allclose([*got, u, v], want, rtol=1e-9, atol=1e-9)
+        np.testing.assert_allclose(c[i, 1, 2:], mid[i, 2:])  # Q, for the distance past the line's end
+        assert c[i, 5, 0] == pytest.approx(np.hypot(*(mid[i, 2:] - mid[i, :2])) ** 0.7)
+
+
 def test_the_flat_line_limit_leaves_room_for_the_morphs_other_outputs():
     from peopletex.runtime.renderer import flat_line_limit
 
     llvmpipe = {"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 128, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 128}
-    assert flat_line_limit(llvmpipe) == 8  # 32 vec4, less 7 for the rest, three a pair
-    assert flat_line_limit({**llvmpipe, "GL_MAX_VERTEX_OUTPUT_COMPONENTS": 64}) == 3  # the smaller side
-    assert flat_line_limit({}) == 3  # unsaid: GL 3.3's least vertex outputs
-    assert flat_line_limit({"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 16, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 16}) == 0
+    assert flat_line_limit(llvmpipe) == 4  # 32 vec4, less 7 for the rest, six a pair
+    assert flat_line_limit({**llvmpipe, "GL_MAX_VERTEX_OUTPUT_COMPONENTS": 64}) == 1  # the smaller side
+    assert flat_line_limit({}) == 1  # unsaid: GL 3.3's least vertex outputs
+    assert flat_line_limit({"GL_MAX_VERTEX_OUTPUT_COMPONENTS": 40, "GL_MAX_FRAGMENT_INPUT_COMPONENTS": 128}) == 0
 
 
 def test_a_degenerate_line_is_dropped_for_both_frames_as_in_the_shader():

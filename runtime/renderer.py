@@ -530,12 +530,14 @@ class Renderer:
             prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
             last["target"] = target_size
         if n_lines and last.get("weights") != self.morph_params:  # with no lines, the program has no weights
-            prog["u_weights"].value = (self.morph_params.a, self.morph_params.b)
+            prog["u_weights"].value = (self.morph_params.a, self.morph_params.b, self.morph_params.p)
             last["weights"] = self.morph_params
         flip = bool(item.flip) != bool(view.mirrored)
         prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
-        if n_lines:
+        if n_lines > self._flat_lines:  # uniforms: the lines as they are (see morph.frag)
+            prog["u_lines"].write(np.array([v for row in zip(mid, rel_a, rel_b) for v in row], "f4").tobytes())
+        elif n_lines:  # flat inputs: their constants
             prog["u_lines"].write(np.array(line_constants(mid, rel_a, rel_b, self.morph_params.p), "f4").tobytes())
         prog["u_crops"].value = (crop_a[0], crop_a[1], crop_b[0], crop_b[1])
         prog["u_sizes"].value = cache.size_of(fa) + cache.size_of(fb)
@@ -547,13 +549,16 @@ class Renderer:
 
     def _morph_defines(self, n_lines: int) -> dict:
         """The morph program's #defines: its line count and line arrays' size, whether the lines are
-        flat inputs, and the weight's exponent where it has a cheaper exact form (``line_weight``
-        in ``morph.frag``)."""
-        defines = {"LINE_COUNT": n_lines, "LINE_VEC4S": max(1, LINE_VEC4 * n_lines)}
-        if 0 < n_lines <= self._flat_lines:
+        flat inputs, and the weight's exponents where they have a cheaper exact form
+        (``line_weight`` in ``morph.frag``)."""
+        flat = 0 < n_lines <= self._flat_lines
+        defines = {"LINE_COUNT": n_lines, "LINE_VEC4S": max(1, (LINE_VEC4 if flat else 3) * n_lines)}
+        if flat:
             defines["LINES_FLAT"] = 1
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
+        if self.morph_params.p == 0.5 and not flat:
+            defines["MORPH_ROOT_LENGTH"] = 1
         return defines
 
     # ----------------------------------------------------------------- upkeep
@@ -590,7 +595,7 @@ class Renderer:
 _MORPH_OUTPUTS = 7
 
 
-#: vec4 a morph's line pair takes in its shaders (:func:`line_constants`).
+#: vec4 a morph's line pair takes as flat inputs (:func:`line_constants`; as uniforms, three).
 LINE_VEC4 = 6
 
 

@@ -28,9 +28,8 @@
 // one bounded by a uniform (bench/render.py's ten morphing sprites), and it
 // leaves out the pairs with a line too short to warp along before drawing
 // (runtime/morph_reference.py:usable_pairs), so the loop has no test for them.
-// Each pair comes as the constants of the formulas above that do not depend
-// on X, worked out once on the CPU (runtime/renderer.py:line_constants): six
-// vec4, LINE_VEC4S in all (at least 1). MORPH_SQUARE: see line_weight.
+// LINE_VEC4S sizes the line array (at least 1); MORPH_SQUARE: see line_weight;
+// MORPH_ROOT_LENGTH (p = 1/2, the default) takes |E|^p as a square root.
 //
 // Everything per draw reaches this shader as flat inputs that morph.vert hands
 // on from its uniforms: software GL reads a flat input faster than a uniform
@@ -42,9 +41,14 @@
 
 uniform sampler2DArray u_frames;
 
-// Per pair i, from LINE(6 i): the interpolated line's P and E / |E|^2 (E = Q - P); perp(E) / |E|
-// and Q; frame a's P' and E'; perp(E') / |E'| and frame b's P'; its E' and perp(E') / |E'|;
-// |E|^p (the weight's length term) and three zeros. Flat inputs with LINES_FLAT, else uniforms.
+// The line pairs. With LINES_FLAT (as many as the driver's inputs hold: flat_line_limit in
+// runtime/renderer.py) they are flat inputs, each pair the terms of the formulas above that do
+// not depend on X, worked out on the CPU (runtime/renderer.py:line_constants), six vec4 from
+// LINE(6 i): the interpolated line's P and E / |E|^2 (E = Q - P); perp(E) / |E| and Q; frame a's
+// P' and E'; perp(E') / |E'| and frame b's P'; its E' and perp(E') / |E'|; |E|^p and three zeros.
+// Otherwise they are uniforms, three vec4 a pair from LINE(3 i): the interpolated line
+// (x0, y0, x1, y1), the same line in frame a, in frame b; every uniform read costs software GL
+// more than the arithmetic it would save, so the terms are worked out here.
 #ifdef LINES_FLAT
 flat in vec4 v_lines[LINE_VEC4S];
 #define LINE(k) v_lines[k]
@@ -58,7 +62,7 @@ flat in ivec2 v_layers;                // their texture array layers (a, b)
 flat in vec3 v_blend;                  // t in (0, 1) (0 would be all frame a, 1 all frame b);
                                        // crop pixels per texel along a side (2**detail level);
                                        // -1 where frame b is its mirror image about its feet (a mirrored join)
-flat in vec2 v_weights;                // the weight parameters a, b
+flat in vec3 v_weights;                // the weight parameters a, b, p
 
 in vec2 v_local;
 
@@ -81,18 +85,41 @@ void main() {
     vec2 sum_b = vec2(0.0);
     float sum_w = 0.0;
     for (int i = 0; i < LINE_COUNT; ++i) {
+#ifdef LINES_FLAT
         vec4 c0 = LINE(6 * i);      // P, E / |E|^2
         vec4 c1 = LINE(6 * i + 1);  // perp(E) / |E|, Q
         vec4 c2 = LINE(6 * i + 2);  // frame a: P', E'
         vec4 c3 = LINE(6 * i + 3);  // frame a: perp(E') / |E'|; frame b: P'
         vec4 c4 = LINE(6 * i + 4);  // frame b: E', perp(E') / |E'|
+        float len_p = LINE(6 * i + 5).x;
+        vec2 Q = c1.zw;
         vec2 R = X - c0.xy;
         float u = dot(R, c0.zw);
         float v = dot(R, c1.xy);
         vec2 Xa = c2.xy + u * c2.zw + v * c3.xy;
         vec2 Xb = c3.zw + u * c4.xy + v * c4.zw;
-        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - c1.zw) : abs(v));
-        float w = line_weight(LINE(6 * i + 5).x, dist);
+#else
+        vec4 mid = LINE(3 * i);
+        vec4 la = LINE(3 * i + 1);
+        vec4 lb = LINE(3 * i + 2);
+        vec2 E = mid.zw - mid.xy;
+        vec2 Ea = la.zw - la.xy;
+        vec2 Eb = lb.zw - lb.xy;
+        float len = length(E);
+#ifdef MORPH_ROOT_LENGTH
+        float len_p = sqrt(len);  // p = 1/2, the default
+#else
+        float len_p = pow(len, v_weights.z);
+#endif
+        vec2 Q = mid.zw;
+        vec2 R = X - mid.xy;
+        float u = dot(R, E) / (len * len);
+        float v = dot(R, vec2(-E.y, E.x)) / len;
+        vec2 Xa = la.xy + u * Ea + v * vec2(-Ea.y, Ea.x) / length(Ea);
+        vec2 Xb = lb.xy + u * Eb + v * vec2(-Eb.y, Eb.x) / length(Eb);
+#endif
+        float dist = u < 0.0 ? length(R) : (u > 1.0 ? length(X - Q) : abs(v));
+        float w = line_weight(len_p, dist);
         sum_a += w * (Xa - X);
         sum_b += w * (Xb - X);
         sum_w += w;

@@ -13,14 +13,14 @@ uniform vec4 u_crops;        // see morph.frag's v_crops, v_sizes, v_layers, v_b
 uniform ivec4 u_sizes;
 uniform ivec2 u_layers;
 uniform vec3 u_blend;
-uniform vec2 u_weights;
+uniform vec3 u_weights;
 
 out vec2 v_local;            // this point relative to the feet, source pixels
 flat out vec4 v_crops;
 flat out ivec4 v_sizes;
 flat out ivec2 v_layers;
 flat out vec3 v_blend;
-flat out vec2 v_weights;
+flat out vec3 v_weights;
 
 #ifdef LINES_FLAT
 uniform vec4 u_lines[LINE_VEC4S];  // see morph.frag

@@ -36,7 +36,7 @@ def test_every_package_shader_compiles_and_links(gl):
         for vert, frag, defines in (
             ("sprite.vert", "sprite.frag", None),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 0, "LINE_VEC4S": 1}),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_VEC4S": 64 * LINE_VEC4}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_VEC4S": 64 * 3}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 1, "LINE_VEC4S": LINE_VEC4, "LINES_FLAT": 1}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": most, "LINE_VEC4S": most * LINE_VEC4, "LINES_FLAT": 1}),
             ("blit.vert", "blit.frag", None),

@@ -352,19 +352,10 @@ def edge_positions(features: dict[str, np.ndarray]) -> np.ndarray:
     return np.stack([x, x + w, y, y + h], axis=1).astype(np.float64)
 
 
-def fixed_edges(edges: np.ndarray, frame: int, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:
-    """Which of the four edges move less than ``threshold`` pixels over frame +- window."""
-    lo, hi = max(0, frame - window), min(len(edges), frame + window + 1)
-    part = edges[lo:hi]
-    part = part[np.isfinite(part).all(axis=1)]
-    if len(part) == 0:
-        return np.zeros(4, bool)
-    return (part.max(axis=0) - part.min(axis=0)) < threshold
-
-
 def fixed_edge_table(edges: np.ndarray, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:
-    """:func:`fixed_edges` of every frame at once, (N, 4) bool: each edge's highest and lowest
-    place over frame +- window (frames with a non-finite edge left out) from sliding windows."""
+    """Which of each frame's four edges (:func:`edge_positions`) move less than ``threshold``
+    pixels over frame +- window, (N, 4) bool: each edge's highest and lowest place over the
+    window (frames with a non-finite edge left out, none where all are) from sliding windows."""
     n = len(edges)
     if n == 0:
         return np.zeros((0, 4), bool)
@@ -396,21 +387,16 @@ def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[f
 
 
 def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
-                edges: np.ndarray | None = None, fixed_table: np.ndarray | None = None) -> np.ndarray:
+                fixed: np.ndarray | None = None) -> np.ndarray:
     """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2).
 
-    ``edges`` is :func:`edge_positions` of ``features``, and ``fixed_table`` its
-    :func:`fixed_edge_table` at ``threshold``, passed in when many forks of one
-    footage are done at once.
+    ``fixed`` is :func:`fixed_edge_table` of ``features`` at ``threshold``, passed in when many
+    forks of one footage are done at once.
     """
-    if fixed_table is not None:
-        fixed = fixed_table[src] & fixed_table[dst]
-    else:
-        if edges is None:
-            edges = edge_positions(features)
-        fixed = fixed_edges(edges, src, threshold) & fixed_edges(edges, dst, threshold)
+    if fixed is None:
+        fixed = fixed_edge_table(edge_positions(features), threshold)
     rows = [edge_line(features, src, name) + edge_line(features, dst, name)
-            for name, keep in zip(EDGES, fixed) if keep]
+            for name, keep in zip(EDGES, fixed[src] & fixed[dst]) if keep]
     return np.asarray(rows, np.float32).reshape(-1, 8)
 
 
@@ -418,17 +404,16 @@ _MIRROR_EDGE = {"left": "right", "right": "left", "top": "top", "bottom": "botto
 
 
 def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
-                       edges: np.ndarray, feet_x: float, fixed_table: np.ndarray | None = None) -> np.ndarray:
+                       feet_x: float, fixed: np.ndarray | None = None) -> np.ndarray:
     """Line pairs of a mirrored join: frame a's fixed box edges against those of frame b's mirror image.
 
     Mirrored about b's feet (``x -> 2 feet_x - x``), b's right edge becomes its
     left and the horizontal edges run the other way; each b line is given in
-    that mirror image, as ``MorphView.mirror_b`` draws it.
+    that mirror image, as ``MorphView.mirror_b`` draws it. ``fixed`` as in :func:`morph_lines`.
     """
-    if fixed_table is not None:
-        fixed_a, fixed_b = fixed_table[src], fixed_table[dst]
-    else:
-        fixed_a, fixed_b = fixed_edges(edges, src, threshold), fixed_edges(edges, dst, threshold)
+    if fixed is None:
+        fixed = fixed_edge_table(edge_positions(features), threshold)
+    fixed_a, fixed_b = fixed[src], fixed[dst]
     rows = []
     for k, name in enumerate(EDGES):
         partner = _MIRROR_EDGE[name]
@@ -483,16 +468,15 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     out = []
     height = float(np.nanmedian(features["bbox_h"]))
     heading = travel_heading(features["centroid_x"], height)
-    edges = edge_positions(features)
-    fixed = fixed_edge_table(edges, line_threshold)
+    fixed = fixed_edge_table(edge_positions(features), line_threshold)
     joints = normalised_joints(landmarks, fps) if landmarks is not None else None
     feet = features["centroid_x"] if feet_x is None else feet_x
     for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading,
                                                   joints, mirror=True):
         if kind == "mirror":  # box edges only: the skeleton's sides would need swapping too
-            lines = mirror_morph_lines(features, src, dst, line_threshold, edges, float(feet[dst]), fixed)
+            lines = mirror_morph_lines(features, src, dst, line_threshold, float(feet[dst]), fixed)
         else:
-            lines = morph_lines(features, src, dst, line_threshold, edges, fixed)
+            lines = morph_lines(features, src, dst, line_threshold, fixed)
             if landmarks is not None:
                 lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
         out.append(Transition(src, dst, cost, motif, kind, lines))

@@ -39,7 +39,7 @@ import numpy as np
 
 import peopletex
 from peopletex.bake.pipeline import bake
-from peopletex.bake.transitions import edge_positions, morph_lines
+from peopletex.bake.transitions import edge_positions, fixed_edge_table, morph_lines
 from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
@@ -129,14 +129,14 @@ def main() -> int:
         with peopletex.load(r.path) as a:
             feats = {k: np.asarray(v) for k, v in a.features.items()}
             height = float(np.nanmedian(feats["bbox_h"]))
-            edges = edge_positions(feats)
             threshold = float(a.bake_settings.get("line_threshold", 0.03)) * height
+            fixed = fixed_edge_table(edge_positions(feats), threshold)
             forks = [t for t in a.transitions if t.kind != "mirror"]  # mirrored joins carry no bones
             pick = [forks[i] for i in np.linspace(0, len(forks) - 1, min(30, len(forks))).round().astype(int)]
             lines_only, after, nlines = [], [], []
             best = None
             for fk in pick:
-                box_only = morph_lines(feats, fk.src, fk.dst, threshold, edges)
+                box_only = morph_lines(feats, fk.src, fk.dst, threshold, fixed)
                 sb, db, eb, mb = measure(a, fk, box_only)
                 sa, da, ea, ma = measure(a, fk, fk.lines)
                 lines_only.append((sb, db, eb))

@@ -12,6 +12,7 @@ import numpy as np
 from peopletex.bake.silhouette import comparison_matrix
 from peopletex.bake.transitions import (
     EXITS_PER_MOTIF,
+    LINE_WINDOW,
     MIRRORS_PER_MOTIF,
     best_consecutive_pair,
     fork_occurrences,
@@ -95,3 +96,14 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         if (fk[0] + 1 != fk[1] or fk[4] == "mirror") and (key not in best or fk[2] < best[key][2]):
             best[key] = fk
     return sorted(best.values(), key=lambda t: (t[0], t[1], t[4]))
+
+
+def fixed_edges_reference(edges: np.ndarray, frame: int, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:
+    """Which of the four edges move less than ``threshold`` pixels over frame +- window, one frame:
+    the window sliced, frames with a non-finite edge left out (:func:`fixed_edge_table`'s rule)."""
+    lo, hi = max(0, frame - window), min(len(edges), frame + window + 1)
+    part = edges[lo:hi]
+    part = part[np.isfinite(part).all(axis=1)]
+    if len(part) == 0:
+        return np.zeros(4, bool)
+    return (part.max(axis=0) - part.min(axis=0)) < threshold

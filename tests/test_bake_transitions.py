@@ -10,10 +10,9 @@ from peopletex.bake.pruning import prune
 from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
 from peopletex.bake.silhouette import comparison_matrix, normalized_silhouette
-from peopletex.bake.transitions import (best_consecutive_pair, edge_positions, find_forks, fixed_edge_table, fixed_edges,
-                                        morph_lines)
+from peopletex.bake.transitions import best_consecutive_pair, edge_positions, find_forks, fixed_edge_table, morph_lines
 from reference_frame_pass import normalized_silhouette_reference
-from reference_transitions import comparison_matrix_reference, find_forks_reference
+from reference_transitions import comparison_matrix_reference, find_forks_reference, fixed_edges_reference
 
 
 def test_comparison_matrix_equals_the_per_pair_computation():
@@ -128,7 +127,7 @@ def test_best_pairs_of_all_ranges_at_once_are_each_blocks_best_consecutive_pair(
                 assert got[i][j] == want, (trial, i, j)
 
 
-def test_the_fixed_edge_table_is_fixed_edges_of_every_frame():
+def test_the_fixed_edge_table_is_each_frames_window_sliced():
     rng = np.random.default_rng(1)
     for trial in range(200):
         n, window, threshold = int(rng.integers(0, 50)), int(rng.integers(1, 7)), float(rng.uniform(0.5, 5))
@@ -136,7 +135,7 @@ def test_the_fixed_edge_table_is_fixed_edges_of_every_frame():
         edges[rng.random((n, 4)) < rng.random() * 0.5] = np.nan  # frames without a person
         if trial % 4 == 0:
             edges[rng.random((n, 4)) < 0.05] = np.inf
-        want = np.array([fixed_edges(edges, f, threshold, window) for f in range(n)], bool).reshape(n, 4)
+        want = np.array([fixed_edges_reference(edges, f, threshold, window) for f in range(n)], bool).reshape(n, 4)
         assert np.array_equal(fixed_edge_table(edges, threshold, window), want), trial
 
 
@@ -146,8 +145,9 @@ def test_fixed_edges_over_plus_minus_five_frames():
              "bbox_w": np.full(n, 40.0), "bbox_h": np.full(n, 100.0)}
     feats["bbox_w"][12:18] = np.linspace(40, 60, 6)  # right edge moves around frame 15
     edges = edge_positions(feats)
-    assert fixed_edges(edges, 15, threshold=2.0).tolist() == [True, False, True, True]
-    assert fixed_edges(edges, 3, threshold=2.0).tolist() == [True, True, True, True]
+    fixed = fixed_edge_table(edges, threshold=2.0)
+    assert fixed[15].tolist() == [True, False, True, True]
+    assert fixed[3].tolist() == [True, True, True, True]
     lines = morph_lines(feats, 15, 3, threshold=2.0)
     assert lines.shape == (3, 8)
     # left edge: x = 10 from the top to the bottom of the box, in both frames
@@ -313,13 +313,13 @@ def test_mirrored_joins_find_the_mirror_image_and_equal_the_reference():
 
 
 def test_mirrored_join_lines_pair_each_edge_with_its_mirror_image():
-    from peopletex.bake.transitions import edge_positions, mirror_morph_lines
+    from peopletex.bake.transitions import mirror_morph_lines
 
     n = 20
     feats = {"bbox_x": np.full(n, 10.0), "bbox_y": np.full(n, 20.0),
              "bbox_w": np.full(n, 40.0), "bbox_h": np.full(n, 100.0)}
     feats["bbox_x"][10:] = 100.0  # frame b's box: 100..140, feet at 110 (left of its middle)
-    lines = mirror_morph_lines(feats, 3, 15, 1.0, edge_positions(feats), feet_x=110.0)
+    lines = mirror_morph_lines(feats, 3, 15, 1.0, feet_x=110.0)
     by_a = {tuple(row[:4]): row[4:] for row in lines.tolist()}
     # mirrored about 110, b's box 100..140 becomes 80..120: a's left (x 10) pairs with x 80, a's right with 120
     assert by_a[(10.0, 20.0, 10.0, 120.0)] == [80.0, 20.0, 80.0, 120.0]

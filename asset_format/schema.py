@@ -110,6 +110,9 @@ def _map(v: Any, where: str, allowed: tuple[str, ...], required: tuple[str, ...]
     return v
 
 
+_BLOB_KEYS = ("dtype", "shape", "bytes")  # a stored numeric array (see _blob)
+_TRANSITION_KEYS = ("from", "to", "cost", "motif", "kind", "lines")
+_BLOB_KEY_SET, _TRANSITION_KEY_SET = frozenset(_BLOB_KEYS), frozenset(_TRANSITION_KEYS)  # for _quick_transition
 _SCALARS = frozenset({int, float, str, bytes, bool, type(None)})  # what msgpack gives besides maps and lists
 
 
@@ -122,7 +125,7 @@ def _check_depth(obj: Any, where: str, string_keys: bool = False) -> None:
     while stack:
         o, d = stack.pop()
         if isinstance(o, Mapping):
-            if string_keys and not all(type(k) is str or isinstance(k, str) for k in o):
+            if string_keys and not all(isinstance(k, str) for k in o):
                 raise _fail(where, "a nested map has a key that is not a string")
             items = o.values()
         elif isinstance(o, (list, tuple)):
@@ -143,7 +146,7 @@ def _blob(arr: np.ndarray) -> dict:
 
 def _unblob(v: Any, where: str, dtype: str) -> np.ndarray:
     """Turn a stored blob back into a read-only array, checking dtype and size."""
-    b = _map(v, where, ("dtype", "shape", "bytes"), ("dtype", "shape", "bytes"))
+    b = _map(v, where, _BLOB_KEYS, _BLOB_KEYS)
     dt = b["dtype"]
     if dt not in _BLOB_DTYPES:
         raise _fail(where, f"dtype {dt!r} is not one of {', '.join(_BLOB_DTYPES)}")
@@ -292,10 +295,6 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
     return h, action_occurrences
 
 
-_TRANSITION_FIELDS = frozenset(("from", "to", "cost", "motif", "kind", "lines"))
-_BLOB_FIELDS = frozenset(("dtype", "shape", "bytes"))
-
-
 def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
     """A transition in canonical form where every field is plainly right (the common case: a
     few checks of exact types), or None to check it field by field.
@@ -305,7 +304,7 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
     error. ``stored``: the lines are a file's blob; else a float32 (L, 8) array (the baker's),
     copied so the caller's array is never frozen.
     """
-    if type(t) is not dict or t.keys() != _TRANSITION_FIELDS:
+    if type(t) is not dict or t.keys() != _TRANSITION_KEY_SET:
         return None
     src, dst, cost, motif, kind, lines = t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]
     if not (type(src) is int and 0 <= src < n and type(dst) is int and 0 <= dst < n
@@ -313,7 +312,7 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
             and type(motif) is int and (motif == -1 or motif in ids) and kind in _TRANSITION_KINDS):
         return None
     if stored:
-        if not (type(lines) is dict and lines.keys() == _BLOB_FIELDS and lines["dtype"] == "<f4"):
+        if not (type(lines) is dict and lines.keys() == _BLOB_KEY_SET and lines["dtype"] == "<f4"):
             return None
         shape, data = lines["shape"], lines["bytes"]
         if not (type(shape) is list and len(shape) == 2 and type(shape[0]) is int and shape[1] == 8
@@ -450,14 +449,13 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     out["actions"] = actions
 
     trans = []
-    fields = ("from", "to", "cost", "motif", "kind", "lines")
     for j, t in enumerate(_list(h.get("transitions", []), "transitions")):
         quick = _quick_transition(t, n, ids, stored)
         if quick is not None:
             trans.append(quick)
             continue
         where = f"transitions[{j}]"
-        t = _map(t, where, fields, fields)
+        t = _map(t, where, _TRANSITION_KEYS, _TRANSITION_KEYS)
         mid = _int(t["motif"], f"{where}.motif", -1, _INT32_MAX)
         if mid != -1 and mid not in ids:
             raise _fail(f"{where}.motif", f"motif {mid} is not in motifs (use -1 for none)")

@@ -516,10 +516,11 @@ class Renderer:
         rect = morph_support(rect, framed, rel_a, rel_b, mid, cache.texel)
 
         n_lines = len(mid)
+        flat = 0 < n_lines <= self._flat_lines  # the lines as flat inputs (else uniforms: see morph.frag)
         key = (n_lines, self.morph_params)  # the weights' exponents are compiled in (see _morph_defines)
         made = self._morph_vaos.get(key)
         if made is None:
-            prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(n_lines))
+            prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(n_lines, flat))
             prog["u_frames"].value = 0
             made = (prog, self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")]))
             self._morph_vaos[key] = made
@@ -535,10 +536,10 @@ class Renderer:
         flip = bool(item.flip) != bool(view.mirrored)
         prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
         prog["u_rect"].value = tuple(float(v) for v in rect)
-        if n_lines > self._flat_lines:  # uniforms: the lines as they are (see morph.frag)
-            prog["u_lines"].write(np.array([v for row in zip(mid, rel_a, rel_b) for v in row], "f4").tobytes())
-        elif n_lines:  # flat inputs: their constants
+        if flat:  # their constants
             prog["u_lines"].write(np.array(line_constants(mid, rel_a, rel_b, self.morph_params.p), "f4").tobytes())
+        elif n_lines:  # the lines as they are
+            prog["u_lines"].write(np.array([v for row in zip(mid, rel_a, rel_b) for v in row], "f4").tobytes())
         prog["u_crops"].value = (crop_a[0], crop_a[1], crop_b[0], crop_b[1])
         prog["u_sizes"].value = cache.size_of(fa) + cache.size_of(fb)
         prog["u_layers"].value = (int(layers[fa]), int(layers[fb]))
@@ -547,12 +548,11 @@ class Renderer:
         vao.render(_gl().TRIANGLE_STRIP, vertices=4)
         return 1
 
-    def _morph_defines(self, n_lines: int) -> dict:
+    def _morph_defines(self, n_lines: int, flat: bool) -> dict:
         """The morph program's #defines: its line count and line arrays' size, whether the lines are
         flat inputs, and the weight's exponents where they have a cheaper exact form
         (``line_weight`` in ``morph.frag``)."""
-        flat = 0 < n_lines <= self._flat_lines
-        defines = {"LINE_COUNT": n_lines, "LINE_VEC4S": max(1, (LINE_VEC4 if flat else 3) * n_lines)}
+        defines = {"LINE_COUNT": n_lines, "LINE_VEC4S": max(1, (LINE_VEC4 if flat else UNIFORM_LINE_VEC4) * n_lines)}
         if flat:
             defines["LINES_FLAT"] = 1
         if self.morph_params.b == 2.0:
@@ -595,8 +595,10 @@ class Renderer:
 _MORPH_OUTPUTS = 7
 
 
-#: vec4 a morph's line pair takes as flat inputs (:func:`line_constants`; as uniforms, three).
+#: vec4 a morph's line pair takes as flat inputs (:func:`line_constants`), and as uniforms (its
+#: in-between line and its line in each frame).
 LINE_VEC4 = 6
+UNIFORM_LINE_VEC4 = 3
 
 
 def flat_line_limit(info) -> int:

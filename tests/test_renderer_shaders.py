@@ -28,7 +28,7 @@ def names_line(message: str, name: str, line: int) -> bool:
 
 
 def test_every_package_shader_compiles_and_links(gl):
-    from peopletex.runtime.renderer import LINE_VEC4, flat_line_limit
+    from peopletex.runtime.renderer import LINE_VEC4, UNIFORM_LINE_VEC4, flat_line_limit
 
     most = flat_line_limit(gl.info)  # the most pairs a morph reads as flat inputs on this driver
     cache = sl.ProgramCache(gl)
@@ -36,7 +36,7 @@ def test_every_package_shader_compiles_and_links(gl):
         for vert, frag, defines in (
             ("sprite.vert", "sprite.frag", None),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 0, "LINE_VEC4S": 1}),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_VEC4S": 64 * 3}),
+            ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_VEC4S": 64 * UNIFORM_LINE_VEC4}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": 1, "LINE_VEC4S": LINE_VEC4, "LINES_FLAT": 1}),
             ("morph.vert", "morph.frag", {"LINE_COUNT": most, "LINE_VEC4S": most * LINE_VEC4, "LINES_FLAT": 1}),
             ("blit.vert", "blit.frag", None),

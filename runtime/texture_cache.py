@@ -31,6 +31,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from ..asset_format.image_codecs import level_size
 from ..asset_format.values import MAX_DETAIL_LEVEL, is_detail_level
 from ..errors import AssetError, RenderError
 
@@ -131,7 +132,7 @@ class TextureCache:
         self.texel = 1 << self.level
         placements = np.asarray(asset.placements)
         sizes = placements[:, 2:4].astype(np.int64) if len(placements) else np.zeros((0, 2), np.int64)
-        self._sizes = -(-sizes // self.texel)  # each side at the level, rounded up (level_size)
+        self._sizes = np.stack(level_size(sizes[:, 0], sizes[:, 1], self.level), axis=1)  # at the level
         self.frame_count = len(placements)
         sw = int(self._sizes[:, 0].max()) if self.frame_count else 0
         sh = int(self._sizes[:, 1].max()) if self.frame_count else 0

@@ -51,12 +51,13 @@ class ChromaScorer(Scorer):
             yield frame, PixelScore(frame, self.score)
 
     def finish_frame(self, frame, alpha, origin):
-        out = frame[..., :3].copy()
-        c = 1 if self.screen == "green" else 0
-        o1, o2 = (2, 0) if self.screen == "green" else (2, 1)
-        limit = np.maximum(out[..., o1], out[..., o2])
-        np.minimum(out[..., c], limit, out=out[..., c])  # spill: no pixel greener than its other channels
-        return out, alpha
+        # spill: no pixel greener (bluer) than the larger of its other two channels
+        b, g, r = cv2.split(frame[..., :3])
+        if self.screen == "green":
+            g = cv2.min(g, cv2.max(r, b))
+        else:
+            b = cv2.min(b, cv2.max(r, g))
+        return cv2.merge((b, g, r)), alpha
 
 
 def detect_screen(frames: list[np.ndarray]) -> str | None:

@@ -88,11 +88,16 @@ def frame_features(matte) -> tuple[float, ...]:
     if matte.bbox is None:
         return (np.nan,) * len(FEATURE_NAMES)
     x, y, w, h = matte.bbox
-    mom = cv2.moments(matte.mask.view(np.uint8), binaryImage=True)
-    area = mom["m00"]
+    m8 = matte.mask.view(np.uint8)
+    # The mask's moments from its column and row counts: whole numbers, so the same doubles as
+    # cv2.moments(binaryImage=True) gives, for a third of its time.
+    cols = cv2.reduce(m8, 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    rows = cv2.reduce(m8, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    area = float(cols.sum())
+    m10 = float(cols @ np.arange(len(cols)))
+    m01 = float(rows @ np.arange(len(rows)))
     ox, oy = matte.origin
-    return (float(x), float(y), float(w), float(h), h / w, float(area),
-            ox + mom["m10"] / area, oy + mom["m01"] / area)
+    return (float(x), float(y), float(w), float(h), h / w, area, ox + m10 / area, oy + m01 / area)
 
 
 def features_table(rows: list[tuple[float, ...]]) -> dict[str, np.ndarray]:

@@ -270,9 +270,12 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     for i in kept[1:]:
         region |= lab == i
     if f > 1:
-        up = np.repeat(np.repeat(region.view(np.uint8), f, axis=0), f, axis=1)
+        # each grid pixel repeated f x f (OpenCV's nearest enlargement by a whole factor: the
+        # same pixels as np.repeat along both axes, in a fraction of its time)
+        rh, rw = region.shape
+        up = cv2.resize(region.view(np.uint8), (rw * f, rh * f), interpolation=cv2.INTER_NEAREST)
         up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
-        up = cv2.dilate(np.ascontiguousarray(up), ellipse(f))
+        up = cv2.dilate(up, ellipse(f))
         part = (local > settings.threshold).view(np.uint8)
         if open_px:
             part = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(open_px))
@@ -302,5 +305,7 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     soft = np.maximum(inner, sc * band)
     if settings.feather_px > 0:
         soft = np.maximum(cv2.GaussianBlur(soft, (0, 0), settings.feather_px), inner) * band
-    alpha = np.clip(soft * 255.0 + 0.5, 0, 255).astype(np.uint8)
+    soft *= np.float32(255.0)  # in place: soft * 255 + 0.5, at most 255, truncated
+    soft += np.float32(0.5)
+    alpha = np.minimum(soft, np.float32(255.0), out=soft).astype(np.uint8)
     return Matte((h, w), bbox, (int(ox0), int(oy0)), mask, alpha)

@@ -26,6 +26,7 @@ Frames without a person, and the first after one, have no displacement.
 
 from __future__ import annotations
 
+import cv2
 import numpy as np
 
 from .features import running_median
@@ -38,13 +39,15 @@ STILL_HEIGHTS = 0.03
 
 def soles_x(mask: np.ndarray, origin_x: float) -> float:
     """The mean x (frame pixels) of ``mask`` (bool, a region at ``origin_x``) in its lowest rows."""
-    rows = np.flatnonzero(mask.any(axis=1))
+    m8 = mask.view(np.uint8)
+    rows = np.flatnonzero(cv2.reduce(m8, 1, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel())
     if len(rows) == 0:
         return float("nan")
     top, bottom = rows[0], rows[-1] + 1
     band = max(2, int(round(SOLE_BAND * (bottom - top))))
-    ys, xs = np.nonzero(mask[max(top, bottom - band):bottom])
-    return float(origin_x + xs.mean())
+    # the mean x of the band's set pixels, from its column counts (a whole-number sum: exact)
+    cols = cv2.reduce(m8[max(top, bottom - band):bottom], 0, cv2.REDUCE_SUM, dtype=cv2.CV_32S).ravel()
+    return float(origin_x + int(cols @ np.arange(len(cols))) / int(cols.sum()))
 
 
 def root_motion(soles: np.ndarray, anchor_x: np.ndarray, floor_y: np.ndarray, height: float,

@@ -84,3 +84,31 @@ def fill_transparent_reference(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray
     avg = np.clip(avg + 0.5, 0, 255).astype(np.uint8)
     up = np.clip(np.round(_bilinear_x8(avg.astype(np.float64))), 0, 255).astype(np.uint8)[:h, :w]
     return np.where(visible[..., None], rgb, up)
+
+
+def mask_moments_reference(mask: np.ndarray) -> tuple[float, float, float]:
+    """(m00, m10, m01) of a bool mask: OpenCV's moments of the binary image."""
+    mom = cv2.moments(mask.view(np.uint8), binaryImage=True)
+    return mom["m00"], mom["m10"], mom["m01"]
+
+
+def soles_x_reference(mask: np.ndarray, origin_x: float, band_fraction: float) -> float:
+    """The mean x (plus ``origin_x``) of the set pixels in the mask's lowest ``band_fraction`` of
+    its rows from the first set row to the last (at least 2 rows)."""
+    ys, xs = np.nonzero(mask)
+    if len(ys) == 0:
+        return float("nan")
+    top, bottom = ys.min(), ys.max() + 1
+    band = max(2, int(round(band_fraction * (bottom - top))))
+    low = ys >= max(top, bottom - band)
+    return float(origin_x + xs[low].mean())
+
+
+def spill_reference(bgr: np.ndarray, screen: str) -> np.ndarray:
+    """The key channel (green, or blue for a blue screen) of each pixel lowered to the larger of
+    the other two, where it is above it."""
+    out = bgr[..., :3].astype(np.int32)
+    c = 1 if screen == "green" else 0
+    others = [k for k in range(3) if k != c]
+    out[..., c] = np.minimum(out[..., c], np.maximum(out[..., others[0]], out[..., others[1]]))
+    return out.astype(np.uint8)

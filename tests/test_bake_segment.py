@@ -319,6 +319,52 @@ def test_grid_components_match_the_whole_grid_worked():
         assert np.allclose(centroids[1:], centroids_ref[1:])
 
 
+def test_features_and_soles_from_counts_match_the_pixels_worked():
+    """The mask's moments and the soles' x, taken from row and column counts, are the numbers the
+    pixels themselves give, exactly (masks of every shape, in a region away from the origin)."""
+    from reference_frame_pass import mask_moments_reference, soles_x_reference
+
+    from peopletex.bake.features import frame_features
+    from peopletex.bake.matte import Matte
+    from peopletex.bake.root_motion import SOLE_BAND, soles_x
+
+    rng = np.random.default_rng(3)
+    for k in range(600):
+        h, w = int(rng.integers(1, 90)), int(rng.integers(1, 90))
+        mask = random_blobs(rng, h, w).astype(bool) if h >= 8 and w >= 8 else rng.random((h, w)) < 0.3
+        if k % 7 == 0:  # a view with strided rows, as a region's slice is
+            mask = np.zeros((h, w + 5), bool)[:, 2 : 2 + w] | mask
+        origin = (int(rng.integers(0, 500)), int(rng.integers(0, 500)))
+        want = soles_x_reference(mask, origin[0], SOLE_BAND)
+        got = soles_x(mask, origin[0])
+        assert (np.isnan(got) and np.isnan(want)) or got == want
+        if not mask.any():
+            continue
+        ys, xs = np.nonzero(mask)
+        bbox = (int(xs.min()), int(ys.min()), int(np.ptp(xs)) + 1, int(np.ptp(ys)) + 1)
+        feats = frame_features(Matte((h + 600, w + 600), bbox, origin, mask, None))
+        m00, m10, m01 = mask_moments_reference(mask)
+        assert feats[5] == m00
+        assert feats[6] == origin[0] + m10 / m00 and feats[7] == origin[1] + m01 / m00
+
+
+@pytest.mark.parametrize("screen", ["green", "blue"])
+def test_spill_removal_matches_the_pixels_worked(screen):
+    from reference_frame_pass import spill_reference
+
+    from peopletex.bake.color_key import ChromaScorer
+
+    rng = np.random.default_rng(5)
+    frame = rng.integers(0, 256, (37, 53, 4), np.uint8)
+    scorer = ChromaScorer(screen)
+    for crop in (frame[..., :3].copy(), frame[3:30, 7:40, :3], frame[3:30, 7:40]):  # whole, a view, BGRA
+        alpha = np.full(crop.shape[:2], 200, np.uint8)
+        out, kept = scorer.finish_frame(crop, alpha, (7, 3))
+        assert out.shape == crop.shape[:2] + (3,) and out.flags.c_contiguous
+        assert np.array_equal(out, spill_reference(crop, screen))
+        assert kept is alpha
+
+
 @pytest.mark.parametrize("size", [(720, 480), (721, 483), (1280, 720), (200, 150)])
 def test_a_key_worked_out_only_where_the_clean_up_reads_it_gives_the_same_matte(size):
     # The chroma key hands clean_mask a PixelScore: the score of every f-th pixel and of the

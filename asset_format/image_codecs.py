@@ -41,7 +41,7 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     """
     cv2 = _cv2()
     h, w = alpha.shape
-    seen = (alpha > 0).view(np.uint8) * np.uint8(255)  # 255 where visible (cv2.compare takes a 1x1 array for a scalar)
+    seen = cv2.threshold(alpha, 0, 255, cv2.THRESH_BINARY)[1]  # 255 where visible
     visible = cv2.countNonZero(seen)
     if visible == h * w:
         return rgb
@@ -53,7 +53,7 @@ def _fill_transparent(rgb: np.ndarray, alpha: np.ndarray) -> np.ndarray:
     mean = colour.sum(axis=(0, 1)) * 255 / weight.sum()  # for blocks with nothing visible
     avg = np.where(weight > 0.5, colour * 255 / np.maximum(weight, 0.5), mean)
     up = cv2.resize(np.clip(avg + 0.5, 0, 255).astype(np.uint8), (8 * bw, 8 * bh), interpolation=cv2.INTER_LINEAR)
-    out = np.ascontiguousarray(up[:h, :w])
+    out = up[:h, :w]  # a view: OpenCV writes into it and reads it as it is
     cv2.copyTo(rgb, seen, out)
     return out
 

@@ -1,7 +1,7 @@
 """The per-frame pass: every frame segmented, measured, cut out and encoded, in chunks.
 
 The footage is cut into chunks of :data:`CHUNK_FRAMES` frames counted from
-its first frame. Each chunk is read and processed on its own (in this
+its first frame, the last cut finer (:func:`chunks`). Each chunk is read and processed on its own (in this
 process, or on a worker of any ``concurrent.futures.Executor``), starting
 :data:`WARMUP_FRAMES` frames early so that whatever the segmentation carries
 from frame to frame (the person tracked from the frame before, the learned
@@ -81,8 +81,19 @@ class Chunk:
 
 
 def chunks(n: int) -> list[tuple[int, int]]:
-    """The chunks of ``n`` frames, ``(start, end)``, end exclusive."""
-    return [(a, min(n, a + CHUNK_FRAMES)) for a in range(0, n, CHUNK_FRAMES)]
+    """The chunks of ``n`` frames, ``(start, end)``, end exclusive.
+
+    :data:`CHUNK_FRAMES` frames each from the first frame; where there are three chunks or
+    more and the last holds at least half a chunk, the last is cut into a half and two
+    quarters, so that the workers finish nearly together instead of one working through a
+    whole last chunk while the others wait. The cut depends on ``n`` alone.
+    """
+    out = [(a, min(n, a + CHUNK_FRAMES)) for a in range(0, n, CHUNK_FRAMES)]
+    a, b = out[-1] if out else (0, 0)
+    if len(out) >= 3 and 2 * (b - a) >= CHUNK_FRAMES:
+        half, quarter = a + (b - a) // 2, a + 3 * (b - a) // 4
+        out[-1:] = [(a, half), (half, quarter), (quarter, b)]
+    return out
 
 
 def default_workers() -> int:

@@ -26,7 +26,7 @@ def clip(tmp_path_factory):
 
 @pytest.fixture
 def small_chunks(monkeypatch):
-    # 250 frames in five chunks (the workers never read these: the chunks are cut here)
+    # 250 frames in seven chunks, the last cut in three (the workers never read these: the chunks are cut here)
     monkeypatch.setattr(frame_pass, "CHUNK_FRAMES", 50)
     monkeypatch.setattr(frame_pass, "WARMUP_FRAMES", 10)
 
@@ -38,8 +38,17 @@ def _bake(clip, out, **kw):
 
 
 def test_chunks_cover_the_footage_once(small_chunks):
-    assert frame_pass.chunks(200) == [(0, 50), (50, 100), (100, 150), (150, 200)]
+    # a whole last chunk of three or more is cut into a half and two quarters
+    assert frame_pass.chunks(200) == [(0, 50), (50, 100), (100, 150), (150, 175), (175, 187), (187, 200)]
+    assert frame_pass.chunks(126) == [(0, 50), (50, 100), (100, 113), (113, 119), (119, 126)]
+    assert frame_pass.chunks(124) == [(0, 50), (50, 100), (100, 124)]  # under half a chunk: kept
+    assert frame_pass.chunks(100) == [(0, 50), (50, 100)]  # two chunks: kept
     assert frame_pass.chunks(51) == [(0, 50), (50, 51)]
+    assert frame_pass.chunks(1) == [(0, 1)]
+    for n in range(1, 400):
+        parts = frame_pass.chunks(n)
+        assert parts[0][0] == 0 and parts[-1][1] == n
+        assert all(b > a for a, b in parts) and all(p[1] == q[0] for p, q in zip(parts, parts[1:]))
 
 
 def test_the_asset_is_the_same_whatever_the_workers_or_the_executor(clip, tmp_path, small_chunks):
@@ -69,7 +78,7 @@ def test_a_scene_learning_scorer_is_one_chunk(clip, small_chunks, monkeypatch):
     real = frame_pass.run_chunk
     monkeypatch.setattr(frame_pass, "run_chunk", lambda job, tick=None: runs.append(job.first) or real(job, tick))
     fp = open_footage(clip)
-    for mode, firsts in (("mog2", [0]), ("chroma", [0, 40, 90, 140, 190])):  # each chunk read from 10 before
+    for mode, firsts in (("mog2", [0]), ("chroma", [0, 40, 90, 140, 190, 215, 227])):  # each chunk read from 10 before
         runs.clear()
         scorer = make_scorer(mode, fp)
         scorer.prepare(fp)
@@ -149,7 +158,7 @@ def test_a_main_module_read_from_stdin_bakes_in_this_process(clip, tmp_path, sma
     real = frame_pass.run_chunk
     monkeypatch.setattr(frame_pass, "run_chunk", lambda job, tick=None: runs.append(job.first) or real(job, tick))
     again = _bake(clip, tmp_path / "stdin.ptex", workers=2)
-    assert again.path.read_bytes() == one.path.read_bytes() and len(runs) == 5  # all five here, none spawned
+    assert again.path.read_bytes() == one.path.read_bytes() and len(runs) == 7  # all seven here, none spawned
 
 
 def test_where_no_process_pool_can_be_made_the_bake_runs_in_this_process(clip, tmp_path, small_chunks,

@@ -152,9 +152,16 @@ def _reopen(kind, source, fps, size, start, end, has_alpha, roi) -> Footage:
     return Footage(source, fps, size, start, end, has_alpha, reader, roi, reader_at, kind)
 
 
+#: FFmpeg's decoding threads for the frames the per-frame pass reads. The pass decodes on a
+#: thread of its own beside the segmentation, which takes far longer per frame, so more decoding
+#: threads win no time, and they cost CPU the other workers need: on the 9,000-frame 720x480
+#: clip one thread took 1.55 ms of CPU a frame where two took 1.7 to 1.96 (docs/baking.md).
+DECODE_THREADS = 1
+
+
 def _video_reader(path: str):
     def read(start: int, end: int) -> Iterator[np.ndarray]:
-        cap = cv2.VideoCapture(path)
+        cap = cv2.VideoCapture(path, cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, DECODE_THREADS])
         try:
             if start:
                 cap.set(cv2.CAP_PROP_POS_FRAMES, start)

@@ -175,18 +175,25 @@ def person_speed_hd(cache: Path) -> None:
               f"({r.segmentation})")
 
 
-def floors(clip: Path) -> tuple[float, float]:
-    """Decoding the clip with OpenCV; and decoding plus a plain chroma key and box per frame."""
+def floors(clip: Path, threads: int | None = None) -> tuple[float, float]:
+    """Decoding the clip with OpenCV; and decoding plus a plain chroma key and box per frame.
+
+    ``threads``: FFmpeg's decoding threads (None: OpenCV's default, one a core)."""
     import cv2
 
+    def capture():
+        if threads is None:
+            return cv2.VideoCapture(str(clip))
+        return cv2.VideoCapture(str(clip), cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, threads])
+
     t = time.perf_counter()
-    cap = cv2.VideoCapture(str(clip))
+    cap = capture()
     while cap.grab():
         cap.retrieve()
     cap.release()
     decode = time.perf_counter() - t
     t = time.perf_counter()
-    cap = cv2.VideoCapture(str(clip))
+    cap = capture()
     while True:
         ok, f = cap.read()
         if not ok:
@@ -198,16 +205,26 @@ def floors(clip: Path) -> tuple[float, float]:
 
 
 def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
-    """The bake on 1 process, on every core and on a 2-worker Dask LocalCluster, beside the floors."""
+    """The bake on 1 process, on every core and on a 2-worker Dask LocalCluster, beside the floors.
+
+    This machine's speed drifts by a factor of up to two over minutes, so the floors are measured
+    before every bake and after the last, and each bake is set against the mean of the floors
+    just before and just after it."""
     import hashlib
 
     from peopletex.bake.frame_pass import default_workers
     from peopletex.bake.pipeline import BakeWarning, bake
 
     cores = default_workers()
-    decode, keyed = floors(clip)
     print(f"\n== where the per-frame pass runs: {clip.name}, --segment {segment}, {cores} cores")
-    print(f"  floor: decode alone {decode:6.2f} s; decode + cv2.inRange key + boundingRect {keyed:6.2f} s")
+
+    def floor_now() -> tuple[float, float]:
+        decode, keyed = floors(clip)
+        _, keyed_one = floors(clip, threads=1)
+        print(f"  floor: decode alone {decode:6.2f} s; decode + cv2.inRange key + boundingRect {keyed:6.2f} s "
+              f"({keyed_one:6.2f} s with one decoding thread, as the bake decodes)")
+        return keyed, keyed_one
+
     runs = [("1 worker", dict(workers=1)), (f"{cores} workers (the default)", {})]
     try:
         import distributed
@@ -215,6 +232,7 @@ def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
         distributed = None
         print("  distributed not installed (pip install 'peopletex[cluster]'): no LocalCluster line")
     digests = {}
+    before = floor_now()
     for label, kw in runs + ([("2-worker Dask LocalCluster", None)] if distributed else []):
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BakeWarning)
@@ -238,7 +256,11 @@ def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
             wall = time.perf_counter() - t
         digests[label] = hashlib.sha256(out.read_bytes()).hexdigest()
         stages = ", ".join(f"{k} {v:.2f}" for k, v in r.timings.items() if k != "total")
-        print(f"  {label:28s} {wall:7.2f} s  ({wall / keyed:4.1f}x the key floor; {stages})")
+        after = floor_now()
+        keyed, keyed_one = (before[0] + after[0]) / 2, (before[1] + after[1]) / 2
+        print(f"  {label:28s} {wall:7.2f} s  ({wall / keyed:4.1f}x the key floor, {wall / keyed_one:4.1f}x with one "
+              f"decoding thread; {stages})")
+        before = after
     same = len(set(digests.values())) == 1
     print(f"  assets byte-identical across all of them: {'yes' if same else 'NO'}")
 

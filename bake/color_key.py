@@ -40,7 +40,10 @@ class ChromaScorer(Scorer):
         self.description = f"chroma key ({self.screen} screen)"
 
     def score(self, frame):
-        b, g, r = cv2.split(frame[..., :3])
+        return self._key(*cv2.split(frame[..., :3]))
+
+    def _key(self, b, g, r):
+        """The score from the colour planes."""
         key, other = (g, cv2.max(r, b)) if self.screen == "green" else (b, cv2.max(r, g))
         screenness = cv2.subtract(key, other)  # how much greener (bluer), saturating at 0
         return cv2.LUT(screenness, self._lut)
@@ -48,7 +51,7 @@ class ChromaScorer(Scorer):
     def scores(self, frames):
         # The key is a function of each pixel alone: worked out only where the clean-up reads it.
         for frame in frames:
-            yield frame, PixelScore(frame, self.score)
+            yield frame, PixelScore(frame, self.score, self._key)
 
     def finish_frame(self, frame, alpha, origin):
         # spill: no pixel greener (bluer) than the larger of its other two channels

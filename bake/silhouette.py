@@ -57,14 +57,21 @@ def normalized_silhouette(frame_bgr: np.ndarray, matte, centroid: tuple[float, f
     return cv2.resize(span, grid, interpolation=cv2.INTER_AREA).reshape(-1)
 
 
+# The two factors of the shade for every 8-bit level, each rounded to float32 as the per-pixel
+# arithmetic rounds it: 1 + grey / 255, and alpha x 0.5 / 255.
+_GREY_FACTOR = (np.arange(256, dtype=np.float32) * np.float32(1 / 255.0) + np.float32(1.0)).reshape(1, 256)
+_ALPHA_FACTOR = (np.arange(256, dtype=np.float32) * np.float32(0.5 / 255.0)).reshape(1, 256)
+
+
 def _shade(colour: np.ndarray, alpha: np.ndarray, out: np.ndarray) -> None:
     """``out`` (float32) = alpha x (1 + grey) / 2 of a crop's colour (BGR, maybe with a fourth
     channel) and alpha (uint8, 0..255 for 0..1): half shape, half shading, so a person in black
-    still has a silhouette and the limbs in front of the body still show."""
+    still has a silhouette and the limbs in front of the body still show.
+
+    Each factor is a function of one 8-bit level, so it is looked up (``cv2.LUT``) instead of
+    worked out per pixel; the product is the one float32 multiplication the sum gives."""
     grey = cv2.cvtColor(np.ascontiguousarray(colour[..., :3]), cv2.COLOR_BGR2GRAY)
-    np.multiply(grey, np.float32(1 / 255.0), out=out)
-    out += 1.0
-    out *= alpha.astype(np.float32) * np.float32(0.5 / 255.0)
+    np.multiply(cv2.LUT(grey, _GREY_FACTOR), cv2.LUT(np.ascontiguousarray(alpha), _ALPHA_FACTOR), out=out)
 
 
 def comparison_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:

@@ -112,3 +112,10 @@ def spill_reference(bgr: np.ndarray, screen: str) -> np.ndarray:
     others = [k for k in range(3) if k != c]
     out[..., c] = np.minimum(out[..., c], np.maximum(out[..., others[0]], out[..., others[1]]))
     return out.astype(np.uint8)
+
+
+def shade_reference(colour: np.ndarray, alpha: np.ndarray) -> np.ndarray:
+    """alpha x (1 + grey) / 2 worked per pixel in float32: grey / 255 + 1, times alpha x 0.5 / 255."""
+    grey = cv2.cvtColor(np.ascontiguousarray(colour[..., :3]), cv2.COLOR_BGR2GRAY)
+    out = grey * np.float32(1 / 255.0) + np.float32(1.0)
+    return out * (alpha.astype(np.float32) * np.float32(0.5 / 255.0))

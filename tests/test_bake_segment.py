@@ -380,9 +380,11 @@ def test_a_key_worked_out_only_where_the_clean_up_reads_it_gives_the_same_matte(
     for i in range(6):
         frame = fp.frame(i)
         full = scorer.score(frame)
-        lazy = PixelScore(frame, scorer.score)
-        np.testing.assert_array_equal(lazy.sampled(f), full[::f, ::f])
-        np.testing.assert_array_equal(lazy.sampled(3), full[::3, ::3])
+        (_, lazy), = scorer.scores([frame])  # as the bake gets it: sampled from the colour planes
+        plain = PixelScore(frame, scorer.score)  # sampled from a shrunk image
+        for k in (f, 2, 3, 4, 5):
+            np.testing.assert_array_equal(lazy.sampled(k), full[::k, ::k])
+            np.testing.assert_array_equal(plain.sampled(k), full[::k, ::k])
         np.testing.assert_array_equal(lazy.region(7, h - 5, 11, w - 2), full[7 : h - 5, 11 : w - 2])
         a, b = clean_mask(full, settings), clean_mask(lazy, settings)
         assert a.bbox == b.bbox and a.bbox is not None and a.origin == b.origin
@@ -390,3 +392,11 @@ def test_a_key_worked_out_only_where_the_clean_up_reads_it_gives_the_same_matte(
         np.testing.assert_array_equal(a.mask, b.mask)
     frames = [fp.frame(i) for i in range(2)]
     assert all(isinstance(s, PixelScore) for _, s in scorer.scores(frames))
+    # a frame with a fourth channel, and a blue screen
+    rng = np.random.default_rng(1)
+    bgra = rng.integers(0, 256, (h, w, 4), np.uint8)
+    for screen in ("green", "blue"):
+        keyer = ChromaScorer(screen)
+        (_, lazy), = keyer.scores([bgra])
+        for k in (2, 3, 4, 5):
+            np.testing.assert_array_equal(lazy.sampled(k), keyer.score(bgra)[::k, ::k])

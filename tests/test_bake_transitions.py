@@ -11,7 +11,7 @@ from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
 from peopletex.bake.silhouette import comparison_matrix, normalized_silhouette
 from peopletex.bake.transitions import best_consecutive_pair, edge_positions, find_forks, fixed_edge_table, morph_lines
-from reference_frame_pass import normalized_silhouette_reference
+from reference_frame_pass import normalized_silhouette_reference, shade_reference
 from reference_transitions import comparison_matrix_reference, find_forks_reference, fixed_edges_reference
 
 
@@ -326,3 +326,22 @@ def test_mirrored_join_lines_pair_each_edge_with_its_mirror_image():
     assert by_a[(50.0, 20.0, 50.0, 120.0)] == [120.0, 20.0, 120.0, 120.0]
     assert by_a[(10.0, 20.0, 50.0, 20.0)] == [80.0, 20.0, 120.0, 20.0]  # the top, still left to right
     assert len(lines) == 4
+
+
+def test_the_shade_looked_up_is_the_shade_worked_per_pixel():
+    """Every (grey, alpha) pair of levels, and a crop with a fourth channel written into a view:
+    the same float32 values, bit for bit, as the arithmetic per pixel."""
+    from peopletex.bake.silhouette import _shade
+
+    g = np.repeat(np.arange(256, dtype=np.uint8), 256).reshape(256, 256)
+    colour, alpha = np.dstack([g, g, g]), np.tile(np.arange(256, dtype=np.uint8), (256, 1))
+    out = np.zeros((256, 256), np.float32)
+    _shade(colour, alpha, out)
+    assert np.array_equal(out, shade_reference(colour, alpha))
+    rng = np.random.default_rng(2)
+    bgra = rng.integers(0, 256, (40, 30, 4), np.uint8)
+    alpha = rng.integers(0, 256, (40, 30), np.uint8)
+    band = np.full((40, 40), -1.0, np.float32)
+    _shade(bgra[:, :, :], alpha, band[:, 5:35])
+    assert np.array_equal(band[:, 5:35], shade_reference(bgra, alpha))
+    assert (band[:, :5] == -1).all() and (band[:, 35:] == -1).all()

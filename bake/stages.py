@@ -114,3 +114,41 @@ def run_pool(items: Iterable, make_fn: Callable[[], Callable[[Any], Any]], worke
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
         _close(it)
+
+
+class Beside:
+    """``fn()`` on a thread of its own while the code in the ``with`` block goes on.
+
+    :meth:`result` waits for it and gives its value, or raises its error. Where the block
+    itself fails, the thread is waited for on the way out, and an error of ``fn``'s is raised
+    in place of the block's: ``fn`` is work the block would have waited for before starting
+    (a check that refuses the input), so its refusal is the error to report.
+    """
+
+    def __init__(self, fn: Callable[[], Any], name: str = "peopletex-beside"):
+        self._value: Any = None
+        self._error: BaseException | None = None
+
+        def run() -> None:
+            try:
+                self._value = fn()
+            except BaseException as exc:  # carried to result() or __exit__
+                self._error = exc
+
+        self._thread = threading.Thread(target=run, name=name, daemon=True)
+        self._thread.start()
+
+    def result(self) -> Any:
+        self._thread.join()
+        if self._error is not None:
+            raise self._error
+        return self._value
+
+    def __enter__(self) -> "Beside":
+        return self
+
+    def __exit__(self, kind, exc, tb) -> bool:
+        self._thread.join()
+        if isinstance(exc, Exception) and self._error is not None:  # not over an interrupt
+            raise self._error from None
+        return False

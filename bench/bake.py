@@ -175,25 +175,23 @@ def person_speed_hd(cache: Path) -> None:
               f"({r.segmentation})")
 
 
-def floors(clip: Path, threads: int | None = None) -> tuple[float, float]:
+def floors(clip: Path) -> tuple[float, float]:
     """Decoding the clip with OpenCV; and decoding plus a plain chroma key and box per frame.
 
-    ``threads``: FFmpeg's decoding threads (None: OpenCV's default, one a core)."""
+    OpenCV's default decoding threads: FFmpeg's second thread decodes ahead while the key runs,
+    which makes this the smaller floor (with one decoding thread the key waits for every frame;
+    the bake decodes with one, on a thread of its own).
+    """
     import cv2
 
-    def capture():
-        if threads is None:
-            return cv2.VideoCapture(str(clip))
-        return cv2.VideoCapture(str(clip), cv2.CAP_ANY, [cv2.CAP_PROP_N_THREADS, threads])
-
     t = time.perf_counter()
-    cap = capture()
+    cap = cv2.VideoCapture(str(clip))
     while cap.grab():
         cap.retrieve()
     cap.release()
     decode = time.perf_counter() - t
     t = time.perf_counter()
-    cap = capture()
+    cap = cv2.VideoCapture(str(clip))
     while True:
         ok, f = cap.read()
         if not ok:
@@ -218,12 +216,10 @@ def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
     cores = default_workers()
     print(f"\n== where the per-frame pass runs: {clip.name}, --segment {segment}, {cores} cores")
 
-    def floor_now() -> tuple[float, float]:
+    def floor_now() -> float:
         decode, keyed = floors(clip)
-        _, keyed_one = floors(clip, threads=1)
-        print(f"  floor: decode alone {decode:6.2f} s; decode + cv2.inRange key + boundingRect {keyed:6.2f} s "
-              f"({keyed_one:6.2f} s with one decoding thread, as the bake decodes)")
-        return keyed, keyed_one
+        print(f"  floor: decode alone {decode:6.2f} s; decode + cv2.inRange key + boundingRect {keyed:6.2f} s")
+        return keyed
 
     runs = [("1 worker", dict(workers=1)), (f"{cores} workers (the default)", {})]
     try:
@@ -257,9 +253,8 @@ def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
         digests[label] = hashlib.sha256(out.read_bytes()).hexdigest()
         stages = ", ".join(f"{k} {v:.2f}" for k, v in r.timings.items() if k != "total")
         after = floor_now()
-        keyed, keyed_one = (before[0] + after[0]) / 2, (before[1] + after[1]) / 2
-        print(f"  {label:28s} {wall:7.2f} s  ({wall / keyed:4.1f}x the key floor, {wall / keyed_one:4.1f}x with one "
-              f"decoding thread; {stages})")
+        keyed = (before + after) / 2
+        print(f"  {label:28s} {wall:7.2f} s  ({wall / keyed:4.1f}x the key floor around it; {stages})")
         before = after
     same = len(set(digests.values())) == 1
     print(f"  assets byte-identical across all of them: {'yes' if same else 'NO'}")

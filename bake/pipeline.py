@@ -15,7 +15,6 @@ Nothing is written under the output name unless every stage succeeds.
 
 from __future__ import annotations
 
-import contextlib
 import time
 import warnings
 from dataclasses import dataclass, field
@@ -41,7 +40,6 @@ from .matte import SegmentSettings, clean_mask
 from .person_scorer import PersonScorer
 from .segment import make_scorer
 from .frame_pass import default_workers, frame_pass
-from .stages import Beside
 from .transitions import build_transitions
 
 
@@ -238,7 +236,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         writer = asset_format.AssetWriter(out, encoding=opts.encoding)
     except AssetError as exc:
         raise BakeError(str(exc)) from None
-    with writer, contextlib.ExitStack() as stack:
+    with writer:
         t = time.perf_counter()
         bar = _progress(None, len(fp), "segment", opts.progress)
         try:
@@ -261,12 +259,8 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
             )
         msgs.extend(scorer.notes(got.stats))
         landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
-        # The matte check (the learned matte on the sampled frames) runs beside the motif search
-        # and the transitions, on a core they leave idle; it is waited for before the asset is
-        # written, and its refusal is the error given if anything fails before then.
-        checking = stack.enter_context(Beside(lambda: _check_matte(got.samples, features, scorer, opts, settings),
-                                              name="peopletex-matte-check"))
-        check_at = len(msgs)  # its warnings go here, before those of the stages after it
+        check = _check_matte(got.samples, features, scorer, opts, settings)
+        msgs.extend(check.problems)
         timings["segment"] = time.perf_counter() - t
 
         t = time.perf_counter()
@@ -365,8 +359,6 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
                      "search": disc.search,
                      "segmentation": scorer.description},
         }
-        check = checking.result()
-        msgs[check_at:check_at] = check.problems
         path = writer.finish(header)
         timings["write"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0

@@ -400,3 +400,24 @@ def test_a_key_worked_out_only_where_the_clean_up_reads_it_gives_the_same_matte(
         (_, lazy), = keyer.scores([bgra])
         for k in (2, 3, 4, 5):
             np.testing.assert_array_equal(lazy.sampled(k), keyer.score(bgra)[::k, ::k])
+
+
+def test_the_temporal_median_is_the_partial_sorts(monkeypatch):
+    """The radix select gives the value of rank n // 2 along the first axis, as np.partition does:
+    every count of samples (odd, even, past the 8-bit counts), ties, extremes, several blocks."""
+    from peopletex.bake import background_subtraction as bs
+
+    monkeypatch.setattr(bs, "MEDIAN_BLOCK_PIXELS", 37)
+    rng = np.random.default_rng(7)
+    for n in (1, 2, 3, 4, 59, 60, 61, 255, 256, 300):
+        for shape in ((5, 7, 3), (100,), (3, 41)):
+            stack = rng.integers(0, 256, (n,) + shape, np.uint8)
+            if n > 3:
+                stack[: n // 2 + 1, 0] = 255  # ties at the top
+                stack[:, -1] = rng.choice([0, 1, 254, 255], (n,) + shape[1:])  # the extremes only
+            want = np.partition(stack, n // 2, axis=0)[n // 2]
+            got = bs.upper_median(stack)
+            assert got.dtype == np.uint8 and got.shape == shape
+            assert np.array_equal(got, want), (n, shape)
+    with pytest.raises(ValueError, match="uint8"):
+        bs.upper_median(np.zeros((3, 4), np.float32))

@@ -31,3 +31,26 @@ def local_background_reference(colour: np.ndarray, alpha: np.ndarray, radius: in
     c = colour.astype(np.float32)
     mean = cv2.boxFilter(c * bg[..., None], -1, k, normalize=True) / np.maximum(weight, 1e-6)[..., None]
     return np.where((weight > 0.02)[..., None], mean, c)
+
+
+def edge_pixels_reference(alpha: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """(rows, columns), row by row, of the pixels whose alpha is from 13 to 254."""
+    return np.nonzero((alpha >= 13) & (alpha <= 254))
+
+
+def window_means_reference(colour: np.ndarray, alpha: np.ndarray, rows, cols, radius: int = 6) -> np.ndarray:
+    """:func:`local_background` at (rows, cols), its window sums from integral images of the crop
+    mirrored by ``radius`` (the four-corner difference at each pixel)."""
+    r, k = radius, 2 * radius + 1
+    clear = (alpha == 0).astype(np.uint8)
+    behind = colour * clear[..., None]
+    count = cv2.integral(cv2.copyMakeBorder(clear, r, r, r, r, cv2.BORDER_REFLECT_101))
+    total = cv2.integral(cv2.copyMakeBorder(behind, r, r, r, r, cv2.BORDER_REFLECT_101))
+
+    def window(sums):
+        return sums[rows + k, cols + k] - sums[rows, cols + k] - sums[rows + k, cols] + sums[rows, cols]
+
+    n = window(count)
+    own = colour[rows, cols].astype(np.float32)
+    mean = window(total).astype(np.float32) / np.maximum(n, 1).astype(np.float32)[:, None]
+    return np.where((n > 0.02 * k * k)[:, None], mean, own)

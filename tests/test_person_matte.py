@@ -286,14 +286,35 @@ def test_edge_decontamination_matches_the_whole_crop_reference(h, w):
         plate = rng.integers(0, 256, (h, w, 3), dtype=np.uint8)
         # With a plate the edge pixels go through the same float32 arithmetic: the same bytes.
         assert (decontaminate(colour, alpha, plate) == decontaminate_reference(colour, alpha, plate)).all()
-        # Without one, the window means come from integral images instead of box filters: the
-        # same to float rounding, so at most one level apart after the unmixing.
+        # Without one, the window means come from whole-number box sums instead of normalised
+        # float box filters: the same to float rounding, so at most one level apart after the unmixing.
         out, _ = PersonScorer().finish_frame(colour, alpha, (0, 0))
         ref = decontaminate_reference(colour, alpha, local_background_reference(colour, alpha))
         diff = np.abs(out.astype(int) - ref)
         assert diff.max() <= 1 and (diff > 0).mean() < 0.01
         edge = (alpha >= 13) & (alpha <= 254)
         assert (out[~edge] == colour[~edge]).all()  # only the soft edge changes
+
+
+@pytest.mark.parametrize("h,w", [(1, 1), (3, 40), (9, 5), (40, 31), (120, 64), (13, 13)])
+def test_the_edge_and_its_window_means_are_the_integral_images(h, w):
+    """The edge's pixels in np.nonzero's order, and the window means from box sums the same floats
+    as from integral images of the mirrored crop, for crops smaller than the window too."""
+    from reference_matting import edge_pixels_reference, window_means_reference
+
+    from peopletex.bake.background_subtraction import edge_pixels, local_background
+
+    rng = np.random.default_rng(h * 7 + w)
+    for _ in range(6):
+        colour, alpha = _soft_crop(rng, h, w)
+        rows, cols = edge_pixels(alpha)
+        want_rows, want_cols = edge_pixels_reference(alpha)
+        assert np.array_equal(rows, want_rows) and np.array_equal(cols, want_cols)
+        every = np.indices((h, w)).reshape(2, -1)
+        for r, c in ((rows, cols), (every[0], every[1])):
+            assert np.array_equal(local_background(colour, alpha, r, c), window_means_reference(colour, alpha, r, c))
+    rows, cols = edge_pixels(np.zeros((4, 5), np.uint8))
+    assert rows.size == cols.size == 0
 
 
 @pytest.mark.parametrize("h,w,r", [(7, 9, 2), (40, 33, 3), (64, 80, 6)])

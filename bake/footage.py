@@ -155,7 +155,7 @@ def _reopen(kind, source, fps, size, start, end, has_alpha, roi) -> Footage:
 #: FFmpeg's decoding threads for the frames the per-frame pass reads. The pass decodes on a
 #: thread of its own beside the segmentation, which takes far longer per frame, so more decoding
 #: threads win no time, and they cost CPU the other workers need: on the 9,000-frame 720x480
-#: clip one thread took 1.55 ms of CPU a frame where two took 1.7 to 1.96 (docs/baking.md).
+#: clip one thread took 1.36 to 1.63 ms of CPU a frame, two 1.67 to 1.93 (docs/baking.md).
 DECODE_THREADS = 1
 
 

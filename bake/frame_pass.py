@@ -1,8 +1,9 @@
 """The per-frame pass: every frame segmented, measured, cut out and encoded, in chunks.
 
 The footage is cut into chunks of :data:`CHUNK_FRAMES` frames counted from
-its first frame, the last cut finer (:func:`chunks`). Each chunk is read and processed on its own (in this
-process, or on a worker of any ``concurrent.futures.Executor``), starting
+its first frame, the last cut finer (:func:`chunks`). Each chunk is read and
+processed on its own (in this process, or on a worker of any
+``concurrent.futures.Executor``), starting
 :data:`WARMUP_FRAMES` frames early so that whatever the segmentation carries
 from frame to frame (the person tracked from the frame before, the learned
 matte's steady crop) has settled by the chunk's first frame; the warm-up

@@ -69,7 +69,8 @@ def _shade(colour: np.ndarray, alpha: np.ndarray, out: np.ndarray) -> None:
     still has a silhouette and the limbs in front of the body still show.
 
     Each factor is a function of one 8-bit level, so it is looked up (``cv2.LUT``) instead of
-    worked out per pixel; the product is the one float32 multiplication the sum gives."""
+    worked out per pixel; multiplying the two is the last float32 step the per-pixel arithmetic
+    takes, so the values are the same bit for bit."""
     grey = cv2.cvtColor(np.ascontiguousarray(colour[..., :3]), cv2.COLOR_BGR2GRAY)
     np.multiply(cv2.LUT(grey, _GREY_FACTOR), cv2.LUT(np.ascontiguousarray(alpha), _ALPHA_FACTOR), out=out)
 

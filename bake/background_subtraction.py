@@ -76,9 +76,15 @@ class PlateScorer(Scorer):
         return decontaminate(frame[..., :3], alpha, plate), alpha
 
 
-def estimate_median_plate(footage: Footage, samples: int = 60) -> tuple[np.ndarray, np.ndarray]:
-    """The temporal median of ``samples`` frames spread over the clip, and those frames."""
-    frames = footage.sample(samples)
+PLATE_SAMPLES = 60  # frames spread over the clip that the median plate is taken from
+
+
+def estimate_median_plate(footage: Footage, samples: int = PLATE_SAMPLES,
+                          frames: list[np.ndarray] | None = None) -> tuple[np.ndarray, np.ndarray]:
+    """The temporal median of ``samples`` frames spread over the clip, and those frames
+    (``frames``: those already read, ``footage.sample(samples)``)."""
+    if frames is None:
+        frames = footage.sample(samples)
     if not frames:
         raise BakeError(f"{footage.source} has no frames to estimate a background from")
     stack = np.stack([f[..., :3] for f in frames])

@@ -24,6 +24,9 @@ COLOR_PRESETS = {
 }
 
 
+SCREEN_SAMPLES = 8  # frames spread over the clip whose border tells a green or blue screen
+
+
 class ChromaScorer(Scorer):
     """Green- or blue-screen keying with spill suppression."""
 
@@ -36,7 +39,7 @@ class ChromaScorer(Scorer):
 
     def prepare(self, footage):
         if self.screen == "auto":
-            self.screen = detect_screen(footage.sample(8)) or "green"
+            self.screen = detect_screen(footage.sample(SCREEN_SAMPLES)) or "green"
         self.description = f"chroma key ({self.screen} screen)"
 
     def score(self, frame):

@@ -131,14 +131,33 @@ class Footage:
         """
         return run_ahead(self, depth=depth, name="peopletex-footage")
 
+    def sample_positions(self, count: int) -> list[int]:
+        """The positions (from 0, sorted) of about ``count`` frames spread evenly over the clip."""
+        n = len(self)
+        return sorted(set(np.linspace(0, n - 1, min(count, n)).round().astype(int).tolist()))
+
     def sample(self, count: int) -> list[np.ndarray]:
         """About ``count`` frames spread evenly over the clip (for plate estimation)."""
-        n = len(self)
-        positions = sorted(set(np.linspace(0, n - 1, min(count, n)).round().astype(int).tolist()))
+        at = self.frames_at(self.sample_positions(count))
+        return list(at.values())
+
+    def frames_at(self, positions: list[int]) -> dict[int, np.ndarray]:
+        """The frames at ``positions`` (from 0, sorted), by position; a frame the reader could not
+        decode is left out."""
         if self._reader_at is not None:
-            return [self._crop(f) for f in self._reader_at([self.start + p for p in positions])]
+            got = self._reader_at([self.start + p for p in positions])
+            return {p - self.start: self._crop(f) for p, f in got}
         wanted = set(positions)
-        return [f for i, f in enumerate(self) if i in wanted]
+        return {i: f for i, f in enumerate(self) if i in wanted}
+
+    def reads_through(self, count: int) -> bool:
+        """Whether sampling ``count`` frames decodes every frame from the first sample to the last
+        anyway: a video whose samples lie no more than :data:`SEEK_GAP` frames apart, which are
+        reached by reading on (so more samples between them cost no more decoding)."""
+        if self._kind is None or self._kind[0] != "video" or self._reader_at is None:
+            return False
+        positions = self.sample_positions(count)
+        return all(b - a <= SEEK_GAP for a, b in zip(positions, positions[1:]))
 
 
 def _reopen(kind, source, fps, size, start, end, has_alpha, roi) -> Footage:
@@ -184,7 +203,7 @@ def _video_reader_at(path: str):
     keyframe, which in camera footage can be hundreds of frames back, so nearby
     samples are reached by grabbing (demuxing) the frames between instead."""
 
-    def read(positions: list[int]) -> list[np.ndarray]:
+    def read(positions: list[int]) -> list[tuple[int, np.ndarray]]:
         cap = cv2.VideoCapture(path)
         out = []
         here = 0
@@ -198,7 +217,7 @@ def _video_reader_at(path: str):
                 ok, frame = cap.read()
                 here += 1
                 if ok:
-                    out.append(frame)
+                    out.append((p, frame))
         finally:
             cap.release()
         return out
@@ -220,8 +239,8 @@ def _image_reader(paths: list[str]):
 def _image_reader_at(paths: list[str]):
     read_range = _image_reader(paths)
 
-    def read(positions: list[int]) -> list[np.ndarray]:
-        return [f for p in positions for f in read_range(p, p + 1)]
+    def read(positions: list[int]) -> list[tuple[int, np.ndarray]]:
+        return [(p, f) for p in positions for f in read_range(p, p + 1)]
 
     return read
 

@@ -15,9 +15,9 @@ from __future__ import annotations
 import numpy as np
 
 from ..errors import BakeError
-from .background_subtraction import (MedianScorer, PlateScorer, SubtractorScorer, estimate_median_plate,
-                                     median_plate_problem)
-from .color_key import ChromaScorer, ColorScorer, detect_screen
+from .background_subtraction import (PLATE_SAMPLES, MedianScorer, PlateScorer, SubtractorScorer,
+                                     estimate_median_plate, median_plate_problem)
+from .color_key import SCREEN_SAMPLES, ChromaScorer, ColorScorer, detect_screen
 from .footage import Footage
 from .matte import Scorer, SegmentSettings, clean_mask
 from .matte_check import iou, sample_indices
@@ -29,7 +29,22 @@ AUTO_PLATE_IOU = 0.9  # the median plate's matte must overlap the learned one th
 AUTO_CHECK_FRAMES = 12  # sampled frames on which the two are compared
 
 
-def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: str | None) -> Scorer:
+def _auto_samples(footage: Footage) -> tuple[list[np.ndarray], list[np.ndarray] | None]:
+    """The frames auto's screen test looks at, and the median plate's where they come at no cost.
+
+    Where sampling the screen test's frames decodes every frame between them anyway (a short
+    video), the plate's frames are taken in the same read instead of a second read through
+    the clip; otherwise only the screen test's are read, and the plate's later if needed.
+    """
+    if not footage.reads_through(SCREEN_SAMPLES):
+        return footage.sample(SCREEN_SAMPLES), None
+    screen, plate = footage.sample_positions(SCREEN_SAMPLES), footage.sample_positions(PLATE_SAMPLES)
+    at = footage.frames_at(sorted(set(screen) | set(plate)))
+    return [at[p] for p in screen if p in at], [at[p] for p in plate if p in at]
+
+
+def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: str | None,
+                           samples: list[np.ndarray] | None = None) -> Scorer:
     """``--segment auto`` with no matte, plate or screen: a median plate where it is clean, else the learned matte.
 
     The temporal median is the paper's background subtraction and gives edges
@@ -37,9 +52,9 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
     of the frame. It is used when it passes its own check and its matte
     overlaps the learned person matte with IoU of at least
     :data:`AUTO_PLATE_IOU` on sampled frames; otherwise the learned matte is
-    used and :attr:`Scorer.chosen` says why.
+    used and :attr:`Scorer.chosen` says why. ``samples``: the plate's frames, where already read.
     """
-    plate, stack = estimate_median_plate(footage)
+    plate, stack = estimate_median_plate(footage, frames=samples)
     median = MedianScorer(settings, plate)
     learned = PersonScorer(person)
     problem = median_plate_problem(plate, stack, median, settings)
@@ -77,10 +92,12 @@ def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = 
             mode = "alpha"
         elif background is not None:
             mode = "plate"
-        elif (screen := detect_screen(footage.sample(8))):
-            mode = "chroma"
         else:
-            return choose_plate_or_person(footage, settings, person)
+            screen_frames, plate_frames = _auto_samples(footage)
+            if (screen := detect_screen(screen_frames)):
+                mode = "chroma"
+            else:
+                return choose_plate_or_person(footage, settings, person, plate_frames)
     if mode == "person":
         return PersonScorer(person)
     if mode == "plate":

@@ -421,3 +421,38 @@ def test_the_temporal_median_is_the_partial_sorts(monkeypatch):
             assert np.array_equal(got, want), (n, shape)
     with pytest.raises(ValueError, match="uint8"):
         bs.upper_median(np.zeros((3, 4), np.float32))
+
+
+def test_auto_reads_a_short_video_once_for_the_screen_test_and_the_plate(tmp_path, monkeypatch):
+    """Where sampling decodes every frame between the samples anyway, auto's screen test and the
+    median plate take their frames from one read, the same frames as two reads give; where the
+    samples are reached by seeking, only the screen test's are read."""
+    from peopletex.bake import footage as footage_module
+    from peopletex.bake.background_subtraction import PLATE_SAMPLES
+    from peopletex.bake.color_key import SCREEN_SAMPLES
+    from peopletex.bake.segment import _auto_samples
+
+    fp = generate(n_frames=90, size=(96, 72), seed=5, background="textured")
+    clip = open_footage(str(write_video(fp, str(tmp_path / "clip.mp4"))))
+    assert clip.reads_through(SCREEN_SAMPLES)
+    reads = []
+    real = clip._reader_at
+    monkeypatch.setattr(clip, "_reader_at", lambda positions: reads.append(list(positions)) or real(positions))
+    screen, plate = _auto_samples(clip)
+    assert len(reads) == 1
+    want_screen, want_plate = clip.sample(SCREEN_SAMPLES), clip.sample(PLATE_SAMPLES)
+    assert len(screen) == len(want_screen) == SCREEN_SAMPLES and len(plate) == len(want_plate) == PLATE_SAMPLES
+    assert all(np.array_equal(a, b) for a, b in zip(screen, want_screen))
+    assert all(np.array_equal(a, b) for a, b in zip(plate, want_plate))
+
+    monkeypatch.setattr(footage_module, "SEEK_GAP", 5)  # now the screen test's samples are sought
+    assert not clip.reads_through(SCREEN_SAMPLES)
+    reads.clear()
+    screen, plate = _auto_samples(clip)
+    assert plate is None and len(reads) == 1 and len(reads[0]) == SCREEN_SAMPLES
+    assert all(np.array_equal(a, b) for a, b in zip(screen, want_screen))
+
+    folder = tmp_path / "frames"
+    write_video(fp, str(folder) + "/")
+    assert not open_footage(str(folder)).reads_through(SCREEN_SAMPLES)  # images: one file a sample
+    assert open_footage(str(folder)).frames_at([0, 3]).keys() == {0, 3}

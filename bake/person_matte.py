@@ -121,9 +121,35 @@ class Model:
         shrink = bgr.shape[0] > self.side or bgr.shape[1] > self.side
         img = cv2.resize(bgr, (self.side, self.side),
                          interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
+        return self.on_input(img)
+
+    def on_input(self, img: np.ndarray) -> np.ndarray:
+        """The probability for an image already of the model's input size (BGR, side x side)."""
         self.net.setInput(cv2.dnn.blobFromImage(img, 1 / 255, swapRB=True))
         out = self.net.forward()
         return np.clip(out.reshape(self.side, self.side), 0.0, 1.0)
+
+
+def model_square(frame: np.ndarray, side: int) -> np.ndarray:
+    """The frame (its first three channels) centred on a black square and shrunk to the model's
+    ``side`` (area averaging; enlarged bilinearly where it is smaller).
+
+    Where the square is a whole number f of model pixels across and the black bands are whole
+    f x f cells (1280x720 to 256: f = 5, bands of 280 rows), every cell averages either the
+    frame or black, so the frame alone is shrunk and pasted on black: the same pixels, without
+    building the square and shrinking its bands."""
+    h, w = frame.shape[:2]
+    s = max(h, w)
+    x0, y0 = (s - w) // 2, (s - h) // 2
+    f = s // side
+    if s > side and s % side == 0 and h % f == 0 and w % f == 0 and x0 % f == 0 and y0 % f == 0:
+        out = np.zeros((side, side, 3), np.uint8)
+        out[y0 // f : (y0 + h) // f, x0 // f : (x0 + w) // f] = cv2.resize(
+            np.ascontiguousarray(frame[..., :3]), (w // f, h // f), interpolation=cv2.INTER_AREA)
+        return out
+    square = cv2.copyMakeBorder(np.ascontiguousarray(frame[..., :3]), y0, s - h - y0, x0, s - w - x0,
+                                cv2.BORDER_CONSTANT, value=(0, 0, 0))
+    return cv2.resize(square, (side, side), interpolation=cv2.INTER_AREA if s > side else cv2.INTER_LINEAR)
 
 
 class PersonFinder:
@@ -140,9 +166,7 @@ class PersonFinder:
         h, w = frame.shape[:2]
         s = max(h, w)
         x0, y0 = (s - w) // 2, (s - h) // 2
-        square = cv2.copyMakeBorder(np.ascontiguousarray(frame[..., :3]), y0, s - h - y0, x0, s - w - x0,
-                                    cv2.BORDER_CONSTANT, value=(0, 0, 0))
-        prob = self.model(square)
+        prob = self.model.on_input(model_square(frame, self.model.side))
         k = self.model.side / s  # model pixels per frame pixel
         px0, py0 = int(x0 * k), int(y0 * k)
         part = prob[py0 : py0 + max(1, round(h * k)), px0 : px0 + max(1, round(w * k))]

@@ -350,3 +350,21 @@ def test_the_reduced_guided_filter_keeps_the_edge_of_the_exact_one():
     # As far from the truth as the exact filter, give or take 5 %.
     err_exact, err_fast = (np.abs(x - truth).mean() for x in (exact, fast))
     assert err_fast < 1.05 * err_exact
+
+
+@pytest.mark.parametrize("w,h", [(1280, 720), (720, 1280), (3840, 2160), (1280, 1280), (640, 360), (1285, 720),
+                                 (1290, 725), (200, 150), (256, 100)])
+def test_the_finders_square_is_the_padded_frame_shrunk(w, h):
+    """Shrinking the frame alone onto black, where the bands are whole cells, gives the pixels
+    that padding the frame to a square and shrinking that gives (and so does the fallback)."""
+    from peopletex.bake.person_matte import model_square
+
+    rng = np.random.default_rng(w * 3 + h)
+    frame = rng.integers(0, 256, (h, w, 4), np.uint8)  # a fourth channel is left out
+    s, side = max(h, w), 256
+    x0, y0 = (s - w) // 2, (s - h) // 2
+    square = cv2.copyMakeBorder(np.ascontiguousarray(frame[..., :3]), y0, s - h - y0, x0, s - w - x0,
+                                cv2.BORDER_CONSTANT, value=(0, 0, 0))
+    want = cv2.resize(square, (side, side), interpolation=cv2.INTER_AREA if s > side else cv2.INTER_LINEAR)
+    got = model_square(frame, side)
+    assert got.shape == (side, side, 3) and np.array_equal(got, want)

@@ -102,17 +102,17 @@ class PixelScore:
     def sampled(self, f: int) -> np.ndarray:
         """The score at every ``f``-th pixel of every ``f``-th row (``score[::f, ::f]``)."""
         h, w = self.shape
-        if f > 1 and h % f == 0 and w % f == 0 and self.planes_fn is not None and self.frame.ndim == 3 \
-                and self.frame.shape[2] >= 3 and self.frame.flags.c_contiguous:
-            # Every f-th row, its pixels taken f at a time as one pixel of f times the channels:
-            # the first three channels of each are the sampled pixel's, which OpenCV copies
-            # straight into three planes (no image of the sampled pixels to split again).
-            c = self.frame.shape[2]
-            runs = self.frame.reshape(h, w // f, c * f)[::f]
-            planes = [np.empty((h // f, w // f), np.uint8) for _ in range(3)]
-            cv2.mixChannels([runs], planes, [0, 0, 1, 1, 2, 2])
-            return self.planes_fn(*planes)
         if f > 1 and h % f == 0 and w % f == 0:
+            if self.planes_fn is not None and self.frame.ndim == 3 and self.frame.shape[2] >= 3 \
+                    and self.frame.flags.c_contiguous:
+                # Every f-th row, its pixels taken f at a time as one pixel of f times the channels:
+                # the first three channels of each are the sampled pixel's, which OpenCV copies
+                # straight into three planes (no image of the sampled pixels to split again).
+                c = self.frame.shape[2]
+                runs = self.frame.reshape(h, w // f, c * f)[::f]
+                planes = [np.empty((h // f, w // f), np.uint8) for _ in range(3)]
+                cv2.mixChannels([runs], planes, [0, 0, 1, 1, 2, 2])
+                return self.planes_fn(*planes)
             # OpenCV's nearest-neighbour shrink by a whole factor takes exactly those pixels,
             # several times faster than numpy's strided copy of a colour frame
             picked = cv2.resize(self.frame, (w // f, h // f), interpolation=cv2.INTER_NEAREST)

@@ -118,16 +118,19 @@ class Model:
         self.side = MODELS[MODEL].input_side
 
     def __call__(self, bgr: np.ndarray) -> np.ndarray:
-        shrink = bgr.shape[0] > self.side or bgr.shape[1] > self.side
-        img = cv2.resize(bgr, (self.side, self.side),
-                         interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
-        return self.on_input(img)
+        return self.on_input(to_side(bgr, self.side))
 
     def on_input(self, img: np.ndarray) -> np.ndarray:
         """The probability for an image already of the model's input size (BGR, side x side)."""
         self.net.setInput(cv2.dnn.blobFromImage(img, 1 / 255, swapRB=True))
         out = self.net.forward()
         return np.clip(out.reshape(self.side, self.side), 0.0, 1.0)
+
+
+def to_side(bgr: np.ndarray, side: int) -> np.ndarray:
+    """``bgr`` resized to side x side: area averaging where it shrinks, bilinear otherwise."""
+    shrink = bgr.shape[0] > side or bgr.shape[1] > side
+    return cv2.resize(bgr, (side, side), interpolation=cv2.INTER_AREA if shrink else cv2.INTER_LINEAR)
 
 
 def model_square(frame: np.ndarray, side: int) -> np.ndarray:
@@ -149,7 +152,7 @@ def model_square(frame: np.ndarray, side: int) -> np.ndarray:
         return out
     square = cv2.copyMakeBorder(np.ascontiguousarray(frame[..., :3]), y0, s - h - y0, x0, s - w - x0,
                                 cv2.BORDER_CONSTANT, value=(0, 0, 0))
-    return cv2.resize(square, (side, side), interpolation=cv2.INTER_AREA if s > side else cv2.INTER_LINEAR)
+    return to_side(square, side)
 
 
 class PersonFinder:

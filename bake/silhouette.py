@@ -75,21 +75,51 @@ def _shade(colour: np.ndarray, alpha: np.ndarray, out: np.ndarray) -> None:
     np.multiply(cv2.LUT(grey, _GREY_FACTOR), cv2.LUT(np.ascontiguousarray(alpha), _ALPHA_FACTOR), out=out)
 
 
+LEVELS = 65535  # a silhouette value v in [0, 1] is compared as the whole number round(v x LEVELS)
+
+
 def comparison_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Silhouette-to-silhouette errors xi[f, g] = |a_f - b_g|^2 / D, batched (BLAS).
+
+    Each value is first taken to the nearest of :data:`LEVELS` + 1 levels (a step of 1.5e-5, below
+    float32's own rounding of the products it replaces) and the sums are done on those whole
+    numbers in float64: every product and every partial sum is a whole number under 2^53, so the
+    matrix product is exact whatever order the sums are taken in. The result therefore does not
+    depend on the BLAS library's threads, its blocking or the processor's kernels, nor on which
+    rows are computed together: an asset's transitions do not change with the machine's cores.
 
     Parameters
     ----------
     a, b : ndarray (F, D), (G, D)
-        Normalized silhouettes of two frame sequences.
+        Normalized silhouettes of two frame sequences, values in [0, 1].
 
     Returns
     -------
     ndarray (F, G) float32
         Mean squared difference per grid pixel (0 = identical).
     """
-    a = np.asarray(a, np.float32)
-    b = np.asarray(b, np.float32)
-    d = a.shape[1]
-    xi = np.einsum("ij,ij->i", a, a)[:, None] + np.einsum("ij,ij->i", b, b)[None, :] - 2.0 * (a @ b.T)
-    return np.maximum(xi, 0.0) / d
+    qa = levels(a)
+    qb = levels(b)
+    d = qa.shape[1]
+    xi = qa @ qb.T
+    xi *= -2.0
+    xi += np.einsum("ij,ij->i", qa, qa)[:, None]
+    xi += np.einsum("ij,ij->i", qb, qb)[None, :]
+    xi *= 1.0 / (d * float(LEVELS) * float(LEVELS))
+    return xi.astype(np.float32)
+
+
+def levels(sil: np.ndarray) -> np.ndarray:
+    """Silhouette values in [0, 1] as whole numbers of :data:`LEVELS` (float64, exact).
+
+    Area averaging may leave a value an ulp outside [0, 1]; such values are clipped. Anything
+    further out (or not a number) is not a silhouette and raises ``ValueError``."""
+    sil = np.asarray(sil)
+    q = np.multiply(sil, float(LEVELS), dtype=np.float64)
+    if q.size:
+        lo, hi = float(sil.min()), float(sil.max())
+        if not (lo >= -1e-3 and hi <= 1.001):
+            raise ValueError(f"silhouette values must lie in [0, 1], not [{lo}, {hi}]")
+        if lo < 0.0 or hi > 1.0:
+            np.clip(q, 0.0, float(LEVELS), out=q)
+    return np.rint(q, out=q)

@@ -20,7 +20,11 @@ Prints
   assets are byte-identical; ``--only workers-person`` the same for the
   learned matte on 900 frames of generated 640x360 footage.
 
-Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person|person-hd|workers|workers-person]
+- how the pass grows with cores (``--only scaling``): each bake a fresh process held to 1 core
+  (1 worker) or 2 (2 workers, and 1 process), alternated twice, for the chroma clip and the
+  learned matte's 640x360 clip.
+
+Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person|person-hd|workers|workers-person|scaling]
 stumpy is installed for this benchmark only (pip install stumpy); without it
 that line is skipped.
 """
@@ -260,12 +264,67 @@ def workers_speed(cache: Path, clip: Path, segment: str = "chroma") -> None:
     print(f"  assets byte-identical across all of them: {'yes' if same else 'NO'}")
 
 
+def _pinned_bake(clip: Path, out: Path, segment: str, workers: int) -> None:
+    """One bake in this process (started by :func:`scaling` on a set of cores): its timings as JSON."""
+    import json
+
+    from peopletex.bake.pipeline import BakeWarning, bake
+
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        t = time.perf_counter()
+        r = bake(clip, out, motifs=5, segment=segment, workers=workers)
+        print(json.dumps(dict(wall=time.perf_counter() - t, **r.timings)))
+
+
+def scaling(cache: Path, clip: Path, segment: str, repeat: int = 2) -> None:
+    """The bake on 1 core (1 worker) against 2 cores (2 workers, and 1 process), each run a fresh
+    process held to its cores (``sched_setaffinity``), alternated ``repeat`` times: how the pass's
+    speed grows with the cores its workers are given, which one process's threads cannot show."""
+    import hashlib
+    import json
+    import subprocess
+
+    try:
+        cores = sorted(os.sched_getaffinity(0))
+    except AttributeError:
+        print("\n== scaling with cores: needs Linux's sched_setaffinity; skipped")
+        return
+    if len(cores) < 2:
+        print("\n== scaling with cores: this machine has one core; skipped")
+        return
+    print(f"\n== scaling with cores: {clip.name}, --segment {segment}, each run a fresh process on its cores")
+    runs = [("1 core, 1 worker", cores[:1], 1), ("2 cores, 2 workers", cores[:2], 2),
+            ("2 cores, 1 process", cores[:2], 1)]
+    got: dict[str, list[dict]] = {label: [] for label, _, _ in runs}
+    digests = set()
+    for _ in range(repeat):
+        for label, use, workers in runs:
+            out = cache / "scaling.ptex"
+            p = subprocess.run([sys.executable, __file__, "--pinned-bake", str(clip), str(out), segment, str(workers)],
+                               capture_output=True, text=True, preexec_fn=lambda use=use: os.sched_setaffinity(0, use))
+            if p.returncode:
+                raise SystemExit(f"{label}: the bake failed\n{p.stderr[-2000:]}")
+            r = json.loads(p.stdout.strip().splitlines()[-1])
+            got[label].append(r)
+            digests.add(hashlib.sha256(out.read_bytes()).hexdigest())
+            print(f"  {label:20s} bake {r['wall']:7.2f} s, per-frame pass {r['segment']:7.2f} s", flush=True)
+    one = min(r["segment"] for r in got[runs[0][0]])
+    for label, _, _ in runs[1:]:
+        best = min(r["segment"] for r in got[label])
+        print(f"  per-frame pass, best of {repeat}: {label} {best:.2f} s, {one / best:.2f}x the speed of 1 core")
+    print(f"  assets byte-identical across all runs: {'yes' if len(digests) == 1 else 'NO'}")
+
+
 def main() -> int:
+    if len(sys.argv) == 6 and sys.argv[1] == "--pinned-bake":
+        _pinned_bake(Path(sys.argv[2]), Path(sys.argv[3]), sys.argv[4], int(sys.argv[5]))
+        return 0
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--frames", type=int, default=9000)
     ap.add_argument("--size", default="720x480")
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "peopletex-bench"))
-    ap.add_argument("--only", choices=("person", "person-hd", "workers", "workers-person"), help="run only this part")
+    ap.add_argument("--only", choices=("person", "person-hd", "workers", "workers-person", "scaling"), help="run only this part")
     args = ap.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     cache = Path(args.cache)
@@ -281,6 +340,10 @@ def main() -> int:
         workers_speed(cache, person_clip(cache), segment="person")
         return 0
     clip = make_clip(cache, args.frames, size)
+    if args.only == "scaling":
+        scaling(cache, clip, "chroma")
+        scaling(cache, person_clip(cache), "person")
+        return 0
     if args.only == "workers":
         workers_speed(cache, clip)
         return 0

@@ -36,6 +36,20 @@ def comparison_matrix_reference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     return out
 
 
+def comparison_matrix_levels_reference(a: np.ndarray, b: np.ndarray) -> np.ndarray:
+    """:func:`~peopletex.bake.silhouette.comparison_matrix` as it is defined: each value rounded to
+    a whole number of LEVELS, the squared differences summed per pair in 64-bit integers."""
+    from peopletex.bake.silhouette import LEVELS
+
+    qa = np.rint(np.clip(a.astype(np.float64), 0, 1) * LEVELS).astype(np.int64)
+    qb = np.rint(np.clip(b.astype(np.float64), 0, 1) * LEVELS).astype(np.int64)
+    out = np.empty((len(a), len(b)), np.float64)
+    for f in range(len(a)):
+        diff = qa[f][None, :] - qb
+        out[f] = (diff * diff).sum(axis=1) * (1.0 / (a.shape[1] * float(LEVELS) * float(LEVELS)))
+    return out.astype(np.float32)
+
+
 def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, joints=None,
                          mirror: bool = False) -> list[tuple]:
     """The forks of :func:`~peopletex.bake.transitions.find_forks`, one small comparison matrix per

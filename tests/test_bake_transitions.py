@@ -9,10 +9,11 @@ import pytest
 from peopletex.bake.pruning import prune
 from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
-from peopletex.bake.silhouette import comparison_matrix, normalized_silhouette
+from peopletex.bake.silhouette import GRID, comparison_matrix, normalized_silhouette
 from peopletex.bake.transitions import best_consecutive_pair, edge_positions, find_forks, fixed_edge_table, morph_lines
 from reference_frame_pass import normalized_silhouette_reference, shade_reference
-from reference_transitions import comparison_matrix_reference, find_forks_reference, fixed_edges_reference
+from reference_transitions import (comparison_matrix_levels_reference, comparison_matrix_reference,
+                                  find_forks_reference, fixed_edges_reference)
 
 
 def test_comparison_matrix_equals_the_per_pair_computation():
@@ -20,6 +21,49 @@ def test_comparison_matrix_equals_the_per_pair_computation():
     a = rng.random((7, 30)).astype(np.float32)
     b = rng.random((5, 30)).astype(np.float32)
     np.testing.assert_allclose(comparison_matrix(a, b), comparison_matrix_reference(a, b), atol=1e-5)
+    # exactly the per-pair sums on the silhouettes' levels, in whole numbers
+    assert comparison_matrix(a, b).tobytes() == comparison_matrix_levels_reference(a, b).tobytes()
+
+
+def test_comparison_matrix_does_not_depend_on_which_rows_are_computed_together():
+    # float32 BLAS gives a row of a large product other bits than the same row alone
+    rng = np.random.default_rng(1)
+    a = rng.random((700, GRID[0] * GRID[1])).astype(np.float32)
+    b = rng.random((600, GRID[0] * GRID[1])).astype(np.float32)
+    whole = comparison_matrix(a, b)
+    assert whole[:512].tobytes() == comparison_matrix(a[:512], b).tobytes()
+    assert whole[5:9, 100:300].tobytes() == comparison_matrix(a[5:9], b[100:300]).tobytes()
+    assert whole[3:4].tobytes() == comparison_matrix_levels_reference(a[3:4], b).tobytes()
+
+
+def test_comparison_matrix_does_not_depend_on_the_blas_threads(tmp_path):
+    """The same bits on one BLAS thread as on two (a machine's core count must not change an asset)."""
+    import os
+    import subprocess
+    import sys
+
+    script = tmp_path / "xi.py"
+    script.write_text(
+        "import hashlib, numpy as np\n"
+        "from peopletex.bake.silhouette import comparison_matrix\n"
+        "rng = np.random.default_rng(2)\n"
+        "a = rng.random((900, 960)).astype(np.float32); b = rng.random((800, 960)).astype(np.float32)\n"
+        "print(hashlib.sha256(comparison_matrix(a, b).tobytes()).hexdigest())\n")
+    digests = set()
+    for threads in ("1", "2"):
+        env = dict(os.environ, OPENBLAS_NUM_THREADS=threads, OMP_NUM_THREADS=threads)
+        run = subprocess.run([sys.executable, str(script)], env=env, capture_output=True, text=True, check=True)
+        digests.add(run.stdout.strip())
+    assert len(digests) == 1
+
+
+def test_comparison_matrix_refuses_values_that_are_not_a_silhouette():
+    a = np.zeros((2, 4), np.float32)
+    b = np.full((3, 4), 1.0 + 1e-7, np.float32)  # an ulp over 1, as area averaging may leave: taken as 1
+    assert np.array_equal(comparison_matrix(a, b), np.ones((2, 3), np.float32))
+    for bad in (2.0, -0.5, np.nan):
+        with pytest.raises(ValueError, match=r"\[0, 1\]"):
+            comparison_matrix(a, np.full((3, 4), bad, np.float32))
 
 
 def _figure(size, x, y, scale):
@@ -106,7 +150,7 @@ def test_best_pairs_of_all_ranges_at_once_are_each_blocks_best_consecutive_pair(
     rng = np.random.default_rng(2)
     for trial in range(40):
         n = int(rng.integers(20, 80))
-        sil = np.round(rng.random((n, 6)) * 3).astype(np.float32)  # coarse values: many ties
+        sil = (np.round(rng.random((n, 6)) * 3) / 3).astype(np.float32)  # coarse values: many ties
         valid = rng.random(n) > 0.15  # frames without a person: infinite errors
         def some_ranges(k):
             out = []

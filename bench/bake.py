@@ -20,9 +20,9 @@ Prints
   assets are byte-identical; ``--only workers-person`` the same for the
   learned matte on 900 frames of generated 640x360 footage.
 
-- how the pass grows with cores (``--only scaling``): each bake a fresh process held to 1 core
-  (1 worker) or 2 (2 workers, and 1 process), alternated twice, for the chroma clip and the
-  learned matte's 640x360 clip.
+- how the pass grows with cores (``--only scaling``): each bake a fresh process held to 1, 2,
+  4, ... cores (as many workers) and to all of them in one process, alternated twice, for the
+  chroma clip and the learned matte's 640x360 clip, against the key floor.
 
 Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person|person-hd|workers|workers-person|scaling]
 stumpy is installed for this benchmark only (pip install stumpy); without it
@@ -278,9 +278,11 @@ def _pinned_bake(clip: Path, out: Path, segment: str, workers: int) -> None:
 
 
 def scaling(cache: Path, clip: Path, segment: str, repeat: int = 2) -> None:
-    """The bake on 1 core (1 worker) against 2 cores (2 workers, and 1 process), each run a fresh
-    process held to its cores (``sched_setaffinity``), alternated ``repeat`` times: how the pass's
-    speed grows with the cores its workers are given, which one process's threads cannot show."""
+    """The bake on 1, 2, 4, ... cores (as many workers as cores) and on all cores in one process,
+    each run a fresh process held to its cores (``sched_setaffinity``), alternated ``repeat``
+    times: how the pass's speed grows with the cores its workers are given, which one process's
+    threads cannot show. Each best bake is set against the key floor (all cores) measured before
+    the runs and after."""
     import hashlib
     import json
     import subprocess
@@ -294,10 +296,12 @@ def scaling(cache: Path, clip: Path, segment: str, repeat: int = 2) -> None:
         print("\n== scaling with cores: this machine has one core; skipped")
         return
     print(f"\n== scaling with cores: {clip.name}, --segment {segment}, each run a fresh process on its cores")
-    runs = [("1 core, 1 worker", cores[:1], 1), ("2 cores, 2 workers", cores[:2], 2),
-            ("2 cores, 1 process", cores[:2], 1)]
+    counts = [n for n in (1, 2, 4, 8, 16, 32, 64) if n < len(cores)] + [len(cores)]
+    runs = [(f"{n} core{'s' if n > 1 else ''}, {n} worker{'s' if n > 1 else ''}", cores[:n], n) for n in counts]
+    runs.append((f"{len(cores)} cores, 1 process", cores, 1))
     got: dict[str, list[dict]] = {label: [] for label, _, _ in runs}
     digests = set()
+    before = floors(clip)[1]
     for _ in range(repeat):
         for label, use, workers in runs:
             out = cache / "scaling.ptex"
@@ -308,11 +312,14 @@ def scaling(cache: Path, clip: Path, segment: str, repeat: int = 2) -> None:
             r = json.loads(p.stdout.strip().splitlines()[-1])
             got[label].append(r)
             digests.add(hashlib.sha256(out.read_bytes()).hexdigest())
-            print(f"  {label:20s} bake {r['wall']:7.2f} s, per-frame pass {r['segment']:7.2f} s", flush=True)
+            print(f"  {label:22s} bake {r['wall']:7.2f} s, per-frame pass {r['segment']:7.2f} s", flush=True)
+    keyed = (before + floors(clip)[1]) / 2
+    print(f"  key floor (decode + cv2.inRange + boundingRect, all cores), mean of before and after: {keyed:.2f} s")
     one = min(r["segment"] for r in got[runs[0][0]])
-    for label, _, _ in runs[1:]:
-        best = min(r["segment"] for r in got[label])
-        print(f"  per-frame pass, best of {repeat}: {label} {best:.2f} s, {one / best:.2f}x the speed of 1 core")
+    for label, _, _ in runs:
+        best = min(got[label], key=lambda r: r["segment"])
+        print(f"  best of {repeat}: {label:22s} per-frame pass {best['segment']:7.2f} s ({one / best['segment']:.2f}x "
+              f"the speed of 1 core), bake {best['wall']:7.2f} s ({best['wall'] / keyed:.1f}x the key floor)")
     print(f"  assets byte-identical across all runs: {'yes' if len(digests) == 1 else 'NO'}")
 
 

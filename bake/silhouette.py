@@ -81,8 +81,9 @@ LEVELS = 65535  # a silhouette value v in [0, 1] is compared as the whole number
 def comparison_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     """Silhouette-to-silhouette errors xi[f, g] = |a_f - b_g|^2 / D, batched (BLAS).
 
-    Each value is first taken to the nearest of :data:`LEVELS` + 1 levels (a step of 1.5e-5, below
-    float32's own rounding of the products it replaces) and the sums are done on those whole
+    Each value is first taken to the nearest of :data:`LEVELS` + 1 levels (a step of 1.5e-5: the
+    errors move by at most 3e-7 on the 9,000-frame clip, the size of the float32 arithmetic's own
+    rounding they replace) and the sums are done on those whole
     numbers in float64: every product and every partial sum is a whole number under 2^53, so the
     matrix product is exact whatever order the sums are taken in. The result therefore does not
     depend on the BLAS library's threads, its blocking or the processor's kernels, nor on which

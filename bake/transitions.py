@@ -427,6 +427,38 @@ def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, thre
     return np.asarray(rows, np.float32).reshape(-1, 8)
 
 
+_PARTNER = [EDGES.index(_MIRROR_EDGE[name]) for name in EDGES]  # each edge's partner in the mirror image
+
+
+def fork_lines(features: dict[str, np.ndarray], forks: list[tuple], fixed: np.ndarray,
+               feet: np.ndarray) -> list[np.ndarray]:
+    """:func:`morph_lines` of every fork of ``forks`` (``(src, dst, cost, motif, kind)``), or
+    :func:`mirror_morph_lines` for kind ``mirror`` with ``feet[dst]`` as its feet: the same
+    arrays, worked out for all the forks at once (the same float64 sums, then float32)."""
+    if not forks:
+        return []
+    src = np.array([fk[0] for fk in forks], np.int64)
+    dst = np.array([fk[1] for fk in forks], np.int64)
+    mirrored = np.array([fk[4] == "mirror" for fk in forks])
+    x, y = (np.asarray(features[k], np.float64) for k in ("bbox_x", "bbox_y"))
+    right, bottom = x + np.asarray(features["bbox_w"], np.float64), y + np.asarray(features["bbox_h"], np.float64)
+    # (N, 4 edges, x0 y0 x1 y1), as edge_line gives them
+    table = np.stack([np.stack([x, y, x, bottom], 1), np.stack([right, y, right, bottom], 1),
+                      np.stack([x, y, right, y], 1), np.stack([x, bottom, right, bottom], 1)], 1)
+    a, b = table[src], table[dst]
+    keep = fixed[src] & fixed[dst]
+    if mirrored.any():
+        m = np.flatnonzero(mirrored)
+        part = table[dst[m]][:, _PARTNER]  # b's partner edges, mirrored about its feet
+        twice = 2 * np.asarray(feet, np.float64)[dst[m]][:, None]
+        flipped = np.stack([twice - part[..., 0], part[..., 1], twice - part[..., 2], part[..., 3]], -1)
+        flipped[:, 2:] = flipped[:, 2:][..., [2, 3, 0, 1]]  # top and bottom run the other way
+        b[m] = flipped
+        keep[m] = fixed[src[m]] & fixed[dst[m]][:, _PARTNER]
+    rows = np.concatenate([a, b], axis=2).astype(np.float32)  # (F, 4, 8)
+    return [rows[i][keep[i]] for i in range(len(forks))]
+
+
 def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
     """Beier-Neely line pairs along the bones seen in both frames of a fork, (L, 8) float32.
 
@@ -471,13 +503,10 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     fixed = fixed_edge_table(edge_positions(features), line_threshold)
     joints = normalised_joints(landmarks, fps) if landmarks is not None else None
     feet = features["centroid_x"] if feet_x is None else feet_x
-    for src, dst, cost, motif, kind in find_forks(sil, valid, motifs, ends, exit_window, tally, heading,
-                                                  joints, mirror=True):
-        if kind == "mirror":  # box edges only: the skeleton's sides would need swapping too
-            lines = mirror_morph_lines(features, src, dst, line_threshold, float(feet[dst]), fixed)
-        else:
-            lines = morph_lines(features, src, dst, line_threshold, fixed)
-            if landmarks is not None:
-                lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
+    forks = find_forks(sil, valid, motifs, ends, exit_window, tally, heading, joints, mirror=True)
+    for (src, dst, cost, motif, kind), lines in zip(forks, fork_lines(features, forks, fixed, feet)):
+        # a mirrored join's lines are box edges only: the skeleton's sides would need swapping too
+        if kind != "mirror" and landmarks is not None:
+            lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
         out.append(Transition(src, dst, cost, motif, kind, lines))
     return out

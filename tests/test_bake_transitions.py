@@ -389,3 +389,30 @@ def test_the_shade_looked_up_is_the_shade_worked_per_pixel():
     _shade(bgra[:, :, :], alpha, band[:, 5:35])
     assert np.array_equal(band[:, 5:35], shade_reference(bgra, alpha))
     assert (band[:, :5] == -1).all() and (band[:, 35:] == -1).all()
+
+
+def test_the_lines_of_all_forks_at_once_are_each_forks_lines():
+    from peopletex.bake.transitions import fork_lines, mirror_morph_lines
+
+    rng = np.random.default_rng(5)
+    n = 120
+    feats = {"bbox_x": rng.uniform(0, 300, n).round(), "bbox_y": rng.uniform(0, 200, n).round(),
+             "bbox_w": rng.uniform(20, 80, n).round(), "bbox_h": rng.uniform(60, 200, n).round()}
+    for k in feats:  # edges that hold still over stretches, odd fractions, frames without a person
+        feats[k][30:70] = feats[k][30]
+        feats[k][80:110] = feats[k][80] + 0.1 * np.arange(30)
+    feats["bbox_x"][50:53] = np.nan
+    fixed = fixed_edge_table(edge_positions(feats), 2.0)
+    assert fixed.any(axis=0).all() and not fixed.all()
+    feet = feats["bbox_x"] + rng.uniform(0, 1, n) * feats["bbox_w"] + 1 / 3
+    forks = [(int(a), int(b), 0.1, -1, kind) for a, b, kind in
+             zip(rng.integers(0, n, 400), rng.integers(0, n, 400), rng.choice(["fork", "exit", "mirror"], 400))]
+    got = fork_lines(feats, forks, fixed, feet)
+    assert len(got) == len(forks)
+    for (src, dst, _, _, kind), lines in zip(forks, got):
+        want = (mirror_morph_lines(feats, src, dst, 2.0, float(feet[dst]), fixed) if kind == "mirror"
+                else morph_lines(feats, src, dst, 2.0, fixed))
+        assert lines.dtype == want.dtype and lines.shape == want.shape and lines.tobytes() == want.tobytes()
+    assert sum(len(v) for v in got) > 100  # not vacuous: many lines, of mirrored joins too
+    assert sum(len(v) for fk, v in zip(forks, got) if fk[4] == "mirror") > 30
+    assert fork_lines(feats, [], fixed, feet) == []

@@ -137,8 +137,17 @@ class _Comparisons:
     def best_pairs(self, a_ranges, b_ranges) -> list[list[tuple[int, int, float]]]:
         """:func:`best_consecutive_pair` of the block of every range of ``a_ranges`` against every
         range of ``b_ranges``, as ``out[i][j] = (f, g, cost)`` (None where a range has fewer than
-        two frames): the same pairs, ties broken alike, found for one range of rows against all the
-        column ranges at once instead of one small block at a time.
+        two frames): :meth:`pair_table` as nested lists."""
+        f, g, cost, ok = self.pair_table(a_ranges, b_ranges)
+        return [[(fi, gi, ci) if oi else None for fi, gi, ci, oi in zip(*row)]
+                for row in zip(f.tolist(), g.tolist(), cost.tolist(), ok.tolist())]
+
+    def pair_table(self, a_ranges, b_ranges) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """:func:`best_consecutive_pair` of the block of every range of ``a_ranges`` against every
+        range of ``b_ranges``, as arrays ``(f, g, cost, ok)`` of shape (A, B) (``ok`` false where a
+        range has fewer than two frames; ``f``, ``g`` and ``cost`` mean nothing there): the same
+        pairs, ties broken alike, found for one range of rows against all the column ranges at
+        once instead of one small block at a time.
 
         The consecutive pairs' sums ``xi[f, g] + xi[f + 1, g + 1]`` are formed for the rows of one
         range against every column; each column range's block of them (padded on the right with
@@ -155,10 +164,12 @@ class _Comparisons:
             if c0 >= 0:
                 idx[j, :wj] = np.arange(c0, c0 + wj)
         usable = np.array([c >= 0 for c in starts], bool)
-        out = []
-        for a0, a1 in a_ranges:
+        shape = (len(a_ranges), len(b_ranges))
+        f, g = np.zeros(shape, np.int64), np.zeros(shape, np.int64)
+        cost = np.full(shape, np.inf, self.xi.dtype)
+        ok = np.zeros(shape, bool)
+        for i, (a0, a1) in enumerate(a_ranges):
             if a1 - a0 < 2 or not usable.any():
-                out.append([None] * len(b_ranges))
                 continue
             r0 = self.row_at[a0]
             rows = self.xi[r0 : r0 + (a1 - a0)]
@@ -167,11 +178,10 @@ class _Comparisons:
             sums[:, -1] = np.inf  # the padding column
             blocks = sums[:, idx].transpose(1, 0, 2).reshape(len(b_ranges), -1)  # (B, rows - 1, width)
             k = np.argmin(blocks, axis=1)
-            cost = blocks[np.arange(len(b_ranges)), k].tolist()
-            f, g = np.divmod(k, idx.shape[1])
-            out.append([(fi, gi, ci) if ok else None
-                        for fi, gi, ci, ok in zip(f.tolist(), g.tolist(), cost, usable.tolist())])
-        return out
+            cost[i] = blocks[np.arange(len(b_ranges)), k]
+            f[i], g[i] = np.divmod(k, idx.shape[1])
+            ok[i] = usable
+        return f, g, cost, ok
 
     def fork(self, a_range, b_range, motif, kind, heading=None, best=None):
         """The best consecutive pair between two ranges as a fork tuple, or None.
@@ -313,17 +323,34 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     start_motifs = motifs_by_start(motifs)
 
     def joins(c: _Comparisons, kind: str) -> list[tuple]:
-        """From every place playback leaves into every start, pruned: exits, or mirrored joins."""
-        found = []
+        """From every place playback leaves into every start, pruned: exits, or mirrored joins.
+
+        Every pair's :meth:`_Comparisons.fork` at once, as arrays (the tests'
+        ``find_forks_reference`` makes them one pair at a time)."""
         rows, cols = [a_ranges[e] for e in leave], [b_ranges[s] for s in starts]
-        pairs = c.best_pairs(rows, cols)
-        for i, e in enumerate(leave):
-            for j, s in enumerate(starts):
-                if kind == "exit" and s - w <= e <= s + w:
-                    continue  # already continuous (a mirrored join may still turn round there)
-                fk = c.fork(rows[i], cols[j], -1, kind, heading, pairs[i][j])
-                if fk and (kind == "mirror" or fk[0] + 1 != fk[1]):
-                    found.append(fk + (s,))
+        f, g, cost, ok = c.pair_table(rows, cols)
+        keep = ok & np.isfinite(cost)
+        if kind == "exit":  # already continuous (a mirrored join may still turn round there)
+            e, s = np.array(leave, np.int64)[:, None], np.array(starts, np.int64)[None, :]
+            keep &= ~((s - w <= e) & (e <= s + w))
+        i, j = np.nonzero(keep)  # in row-major order, as the pairs were once visited
+        src = np.array([r[0] for r in rows], np.int64)[i] + f[i, j]
+        dst = np.array([q[0] for q in cols], np.int64)[j] + g[i, j] + 1
+        if kind == "exit":
+            stay = src + 1 != dst
+        else:
+            stay = np.ones(len(i), bool)
+        if heading is not None:
+            h = heading.astype(np.int64)
+            stay &= ~(h[src] * h[dst] * (-1 if kind == "mirror" else 1) < 0)  # turns_round
+        if c.pd is not None:
+            for k in np.flatnonzero(stay):
+                r0, c0 = c.row_at[rows[i[k]][0]], c.col_at[cols[j[k]][0]]
+                if limbs_apart(c.pd[r0:, c0:], int(f[i[k], j[k]]), int(g[i[k], j[k]])):
+                    stay[k] = False
+        i, j, src, dst = i[stay], j[stay], src[stay], dst[stay]
+        found = [(a, b, co, -1, kind, s) for a, b, co, s in
+                 zip(src.tolist(), dst.tolist(), cost[i, j].tolist(), np.array(starts, np.int64)[j].tolist())]
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)
 
     forks += joins(cmp, "exit")

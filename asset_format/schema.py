@@ -119,23 +119,28 @@ _SCALARS = frozenset({int, float, str, bytes, bool, type(None)})  # what msgpack
 def _check_depth(obj: Any, where: str, string_keys: bool = False) -> None:
     """Reject maps and lists nested deeper than MAX_DEPTH (iteratively, no recursion).
 
-    With ``string_keys``, also maps at any depth whose keys are not all strings.
+    With ``string_keys``, also maps at any depth whose keys are not all strings. The containers
+    are visited a level at a time; plain dicts and lists, nearly all of a header, are told by
+    their exact type before the slower abstract checks.
     """
-    stack = [(obj, 0)]
-    while stack:
-        o, d = stack.pop()
-        if isinstance(o, Mapping):
-            if string_keys and not all(isinstance(k, str) for k in o):
-                raise _fail(where, "a nested map has a key that is not a string")
-            items = o.values()
-        elif isinstance(o, (list, tuple)):
-            items = o
-        else:
-            continue
-        if d >= MAX_DEPTH:
-            raise _fail(where, f"nested deeper than {MAX_DEPTH} levels")
-        # plain scalars, most of a header, hold nothing: only what may nest is looked into
-        stack.extend((x, d + 1) for x in items if type(x) not in _SCALARS)
+    level, depth = [obj], 0
+    while level:
+        below = []
+        for o in level:
+            t = type(o)
+            if t is dict or (t is not list and t is not tuple and isinstance(o, Mapping)):
+                if string_keys and not all(isinstance(k, str) for k in o):
+                    raise _fail(where, "a nested map has a key that is not a string")
+                items = o.values()
+            elif t is list or t is tuple or isinstance(o, (list, tuple)):
+                items = o
+            else:
+                continue
+            if depth >= MAX_DEPTH:
+                raise _fail(where, f"nested deeper than {MAX_DEPTH} levels")
+            # plain scalars, most of a header, hold nothing: only what may nest is looked into
+            below += [x for x in items if type(x) not in _SCALARS]
+        level, depth = below, depth + 1
 
 
 def _blob(arr: np.ndarray) -> dict:

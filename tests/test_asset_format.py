@@ -1202,3 +1202,22 @@ def test_the_transparent_fill_is_the_block_means_scaled_up():
         assert got.shape == rgb.shape and got.dtype == np.uint8
         assert np.array_equal(got[alpha > 0], rgb[alpha > 0])
         assert np.abs(got.astype(int) - ref).max() <= 1
+
+
+@pytest.mark.parametrize("wrap", [lambda x: [x], lambda x: (x,), lambda x: {"k": x}, lambda x: {"k": [x, np.zeros(2)]}])
+def test_nesting_is_refused_one_level_past_the_limit_and_not_before(wrap):
+    from peopletex.asset_format.schema import _check_depth
+    from peopletex.asset_format.values import MAX_DEPTH
+
+    def nested(levels):
+        x = 1.5
+        for _ in range(levels):
+            x = wrap(x)
+        return x
+
+    per = 2 if isinstance(wrap(1), dict) and isinstance(wrap(1)["k"], list) else 1  # a map and a list a level
+    _check_depth(nested(MAX_DEPTH // per), "w")
+    with pytest.raises(AssetError, match="nested deeper than"):
+        _check_depth(nested(MAX_DEPTH // per + 1), "w")
+    with pytest.raises(AssetError, match="key that is not a string"):
+        _check_depth([[{"a": {3: 1}}]], "w", string_keys=True)

@@ -351,8 +351,11 @@ def main() -> int:
         return 0
     clip = make_clip(cache, args.frames, size)
     if args.only == "scaling":
+        from peopletex.bake.frame_pass import CHUNK_FRAMES, default_workers
+
         scaling(cache, clip, "chroma")
-        scaling(cache, person_clip(cache), "person")
+        # a chunk for every core at least, so that each core count has its workers' work
+        scaling(cache, person_clip(cache, max(900, CHUNK_FRAMES * default_workers())), "person")
         return 0
     if args.only == "workers":
         workers_speed(cache, clip)

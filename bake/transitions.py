@@ -134,14 +134,6 @@ class _Comparisons:
                 marks[b] -= 1
         return np.flatnonzero(np.cumsum(marks)[:n] > 0)
 
-    def best_pairs(self, a_ranges, b_ranges) -> list[list[tuple[int, int, float]]]:
-        """:func:`best_consecutive_pair` of the block of every range of ``a_ranges`` against every
-        range of ``b_ranges``, as ``out[i][j] = (f, g, cost)`` (None where a range has fewer than
-        two frames): :meth:`pair_table` as nested lists."""
-        f, g, cost, ok = self.pair_table(a_ranges, b_ranges)
-        return [[(fi, gi, ci) if oi else None for fi, gi, ci, oi in zip(*row)]
-                for row in zip(f.tolist(), g.tolist(), cost.tolist(), ok.tolist())]
-
     def pair_table(self, a_ranges, b_ranges) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
         """:func:`best_consecutive_pair` of the block of every range of ``a_ranges`` against every
         range of ``b_ranges``, as arrays ``(f, g, cost, ok)`` of shape (A, B) (``ok`` false where a
@@ -183,21 +175,18 @@ class _Comparisons:
             ok[i] = usable
         return f, g, cost, ok
 
-    def fork(self, a_range, b_range, motif, kind, heading=None, best=None):
+    def fork(self, a_range, b_range, motif, kind, heading=None):
         """The best consecutive pair between two ranges as a fork tuple, or None.
 
         With ``heading`` (per frame: -1, 0 or +1, see :func:`travel_heading`),
-        a pair whose frames travel in opposite directions is refused. ``best`` is the pair's
-        ``(f, g, cost)`` when :meth:`best_pairs` has found it already.
+        a pair whose frames travel in opposite directions is refused. (The exits and mirrored
+        joins apply the same rules to a whole :meth:`pair_table` at once.)
         """
         (a0, a1), (b0, b1) = a_range, b_range
         if a1 - a0 < 2 or b1 - b0 < 2:
             return None
         r0, c0 = self.row_at[a0], self.col_at[b0]
-        if best is None:
-            f, g, cost = best_consecutive_pair(self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)])
-        else:
-            f, g, cost = best
+        f, g, cost = best_consecutive_pair(self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)])
         if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1, kind == "mirror"):
             return None
         if self.pd is not None and limbs_apart(self.pd[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)], f, g):

@@ -144,7 +144,7 @@ def test_forks_jump_between_occurrences_where_silhouettes_match():
     assert all(s + 1 != d for s, d, *_ in forks)
 
 
-def test_best_pairs_of_all_ranges_at_once_are_each_blocks_best_consecutive_pair():
+def test_the_pair_table_of_all_ranges_at_once_holds_each_blocks_best_consecutive_pair():
     from peopletex.bake.transitions import _Comparisons
 
     rng = np.random.default_rng(2)
@@ -160,15 +160,16 @@ def test_best_pairs_of_all_ranges_at_once_are_each_blocks_best_consecutive_pair(
             return out
         rows, cols = some_ranges(int(rng.integers(1, 8))), some_ranges(int(rng.integers(1, 8)))
         c = _Comparisons(sil, valid, rows, cols)
-        got = c.best_pairs(rows, cols)
+        f, g, cost, ok = c.pair_table(rows, cols)
+        assert f.shape == g.shape == cost.shape == ok.shape == (len(rows), len(cols))
         for i, (a0, a1) in enumerate(rows):
             for j, (b0, b1) in enumerate(cols):
                 if a1 - a0 < 2 or b1 - b0 < 2:
-                    assert got[i][j] is None
+                    assert not ok[i, j]
                     continue
                 r0, c0 = c.row_at[a0], c.col_at[b0]
                 want = best_consecutive_pair(c.xi[r0:r0 + a1 - a0, c0:c0 + b1 - b0])
-                assert got[i][j] == want, (trial, i, j)
+                assert ok[i, j] and (int(f[i, j]), int(g[i, j]), float(cost[i, j])) == want, (trial, i, j)
 
 
 def test_the_fixed_edge_table_is_each_frames_window_sliced():

@@ -92,8 +92,8 @@ def chunks(n: int) -> list[tuple[int, int]]:
     out = [(a, min(n, a + CHUNK_FRAMES)) for a in range(0, n, CHUNK_FRAMES)]
     a, b = out[-1] if out else (0, 0)
     if len(out) >= 3 and 2 * (b - a) >= CHUNK_FRAMES:
-        half, quarter = a + (b - a) // 2, a + 3 * (b - a) // 4
-        out[-1:] = [(a, half), (half, quarter), (quarter, b)]
+        half, three_quarters = a + (b - a) // 2, a + 3 * (b - a) // 4
+        out[-1:] = [(a, half), (half, three_quarters), (three_quarters, b)]
     return out
 
 

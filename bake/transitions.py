@@ -319,9 +319,10 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         rows, cols = [a_ranges[e] for e in leave], [b_ranges[s] for s in starts]
         f, g, cost, ok = c.pair_table(rows, cols)
         keep = ok & np.isfinite(cost)
+        into = np.array(starts, np.int64)
         if kind == "exit":  # already continuous (a mirrored join may still turn round there)
-            e, s = np.array(leave, np.int64)[:, None], np.array(starts, np.int64)[None, :]
-            keep &= ~((s - w <= e) & (e <= s + w))
+            e = np.array(leave, np.int64)[:, None]
+            keep &= ~((into - w <= e) & (e <= into + w))
         i, j = np.nonzero(keep)  # in row-major order, as the pairs were once visited
         src = np.array([r[0] for r in rows], np.int64)[i] + f[i, j]
         dst = np.array([q[0] for q in cols], np.int64)[j] + g[i, j] + 1
@@ -339,7 +340,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                     stay[k] = False
         i, j, src, dst = i[stay], j[stay], src[stay], dst[stay]
         found = [(a, b, co, -1, kind, s) for a, b, co, s in
-                 zip(src.tolist(), dst.tolist(), cost[i, j].tolist(), np.array(starts, np.int64)[j].tolist())]
+                 zip(src.tolist(), dst.tolist(), cost[i, j].tolist(), into[j].tolist())]
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)
 
     forks += joins(cmp, "exit")

@@ -301,8 +301,8 @@ def scaling(cache: Path, clip: Path, segment: str, repeat: int = 2) -> None:
     runs.append((f"{len(cores)} cores, 1 process", cores, 1))
     got: dict[str, list[dict]] = {label: [] for label, _, _ in runs}
     digests = set()
-    keyed = segment == "chroma"
-    before = floors(clip)[1] if keyed else 0.0
+    keyed = segment == "chroma"  # the key floor is the goal's measure for a chroma bake only
+    before = floors(clip)[1] if keyed else None
     for _ in range(repeat):
         for label, use, workers in runs:
             out = cache / "scaling.ptex"
@@ -314,13 +314,14 @@ def scaling(cache: Path, clip: Path, segment: str, repeat: int = 2) -> None:
             got[label].append(r)
             digests.add(hashlib.sha256(out.read_bytes()).hexdigest())
             print(f"  {label:22s} bake {r['wall']:7.2f} s, per-frame pass {r['segment']:7.2f} s", flush=True)
+    floor = None
     if keyed:
-        keyed = (before + floors(clip)[1]) / 2
-        print(f"  key floor (decode + cv2.inRange + boundingRect, all cores), mean of before and after: {keyed:.2f} s")
+        floor = (before + floors(clip)[1]) / 2
+        print(f"  key floor (decode + cv2.inRange + boundingRect, all cores), mean of before and after: {floor:.2f} s")
     one = min(r["segment"] for r in got[runs[0][0]])
     for label, _, _ in runs:
         best = min(got[label], key=lambda r: r["segment"])
-        ratio = f" ({best['wall'] / keyed:.1f}x the key floor)" if keyed else ""
+        ratio = f" ({best['wall'] / floor:.1f}x the key floor)" if floor is not None else ""
         print(f"  best of {repeat}: {label:22s} per-frame pass {best['segment']:7.2f} s ({one / best['segment']:.2f}x "
               f"the speed of 1 core), bake {best['wall']:7.2f} s{ratio}")
     print(f"  assets byte-identical across all runs: {'yes' if len(digests) == 1 else 'NO'}")

@@ -30,7 +30,7 @@ The modules:
 Run ``python -m peopletex.sample_footage OUT.mp4`` to write a clip.
 """
 
-from .actions import ACTION_SECONDS, ACTIONS, IDLE, MORE_ACTIONS, STRIDE, WALKS
+from .actions import ACTION_SECONDS, ACTIONS, IDLE, MORE_ACTION_SECONDS, MORE_ACTIONS, STRIDE, WALKS
 from .backgrounds import BACKGROUNDS
 from .command import main
 from .figure import FIGURES, Figure
@@ -49,6 +49,7 @@ __all__ = [
     "main",
     "MIN_REPEATS",
     "MORE_ACTIONS",
+    "MORE_ACTION_SECONDS",
     "STRIDE",
     "WALKS",
     "SampleFootage",

@@ -34,12 +34,18 @@ IDLE = "idle"
 ACTION_SECONDS: Mapping[str, float] = {"wave": 1.5, "squat": 1.3, "kick": 1.0, "jump": 1.4}
 """Nominal length of each action in seconds (each repetition varies it by up to 10 %)."""
 
-MORE_ACTIONS: tuple[str, ...] = ("reach", "punch", "raise", "march", "side_bend", "clap")
+MORE_ACTIONS: tuple[str, ...] = ("reach", "punch", "raise", "march", "side_bend", "clap", "bend")
 """Further actions a script may name (the default script uses :data:`ACTIONS` only):
 ``reach`` both arms overhead, up on the toes; ``punch`` four punches out to the
 sides from a guard; ``raise`` a lateral raise of both arms; ``march`` four knees
 up toward the camera; ``side_bend`` a lean to each side, the far arm overhead;
-``clap`` three claps overhead, arms in front."""
+``clap`` three claps overhead, arms in front; ``bend`` a lift: bent double toward
+the camera, hands to the floor, knees bent (the box under half the standing
+height), up again with the hands at the shoulders, a press overhead and down."""
+
+MORE_ACTION_SECONDS: Mapping[str, float] = {"bend": 3.0}
+"""Nominal length in seconds of those of :data:`MORE_ACTIONS` that need a length of their own
+(the others take any length a script gives them)."""
 
 WALKS: tuple[str, ...] = ("walk_left", "walk_right")
 """Actions that travel: the figure side-steps, stride by stride, from the previous
@@ -207,9 +213,35 @@ def _pose_clap(p: Pose, u: float, a: float) -> None:
         arm[2] = 1.0 - 0.5 * math.sin(arm[0]) ** 2 * min(1.0, 3.0 * up)
 
 
+BEND_PITCH = 1.66
+"""How far ``bend`` bends the body toward the camera at amplitude 1 (radians, just past level)."""
+
+
+def _pose_bend(p: Pose, u: float, a: float) -> None:
+    # Down to the floor, held, up with the weight at the shoulders, a dip and a press
+    # overhead, held, and the arms down again.
+    down = _keys(u, [(0.0, 0.0), (0.06, 0.0), (0.28, 1.0), (0.4, 1.0), (0.54, 0.0), (1.0, 0.0)])
+    p.pitch = BEND_PITCH * a * down
+    p.drop = 0.11 * a * down + _keys(u, [(0.54, 0.0), (0.58, 0.03), (0.63, 0.0)])
+    hang = _keys(u, [(0.06, 0.0), (0.28, 1.0), (0.4, 1.0), (0.52, 0.0)])
+    rack = _keys(u, [(0.4, 0.0), (0.52, 1.0), (0.58, 1.0), (0.68, 0.0)])
+    over = _keys(u, [(0.58, 0.0), (0.68, 1.0), (0.8, 1.0), (0.97, 0.0)])
+    for k in range(2):
+        # The knees bend forward, toward the camera, so little of the bend shows sideways.
+        p.splay[k] = _lerp(1.0, 0.45, down)
+        arm = p.arms[k]
+        rest = 1.0 - hang - rack - over
+        # Hanging straight to the floor, hands in front of the shins; at the shoulders, elbows
+        # down and forearms toward the camera; overhead, straight up and a little out.
+        arm[0] = rest * arm[0] + hang * -0.04 + rack * 0.3 + over * (2.85 + 0.1 * (a - 1.0))
+        arm[1] = rest * arm[1] + hang * 0.0 + rack * -2.7 + over * 0.1
+        arm[2] = rest * arm[2] + hang * 1.0 + rack * 0.75 + over * 1.0
+    p.head_tilt = 0.0
+
+
 ACTION_POSES = {"wave": _pose_wave, "squat": _pose_squat, "kick": _pose_kick, "jump": _pose_jump,
                  "reach": _pose_reach, "punch": _pose_punch, "raise": _pose_raise, "march": _pose_march,
-                 "side_bend": _pose_side_bend, "clap": _pose_clap}
+                 "side_bend": _pose_side_bend, "clap": _pose_clap, "bend": _pose_bend}
 
 
 def walk(p: Pose, u: float, x0: float, x1: float, scale: float, width: int) -> None:

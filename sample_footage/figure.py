@@ -28,6 +28,9 @@ _HEAD_R = 0.066
 _UPPER_ARM, _FOREARM = 0.17, 0.15
 LIMB_WIDTH = {"upper_arm": 0.06, "forearm": 0.05, "thigh": 0.088, "shin": 0.07, "neck": 0.052}
 HAND_R = 0.03
+CHEST_DEPTH = 0.12  # front to back of the torso: what shows of it when it is bent toward the camera
+HEAD_PITCH = 0.9  # the head's forward bend as a share of the torso's
+NOT_JOINTS = ("head_up", "body_up", "bend")  # entries of joint_positions that are directions, not joints
 _IDLE_ARM = (0.10, 0.10)  # shoulder and elbow angle of the rest pose (radians from hanging)
 
 # Clothing and skin, BGR, chosen far from every background's colours.
@@ -84,6 +87,9 @@ class Pose:
     drop: float = 0.0  # pelvis lowered with the feet planted
     lean: float = 0.0  # upper body rotated about the pelvis, + toward image right
     head_tilt: float = 0.0
+    # upper body bent forward at the hips, toward the camera (0 upright, pi/2 level): the torso
+    # and head are seen foreshortened, the arms still hang with gravity
+    pitch: float = 0.0
     # per side (index 0: image left, 1: image right): shoulder angle from hanging
     # (outward +), elbow angle relative to the upper arm, and the projected length
     # factor of the arm (1 in the image plane, less when it points at the camera)
@@ -104,14 +110,21 @@ def joint_positions(p: Pose, scale: float, cx0: float, ground: float, fig: Figur
     pelvis = np.array([cx, ground - (fig.hip_y - p.drop + p.lift) * S])
     up = np.array([math.sin(p.lean), -math.cos(p.lean)])
     right = np.array([math.cos(p.lean), math.sin(p.lean)])
+    # Bent toward the camera, the body's length is seen shortened by the cosine of the pitch
+    # (and turned over past level); its width is not.
+    fold = math.cos(p.pitch)
 
     def body(a: float, b: float) -> np.ndarray:
-        return pelvis + (a * right + b * up) * S
+        return pelvis + (a * right + b * fold * up) * S
 
     j: dict[str, np.ndarray] = {"pelvis": pelvis, "neck": body(0.0, fig.neck)}
     head_up = np.array([math.sin(p.lean + p.head_tilt), -math.cos(p.lean + p.head_tilt)])
-    j["head"] = j["neck"] + head_up * fig.head * S
+    head_pitch = HEAD_PITCH * p.pitch  # the head bends a little less than the back: it looks ahead
+    j["head"] = j["neck"] + head_up * fig.head * S * math.cos(head_pitch)
     j["head_up"] = head_up
+    if p.pitch != 0.0:  # what the painter needs to draw a bent body (not joints)
+        j["body_up"] = up
+        j["bend"] = np.array([p.pitch, head_pitch])
     for k, s in enumerate(SIDES):
         name = "l" if s < 0 else "r"
         sh = body(s * fig.shoulder[0], fig.shoulder[1])

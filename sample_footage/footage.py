@@ -13,7 +13,7 @@ import numpy as np
 from ..errors import PeopletexError
 from .actions import ACTION_POSES, ACTIONS, IDLE, WALKS, rest_pose, sidestep, walk
 from .backgrounds import BACKGROUNDS, make_background
-from .figure import FIGURES, REACH, Figure, Pose, joint_positions
+from .figure import FIGURES, NOT_JOINTS, REACH, Figure, Pose, joint_positions
 from .paint import figure_ops, paint
 from .script import ScriptItem, Segment, default_script, user_script
 
@@ -164,7 +164,7 @@ class SampleFootage:
         """Joint positions of frame ``i`` in pixels: pelvis, neck, head, and per side
         (``_l`` image left, ``_r`` image right) shoulder, elbow, wrist, hand, hip, knee, ankle."""
         j = joint_positions(self._pose(self._index(i)), self.scale, self._cx0, self.ground, self.figure)
-        return {k: (float(v[0]), float(v[1])) for k, v in j.items() if k != "head_up"}
+        return {k: (float(v[0]), float(v[1])) for k, v in j.items() if k not in NOT_JOINTS}
 
     def _ops(self, i: int) -> list[tuple]:
         return figure_ops(joint_positions(self._pose(i), self.scale, self._cx0, self.ground, self.figure),

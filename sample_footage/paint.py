@@ -13,7 +13,7 @@ from functools import lru_cache
 import cv2
 import numpy as np
 
-from .figure import HAND_R, LIMB_WIDTH, Figure
+from .figure import CHEST_DEPTH, HAND_R, LIMB_WIDTH, Figure
 
 _SHIFT = 4  # OpenCV fixed-point bits: coordinates are drawn to 1/16 pixel
 _ONE = 1 << _SHIFT
@@ -86,23 +86,42 @@ def figure_ops(j: dict[str, np.ndarray], S: float, fig: Figure) -> list[tuple]:
         c = ankle + np.array([s * 0.012 * S, 0.018 * S])
         o.ellipse(c, (0.042 * S, 0.022 * S), angle, 0, 360, fig.shoes)
     pelvis, neck = j["pelvis"], j["neck"]
-    up = (neck - pelvis) / (fig.neck * S)
+    up = (neck - pelvis) / (fig.neck * S)  # shortened (or turned over) when the body is bent
     right = np.array([-up[1], up[0]])
+    bend = j.get("bend")
+    if bend is not None:
+        # Bent toward the camera: the width stays, and the body shows its depth as well as its
+        # shortened length, a slab seen from above and in front.
+        body_up = j["body_up"]
+        right = np.array([-body_up[1], body_up[0]])
+        depth = body_up * (0.5 * CHEST_DEPTH * math.sin(bend[0]) * S)
 
     def body(a: float, b: float) -> np.ndarray:
         return pelvis + (a * fig.torso * right + b * up) * S
 
+    def slab(pts: np.ndarray) -> np.ndarray:
+        if bend is None:
+            return pts
+        both = np.concatenate([pts + depth, pts - depth]).astype(np.float32)
+        return cv2.convexHull(both)[:, 0, :].astype(np.float64)
+
     # Trousers over the hips, then the shirt from the waist to the shoulders.
-    o.poly(np.array([body(-0.095, 0.08), body(0.095, 0.08), body(0.105, -0.035), body(-0.105, -0.035)]),
+    o.poly(slab(np.array([body(-0.095, 0.08), body(0.095, 0.08), body(0.105, -0.035), body(-0.105, -0.035)])),
            fig.trousers, S)
     shirt = np.array([body(-0.09, 0.06), body(-0.1, 0.16), body(-0.13, 0.255), body(-0.11, 0.305),
                       body(0.11, 0.305), body(0.13, 0.255), body(0.1, 0.16), body(0.09, 0.06)])
-    o.poly(shirt, fig.shirt, S)
+    o.poly(slab(shirt), fig.shirt, S)
     o.capsule(neck - up * 0.01 * S, neck + up * 0.05 * S, LIMB_WIDTH["neck"] * fig.girth * S, fig.skin)
     head, head_up = j["head"], j["head_up"]
     o.disc(head, fig.head_r * S, fig.skin)
     hair_angle = math.degrees(math.atan2(head_up[1], head_up[0])) + 90.0
     o.ellipse(head - head_up * 0.004 * S, (fig.head_r * 1.06 * S, fig.head_r * 1.08 * S), hair_angle, 180, 360, fig.hair)
+    if bend is not None and bend[1] > 0:
+        # The head bowed toward the camera shows its crown: the hairline, a great circle, is seen
+        # as a half ellipse below the middle of the face, lower the further the head bows.
+        low = fig.head_r * 1.06 * S * min(1.0, math.sin(min(bend[1], 0.5 * math.pi)))
+        o.ellipse(head - head_up * 0.004 * S, (fig.head_r * 1.06 * S, max(1.0 / _ONE, low)), hair_angle,
+                  0, 180, fig.hair)
     for name in ("l", "r"):
         sh, elbow, wrist = j[f"shoulder_{name}"], j[f"elbow_{name}"], j[f"wrist_{name}"]
         o.capsule(sh, elbow, LIMB_WIDTH["upper_arm"] * fig.girth * S, fig.shirt)

@@ -15,7 +15,7 @@ from typing import Any, NamedTuple
 import numpy as np
 
 from ..errors import PeopletexError, UnknownActionError
-from .actions import ACTION_SECONDS, ACTIONS, IDLE, MORE_ACTIONS, WALKS
+from .actions import ACTION_SECONDS, ACTIONS, IDLE, MORE_ACTION_SECONDS, MORE_ACTIONS, WALKS
 
 MIN_REPEATS = 3
 TEMPO_VARIATION = 0.10
@@ -173,7 +173,7 @@ def walking_script(rounds: int = 3, fps: float = 30.0, seed: int = 0, span: floa
             action = todo[(2 * r + (way == "walk_left")) % len(todo)]
             script.append((way, int(round(walk_frames * vary())), 1.0, x))
             script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
-            script.append((action, int(round(ACTION_SECONDS.get(action, 1.3) * fps * vary())), 1.0, x))
+            script.append((action, int(round(ACTION_SECONDS.get(action, MORE_ACTION_SECONDS.get(action, 1.3)) * fps * vary())), 1.0, x))
             script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
     return script
 

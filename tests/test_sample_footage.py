@@ -410,3 +410,36 @@ def test_walks_carry_the_figure_from_the_last_place_to_the_next():
     assert [a for a, *_ in script if a.startswith("walk")] == ["walk_right", "walk_left"] * 2
     with pytest.raises(PeopletexError, match="span"):
         walking_script(span=0.4)
+
+
+def test_bend_folds_the_figure_double_then_lifts():
+    from peopletex.sample_footage import MORE_ACTION_SECONDS
+
+    assert "bend" in MORE_ACTIONS and MORE_ACTION_SECONDS["bend"] > 2.0
+    n = int(round(MORE_ACTION_SECONDS["bend"] * 30))
+    fp = generate(script=[(IDLE, 10), ("bend", n), (IDLE, 10)], size=(320, 240), noise=0, seed=1)
+    assert fp.segments == [("bend", 10, 10 + n)]
+    standing = fp.bbox(5)
+    heights = [fp.bbox(i)[3] for i in range(10, 10 + n)]
+    bottom = int(np.argmin(heights)) + 10
+    assert min(heights) < 0.65 * standing[3], "bent double, the box is much shorter than standing"
+    assert (bottom - 10) / n < 0.45, "it bends first, then lifts"
+    j, rest = fp.joints(bottom), fp.joints(5)
+    assert j["head"][1] > j["pelvis"][1] - 0.05 * standing[3], "the head comes down to the hips"
+    def leg(joints):
+        return math.dist(joints["hip_l"], joints["ankle_l"])
+
+    assert leg(j) < 0.9 * leg(rest), "the knees bend"
+    floor = standing[1] + standing[3]
+    assert min(floor - j["hand_l"][1], floor - j["hand_r"][1]) < 0.1 * standing[3], "the hands reach the floor"
+    # Later the arms go overhead: taller than standing, the hands above the head.
+    top = min(range(bottom, 10 + n), key=lambda i: fp.bbox(i)[1])
+    assert fp.bbox(top)[3] > 1.08 * standing[3]
+    assert fp.joints(top)["hand_r"][1] < fp.joints(top)["head"][1]
+    # Deterministic, with other actions and a figure of another build, in one script.
+    other = generate(script=[(IDLE, 10), ("bend", n), (IDLE, 10)], size=(320, 240), noise=0, seed=1)
+    assert np.array_equal(other.frame(bottom), fp.frame(bottom))
+    ben = generate(script=[("squat", 40), ("bend", n, 1.1, 0.05), ("walk_left", 40, 1.0, -0.1)],
+                   size=(320, 240), figure="ben")
+    assert [s.action for s in ben.segments] == ["squat", "bend", "walk_left"]
+    assert min(ben.bbox(i)[3] for i in range(40, 40 + n)) < 0.65 * ben.bbox(0)[3]

@@ -37,6 +37,7 @@ class BakeOptions:
     pad: int = 4  # pixels of margin around the person's bbox in each crop
     line_threshold: float = 0.03  # edge movement (fraction of person height) still "fixed"
     exit_window: int | None = None  # frames searched around occurrence ends/starts; None: m/4
+    join_overlap: float = 0.6  # the least overlap of two frames at their feet that may be joined (join_gate)
     report: str | None = None  # folder for the picture report
     progress: bool = False
     workers: int | None = None  # processes for the per-frame pass; None: every core. Not in the asset
@@ -79,6 +80,9 @@ class BakeOptions:
             raise BakeError(f"--workers {self.workers!r} must be a whole number of at least 1")
         if self.pad < 0:
             raise BakeError(f"--pad {self.pad} must be 0 or more")
+        if (not isinstance(self.join_overlap, (int, float)) or isinstance(self.join_overlap, bool)
+                or not 0.0 <= self.join_overlap < 1.0):
+            raise BakeError(f"--join-overlap {self.join_overlap!r} must be a number from 0 (no gate) to below 1")
         for name, k in self.names.items():
             if not name or any(c.isspace() for c in name):
                 raise BakeError(f"action name {name!r} must be non-empty with no spaces")

@@ -322,7 +322,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         tally = [0]
         forks = build_transitions(sil, valid, features, motifs, ends,
                                   opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally,
-                                  landmarks, fp.fps, anchors[:, 2])
+                                  landmarks, fp.fps, anchors[:, 2], anchors[:, 3], opts.join_overlap)
         comparisons = tally[0]
         timings["transitions"] = time.perf_counter() - t
 

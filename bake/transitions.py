@@ -35,6 +35,7 @@ import numpy as np
 
 from ..asset_format import Transition
 from .pose import BONES, normalised_joints, pose_distance, torso_length
+from .join_gate import mirror_stances, overlap_matrix, stance_masks
 from .silhouette import GRID, comparison_matrix
 
 LINE_WINDOW = 5  # frames either side over which an edge must stay fixed
@@ -108,17 +109,25 @@ class _Comparisons:
     """
 
     def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None,
-                 mirror_cols: bool = False):
+                 mirror_cols: bool = False, gate: tuple[np.ndarray, float] | None = None):
         self.rows = self._union(rows, len(valid))
         self.cols = self._union(cols, len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
         self.col_at = {f: k for k, f in enumerate(self.cols)}
         self.pd = None
+        self.gated = 0
         if len(self.rows) and len(self.cols):
             b = sil[self.cols]
             self.xi = comparison_matrix(sil[self.rows], mirror_silhouettes(b) if mirror_cols else b)
             self.xi[~valid[self.rows], :] = np.inf
             self.xi[:, ~valid[self.cols]] = np.inf
+            if gate is not None:  # pairs a viewer would see as unlike poses are never joined
+                masks, least = gate
+                mb = masks[self.cols]
+                iou = overlap_matrix(masks[self.rows], mirror_stances(mb) if mirror_cols else mb)
+                below = iou < least
+                self.gated = int((below & np.isfinite(self.xi)).sum())
+                self.xi[below] = np.inf
             if joints is not None:
                 self.xi, self.pd = with_pose(self.xi, joints, self.rows, self.cols)
         else:
@@ -263,7 +272,8 @@ def motifs_by_start(motifs) -> dict[int, list[int]]:
 
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                exit_window: int, tally: list[int] | None = None,
-               heading: np.ndarray | None = None, joints=None, mirror: bool = False) -> list[tuple]:
+               heading: np.ndarray | None = None, joints=None, mirror: bool = False,
+               gate: tuple[np.ndarray, float] | None = None) -> list[tuple]:
     """Every fork of the footage (without lines yet).
 
     Parameters
@@ -288,13 +298,16 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     mirror : bool
         Also make mirrored joins (kind ``mirror``): from the same places as
         the exits into the mirror image of every occurrence's start.
+    gate : (ndarray (N, M), float), optional
+        :func:`~.join_gate.stance_masks` and the least overlap a pair of frames must have to be
+        joined (:mod:`.join_gate`); no pair of a fork, exit or mirrored join overlaps less.
     """
     n = len(valid)
     forks = []
     computed = 0
     for mo in motifs:
         occ = [(max(0, a), min(n, b)) for a, b in fork_occurrences(mo)]
-        cmp = _Comparisons(sil, valid, occ, occ, joints)
+        cmp = _Comparisons(sil, valid, occ, occ, joints, gate=gate)
         computed += cmp.size
         for p, a in enumerate(occ):
             for q, b in enumerate(occ):
@@ -307,7 +320,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     w = exit_window
     a_ranges = {e: (max(0, e - 2 * w), min(n, e)) for e in leave}
     b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
-    cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints)
+    cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints, gate=gate)
     computed += cmp.size
     start_motifs = motifs_by_start(motifs)
 
@@ -346,7 +359,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     forks += joins(cmp, "exit")
     if mirror:
         mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
-                            mirror_cols=True)
+                            mirror_cols=True, gate=gate)
         computed += mcmp.size
         forks += joins(mcmp, "mirror")
     if tally is not None:
@@ -500,7 +513,8 @@ def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
 
 def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold,
                       tally: list[int] | None = None, landmarks: np.ndarray | None = None,
-                      fps: float = 30.0, feet_x: np.ndarray | None = None) -> list[Transition]:
+                      fps: float = 30.0, feet_x: np.ndarray | None = None,
+                      feet_y: np.ndarray | None = None, join_overlap: float = 0.0) -> list[Transition]:
     """All forks with their morph lines, as the asset's transitions.
 
     Each is a :class:`~peopletex.asset_format.Transition`: ``src`` the last
@@ -513,6 +527,10 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     With ``landmarks`` (the (N, 33, 3) skeleton), the pose distance joins the
     cost, forks whose limbs lie apart are not made, and the bones seen in both
     frames of a fork join the box edges as morph lines.
+
+    With ``join_overlap`` above 0, no join is made between frames whose people, placed at their
+    feet points (``feet_x``, ``feet_y``; the box's bottom centre where not given), overlap less
+    than that (:mod:`.join_gate`).
     """
     out = []
     height = float(np.nanmedian(features["bbox_h"]))
@@ -520,7 +538,14 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     fixed = fixed_edge_table(edge_positions(features), line_threshold)
     joints = normalised_joints(landmarks, fps) if landmarks is not None else None
     feet = features["centroid_x"] if feet_x is None else feet_x
-    forks = find_forks(sil, valid, motifs, ends, exit_window, tally, heading, joints, mirror=True)
+    gate = None
+    if join_overlap > 0:
+        fx = np.asarray(features["bbox_x"], np.float64) + 0.5 * np.asarray(features["bbox_w"], np.float64) \
+            if feet_x is None else np.asarray(feet_x, np.float64)
+        fy = np.asarray(features["bbox_y"], np.float64) + np.asarray(features["bbox_h"], np.float64) \
+            if feet_y is None else np.asarray(feet_y, np.float64)
+        gate = (stance_masks(sil, valid, features, fx, fy, height), float(join_overlap))
+    forks = find_forks(sil, valid, motifs, ends, exit_window, tally, heading, joints, mirror=True, gate=gate)
     for (src, dst, cost, motif, kind), lines in zip(forks, fork_lines(features, forks, fixed, feet)):
         # a mirrored join's lines are box edges only: the skeleton's sides would need swapping too
         if kind != "mirror" and landmarks is not None:

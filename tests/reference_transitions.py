@@ -9,7 +9,9 @@ from __future__ import annotations
 
 import numpy as np
 
+from peopletex.bake.join_gate import stance_shape
 from peopletex.bake.silhouette import comparison_matrix
+from reference_join_gate import overlap_reference
 from peopletex.bake.transitions import (
     EXITS_PER_MOTIF,
     LINE_WINDOW,
@@ -51,9 +53,9 @@ def comparison_matrix_levels_reference(a: np.ndarray, b: np.ndarray) -> np.ndarr
 
 
 def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, joints=None,
-                         mirror: bool = False) -> list[tuple]:
+                         mirror: bool = False, gate=None) -> list[tuple]:
     """The forks of :func:`~peopletex.bake.transitions.find_forks`, one small comparison matrix per
-    pair of ranges."""
+    pair of ranges (and with ``gate``, each pair of frames' overlap one pair at a time)."""
     n = len(valid)
 
     msil = mirror_silhouettes(sil) if mirror else None
@@ -66,6 +68,15 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         xi = comparison_matrix(sil[ia], (msil if kind == "mirror" else sil)[ib])
         xi[~valid[ia], :] = np.inf
         xi[:, ~valid[ib]] = np.inf
+        if gate is not None:
+            masks, least = gate
+            mw, mh = stance_shape()
+            for r, fa in enumerate(ia):
+                for c, fb in enumerate(ib):
+                    mb = masks[fb].reshape(mh, mw)
+                    if overlap_reference(masks[fa].reshape(mh, mw) > 0,
+                                         (mb[:, ::-1] if kind == "mirror" else mb) > 0) < least:
+                        xi[r, c] = np.inf
         pd = None
         if joints is not None:
             xi, pd = with_pose(xi, joints, ia, ib)

@@ -98,6 +98,9 @@ def describe(asset: Asset) -> dict:
             for t in asset.transitions
         ],
         "graph_segments": _src_ranges(asset.graph_segments, s0),
+        "join_overlap": asset.bake_settings.get("join_overlap"),
+        "unplayable_actions": [name for name in asset.actions if not any(
+            any(a <= s and e <= b for a, b in asset.graph_segments) for s, e in asset.action(name).occurrences)],
         "features": sorted(asset.features),
         "pose_frames": int(asset.pose.found.sum()) if asset.pose is not None else None,
         "root_motion_px": (float(np.abs(np.asarray(asset.root_motion[:, 0], np.float64)).sum())
@@ -157,8 +160,14 @@ def format_text(d: dict) -> str:
         for m in spare:
             out.append(f"  motif {m['id']}, length {m['length']}, {_n(len(m['occurrences']), 'occurrence')}: "
                        f"{_ranges_text(m['occurrences'])}")
+    if d.get("unplayable_actions"):
+        out.append("  not playable (no occurrence inside the playable graph: no join alike enough leads into "
+                   "it and out again): " + ", ".join(d["unplayable_actions"]))
     out.append("")
-    out.append(f"transitions ({d['transitions']}; playing frame FROM, the next frame may be TO):")
+    gate = d.get("join_overlap")
+    gate_text = ("no join between people overlapping under " f"{gate:g} at the feet" if gate else
+                 "no join gate")
+    out.append(f"transitions ({d['transitions']}; {gate_text}; playing frame FROM, the next frame may be TO):")
     if not d["transition_table"]:
         out.append("  (none)")
     else:

@@ -62,6 +62,7 @@ class BakeResult:
     transitions: list[Transition]  # the transitions written: those inside the playable part
     segments: list[tuple[int, int]]  # playable frame ranges, end exclusive
     unreachable: list[str]  # actions with an occurrence outside the playable part
+    join_overlap: float = 0.0  # the join gate the transitions were made under (0: none)
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
     warnings: list[str] = field(default_factory=list)  # the messages also raised as BakeWarning
     stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
@@ -336,7 +337,10 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
             )
         forks = [forks[i] for i in graph.kept]
         for name in graph.unreachable:
-            msgs.append(f"action {name} cannot be reached from every state and left again")
+            msgs.append(f"action {name} cannot be reached from every state and left again"
+                        + (f": no join between frames overlapping at least {opts.join_overlap:g} at the feet "
+                           "leads into it and out (a lower --join-overlap makes more joins, some of them "
+                           "between unlike poses)" if opts.join_overlap > 0 else ""))
         timings["graph"] = time.perf_counter() - t
 
         t = time.perf_counter()
@@ -367,7 +371,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
     result = BakeResult(
         path=Path(path), frames=n, fps=fp.fps, segmentation=scorer.description, motif_length=m, range=R,
         motifs=motifs, actions=[a.name for a in actions], transitions=forks, segments=graph.segments,
-        unreachable=graph.unreachable, timings=timings, warnings=msgs, stochastic=disc.stochastic,
+        unreachable=graph.unreachable, join_overlap=opts.join_overlap, timings=timings, warnings=msgs, stochastic=disc.stochastic,
         comparisons=comparisons, lengths_tried=tried, source_start=fp.start, series=series, valid=valid,
         silhouettes=sil, segmentation_chosen=scorer.chosen, matte_check=check, rest=disc.rest,
         search=disc.search)

@@ -93,6 +93,11 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
     g.add_argument("--name", action="append", default=[], metavar="NAME=K",
                    help="name motif K (0 = most significant) NAME; repeatable")
     g.add_argument("--seed", type=int, default=d.seed, help=f"seed of the stochastic search (default {d.seed})")
+    g = p.add_argument_group("joins")
+    g.add_argument("--join-overlap", type=float, default=d.join_overlap, metavar="IOU",
+                   help="the least overlap of two frames' people, placed at their feet, that a join may "
+                   f"connect (default {d.join_overlap:g}; 0 joins any pair, as the paper does). Where it "
+                   "leaves an action unreachable, the bake says which")
     g = p.add_argument_group("input and segmentation")
     g.add_argument("--segment", default=d.segment,
                    choices=("auto", "person", "plate", "median", "mog2", "knn", "chroma", "color", "alpha"),

@@ -34,7 +34,7 @@ def bake_options(args: argparse.Namespace) -> dict:
         signal=args.signal, names=parse_names(args.name), seed=args.seed, segment=args.segment,
         background=args.background, color=args.color, person=args.person, pose=args.pose, matte=args.matte,
         start=args.start, end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
-        progress=not args.quiet and sys.stderr.isatty(), workers=args.workers,
+        progress=not args.quiet and sys.stderr.isatty(), workers=args.workers, join_overlap=args.join_overlap,
     )
 
 
@@ -195,7 +195,13 @@ def summary(result) -> str:
     kinds = {}
     for f in result.transitions:
         kinds[f.kind] = kinds.get(f.kind, 0) + 1
-    lines.append("transitions: " + ", ".join(f"{v} {k}" for k, v in sorted(kinds.items())))
+    gate = result.join_overlap
+    lines.append("transitions: " + (", ".join(f"{v} {k}" for k, v in sorted(kinds.items())) or "none")
+                 + (f" (none between people overlapping under {gate:.2f} at the feet)" if gate > 0 else
+                    " (no join gate)"))
+    if result.unreachable:
+        lines.append("unreachable actions (no join alike enough leads into them and out again): "
+                     + ", ".join(result.unreachable))
     playable = sum(e - s for s, e in result.segments)
     lines.append(f"playable: {playable} of {result.frames} frames")
     t = result.timings

@@ -85,6 +85,31 @@ def test_text_output(asset, capsys):
     assert ["1007", "1000", "2.5", "exit", "-", "0"] in rows
 
 
+def test_actions_outside_the_playable_graph_and_the_join_gate_are_named(tmp_path, capsys):
+    frames = [crop(6, 4, i) for i in range(8)]
+    header = {
+        "fps": 30, "source_size": [320, 240], "placement": [[10, 20, 4, 6]] * 8,
+        "motifs": [{"id": 0, "length": 2, "occurrences": [[0, 2], [2, 4]]},
+                   {"id": 1, "length": 2, "occurrences": [[5, 7]]}],
+        "actions": [{"name": "wave", "motif": 0}, {"name": "bow", "motif": 1}],
+        "transitions": [{"from": 3, "to": 0, "cost": 0.5, "motif": -1, "kind": "exit", "lines": []}],
+        "graph": {"segments": [[0, 4]]},
+        "bake": {"join_overlap": 0.6},
+    }
+    path = tmp_path / "g.ptex"
+    with AssetWriter(path, "png") as w:
+        for f in frames:
+            w.add_frame(f)
+        w.finish(header)
+    assert main(["inspect", str(path), "--json"]) == 0
+    d = json.loads(capsys.readouterr().out)
+    assert d["unplayable_actions"] == ["bow"] and d["join_overlap"] == 0.6
+    assert main(["inspect", str(path)]) == 0
+    out = capsys.readouterr().out
+    assert "not playable" in out and "bow" in out.split("not playable")[1].splitlines()[0]
+    assert "no join between people overlapping under 0.6 at the feet" in out
+
+
 def test_empty_asset(tmp_path, capsys):
     path = tmp_path / "e.ptex"
     with AssetWriter(path, "png") as w:

@@ -443,3 +443,72 @@ def test_bend_folds_the_figure_double_then_lifts():
                    size=(320, 240), figure="ben")
     assert [s.action for s in ben.segments] == ["squat", "bend", "walk_left"]
     assert min(ben.bbox(i)[3] for i in range(40, 40 + n)) < 0.65 * ben.bbox(0)[3]
+
+
+# --------------------------------------------------------------------------- bench/joins.py's footage
+
+
+def _bench_module(name: str):
+    import importlib.util
+    import sys
+    from pathlib import Path
+
+    bench = Path(__file__).resolve().parents[1] / "bench"
+    if str(bench) not in sys.path:
+        sys.path.insert(0, str(bench))
+    if name in sys.modules:
+        return sys.modules[name]
+    spec = importlib.util.spec_from_file_location(name, bench / f"{name}.py")
+    module = importlib.util.module_from_spec(spec)
+    sys.modules[name] = module  # the dataclasses it defines look their module up there
+    spec.loader.exec_module(module)
+    return module
+
+
+def test_the_varied_sets_hold_what_they_promise():
+    from peopletex.sample_footage import WALKS
+
+    sets = _bench_module("joins_footage")
+    tune, report = sets.clips("tune"), sets.clips("report")
+    assert tune and report and not {c.seed for c in tune} & {c.seed for c in report}
+    assert {c.background for c in tune} == {c.background for c in report} == set(BACKGROUNDS)
+    for c in tune + report:
+        script = c.script()
+        seconds = sum(f for _, f, *_ in script) / sets.FPS
+        assert 20 <= seconds <= 40 and c.size in ((640, 360), (480, 360)), c.name
+        counts = {a: sum(1 for b, *_ in script if b == a) for a in c.actions}
+        assert min(counts.values()) >= 3 and len(counts) >= 4, c.name
+        assert any(a == IDLE for a, *_ in script)
+        if "dancer" in c.name:
+            assert all(any(a == w for a, *_ in script) for w in WALKS), c.name
+        if "lifter" in c.name:
+            assert "bend" in c.actions
+        assert c.script() == script, "deterministic"
+    assert {"bend"} <= {a for c in tune for a in c.actions} & {a for c in report for a in c.actions}
+
+
+def test_join_iou_places_masks_at_the_feet_and_mirrors():
+    joins = _bench_module("joins")
+
+    class Asset:
+        # Frame 0: an L-shaped figure; frame 1: the same, elsewhere in the source frame; frame 2: its mirror image.
+        def __init__(self):
+            el = np.zeros((10, 6, 4), np.uint8)
+            el[:, :2, 3] = 255
+            el[8:, :, 3] = 255
+            self.crops = [el, el, el[:, ::-1].copy()]
+            self.places = [(20, 30, 23.0, 40.0), (120, 5, 123.0, 15.0), (50, 30, 53.0, 40.0)]
+
+        def frame(self, i, level=0):
+            return self.crops[i]
+
+        def placement(self, i):
+            from types import SimpleNamespace
+
+            x, y, fx, fy = self.places[i]
+            return SimpleNamespace(x=x, y=y, w=6, h=10, feet_x=fx, feet_y=fy)
+
+    a = Asset()
+    assert joins.join_iou(a, 0, 1, False) == 1.0  # moved, but the same at the feet
+    assert joins.join_iou(a, 0, 2, False) < 0.5
+    assert joins.join_iou(a, 0, 2, True) == 1.0  # mirrored about the feet

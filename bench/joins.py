@@ -22,8 +22,11 @@ Figures, per clip:
   ``perform()`` each action from a random place (a random run of 0 to 30 s
   first). For each morph, its two plain frames (the last ``FrameView`` before
   and the first after, mirrored when their ``mirrored`` differ): **<.6** the
-  share with IoU < 0.6, **fallback** the share that are the dead-end wrap or
-  the straight dissolve;
+  share with IoU < 0.6; **ftg<.6** the same share for the footage itself over
+  as many frames (the frame before and the one as many frames after it in the
+  asset): what plain playback would show over that span; **fallback** the
+  share that are the dead-end wrap or the straight dissolve; **b2b** the share
+  launched straight from the end of another morph, no plain frame between;
 - **ghost**: for up to 40 played morphs (evenly spread), the semi-transparent
   share (0.1 < alpha < 0.9 over alpha > 0.5) of the middle morph frames
   (0.25 < t < 0.75) drawn with the numpy reference of the renderer's morph,
@@ -37,7 +40,8 @@ Figures, per clip:
   beside **plain p99**, the 99th percentile of the moves between consecutive
   plain frames in the same playback;
 - **off-line**: the largest distance of a morph frame's centre from the straight
-  line between the two end frames' centres, % of height (largest, median);
+  line between the two end frames' centres, % of height (largest, median), over
+  the morphs of one join (joins back to back are left out);
 - **actions**: k of n actions whose ``perform()`` started within 20 s from every
   place tried.
 
@@ -169,6 +173,8 @@ def join_iou(asset, a: int, b: int, mirrored: bool, frames: Frames | None = None
     if mirrored:
         mb = mb[:, ::-1]
         xb = -(xb + mb.shape[1])
+    if not all(math.isfinite(v) for v in (xa, ya, xb, yb)):  # a frame without a person has no feet
+        return float("nan")
     xa, ya, xb, yb = (int(math.floor(v + 0.5)) for v in (xa, ya, xb, yb))
     x0, y0 = min(xa, xb), min(ya, yb)
     x1 = max(xa + ma.shape[1], xb + mb.shape[1])
@@ -197,6 +203,8 @@ class Join:
     after: FrameView | None = None
     morphs: list = field(default_factory=list)
     iou: float = float("nan")
+    before_step: int = 0
+    footage_iou: float = float("nan")  # the footage's own over as many frames from ``before``
 
 
 @dataclass(eq=False)
@@ -223,18 +231,20 @@ def play(sprite, steps: int, record: Playback, frames: Frames, stop=None) -> boo
     dt = 1.0 / sprite.asset.fps
     ss = sprite.asset.source_start
     last_plain: FrameView | None = None
+    last_step = 0
     prev = sprite.current
     if isinstance(prev, FrameView):
         last_plain = prev
     open_joins: list[Join] = []
     run_views: list = []
-    for _ in range(steps):
+    n = sprite.asset.frame_count
+    for step in range(1, steps + 1):
         sprite.update(dt)
         events = sprite.poll_events()
         view = sprite.current
         for e in events:
             if e.kind == "transition":
-                j = Join(e.via, e.src - ss, e.dst - ss, last_plain)
+                j = Join(e.via, e.src - ss, e.dst - ss, last_plain, before_step=last_step)
                 record.joins.append(j)
                 open_joins.append(j)
         if isinstance(view, MorphView):
@@ -248,13 +258,16 @@ def play(sprite, steps: int, record: Playback, frames: Frames, stop=None) -> boo
                     if j.before is not None:
                         j.iou = join_iou(sprite.asset, j.before.frame, view.frame,
                                          j.before.mirrored != view.mirrored, frames)
+                        ahead = j.before.frame + step - j.before_step
+                        if ahead < n:
+                            j.footage_iou = join_iou(sprite.asset, j.before.frame, ahead, False, frames)
                 record.runs.append(Run(last_plain, run_views, view, list(open_joins)))
             elif isinstance(prev, FrameView):
                 a, b = frames.centre(prev), frames.centre(view)
                 if a is not None and b is not None:
                     record.plain_moves.append(math.dist(a, b))
             open_joins, run_views = [], []
-            last_plain = view
+            last_plain, last_step = view, step
         prev = view
         if stop is not None and stop(events):
             return True
@@ -269,8 +282,8 @@ def playback(asset, seeds: int, frames: Frames) -> Playback:
         play(peopletex.Sprite(asset, seed=s, random=True), int(round(PLAY_SECONDS * fps)), rec, frames)
     rng = np.random.default_rng(12345)
     for s in range(seeds):
-        for name in asset.actions:
-            sp = peopletex.Sprite(asset, seed=1000 + s, random=True)
+        for k, name in enumerate(asset.actions):
+            sp = peopletex.Sprite(asset, seed=1000 + 97 * s + k, random=True)
             play(sp, int(rng.integers(0, int(PERFORM_AFTER * fps) + 1)), rec, frames)
             try:
                 sp.perform(name)
@@ -389,7 +402,8 @@ def measure_run(frames: Frames, run: Run) -> Drawn:
     jump = off = None
     if all(c is not None for c in centres):
         jump = max(math.dist(p, q) for p, q in zip(centres, centres[1:]))
-        off = max(_off_line(c, centres[0], centres[-1]) for c in centres[1:-1])
+        if len(run.joins) == 1:  # joins back to back have no plain frames of their own to line up with
+            off = max(_off_line(c, centres[0], centres[-1]) for c in centres[1:-1])
     return Drawn(run, images, ghost, jump, off)
 
 
@@ -453,6 +467,11 @@ def _share(values, below=GATE) -> float | None:
     return None if not v else float(np.mean([x < below for x in v]))
 
 
+def _key(run: Run) -> tuple:
+    return ((run.before.frame, run.before.mirrored, run.after.frame, run.after.mirrored)
+            + tuple((v.frame_a, v.frame_b, v.t, v.mirrored, v.mirror_b) for v in run.views))
+
+
 def _spread(items: list, n: int) -> list:
     if len(items) <= n:
         return list(items)
@@ -477,8 +496,9 @@ def clip_figures(asset_path: Path, seeds: int, sheet_path: Path | None) -> dict:
         offs = [d.off for d in drawn if d.off is not None]
         reach = sum(all(v) for v in rec.tries.values())
         if sheet_path is not None and drawn:
-            low = sorted((d for d in drawn if d.run.joins), key=lambda d: np.nan_to_num(d.run.joins[0].iou, nan=1.0))
-            pick = low[:3] + [d for d in _spread(drawn, 4) if d not in low[:3]]
+            once = list({_key(d.run): d for d in drawn}.values())  # a join played in several runs, once
+            low = sorted((d for d in once if d.run.joins), key=lambda d: np.nan_to_num(d.run.joins[0].iou, nan=1.0))
+            pick = low[:3] + [d for d in _spread(once, 4) if d not in low[:3]]
             sheet(frames, pick[:7], sheet_path, f"{asset_path.stem}: played joins (before, morph frames, after)")
         pct = 100.0 / height if height > 0 else float("nan")
         return {
@@ -486,8 +506,9 @@ def clip_figures(asset_path: Path, seeds: int, sheet_path: Path | None) -> dict:
             "kinds": (kinds["fork"], kinds["exit"], kinds["mirror"]),
             "baked<": _share(baked_iou),
             "played": len(rec.joins), "played<": _share([j.iou for j in rec.joins]),
+            "footage<": _share([j.footage_iou for j in rec.joins]),
             "fallback": (float(np.mean([j.via in FALLBACKS for j in rec.joins])) if rec.joins else None),
-            "back_to_back": sum(len(r.joins) > 1 for r in rec.runs),
+            "back_to_back": (sum(len(r.joins) - 1 for r in rec.runs) / len(rec.joins)) if rec.joins else None,
             "ghost": float(np.mean(ghosts)) if ghosts else None,
             "jump_max": max(jumps) * pct if jumps else None,
             "jump_med": float(np.median(jumps)) * pct if jumps else None,
@@ -507,7 +528,9 @@ COLUMNS = [  # key, header, width, format
     ("baked<", "<.6", 5, "{:.2f}"),
     ("played", "played", 6, "{:.0f}"),
     ("played<", "<.6", 5, "{:.2f}"),
+    ("footage<", "ftg<.6", 6, "{:.2f}"),
     ("fallback", "fallbk", 6, "{:.2f}"),
+    ("back_to_back", "b2b", 5, "{:.2f}"),
     ("ghost", "ghost", 6, "{:.2f}"),
     ("jump_max", "jump%max", 8, "{:.1f}"),
     ("jump_med", "med", 5, "{:.1f}"),
@@ -550,7 +573,7 @@ def mean_figures(figs: list[dict]) -> dict | None:
     if not figs:
         return None
     out: dict = {}
-    for key in ("playable", "baked<", "played", "played<", "fallback", "ghost", "jump_max", "jump_med",
+    for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "ghost", "jump_max", "jump_med",
                 "plain_p99", "off_max", "off_med", "reach", "actions"):
         vals = [f[key] for f in figs if f.get(key) is not None]
         out[key] = float(np.mean(vals)) if vals else None

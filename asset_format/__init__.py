@@ -37,10 +37,14 @@ from ..errors import AssetError
 from .image_codecs import encode_crop, encode_frame
 from .reader import Asset, load
 from .values import (
+    BONES,
     DEFAULT_ENCODING,
     ENCODINGS,
     FEATURE_NAMES,
     FORMAT_VERSION,
+    LINE_BONE,
+    LINE_EDGES,
+    LINE_IDS,
     MAGIC,
     MAX_DETAIL_LEVEL,
     MAX_FPS,
@@ -71,6 +75,10 @@ __all__ = [
     "Placement",
     "PoseTrack",
     "POSE_LANDMARKS",
+    "BONES",
+    "LINE_EDGES",
+    "LINE_BONE",
+    "LINE_IDS",
     "MIN_FPS",
     "MAX_FPS",
     "FrameIndexError",

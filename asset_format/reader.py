@@ -69,7 +69,8 @@ class Asset:
         by_id = {m.id: m for m in self._motifs}
         self._actions = {a["name"]: Action(a["name"], a["motif"], by_id[a["motif"]].occurrences) for a in canon["actions"]}
         self._transitions = tuple(
-            Transition(t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]) for t in canon["transitions"]
+            Transition(t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"], t.get("line_ids"))
+            for t in canon["transitions"]
         )
         self._features = MappingProxyType(dict(canon["features"]))
         pose = canon.get("pose")

@@ -18,6 +18,9 @@ from .values import (
     MAX_DEPTH,
     MAX_FPS,
     MAX_FRAME_SIDE,
+    LINE_BONE,
+    LINE_EDGES,
+    LINE_IDS,
     MIN_FPS,
     POSE_LANDMARKS,
     Action,
@@ -111,8 +114,12 @@ def _map(v: Any, where: str, allowed: tuple[str, ...], required: tuple[str, ...]
 
 
 _BLOB_KEYS = ("dtype", "shape", "bytes")  # a stored numeric array (see _blob)
-_TRANSITION_KEYS = ("from", "to", "cost", "motif", "kind", "lines")
+_TRANSITION_KEYS = ("from", "to", "cost", "motif", "kind", "lines")  # required
+_TRANSITION_ALL_KEYS = _TRANSITION_KEYS + ("line_ids",)  # ... and the optional one
 _BLOB_KEY_SET, _TRANSITION_KEY_SET = frozenset(_BLOB_KEYS), frozenset(_TRANSITION_KEYS)  # for _quick_transition
+_TRANSITION_ID_KEY_SET = frozenset(_TRANSITION_ALL_KEYS)
+_EDGE_IDS = frozenset(range(len(LINE_EDGES)))  # the line ids a mirrored join may hold
+_BBOX_FEATURES = ("bbox_x", "bbox_y", "bbox_w", "bbox_h")  # what a box edge's line is made from
 _SCALARS = frozenset({int, float, str, bytes, bool, type(None)})  # what msgpack gives besides maps and lists
 
 
@@ -293,7 +300,8 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
     transitions = h.get("transitions")
     if isinstance(transitions, (list, tuple)):
         h["transitions"] = [
-            {"from": t.src, "to": t.dst, "cost": t.cost, "motif": t.motif, "kind": t.kind, "lines": t.lines}
+            {"from": t.src, "to": t.dst, "cost": t.cost, "motif": t.motif, "kind": t.kind, "lines": t.lines,
+             **({} if t.line_ids is None else {"line_ids": t.line_ids})}
             if isinstance(t, Transition) else t
             for t in transitions
         ]
@@ -306,10 +314,17 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
 
     It accepts only what the full check accepts and gives the same result; anything else (a
     wrong or odd value, an int where a float is usual) goes the full way, which also words the
-    error. ``stored``: the lines are a file's blob; else a float32 (L, 8) array (the baker's),
-    copied so the caller's array is never frozen.
+    error. ``stored``: the lines (and line ids) are a file's blobs; else a float32 (L, 8) array
+    and an int32 (L,) one (the baker's), copied so the caller's arrays are never frozen.
     """
-    if type(t) is not dict or t.keys() != _TRANSITION_KEY_SET:
+    if type(t) is not dict:
+        return None
+    keys = t.keys()
+    if keys == _TRANSITION_KEY_SET:
+        line_ids = None
+    elif keys == _TRANSITION_ID_KEY_SET:
+        line_ids = t["line_ids"]
+    else:
         return None
     src, dst, cost, motif, kind, lines = t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]
     if not (type(src) is int and 0 <= src < n and type(dst) is int and 0 <= dst < n
@@ -332,7 +347,74 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
         arr.flags.writeable = False
     if not np.isfinite(arr).all():
         return None
-    return {"from": src, "to": dst, "cost": cost, "motif": motif, "kind": kind, "lines": arr}
+    out = {"from": src, "to": dst, "cost": cost, "motif": motif, "kind": kind, "lines": arr}
+    if line_ids is None:
+        return out
+    count = len(arr)
+    if stored:
+        if not (type(line_ids) is dict and line_ids.keys() == _BLOB_KEY_SET and line_ids["dtype"] == "<i4"):
+            return None
+        shape, data = line_ids["shape"], line_ids["bytes"]
+        if not (type(shape) is list and len(shape) == 1 and type(shape[0]) is int and shape[0] == count
+                and type(data) is bytes and len(data) == 4 * count):
+            return None
+        id_arr = np.frombuffer(data, "<i4")
+    else:
+        if not (type(line_ids) is np.ndarray and line_ids.dtype == np.int32 and line_ids.shape == (count,)):
+            return None
+        id_arr = line_ids.copy()
+        id_arr.flags.writeable = False
+    codes = id_arr.tolist()
+    if not ((_EDGE_IDS if kind == "mirror" else LINE_IDS).issuperset(codes) and len(set(codes)) == count):
+        return None
+    out["line_ids"] = id_arr
+    return out
+
+
+def _line_ids(v: Any, where: str, count: int, kind: str, stored: bool) -> np.ndarray:
+    """A transition's optional ``line_ids``: one id of :data:`LINE_IDS` per line, each once, box
+    edges only for a mirrored join; a read-only int32 (count,) array."""
+    if stored:
+        ids = _unblob(v, where, "<i4")
+    else:
+        try:
+            arr = np.asarray(v)
+        except Exception as exc:  # ragged lists and the like
+            raise _fail(where, f"not a list of integers ({exc})") from exc
+        ids = _array(arr, where, "<i4", arr.shape, False)
+    if ids.shape != (count,):
+        raise _fail(where, f"shape {ids.shape}: expected one id per line, ({count},)")
+    codes = ids.tolist()
+    for c in codes:
+        if c not in LINE_IDS:
+            raise _fail(where, f"{c} is not a line id (0 to {len(LINE_EDGES) - 1}: the box's "
+                        f"{', '.join(LINE_EDGES)} edge; {LINE_BONE} to {max(LINE_IDS)}: a bone)")
+        if kind == "mirror" and c not in _EDGE_IDS:
+            raise _fail(where, f"{c} is a bone: a mirrored join's lines are box edges only "
+                        f"(0 to {len(LINE_EDGES) - 1})")
+    if len(set(codes)) != count:
+        raise _fail(where, f"line id {next(c for c in codes if codes.count(c) > 1)} appears twice")
+    return ids
+
+
+def _check_line_sources(trans: list[dict], out: dict) -> None:
+    """Line ids name what the runtime takes each line from in other frames: a box edge needs the
+    ``bbox_*`` features, a bone the ``pose``."""
+    missing = [k for k in _BBOX_FEATURES if k not in out["features"]]
+    posed = "pose" in out
+    if not missing and posed:
+        return
+    for j, t in enumerate(trans):
+        ids = t.get("line_ids")
+        if ids is None:
+            continue
+        for c in ids.tolist():
+            if c < LINE_BONE and missing:
+                raise _fail(f"transitions[{j}].line_ids", f"{c} is the box's {LINE_EDGES[c]} edge, but "
+                            f"features has no {missing[0]!r} (a box edge's line is made from the bbox features)")
+            if c >= LINE_BONE and not posed:
+                raise _fail(f"transitions[{j}].line_ids", f"{c} is a bone, but the header has no pose "
+                            "(a bone's line is made from its landmarks)")
 
 
 def _validate(h: Any, n: int, stored: bool) -> dict:
@@ -460,7 +542,7 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
             trans.append(quick)
             continue
         where = f"transitions[{j}]"
-        t = _map(t, where, _TRANSITION_KEYS, _TRANSITION_KEYS)
+        t = _map(t, where, _TRANSITION_ALL_KEYS, _TRANSITION_KEYS)
         mid = _int(t["motif"], f"{where}.motif", -1, _INT32_MAX)
         if mid != -1 and mid not in ids:
             raise _fail(f"{where}.motif", f"motif {mid} is not in motifs (use -1 for none)")
@@ -484,16 +566,18 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
             lines = _array(lines, f"{where}.lines", "<f4", lshape, False)
         if not np.isfinite(lines).all():
             raise _fail(f"{where}.lines", "holds a non-finite value")
-        trans.append(
-            {
-                "from": _int(t["from"], f"{where}.from", 0, n - 1),
-                "to": _int(t["to"], f"{where}.to", 0, n - 1),
-                "cost": _float(t["cost"], f"{where}.cost"),
-                "motif": mid,
-                "kind": kind,
-                "lines": lines,
-            }
-        )
+        canon = {
+            "from": _int(t["from"], f"{where}.from", 0, n - 1),
+            "to": _int(t["to"], f"{where}.to", 0, n - 1),
+            "cost": _float(t["cost"], f"{where}.cost"),
+            "motif": mid,
+            "kind": kind,
+            "lines": lines,
+        }
+        if "line_ids" in t:
+            canon["line_ids"] = _line_ids(t["line_ids"], f"{where}.line_ids", len(lines), kind, stored)
+        trans.append(canon)
+    _check_line_sources(trans, out)
     out["transitions"] = trans
 
     if "graph" in h:

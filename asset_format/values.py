@@ -22,8 +22,9 @@ MAX_HEADER_BYTES = 1 << 28
 """Largest header accepted (256 MiB; a 9,000-frame header is about 1 MB)."""
 
 # A map or list costs 56 to 64 bytes of memory however small it is in the file (an empty one is
-# one byte there). Headers the baker writes hold one per 85 bytes or more (the demo's asset; its
-# per-frame tables are single blobs, each fork one map with a blob of lines); a header with more
+# one byte there). Headers the baker writes hold one per 70 bytes or more (a generated walker's
+# asset, 78: its per-frame tables are single blobs, each fork one map with a blob of lines and one
+# of line ids, each blob a map and its shape a list); a header with more
 # than one per HEADER_BYTES_PER_CONTAINER bytes is refused as it is read, which keeps a hostile
 # header's memory within about 8 times its size (a list of nils: 8 bytes a slot).
 HEADER_BYTES_PER_CONTAINER = 16
@@ -71,6 +72,24 @@ MIN_FPS, MAX_FPS = 0.001, 1000.0
 POSE_LANDMARKS = 33
 """Landmarks per frame in the optional ``pose`` field: MediaPipe's body landmarks, in its order."""
 
+BONES = (
+    (11, 13), (13, 15), (12, 14), (14, 16),  # left upper and lower arm, right upper and lower arm
+    (23, 25), (25, 27), (24, 26), (26, 28),  # left thigh and shin, right thigh and shin
+    (11, 12), (23, 24), (11, 23), (12, 24),  # the shoulders, the hips, the left and right sides of the torso
+)
+"""The skeleton's bones, as (from, to) pairs of ``pose`` landmarks: a transition's line id
+``LINE_BONE + i`` is the line along ``BONES[i]``, from landmark ``from`` to ``to``."""
+
+LINE_EDGES = ("left", "right", "top", "bottom")
+"""A transition's line ids 0 to 3: the edges of the person's box (the ``bbox_*`` features). Left
+and right run down the box, top and bottom to the right (as the baker draws them)."""
+
+LINE_BONE = 100
+"""A transition's line id ``LINE_BONE + i`` is the bone ``BONES[i]``."""
+
+LINE_IDS = frozenset(range(len(LINE_EDGES))) | frozenset(LINE_BONE + i for i in range(len(BONES)))
+"""Every valid line id."""
+
 
 class Motif(NamedTuple):
     """A repeated pattern found in the footage (section 2.2).
@@ -97,6 +116,13 @@ class Transition(NamedTuple):
     ``lines`` is a read-only float32 (L, 8) array of Beier-Neely line pairs
     ``ax0, ay0, ax1, ay1, bx0, by0, bx1, by1``: line a in frame ``src``'s source
     coordinates, line b in frame ``dst``'s (section 3.2).
+
+    ``line_ids`` says what each line is, so that it can be found again in other
+    frames: None (an asset baked before line ids), or a read-only int32 (L,)
+    array of :data:`LINE_IDS`: 0 to 3 a box edge (:data:`LINE_EDGES`; for a
+    ``mirror`` join, line b is the partner edge of frame ``dst``'s mirror
+    image: its right edge for the left one), ``LINE_BONE + i`` the bone
+    ``BONES[i]``.
     """
 
     src: int
@@ -105,6 +131,7 @@ class Transition(NamedTuple):
     motif: int
     kind: str
     lines: np.ndarray
+    line_ids: np.ndarray | None = None
 
 
 class Placement(NamedTuple):

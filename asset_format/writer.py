@@ -49,7 +49,8 @@ def _pack_header(canon: dict, extra: dict) -> bytes:
         elif k in ("features", "pose"):  # maps of name to array
             v = {name: _blob(a) for name, a in v.items()}
         elif k == "transitions":
-            v = [dict(t, lines=_blob(t["lines"])) for t in v]
+            v = [dict(t, lines=_blob(t["lines"]), **({"line_ids": _blob(t["line_ids"])} if "line_ids" in t else {}))
+                 for t in v]
         h[k] = v
     try:
         return msgpack.packb(h, use_bin_type=True, default=_pack_default, strict_types=False)

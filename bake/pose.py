@@ -20,6 +20,7 @@ from dataclasses import dataclass
 import cv2
 import numpy as np
 
+from ..asset_format import BONES
 from .features import running_median
 from .models import MODELS, load_net
 from .person_matte import crop_around, cut
@@ -33,11 +34,8 @@ CROP_MARGIN = 1.25  # the square crop's side over the longer side of the person'
 NOSE, L_SHOULDER, R_SHOULDER, L_ELBOW, R_ELBOW, L_WRIST, R_WRIST = 0, 11, 12, 13, 14, 15, 16
 L_HIP, R_HIP, L_KNEE, R_KNEE, L_ANKLE, R_ANKLE = 23, 24, 25, 26, 27, 28
 
-BONES = (  # (from, to): the bones the morph lines and the pose distance use
-    (L_SHOULDER, L_ELBOW), (L_ELBOW, L_WRIST), (R_SHOULDER, R_ELBOW), (R_ELBOW, R_WRIST),
-    (L_HIP, L_KNEE), (L_KNEE, L_ANKLE), (R_HIP, R_KNEE), (R_KNEE, R_ANKLE),
-    (L_SHOULDER, R_SHOULDER), (L_HIP, R_HIP), (L_SHOULDER, L_HIP), (R_SHOULDER, R_HIP),
-)
+# BONES, (from, to): the bones the morph lines follow. The file names a line by its bone's place in
+# this list (a transition's line ids), so the list is the format's (asset_format.BONES).
 JOINTS = (NOSE, L_ELBOW, R_ELBOW, L_WRIST, R_WRIST, L_KNEE, R_KNEE, L_ANKLE, R_ANKLE)
 """The joints of the pose signal and the pose distance: the ones that move relative to the trunk."""
 

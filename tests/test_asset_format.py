@@ -1221,3 +1221,154 @@ def test_nesting_is_refused_one_level_past_the_limit_and_not_before(wrap):
         _check_depth(nested(MAX_DEPTH // per + 1), "w")
     with pytest.raises(AssetError, match="key that is not a string"):
         _check_depth([[{"a": {3: 1}}]], "w", string_keys=True)
+
+
+# ---------------------------------------------------------------------------
+# Line ids: what each morph line of a transition is
+# ---------------------------------------------------------------------------
+
+
+def id_header(frames: list[np.ndarray]) -> dict:
+    """make_header's header with the box features, a pose, a bone line and line ids on every
+    transition, and a mirrored join of two box edges."""
+    h = make_header(frames)
+    n = len(frames)
+    for k in ("bbox_x", "bbox_y", "bbox_w", "bbox_h"):
+        h["features"][k] = np.arange(n, dtype=np.float32) + 3
+    h["pose"] = _pose(n)
+    h["transitions"][0].update(lines=[[0, 0, 0, 9, 1, 1, 1, 9], [0, 1, 2, 3, 4, 5, 6, 7]], line_ids=[3, 105])
+    h["transitions"][1].update(line_ids=[])
+    h["transitions"].append({"from": 2, "to": 2, "cost": 0.5, "motif": -1, "kind": "mirror",
+                             "lines": np.zeros((2, 8), np.float32), "line_ids": np.array([0, 2], np.int32)})
+    return h
+
+
+def test_line_ids_round_trip_and_assets_without_them_load_with_none(tmp_path):
+    from peopletex.asset_format import BONES, LINE_BONE, LINE_EDGES, LINE_IDS
+
+    assert LINE_EDGES == ("left", "right", "top", "bottom") and LINE_BONE == 100 and len(BONES) == 12
+    assert LINE_IDS == {0, 1, 2, 3} | {100 + i for i in range(12)}
+    frames = make_frames()
+    with load(write_asset(tmp_path / "a.ptex", frames, id_header(frames))) as a:
+        t0, t1, t2 = a.transitions
+        assert t0.line_ids.tolist() == [3, 105] and t0.line_ids.dtype == np.int32
+        assert t1.line_ids.shape == (0,) and t2.line_ids.tolist() == [0, 2] and t2.kind == "mirror"
+        with pytest.raises(ValueError):
+            t0.line_ids[0] = 1  # read-only, as every array the reader returns
+        # what load returns writes the same file back
+        again = write_asset(tmp_path / "b.ptex", [a.frame(i) for i in range(len(a))],
+                            dict(id_header(frames), transitions=list(a.transitions)))
+    assert again.read_bytes() == (tmp_path / "a.ptex").read_bytes()
+    with load(write_asset(tmp_path / "old.ptex")) as a:  # written without line ids: an older asset
+        assert all(t.line_ids is None for t in a.transitions)
+        assert "line_ids" not in split(tmp_path / "old.ptex")[1]["transitions"][0]
+
+
+LINE_ID_ERRORS = {
+    "fewer ids than lines": (lambda h: h["transitions"][0].update(line_ids=[3]),
+                             r"transitions\[0\]\.line_ids: shape \(1,\): expected one id per line, \(2,\)"),
+    "more ids than lines": (lambda h: h["transitions"][1].update(line_ids=[0]),
+                            r"transitions\[1\]\.line_ids: shape \(1,\): expected one id per line, \(0,\)"),
+    "an unknown id": (lambda h: h["transitions"][0].update(line_ids=[3, 4]),
+                      r"transitions\[0\]\.line_ids: 4 is not a line id \(0 to 3: the box's left, right, top, "
+                      r"bottom edge; 100 to 111: a bone\)"),
+    "a bone past the list": (lambda h: h["transitions"][0].update(line_ids=[3, 112]), "112 is not a line id"),
+    "a negative id": (lambda h: h["transitions"][0].update(line_ids=[-1, 3]), "-1 is not a line id"),
+    "an id twice": (lambda h: h["transitions"][0].update(line_ids=[3, 3]), "line id 3 appears twice"),
+    "a bone in a mirrored join": (lambda h: h["transitions"][2].update(line_ids=[0, 101]),
+                                  r"transitions\[2\]\.line_ids: 101 is a bone: a mirrored join's lines are box "
+                                  r"edges only"),
+    "float ids": (lambda h: h["transitions"][0].update(line_ids=[3.0, 105.0]), "line_ids: expected integers"),
+    "a box edge without the box": (lambda h: h["features"].pop("bbox_w"),
+                                   r"transitions\[0\]\.line_ids: 3 is the box's bottom edge, but features has no "
+                                   r"'bbox_w'"),
+    "a bone without a pose": (lambda h: h.pop("pose"),
+                              r"transitions\[0\]\.line_ids: 105 is a bone, but the header has no pose"),
+}
+
+
+@pytest.mark.parametrize("case", list(LINE_ID_ERRORS))
+def test_bad_line_ids_are_refused_when_written_and_when_read(tmp_path, case):
+    mutate, message = LINE_ID_ERRORS[case]
+    frames = make_frames()
+    header = id_header(frames)
+    mutate(header)
+    assert re.search(message, finish_error(tmp_path / "w.ptex", frames, header))
+    # the same header in a file (written as it was, then changed): the reader words it alike
+    path = write_asset(tmp_path / "r.ptex", frames, id_header(frames))
+
+    def change(h):
+        good = id_header(frames)
+        mutate(good)
+        for t, g in zip(h["transitions"], good["transitions"]):
+            ids = np.asarray(g["line_ids"])
+            ids = ids.astype(np.int32) if ids.dtype.kind in "iu" or ids.size == 0 else ids.astype("<f4")
+            t["line_ids"] = {"dtype": ids.dtype.str, "shape": list(ids.shape), "bytes": ids.tobytes()}
+        for k in list(h["features"]):
+            if k not in good["features"]:
+                del h["features"][k]
+        if "pose" not in good:
+            del h["pose"]
+
+    rewrite(path, change)
+    with pytest.raises(AssetError, match=message if "expected integers" not in message else "dtype '<f4', expected '<i4'"):
+        load(path)
+
+
+STORED_ID_VARIANTS = {
+    "as written": lambda t: None,
+    "ids of another dtype": lambda t: t["line_ids"].update(dtype="<u4"),
+    "ids of two dimensions": lambda t: t["line_ids"].update(shape=[1, 2]),
+    "a short id blob": lambda t: t["line_ids"].update(bytes=b"\0" * 7),
+    "an unknown id": lambda t: t["line_ids"].update(bytes=struct.pack("<2i", 3, 7)),
+    "an id twice": lambda t: t["line_ids"].update(bytes=struct.pack("<2i", 3, 3)),
+    "one id for two lines": lambda t: t["line_ids"].update(shape=[1], bytes=struct.pack("<i", 3)),
+    "ids not a blob": lambda t: t.update(line_ids=[3, 105]),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(STORED_ID_VARIANTS))
+def test_stored_line_ids_read_the_same_through_the_quick_check(tmp_path, monkeypatch, variant):
+    from peopletex.asset_format import schema
+
+    frames = make_frames()
+    path = rewrite(write_asset(tmp_path / "a.ptex", frames, id_header(frames)),
+                   lambda h: STORED_ID_VARIANTS[variant](h["transitions"][0]))
+
+    def read():
+        try:
+            with peopletex.load(path) as a:
+                return [(t.lines.tolist(), None if t.line_ids is None else (t.line_ids.tolist(), t.line_ids.dtype.str))
+                        for t in a.transitions]
+        except AssetError as exc:
+            return str(exc)
+
+    quick = read()
+    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
+    assert read() == quick
+
+
+WRITTEN_ID_VARIANTS = {
+    "int32 ids": lambda t: t.update(lines=np.array(t["lines"], np.float32), line_ids=np.array(t["line_ids"], np.int32)),
+    "listed ids": lambda t: t.update(lines=np.array(t["lines"], np.float32)),
+    "int64 ids": lambda t: t.update(lines=np.array(t["lines"], np.float32), line_ids=np.array(t["line_ids"], np.int64)),
+    "an unknown id": lambda t: t.update(lines=np.array(t["lines"], np.float32), line_ids=np.array([3, 9], np.int32)),
+}
+
+
+@pytest.mark.parametrize("variant", sorted(WRITTEN_ID_VARIANTS))
+def test_written_line_ids_make_the_same_file_through_the_quick_check(tmp_path, monkeypatch, variant):
+    from peopletex.asset_format import schema
+
+    def written(name):
+        frames = make_frames()
+        header = id_header(frames)
+        WRITTEN_ID_VARIANTS[variant](header["transitions"][0])
+        try:
+            return write_asset(tmp_path / name, frames, header).read_bytes()
+        except AssetError as exc:
+            return str(exc)
+
+    quick = written("quick.ptex")
+    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
+    assert written("full.ptex") == quick

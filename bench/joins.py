@@ -436,7 +436,8 @@ def sheet(frames: Frames, drawn: list[Drawn], path: Path, title: str) -> None:
             cv2.line(t, (cx - 8, cy), (cx + 8, cy), (0, 160, 0), 1)
             cv2.line(t, (cx, cy - 8), (cx, cy + 8), (0, 160, 0), 1)
             label = (f"{v.frame}{' m' if v.mirrored else ''}" if isinstance(v, FrameView)
-                     else f"{v.frame_a}>{v.frame_b}{' mb' if v.mirror_b else ''}{' m' if v.mirrored else ''} t{v.t:.1f}")
+                     else f"{v.frame_a}>{v.frame_b}{' mb' if v.mirror_b else ''}{' m' if v.mirrored else ''}"
+                          f" t{v.t:.1f}")
             cv2.putText(t, label, (3, tile_h - 5), cv2.FONT_HERSHEY_SIMPLEX, 0.38, (0, 0, 0), 1, cv2.LINE_AA)
             tiles.append(t)
             tiles.append(np.full((tile_h, 3, 3), 255, np.uint8))
@@ -573,8 +574,8 @@ def mean_figures(figs: list[dict]) -> dict | None:
     if not figs:
         return None
     out: dict = {}
-    for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "ghost", "jump_max", "jump_med",
-                "plain_p99", "off_max", "off_med", "reach", "actions"):
+    for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "ghost",
+                "jump_max", "jump_med", "plain_p99", "off_max", "off_med", "reach", "actions"):
         vals = [f[key] for f in figs if f.get(key) is not None]
         out[key] = float(np.mean(vals)) if vals else None
     out["kinds"] = tuple(float(np.mean([f["kinds"][k] for f in figs])) for k in range(3))

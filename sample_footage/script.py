@@ -173,7 +173,8 @@ def walking_script(rounds: int = 3, fps: float = 30.0, seed: int = 0, span: floa
             action = todo[(2 * r + (way == "walk_left")) % len(todo)]
             script.append((way, int(round(walk_frames * vary())), 1.0, x))
             script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
-            script.append((action, int(round(ACTION_SECONDS.get(action, MORE_ACTION_SECONDS.get(action, 1.3)) * fps * vary())), 1.0, x))
+            seconds = ACTION_SECONDS.get(action, MORE_ACTION_SECONDS.get(action, 1.3))
+            script.append((action, int(round(seconds * fps * vary())), 1.0, x))
             script.append((IDLE, int(round(fps * rng.uniform(0.8, 1.3))), 1.0, x))
     return script
 

@@ -440,9 +440,11 @@ def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, thre
     Mirrored about b's feet (``x -> 2 feet_x - x``), b's right edge becomes its
     left and the horizontal edges run the other way; each b line is given in
     that mirror image, as ``MorphView.mirror_b`` draws it. ``fixed`` as in :func:`morph_lines`.
+    The feet are taken as the asset stores them (float32), which is where the runtime mirrors b.
     """
     if fixed is None:
         fixed = fixed_edge_table(edge_positions(features), threshold)
+    feet_x = float(np.float32(feet_x))
     fixed_a, fixed_b = fixed[src], fixed[dst]
     rows = []
     for k, name in enumerate(EDGES):
@@ -461,10 +463,14 @@ _PARTNER = [EDGES.index(_MIRROR_EDGE[name]) for name in EDGES]  # each edge's pa
 
 
 def fork_lines(features: dict[str, np.ndarray], forks: list[tuple], fixed: np.ndarray,
-               feet: np.ndarray) -> list[np.ndarray]:
+               feet: np.ndarray, with_ids: bool = False) -> list:
     """:func:`morph_lines` of every fork of ``forks`` (``(src, dst, cost, motif, kind)``), or
     :func:`mirror_morph_lines` for kind ``mirror`` with ``feet[dst]`` as its feet: the same
-    arrays, worked out for all the forks at once (the same float64 sums, then float32)."""
+    arrays, worked out for all the forks at once (the same float64 sums, then float32).
+
+    With ``with_ids``, each fork's ``(lines, line_ids)``: the line ids (int32, one a line) are
+    the edges' places in :data:`EDGES`, as the asset names them (``LINE_EDGES``; for a mirrored
+    join, frame a's edge, whose partner in b's mirror image is line b)."""
     if not forks:
         return []
     src = np.array([fk[0] for fk in forks], np.int64)
@@ -480,35 +486,45 @@ def fork_lines(features: dict[str, np.ndarray], forks: list[tuple], fixed: np.nd
     if mirrored.any():
         m = np.flatnonzero(mirrored)
         part = table[dst[m]][:, _PARTNER]  # b's partner edges, mirrored about its feet
-        twice = 2 * np.asarray(feet, np.float64)[dst[m]][:, None]
+        twice = 2 * np.asarray(feet, np.float32).astype(np.float64)[dst[m]][:, None]  # as the asset stores them
         flipped = np.stack([twice - part[..., 0], part[..., 1], twice - part[..., 2], part[..., 3]], -1)
         flipped[:, 2:] = flipped[:, 2:][..., [2, 3, 0, 1]]  # top and bottom run the other way
         b[m] = flipped
         keep[m] = fixed[src[m]] & fixed[dst[m]][:, _PARTNER]
     rows = np.concatenate([a, b], axis=2).astype(np.float32)  # (F, 4, 8)
+    if with_ids:
+        return [(rows[i][keep[i]], np.flatnonzero(keep[i]).astype(np.int32)) for i in range(len(forks))]
     return [rows[i][keep[i]] for i in range(len(forks))]
 
 
-def bone_lines(landmarks: np.ndarray, src: int, dst: int) -> np.ndarray:
+def bone_lines(landmarks: np.ndarray, src: int, dst: int, with_ids: bool = False):
     """Beier-Neely line pairs along the bones seen in both frames of a fork, (L, 8) float32.
 
     ``landmarks`` is the asset's (N, 33, 3) pose (x, y, visibility; NaN where
     none). A bone counts where both its landmarks are at least
     :data:`BONE_VISIBLE` visible in frame ``src`` and in frame ``dst``, and it
     is at least :data:`BONE_MIN_LENGTH` torso lengths long in both.
+
+    With ``with_ids``, ``(lines, line_ids)``: each line's id ``LINE_BONE + i`` for bone
+    ``BONES[i]`` (int32), as the asset names it.
     """
+    from ..asset_format import LINE_BONE
+
     a, b = landmarks[src], landmarks[dst]
     if not (np.isfinite(a).all() and np.isfinite(b).all()):
-        return np.zeros((0, 8), np.float32)
+        none = np.zeros((0, 8), np.float32)
+        return (none, np.zeros(0, np.int32)) if with_ids else none
 
     def long_enough(p, i, j, t):
         return float(np.linalg.norm(p[i, :2] - p[j, :2])) >= BONE_MIN_LENGTH * t
 
     ta, tb = float(torso_length(a[:, :2])), float(torso_length(b[:, :2]))
-    rows = [(*a[i, :2], *a[j, :2], *b[i, :2], *b[j, :2]) for i, j in BONES
+    seen = [k for k, (i, j) in enumerate(BONES)
             if min(a[i, 2], a[j, 2], b[i, 2], b[j, 2]) >= BONE_VISIBLE
             and long_enough(a, i, j, ta) and long_enough(b, i, j, tb)]
-    return np.asarray(rows, np.float32).reshape(-1, 8)
+    rows = [(*a[i, :2], *a[j, :2], *b[i, :2], *b[j, :2]) for i, j in (BONES[k] for k in seen)]
+    lines = np.asarray(rows, np.float32).reshape(-1, 8)
+    return (lines, np.array([LINE_BONE + k for k in seen], np.int32)) if with_ids else lines
 
 
 def build_transitions(sil, valid, features, motifs, ends, exit_window, line_threshold,
@@ -546,9 +562,11 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
             if feet_y is None else np.asarray(feet_y, np.float64)
         gate = (stance_masks(sil, valid, features, fx, fy, height), float(join_overlap))
     forks = find_forks(sil, valid, motifs, ends, exit_window, tally, heading, joints, mirror=True, gate=gate)
-    for (src, dst, cost, motif, kind), lines in zip(forks, fork_lines(features, forks, fixed, feet)):
+    for (src, dst, cost, motif, kind), (lines, ids) in zip(forks, fork_lines(features, forks, fixed, feet, True)):
         # a mirrored join's lines are box edges only: the skeleton's sides would need swapping too
         if kind != "mirror" and landmarks is not None:
-            lines = np.concatenate([lines, bone_lines(landmarks, src, dst)])
-        out.append(Transition(src, dst, cost, motif, kind, lines))
+            bones, bone_ids = bone_lines(landmarks, src, dst, with_ids=True)
+            lines, ids = np.concatenate([lines, bones]), np.concatenate([ids, bone_ids])
+        # the ids name each line, so that the runtime can take it in the other frames of the morph
+        out.append(Transition(src, dst, cost, motif, kind, lines, ids))
     return out

@@ -49,6 +49,7 @@ import numpy as np
 
 from ..asset_format import Transition
 from ..errors import AssetError, UnknownActionError
+from .step_lines import StepLines
 
 __all__ = [
     "CONTINUE",
@@ -76,6 +77,10 @@ WEIGHT_ONE = 1 << 24
 _WEIGHT_MAX = 1 << 40
 
 EMPTY_LINES = np.zeros((0, 8), np.float32)
+
+MAX_STEP_LINES = 1 << 15
+"""The most morph steps' lines a playback graph keeps (:meth:`PlaybackGraph.step_lines`); past it
+the kept ones are let go and made again as playback needs them."""
 
 MAX_ACTION_FRAMES = 10_000_000
 """The most actions x frames a playback graph plans for (each action keeps per-frame tables:
@@ -204,6 +209,10 @@ class PlaybackGraph:
         self.fork_dst = [f.dst for f in forks]
         self.fork_bstart = [f.bstart for f in forks]
         self.fork_lines = [f.lines for f in forks]
+        # The lines of each morph step (fork id, a frame, b frame) shown so far: the join's lines as
+        # they lie in the step's own frames (step_lines.py), made on first use.
+        self.step_cache: dict[tuple[int, int, int], np.ndarray] = {}
+        self._steps = StepLines(asset)
         # Mirrored joins: after one, the sprite faces the other way. Per free node, the
         # mirrored joins it can launch, cheapest first (for Sprite.face).
         self.fork_mirror = [f.kind == "mirror" for f in forks]
@@ -475,6 +484,17 @@ class PlaybackGraph:
         return plan.tolist(), D
 
     # -- lookups --------------------------------------------------------------
+
+    def step_lines(self, fork: int, a: int, b: int) -> np.ndarray:
+        """The line pairs of the morph step showing frames ``a`` and ``b`` across fork ``fork``
+        (:class:`~peopletex.runtime.step_lines.StepLines`: the join's lines taken in those two
+        frames; its stored lines where the asset names none), kept in :attr:`step_cache`."""
+        lines = self._steps.lines(self.forks[fork].transition, a, b)
+        cache = self.step_cache
+        if len(cache) >= MAX_STEP_LINES:
+            cache.clear()
+        cache[(fork, a, b)] = lines
+        return lines
 
     def action_id(self, name) -> int:
         """Index of action ``name``.

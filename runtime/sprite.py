@@ -297,9 +297,16 @@ class Sprite:
         if a > self._morph_a_last:
             a = self._morph_a_last
         join = self._morph_join
-        lines = self._graph.fork_lines[join] if join >= 0 else EMPTY_LINES
-        mirror = join >= 0 and self._graph.fork_mirror[join]
-        return MorphView(a, self._frame, (step + 1) / (self._morph_frames + 1), lines, self._facing_a() < 0, mirror)
+        b = self._frame
+        if join < 0:  # a dissolve: no lines
+            return MorphView(a, b, (step + 1) / (self._morph_frames + 1), EMPTY_LINES, self._facing < 0, False)
+        g = self._graph
+        lines = g.step_cache.get((join, a, b))  # the join's lines in frames a and b (step_lines.py)
+        if lines is None:
+            lines = g.step_lines(join, a, b)
+        mirror = g.fork_mirror[join]
+        return MorphView(a, b, (step + 1) / (self._morph_frames + 1), lines,
+                         (-self._facing if mirror else self._facing) < 0, mirror)
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things

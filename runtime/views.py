@@ -30,7 +30,9 @@ class MorphView:
     ``t`` runs from 0 (all of ``frame_a``) to 1 (all of ``frame_b``).
     ``lines`` is a float32 array of shape (L, 8): each row is a line in
     ``frame_a``'s source coordinates (x0, y0, x1, y1) followed by its partner
-    in ``frame_b``'s. With no lines the morph is a cross-dissolve.
+    in ``frame_b``'s (a sprite's morph gives the join's lines taken in these
+    two frames: ``runtime/step_lines.py``). With no lines the morph is a
+    cross-dissolve.
 
     ``mirrored``: the whole morph is drawn left-right mirrored (the sprite
     faces the other way). ``mirror_b``: a mirrored join, where frame b is the

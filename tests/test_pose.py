@@ -58,6 +58,22 @@ def test_pose_of_a_real_person_is_anatomical(kth_with_pose, capsys):
     assert f"skeleton: 33 landmarks in {int(pose.found.sum())} of 120 frames" in capsys.readouterr().out
 
 
+def test_the_runtime_makes_every_baked_joins_bone_lines_again_at_its_frames(kth_with_pose):
+    # The lines of each morph step are the join's named lines taken in the step's frames
+    # (runtime/step_lines.py); at the join's own frames they are the baked ones, bones too.
+    from peopletex.asset_format import LINE_BONE
+    from peopletex.runtime.step_lines import StepLines
+
+    with peopletex.load(kth_with_pose.path) as a:
+        steps = StepLines(a)
+        bones = 0
+        for t in a.transitions:
+            got = steps.lines(t, t.src, t.dst)
+            assert got.shape == t.lines.shape and got.tobytes() == t.lines.tobytes(), t
+            bones += int((t.line_ids >= LINE_BONE).sum())
+        assert bones > len(a.transitions)
+
+
 def test_frames_without_a_person_have_no_pose(tmp_path):
     fp = generate(n_frames=70, size=(320, 240), seed=8, background="plain")
     d = tmp_path / "clip"

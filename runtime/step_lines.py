@@ -61,6 +61,7 @@ class StepLines:
         self._feet_x = asset.anchors[:, 2]
         pose = asset.pose
         self._landmarks = pose.landmarks if pose is not None else None
+        self._bone_frames: dict[int, tuple | None] = {}  # per frame, what _bones gives (made on first use)
 
     def _edges(self, frame: int) -> tuple[tuple[float, float, float, float], ...]:
         """The four box edges of a frame as ``(x0, y0, x1, y1)`` floats (NaN where it has no box)."""
@@ -68,15 +69,27 @@ class StepLines:
         right, bottom = x + w, y + h  # float64 sums, as the baker's
         return (x, y, x, bottom), (right, y, right, bottom), (x, y, right, y), (x, bottom, right, bottom)
 
-    def _bones(self, frame: int):
-        """A frame's landmarks and its torso length, or None where it has no pose."""
+    def _bones(self, frame: int) -> tuple | None:
+        """Per bone of :data:`BONES`, its line in a frame, ``(x0, y0, x1, y1)`` floats, where it
+        may be a line there (both ends at least :data:`BONE_VISIBLE` visible, at least
+        :data:`BONE_MIN_LENGTH` torso lengths long), else None; None where the frame has no pose.
+        Worked out in float32 with the baker's own operations, so that its choice is the baker's."""
+        got = self._bone_frames.get(frame, False)
+        if got is not False:
+            return got
         p = self._landmarks[frame]
         if not np.isfinite(p).all():
-            return None
-        xy = p[:, :2]
-        torso = float(np.linalg.norm((xy[_SHOULDERS[0]] + xy[_SHOULDERS[1]]) / 2
-                                     - (xy[_HIPS[0]] + xy[_HIPS[1]]) / 2, axis=-1))
-        return p, torso
+            got = None
+        else:
+            xy = p[:, :2]
+            torso = float(np.linalg.norm((xy[_SHOULDERS[0]] + xy[_SHOULDERS[1]]) / 2
+                                         - (xy[_HIPS[0]] + xy[_HIPS[1]]) / 2, axis=-1))
+            got = tuple((*xy[i].tolist(), *xy[j].tolist())
+                        if min(p[i, 2], p[j, 2]) >= BONE_VISIBLE
+                        and float(np.linalg.norm(xy[i] - xy[j])) >= BONE_MIN_LENGTH * torso else None
+                        for i, j in BONES)
+        self._bone_frames[frame] = got
+        return got
 
     def lines(self, transition, a: int, b: int) -> np.ndarray:
         """The line pairs of the step showing frames ``a`` and ``b`` of a morph across
@@ -110,12 +123,9 @@ class StepLines:
                     bones_a, bones_b = self._bones(a) or (), self._bones(b) or ()
                 if not (bones_a and bones_b):
                     continue
-                i, j = BONES[c - LINE_BONE]
-                (pa, ta), (pb, tb) = bones_a, bones_b
-                if (min(pa[i, 2], pa[j, 2], pb[i, 2], pb[j, 2]) >= BONE_VISIBLE
-                        and float(np.linalg.norm(pa[i, :2] - pa[j, :2])) >= BONE_MIN_LENGTH * ta
-                        and float(np.linalg.norm(pb[i, :2] - pb[j, :2])) >= BONE_MIN_LENGTH * tb):
-                    rows.append((*pa[i, :2].tolist(), *pa[j, :2].tolist(), *pb[i, :2].tolist(), *pb[j, :2].tolist()))
+                line_a, line_b = bones_a[c - LINE_BONE], bones_b[c - LINE_BONE]
+                if line_a is not None and line_b is not None:
+                    rows.append(line_a + line_b)
         if not rows:
             return _EMPTY
         out = np.array(rows, np.float32)

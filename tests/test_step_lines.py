@@ -302,3 +302,15 @@ def test_sprites_show_each_steps_lines_made_once(walker, monkeypatch):
         if isinstance(v, MorphView) and s.get_state()["morph"][5] >= 0:
             t = g.forks[s.get_state()["morph"][5]].transition
             assert v.lines.tobytes() == step_lines_reference(walker, t, v.frame_a, v.frame_b).tobytes()
+
+
+def test_a_snapshot_taken_mid_morph_restores_the_same_steps(walker):
+    s = Sprite(walker, seed=4, random=True)
+    while not (s.in_transition and s.get_state()["morph"][0] == 1 and s.get_state()["morph"][5] >= 0):
+        s.update(1 / walker.fps)
+    twin = Sprite(walker)
+    twin.set_state(s.get_state())
+    for _ in range(12):
+        assert twin.current == s.current  # MorphView equality holds the lines to each other too
+        s.update(1 / walker.fps)
+        twin.update(1 / walker.fps)

@@ -37,7 +37,7 @@ class BakeOptions:
     pad: int = 4  # pixels of margin around the person's bbox in each crop
     line_threshold: float = 0.03  # edge movement (fraction of person height) still "fixed"
     exit_window: int | None = None  # frames searched around occurrence ends/starts; None: m/4
-    join_overlap: float = 0.6  # the least overlap of two frames at their feet that may be joined (join_gate)
+    join_overlap: float = 0.65  # the least overlap of two frames at their feet that may be joined (join_gate)
     report: str | None = None  # folder for the picture report
     progress: bool = False
     workers: int | None = None  # processes for the per-frame pass; None: every core. Not in the asset

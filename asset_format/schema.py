@@ -308,7 +308,7 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
     return h, action_occurrences
 
 
-def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
+def _quick_transition(t: Any, n: int, ids: set, stored: bool, memo: dict | None = None) -> dict | None:
     """A transition in canonical form where every field is plainly right (the common case: a
     few checks of exact types), or None to check it field by field.
 
@@ -316,6 +316,8 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
     wrong or odd value, an int where a float is usual) goes the full way, which also words the
     error. ``stored``: the lines (and line ids) are a file's blobs; else a float32 (L, 8) array
     and an int32 (L,) one (the baker's), copied so the caller's arrays are never frozen.
+    ``memo`` keeps the stored line ids already found right, by their bytes (a header holds few
+    distinct ones), and gives the same read-only array for each again.
     """
     if type(t) is not dict:
         return None
@@ -358,6 +360,10 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
         if not (type(shape) is list and len(shape) == 1 and type(shape[0]) is int and shape[0] == count
                 and type(data) is bytes and len(data) == 4 * count):
             return None
+        key = (data, kind == "mirror")
+        if memo is not None and key in memo:
+            out["line_ids"] = memo[key]
+            return out
         id_arr = np.frombuffer(data, "<i4")
     else:
         if not (type(line_ids) is np.ndarray and line_ids.dtype == np.int32 and line_ids.shape == (count,)):
@@ -367,6 +373,8 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool) -> dict | None:
     codes = id_arr.tolist()
     if not ((_EDGE_IDS if kind == "mirror" else LINE_IDS).issuperset(codes) and len(set(codes)) == count):
         return None
+    if stored and memo is not None:
+        memo[key] = id_arr
     out["line_ids"] = id_arr
     return out
 
@@ -404,10 +412,12 @@ def _check_line_sources(trans: list[dict], out: dict) -> None:
     posed = "pose" in out
     if not missing and posed:
         return
+    seen = set()  # the quick check gives one array for each distinct set of ids: each is looked at once
     for j, t in enumerate(trans):
         ids = t.get("line_ids")
-        if ids is None:
+        if ids is None or id(ids) in seen:
             continue
+        seen.add(id(ids))
         for c in ids.tolist():
             if c < LINE_BONE and missing:
                 raise _fail(f"transitions[{j}].line_ids", f"{c} is the box's {LINE_EDGES[c]} edge, but "
@@ -536,8 +546,9 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     out["actions"] = actions
 
     trans = []
+    line_id_memo: dict = {}
     for j, t in enumerate(_list(h.get("transitions", []), "transitions")):
-        quick = _quick_transition(t, n, ids, stored)
+        quick = _quick_transition(t, n, ids, stored, line_id_memo)
         if quick is not None:
             trans.append(quick)
             continue

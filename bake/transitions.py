@@ -115,7 +115,6 @@ class _Comparisons:
         self.row_at = {f: k for k, f in enumerate(self.rows)}
         self.col_at = {f: k for k, f in enumerate(self.cols)}
         self.pd = None
-        self.gated = 0
         if len(self.rows) and len(self.cols):
             b = sil[self.cols]
             self.xi = comparison_matrix(sil[self.rows], mirror_silhouettes(b) if mirror_cols else b)
@@ -125,9 +124,7 @@ class _Comparisons:
                 masks, least = gate
                 mb = masks[self.cols]
                 iou = overlap_matrix(masks[self.rows], mirror_stances(mb) if mirror_cols else mb)
-                below = iou < least
-                self.gated = int((below & np.isfinite(self.xi)).sum())
-                self.xi[below] = np.inf
+                self.xi[iou < least] = np.inf
             if joints is not None:
                 self.xi, self.pd = with_pose(self.xi, joints, self.rows, self.cols)
         else:

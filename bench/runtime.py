@@ -22,8 +22,16 @@ sample footage from peopletex.sample_footage baked with peopletex.bake
 (``--real NAME``; walk_wall.mp4 by default when the folder is there), and any
 baked file given with ``--asset X.ptex``.
 
+Last, the time ``Sprite()`` takes to build the playback graph of chained
+two-frame segments (500 to 4,000 of them, each with a gap frame after it and
+one transition into the next): once with the last joined back to the first,
+once ending nowhere with the action in the last segment, the worst case of
+both the liveness fixpoint and the planning tables. Goal: under 0.5 s at
+2,000 segments, growing linearly.
+
 Run: ``python bench/runtime.py`` (about a minute); ``--quick`` for the
-synthetic asset only with fewer requests.
+synthetic asset only with fewer requests; ``--chain-only`` for the chained
+segments alone.
 """
 
 from __future__ import annotations
@@ -104,10 +112,19 @@ def synthetic_asset(path: Path, n: int = 3000, fps: float = 30.0, seed: int = 0)
     return load(path)
 
 
-def chained_asset(path: Path, segments: int):
-    """Two-frame graph segments, each joined to the next by one transition and the last to the first:
-    the longest chain of forks a plan can need, so the planning tables' worst case."""
+def chained_asset(path: Path, segments: int, wrap: bool = True):
+    """Two-frame graph segments, each with a gap frame after it and joined to the next by one
+    transition (frame ``3i + 1`` to ``3(i + 1)``): the longest chain of forks a plan can need.
+
+    ``wrap``: the last segment joins the first too, and the action is the first two segments,
+    so every frame plays forever. Otherwise the chain ends nowhere and the one action is the
+    last segment: no frame is alive, and liveness drops one segment at a time back from the
+    end, while the plan from the first segment takes every transition.
+    """
     n = 3 * segments
+    last = 3 * (segments - 1)
+    links = segments if wrap else segments - 1
+    occurrences = [[0, 2], [3, 5]] if wrap else [[last, last + 2]]
     with AssetWriter(path, encoding="png") as w:
         px = np.full((1, 1, 4), 255, np.uint8)
         for _ in range(n):
@@ -115,23 +132,32 @@ def chained_asset(path: Path, segments: int):
         w.finish({
             "fps": 30.0, "source_size": [64, 48],
             "placement": np.tile(np.array([[10, 10, 1, 1]], np.int32), (n, 1)),
-            "motifs": [{"id": 0, "length": 2, "occurrences": [[0, 2], [3, 5]]}],
+            "motifs": [{"id": 0, "length": 2, "occurrences": occurrences}],
             "actions": [{"name": "a", "motif": 0}],
             "transitions": [{"from": 3 * i + 1, "to": 3 * (i + 1) % n, "cost": 1.0, "motif": -1, "kind": "exit",
-                             "lines": [[0, 0, 0, 1, 0, 0, 0, 1]]} for i in range(segments)],
+                             "lines": [[0, 0, 0, 1, 0, 0, 0, 1]]} for i in range(links)],
             "graph": {"segments": [[3 * i, 3 * i + 2] for i in range(segments)]},
         })
     return load(path)
 
 
-def bench_chain(tmp: Path) -> None:
-    print("\n== playback graph on chained two-frame segments (the planning tables' worst case)")
-    print(f"{'segments':>9} {'Sprite() s':>11}")
-    for k in (250, 500, 1000, 2000, 4000):
-        with chained_asset(tmp / f"chain{k}.ptex", k) as a:
-            t0 = time.perf_counter()
-            Sprite(a)
-            print(f"{k:9d} {time.perf_counter() - t0:11.3f}")
+def bench_chain(tmp: Path, repeat: int = 3) -> None:
+    """Sprite() construction (the shared playback graph) on chained two-frame segments, best of
+    ``repeat`` fresh loads (the graph is cached per loaded asset): it should grow linearly."""
+    for wrap, label in ((True, "the last joined to the first"), (False, "ending nowhere, the action in the last")):
+        print(f"\n== playback graph on chained two-frame segments with gap frames, {label}"
+              f" (best of {repeat})")
+        print(f"{'segments':>9} {'file KB':>8} {'Sprite() s':>11} {'us/segment':>11}")
+        for k in (500, 1000, 2000, 4000):
+            path = tmp / f"chain{k}{'w' if wrap else 'd'}.ptex"
+            chained_asset(path, k, wrap).close()
+            best = math.inf
+            for _ in range(repeat):
+                with load(path) as a:
+                    t0 = time.perf_counter()
+                    Sprite(a)
+                    best = min(best, time.perf_counter() - t0)
+            print(f"{k:9d} {path.stat().st_size / 1000:8.0f} {best:11.3f} {best / k * 1e6:11.1f}")
 
 
 def baked_asset(footage: Path, out: Path):
@@ -307,10 +333,15 @@ def main(argv=None) -> int:
     ap.add_argument("--cap", type=int, default=20, help="baseline gives up after this many loops of the footage")
     ap.add_argument("--seconds", type=float, default=0.4, help="wall time per update-cost cell")
     ap.add_argument("--quick", action="store_true", help="synthetic asset only, 200 requests")
+    ap.add_argument("--chain-only", action="store_true", help="only the chained-segment graph build timings")
+    ap.add_argument("--repeat", type=int, default=3, help="fresh loads per chained-segment timing (best kept)")
     args = ap.parse_args(argv)
     counts = (1, 100, 1000, 10000)
     with tempfile.TemporaryDirectory(prefix="peopletex-bench-") as tmp:
         tmp = Path(tmp)
+        if args.chain_only:
+            bench_chain(tmp, args.repeat)
+            return 0
         assets = [("synthetic", synthetic_asset(tmp / "synthetic.ptex"))]
         if args.quick:
             args.requests = min(args.requests, 200)
@@ -334,7 +365,7 @@ def main(argv=None) -> int:
         print(f"python {sys.version.split()[0]}, peopletex {peopletex.__version__}")
         for label, asset in assets:
             bench_asset(label, asset, counts, args.requests, args.cap, args.seconds)
-        bench_chain(tmp)
+        bench_chain(tmp, args.repeat)
     return 0
 
 

@@ -185,6 +185,7 @@ class PlaybackGraph:
             seg_start[s:e] = s
             seg_end[s:e] = e
         self._seg_id = seg_id
+        self._seg_start_arr = seg_start
         self.in_graph = (seg_id >= 0).tolist()
         self.seg_start = seg_start.tolist()
         self.seg_end = seg_end.tolist()
@@ -304,29 +305,79 @@ class PlaybackGraph:
         parts += [repr(o) for o in self.occurrences]
         return zlib.crc32("|".join(parts).encode())
 
-    def _per_segment_reverse(self, values: np.ndarray, op) -> np.ndarray:
-        """``op.accumulate`` from each segment's end back to its start."""
-        out = np.empty_like(values)
-        for s, e in self.segments:
-            out[s:e] = op.accumulate(values[s:e][::-1])[::-1]
-        return out
-
     def _alive(self) -> np.ndarray:
         """Nodes from which playback can go on forever using real transitions only.
 
         The greatest fixpoint of "has a successor that is alive": a node is alive
         iff some transition launchable at or after it in its segment lands alive.
+        A fork's launch nodes end at its ``src``, so node ``u`` is alive iff some
+        fork with ``src >= u`` in ``u``'s segment lands on an alive node.
+
+        Solved without passes, in time about linear in nodes plus forks (one sort
+        of the forks), on a small graph: the forks in order of ``src`` and, per
+        position ``p`` in that order, a suffix node for "some fork at position
+        ``p`` or later in the same segment lands alive".
+        Suffix ``p`` follows fork ``p`` and suffix ``p + 1`` (same segment); a fork
+        follows the suffix of the first fork in its landing's segment with ``src``
+        at or after the landing. A node is alive iff the suffix found the same way
+        from it is. What has no way on forever is found by counting down each
+        graph node's successors not yet known dead, starting from those with none,
+        over the reversed edges (the least fixpoint of "dead", whose complement is
+        the greatest fixpoint above).
         """
-        alive = np.asarray(self.in_graph, bool).copy()
-        while True:
-            launch_ok = np.zeros(self.n, bool)
-            if len(self.forks):
-                fa = alive[self._f_land]
-                launch_ok[self._cover_node[fa[self._cover_fid]]] = True
-            new = self._per_segment_reverse(launch_ok, np.logical_or) & alive
-            if np.array_equal(new, alive):
-                return alive
-            alive = new
+        n, F = self.n, len(self.forks)
+        in_graph = np.asarray(self.in_graph, bool)
+        if not F:
+            return np.zeros(n, bool)
+        seg_end = np.asarray(self.seg_end, np.int64)
+        order = np.argsort(self._f_src, kind="stable")
+        src_sorted = self._f_src[order]
+
+        def first_position(nodes: np.ndarray) -> np.ndarray:
+            """Per node: the position of the first fork at or after it in its segment, or -1."""
+            p = np.searchsorted(src_sorted, nodes, "left")
+            pc = np.minimum(p, F - 1)
+            ok = (p < F) & (src_sorted[pc] < seg_end[nodes]) & in_graph[nodes]
+            return np.where(ok, p, -1)
+
+        # q[p]: the suffix fork order[p] continues at after landing (-1: nowhere).
+        q = first_position(self._f_land[order])
+        # Suffix p + 1 lies in p's segment when its fork's src does.
+        sid = self._seg_id[src_sorted]
+        same_next = np.zeros(F, bool)
+        same_next[:-1] = sid[1:] == sid[:-1]
+        # Graph nodes: suffixes 0..F-1, forks (by position) F..2F-1. Successors not known dead:
+        left = np.empty(2 * F, np.int64)
+        left[:F] = 1 + same_next
+        left[F:] = q >= 0
+        # Reversed edges into a suffix: the forks whose landing continues there (grouped by q).
+        has_q = np.flatnonzero(q >= 0)
+        by_q = has_q[np.argsort(q[has_q], kind="stable")]
+        starts = np.searchsorted(q[by_q], np.arange(F + 1), "left").tolist()
+        by_q = by_q.tolist()
+        same_prev = [False] + same_next[:-1].tolist()
+        left = left.tolist()
+        dead = [False] * (2 * F)
+        stack = (F + np.flatnonzero(q < 0)).tolist()
+        for x in stack:
+            dead[x] = True
+        while stack:
+            x = stack.pop()
+            if x >= F:  # a fork: its one predecessor is the suffix at its own position
+                preds = (x - F,)
+            else:  # a suffix: the one before it in its segment, and the forks landing into it
+                preds = [F + y for y in by_q[starts[x]:starts[x + 1]]]
+                if same_prev[x]:
+                    preds.append(x - 1)
+            for y in preds:
+                if not dead[y]:
+                    left[y] -= 1
+                    if not left[y]:
+                        dead[y] = True
+                        stack.append(y)
+        pos_alive = ~np.array(dead[:F], bool)
+        p = first_position(np.arange(n))
+        return (p >= 0) & pos_alive[np.maximum(p, 0)]
 
     def _wrap_target(self) -> None:
         """Where a dead end dissolves to: the largest segment that has an alive frame."""
@@ -430,38 +481,63 @@ class PlaybackGraph:
         cover_seg = self._seg_id[self._cover_node]
         order = np.argsort(cover_seg, kind="stable")
         c_node, c_fid = self._cover_node[order], self._cover_fid[order]
-        bounds = np.searchsorted(cover_seg[order], np.arange(n_seg + 1))
+        c_rel = c_node - self._seg_start_arr[c_node]  # launch node's offset in its segment
+        bounds = np.searchsorted(cover_seg[order], np.arange(n_seg + 1)).tolist()
+        # Per node, the first occurrence start after it in its segment (inf: none), which
+        # continuing alone reaches: fixed, so made once rather than each pass.
+        nxt = np.full(n, np.inf)
+        for s, e in self.segments:
+            nxt[s : e - 1] = np.minimum.accumulate(arrive[s + 1 : e][::-1])[::-1]
         V = np.where(has_within, within, k + D[self._f_land] + off) if F else within
-        dirty = np.ones(n_seg, bool)
+        # The forks by landing node (those whose V follows D), to find the ones a pass moved
+        # without going over every fork where it moved few nodes: a pass costs about what it
+        # recomputed, not the asset's size.
+        follow = follow_land = None  # made on first use
+        todo = range(n_seg)
+        segments = self.segments
         for _ in range(F + 2):
-            todo = np.flatnonzero(dirty)
-            dirty[:] = False
             changed = []
             for si in todo:
-                s, e = self.segments[si]
+                s, e = segments[si]
                 a, b = bounds[si], bounds[si + 1]
-                L = np.full(e - s, np.inf)
                 if b > a:
-                    np.minimum.at(L, c_node[a:b] - s, V[c_fid[a:b]])
-                ar = idx[s:e]
-                cy = np.minimum.accumulate((L + ar)[::-1])[::-1]
-                cz = np.minimum.accumulate(arrive[s:e][::-1])[::-1]
-                nxt = np.full(e - s, np.inf)
-                nxt[:-1] = cz[1:]
-                seg = np.minimum(cy, nxt) - ar
+                    L = np.full(e - s, np.inf)
+                    np.minimum.at(L, c_rel[a:b], V[c_fid[a:b]])
+                    L += idx[s:e]
+                    seg = np.minimum(np.minimum.accumulate(L[::-1])[::-1], nxt[s:e])
+                else:
+                    seg = nxt[s:e].copy()
+                seg -= idx[s:e]
                 diff = np.flatnonzero(seg != D[s:e])
                 if len(diff):
                     changed.append(s + diff)
                     D[s:e] = seg
             if not changed or not F:
                 break
-            moved = np.zeros(n, bool)
-            moved[np.concatenate(changed)] = True
-            fa = np.flatnonzero(moved[self._f_land] & ~has_within)
+            moved = np.concatenate(changed) if len(changed) > 1 else changed[0]
+            if 8 * len(moved) > n + F:  # many moved: one mask over every fork is cheaper
+                mask = np.zeros(n, bool)
+                mask[moved] = True
+                fa = np.flatnonzero(mask[self._f_land] & ~has_within)
+            else:  # few: the forks landing on them, follow[lo[i] : lo[i] + cnt[i]] for each
+                if follow is None:
+                    follow = np.flatnonzero(~has_within)
+                    follow = follow[np.argsort(self._f_land[follow], kind="stable")]
+                    follow_land = self._f_land[follow]
+                lo = np.searchsorted(follow_land, moved, "left")
+                cnt = np.searchsorted(follow_land, moved, "right") - lo
+                ends = np.cumsum(cnt)
+                fa = follow[np.arange(int(ends[-1])) + np.repeat(lo - (ends - cnt), cnt)]
             if not len(fa):
                 break
             V[fa] = k + D[self._f_land[fa]] + off[fa]
-            dirty[self._seg_id[self._f_src[fa]]] = True
+            hit = self._seg_id[self._f_src[fa]]
+            if 8 * len(hit) > n_seg:
+                dirty = np.zeros(n_seg, bool)
+                dirty[hit] = True
+                todo = np.flatnonzero(dirty).tolist()
+            else:
+                todo = np.unique(hit).tolist()
         V = np.where(has_within, within, k + D[self._f_land] + off) if F else within
         cont = np.full(n, np.inf)
         for s, e in self.segments:

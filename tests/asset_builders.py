@@ -101,3 +101,23 @@ def tiny_asset(directory, **overrides):
     spec = dict(TINY, **overrides)
     name = "tiny" + "".join(f"_{k}" for k in sorted(overrides)) + ".ptex"
     return load(write_asset(Path(directory) / name, **spec))
+
+
+def chained_asset(directory, segments: int, *, wrap: bool = False):
+    """Load an asset of ``segments`` two-frame graph segments, each with a gap frame after it.
+
+    Segment ``i`` is frames ``[3i, 3i + 2)``; the one way on from it is the exit
+    ``3i + 1 -> 3(i + 1)`` into the next segment (and with ``wrap``, from the last
+    segment back to the first). The one action, ``"a"``, is the last segment's two
+    frames. Without ``wrap`` the chain ends nowhere, so no frame can play forever,
+    and reaching the action from segment 0 takes every exit in turn.
+    """
+    n = 3 * segments
+    last = 3 * (segments - 1)
+    trans = [(3 * i + 1, 3 * (i + 1), 1.0, "exit") for i in range(segments - 1)]
+    if wrap:
+        trans.append((last + 1, 0, 1.0, "exit"))
+    name = f"chain{segments}{'_wrap' if wrap else ''}.ptex"
+    return load(write_asset(Path(directory) / name, n, fps=30.0, motifs=[(0, [(last, last + 2)])],
+                            actions=[("a", 0)], transitions=trans,
+                            segments=[(3 * i, 3 * i + 2) for i in range(segments)]))

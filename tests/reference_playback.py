@@ -10,6 +10,8 @@ from __future__ import annotations
 import heapq
 import math
 
+import numpy as np
+
 from peopletex.runtime.graph import PlaybackGraph
 
 
@@ -68,3 +70,34 @@ def reference_alive(graph: PlaybackGraph) -> list[bool]:
                 alive[u] = False
                 changed = True
     return alive
+
+
+def reference_alive_passes(graph: PlaybackGraph) -> np.ndarray:
+    """The pass-by-pass liveness fixpoint the playback graph once used: the reference for ``graph.alive``
+    bit for bit (a bool array).
+
+    Each pass marks the nodes launching a fork that lands alive, spreads the marks back to the
+    start of each segment (a reversed cumulative or), and keeps the alive nodes so marked, until a
+    pass changes nothing. A chain of ``m`` segments that ends nowhere takes ``m + 1`` passes over
+    every segment; only small assets are fed to it.
+    """
+    n = graph.n
+    forks = graph.forks
+    cover_fid = [fid for fid, f in enumerate(forks) for _ in range(f.lo, f.src + 1)]
+    cover_node = [u for f in forks for u in range(f.lo, f.src + 1)]
+    cover_fid = np.array(cover_fid, np.int64)
+    cover_node = np.array(cover_node, np.int64)
+    land = np.array([f.land for f in forks], np.int64)
+    alive = np.asarray(graph.in_graph, bool).copy()
+    while True:
+        launch_ok = np.zeros(n, bool)
+        if len(forks):
+            fa = alive[land]
+            launch_ok[cover_node[fa[cover_fid]]] = True
+        new = np.empty_like(launch_ok)
+        for s, e in graph.segments:
+            new[s:e] = np.logical_or.accumulate(launch_ok[s:e][::-1])[::-1]
+        new &= alive
+        if np.array_equal(new, alive):
+            return alive
+        alive = new

@@ -14,10 +14,27 @@ import numpy as np
 
 from ..errors import RenderError
 
-__all__ = ["FrameSink", "VIDEO_CODECS"]
+__all__ = ["FrameSink", "VIDEO_CODECS", "VIDEO_SIZES", "storable_size"]
 
 #: Video containers and the FOURCC written into each.
 VIDEO_CODECS = {".mp4": "mp4v", ".m4v": "mp4v", ".mov": "mp4v", ".avi": "MJPG"}
+
+#: The frame sizes a codec stores as given: (smallest side, largest side, whether each side must be
+#: even). OpenCV's writers drop the last column or row of an odd side without a word (both codecs,
+#: measured: 15x9 is read back as 14x8); MPEG-4 part 2 (mp4v) takes at most 8,191 pixels a side.
+VIDEO_SIZES = {"mp4v": (2, 8190, True), "MJPG": (2, 8192, True)}
+
+
+def storable_size(output: str | os.PathLike, size: tuple[int, int]) -> tuple[int, int]:
+    """The size nearest below ``size`` that ``output``'s codec stores as given (:data:`VIDEO_SIZES`):
+    each side within the codec's range and, where it must be, even. For a default size (the
+    footage's); a size the caller gives is checked as it is, never changed."""
+    codec = VIDEO_CODECS.get(Path(os.fspath(output)).suffix.lower()) if "%" not in os.fspath(output) else None
+    if codec not in VIDEO_SIZES:
+        return tuple(int(v) for v in size)
+    lo, hi, even = VIDEO_SIZES[codec]
+    sides = [min(max(int(v), lo), hi) for v in size]
+    return tuple(v - (v % 2) if even else v for v in sides)
 
 
 class FrameSink:
@@ -81,6 +98,7 @@ class FrameSink:
         self._make_parent(p)
         self.path = p
         fourcc = VIDEO_CODECS[suffix]
+        self._check_size(fourcc, size, s)
         self.writer = cv2.VideoWriter(str(p), cv2.VideoWriter_fourcc(*fourcc), float(fps), tuple(size))
         if not self.writer.isOpened():
             raise RenderError(f"cannot open a {fourcc!r} video writer for {p}; try an .avi file "
@@ -90,6 +108,19 @@ class FrameSink:
     def wants_alpha(self) -> bool:
         """True for a PNG sequence, which keeps the alpha channel; False for a video."""
         return self.pattern is not None
+
+    @staticmethod
+    def _check_size(fourcc: str, size, output: str) -> None:
+        """Refuse a size the codec would not store as given (:data:`VIDEO_SIZES`)."""
+        if fourcc not in VIDEO_SIZES:
+            return
+        lo, hi, even = VIDEO_SIZES[fourcc]
+        w, h = (int(v) for v in size)
+        if all(lo <= v <= hi and (not even or v % 2 == 0) for v in (w, h)):
+            return
+        rule = f"{'even ' if even else ''}sizes from {lo}x{lo} to {hi}x{hi}"
+        raise RenderError(f"-o {output!r}: a {fourcc} video stores {rule}, not {w}x{h}; give such a --size, "
+                          "or write an .avi file or a PNG pattern like DIR/%05d.png")
 
     @staticmethod
     def _make_parent(p: Path) -> None:

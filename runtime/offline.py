@@ -30,7 +30,7 @@ import numpy as np
 from ..errors import RenderError
 from .defaults import (DEFAULT_BACKGROUND, DEFAULT_SECONDS, DEFAULT_SEED, MAX_AUTO_SECONDS, MAX_FPS,
                        MAX_SECONDS, PROGRESS_FRAMES, TAIL_SECONDS)
-from .frame_sink import FrameSink
+from .frame_sink import FrameSink, storable_size
 from .gl_context import headless_context
 from .stage import Background, check_size, stage_for
 
@@ -83,7 +83,8 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size: tup
         :data:`~peopletex.runtime.defaults.MAX_AUTO_SECONDS`), or
         :data:`~peopletex.runtime.defaults.DEFAULT_SECONDS` when nothing is performed.
     size : (int, int), optional
-        Output width and height; default the footage's size.
+        Output width and height; default the footage's size (for a video, each odd side one
+        pixel less: its codec stores even sizes only, :data:`~.frame_sink.VIDEO_SIZES`).
     background : colour, image or None
         Straight RGB(A) colour in [0, 1] or a uint8 image (stretched over the
         frame). None: :data:`~peopletex.runtime.defaults.DEFAULT_BACKGROUND`
@@ -121,7 +122,8 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size: tup
     try:
         fps = check_positive("--fps", fps, MAX_FPS) or float(asset.fps)
         seconds = check_positive("--seconds", seconds, MAX_SECONDS)
-        size = tuple(int(v) for v in asset.source_size) if size is None else check_size(size)
+        # the footage's size, where it is the default, as the output's codec stores it (odd sides made even)
+        size = storable_size(output, asset.source_size) if size is None else check_size(size)
         actions = list(perform)
         sprite = Sprite(asset, seed=int(seed), random=bool(random), max_pending=max(8, len(actions)))
         for i, name in enumerate(actions):  # raises UnknownActionError before any output is made

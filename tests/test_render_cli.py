@@ -221,6 +221,40 @@ def test_bad_outputs_exit_2(figure, tmp_path, capsys, output, words):
         assert w in err
 
 
+@pytest.mark.parametrize("size", ["1x1", "8192x16", "16x8192", "15x16", "16x9"])
+def test_an_mp4_size_its_codec_would_not_store_exits_2_before_rendering(figure, tmp_path, capsys, size):
+    out = tmp_path / "x.mp4"
+    rc = cli.main(["render", str(figure), "-o", str(out), "--size", size, "--seconds", "0.2"])
+    err = capsys.readouterr().err
+    assert rc == 2 and len(err.strip().splitlines()) == 1, err
+    assert f"not {size}" in err and "even sizes from 2x2 to 8190x8190" in err and ".avi" in err
+    assert not out.exists()
+
+
+def test_avi_sizes_are_stored_as_asked_and_odd_ones_refused(figure, tmp_path, capsys, gl):
+    import cv2
+
+    for w, h in ((2, 2), (8192, 16)):
+        out = tmp_path / f"x{w}x{h}.avi"
+        assert cli.main(["render", str(figure), "-o", str(out), "--size", f"{w}x{h}", "--seconds", "0.1"]) == 0
+        ok, frame = cv2.VideoCapture(str(out)).read()
+        assert ok and frame.shape[:2] == (h, w)
+    capsys.readouterr()
+    assert cli.main(["render", str(figure), "-o", str(tmp_path / "odd.avi"), "--size", "15x9"]) == 2
+    assert "even sizes from 2x2 to 8192x8192, not 15x9" in capsys.readouterr().err
+    assert cli.main(["render", str(figure), "-o", str(tmp_path / "one/%05d.png"), "--size", "1x1",
+                     "--seconds", "0.1"]) == 0  # a PNG sequence takes any size
+
+
+def test_a_default_size_is_made_one_the_video_stores():
+    from peopletex.runtime.frame_sink import storable_size
+
+    assert storable_size("a.mp4", (641, 361)) == (640, 360)
+    assert storable_size("a.avi", (1, 9000)) == (2, 8192)
+    assert storable_size("a.mov", (9000, 20)) == (8190, 20)
+    assert storable_size("d/%05d.png", (641, 1)) == (641, 1)
+
+
 def test_missing_asset_exits_2(tmp_path, capsys):
     rc = cli.main(["render", str(tmp_path / "none.ptex"), "-o", str(tmp_path / "x.mp4")])
     assert rc == 2

@@ -36,7 +36,8 @@ from .forecast import frames_until
 from .graph import CONTINUE, EMPTY_LINES, UNREACHABLE, WRAP, UnreachableActionError, playback_graph
 from .phase import CROSS, ONE
 from .rng import MASK64
-from .sprite_settings import MAX_TIME_SCALE, check_at_most, check_bool, check_float, check_int, checked_settings, is_int
+from .sprite_settings import (MAX_TIME_SCALE, check_at_most, check_bool, check_float, check_int, checked_settings,
+                              describe, is_int)
 from .sprite_snapshot import STATE_FORMAT, STATE_VERSION, CheckedSnapshot
 from .views import FrameView, MorphView
 
@@ -187,7 +188,7 @@ class Sprite:
                  morph_frames: int = 4, sigma: float | None = None, end_window: float = 1.0,
                  exit_time: float = 0.75, max_pending: int = 8, max_events: int = 1024, start_frame: int | None = None):
         if not is_int(seed):
-            raise SpriteError(f"seed must be an integer, got {seed!r}")
+            raise SpriteError(f"seed must be an integer, got {describe(seed)}")
         self._asset = asset
         self.on_event = None
         self._in_handler = False
@@ -350,11 +351,14 @@ class Sprite:
         frames, through forks where that is shorter) and takes the cheapest join
         there. The turn waits while a performed action is still protected and
         comes before pending actions; an asset baked without mirrored joins
-        never turns (see ``graph.fork_mirror``).
+        never turns (see ``graph.fork_mirror``). A facing a pending action holds to
+        (``perform(facing=)``) becomes ``direction`` too: the facing asked for last.
         """
         if isinstance(direction, bool) or not is_int(direction) or direction not in (1, -1):
-            raise SpriteError(f"face() takes +1 or -1, got {direction!r}")
+            raise SpriteError(f"face() takes +1 or -1, got {describe(direction)}")
         self._turn_to = 0 if int(direction) == self._facing else int(direction)
+        if self._hold_facing:
+            self._hold_facing = int(direction)
 
     @property
     def turning(self) -> bool:

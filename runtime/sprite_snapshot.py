@@ -4,7 +4,24 @@ before :meth:`peopletex.Sprite.set_state` restores it.
 :meth:`~peopletex.Sprite.get_state` writes the format; :class:`CheckedSnapshot`
 reads it back field by field and refuses anything malformed with a
 :class:`~peopletex.errors.SpriteError` naming the field, first what needs no
-playback graph, then (:meth:`CheckedSnapshot.check_against`) what does.
+playback graph, then (:meth:`CheckedSnapshot.check_against`) what does. A bad value is
+quoted through :func:`~peopletex.runtime.sprite_settings.describe`, so a huge integer
+anywhere in a snapshot is refused like any other bad value.
+
+``facing``, ``turn`` and ``hold`` must agree as play leaves them. ``facing`` is 1 or -1;
+``turn`` is 0 or the other facing (:meth:`~peopletex.Sprite.face` asks for no turn to the
+way the sprite already faces, and a mirrored join reaching the asked-for facing ends the
+turn). ``hold`` is 0, or, with an action pending, the facing that action will start with:
+``turn`` while a turn waits, else ``facing``. So ``perform(facing=f)`` leaves hold ``f``
+with turn ``f`` or facing ``f``; :meth:`~peopletex.Sprite.face` moves a hold with the turn
+it asks for; the turn's mirrored join makes the held facing the sprite's facing; on the
+way to the action no further mirrored join is taken while the hold lasts (the steady
+plan), and the hold is dropped when only a mirrored join leads there, when the action
+starts and at cancel. Anything else contradicts itself: a turn toward the facing the
+sprite already has, a hold of the facing a waiting turn is leaving, a hold of the other
+facing with no turn to it, or a hold with nothing pending. (Playback reads only whether a
+facing is held, never which: the steady plan keeps whatever facing the sprite has. A
+snapshot made before face() moved a hold can hold a stale facing, and is refused.)
 """
 
 from __future__ import annotations
@@ -13,7 +30,7 @@ from ..errors import PeopletexError, SpriteError
 from .graph import DISSOLVE, WRAP
 from .phase import ONE, SNAP
 from .rng import MASK64
-from .sprite_settings import checked_settings, is_int
+from .sprite_settings import checked_settings, describe, is_int
 
 __all__ = ["STATE_FORMAT", "STATE_VERSION", "MAX_CLOCK", "STATE_KEYS", "FACING_KEYS", "HOLD_KEY", "SETTING_KEYS",
            "CheckedSnapshot"]
@@ -47,13 +64,13 @@ class CheckedSnapshot:
         optional = FACING_KEYS | {HOLD_KEY}
         if (not (STATE_KEYS <= keys <= STATE_KEYS | optional) or len(keys & FACING_KEYS) == 1
                 or (HOLD_KEY in keys and not FACING_KEYS <= keys)):
-            missing, extra = sorted(STATE_KEYS - keys), sorted(map(str, keys - STATE_KEYS - optional))
+            missing, extra = sorted(STATE_KEYS - keys), sorted(map(describe, keys - STATE_KEYS - optional))
             raise SpriteError(f"sprite snapshot keys are wrong (missing {missing}, unexpected {extra}; "
                               "'facing' and 'turn' come together or not at all, and 'hold' only with them)")
         if not isinstance(s["format"], str) or s["format"] != STATE_FORMAT:
-            raise bad("format", f"expected {STATE_FORMAT!r}, got {s['format']!r}")
+            raise bad("format", f"expected {STATE_FORMAT!r}, got {describe(s['format'])}")
         if not is_int(s["version"]) or s["version"] != STATE_VERSION:
-            raise bad("version", f"this peopletex reads version {STATE_VERSION}, got {s['version']!r}")
+            raise bad("version", f"this peopletex reads version {STATE_VERSION}, got {describe(s['version'])}")
         st = s["settings"]
         if not isinstance(st, dict) or set(st) != SETTING_KEYS:
             raise bad("settings", f"expected a dict with keys {sorted(SETTING_KEYS)}")
@@ -63,85 +80,95 @@ class CheckedSnapshot:
             raise bad("settings", str(exc)) from None
         a = s["asset"]
         if not (isinstance(a, (list, tuple)) and len(a) == 2 and all(is_int(x) for x in a)):
-            raise bad("asset", f"expected [frame_count, fingerprint], got {a!r}")
+            raise bad("asset", f"expected [frame_count, fingerprint], got {describe(a)}")
         self.asset = tuple(int(x) for x in a)
         clock = s["clock"]
         if isinstance(clock, bool) or not isinstance(clock, (int, float)) or not (0 <= clock <= MAX_CLOCK):
-            raise bad("clock", f"expected a number of seconds from 0 to {MAX_CLOCK:g}, got {clock!r}")
+            raise bad("clock", f"expected a number of seconds from 0 to {MAX_CLOCK:g}, got {describe(clock)}")
         self.clock = float(clock)
         self.acc = s["acc"]
         if not is_int(self.acc) or not -SNAP <= self.acc < ONE:
-            raise bad("acc", f"expected an integer in {-SNAP}..{ONE - 1}, got {self.acc!r}")
+            raise bad("acc", f"expected an integer in {-SNAP}..{ONE - 1}, got {describe(self.acc)}")
         self.acc = int(self.acc)
         self.paused = s["paused"]
         if not isinstance(self.paused, bool):  # plain bool only: a snapshot is plain data
-            raise bad("paused", f"expected True or False, got {self.paused!r}")
+            raise bad("paused", f"expected True or False, got {describe(self.paused)}")
         self.rng = s["rng"]
         if not is_int(self.rng) or not 0 <= self.rng <= MASK64:
-            raise bad("rng", f"expected an integer in 0..2**64-1, got {self.rng!r}")
+            raise bad("rng", f"expected an integer in 0..2**64-1, got {describe(self.rng)}")
         self.rng = int(self.rng)
         self.pos = s["pos"]
         if not is_int(self.pos):
-            raise bad("pos", f"expected an integer frame, got {self.pos!r}")
+            raise bad("pos", f"expected an integer frame, got {describe(self.pos)}")
         self.pos = int(self.pos)
         m = s["morph"]
         if not (isinstance(m, (list, tuple)) and len(m) == 6 and all(is_int(x) for x in m)):
-            raise bad("morph", f"expected 6 integers, got {m!r}")
+            raise bad("morph", f"expected 6 integers, got {describe(m)}")
         self.morph = tuple(int(x) for x in m)
         self.action = s["action"]
         if self.action is not None and not isinstance(self.action, str):
-            raise bad("action", f"expected None or an action name, got {self.action!r}")
+            raise bad("action", f"expected None or an action name, got {describe(self.action)}")
         occ = s["occurrence"]
         if occ is None:
             self.occurrence = (0, 0)
         elif isinstance(occ, (list, tuple)) and len(occ) == 2 and all(is_int(x) for x in occ):
             self.occurrence = tuple(int(x) for x in occ)
         else:
-            raise bad("occurrence", f"expected None or [start, end], got {occ!r}")
+            raise bad("occurrence", f"expected None or [start, end], got {describe(occ)}")
         if (occ is None) != (self.action is None):
             raise bad("occurrence", "must be given exactly when an action is playing")
         self.locked = s["locked"]
         if not isinstance(self.locked, bool):
-            raise bad("locked", f"expected True or False, got {self.locked!r}")
+            raise bad("locked", f"expected True or False, got {describe(self.locked)}")
         p = s["pending"]
         if not isinstance(p, (list, tuple)) or not all(isinstance(x, str) for x in p):
-            raise bad("pending", f"expected a list of action names, got {p!r}")
-        if len(p) > st["max_pending"]:
-            raise bad("pending", f"{len(p)} actions pending, above max_pending={st['max_pending']}")
+            raise bad("pending", f"expected a list of action names, got {describe(p)}")
+        if len(p) > self.settings["max_pending"]:
+            raise bad("pending", f"{len(p)} actions pending, above max_pending={self.settings['max_pending']}")
         self.pending_names = list(p)
         self.facing, self.turn = s.get("facing", 1), s.get("turn", 0)
         if not is_int(self.facing) or self.facing not in (1, -1):
-            raise bad("facing", f"expected 1 or -1, got {self.facing!r}")
+            raise bad("facing", f"expected 1 or -1, got {describe(self.facing)}")
         if not is_int(self.turn) or self.turn not in (0, 1, -1) or self.turn == self.facing:
-            raise bad("turn", f"expected 0 or the other facing than {self.facing!r}, got {self.turn!r}")
+            raise bad("turn", f"expected 0 or the other facing than {self.facing}, got {describe(self.turn)}"
+                              + (" (a turn toward the facing it already has)" if self.turn == self.facing else ""))
         self.facing, self.turn = int(self.facing), int(self.turn)
         self.hold = s.get(HOLD_KEY, 0)
         if not is_int(self.hold) or self.hold not in (0, 1, -1):
-            raise bad("hold", f"expected 0, 1 or -1, got {self.hold!r}")
+            raise bad("hold", f"expected 0, 1 or -1, got {describe(self.hold)}")
         if self.hold and not p:
             raise bad("hold", "a facing is held only for a pending action, and none is pending")
         self.hold = int(self.hold)
+        held = self.turn or self.facing  # the facing the next action would start with
+        if self.hold and self.hold != held:
+            waits = f"a turn to {self.turn} waits" if self.turn else f"it faces {self.facing} with no turn waiting"
+            raise bad("hold", f"holds facing {self.hold} for the pending action, but {waits}, so that action "
+                              f"would start facing {held}: facing, turn and hold contradict each other")
         self._bad = bad
 
     def check_against(self, g) -> None:
         """The checks that need the playback graph of the snapshot's settings."""
         bad = self._bad
         if self.asset != (g.n, g.fingerprint):
-            raise bad("asset", f"the snapshot is of another asset ({self.asset[0]} frames, fingerprint "
-                               f"{self.asset[1]}; this one has {g.n} frames, fingerprint {g.fingerprint})")
+            raise bad("asset", f"the snapshot is of another asset ({describe(self.asset[0])} frames, fingerprint "
+                               f"{describe(self.asset[1])}; this one has {g.n} frames, fingerprint {g.fingerprint})")
         n, k = g.n, g.k
         if not 0 <= self.pos < n or not g.in_graph[self.pos]:
-            raise bad("pos", f"frame {self.pos} is not inside the playable graph {list(g.segments)}")
+            raise bad("pos", f"expected a frame in 0..{n - 1} inside the playable graph {list(g.segments)}, "
+                             f"got {describe(self.pos)}")
         mj, ma, macap, mbase, mbstart, mf = self.morph
         if not -1 <= mj < k:
-            raise bad("morph", f"morph step {mj} is outside -1..{k - 1}")
+            raise bad("morph", f"morph step {describe(mj)} is outside -1..{k - 1}")
         if mj >= 0:
             if not (0 <= mf < len(g.forks) or mf in (DISSOLVE, WRAP)):
-                raise bad("morph", f"morph id {mf} is neither a transition of this asset nor a dissolve")
+                raise bad("morph", f"morph id {describe(mf)} is neither a transition of this asset "
+                                   f"(0..{len(g.forks) - 1}) nor a dissolve ({DISSOLVE}) or wrap ({WRAP})")
             if not (0 <= macap < n and g.in_graph[macap] and 0 <= ma <= macap + 1):
-                raise bad("morph", f"a frames {ma}..{macap} are not playable frames")
+                raise bad("morph", f"a frames {describe(ma)}..{describe(macap)} are not playable frames "
+                                   f"(0..{n - 1} in {list(g.segments)})")
             if not (0 <= mbstart < n and g.in_graph[mbstart] and mbstart - k <= mbase < n):
-                raise bad("morph", f"b frames from {mbase} (not before {mbstart}) are not playable frames")
+                raise bad("morph", f"b frames from {describe(mbase)} (not before {describe(mbstart)}) are not "
+                                   f"playable frames (0..{n - 1} in {list(g.segments)})")
             if self.pos != max(mbase + mj, mbstart):
                 raise bad("morph", f"morph step {mj} puts the b frame at {max(mbase + mj, mbstart)}, not at pos {self.pos}")
             last_b = max(mbase + k - 1, mbstart)
@@ -161,7 +188,7 @@ class CheckedSnapshot:
                 raise bad("action", str(exc)) from None
             s, e = self.occurrence
             if (s, e) not in g.occurrences[self.act] or not s <= self.pos < e:
-                raise bad("occurrence", f"[{s}, {e}) is not an occurrence of {self.action!r} "
+                raise bad("occurrence", f"[{describe(s)}, {describe(e)}) is not an occurrence of {self.action!r} "
                                         f"holding the current frame {self.pos}")
         if not self.locked and (self.act < 0 or not self.pending):
             raise bad("locked", "an unprotected action needs both a playing action and a pending one")

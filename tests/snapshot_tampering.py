@@ -17,7 +17,8 @@ import numpy as np
 from peopletex.runtime.sprite import Sprite, SpriteError
 
 HOSTILE = [
-    None, True, False, 0, -1, 1, 2, 3, 7, 2 ** 31, 2 ** 63, 2 ** 64, 2 ** 1100, -(2 ** 63), 0.5, -0.0, 1e-300,
+    None, True, False, 0, -1, 1, 2, 3, 7, 2 ** 31, 2 ** 63, 2 ** 64, 2 ** 1100, -(2 ** 63), 10 ** 5000, -(10 ** 5000),
+    [10 ** 5000], 0.5, -0.0, 1e-300,
     5e-324, 1e9, 1e300, 1e308, math.inf, -math.inf, math.nan, "", "kick", "wave", "peopletex.sprite", "x" * 50,
     [], [0], [0, 0], [0, 0, 0, 0, 0, 0], [-1, 0, 0, 0, 0, 0], [0, 1, 1, 1, 1, -2], [1, 2], [[1]], {}, {"a": 1},
     np.array([1, 2]), np.int64(3), np.float64(np.nan), b"bytes", (1, 2),

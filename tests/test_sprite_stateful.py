@@ -95,6 +95,25 @@ class SpriteMachine(RuleBasedStateMachine):
         if outcomes[0] == "unknown":
             assert name == "no_such_action" or not self.g.occurrences[self.g.action_index[name]]
 
+    @rule(i=st.integers(0, 3), queue=st.booleans(), facing=st.sampled_from([1, -1]))
+    def perform_facing(self, i, queue, facing):
+        """perform(facing=): a held facing, which snapshots (restore, clone) must carry."""
+        name = self.names[i % len(self.names)]
+        outcomes = []
+        for sp in (self.s, self.twin):
+            try:
+                sp.perform(name, queue=queue, facing=facing)
+                outcomes.append("ok")
+            except UnknownActionError:
+                outcomes.append("unknown")
+            except SpriteError:  # queue=True behind a pending action
+                assert queue and sp.pending
+                outcomes.append("refused")
+        assert outcomes[0] == outcomes[1]
+        if outcomes[0] == "ok":
+            state = self.s.get_state()
+            assert state["hold"] == (state["turn"] or state["facing"]) == facing
+
     @rule(direction=st.sampled_from([1, -1]))
     def face(self, direction):
         for sp in (self.s, self.twin):

@@ -49,6 +49,7 @@ import numpy as np
 
 from ..asset_format import Transition
 from ..errors import AssetError, UnknownActionError
+from .sprite_settings import describe
 from .step_lines import StepLines
 
 __all__ = [
@@ -586,7 +587,7 @@ class PlaybackGraph:
             a = self.action_index[name]
         except (KeyError, TypeError):
             known = ", ".join(repr(x) for x in self.actions) or "none (this asset has no actions)"
-            raise UnknownActionError(f"unknown action {name!r}; this asset knows {known}") from None
+            raise UnknownActionError(f"unknown action {describe(name)}; this asset knows {known}") from None
         if not self.occurrences[a]:
             ok = ", ".join(repr(x) for x, o in zip(self.actions, self.occurrences) if o) or "none"
             raise UnreachableActionError(

@@ -315,7 +315,7 @@ class Sprite:
         ahead (``Renderer.prefetch``). Exact: a twin of the sprite plays them; the sprite itself
         does not change."""
         if isinstance(n, bool) or not is_int(n) or not 0 <= n <= 10_000:
-            raise SpriteError(f"upcoming() takes a number of frames from 0 to 10000, got {n!r}")
+            raise SpriteError(f"upcoming() takes a number of frames from 0 to 10000, got {describe(n)}")
         twin = copy.copy(self)
         twin._pending = list(self._pending)
         twin._events = deque()
@@ -513,10 +513,13 @@ class Sprite:
                               "call it from the game loop instead")
         if dt.__class__ is not float:
             if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, numbers.Real):
-                raise SpriteError(f"dt must be a number of seconds, got {dt!r}")
-            dt = float(dt)
+                raise SpriteError(f"dt must be a number of seconds, got {describe(dt)}")
+            try:
+                dt = float(dt)
+            except OverflowError:  # an integer too large for a float
+                raise SpriteError(f"dt must be a finite number of seconds >= 0, got {describe(dt)}") from None
         if not 0.0 <= dt < math.inf:
-            raise SpriteError(f"dt must be a finite number of seconds >= 0, got {dt!r}")
+            raise SpriteError(f"dt must be a finite number of seconds >= 0, got {describe(dt)}")
         self._motion_dx = self._motion_dy = 0.0
         if self._paused:
             return

@@ -106,6 +106,20 @@ def test_face_refuses_a_huge_integer(tiny, value):
     assert s.get_state() == Sprite(tiny).get_state()  # nothing was changed
 
 
+@pytest.mark.parametrize("value", HUGE_VALUES, ids=["huge", "-huge"])
+def test_other_calls_refuse_a_huge_integer_without_writing_it_out(tiny, value):
+    from peopletex.errors import UnknownActionError
+
+    s = Sprite(tiny)
+    for call in (lambda: s.perform(value), lambda: s.time_until(value)):
+        with pytest.raises(UnknownActionError) as info:
+            call()
+        assert describe(value) in str(info.value) and len(str(info.value)) < 600
+    _refused(lambda: s.upcoming(value), "upcoming() takes a number of frames", describe(value))
+    _refused(lambda: s.update(value), "dt must be", describe(value))
+    assert s.get_state() == Sprite(tiny).get_state()
+
+
 # -- snapshots --------------------------------------------------------------------
 
 def _play(asset):

@@ -51,6 +51,31 @@ _STORED_FIELDS = _USER_FIELDS + ("frame_count", "encoding", "quality", "data_siz
 _BLOB_DTYPES = ("|u1", "<i4", "<u4", "<u8", "<f4")
 _INT32_MAX = (1 << 31) - 1
 
+MAX_POSITION = 1 << 24
+"""How far from the source frame's origin, in source pixels, any position may lie (each of x and y,
+either sign): placements (both corners), anchors, the box and centroid features, pose landmarks and
+morph lines. float32 holds every whole number up to 2**24 exactly, and the renderer's arithmetic on
+such positions (differences, a scale, squared distances: at most about 2**52) stays far inside
+float32's range (about 2**128), so every valid asset draws with finite screen positions."""
+POSE_PRESENCE = 0.5
+"""A frame whose ``pose.presence`` is under this has no pose (its landmarks NaN): the baker's
+threshold (``bake.pose.PRESENCE``)."""
+_POSITION_FEATURES = ("bbox_x", "bbox_y", "bbox_w", "bbox_h", "centroid_x", "centroid_y")
+_OUT_OF_RANGE = f"outside the positions allowed, -{MAX_POSITION} to {MAX_POSITION} source pixels (2**24)"
+
+
+def _beyond(values: np.ndarray) -> np.ndarray:
+    """Where ``values`` lie beyond :data:`MAX_POSITION` either side (infinities included; NaN not)."""
+    return np.abs(values) > MAX_POSITION
+
+
+def _position_error(where: str, values: np.ndarray, beyond: np.ndarray, what: str = "") -> AssetError:
+    """The error for the first frame (the first axis of ``values``) where ``beyond`` holds."""
+    frame = int(np.flatnonzero(beyond.reshape(len(beyond), -1).any(axis=1))[0])
+    value = float(np.asarray(values[frame])[np.asarray(beyond[frame])].flat[0])
+    text = str(int(value)) if value.is_integer() and abs(value) < 1e18 else f"{value:.9g}"
+    return _fail(where, f"frame {frame}{what} holds {text}, {_OUT_OF_RANGE}")
+
 
 def _fail(where: str, what: str) -> AssetError:
     return AssetError(f"header field {where}: {what}")
@@ -229,6 +254,10 @@ def _pose(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
     if not (np.isfinite(pr) & (pr >= 0) & (pr <= 1)).all():
         raise _fail("pose.presence", "holds a value that is not a probability in 0..1")
     flat = lm.reshape(n, -1)
+    inf = np.isinf(flat)
+    if inf.any():
+        raise _fail("pose.landmarks", f"frame {int(np.flatnonzero(inf.any(axis=1))[0])} holds an infinite value: "
+                                      "only NaN marks a frame without a pose")
     finite = np.isfinite(flat)
     mixed = finite.any(axis=1) & ~finite.all(axis=1)
     if mixed.any():
@@ -237,6 +266,14 @@ def _pose(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
     found = finite.all(axis=1)
     if (found & empty).any():
         raise _fail("pose.landmarks", f"frame {int(np.flatnonzero(found & empty)[0])} has a pose but no person")
+    beyond = _beyond(lm[:, :, :2])
+    if beyond.any():
+        raise _position_error("pose.landmarks", lm[:, :, :2], beyond, " (x, y)")
+    unposed = found & (pr < POSE_PRESENCE)
+    if unposed.any():
+        i = int(np.flatnonzero(unposed)[0])
+        raise _fail("pose.landmarks", f"frame {i} has landmarks but a presence of {float(pr[i]):g}, under "
+                    f"{POSE_PRESENCE:g}: a frame without a pose has all its values NaN")
     vis = lm[found, :, 2]
     if vis.size and ((vis < 0) | (vis > 1)).any():
         raise _fail("pose.landmarks", "a visibility lies outside 0..1")
@@ -347,7 +384,7 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool, memo: dict | None 
             return None
         arr = lines.copy()
         arr.flags.writeable = False
-    if not np.isfinite(arr).all():
+    if arr.size and not np.abs(arr).max() <= MAX_POSITION:  # finite and in bounds (a NaN max fails it)
         return None
     out = {"from": src, "to": dst, "cost": cost, "motif": motif, "kind": kind, "lines": arr}
     if line_ids is None:
@@ -473,6 +510,10 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     bad = (w == 0) != (hh == 0)
     if bad.any():
         raise _fail("placement", f"frame {int(np.flatnonzero(bad)[0])} has one side 0 and the other not")
+    corners = np.concatenate([pl[:, :2], pl[:, :2].astype(np.int64) + pl[:, 2:]], axis=1)
+    beyond = _beyond(corners)
+    if beyond.any():
+        raise _position_error("placement", corners, beyond, " (the crop's x, y, x + w, y + h)")
     out["placement"] = pl
     empty = w == 0
 
@@ -488,6 +529,9 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     nonfinite = ~np.isfinite(an).all(axis=1) & ~empty
     if nonfinite.any():
         raise _fail("anchors", f"frame {int(np.flatnonzero(nonfinite)[0])} has a non-finite anchor")
+    beyond = _beyond(an)  # on an empty frame too: there an anchor is NaN or a position
+    if beyond.any():
+        raise _position_error("anchors", an, beyond)
     out["anchors"] = an
 
     feats = h.get("features", {})
@@ -496,6 +540,11 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     out["features"] = {
         _str(k, "features key"): _array(v, f"features[{k!r}]", "<f4", (n,), stored) for k, v in feats.items()
     }
+    for k in _POSITION_FEATURES:  # positions (NaN where undefined)
+        if k in out["features"]:
+            beyond = _beyond(out["features"][k])
+            if beyond.any():
+                raise _position_error(f"features[{k!r}]", out["features"][k], beyond)
 
     if "pose" in h:
         out["pose"] = _pose(h["pose"], n, stored, empty)
@@ -507,6 +556,11 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
                         "has a non-finite displacement")
         if (np.abs(rm) > MAX_FRAME_SIDE * 4).any():
             raise _fail("root_motion", f"a displacement above {MAX_FRAME_SIDE * 4} pixels in one frame")
+        moved = empty & (rm != 0).any(axis=1)
+        if moved.any():
+            i = int(np.flatnonzero(moved)[0])
+            raise _fail("root_motion", f"frame {i} has no person (a 0x0 crop) but a displacement of "
+                        f"({float(rm[i, 0]):g}, {float(rm[i, 1]):g}): a frame without a person has 0")
         out["root_motion"] = rm
 
     motifs, ids = [], set()
@@ -585,6 +639,12 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
             "kind": kind,
             "lines": lines,
         }
+        beyond = _beyond(lines)
+        if beyond.any():
+            row, col = (int(v[0]) for v in np.nonzero(beyond))
+            frame = canon["from"] if col < 4 else canon["to"]
+            raise _fail(f"{where}.lines", f"line {row}, in frame {frame}, holds {float(lines[row, col]):.9g}, "
+                        f"{_OUT_OF_RANGE}")
         if "line_ids" in t:
             canon["line_ids"] = _line_ids(t["line_ids"], f"{where}.line_ids", len(lines), kind, stored)
         trans.append(canon)

@@ -144,6 +144,9 @@ class AssetWriter:
     calling :meth:`finish`, removes the temporary files and leaves any previous
     file at ``path`` untouched. Temporary files are named ``NAME.tmp-PID-...``;
     those a killed writer left are removed by the next writer of the same path.
+    On POSIX the spool has no name once opened (it is unlinked and read back
+    through its descriptor), so a killed bake leaves one only if killed while
+    :meth:`finish` writes the final file.
     The file takes the permissions of the one it replaces (the umask's for a
     new file).
 
@@ -187,9 +190,15 @@ class AssetWriter:
             fd, self._spool_path = tempfile.mkstemp(prefix=_temp_prefix(self.path), suffix=".frames", dir=parent)
         except OSError as exc:
             raise AssetError(f"cannot write {self.path}: {exc.strerror or exc}") from exc
-        self._spool = os.fdopen(fd, "wb")
+        self._spool = os.fdopen(fd, "w+b")
         self._paths = [self._spool_path]
         self._files = [self._spool]
+        if os.name == "posix":  # the spool is read back through its descriptor: no name a kill could leave
+            try:
+                os.unlink(self._spool_path)
+                self._paths.remove(self._spool_path)
+            except OSError:
+                pass
         self._cleanup = weakref.finalize(self, _remove_quietly, self._paths, self._files)
         self._index: list[tuple[int, int, int]] = []
         self._sizes: list[tuple[int, int]] = []
@@ -311,9 +320,9 @@ class AssetWriter:
             self._files.append(out)
             out.write(_PREAMBLE.pack(MAGIC, FORMAT_VERSION, len(blob), zlib.crc32(blob)))
             out.write(blob)
-            with open(self._spool_path, "rb") as src:
-                while buf := src.read(1 << 20):
-                    out.write(buf)
+            self._spool.seek(0)
+            while buf := self._spool.read(1 << 20):
+                out.write(buf)
             out.flush()
             os.fsync(out.fileno())
             out.close()

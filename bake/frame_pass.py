@@ -19,7 +19,9 @@ from __future__ import annotations
 
 import os
 import sys
+import weakref
 from collections import deque
+from contextlib import contextmanager
 from concurrent.futures.process import BrokenProcessPool
 from dataclasses import dataclass, field
 
@@ -268,6 +270,8 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
     except BaseException:
         for _, fut in pending:
             fut.cancel()
+        if own:  # failed or interrupted (Ctrl-C, SIGTERM): the chunks in flight are not waited for
+            stop_pool(executor)
         raise
     finally:
         if own:
@@ -286,19 +290,69 @@ def _main_reimportable() -> bool:
     return path is None or os.path.exists(path)
 
 
-def _quiet_worker() -> None:
-    """A pool worker leaves Ctrl-C to the process that started it, which stops the bake and the pool
-    (without this, every worker would print its own KeyboardInterrupt)."""
-    import signal
-
-    signal.signal(signal.SIGINT, signal.SIG_IGN)
+_pools: "weakref.WeakSet" = weakref.WeakSet()  # the process pools this process started (stop_pools)
 
 
 def process_pool(workers: int):
     """A local pool of ``workers`` fresh processes (spawned: never a fork of this process's threads)
-    that leave Ctrl-C to this one."""
+    that leave Ctrl-C to this one and end with it, killed or not (:mod:`.worker_lifetime`; on
+    Linux a worker also ends with the thread that started it: the first to submit work to it)."""
     import multiprocessing
     from concurrent.futures import ProcessPoolExecutor
 
-    return ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
-                               initializer=_quiet_worker)
+    from .worker_lifetime import start_worker
+
+    pool = ProcessPoolExecutor(max_workers=workers, mp_context=multiprocessing.get_context("spawn"),
+                               initializer=start_worker, initargs=(os.getpid(),))
+    _pools.add(pool)
+    return pool
+
+
+STOP_SECONDS = 5.0  # the longest stop_pool waits for a stopped pool's manager thread to end
+
+
+def stop_pool(pool) -> None:
+    """Stop ``pool`` now: its processes are terminated mid-chunk, and no chunk is waited for.
+
+    For an interrupted bake, whose chunks in flight nobody will read: waiting for them
+    (``shutdown(wait=True)``) takes up to a chunk's time, and a second Ctrl-C in that wait left
+    the workers to the interpreter's exit, which then waited on them for good. Once the
+    processes are gone the pool's manager thread finds the pool broken and ends; it is waited
+    for here (at most :data:`STOP_SECONDS`), not left to the interpreter's exit. A Ctrl-C or
+    SIGTERM that comes meanwhile is dropped: the bake is already stopping. Safe to call again,
+    and on a pool already shut down.
+    """
+    with _signals_dropped():
+        manager = getattr(pool, "_executor_manager_thread", None)  # ProcessPoolExecutor has no public handle
+        for p in list((getattr(pool, "_processes", None) or {}).values()):
+            try:
+                p.terminate()
+            except (OSError, ValueError, AttributeError):  # gone already, or closed
+                pass
+        pool.shutdown(wait=False, cancel_futures=True)
+        if manager is not None:
+            manager.join(STOP_SECONDS)
+
+
+@contextmanager
+def _signals_dropped():
+    """SIGINT and SIGTERM ignored inside the block (in the main thread; elsewhere nothing changes)."""
+    import signal
+    import threading
+
+    if threading.current_thread() is not threading.main_thread():
+        yield
+        return
+    names = [getattr(signal, n) for n in ("SIGINT", "SIGTERM") if hasattr(signal, n)]
+    before = {sig: signal.signal(sig, signal.SIG_IGN) for sig in names}
+    try:
+        yield
+    finally:
+        for sig, handler in before.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+
+
+def stop_pools() -> None:
+    """:func:`stop_pool` on every process pool :func:`process_pool` started here that is still open."""
+    for pool in list(_pools):
+        stop_pool(pool)

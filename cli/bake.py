@@ -39,6 +39,16 @@ def bake_options(args: argparse.Namespace) -> dict:
 
 
 def run(args: argparse.Namespace) -> int:
+    try:
+        return _run(args)
+    except BaseException:  # interrupted (Ctrl-C, SIGTERM) or failed: no worker is left running or waited on
+        from ..bake.frame_pass import stop_pools
+
+        stop_pools()
+        raise
+
+
+def _run(args: argparse.Namespace) -> int:
     options = bake_options(args)
     jobs = plan(args.footage, args.output, args.report)
     if len(jobs) == 1:
@@ -124,7 +134,7 @@ def _shared_pool(executor, workers: int | None):
     if executor is not None or workers == 1:
         yield executor
         return
-    from ..bake.frame_pass import default_workers, process_pool
+    from ..bake.frame_pass import default_workers, process_pool, stop_pool
 
     try:
         pool = process_pool(workers or default_workers())
@@ -133,6 +143,9 @@ def _shared_pool(executor, workers: int | None):
         return
     try:
         yield pool
+    except BaseException:  # interrupted: the chunks in flight are not waited for
+        stop_pool(pool)
+        raise
     finally:
         pool.shutdown(wait=True, cancel_futures=True)
 

@@ -833,7 +833,8 @@ def test_exception_mid_bake_leaves_previous_file_and_no_temps(tmp_path):
     with pytest.raises(RuntimeError, match="boom"):
         with AssetWriter(target, "png") as w:
             w.add_frame(person_crop(8, 8, 1))
-            assert len(list(tmp_path.iterdir())) == 2  # the spool beside the target
+            # the spool beside the target: opened there, and on POSIX unlinked at once (no name a kill could leave)
+            assert len(list(tmp_path.iterdir())) == (1 if os.name == "posix" else 2)
             raise RuntimeError("boom")
     assert target.read_bytes() == before
     assert [p.name for p in tmp_path.iterdir()] == ["a.ptex"]
@@ -886,8 +887,7 @@ def test_frames_are_spooled_to_disk_as_they_are_added(tmp_path):
         sizes = []
         for _ in range(6):
             w.add_frame(noisy)
-            spool = [p for p in tmp_path.iterdir() if p.name.endswith(".frames")]
-            sizes.append(spool[0].stat().st_size)
+            sizes.append(os.fstat(w._spool.fileno()).st_size)  # on POSIX the spool has no name
         assert sizes[-1] > sizes[0] and sizes[-1] > 3 * 16384  # not held in memory
         assert not hasattr(w, "_frames")
 

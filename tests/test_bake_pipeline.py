@@ -285,6 +285,26 @@ def test_peopletex_bake_is_callable_whatever_was_imported_first(tmp_path):
     assert out.stdout.startswith("ok ") and "does not exist" in out.stdout
 
 
+def _writes_beside(pid, out):
+    """Whether process ``pid`` has a temporary file of ``out`` open (its spool: unnamed on POSIX, so
+    looked for among the process's descriptors where /proc lists them)."""
+    import os
+    import time
+    from pathlib import Path
+
+    fds = Path(f"/proc/{pid}/fd")
+    if not fds.is_dir():  # no /proc: the bake is given the time to open its spool
+        time.sleep(3)
+        return True
+    for fd in list(fds.iterdir()):
+        try:
+            if os.readlink(fd).startswith(str(out.parent / f"{out.name}.tmp-")):
+                return True
+        except OSError:
+            pass
+    return False
+
+
 def test_a_terminated_bake_leaves_no_file_behind(tmp_path):
     import signal
     import subprocess
@@ -298,7 +318,7 @@ def test_a_terminated_bake_leaves_no_file_behind(tmp_path):
     proc = subprocess.Popen([sys.executable, "-m", "peopletex", "bake", str(video), "-o", str(out),
                              "--segment", "person", "-q"], stderr=subprocess.PIPE, text=True)
     deadline = time.time() + 60
-    while not list(out.parent.glob("a.ptex.tmp-*")) and time.time() < deadline and proc.poll() is None:
+    while not _writes_beside(proc.pid, out) and time.time() < deadline and proc.poll() is None:
         time.sleep(0.05)
     assert proc.poll() is None, "the bake ended before it could be terminated"
     proc.send_signal(signal.SIGTERM)

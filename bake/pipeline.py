@@ -39,7 +39,7 @@ from .pose import pose_channels
 from .matte import SegmentSettings, clean_mask
 from .person_scorer import PersonScorer
 from .segment import make_scorer
-from .frame_pass import default_workers, frame_pass
+from .frame_pass import default_workers, frame_pass, local_workers
 from .transitions import build_transitions
 
 
@@ -201,6 +201,8 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         raise BakeError(f"output {out} is a folder; give a file name such as {out / 'actor.ptex'}")
     if not out.parent.exists():
         raise BakeError(f"the output folder {out.parent} does not exist")
+    if not out.parent.is_dir():
+        raise BakeError(f"cannot write {out}: {out.parent} is a file, not a folder")
     if opts.report:
         from .report import check_report
 
@@ -233,6 +235,9 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
     timings["prepare"] = time.perf_counter() - t0
 
     msgs: list[str] = []
+    if executor is None and opts.workers is not None and opts.workers > local_workers(opts.workers):
+        msgs.append(f"--workers {opts.workers}: this process may run on {default_workers()} cores, so "
+                    f"the bake starts {local_workers(opts.workers)} workers (one a core)")
     try:
         writer = asset_format.AssetWriter(out, encoding=opts.encoding)
     except AssetError as exc:
@@ -243,7 +248,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         try:
             got = frame_pass(fp, scorer, settings, pad=opts.pad, pose=opts.pose, encoding=writer.encoding,
                              quality=writer.quality, picks=sample_indices(len(fp)), executor=executor,
-                             workers=opts.workers or default_workers(),
+                             workers=local_workers(opts.workers),
                              progress=bar.update if bar is not None else None, write=writer.add_encoded)
         finally:
             if bar is not None:

@@ -10,6 +10,7 @@ printed after each bake.
 from __future__ import annotations
 
 import argparse
+import os
 import sys
 import warnings
 from contextlib import contextmanager
@@ -89,7 +90,11 @@ def clip_name(footage: str) -> str:
 def plan(footage: list[str], output: str, report: str | None) -> list[Job]:
     """Where each clip's asset (and report) goes; refuses outputs that would collide."""
     out = Path(output)
-    if len(footage) == 1 and not out.is_dir():
+    as_folder = output.endswith(("/", os.sep))  # -o NAME/ names a folder, made if need be
+    if as_folder and out.exists() and not out.is_dir():
+        raise BakeError(f"-o {output}: {out} is a file, not a folder; give a folder, or a file name without the "
+                        "trailing slash")
+    if len(footage) == 1 and not out.is_dir() and not as_folder:
         return [Job(footage[0], out, report)]
     if out.exists() and not out.is_dir():
         raise BakeError(f"-o {output} is a file; with several clips give a folder to write NAME.ptex into")
@@ -134,10 +139,10 @@ def _shared_pool(executor, workers: int | None):
     if executor is not None or workers == 1:
         yield executor
         return
-    from ..bake.frame_pass import default_workers, process_pool, stop_pool
+    from ..bake.frame_pass import local_workers, process_pool, stop_pool
 
     try:
-        pool = process_pool(workers or default_workers())
+        pool = process_pool(local_workers(workers))
     except OSError:  # no process pool here: each bake runs in this process
         yield None
         return

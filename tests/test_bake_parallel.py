@@ -171,3 +171,31 @@ def test_where_no_process_pool_can_be_made_the_bake_runs_in_this_process(clip, t
     monkeypatch.setattr(frame_pass, "process_pool", no_pool)
     again = _bake(clip, tmp_path / "again.ptex", workers=2)
     assert again.path.read_bytes() == one.path.read_bytes()
+
+
+def test_an_output_with_a_trailing_slash_is_a_folder_even_for_one_clip(clip, tmp_path, capsys):
+    from peopletex import cli
+
+    out = tmp_path / "assets"
+    rc = cli.main(["bake", str(clip), "-o", f"{out}/", "--motifs", "2", "-q"])
+    assert rc == 0, capsys.readouterr().err
+    assert out.is_dir() and (out / f"{clip.stem}.ptex").is_file()
+    afile = tmp_path / "afile"
+    afile.write_bytes(b"keep me")
+    for output in (f"{afile}/", f"{afile}/x.ptex"):
+        rc = cli.main(["bake", str(clip), "-o", output, "-q"])
+        err = capsys.readouterr().err
+        assert rc == 2 and "is a file, not a folder" in err and len(err.strip().splitlines()) == 1, err
+    assert afile.read_bytes() == b"keep me"
+
+
+def test_more_workers_than_cores_start_one_a_core_and_say_so(clip, tmp_path, small_chunks, monkeypatch):
+    started = []
+    real = frame_pass.process_pool
+    monkeypatch.setattr(frame_pass, "process_pool", lambda n: started.append(n) or real(n))
+    got = _bake(clip, tmp_path / "many.ptex", workers=100_000)
+    cores = frame_pass.default_workers()
+    assert started == [cores]  # seven chunks: a pool of one worker a core, not 100,000 (nor seven)
+    assert any("--workers 100000" in w and "one a core" in w for w in got.warnings), got.warnings
+    assert got.path.read_bytes() == _bake(clip, tmp_path / "one.ptex", workers=1).path.read_bytes()
+    assert frame_pass.local_workers(None) == cores and frame_pass.local_workers(1) == 1

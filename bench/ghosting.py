@@ -41,6 +41,8 @@ import peopletex
 from peopletex.bake.pipeline import bake
 from peopletex.bake.transitions import edge_positions, fixed_edge_table, morph_lines
 from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied
+from peopletex.asset_format import LINE_BONE
+from peopletex.runtime.step_lines import StepLines
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
 CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4")
@@ -68,16 +70,21 @@ def _crop(asset, f):
 
 def measure(asset, fork, lines) -> tuple[float, float, float, np.ndarray]:
     """Semi-transparent share over the morph frames, distance to the nearer source, the share
-    beyond the two source frames' own, and the middle frame."""
+    beyond the two source frames' own, and the middle frame.
+
+    ``lines`` are the join's; each step draws them as they lie in its own two frames, as the
+    runtime does (``runtime/step_lines.py``), where the transition names them."""
     semis, excess, dists, middle = [], [], [], None
     n = asset.frame_count
+    steps = StepLines(asset)
     for j in range(MORPH_FRAMES):
         fa, fb = min(fork.src + 1 + j, n - 1), min(fork.dst + j, n - 1)
         t = (j + 1) / (MORPH_FRAMES + 1)
+        step = lines if fork.line_ids is None else steps.lines(_named(fork, lines), fa, fb)
         gx, gy = _grid(asset, (fa, fb))
         ca, oa, pa = _crop(asset, fa)
         cb, ob, pb = _crop(asset, fb)
-        out = morph_anchored(ca, oa, pa, cb, ob, pb, lines, t, gx, gy)
+        out = morph_anchored(ca, oa, pa, cb, ob, pb, step, t, gx, gy)
         alpha = out[..., 3]
         body = (alpha > 0.5).sum()
         semi = ((alpha > 0.1) & (alpha < 0.9)).sum() / max(1, body)
@@ -99,6 +106,15 @@ def measure(asset, fork, lines) -> tuple[float, float, float, np.ndarray]:
             if j == 1:
                 middle = out
     return float(np.mean(semis)), float(np.mean(dists)), float(np.mean(excess)), middle
+
+
+def _named(fork, lines):
+    """``fork`` with ``lines`` (its own, or the box edges among them) and their line ids."""
+    ids = np.asarray(fork.line_ids)
+    if len(lines) != len(ids):  # the box edges alone: the first ids, those below the bones'
+        ids = ids[ids < LINE_BONE]
+        assert len(ids) == len(lines)
+    return fork._replace(lines=lines, line_ids=ids)
 
 
 def _rgb(img):

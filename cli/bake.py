@@ -21,7 +21,7 @@ from ..bake.options import parse_names
 from ..bake.pipeline import BakeWarning, bake
 from ..errors import BakeError, PeopletexError
 
-CONNECT_SECONDS = 10  # how long --scheduler waits for the scheduler to answer
+CONNECT_SECONDS = 10  # how long --scheduler waits for the scheduler to answer and have a worker
 
 
 def bake_options(args: argparse.Namespace) -> dict:
@@ -161,19 +161,143 @@ def cluster(address: str | None):
     if address is None:
         yield None
         return
+    url = scheduler_url(address)
     try:
         from distributed import Client
     except ImportError:
         raise BakeError("--scheduler needs Dask's distributed package: pip install 'peopletex[cluster]'") from None
+    import time
+
+    deadline = time.monotonic() + CONNECT_SECONDS
+    _check_scheduler(address, url, deadline)
     try:
-        client = Client(address, timeout=CONNECT_SECONDS)
-    except (OSError, TimeoutError, ValueError) as exc:
-        raise BakeError(f"--scheduler {address}: cannot reach a Dask scheduler there ({exc}); start one with "
-                        "'dask scheduler' and workers with 'dask worker ADDRESS'") from None
+        client = Client(url, timeout=max(1.0, deadline - time.monotonic()))
+    except Exception as exc:  # answered the check a moment ago, then stopped answering
+        raise BakeError(f"--scheduler {address}: the scheduler stopped answering ({_reason(exc)}); "
+                        "check that it is still running") from None
     try:
         yield client.get_executor()
     finally:
         client.close()
+
+
+SCHEDULER_PORT = 8786  # Dask's own default, taken where an address gives no port
+
+
+def scheduler_url(address: str) -> str:
+    """``address`` as the ``tcp://HOST:PORT`` the scheduler is reached at; BakeError for any other form.
+
+    Only TCP is taken: ``tls://`` needs certificates that ``peopletex bake`` has no options for, and
+    ``ucx://`` or ``inproc://`` cannot reach a scheduler from this command.
+    """
+    text = address.strip()
+    scheme, sep, rest = text.partition("://")
+    if not sep:
+        scheme, rest = "tcp", text
+    if scheme.lower() != "tcp":
+        raise BakeError(f"--scheduler {address}: {scheme}:// is not supported; peopletex reaches a Dask "
+                        "scheduler over TCP only: give tcp://HOST:PORT or HOST:PORT")
+    host, port = rest, ""
+    if rest.startswith("["):  # [IPv6]:PORT
+        end = rest.find("]")
+        host, port = (rest[:end + 1], rest[end + 1:]) if end > 0 else ("", "")
+        if port and not port.startswith(":"):
+            host = ""
+        port = port[1:]
+    elif rest.count(":") == 1:
+        host, port = rest.split(":")
+    elif ":" in rest:
+        host = ""  # an IPv6 address needs its brackets before a port
+    if not port:
+        port = str(SCHEDULER_PORT)
+    if (not host or any(c in host for c in "/?#@ ") or not port.isdigit() or not 0 < int(port) < 65536):
+        raise BakeError(f"--scheduler {address}: not a scheduler address; give tcp://HOST:PORT or HOST:PORT "
+                        "(the address 'dask scheduler' prints)")
+    return f"tcp://{host}:{int(port)}"
+
+
+def _reason(exc: BaseException) -> str:
+    """One short line for an exception a connection attempt raised."""
+    if isinstance(exc, MemoryError):  # a length read from bytes that are not Dask's protocol
+        return "its answer is not Dask's protocol"
+    text = " ".join(str(exc).split())
+    return (text[:120] + "...") if len(text) > 120 else (text or type(exc).__name__)
+
+
+async def _ask_scheduler(url: str, deadline: float, stage: list) -> str:
+    """Connect, ask the scheduler who it is, then wait for a worker; ``stage[0]`` says how far it got."""
+    import asyncio
+    import time
+
+    from distributed.comm import connect
+
+    # distributed bounds the TCP connect by its timeout but waits for the handshake's answer for good,
+    # so the caller bounds the whole attempt; this timeout ends a refused connection's retries first
+    comm = await connect(url, timeout=max(0.1, deadline - time.monotonic() - 0.5))
+    stage[0] = "asking"
+    try:
+        while True:
+            await comm.write({"op": "identity", "n_workers": 0, "reply": True})
+            info = await comm.read()
+            if not isinstance(info, dict) or info.get("type") != "Scheduler":
+                return "not a scheduler"
+            if info.get("n_workers", 0) > 0:
+                return "ok"
+            stage[0] = "waiting for a worker"
+            await asyncio.sleep(0.1)
+    finally:
+        comm.abort()
+
+
+def _check_scheduler(address: str, url: str, deadline: float) -> None:
+    """BakeError unless a Dask scheduler with at least one worker answers at ``url`` before ``deadline``.
+
+    The attempt runs on an event loop of its own in a thread, and is abandoned at the deadline
+    whatever it is waiting for (a port that accepts and never answers, a scheduler without workers).
+    """
+    import asyncio
+    import threading
+    import time
+
+    from distributed.comm.core import CommClosedError
+
+    stage = ["connecting"]
+    outcome: dict = {}
+
+    def attempt():
+        try:
+            outcome["result"] = asyncio.run(asyncio.wait_for(
+                _ask_scheduler(url, deadline, stage), max(0.1, deadline - time.monotonic())))
+        except BaseException as exc:  # every failure becomes one line below
+            outcome["error"] = exc
+
+    thread = threading.Thread(target=attempt, name="peopletex-scheduler-check", daemon=True)
+    thread.start()
+    thread.join(max(0.0, deadline - time.monotonic()) + 2.0)  # the margin lets a cancelled attempt close
+    error = outcome.get("error")
+    if outcome.get("result") == "ok":
+        return
+    if stage[0] == "waiting for a worker":
+        raise BakeError(f"the scheduler at {address} has no workers; start one with 'dask worker {url}'")
+    start = "start one with 'dask scheduler' and give the address it prints"
+    if outcome.get("result") == "not a scheduler" or (error is not None and stage[0] == "asking"):
+        why = f" ({_reason(error)})" if error is not None else ""
+        raise BakeError(f"--scheduler {address}: what answers there is not a Dask scheduler{why}; {start}")
+    if error is None or isinstance(error, TimeoutError):  # the attempt was abandoned at the deadline
+        raise BakeError(f"--scheduler {address}: nothing answered as a Dask scheduler within {CONNECT_SECONDS} s "
+                        f"(the port accepts connections but does not answer); {start}")
+    if isinstance(error, CommClosedError) or not isinstance(error, OSError):
+        raise BakeError(f"--scheduler {address}: what answers there is not a Dask scheduler "
+                        f"({_reason(error)}); {start}")
+    chain, link = [], error
+    while link is not None and len(chain) < 8:  # the retries' last error is the cause of distributed's own
+        chain.append(link)
+        link = link.__cause__ or link.__context__
+    why = ("connection refused: nothing listens on that port"
+           if any(isinstance(e, ConnectionRefusedError) or "Connection refused" in str(e) for e in chain)
+           else "no connection could be made")
+    raise BakeError(f"--scheduler {address}: cannot reach a Dask scheduler there within {CONNECT_SECONDS} s "
+                    f"({why}); {start}")
 
 
 def summary(result) -> str:

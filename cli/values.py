@@ -1,8 +1,9 @@
 """The command line's values: sizes, action lists and backgrounds read from their text.
 
-``peopletex render``, ``play`` and ``demo`` (and the crowd demo's own
-command line) turn ``--size``, ``--perform`` and ``--background`` into the
-plain values the runtime takes. Bad text raises :class:`RenderError` with a
+``peopletex render``, ``play`` and ``demo`` turn ``--size``, ``--perform`` and
+``--background`` into the plain values the runtime takes; ``--size`` is read by
+:func:`~peopletex.runtime.stage.parse_size` (re-exported here), which the crowd
+demo's own command line uses too. Bad text raises :class:`RenderError` with a
 message that names the option, which the command line prints on one line.
 """
 
@@ -11,24 +12,9 @@ from __future__ import annotations
 import re
 
 from ..errors import RenderError
-from ..runtime.stage import Background, check_size, read_background
+from ..runtime.stage import Background, parse_size, read_background
 
 __all__ = ["parse_actions", "parse_background", "parse_size"]
-
-
-def parse_size(text: str) -> tuple[int, int]:
-    """``"1280x720"`` -> ``(1280, 720)``.
-
-    Raises
-    ------
-    RenderError
-        Not ``WIDTHxHEIGHT`` with whole numbers from 1 to
-        :data:`~peopletex.runtime.defaults.MAX_SIDE`.
-    """
-    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(text))
-    if not m:
-        raise RenderError(f"--size {text!r} is not WIDTHxHEIGHT, for example 1280x720")
-    return check_size((int(m.group(1)), int(m.group(2))))
 
 
 def parse_actions(text: str | None) -> list[str]:

@@ -44,6 +44,10 @@ GROUND = 0.97
 ACTION_EVERY = 6.0
 #: Extras closer than this fraction of the width to an edge turn back toward the middle.
 EDGE = 0.06
+#: The command line's defaults: how many extras, the picture's size and the clip's length in seconds.
+COUNT = 40
+SIZE = (1280, 720)
+SECONDS = 6.0
 
 
 @dataclass
@@ -74,7 +78,7 @@ class Crowd:
         Let extras perform random actions of the alphabet now and then.
     """
 
-    def __init__(self, asset, count: int = 40, size=(1280, 720), seed: int = 0, actions: bool = True):
+    def __init__(self, asset, count: int = COUNT, size=SIZE, seed: int = 0, actions: bool = True):
         from ..runtime.graph import playback_graph
         from ..runtime.sprite import Sprite
 
@@ -153,19 +157,19 @@ def backdrop(size, horizon: float = HORIZON) -> np.ndarray:
 def main(argv=None) -> int:
     """``python -m peopletex.demos.crowd [ASSET] -o crowd.mp4``."""
     from ..asset_format import load
-    from ..cli.values import parse_size
     from ..runtime.frame_sink import FrameSink
     from ..runtime.gl_context import headless_context
     from ..runtime.renderer import Renderer
+    from ..runtime.stage import parse_size
 
     ap = argparse.ArgumentParser(prog="python -m peopletex.demos.crowd", description=__doc__.split("\n")[0])
     ap.add_argument("asset", nargs="?", help="a .ptex asset (default: the baked demo sample)")
     ap.add_argument("-o", "--output", default=None,
                     help="a video (.mp4, .avi) or DIR/%%05d.png (default: crowd.mp4 in the cache folder)")
-    ap.add_argument("--count", type=int, default=40, help="number of extras (default 40)")
-    ap.add_argument("--seconds", type=float, default=6.0, help="length (default 6)")
-    ap.add_argument("--size", default="1280x720", help="WxH (default 1280x720)")
-    ap.add_argument("--seed", type=int, default=0)
+    ap.add_argument("--count", type=int, default=COUNT, help="number of extras (default %(default)s)")
+    ap.add_argument("--seconds", type=float, default=SECONDS, help="length (default %(default)g)")
+    ap.add_argument("--size", default=f"{SIZE[0]}x{SIZE[1]}", help="WxH (default %(default)s)")
+    ap.add_argument("--seed", type=int, default=0, help="seed of the extras' choices (default %(default)s)")
     args = ap.parse_args(argv)
     try:
         size = parse_size(args.size)

@@ -163,9 +163,6 @@ def cache_key(spec: SampleSpec) -> str:
     return hashlib.sha256(json.dumps(recipe, sort_keys=True).encode()).hexdigest()[:16]
 
 
-REST = "rest"  # the baker's name for the rest pose it finds
-
-
 def action_names(asset, footage) -> dict[str, int]:
     """Name the asset's motifs after the true actions of ``footage``.
 
@@ -185,9 +182,11 @@ def action_names(asset, footage) -> dict[str, int]:
     """
     from peopletex.sample_footage import IDLE
 
+    from ..bake.pipeline import REST_NAME
+
     start = int(asset.source_start)
     best: dict[str, tuple[float, int]] = {}
-    rest = {asset.action(n).motif for n in asset.actions if n == REST}  # the baker named it already
+    rest = {asset.action(n).motif for n in asset.actions if n == REST_NAME}  # the baker named it already
     for motif in asset.motifs:
         if motif.id in rest:
             continue
@@ -271,5 +270,10 @@ def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | No
 
 
 def tour(actions) -> list[str]:
-    """The actions a demo clip performs: every one but the rest pose, in alphabet order."""
-    return [a for a in actions if a not in ("idle", REST)] or list(actions)
+    """The actions a demo clip performs: every one but the rest pose (the sample's idle
+    and the baker's rest), in the order given; all of them if that leaves none."""
+    from peopletex.sample_footage import IDLE
+
+    from ..bake.pipeline import REST_NAME
+
+    return [a for a in actions if a not in (IDLE, REST_NAME)] or list(actions)

@@ -46,11 +46,12 @@ def play_rounds(asset, rounds: int = 6, seed: int = 0, draw=None, say=print) -> 
     ``draw``, if given, is called with the sprite after every tick.
     """
     from ..runtime.sprite import Sprite
+    from .demo import tour
 
     rng = np.random.default_rng(seed)
     sprite = Sprite(asset, seed=seed)
     performable = sprite.graph.performable
-    calls = [a for a in performable if a not in ("idle", "rest")] or list(performable)
+    calls = tour(performable)
     can_turn = bool(sprite.graph.mirror_at)
     clock, results = 0.0, []
     for r in range(rounds):

@@ -2,14 +2,16 @@
 
 :func:`stage_for` places one sprite in a target of a given size (the
 offline renderer's frames, the window's framebuffer), whose sides
-:func:`check_size` holds to the runtime's limits; :data:`Background` is what
-may be drawn behind it, and :func:`read_background` reads an image file as one.
+:func:`check_size` holds to the runtime's limits (:func:`parse_size` reads one from
+``WIDTHxHEIGHT`` text); :data:`Background` is what may be drawn behind it, and
+:func:`read_background` reads an image file as one.
 """
 
 from __future__ import annotations
 
 import operator
 import os
+import re
 from pathlib import Path
 from typing import NamedTuple
 
@@ -18,7 +20,7 @@ import numpy as np
 from ..errors import RenderError
 from .defaults import MAX_SIDE
 
-__all__ = ["Background", "Stage", "check_size", "read_background", "stage_for"]
+__all__ = ["Background", "Stage", "check_size", "parse_size", "read_background", "stage_for"]
 
 #: What is drawn behind a sprite: a straight RGB or RGBA colour in [0, 1], or a uint8
 #: (h, w, 3) RGB or (h, w, 4) RGBA image stretched over the target.
@@ -48,6 +50,21 @@ def check_size(size) -> tuple[int, int]:
     if not (1 <= w <= MAX_SIDE and 1 <= h <= MAX_SIDE):
         raise RenderError(f"--size {w}x{h}: each side must be 1 to {MAX_SIDE} pixels")
     return w, h
+
+
+def parse_size(text: str) -> tuple[int, int]:
+    """``"1280x720"`` -> ``(1280, 720)``: :func:`check_size` of ``WIDTHxHEIGHT`` text.
+
+    Raises
+    ------
+    RenderError
+        Not ``WIDTHxHEIGHT`` with whole numbers from 1 to
+        :data:`~peopletex.runtime.defaults.MAX_SIDE`.
+    """
+    m = re.fullmatch(r"\s*(\d+)\s*[xX]\s*(\d+)\s*", str(text))
+    if not m:
+        raise RenderError(f"--size {text!r} is not WIDTHxHEIGHT, for example 1280x720")
+    return check_size((int(m.group(1)), int(m.group(2))))
 
 
 def stage_for(asset, size: tuple[int, int]) -> Stage:

@@ -49,3 +49,18 @@ def test_render_play_and_demo_read_the_runtime_defaults():
         assert parser.parse_args(argv).seed == defaults.DEFAULT_SEED
     assert inspect.signature(render).parameters["seed"].default == defaults.DEFAULT_SEED
     assert inspect.signature(Player).parameters["seed"].default == defaults.DEFAULT_SEED
+
+
+def _bake_choices(parser, option: str) -> tuple:
+    sub = next(a for a in parser._subparsers._group_actions if a.choices and "bake" in a.choices)
+    return tuple(next(a for a in sub.choices["bake"]._actions if option in a.option_strings).choices)
+
+
+def test_the_bake_choices_are_the_bakers_own():
+    from peopletex.bake.features import SIGNALS
+    from peopletex.bake.segment import MODES
+
+    parser = build_parser()
+    assert set(_bake_choices(parser, "--method")) == set(options.METHODS)
+    assert set(_bake_choices(parser, "--signal")) == set(SIGNALS)
+    assert set(_bake_choices(parser, "--segment")) == set(MODES)

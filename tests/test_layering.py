@@ -102,3 +102,44 @@ def test_no_package_reaches_into_another_packages_private_names():
                 bad += [f"{path.relative_to(ROOT)}:{line} takes {mod}.{n}"
                         for n in names if n.startswith("_") and not n.startswith("__")]
     assert bad == []
+
+
+def test_the_demos_never_import_the_command_line():
+    # cli/ imports demos/ for `peopletex demo`; the other way round would be a cycle.
+    assert _forbidden("demos", ("peopletex.cli",)) == []
+
+
+def _package_graph() -> dict[str, set[str]]:
+    """Which of the package's parts (top-level packages and modules) import which, lazy imports included."""
+    parts = {p.name if p.is_dir() else p.stem for p in [*map(ROOT.joinpath, SHIPPING), *ROOT.glob("*.py")]}
+    parts -= {"__init__", "__main__"}
+    graph: dict[str, set[str]] = {}
+    for part in sorted(parts):
+        files = _files(part) if (ROOT / part).is_dir() else [ROOT / f"{part}.py"]
+        for path in files:
+            for mod, names, _ in _imports(path):
+                targets = [mod] + [f"{mod}.{n}" for n in names]
+                for t in targets:
+                    bits = t.split(".")
+                    if bits[0] == "peopletex" and len(bits) > 1 and bits[1] in parts and bits[1] != part:
+                        graph.setdefault(part, set()).add(bits[1])
+    return graph
+
+
+def test_the_package_graph_has_no_cycle():
+    graph = _package_graph()
+    assert {"cli", "demos", "runtime", "bake"} <= set(graph)  # the reader sees the imports at all
+    assert "demos" in graph["cli"]
+    done: set[str] = set()
+
+    def walk(node: str, path: list[str]) -> None:
+        if node in path:
+            raise AssertionError("import cycle: " + " -> ".join(path[path.index(node):] + [node]))
+        if node in done:
+            return
+        for nxt in sorted(graph.get(node, ())):
+            walk(nxt, path + [node])
+        done.add(node)
+
+    for node in sorted(graph):
+        walk(node, [])

@@ -1,4 +1,4 @@
-"""The ``peopletex`` command line: bake, inspect, render, play, demo.
+"""The ``peopletex`` command line: bake, inspect, render, play, demo, export.
 
 This module holds the parser and :func:`main`; each subcommand's ``run(args)``,
 which turns the parsed options into plain values and calls the library, is in
@@ -222,6 +222,30 @@ def _add_demo(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_command("peopletex.cli.demo", "run"))
 
 
+def _add_export(sub: argparse._SubParsersAction) -> None:
+    from ..export.atlas import MAX_PAGE_DEFAULT
+
+    p = sub.add_parser(
+        "export",
+        help="write an engine-neutral export: atlas pages, JSON, a Godot resource and a web player",
+        description="Write the asset's frames as texture atlas pages with TexturePacker JSON (PixiJS, "
+        "Phaser), sprite.json with everything the sprite plays by, sprite.tres (Godot 4) and a "
+        "WebGL2 player (index.html) into a folder.",
+    )
+    p.add_argument("asset", help="a .ptex asset file")
+    p.add_argument("-o", "--output", required=True, metavar="DIR",
+                   help="the folder to write (new, empty, or an earlier export, which is replaced)")
+    p.add_argument("--scale", type=float, default=1.0,
+                   help="atlas pixels per source pixel, above 0 and at most 4 (default 1: the crops as they are)")
+    p.add_argument("--actions", metavar="A,B,...", help="export only these actions (default: all)")
+    p.add_argument("--max-page", type=int, default=MAX_PAGE_DEFAULT, metavar="PX",
+                   help=f"most pixels a side of an atlas page (default {MAX_PAGE_DEFAULT})")
+    p.add_argument("--format", choices=("png", "webp"), default="png",
+                   help="atlas page images: png or lossless webp (default png)")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=_command("peopletex.cli.export", "run"))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="peopletex",
@@ -233,7 +257,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"peopletex {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for add in (_add_bake, _add_inspect, _add_render, _add_play, _add_demo):
+    for add in (_add_bake, _add_inspect, _add_render, _add_play, _add_demo, _add_export):
         add(sub)
     return parser
 

@@ -2,9 +2,13 @@
 
 :class:`Renderer` draws a list of :class:`DrawItem` (asset, view, x, y,
 scale, flip) over a background colour or image into a framebuffer, in list
-order (later items over earlier ones), with premultiplied alpha. Runs of
-consecutive still-frame items of one asset are drawn as one instanced draw
-call; each morphing item is one draw call.
+order (later items over earlier ones), with premultiplied alpha. Each run of
+consecutive items of one asset at one detail level, still frames and morphs
+alike, is one instanced draw call (``shaders/batch.vert``, ``batch.frag``): GL
+blends the primitives of one draw in order, so the picture is that of drawing
+the items one by one. A frame's plan (levels, caches, instance values, the
+morphs' line pairs and quads) is worked out in numpy over all items
+(:mod:`~peopletex.runtime.draw_batch`, :mod:`~peopletex.runtime.morph_geometry`).
 
 Detail levels: a sprite drawn smaller than its footage reads its frames at
 a detail level (``Asset.frame(i, level)``, each side 1/2**level): level
@@ -31,8 +35,9 @@ from typing import Any, NamedTuple
 
 import numpy as np
 
+from ..asset_format.image_codecs import level_size
 from ..asset_format.values import MAX_DETAIL_LEVEL, is_detail_level
-from ..errors import AssetError, RenderError
+from ..errors import RenderError
 from .morph_reference import (
     DEFAULT_PARAMS,
     MIN_LINE_LENGTH,
@@ -42,15 +47,18 @@ from .morph_reference import (
 )
 from .shader_loader import ProgramCache
 from .texture_cache import DEFAULT_SLOTS, CacheStats, TextureCache
-from .views import FrameView, MorphView
-
-#: Most line pairs one morph may use (uniform arrays of the morph shader).
-MAX_MORPH_LINES = 64
+from .draw_batch import Columns, DrawItem, item_columns
+from .morph_geometry import MAX_MORPH_LINES, PAIR_VEC4, morph_setup, stack_lines
+from .views import FrameView, MorphView  # noqa: F401  (the views a DrawItem holds)
 
 #: A morph quad covers both frames' crops plus this fraction of their size on each side.
 DEFAULT_MORPH_MARGIN = 0.25
 
-_FLOATS_PER_INSTANCE = 10  # x, y, scale, flip sign, crop x, crop y, w, h, layer, crop pixels per texel
+# One instance of batch.vert: 14 floats (in_place, in_rect, in_crops, in_blend) and 8 ints (in_sizes, in_info).
+_BATCH_FLOATS = 14
+_BATCH_INTS = 8
+_BATCH_BYTES = 4 * (_BATCH_FLOATS + _BATCH_INTS)
+_PAIRS_PER_ROW = 64  # line pairs per row of the line texture
 
 
 #: Octaves a sprite must shrink past a level's own scale before it reads that level:
@@ -69,17 +77,6 @@ def detail_level(scale: float, max_level: int = MAX_DETAIL_LEVEL, bias: float = 
     while level < max_level and scale * (2 << level) <= limit:
         level += 1
     return level
-
-
-class DrawItem(NamedTuple):
-    """One sprite to draw: ``view`` of ``asset`` with its feet at world ``(x, y)``."""
-
-    asset: Any
-    view: FrameView | MorphView
-    x: float
-    y: float
-    scale: float = 1.0
-    flip: bool = False
 
 
 @dataclass
@@ -177,11 +174,10 @@ class Renderer:
         self.programs = ProgramCache(ctx)
         self._caches: dict[tuple[int, int], tuple[Any, TextureCache]] = {}  # (id(asset), level)
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
-        self._instances = None
-        self._sprite_vao = None
-        self._morph_vaos: dict[tuple[int, MorphParams], tuple[Any, Any]] = {}  # (lines, weights) -> program, vao
-        self._morph_uniforms: dict[int, dict] = {}  # id(program) -> the seldom-changing uniforms last set
-        self._flat_lines = flat_line_limit(ctx.info)  # morphs with at most this many pairs read them flat
+        self._batch_vaos: dict[tuple[int, int], tuple[Any, Any]] = {}  # (program, run) -> instances, vao
+        self._lines_tex = None  # the frame's morph line constants (batch.vert)
+        self._tables: dict[int, tuple[Any, np.ndarray, np.ndarray]] = {}  # id(asset) -> asset, placements, anchors
+        self._flat_lines = flat_line_limit(ctx.info)  # a morph's first pairs, read as flat inputs
         self._blit_vao = None
         self.framebuffer = None
         self.size = None
@@ -287,6 +283,7 @@ class Renderer:
         """Free ``asset``'s GPU frames at every level (they are uploaded again if drawn later)."""
         for key in [k for k in self._caches if k[0] == id(asset)]:
             self._caches.pop(key)[1].release()
+        self._tables.pop(id(asset), None)
 
     def background_image(self, image) -> BackgroundImage:
         """Upload a background picture once, to pass to :meth:`draw` every frame.
@@ -327,7 +324,8 @@ class Renderer:
         ctx = self.ctx
         fbo = self.framebuffer if target is None else target
         width, height = _check_size(size if size is not None else fbo.size)
-        items = [_as_item(it, i) for i, it in enumerate(items)]
+        cols = item_columns(items)
+        plan = self._plan(cols)  # every check before anything is drawn
 
         fbo.use()
         fbo.viewport = (0, 0, width, height)
@@ -336,64 +334,216 @@ class Renderer:
         ctx.blend_func = gl.ONE, gl.ONE_MINUS_SRC_ALPHA
         ctx.blend_equation = gl.FUNC_ADD
         self._draw_background(background, fbo)
-
-        stats = DrawStats()
-        before = {}
-        groups = self._plan(items, before)
-        layers_all = {}
-        for cache, frames in _frames_by_cache(groups).values():
-            live = {f for f in frames if not cache.is_empty(f)}
-            if len(live) <= cache.capacity:
-                layers_all[id(cache)] = cache.prepare(frames)
-        for kind, cache, group in groups:
-            layers = layers_all.get(id(cache))
-            if layers is None:
-                layers = cache.prepare(_group_frames(kind, group))
-            if kind == "frames":
-                n = self._draw_frames(cache, group, layers, (width, height))
-            else:
-                n = self._draw_morph(cache, group[0], layers, (width, height))
-            stats.sprites += n
-            stats.draw_calls += 1 if n else 0
-        for cache, s0 in before.values():
-            s1 = cache.stats
-            stats.uploads += s1.uploads - s0.uploads
-            stats.decode_s += s1.decode_s - s0.decode_s
-            stats.upload_s += s1.upload_s - s0.upload_s
+        stats = self._draw_plan(plan, (width, height))
         self.last_stats = stats
         return stats
 
-    def _plan(self, items, before):
-        """Items -> draw groups ``(kind, cache, items)``: runs of frame items of one asset at one
-        detail level that fit its cache, and lone morphs."""
-        groups = []
-        live: set[int] = set()  # distinct non-empty frames of the last frame group
-        for it in items:
-            cache = self.cache(it.asset, detail_level(it.scale, self.max_level, self.detail_bias))
-            if id(cache) not in before:
-                before[id(cache)] = (cache, _copy_stats(cache.stats))
-            if isinstance(it.view, MorphView):
-                # The end weights are the end frames: draw them as still frames
-                # (exactly the same pixels, and instanced with their neighbours).
-                v = it.view
-                if v.t <= 0.0:
-                    it = it._replace(view=FrameView(v.frame_a, v.mirrored))
-                elif v.t >= 1.0:
-                    it = it._replace(view=FrameView(v.frame_b, v.mirrored != v.mirror_b))
-                else:
-                    groups.append(("morph", cache, [it]))
-                    continue
-            last = groups[-1] if groups else None
-            f = it.view.frame
-            new = () if cache.is_empty(f) or f in live else (f,)
-            if last is not None and last[0] == "frames" and last[1] is cache:
-                if len(live) + len(new) <= cache.capacity:
-                    last[2].append(it)
-                    live.update(new)
-                    continue
-            groups.append(("frames", cache, [it]))
-            live = set() if cache.is_empty(f) else {f}
-        return groups
+    # ---------------------------------------------------------------- planning
+
+    def _asset_tables(self, assets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """The assets' placements and anchors stacked, float64, and each asset's first row."""
+        placements, anchors, offsets = [], [], [0]
+        for a in assets:
+            entry = self._tables.get(id(a))
+            if entry is None or entry[0] is not a:
+                entry = (a, np.asarray(a.placements, dtype=np.float64).reshape(-1, 4),
+                         np.asarray(a.anchors, dtype=np.float64).reshape(-1, 4))
+                self._tables[id(a)] = entry
+            placements.append(entry[1])
+            anchors.append(entry[2])
+            offsets.append(offsets[-1] + len(entry[1]))
+        if len(assets) == 1:
+            return placements[0], anchors[0], np.zeros(1, np.int64)
+        return np.concatenate(placements), np.concatenate(anchors), np.array(offsets[:-1], np.int64)
+
+    def _plan(self, cols: Columns) -> _Plan | None:
+        """One frame's batched draw, worked out in arrays over all items: each item's detail level
+        and cache, its instance values, the morphs' lines and quads, and the runs of items that
+        share a cache (one draw call each, in list order)."""
+        if len(cols) == 0:
+            return None
+        limit = 2.0 ** -self.detail_bias
+        level = np.zeros(len(cols), np.int64)
+        for lv in range(self.max_level):  # detail_level(): the levels a scale passes, one by one
+            level += cols.scale * (2 << lv) <= limit
+        placements, anchors, offsets = self._asset_tables(cols.assets)
+        ga = offsets[cols.asset] + cols.frame_a
+        gb = offsets[cols.asset] + cols.frame_b
+        pa, pb = placements[ga], placements[gb]
+        live_a = (pa[:, 2] > 0) & (pa[:, 3] > 0)
+        live_b = (pb[:, 2] > 0) & (pb[:, 3] > 0) & cols.morph
+        drawn = live_a | live_b  # empty frames (no person) draw nothing
+        if not drawn.all():
+            keep = np.flatnonzero(drawn)
+            lines = [ln for ln, d in zip(cols.lines, drawn[cols.morph].tolist()) if d]
+            level, ga, gb, pa, pb, live_a, live_b = (v[keep] for v in (level, ga, gb, pa, pb, live_a, live_b))
+            x, y, scale, flip, morph, t, mirrored, mirror_b, asset, frame_a, frame_b = (
+                getattr(cols, k)[keep] for k in ("x", "y", "scale", "flip", "morph", "t", "mirrored", "mirror_b",
+                                                 "asset", "frame_a", "frame_b"))
+        else:
+            lines = cols.lines
+            x, y, scale, flip, morph, t, mirrored, mirror_b, asset, frame_a, frame_b = (
+                cols.x, cols.y, cols.scale, cols.flip, cols.morph, cols.t, cols.mirrored, cols.mirror_b, cols.asset,
+                cols.frame_a, cols.frame_b)
+        k = len(x)
+        if k == 0:
+            return None
+        fa, fb = anchors[ga, 2:4], anchors[gb, 2:4]
+        crop_a = pa[:, :2] - fa
+        crop_b = pb[:, :2] - fb
+        texel = (1 << level).astype(np.float64)
+
+        floats = np.zeros((k, _BATCH_FLOATS), np.float64)
+        ints = np.zeros((k, _BATCH_INTS), np.int32)
+        floats[:, 0] = x
+        floats[:, 1] = y
+        floats[:, 2] = scale
+        floats[:, 3] = np.where(flip != mirrored, -1.0, 1.0)
+        floats[:, 4:6] = crop_a
+        floats[:, 6:8] = pa[:, 2:4]
+        ints[:, 0], ints[:, 1] = level_size(pa[:, 2].astype(np.int64), pa[:, 3].astype(np.int64), level)
+        ints[:, 6] = -1
+        mi = np.flatnonzero(morph)
+        if len(mi):
+            # The morphs: crops, weights, sizes, and their usable line pairs and quads, all together.
+            floats[mi, 8:10] = crop_a[mi]
+            floats[mi, 10:12] = crop_b[mi]
+            floats[mi, 12] = t[mi]
+            floats[mi, 13] = np.where(mirror_b[mi], -1.0, 1.0)
+            ints[mi, 2], ints[mi, 3] = level_size(pb[mi, 2].astype(np.int64), pb[mi, 3].astype(np.int64), level[mi])
+            wa, wb = pa[mi, 2:4], pb[mi, 2:4]
+            ca, cb = crop_a[mi], crop_b[mi]
+            box_a = np.concatenate([ca, ca + wa], axis=1)
+            box_a[~live_a[mi]] = np.nan
+            box_b = np.concatenate([cb, cb + wb], axis=1)
+            mb = mirror_b[mi]
+            box_b[mb] = np.stack([-(cb[mb, 0] + wb[mb, 0]), cb[mb, 1], -cb[mb, 0], cb[mb, 1] + wb[mb, 1]], axis=1)
+            box_b[~live_b[mi]] = np.nan
+            rows, owner = stack_lines(lines, frame_a[mi], frame_b[mi])
+            setup = morph_setup(rows, owner, fa[mi], fb[mi], t[mi], box_a, box_b, texel[mi], self.morph_margin,
+                                self.morph_params.p)
+            floats[mi, 4:8] = setup.rect
+            ints[mi, 6] = setup.count
+            ints[mi, 7] = setup.first
+            constants = setup.constants
+        else:
+            constants = np.zeros((0, 24))
+
+        # Runs of items of one cache, in list order; a run needing more frames than its cache holds is split.
+        key = asset * (MAX_DETAIL_LEVEL + 1) + level
+        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
+        ends = np.r_[starts[1:], k]
+        caches: dict[int, TextureCache] = {}
+        for kk in np.unique(key).tolist():
+            a, lv = divmod(kk, MAX_DETAIL_LEVEL + 1)
+            caches[kk] = self.cache(cols.assets[a], lv)
+        runs = []
+        whole: dict[int, np.ndarray] = {}  # cache key -> the distinct frames of all its items, when they fit
+        for kk, cache in caches.items():
+            mine = key == kk
+            frames = np.unique(np.concatenate([frame_a[mine & live_a], frame_b[mine & live_b]]))
+            if len(frames) <= cache.capacity:
+                whole[kk] = frames
+        for s, e in zip(starts.tolist(), ends.tolist()):
+            kk = int(key[s])
+            if kk in whole:
+                runs.append((kk, s, e, None))
+                continue
+            cache = caches[kk]
+            live: set[int] = set()
+            begin = s
+            for i in range(s, e):
+                new = {int(f) for f, ok in ((frame_a[i], live_a[i]), (frame_b[i], live_b[i])) if ok} - live
+                if live and len(live) + len(new) > cache.capacity:
+                    runs.append((kk, begin, i, sorted(live)))
+                    begin, live = i, set()
+                live |= new
+            runs.append((kk, begin, e, sorted(live)))
+        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_b, constants)
+
+    def _draw_plan(self, plan: _Plan | None, target_size) -> DrawStats:
+        stats = DrawStats()
+        if plan is None:
+            return stats
+        before = {kk: _copy_stats(c.stats) for kk, c in plan.caches.items()}
+        layers_lut: dict[int, np.ndarray] = {}
+        for kk, frames in plan.whole.items():  # every frame of a cache that holds them all, uploaded first
+            layers_lut[kk] = _lut(plan.caches[kk].prepare(frames.tolist()), plan.caches[kk].frame_count)
+        prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines())
+        lines_tex = self._upload_lines(plan.constants)
+        prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
+        prog["u_weights"].value = (self.morph_params.a, self.morph_params.b)
+        prog["u_frames"].value = 0
+        prog["u_lines"].value = 1
+        lines_tex.use(1)
+        for n, (kk, s, e, frames) in enumerate(plan.runs):
+            cache = plan.caches[kk]
+            lut = layers_lut[kk] if frames is None else _lut(cache.prepare(frames), cache.frame_count)
+            ints = plan.ints[s:e]
+            ints[:, 4] = lut[plan.frame_a[s:e]]
+            ints[:, 5] = np.where(plan.live_b[s:e], lut[plan.frame_b[s:e]], 0)
+            data = np.concatenate([plan.floats[s:e].astype(np.float32), ints.view(np.float32)], axis=1)
+            vao = self._batch_vao(prog, n, data.nbytes)
+            vao[0].write(data.tobytes())
+            prog["u_texel"].value = float(cache.texel)
+            cache.use(0)
+            vao[1].render(_gl().TRIANGLE_STRIP, vertices=4, instances=e - s)
+            stats.sprites += e - s
+            stats.draw_calls += 1
+        for kk, s0 in before.items():
+            s1 = plan.caches[kk].stats
+            stats.uploads += s1.uploads - s0.uploads
+            stats.decode_s += s1.decode_s - s0.decode_s
+            stats.upload_s += s1.upload_s - s0.upload_s
+        return stats
+
+    def _batch_defines(self) -> dict:
+        """The batch program's #defines: the line pairs read as flat inputs, and whether the weight's
+        exponent b is 2 (``line_weight`` in ``batch.frag``)."""
+        defines = {"FLAT_PAIRS": self._flat_lines}
+        if self.morph_params.b == 2.0:
+            defines["MORPH_SQUARE"] = 1
+        return defines
+
+    def _batch_vao(self, prog, n: int, nbytes: int):
+        """The instance buffer and vertex array of a frame's ``n``-th run (one each, so that no run's
+        values are written over while an earlier draw of the frame may still read them)."""
+        made = self._batch_vaos.get((id(prog), n))
+        if made is not None and made[0].size >= nbytes:
+            return made
+        cap = 64 * _BATCH_BYTES
+        while cap < nbytes:
+            cap *= 2
+        if made is not None:
+            made[1].release()
+            made[0].release()
+        buf = self.ctx.buffer(reserve=cap, dynamic=True)
+        vao = self.ctx.vertex_array(prog, [
+            (self._quad, "2f", "in_corner"),
+            (buf, "4f 4f 4f 2f 4i 4i/i", "in_place", "in_rect", "in_crops", "in_blend", "in_sizes", "in_info"),
+        ])
+        self._batch_vaos[(id(prog), n)] = (buf, vao)
+        return buf, vao
+
+    def _upload_lines(self, constants: np.ndarray):
+        """The frame's line constants in the line texture: pair g's six vec4 at column 6 (g % 64) + k,
+        row g // 64 (``batch.vert``)."""
+        g = len(constants)
+        rows = max(1, -(-g // _PAIRS_PER_ROW))
+        tex = self._lines_tex
+        if tex is None or tex.size[1] < rows:
+            if tex is not None:
+                tex.release()
+            cap = 1
+            while cap < rows:
+                cap *= 2
+            tex = self._lines_tex = self.ctx.texture((_PAIRS_PER_ROW * PAIR_VEC4, cap), 4, dtype="f4")
+            tex.filter = (_gl().NEAREST, _gl().NEAREST)
+        if g:
+            data = np.zeros((rows * _PAIRS_PER_ROW, 24), np.float32)
+            data[:g] = constants
+            tex.write(data.tobytes(), viewport=(0, 0, _PAIRS_PER_ROW * PAIR_VEC4, rows))
+        return tex
 
     def _draw_background(self, background, fbo) -> None:
         if background is None:
@@ -424,143 +574,6 @@ class Renderer:
         finally:
             self.ctx.enable(gl.BLEND)
 
-    def _draw_frames(self, cache: TextureCache, group, layers, target_size) -> int:
-        placements = np.asarray(cache.asset.placements)
-        anchors = np.asarray(cache.asset.anchors)
-        rows = []
-        for it in group:
-            f = it.view.frame
-            x, y, w, h = (float(v) for v in placements[f])
-            if w == 0 or h == 0:
-                continue
-            fx, fy = float(anchors[f, 2]), float(anchors[f, 3])
-            flip = bool(it.flip) != bool(it.view.mirrored)
-            rows.append((it.x, it.y, it.scale, -1.0 if flip else 1.0, x - fx, y - fy, w, h, layers[f], cache.texel))
-        if not rows:
-            return 0
-        data = np.asarray(rows, dtype="f4")
-        prog = self.programs.get("sprite.vert", "sprite.frag")
-        self._ensure_instances(prog, data.nbytes)
-        self._instances.write(data.tobytes())
-        prog["u_target_size"].value = tuple(float(v) for v in target_size)
-        prog["u_frames"].value = 0
-        cache.use(0)
-        self._sprite_vao.render(_gl().TRIANGLE_STRIP, vertices=4, instances=len(rows))
-        return len(rows)
-
-    def _ensure_instances(self, prog, nbytes: int) -> None:
-        if self._instances is not None and self._instances.size >= nbytes:
-            return
-        cap = 64 * _FLOATS_PER_INSTANCE * 4
-        while cap < nbytes:
-            cap *= 2
-        if self._sprite_vao is not None:
-            self._sprite_vao.release()
-        if self._instances is not None:
-            self._instances.release()
-        self._instances = self.ctx.buffer(reserve=cap, dynamic=True)
-        self._sprite_vao = self.ctx.vertex_array(
-            prog,
-            [(self._quad, "2f", "in_corner"), (self._instances, "4f 4f 2f/i", "in_place", "in_crop", "in_texture")],
-        )
-
-    def _draw_morph(self, cache: TextureCache, item: DrawItem, layers, target_size) -> int:
-        view = item.view
-        asset = cache.asset
-        placements = np.asarray(asset.placements)
-        anchors = np.asarray(asset.anchors)
-        fa, fb = view.frame_a, view.frame_b
-        # Plain floats: a morph's set-up is a few dozen numbers, where numpy's per-call cost would
-        # be most of the renderer's time in a crowd of morphing sprites.
-        xa, ya, wa, ha = (float(v) for v in placements[fa])
-        xb, yb, wb, hb = (float(v) for v in placements[fb])
-        feet_ax, feet_ay = (float(v) for v in anchors[fa, 2:4])
-        feet_bx, feet_by = (float(v) for v in anchors[fb, 2:4])
-        crop_a = (xa - feet_ax, ya - feet_ay)
-        crop_b = (xb - feet_bx, yb - feet_by)
-        # Each frame with a crop, and the crop's rectangle relative to the feet.
-        framed = []
-        if wa > 0 and ha > 0:
-            framed.append(("a", (crop_a[0], crop_a[1], crop_a[0] + wa, crop_a[1] + ha)))
-        if wb > 0 and hb > 0:
-            if view.mirror_b:  # frame b's crop, mirrored about its feet
-                framed.append(("b", (-(crop_b[0] + wb), crop_b[1], -crop_b[0], crop_b[1] + hb)))
-            else:
-                framed.append(("b", (crop_b[0], crop_b[1], crop_b[0] + wb, crop_b[1] + hb)))
-        if not framed:
-            return 0
-        lines = np.asarray(view.lines, dtype=np.float64)
-        if lines.size == 0:
-            lines = lines.reshape(0, 8)
-        if lines.ndim != 2 or lines.shape[1] != 8:
-            raise AssetError(f"morph lines must have shape (L, 8), got {lines.shape}")
-        if not np.isfinite(lines).all():
-            raise AssetError(f"a morph from frame {fa} to {fb} has a line with a non-finite coordinate")
-        if len(lines) > MAX_MORPH_LINES:
-            raise AssetError(
-                f"a morph from frame {fa} to {fb} has {len(lines)} line pairs; "
-                f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
-            )
-        # Pairs with a line too short to warp along are left out for both frames (the reference's rule),
-        # here rather than in the shader, whose loop then runs a count fixed when it is compiled.
-        rel_a, rel_b, mid = placed_pairs(lines.tolist(), (feet_ax, feet_ay), (feet_bx, feet_by), float(view.t))
-        # The quad: both crops (and the blended lines), plus a margin.
-        x0 = min([box[0] for _, box in framed] + [v for m in mid for v in m[0::2]])
-        y0 = min([box[1] for _, box in framed] + [v for m in mid for v in m[1::2]])
-        x1 = max([box[2] for _, box in framed] + [v for m in mid for v in m[0::2]])
-        y1 = max([box[3] for _, box in framed] + [v for m in mid for v in m[1::2]])
-        m = 1.0 + self.morph_margin * max(x1 - x0, y1 - y0)
-        rect = (x0 - m, y0 - m, x1 + m, y1 + m)
-        # Within that quad, the morph draws only near the crops, as far out as the warp can carry
-        # a sample: the fragments beyond would all be transparent, and software GL pays for each.
-        rect = morph_support(rect, framed, rel_a, rel_b, mid, cache.texel)
-
-        n_lines = len(mid)
-        flat = 0 < n_lines <= self._flat_lines  # the lines as flat inputs (else uniforms: see morph.frag)
-        key = (n_lines, self.morph_params)  # the weights' exponents are compiled in (see _morph_defines)
-        made = self._morph_vaos.get(key)
-        if made is None:
-            prog = self.programs.get("morph.vert", "morph.frag", self._morph_defines(n_lines, flat))
-            prog["u_frames"].value = 0
-            made = (prog, self.ctx.vertex_array(prog, [(self._quad, "2f", "in_corner")]))
-            self._morph_vaos[key] = made
-        prog, vao = made
-        # Uniforms that seldom change are set only when they do (per program: two keys may share one).
-        last = self._morph_uniforms.setdefault(id(prog), {})
-        if last.get("target") != target_size:
-            prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
-            last["target"] = target_size
-        if n_lines and last.get("weights") != self.morph_params:  # with no lines, the program has no weights
-            prog["u_weights"].value = (self.morph_params.a, self.morph_params.b, self.morph_params.p)
-            last["weights"] = self.morph_params
-        flip = bool(item.flip) != bool(view.mirrored)
-        prog["u_place"].value = (float(item.x), float(item.y), float(item.scale), -1.0 if flip else 1.0)
-        prog["u_rect"].value = tuple(float(v) for v in rect)
-        if flat:  # their constants
-            prog["u_lines"].write(np.array(line_constants(mid, rel_a, rel_b, self.morph_params.p), "f4").tobytes())
-        elif n_lines:  # the lines as they are
-            prog["u_lines"].write(np.array([v for row in zip(mid, rel_a, rel_b) for v in row], "f4").tobytes())
-        prog["u_crops"].value = (crop_a[0], crop_a[1], crop_b[0], crop_b[1])
-        prog["u_sizes"].value = cache.size_of(fa) + cache.size_of(fb)
-        prog["u_layers"].value = (int(layers[fa]), int(layers[fb]))
-        prog["u_blend"].value = (float(view.t), float(cache.texel), -1.0 if view.mirror_b else 1.0)
-        cache.use(0)
-        vao.render(_gl().TRIANGLE_STRIP, vertices=4)
-        return 1
-
-    def _morph_defines(self, n_lines: int, flat: bool) -> dict:
-        """The morph program's #defines: its line count and line arrays' size, whether the lines are
-        flat inputs, and the weight's exponents where they have a cheaper exact form
-        (``line_weight`` in ``morph.frag``)."""
-        defines = {"LINE_COUNT": n_lines, "LINE_VEC4S": max(1, (LINE_VEC4 if flat else UNIFORM_LINE_VEC4) * n_lines)}
-        if flat:
-            defines["LINES_FLAT"] = 1
-        if self.morph_params.b == 2.0:
-            defines["MORPH_SQUARE"] = 1
-        if self.morph_params.p == 0.5 and not flat:
-            defines["MORPH_ROOT_LENGTH"] = 1
-        return defines
-
     # ----------------------------------------------------------------- upkeep
 
     def release(self) -> None:
@@ -568,16 +581,15 @@ class Renderer:
         for _, cache in self._caches.values():
             cache.release()
         self._caches.clear()
-        for vao in [v for _, v in self._morph_vaos.values()] + [self._sprite_vao, self._blit_vao]:
-            if vao is not None:
-                vao.release()
-        self._morph_vaos.clear()
-        self._morph_uniforms.clear()
-        self._sprite_vao = self._blit_vao = None
-        for buf in (self._instances, self._quad):
-            if buf is not None:
-                buf.release()
-        self._instances = self._quad = None
+        for buf, vao in self._batch_vaos.values():
+            vao.release()
+            buf.release()
+        self._batch_vaos.clear()
+        self._tables.clear()
+        for obj in (self._blit_vao, self._lines_tex, self._quad):
+            if obj is not None:
+                obj.release()
+        self._blit_vao = self._lines_tex = self._quad = None
         self._release_framebuffer()
         self.programs.release()
 
@@ -590,8 +602,8 @@ class Renderer:
 
 # ---------------------------------------------------------------------- helpers
 
-#: vec4 vertex outputs the morph uses besides its lines: the point, the five flat values
-#: (``morph.vert``), and the position, which some drivers count among the outputs.
+#: vec4 vertex outputs a morph uses besides its lines: the point, the five flat values
+#: (``batch.vert``), and the position, which some drivers count among the outputs.
 _MORPH_OUTPUTS = 7
 
 
@@ -757,43 +769,26 @@ def _as_rgba8(image, what: str) -> np.ndarray:
     return img
 
 
-def _as_item(item, index: int) -> DrawItem:
-    if not isinstance(item, DrawItem):
-        try:
-            item = DrawItem(*item)
-        except TypeError:
-            raise TypeError(
-                f"draw item {index} must be (asset, view, x, y[, scale[, flip]]), got {item!r}"
-            ) from None
-    if not isinstance(item.view, (FrameView, MorphView)):
-        raise TypeError(f"draw item {index}: view must be a FrameView or MorphView, got {type(item.view).__name__}")
-    for name in ("x", "y", "scale"):
-        v = getattr(item, name)
-        if not isinstance(v, (int, float, np.integer, np.floating)) or not math.isfinite(v):
-            raise RenderError(f"draw item {index}: {name} must be a finite number, got {v!r}")
-    if item.scale <= 0:
-        raise RenderError(f"draw item {index}: scale must be > 0, got {item.scale!r}")
-    if isinstance(item.view, MorphView) and not 0.0 <= item.view.t <= 1.0:
-        raise RenderError(f"draw item {index}: morph weight t must be in [0, 1], got {item.view.t!r}")
-    n = int(np.asarray(item.asset.placements).shape[0])
-    frames = (item.view.frame,) if isinstance(item.view, FrameView) else (item.view.frame_a, item.view.frame_b)
-    for f in frames:
-        if not 0 <= f < n:
-            raise AssetError(f"draw item {index}: frame {f} is not in the asset (it has frames 0..{n - 1})")
-    return item._replace(x=float(item.x), y=float(item.y), scale=float(item.scale), flip=bool(item.flip))
+class _Plan(NamedTuple):
+    """A frame's batched draw (:meth:`Renderer._plan`)."""
+
+    caches: dict        #: cache key -> TextureCache
+    whole: dict         #: cache key -> every distinct frame its items show, where the cache holds them all
+    runs: list          #: (cache key, first item, end, the run's frames or None when in ``whole``)
+    floats: np.ndarray  #: (K, 14) the instances' float values (batch.vert's in_place .. in_blend)
+    ints: np.ndarray    #: (K, 8) their integer values (in_sizes, in_info; layers filled in per run)
+    frame_a: np.ndarray
+    frame_b: np.ndarray
+    live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
+    constants: np.ndarray  #: (G, 24) the morphs' line pairs' constants
 
 
-def _group_frames(kind: str, group) -> list[int]:
-    if kind == "morph":
-        return [group[0].view.frame_a, group[0].view.frame_b]
-    return [it.view.frame for it in group]
-
-
-def _frames_by_cache(groups) -> dict[int, tuple[TextureCache, list[int]]]:
-    out: dict[int, tuple[TextureCache, list[int]]] = {}
-    for kind, cache, group in groups:
-        out.setdefault(id(cache), (cache, []))[1].extend(_group_frames(kind, group))
-    return out
+def _lut(layers: dict, frames: int) -> np.ndarray:
+    """A cache's frame -> slot map as an array over the asset's frames."""
+    lut = np.zeros(frames, np.int32)
+    if layers:
+        lut[np.fromiter(layers.keys(), np.int64, len(layers))] = np.fromiter(layers.values(), np.int64, len(layers))
+    return lut
 
 
 def _copy_stats(s):

@@ -32,7 +32,7 @@ from .sprite_json import END_WINDOW_SECONDS, MORPH_FRAMES, build_sprite_json, fr
 __all__ = ["ExportError", "ExportResult", "export_sprite", "FORMATS", "WEB_FILES"]
 
 FORMATS = ("png", "webp")
-WEB_FILES = ("sprite.schema.json",)
+WEB_FILES = ("index.html", "peopletex.js", "sprite.schema.json")
 """Files copied as they are from the package's ``web/`` folder into every export."""
 
 

@@ -1,0 +1,210 @@
+"""The exported web player in headless Chromium, held to ``peopletex render`` and the Python sprite.
+
+The page is served from 127.0.0.1 by a local http.server thread and driven with Playwright
+through the system's chromium (``/usr/bin/chromium``, never a downloaded browser), WebGL2 on
+SwiftShader. For a fixed seed and command list the page's frames (read back from its canvas)
+are compared with the frames :func:`peopletex.runtime.offline.render` writes (what
+``peopletex render`` runs) and its events with the Python sprite's.
+
+Tolerance: both draw premultiplied RGBA8 with the same formulas, in float32 on different GL
+implementations (llvmpipe here, SwiftShader there); the render's PNGs hold straight alpha,
+premultiplied back here, which rounds once more. Every channel of every pixel must lie within
+``MAX_LEVELS`` levels, and the mean difference over the frames below ``MEAN_LEVELS``.
+"""
+
+from __future__ import annotations
+
+import base64
+import functools
+import http.server
+import shutil
+import threading
+from pathlib import Path
+
+import cv2
+import numpy as np
+import pytest
+from test_export_assets import textured_asset
+
+from peopletex import Sprite
+from peopletex.export import export_sprite
+from peopletex.runtime.morph_reference import premultiply
+from peopletex.runtime.offline import render
+
+CHROMIUM = Path("/usr/bin/chromium")
+MAX_LEVELS = 3
+MEAN_LEVELS = 0.02
+SIZE = (96, 72)
+
+pytestmark = [
+    pytest.mark.skipif(not CHROMIUM.exists(), reason=f"{CHROMIUM} is absent (Debian's chromium; .ci/run installs it)"),
+]
+
+
+@pytest.fixture(scope="module")
+def playwright_api():
+    try:
+        from playwright.sync_api import sync_playwright
+    except ImportError:
+        pytest.skip("the playwright package is absent (pip install -e '.[test]')")
+    return sync_playwright
+
+
+class _Quiet(http.server.SimpleHTTPRequestHandler):
+    def log_message(self, *args):
+        pass
+
+
+@pytest.fixture(scope="module")
+def site(tmp_path_factory):
+    """An export of the textured test asset, served from 127.0.0.1."""
+    root = tmp_path_factory.mktemp("web")
+    asset = textured_asset(root)
+    out = root / "out"
+    export_sprite(asset, out)
+    server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Quiet, directory=str(out)))
+    thread = threading.Thread(target=server.serve_forever, daemon=True)
+    thread.start()
+    yield asset, f"http://127.0.0.1:{server.server_port}/"
+    server.shutdown()
+    server.server_close()
+    thread.join()
+    asset.close()
+
+
+@pytest.fixture(scope="module")
+def browser(playwright_api):
+    with playwright_api() as p:
+        b = p.chromium.launch(executable_path=str(CHROMIUM), headless=True,
+                              args=["--use-angle=swiftshader", "--enable-unsafe-swiftshader", "--no-sandbox"])
+        yield b
+        b.close()
+
+
+def open_page(browser, url: str):
+    page = browser.new_page()
+    problems: list[str] = []
+    page.on("pageerror", lambda e: problems.append(f"page error: {e}"))
+    page.on("console", lambda m: problems.append(f"console {m.type}: {m.text}") if m.type == "error" else None)
+    page.goto(url)
+    page.wait_for_selector("body[data-ready]", timeout=30_000)
+    assert page.evaluate("document.body.dataset.ready") == "1", page.inner_text("#error")
+    return page, problems
+
+
+def python_events(asset, *, seed, random, perform, commands, frames):
+    """The Python sprite's events, driven as the page's test hook drives its sprite."""
+    s = Sprite(asset, seed=seed, random=random, max_pending=max(8, len(perform)))
+    for i, name in enumerate(perform):
+        s.perform(name, queue=i > 0)
+    events = []
+    for k in range(frames):
+        for c in commands:
+            if c[0] == k:
+                if c[1] == "perform":
+                    s.perform(c[2], queue=bool(c[3]))
+                elif c[1] == "face":
+                    s.face(c[2])
+                elif c[1] == "cancel":
+                    s.cancel()
+        s.update(1.0 / asset.fps)
+        events += s.poll_events()
+    return [dict(kind=e.kind, action=e.action, frame=e.frame, time=e.time, src=e.src, dst=e.dst, cost=e.cost,
+                 via=e.via) for e in events]
+
+
+def assert_same_events(got, want):
+    assert len(got) == len(want), f"{len(got)} events in the page, {len(want)} in Python"
+    for g, w in zip(got, want):
+        t_g, t_w = g.pop("time"), w.pop("time")
+        assert g == w
+        assert t_g == pytest.approx(t_w, abs=1e-9)
+
+
+def test_page_frames_and_events_match_peopletex_render(site, browser, gl, tmp_path):
+    asset, url = site
+    seed, frames, perform = 7, 70, ["kick", "wave"]
+    page, problems = open_page(browser, url + f"index.html?test=1&size={SIZE[0]}x{SIZE[1]}")
+    got = page.evaluate("(a) => window.peopletex.play(a)",
+                        {"seed": seed, "random": True, "perform": perform, "frames": frames})
+    page.close()
+    assert problems == []
+    assert (got["width"], got["height"]) == SIZE
+
+    out = tmp_path / "py"
+    result = render(asset, str(out / "%05d.png"), perform=perform, seconds=frames / asset.fps, size=SIZE,
+                    seed=seed, random=True, ctx=gl, progress=False)
+    assert result.frames == frames
+    want_events = [dict(kind=e.kind, action=e.action, frame=e.frame, time=e.time, src=e.src, dst=e.dst,
+                        cost=e.cost, via=e.via) for e in result.events]
+    kinds = {(e["kind"], e["via"]) for e in want_events}
+    assert {("started", None), ("finished", None), ("transition", "fork")} <= kinds, kinds
+    assert result.morph_frames >= 8, "the run shows morphs"
+    assert_same_events(got["events"], want_events)
+
+    worst, total, drawn = 0, 0.0, 0
+    for k in range(frames):
+        png = cv2.imread(str(out / f"{k:05d}.png"), cv2.IMREAD_UNCHANGED)[..., [2, 1, 0, 3]]
+        want = premultiply(np.ascontiguousarray(png)).astype(int)
+        page_px = np.frombuffer(base64.b64decode(got["frames"][k]), np.uint8).reshape(SIZE[1], SIZE[0], 4).astype(int)
+        diff = np.abs(page_px - want)
+        worst = max(worst, int(diff.max()))
+        total += float(diff.mean())
+        drawn += int((want[..., 3] > 0).sum() > 100)
+        assert diff.max() <= MAX_LEVELS, f"frame {k}: a pixel {diff.max()} levels apart (at most {MAX_LEVELS})"
+    print(f"web player vs render: worst {worst} levels, mean {total / frames:.4f}")
+    assert drawn == frames, "every frame shows the person"
+    assert total / frames < MEAN_LEVELS, f"mean difference {total / frames:.3f} levels"
+
+
+def test_commands_during_play_give_the_python_sprites_events(site, browser):
+    """Random mode, commands mid-run, a queue, a turn by the mirrored join, a cancel: the event
+    log equals the Python sprite's, event for event."""
+    asset, url = site
+    page, problems = open_page(browser, url + "index.html?test=1")
+    runs = [
+        dict(seed=1, random=True, perform=[], commands=[[30, "perform", "wave", False], [33, "perform", "kick", True],
+                                                       [90, "face", -1], [140, "perform", "kick", False],
+                                                       [141, "cancel"], [200, "perform", "wave", False]], frames=400),
+        dict(seed=12345678901234567, random=True, perform=["wave"], commands=[[60, "face", -1]], frames=300),
+        dict(seed=0, random=False, perform=["kick", "wave", "kick"], commands=[], frames=250),
+    ]
+    for run in runs:
+        # the seed as a decimal string: a JSON number would lose the digits of one above 2**53
+        got = page.evaluate("(a) => window.peopletex.play(a)", dict(run, seed=str(run["seed"]), read=False))
+        want = python_events(asset, **run)
+        assert len(want) > 10
+        assert_same_events(got["events"], want)
+    assert any(e["via"] == "mirror" for e in python_events(asset, **runs[0]))
+    page.close()
+    assert problems == []
+
+
+def test_page_plays_on_load_with_no_click(site, browser):
+    asset, url = site
+    page, problems = open_page(browser, url)
+    first = page.inner_text("#status")
+    page.wait_for_function("(s) => document.getElementById('status').textContent !== s && "
+                           "document.getElementById('status').textContent.startsWith('1.')", arg=first,
+                           timeout=20_000)
+    buttons = page.locator("#actions button").all_inner_texts()
+    assert buttons == ["wave", "kick"]
+    page.locator("#actions button", has_text="kick").click()
+    page.wait_for_function("document.getElementById('log').textContent.includes('started kick')", timeout=30_000)
+    page.close()
+    assert problems == []
+
+
+def test_export_copies_the_player_unchanged(site, tmp_path):
+    from importlib import resources
+
+    asset, _ = site
+    out = tmp_path / "e"
+    export_sprite(asset, out)
+    web = resources.files("peopletex.export").joinpath("web")
+    for name in ("index.html", "peopletex.js", "sprite.schema.json"):
+        assert (out / name).read_bytes() == web.joinpath(name).read_bytes()
+    text = (out / "index.html").read_text() + (out / "peopletex.js").read_text()
+    assert "http://" not in text and "https://" not in text and "//cdn" not in text, \
+        "the player loads nothing from the network"
+    shutil.rmtree(out)

@@ -22,7 +22,7 @@ Every field is documented in ``docs/asset-format.md``. The modules:
 
 * :mod:`.values`: the constants of the layout and the public value types
   (:class:`Motif`, :class:`Action`, :class:`Transition`, :class:`Placement`,
-  :class:`PoseTrack`);
+  :class:`PoseTrack`, :class:`MorphFlows`);
 * :mod:`.image_codecs`: a crop to its chunk's bytes and back, for each encoding;
 * :mod:`.schema`: the header schema, the one validator the writer and the
   reader share, so a file the writer accepts is a file the reader accepts;
@@ -54,6 +54,7 @@ from .values import (
     Action,
     FrameIndexError,
     Motif,
+    MorphFlows,
     Placement,
     PoseTrack,
     Transition,
@@ -73,6 +74,7 @@ __all__ = [
     "Action",
     "Transition",
     "Placement",
+    "MorphFlows",
     "PoseTrack",
     "POSE_LANDMARKS",
     "BONES",

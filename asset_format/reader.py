@@ -32,6 +32,7 @@ from .values import (
     Action,
     FrameIndexError,
     Motif,
+    MorphFlows,
     Placement,
     PoseTrack,
     Transition,
@@ -76,6 +77,8 @@ class Asset:
         pose = canon.get("pose")
         self._pose = PoseTrack(pose["landmarks"], pose["presence"]) if pose else None
         self._root_motion = canon.get("root_motion")
+        flows = canon.get("morph_flows")
+        self._morph_flows = MorphFlows(flows["pairs"], flows["boxes"], flows["grids"]) if flows else None
 
     # -- header fields -------------------------------------------------------
 
@@ -179,6 +182,12 @@ class Asset:
         """Read-only float32 (N, 2): the feet's displacement (dx, dy) since the frame before, in
         source pixels; None for an asset baked before root motion was stored."""
         return self._root_motion
+
+    @property
+    def morph_flows(self) -> MorphFlows | None:
+        """The baked optical flows of morph steps, by frame pair, or None for an asset baked
+        without them (its morphs are drawn with their lines)."""
+        return self._morph_flows
 
     @property
     def bake_settings(self) -> dict:

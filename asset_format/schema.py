@@ -25,6 +25,7 @@ from .values import (
     POSE_LANDMARKS,
     Action,
     Motif,
+    MorphFlows,
     Placement,
     PoseTrack,
     Transition,
@@ -43,12 +44,13 @@ _USER_FIELDS = (
     "motifs",
     "actions",
     "transitions",
+    "morph_flows",
     "graph",
     "bake",
 )
 _REQUIRED_FIELDS = ("fps", "source_size", "placement")
 _STORED_FIELDS = _USER_FIELDS + ("frame_count", "encoding", "quality", "data_size", "index", "writer")
-_BLOB_DTYPES = ("|u1", "<i4", "<u4", "<u8", "<f4")
+_BLOB_DTYPES = ("|u1", "<i4", "<u4", "<u8", "<f2", "<f4")
 _INT32_MAX = (1 << 31) - 1
 
 MAX_POSITION = 1 << 24
@@ -190,7 +192,7 @@ def _unblob(v: Any, where: str, dtype: str) -> np.ndarray:
     if dt != dtype:
         raise _fail(where, f"dtype {dt!r}, expected {dtype!r}")
     shape = [_int(s, f"{where}.shape", 0, 1 << 40) for s in _list(b["shape"], f"{where}.shape")]
-    if not 1 <= len(shape) <= 4:
+    if not 1 <= len(shape) <= 5:
         raise _fail(where, f"shape {shape} has {len(shape)} dimensions")
     data = b["bytes"]
     if not isinstance(data, (bytes, bytearray)):
@@ -280,6 +282,56 @@ def _pose(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
     return {"landmarks": lm, "presence": pr}
 
 
+MAX_FLOW_GRID = 64
+"""The most rows or columns a morph flow's grid may have."""
+
+
+def _morph_flows(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
+    """The optional ``morph_flows`` field: frame pairs, each with a box and two displacement grids."""
+    f = _map(v, "morph_flows", ("pairs", "boxes", "grids"), ("pairs", "boxes", "grids"))
+    where = "morph_flows.grids"
+    if stored:
+        grids = _unblob(f["grids"], where, "<f2")
+    else:
+        try:
+            grids = np.asarray(f["grids"])
+        except Exception as exc:
+            raise _fail(where, f"not an array ({exc})") from exc
+        if grids.dtype.kind not in "iuf":
+            raise _fail(where, f"expected numbers, got dtype {grids.dtype}")
+    if grids.ndim != 5 or grids.shape[1] != 2 or grids.shape[4] != 2:
+        raise _fail(where, f"shape {grids.shape}, expected (pairs, 2, rows, columns, 2)")
+    m, _, gh, gw, _ = grids.shape
+    if not (2 <= gh <= MAX_FLOW_GRID and 2 <= gw <= MAX_FLOW_GRID):
+        raise _fail(where, f"a grid of {gh}x{gw} cells: each side must be 2 to {MAX_FLOW_GRID}")
+    with np.errstate(invalid="ignore"):
+        if not np.isfinite(grids).all():
+            raise _fail(where, "holds a value that is not finite")
+        if (np.abs(grids) > MAX_FRAME_SIDE * 4).any():
+            raise _fail(where, f"a displacement above {MAX_FRAME_SIDE * 4} pixels")
+    if not stored:
+        grids = _array(grids, where, "<f2", grids.shape, False)
+    pairs = _array(f["pairs"], "morph_flows.pairs", "<i4", (m, 3), stored)
+    boxes = _array(f["boxes"], "morph_flows.boxes", "<f4", (m, 4), stored)
+    if m:
+        frames = pairs[:, :2]
+        if frames.min() < 0 or frames.max() >= n:
+            raise _fail("morph_flows.pairs", f"a frame number outside 0..{n - 1}")
+        if not np.isin(pairs[:, 2], (0, 1)).all():
+            raise _fail("morph_flows.pairs", "a mirror_b value other than 0 or 1")
+        if empty[frames].any():
+            i = int(np.flatnonzero(empty[frames].any(axis=1))[0])
+            raise _fail("morph_flows.pairs", f"pair {i} names a frame without a person")
+        if len(np.unique(pairs, axis=0)) != m:
+            raise _fail("morph_flows.pairs", "a pair appears twice")
+        if not np.isfinite(boxes).all() or (boxes[:, 2] <= boxes[:, 0]).any() or (boxes[:, 3] <= boxes[:, 1]).any():
+            raise _fail("morph_flows.boxes", "a box that is not finite or has no area (x1 <= x0 or y1 <= y0)")
+        beyond = _beyond(boxes)
+        if beyond.any():
+            raise _position_error("morph_flows.boxes", boxes, beyond)
+    return {"pairs": pairs, "boxes": boxes, "grids": grids}
+
+
 def _range_pairs(v: Any) -> tuple[tuple[int, int], ...] | None:
     """``v`` as (start, end) pairs of integers, or None where it is not a list of such pairs."""
     try:
@@ -318,6 +370,9 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
         h["anchors"] = [[r.centroid_x, r.centroid_y, r.feet_x, r.feet_y] for r in rows]
     if isinstance(h.get("pose"), PoseTrack):
         h["pose"] = {"landmarks": h["pose"].landmarks, "presence": h["pose"].presence}
+    if isinstance(h.get("morph_flows"), MorphFlows):
+        f = h["morph_flows"]
+        h["morph_flows"] = {"pairs": f.pairs, "boxes": f.boxes, "grids": f.grids}
     motifs = h.get("motifs")
     if isinstance(motifs, (list, tuple)):
         h["motifs"] = [
@@ -650,6 +705,9 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
         trans.append(canon)
     _check_line_sources(trans, out)
     out["transitions"] = trans
+
+    if "morph_flows" in h:
+        out["morph_flows"] = _morph_flows(h["morph_flows"], n, stored, empty)
 
     if "graph" in h:
         g = _map(h["graph"], "graph", ("segments",), ("segments",))

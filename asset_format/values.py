@@ -167,6 +167,49 @@ class PoseTrack(NamedTuple):
         return np.isfinite(self.landmarks[:, 0, 0])
 
 
+class MorphFlows:
+    """Dense correspondences for morph steps (the optional ``morph_flows`` field).
+
+    A morph step shows frame ``a`` blending into frame ``b`` (``b`` mirrored about its feet in a
+    mirrored join). For some such pairs the baker stores an optical flow both ways, and a morph
+    step whose pair has one is drawn with it instead of its lines (docs/asset-format.md,
+    ``morph_flows``; the numpy reference is ``tests/reference_flow_morph.py``).
+
+    ``pairs``: read-only int32 (M, 3), each row ``(a, b, mirror_b)`` (``mirror_b`` 0 or 1), each
+    pair once. ``boxes``: read-only float32 (M, 4), the grid's box ``(x0, y0, x1, y1)`` in source
+    pixels relative to the feet (both frames placed with their feet at the origin, frame b's
+    coordinates those of its mirror image where ``mirror_b``). ``grids``: read-only float16
+    (M, 2, GH, GW, 2): ``grids[i, 0]`` the displacement from a point of frame a to its partner in
+    frame b, ``grids[i, 1]`` from frame b to frame a, in source pixels; cell ``(r, c)`` is centred
+    at ``(x0 + (c + 0.5) (x1 - x0) / GW, y0 + (r + 0.5) (y1 - y0) / GH)``, read bilinearly and
+    clamped to the edge cells outside.
+    """
+
+    __slots__ = ("pairs", "boxes", "grids", "_index")
+
+    def __init__(self, pairs: np.ndarray, boxes: np.ndarray, grids: np.ndarray):
+        self.pairs = pairs
+        self.boxes = boxes
+        self.grids = grids
+        self._index = {(int(a), int(b), bool(m)): i for i, (a, b, m) in enumerate(pairs.tolist())}
+
+    def __len__(self) -> int:
+        return len(self.pairs)
+
+    @property
+    def grid_shape(self) -> tuple[int, int]:
+        """``(GH, GW)``: rows and columns of every grid."""
+        return int(self.grids.shape[2]), int(self.grids.shape[3])
+
+    def find(self, a: int, b: int, mirror_b: bool = False) -> int:
+        """The row of pair ``(a, b, mirror_b)``, or -1 where it has no flow."""
+        return self._index.get((a, b, bool(mirror_b)), -1)
+
+    def __repr__(self) -> str:
+        gh, gw = self.grid_shape
+        return f"MorphFlows({len(self)} pairs, grid {gh}x{gw})"
+
+
 class FrameIndexError(AssetError, IndexError):
     """A frame number outside ``0 .. frame_count - 1``."""
 

@@ -15,7 +15,7 @@ import msgpack
 import numpy as np
 
 from ..errors import AssetError
-from .image_codecs import encode_frame
+from .image_codecs import _decode, encode_frame
 from .schema import _blob, _fail, _is_int, _validate
 from .values import (
     _DEFAULT_QUALITY,
@@ -46,7 +46,7 @@ def _pack_header(canon: dict, extra: dict) -> bytes:
     for k, v in canon.items():
         if k in ("placement", "anchors", "root_motion"):
             v = _blob(v)
-        elif k in ("features", "pose"):  # maps of name to array
+        elif k in ("features", "pose", "morph_flows"):  # maps of name to array
             v = {name: _blob(a) for name, a in v.items()}
         elif k == "transitions":
             v = [dict(t, lines=_blob(t["lines"]), **({"line_ids": _blob(t["line_ids"])} if "line_ids" in t else {}))
@@ -252,6 +252,23 @@ class AssetWriter:
         self._sizes.append((w, h))
         self._offset += len(chunk)
         return len(self._index) - 1
+
+    def read_frame(self, i: int) -> np.ndarray:
+        """Frame ``i`` as added, decoded back from the spool: uint8 (h, w, 4) RGBA, straight
+        alpha (what the finished asset's ``frame(i)`` will give)."""
+        self._check_open()
+        if not _is_int(i) or not 0 <= i < len(self._index):
+            raise _ArgumentError(f"frame {i!r} is not one of the {len(self._index)} frames added")
+        offset, length, _ = self._index[i]
+        w, h = self._sizes[i]
+        if length == 0:
+            return np.zeros((h, w, 4), np.uint8)
+        try:
+            self._spool.flush()
+            chunk = os.pread(self._spool.fileno(), length, offset)
+        except OSError as exc:
+            raise AssetError(f"cannot read back frame {i} of {self.path}: {exc.strerror or exc}") from exc
+        return _decode(self.encoding, chunk, w, h)
 
     def abort(self) -> None:
         """Drop everything written so far; the target file is left as it was."""

@@ -38,6 +38,7 @@ class BakeOptions:
     line_threshold: float = 0.03  # edge movement (fraction of person height) still "fixed"
     exit_window: int | None = None  # frames searched around occurrence ends/starts; None: m/4
     join_overlap: float = 0.65  # the least overlap of two frames at their feet that may be joined (join_gate)
+    join_flow: bool = True  # bake an optical flow for every pair a morph step shows (join_flow, docs/joins.md)
     report: str | None = None  # folder for the picture report
     progress: bool = False
     workers: int | None = None  # processes for the per-frame pass; None: every core. Not in the asset
@@ -80,6 +81,8 @@ class BakeOptions:
             raise BakeError(f"--workers {self.workers!r} must be a whole number of at least 1")
         if self.pad < 0:
             raise BakeError(f"--pad {self.pad} must be 0 or more")
+        if not isinstance(self.join_flow, bool):
+            raise BakeError(f"join_flow must be True or False, got {self.join_flow!r}")
         if (not isinstance(self.join_overlap, (int, float)) or isinstance(self.join_overlap, bool)
                 or not 0.0 <= self.join_overlap < 1.0):
             raise BakeError(f"--join-overlap {self.join_overlap!r} must be a number from 0 (no gate) to below 1")

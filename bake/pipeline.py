@@ -8,7 +8,8 @@ Stages, each timed in :attr:`BakeResult.timings`:
 2. ``motifs``: find the top-K motifs on the feature signal;
 3. ``transitions``: forks within each motif and exit forks, with morph lines;
 4. ``graph``: keep the largest strongly connected part;
-5. ``write``: the header, then the file is moved into place atomically.
+5. ``flows``: an optical flow for every pair of frames a morph step shows (:mod:`.join_flow`);
+6. ``write``: the header, then the file is moved into place atomically.
 
 Nothing is written under the output name unless every stage succeeds.
 """
@@ -41,6 +42,7 @@ from .person_scorer import PersonScorer
 from .segment import make_scorer
 from .frame_pass import default_workers, frame_pass, local_workers
 from .transitions import build_transitions
+from .join_flow import PlacedFrame, morph_flows, step_pairs
 
 
 class BakeWarning(UserWarning):
@@ -349,11 +351,27 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         timings["graph"] = time.perf_counter() - t
 
         t = time.perf_counter()
+        placement = np.asarray(got.placement, np.int32).reshape(n, 4)
+        flows = None
+        if opts.join_flow:
+            pairs = step_pairs(forks, graph.segments)
+            bar = _progress(None, len(pairs), "flows", opts.progress)
+            try:
+                flows = morph_flows(pairs, lambda i: PlacedFrame(writer.read_frame(i), int(placement[i, 0]),
+                                                                 int(placement[i, 1]), float(anchors[i, 2]),
+                                                                 float(anchors[i, 3])),
+                                    progress=bar.update if bar is not None else None)
+            finally:
+                if bar is not None:
+                    bar.close()
+        timings["flows"] = time.perf_counter() - t
+
+        t = time.perf_counter()
         header = {
             "fps": fp.fps,
             "source_size": list(fp.size),
             "source_start": fp.start,
-            "placement": np.asarray(got.placement, np.int32).reshape(n, 4),
+            "placement": placement,
             "anchors": anchors,
             "root_motion": motion,
             "features": features,
@@ -363,6 +381,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
             "actions": actions,
             "motifs": [mo.as_motif() for mo in motifs],
             "transitions": forks,
+            **({"morph_flows": flows} if flows is not None else {}),
             "graph": {"segments": [list(s) for s in graph.segments]},
             "bake": {**opts.settings(), "motif_length": m, "range": R, "signal_used": signal,
                      "search": disc.search,

@@ -44,6 +44,8 @@ import joins  # noqa: E402  (bench/joins.py: playback, drawing and the ghost rat
 
 CLIPS = ("walk_wall", "lateral_raise", "r-dancer", "t-mixed")
 EMPTY = np.zeros((0, 8), np.float32)
+PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
+           "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
 
 
 class Flow:
@@ -97,10 +99,10 @@ def warped(frames: joins.Frames, view: MorphView, g: joins.Grid, flow: Flow) -> 
     return (1 - t) * a + t * b
 
 
-def ghosts(asset_path: Path, n_morphs: int, side: int, grid: int, seeds: int) -> tuple[list, float]:
+def ghosts(asset_path: Path, n_morphs: int, side: int, grid: int, seeds: int, preset: str = "medium") -> tuple[list, float]:
     """Ghost ratios of the played single-join morphs of one asset, four ways; and the seconds
     one flow (both ways) took."""
-    dis = cv2.DISOpticalFlow_create(cv2.DISOPTICAL_FLOW_PRESET_MEDIUM)
+    dis = cv2.DISOpticalFlow_create(PRESETS[preset])
     with peopletex.load(asset_path) as asset:
         frames = joins.Frames(asset)
         rec = joins.playback(asset, seeds, frames)
@@ -155,16 +157,17 @@ def main() -> int:
     ap.add_argument("--grid", type=int, default=16, help="flow grid width in cells, 0 for the whole flow (default 16)")
     ap.add_argument("--morphs", type=int, default=30, help="played morphs drawn per clip (default 30)")
     ap.add_argument("--seeds", type=int, default=2, help="random sprites and tries of each action (default 2)")
+    ap.add_argument("--preset", choices=sorted(PRESETS), default="medium", help="DIS preset (default medium)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
-    print(f"ghost ratio of played morphs (flow canvas {args.side} px, grid {args.grid or 'whole'})")
+    print(f"ghost ratio of played morphs (flow canvas {args.side} px, grid {args.grid or 'whole'}, DIS {args.preset})")
     print(f"{'clip':16s} {'morphs':>6s} {'lines':>6s} {'none':>6s} {'join flow':>9s} {'step flow':>9s} {'ms a flow':>9s}")
     for name in args.clips:
         path = Path(args.out) / f"{name}.ptex"
         if not path.exists():
             print(f"{name:16s} (no asset at {path}: run bench/joins.py first)")
             continue
-        rows, per_flow = ghosts(path, args.morphs, args.side, args.grid, args.seeds)
+        rows, per_flow = ghosts(path, args.morphs, args.side, args.grid, args.seeds, args.preset)
         if not rows:
             print(f"{name:16s} (no single-join morph played)")
             continue

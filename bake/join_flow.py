@@ -1,0 +1,158 @@
+"""Dense correspondences for the morph steps: an optical flow between the two frames of each step.
+
+A morph across the join ``src -> dst`` shows ``k`` steps, each blending a frame ``a`` into a
+frame ``b`` (docs/runtime.md, "Frames, nodes and morphs"): launched from node ``u`` (any free
+node from ``max(src - k, start of src's segment)`` to ``src``), step ``j`` shows
+``a = min(u + 1 + j, src)`` and ``b = max(dst - k + j, start of dst's segment)``. Line pairs
+(the box's edges, the skeleton's bones) tell the morph where a few edges go; everything between
+them is cross-faded, and where the two frames differ that shows as a double image. This module
+bakes, for every pair a step can show, where every point goes: OpenCV's DIS optical flow both
+ways between the two frames placed with their feet at one point, kept as a coarse grid.
+
+The flow is found on a canvas: the two crops' union box (relative to the feet, frame b mirrored
+about its feet in a mirrored join) grown by :data:`FLOW_MARGIN` pixels, shrunk so that its
+longer side is at most :data:`FLOW_SIDE` pixels, each frame drawn there as grey levels (half its
+alpha, half its premultiplied luminance: the silhouette and the detail inside it). The flow is
+averaged into :data:`FLOW_GRID` x :data:`FLOW_GRID` cells over that box and stored in source
+pixels (:class:`peopletex.asset_format.MorphFlows`). docs/joins.md gives the table these
+settings were chosen by; ``tests/reference_flow_morph.py`` draws a step with the flow.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Iterable
+from typing import NamedTuple
+
+import cv2
+import numpy as np
+
+from ..asset_format import MorphFlows, Transition
+
+MORPH_FRAMES = 4
+"""Steps of a morph the flows are baked for: the runtime's default ``morph_frames``
+(``runtime/defaults.py``; a test holds them equal). A sprite with another morph length draws
+the steps whose pairs have no flow with their lines."""
+FLOW_GRID = 16
+"""Rows and columns of every flow grid."""
+FLOW_SIDE = 128
+"""The flow canvas's longer side, pixels (a frame larger than that is shrunk onto it)."""
+FLOW_MARGIN = 4
+"""Source pixels of canvas around the two crops."""
+FLOW_PRESET = cv2.DISOPTICAL_FLOW_PRESET_MEDIUM
+"""The DIS optical flow's preset."""
+
+
+class PlacedFrame(NamedTuple):
+    """One asset frame as the flow needs it: its crop and where it sits."""
+
+    rgba: np.ndarray  # uint8 (h, w, 4), straight alpha
+    x: int  # the crop's top-left corner in source pixels
+    y: int
+    feet_x: float  # the feet point in source pixels
+    feet_y: float
+
+
+def step_pairs(transitions: Iterable[Transition], segments: Iterable[tuple[int, int]],
+               k: int = MORPH_FRAMES) -> list[tuple[int, int, int]]:
+    """Every ``(a, b, mirror_b)`` the ``k`` steps of a morph show across the transitions that lie
+    in the playable segments when launched from the first node they can be launched from (the
+    runtime's plans launch there; a morph launched later holds frame a at ``src`` and draws
+    those steps with its lines), each once, sorted. A pair of a frame with itself (not mirrored)
+    has nothing to warp and is left out."""
+    starts = {}
+    for s, e in segments:
+        for f in range(s, e):
+            starts[f] = s
+    pairs = set()
+    for t in transitions:
+        if t.src not in starts or t.dst not in starts:
+            continue
+        mirror = int(t.kind == "mirror")
+        u, b_floor = max(t.src - k, starts[t.src]), starts[t.dst]
+        for j in range(k):
+            a, b = min(u + 1 + j, t.src), max(t.dst - k + j, b_floor)
+            if a != b or mirror:
+                pairs.add((a, b, mirror))
+    return sorted(pairs)
+
+
+def _extent(f: PlacedFrame, mirrored: bool) -> tuple[float, float, float, float]:
+    """The crop's box relative to the feet (of its mirror image about the feet where ``mirrored``)."""
+    h, w = f.rgba.shape[:2]
+    x0, x1 = f.x - f.feet_x, f.x + w - f.feet_x
+    if mirrored:
+        x0, x1 = -x1, -x0
+    return x0, f.y - f.feet_y, x1, f.y + h - f.feet_y
+
+
+def _canvas(f: PlacedFrame, mirrored: bool, box, s: float, size: tuple[int, int]) -> np.ndarray:
+    """Frame ``f`` drawn on the canvas (``size`` = (w, h), scale ``s`` canvas pixels a source
+    pixel, top-left at ``box``'s corner) as 8-bit grey: half alpha, half premultiplied luminance."""
+    rgba = f.rgba.astype(np.float32) / 255.0
+    grey = 0.5 * rgba[..., 3] + 0.5 * rgba[..., 3] * rgba[..., :3].mean(axis=-1)
+    x0, y0 = box[0], box[1]
+    # canvas pixel (u, v) has its centre at feet-relative (x0 + (u + 0.5) / s, y0 + (v + 0.5) / s);
+    # crop pixel (i, j) has its centre at source (x + i + 0.5, y + j + 0.5); a mirrored frame's
+    # feet-relative x is its mirror image's: source x = feet_x - x
+    cy = y0 + 0.5 / s + f.feet_y - f.y - 0.5
+    if mirrored:
+        m = np.array([[-1 / s, 0, f.feet_x - (x0 + 0.5 / s) - f.x - 0.5], [0, 1 / s, cy]])
+    else:
+        m = np.array([[1 / s, 0, x0 + 0.5 / s + f.feet_x - f.x - 0.5], [0, 1 / s, cy]])
+    img = cv2.warpAffine(grey, m, size, flags=cv2.INTER_LINEAR | cv2.WARP_INVERSE_MAP,
+                         borderMode=cv2.BORDER_CONSTANT)
+    return (np.clip(img, 0.0, 1.0) * 255.0 + 0.5).astype(np.uint8)
+
+
+def pair_flow(fa: PlacedFrame, fb: PlacedFrame, mirror_b: bool, dis=None,
+              grid: int = FLOW_GRID, side: int = FLOW_SIDE) -> tuple[np.ndarray, np.ndarray]:
+    """The flow of one pair: its box ``(x0, y0, x1, y1)`` (float32, feet-relative) and its grids,
+    float32 (2, grid, grid, 2): a -> b, then b -> a, in source pixels (see
+    :class:`peopletex.asset_format.MorphFlows`)."""
+    if dis is None:
+        dis = cv2.DISOpticalFlow_create(FLOW_PRESET)
+    ea, eb = _extent(fa, False), _extent(fb, mirror_b)
+    x0, y0 = min(ea[0], eb[0]) - FLOW_MARGIN, min(ea[1], eb[1]) - FLOW_MARGIN
+    x1, y1 = max(ea[2], eb[2]) + FLOW_MARGIN, max(ea[3], eb[3]) + FLOW_MARGIN
+    s = min(1.0, side / max(x1 - x0, y1 - y0))
+    w, h = max(8, int(math.ceil((x1 - x0) * s))), max(8, int(math.ceil((y1 - y0) * s)))
+    box = (x0, y0, x0 + w / s, y0 + h / s)  # exactly the canvas, so its cells are the grid's
+    ga, gb = _canvas(fa, False, box, s, (w, h)), _canvas(fb, mirror_b, box, s, (w, h))
+    grids = np.empty((2, grid, grid, 2), np.float32)
+    for d, (i0, i1) in enumerate(((ga, gb), (gb, ga))):
+        f = dis.calc(i0, i1, None)
+        grids[d] = cv2.resize(f, (grid, grid), interpolation=cv2.INTER_AREA) / s
+    return np.asarray(box, np.float32), grids
+
+
+def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], PlacedFrame],
+                progress: Callable[[int], None] | None = None) -> MorphFlows | None:
+    """The flows of ``pairs`` (from :func:`step_pairs`), each frame read once through ``frame``;
+    None where there are no pairs."""
+    if not pairs:
+        return None
+    dis = cv2.DISOpticalFlow_create(FLOW_PRESET)
+    cache: dict[int, PlacedFrame] = {}
+
+    def placed(i: int) -> PlacedFrame:
+        f = cache.get(i)
+        if f is None:
+            f = cache[i] = frame(i)
+        return f
+
+    boxes = np.empty((len(pairs), 4), np.float32)
+    grids = np.empty((len(pairs), 2, FLOW_GRID, FLOW_GRID, 2), np.float16)
+    for n, (a, b, m) in enumerate(pairs):
+        boxes[n], g = pair_flow(placed(a), placed(b), bool(m), dis)
+        grids[n] = g
+        if progress is not None:
+            progress(1)
+    arr = np.asarray(pairs, np.int32).reshape(-1, 3)
+    for v in (arr, boxes, grids):
+        v.flags.writeable = False
+    return MorphFlows(arr, boxes, grids)
+
+
+__all__ = ["FLOW_GRID", "FLOW_MARGIN", "FLOW_SIDE", "MORPH_FRAMES", "PlacedFrame", "morph_flows", "pair_flow",
+           "step_pairs"]

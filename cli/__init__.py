@@ -1,4 +1,4 @@
-"""The ``peopletex`` command line: bake, inspect, render, play, demo, export.
+"""The ``peopletex`` command line: bake, inspect, render, play, demo, export, rename.
 
 This module holds the parser and :func:`main`; each subcommand's ``run(args)``,
 which turns the parsed options into plain values and calls the library, is in
@@ -246,6 +246,19 @@ def _add_export(sub: argparse._SubParsersAction) -> None:
     p.set_defaults(run=_command("peopletex.cli.export", "run"))
 
 
+def _add_rename(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser(
+        "rename",
+        help="rename an asset's actions in place, without baking again",
+        description="Give the asset's actions new names (OLD=NEW, e.g. motif_0=wave), rewriting the "
+        "file atomically: the frames are copied byte for byte, nothing else changes.",
+    )
+    p.add_argument("asset", help="a .ptex asset file (rewritten in place)")
+    p.add_argument("renames", nargs="+", metavar="OLD=NEW", help="an action's name and its new name")
+    p.add_argument("-q", "--quiet", action="store_true", help="print nothing on success")
+    p.set_defaults(run=_command("peopletex.cli.rename", "run"))
+
+
 def build_parser() -> argparse.ArgumentParser:
     parser = argparse.ArgumentParser(
         prog="peopletex",
@@ -257,7 +270,7 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("--version", action="version", version=f"peopletex {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     sub.required = True
-    for add in (_add_bake, _add_inspect, _add_render, _add_play, _add_demo, _add_export):
+    for add in (_add_bake, _add_inspect, _add_render, _add_play, _add_demo, _add_export, _add_rename):
         add(sub)
     return parser
 

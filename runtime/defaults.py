@@ -1,12 +1,37 @@
-"""The render and play defaults and limits, in one place.
+"""The sprite's, render's and play's defaults, and the render and play limits, in one place.
 
-What :func:`~peopletex.runtime.offline.render` and the window
+What a :class:`~peopletex.Sprite` (through
+:class:`~peopletex.runtime.sprite_settings.SpriteSettings`) and its playback graph, and
+:func:`~peopletex.runtime.offline.render` and the window
 (:mod:`peopletex.runtime.window`) use when a setting is not given, and the
-bounds they hold the given ones to; the command line's help texts and
+bounds render and play hold the given ones to (the sprite's own bounds are in
+:mod:`~peopletex.runtime.sprite_settings`); the command line's help texts and
 argparse defaults read them from here.
 """
 
 from __future__ import annotations
+
+# -- the sprite (each a field of SpriteSettings, which documents it) -----------------
+
+#: Playback speed: footage time per real time.
+TIME_SCALE = 1.0
+
+#: Frames of every morph across a join.
+MORPH_FRAMES = 4
+
+#: Seconds of footage before a stretch's end within which an idle sprite takes the cheapest exit.
+END_WINDOW = 1.0
+
+#: Fraction of an occurrence after which leaving it counts as finishing it.
+EXIT_TIME = 0.75
+
+#: Most actions a sprite may have queued.
+MAX_PENDING = 8
+
+#: Most undrained events a sprite keeps.
+MAX_EVENTS = 1024
+
+# -- render and play ------------------------------------------------------------------
 
 #: The sprite's random seed when none is given (random mode).
 DEFAULT_SEED = 0

@@ -49,7 +49,8 @@ import numpy as np
 
 from ..asset_format import Transition
 from ..errors import AssetError, UnknownActionError
-from .sprite_settings import describe
+from .defaults import END_WINDOW, MORPH_FRAMES
+from .sprite_settings import describe, end_window_frames
 from .step_lines import StepLines
 
 __all__ = [
@@ -160,10 +161,11 @@ class PlaybackGraph:
         transition").
     end_window
         Frames before a segment's end within which an idle sprite looks for the
-        cheapest way out (see :meth:`_idle_table`).
+        cheapest way out (see :meth:`_idle_table`); None: the sprite's default
+        :data:`~peopletex.runtime.defaults.END_WINDOW` seconds at the asset's frame rate.
     """
 
-    def __init__(self, asset, morph_frames: int = 4, end_window: int = 30):
+    def __init__(self, asset, morph_frames: int = MORPH_FRAMES, end_window: int | None = None):
         k = int(morph_frames)
         if k < 1:
             raise ValueError(f"morph_frames must be at least 1, got {morph_frames!r}")
@@ -172,7 +174,7 @@ class PlaybackGraph:
             raise AssetError("the asset has no frames; there is nothing to play")
         self.n = n
         self.k = k
-        self.end_window = max(1, int(end_window))
+        self.end_window = max(1, int(end_window_frames(END_WINDOW, float(asset.fps)) if end_window is None else end_window))
         self.fps = float(asset.fps)
         self.source_start = int(asset.source_start)
         segs = _merge_segments(asset.graph_segments, n) or [(0, n)]
@@ -668,12 +670,15 @@ _CACHE: "weakref.WeakKeyDictionary[object, dict]" = weakref.WeakKeyDictionary()
 _CACHE_LOCK = threading.Lock()
 
 
-def playback_graph(asset, morph_frames: int = 4, end_window: int = 30) -> PlaybackGraph:
-    """The shared :class:`PlaybackGraph` of ``asset`` for these settings.
+def playback_graph(asset, morph_frames: int = MORPH_FRAMES, end_window: int | None = None) -> PlaybackGraph:
+    """The shared :class:`PlaybackGraph` of ``asset`` for these settings (``end_window`` in
+    frames; None: :data:`~peopletex.runtime.defaults.END_WINDOW` seconds of the asset's frames).
 
     Built on first use and kept as long as the asset lives (a weak-keyed
     cache), so a thousand sprites of one asset share one set of tables.
     """
+    if end_window is None:
+        end_window = end_window_frames(END_WINDOW, float(asset.fps))
     key = (int(morph_frames), max(1, int(end_window)))
     with _CACHE_LOCK:
         per = _CACHE.get(asset)

@@ -1,33 +1,17 @@
 """SplitMix64: the sprite's own random generator, in plain Python integers.
 
-Its whole state is one integer below 2**64, so a snapshot holds it exactly
-and the same seed gives the same numbers on every machine (Steele, Lea and
-Flood, "Fast splittable pseudorandom number generators", OOPSLA 2014; the
-constants are those of Java's SplittableRandom). The sprite inlines
-:func:`splitmix64_next` in its step; this module is the reference.
+Its whole state is one integer below 2**64 (:data:`MASK64` bounds it), so a snapshot
+holds it exactly and the same seed gives the same numbers on every machine (Steele,
+Lea and Flood, "Fast splittable pseudorandom number generators", OOPSLA 2014, with the
+constants of Java's SplittableRandom). A seed is taken modulo 2**64. Each draw advances
+the state and maps the 64-bit output to ``[0, total)`` by Lemire's multiply-shift
+(``output * total >> 64``). The sprite's step inlines the draw
+(:meth:`~peopletex.runtime.sprite.Sprite._tick`); tests/reference_rng.py writes it
+out step by step, and the tests hold the sprite's draws to it.
 """
 
 from __future__ import annotations
 
+__all__ = ["MASK64"]
+
 MASK64 = (1 << 64) - 1
-GOLDEN = 0x9E3779B97F4A7C15
-MIX1 = 0xBF58476D1CE4E5B9
-MIX2 = 0x94D049BB133111EB
-
-
-def splitmix64_next(state: int) -> tuple[int, int]:
-    """Advance ``state``; return ``(new_state, output)``, both in ``[0, 2**64)``."""
-    s = (state + GOLDEN) & MASK64
-    z = ((s ^ (s >> 30)) * MIX1) & MASK64
-    z = ((z ^ (z >> 27)) * MIX2) & MASK64
-    return s, z ^ (z >> 31)
-
-
-def seed_state(seed: int) -> int:
-    """The generator state for an integer seed (any int; taken modulo 2**64)."""
-    return int(seed) & MASK64
-
-
-def below(output: int, total: int) -> int:
-    """Map a 64-bit output to ``[0, total)`` without bias beyond 2**-64 (Lemire's multiply-shift)."""
-    return (output * total) >> 64

@@ -14,8 +14,9 @@ a huge ``dt`` fires every event exactly once and in order. The frame on
 screen changes only at frame boundaries. The full rules, with a timeline,
 are in ``docs/runtime.md``.
 
-Beside this module: the settings' bounds and checks
-(:mod:`~peopletex.runtime.sprite_settings`), the snapshot format and its checks
+Beside this module: the settings, one frozen
+:class:`~peopletex.runtime.sprite_settings.SpriteSettings` with their bounds and
+checks (their defaults in :mod:`~peopletex.runtime.defaults`), the snapshot format and its checks
 (:mod:`~peopletex.runtime.sprite_snapshot`), the fixed-point phase
 (:mod:`~peopletex.runtime.phase`) and the walk that forecasts an action's start
 (:mod:`~peopletex.runtime.forecast`).
@@ -36,12 +37,11 @@ from .forecast import frames_until
 from .graph import CONTINUE, EMPTY_LINES, UNREACHABLE, WRAP, UnreachableActionError, playback_graph
 from .phase import CROSS, ONE
 from .rng import MASK64
-from .sprite_settings import (MAX_TIME_SCALE, check_at_most, check_bool, check_float, check_int, checked_settings,
-                              describe, is_int)
+from .sprite_settings import SETTING_NAMES, SpriteSettings, check_int, describe, end_window_frames, is_int
 from .sprite_snapshot import STATE_FORMAT, STATE_VERSION, CheckedSnapshot
 from .views import FrameView, MorphView
 
-__all__ = ["Sprite", "SpriteError", "UnreachableActionError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
+__all__ = ["Sprite", "SpriteSettings", "SpriteError", "UnreachableActionError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
 
 
 class Sprite:
@@ -53,38 +53,15 @@ class Sprite:
         A loaded asset (:func:`peopletex.load`); shared, never modified.
     seed
         Seeds the sprite's own SplitMix64 generator (random mode only).
-    random
-        With nothing pending, take forks at random as a video texture does,
-        each weighted ``exp(-cost / sigma)`` against 1 for continuing, never
-        into a dead end. False: follow the footage and leave each stretch of
-        it by its cheapest exit.
-    time_scale
-        Playback speed: the footage advances ``asset.fps * time_scale`` frames
-        per second of ``dt``. 0 holds the sprite still while its clock runs.
-    morph_frames
-        Frames of every morph across a join (paper section 3.2's "short,
-        fixed length transition").
-    sigma
-        Random mode's cost scale; None: the median of the asset's positive
-        transition costs (1.0 if there are none).
-    end_window
-        Seconds of footage before the end of a stretch within which an idle
-        sprite takes the cheapest exit.
-    exit_time
-        Fraction of an occurrence after which the sprite may leave it (as
-        Unity's Animator "exit time"): until then a performed action is
-        protected from transitions (unless a new ``perform(queue=False)``
-        lifts that), and leaving at or after it counts as ``finished``. With
-        1.0 every frame of the occurrence is shown plainly first. The baker's
-        exits leave from a little before an occurrence's end, which is why
-        the default is 0.75.
-    max_pending
-        Most actions :meth:`perform` may have queued; one more raises.
-    max_events
-        Most undrained events kept; past it the oldest are dropped and counted
-        in :attr:`events_dropped`. 0 records no events (unless ``on_event`` is set).
     start_frame
         Asset frame to start on; None: the start of the largest playable stretch.
+    settings
+        A :class:`~peopletex.runtime.sprite_settings.SpriteSettings`; None: the defaults
+        (:mod:`~peopletex.runtime.defaults`).
+    **changes
+        Settings by name, over ``settings``: ``random``, ``time_scale``, ``morph_frames``,
+        ``sigma``, ``end_window``, ``exit_time``, ``max_pending`` and ``max_events``, each
+        documented on :class:`~peopletex.runtime.sprite_settings.SpriteSettings`.
 
     Attributes
     ----------
@@ -95,86 +72,13 @@ class Sprite:
         this update at that boundary) and any query, but not :meth:`update` or
         :meth:`set_state`.
 
-    State
-    -----
-    The whole state, one slot a row. Frames are asset frame indices, action ids
-    index ``graph.actions`` and fork ids ``graph.forks``; a *boundary* is a frame
-    boundary (one :meth:`_tick`). Quoted: the slot's :meth:`get_state` key.
-
-    ======================  =====================================================================
-    slot                    what it holds; when it changes
-    ======================  =====================================================================
-    *settings*              set by the constructor and :meth:`set_state`, unless said otherwise;
-                            snapshot keys: "asset" and those of "settings"
-    ``_asset``              the shared asset (its frame count and fingerprint in "asset")
-    ``_graph``              the shared :class:`~peopletex.runtime.graph.PlaybackGraph` of the asset
-                            for ``_morph_frames`` and ``_end_window`` (in whole frames)
-    ``_morph_frames``       ``k``, frames of every morph
-    ``_last_morph_step``    ``k - 1``, the last morph step: on it the sprite is free again
-    ``_end_window``         seconds of footage before a stretch's end where idle looks for its exit
-    ``_exit_time``          fraction of an occurrence after which leaving it counts as finished
-    ``_sigma``              random mode's cost scale as given; None: ``graph.default_sigma``
-    ``_random``             whether idle playback draws forks at random; the ``random`` setter too
-    ``_random_options``     per free node, None or ``(total weight, ((running weight, choice), ...))``:
-                            the draw of random mode (``graph.random_tables`` for the sigma in use)
-    ``_random_fallback``    per free node, the choice of random mode where nothing is offered
-    ``_time_scale``         footage time per real time; the ``time_scale`` setter too
-    ``_phase_rate``         phase units per second of ``dt``: ``asset.fps * _time_scale * ONE``;
-                            changes with ``_time_scale``
-    ``_update_rate``        ``_phase_rate`` as it was when the current (or last) update began
-                            crossing boundaries: event times and a stop at a boundary divide by it
-    ``_max_pending``        most actions :meth:`perform` may queue
-    ``_max_events``         most undrained events kept (0: none)
-    *clock*
-    ``_clock``              the sprite clock, seconds ("clock"); each unpaused :meth:`update`, and
-                            set back to the boundary where a handler pauses or raises
-    ``_phase``              progress towards the next boundary, in units of 2**-32 frame
-                            (:data:`~peopletex.runtime.phase.ONE` is a frame), ``-SNAP .. ONE - 1``
-                            ("acc"); each :meth:`update`
-    ``_paused``             whether :meth:`update` stands still ("paused"); :meth:`pause`, :meth:`resume`
-    *playback*              boundaries change these
-    ``_frame``              the frame playback is at: the plain frame, or the morph's b frame ("pos")
-    ``_morph_step``         -1 with no morph on screen, else the morph frame shown, ``0 .. k - 1``
-    ``_morph_a_first``      the morph's a frame at step 0 (the launch node + 1): step ``j`` shows a
-                            frame ``min(_morph_a_first + j, _morph_a_last)``; set at a launch
-    ``_morph_a_last``       where the a frames stop: the fork's ``src``, or the segment's last frame
-    ``_morph_b_base``       the join's ``dst - k``: step ``j`` shows b frame
-                            ``max(_morph_b_base + j, _morph_b_floor)``; set at a launch
-    ``_morph_b_floor``      the first frame of ``dst``'s segment, before which b frames hold
-    ``_morph_join``         what the morph crosses: a fork id, ``DISSOLVE`` or ``WRAP`` (these six
-                            are "morph", in this order)
-    ``_facing``             +1 as filmed, -1 mirrored ("facing"); flips at a mirrored launch
-    ``_turn_to``            0, or the facing :meth:`face` asked for and not yet reached ("turn")
-    ``_motion_dx``          root motion of the last :meth:`update`, source pixels, facing applied;
-    ``_motion_dy``          zeroed at each update, added to at each boundary it crosses
-    ``_rng_state``          SplitMix64 state, below 2**64 ("rng"); advances at each random draw
-    *actions*
-    ``_action``             id of the performed action playing, or -1 ("action", by name); set when
-                            it starts, -1 when it finishes or is interrupted
-    ``_occurrence_start``   its occurrence ``[start, end)``, frames ("occurrence")
-    ``_occurrence_end``
-    ``_release_frame``      the first node from which leaving it counts as finishing it
-    ``_protected``          whether the playing action keeps the sprite until ``_release_frame``
-                            ("locked"); False after ``perform(queue=False)``, True again at
-                            :meth:`cancel` and when an action starts or ends
-    ``_pending``            ids of the actions asked for and not started, in order ("pending", by
-                            name); :meth:`perform`, :meth:`cancel`, and a start pops the first
-    ``_target``             ``_pending[0]``, or -1 when nothing is pending (kept for the step)
-    ``_hold_facing``        0, or the facing the next action must start with (``perform(facing=)``,
-                            "hold"); 0 once it starts, at :meth:`cancel`, and where only a
-                            mirrored join leads there
-    *events*                not part of a snapshot
-    ``_events``             undrained :class:`Event` s, oldest first; :meth:`poll_events` drains it
-    ``_events_dropped``     events dropped past ``_max_events`` (:attr:`events_dropped`)
-    ``_in_handler``         True while ``on_event`` runs, so :meth:`update` and :meth:`set_state` refuse
-    ``on_event``            the event handler, or None (see Attributes); set by game code
-    ======================  =====================================================================
+    What each private slot holds, and when it changes, is in ``docs/runtime.md``
+    ("The sprite's state").
     """
 
     __slots__ = (
-        "_asset", "_graph", "_morph_frames", "_last_morph_step", "_end_window", "_exit_time", "_sigma",
-        "_random", "_random_options", "_random_fallback", "_time_scale", "_phase_rate", "_update_rate",
-        "_max_pending", "_max_events",
+        "_asset", "_settings", "_graph", "_morph_frames", "_last_morph_step", "_random", "_random_options",
+        "_random_fallback", "_phase_rate", "_update_rate", "_max_events",
         "_clock", "_phase", "_paused",
         "_frame", "_morph_step", "_morph_a_first", "_morph_a_last", "_morph_b_base", "_morph_b_floor",
         "_morph_join", "_facing", "_turn_to", "_motion_dx", "_motion_dy", "_rng_state",
@@ -184,30 +88,31 @@ class Sprite:
         "on_event", "__weakref__",
     )
 
-    def __init__(self, asset, seed: int = 0, *, random: bool = False, time_scale: float = 1.0,
-                 morph_frames: int = 4, sigma: float | None = None, end_window: float = 1.0,
-                 exit_time: float = 0.75, max_pending: int = 8, max_events: int = 1024, start_frame: int | None = None):
+    #: The slots :meth:`_apply_settings` sets, which :meth:`set_state` puts back when it refuses.
+    _SETTING_SLOTS = ("_settings", "_graph", "_morph_frames", "_last_morph_step", "_random", "_random_options",
+                      "_random_fallback", "_phase_rate", "_update_rate", "_max_events")
+
+    def __init__(self, asset, seed: int = 0, *, start_frame: int | None = None,
+                 settings: SpriteSettings | None = None, **changes):
         if not is_int(seed):
             raise SpriteError(f"seed must be an integer, got {describe(seed)}")
+        unknown = sorted(set(changes) - set(SETTING_NAMES))
+        if unknown:
+            raise TypeError(f"Sprite() got unexpected keyword argument(s) {', '.join(unknown)}; "
+                            f"its settings are {', '.join(SETTING_NAMES)}")
+        if settings is not None and not isinstance(settings, SpriteSettings):
+            raise SpriteError(f"settings must be a SpriteSettings, got {describe(settings)}")
         self._asset = asset
         self.on_event = None
         self._in_handler = False
         self._events: deque[Event] = deque()
         self._events_dropped = 0
-        self._apply_settings({
-            "random": random, "time_scale": time_scale, "morph_frames": morph_frames, "sigma": sigma,
-            "end_window": end_window, "exit_time": exit_time, "max_pending": max_pending, "max_events": max_events,
-        })
-        g = self._graph
-        if start_frame is None:
-            start = g.wrap_start
-        else:
-            start = check_int("start_frame", start_frame, 0, g.n - 1)
-            if not g.in_graph[start]:
-                raise SpriteError(
-                    f"start_frame {start} is outside the playable graph; pick a frame in one of "
-                    f"the segments {list(g.segments)}"
-                )
+        if settings is None:
+            settings = SpriteSettings(**changes)
+        elif changes:
+            settings = settings.replace(**changes)
+        self._apply_settings(settings)
+        self._frame = self._start_frame(start_frame)
         self._rng_state = int(seed) & MASK64
         self._motion_dx = self._motion_dy = 0.0
         self._facing = 1
@@ -216,7 +121,6 @@ class Sprite:
         self._phase = 0
         self._clock = 0.0
         self._paused = False
-        self._frame = start
         self._morph_step = -1
         self._morph_a_first = self._morph_a_last = self._morph_b_base = self._morph_b_floor = 0
         self._morph_join = 0
@@ -226,25 +130,32 @@ class Sprite:
         self._pending: list[int] = []
         self._target = -1
 
-    def _apply_settings(self, settings: dict) -> None:
-        s = checked_settings(settings)
-        k, ew, sigma, ts = s["morph_frames"], s["end_window"], s["sigma"], s["time_scale"]
+    def _start_frame(self, start_frame) -> int:
+        g = self._graph
+        if start_frame is None:
+            return g.wrap_start
+        start = check_int("start_frame", start_frame, 0, g.n - 1)
+        if not g.in_graph[start]:
+            raise SpriteError(
+                f"start_frame {start} is outside the playable graph; pick a frame in one of "
+                f"the segments {list(g.segments)}"
+            )
+        return start
+
+    def _apply_settings(self, s: SpriteSettings) -> None:
+        """Take checked settings: the shared graph and tables they pick, and the step's copies of them."""
         asset = self._asset
         fps = float(asset.fps)
-        g = playback_graph(asset, k, max(1, round(ew * fps)))
+        g = playback_graph(asset, s.morph_frames, end_window_frames(s.end_window, fps))
+        self._settings = s
         self._graph = g
-        self._morph_frames = k
-        self._last_morph_step = k - 1
-        self._end_window = ew
-        self._exit_time = s["exit_time"]
-        self._sigma = sigma
-        self._random = s["random"]
-        self._random_options, self._random_fallback = g.random_tables(g.default_sigma if sigma is None else sigma)
-        self._time_scale = ts
-        self._phase_rate = fps * ts * ONE
+        self._morph_frames = s.morph_frames
+        self._last_morph_step = s.morph_frames - 1
+        self._random = s.random
+        self._random_options, self._random_fallback = g.random_tables(g.default_sigma if s.sigma is None else s.sigma)
+        self._phase_rate = fps * s.time_scale * ONE
         self._update_rate = self._phase_rate
-        self._max_pending = s["max_pending"]
-        self._max_events = s["max_events"]
+        self._max_events = s.max_events
 
     # -- settings -------------------------------------------------------------
 
@@ -259,23 +170,29 @@ class Sprite:
         return self._graph
 
     @property
+    def settings(self) -> SpriteSettings:
+        """The sprite's settings (frozen; the ``random`` and ``time_scale`` setters replace them)."""
+        return self._settings
+
+    @property
     def random(self) -> bool:
         """Whether idle playback takes forks at random (settable)."""
         return self._random
 
     @random.setter
     def random(self, value: bool) -> None:
-        self._random = check_bool("random", value)
+        self._settings = self._settings.replace(random=value)
+        self._random = self._settings.random
 
     @property
     def time_scale(self) -> float:
         """Playback speed factor (settable; takes effect from the next update)."""
-        return self._time_scale
+        return self._settings.time_scale
 
     @time_scale.setter
     def time_scale(self, value: float) -> None:
-        self._time_scale = check_at_most("time_scale", check_float("time_scale", value), MAX_TIME_SCALE)
-        self._phase_rate = float(self._asset.fps) * self._time_scale * ONE
+        self._settings = self._settings.replace(time_scale=value)
+        self._phase_rate = float(self._asset.fps) * self._settings.time_scale * ONE
 
     @property
     def morph_frames(self) -> int:
@@ -284,7 +201,8 @@ class Sprite:
     @property
     def sigma(self) -> float:
         """Random mode's cost scale in use."""
-        return self._graph.default_sigma if self._sigma is None else self._sigma
+        sigma = self._settings.sigma
+        return self._graph.default_sigma if sigma is None else sigma
 
     # -- what is on screen ----------------------------------------------------
 
@@ -459,9 +377,9 @@ class Sprite:
                     "face() at that action's 'finished' event, or perform with queue=False")
             self.face(facing)
         if queue:
-            if len(self._pending) >= self._max_pending:
+            if len(self._pending) >= self._settings.max_pending:
                 raise SpriteError(
-                    f"cannot queue {action!r}: {self._max_pending} actions are already pending "
+                    f"cannot queue {action!r}: {self._settings.max_pending} actions are already pending "
                     f"({', '.join(self.pending)}); wait for a 'started' event, call perform with "
                     "queue=False, or make the sprite with a larger max_pending"
                 )
@@ -565,28 +483,20 @@ class Sprite:
     # -- the step (hot path) ----------------------------------------------------
 
     def _tick(self) -> None:
-        """Cross one frame boundary: choose and show the next frame, record events."""
+        """Cross one frame boundary: choose and show the next frame, record events.
+
+        The common steps run here without a call: a free sprite following the footage,
+        a morph step with no action to settle, and random mode's draw (SplitMix64 and
+        the multiply-shift of :mod:`~peopletex.runtime.rng`, inlined: a call per draw
+        costs more than the draw). A morph's step, the way toward a pending action and
+        what follows a step that moves an action on each have their own method."""
         g = self._graph
         p = self._frame
         step = self._morph_step
         if 0 <= step < self._last_morph_step:
-            step += 1
-            self._morph_step = step
-            q = self._morph_b_base + step
-            rx = g.root_dx
-            if rx is not None:  # the blend's motion: each stream's step, weighted as drawn
-                t = (step + 1) / (self._morph_frames + 1)
-                a = self._morph_a_first + step
-                fb = self._facing
-                if a <= self._morph_a_last:
-                    self._motion_dx += (1.0 - t) * self._facing_a() * rx[a]
-                    self._motion_dy += (1.0 - t) * g.root_dy[a]
-                if q > p and q > self._morph_b_floor:
-                    self._motion_dx += t * fb * rx[q]
-                    self._motion_dy += t * g.root_dy[q]
-            if q <= p:  # b stream held at its segment's start
+            q = self._morph_on(step + 1, p)
+            if q <= p or (self._action < 0 and self._target < 0):  # b stream held, or nothing to settle
                 return
-            self._frame = q
             launched = False
         else:
             if self._action >= 0 and self._protected and p < self._release_frame:
@@ -595,19 +505,12 @@ class Sprite:
                 # face(): the cheapest mirrored join here, or the way to the nearest one
                 c = g.mirror_at[p][0] if p in g.mirror_at else g.turn_plan[p]
             elif self._target >= 0:
-                c = g.plan[self._target][p]
-                hold = self._hold_facing
-                if hold:  # perform(facing=): keep the facing on the way there
-                    steady = g.steady_plan(self._target)[p]
-                    if steady != UNREACHABLE:
-                        c = steady
-                    else:  # only a mirrored join leads there: the action starts facing the other way
-                        self._hold_facing = 0
+                c = self._toward_target(p)
             elif self._random:
                 opt = self._random_options[p]
                 if opt is None:
                     c = self._random_fallback[p]
-                else:
+                else:  # one SplitMix64 draw over the node's weights
                     s = (self._rng_state + 0x9E3779B97F4A7C15) & MASK64
                     self._rng_state = s
                     z = ((s ^ (s >> 30)) * 0xBF58476D1CE4E5B9) & MASK64
@@ -632,11 +535,48 @@ class Sprite:
             else:
                 q = self._launch(c, p)
                 launched = True
-                rx = g.root_dx
-                if rx is not None and p + 1 <= self._morph_a_last:  # the a stream steps on; b only jumped
-                    t = 1.0 - 1.0 / (self._morph_frames + 1)
-                    self._motion_dx += t * self._facing_a() * rx[p + 1]
-                    self._motion_dy += t * g.root_dy[p + 1]
+        self._settle(p, q, launched)
+
+    def _morph_on(self, step: int, p: int) -> int:
+        """Show morph step ``step`` (from free-of-choice frame ``p``), adding the blend's motion:
+        each stream's step, weighted as drawn. Returns the b frame, ``p`` itself while the
+        b stream holds at its segment's start (the frame on screen then stays ``p``)."""
+        self._morph_step = step
+        q = self._morph_b_base + step
+        g = self._graph
+        rx = g.root_dx
+        if rx is not None:
+            t = (step + 1) / (self._morph_frames + 1)
+            a = self._morph_a_first + step
+            fb = self._facing
+            if a <= self._morph_a_last:
+                self._motion_dx += (1.0 - t) * self._facing_a() * rx[a]
+                self._motion_dy += (1.0 - t) * g.root_dy[a]
+            if q > p and q > self._morph_b_floor:
+                self._motion_dx += t * fb * rx[q]
+                self._motion_dy += t * g.root_dy[q]
+        if q <= p:
+            return p
+        self._frame = q
+        return q
+
+    def _toward_target(self, p: int) -> int:
+        """The choice at free node ``p`` on the way to the pending action: its plan, or with
+        ``perform(facing=)`` the steady plan, which crosses no mirrored join."""
+        g = self._graph
+        c = g.plan[self._target][p]
+        if self._hold_facing:
+            steady = g.steady_plan(self._target)[p]
+            if steady != UNREACHABLE:
+                return steady
+            self._hold_facing = 0  # only a mirrored join leads there: the action starts facing the other way
+        return c
+
+    def _settle(self, p: int, q: int, launched: bool) -> None:
+        """After a step from ``p`` onto ``q`` (``launched``: by a join): end the playing action
+        where it is left or over, record the transition, and start the pending action where
+        ``q`` is the first frame of one of its occurrences."""
+        g = self._graph
         if self._action >= 0:
             if launched:
                 self._end_action("finished" if p >= self._release_frame else "interrupted", q)
@@ -650,20 +590,25 @@ class Sprite:
             # (an action held to a facing starts only once turned, where a turn can be made)
             e = g.end_at[t][q]
             if e:
-                if self._action >= 0:
-                    self._end_action("finished" if p >= self._release_frame else "interrupted", q)
-                self._pending.pop(0)
-                self._target = self._pending[0] if self._pending else -1
-                self._hold_facing = 0
-                self._action = t
-                self._occurrence_start = q
-                self._occurrence_end = e
-                self._release_frame = self._release_frame_of(q, e)
-                self._protected = True
-                self._emit("started", t, q)
+                self._start_action(t, p, q, e)
+
+    def _start_action(self, t: int, p: int, q: int, e: int) -> None:
+        """Start pending action ``t`` at ``q``, the first frame of its occurrence ``[q, e)``."""
+        if self._action >= 0:
+            self._end_action("finished" if p >= self._release_frame else "interrupted", q)
+        self._pending.pop(0)
+        self._target = self._pending[0] if self._pending else -1
+        self._hold_facing = 0
+        self._action = t
+        self._occurrence_start = q
+        self._occurrence_end = e
+        self._release_frame = self._release_frame_of(q, e)
+        self._protected = True
+        self._emit("started", t, q)
 
     def _launch(self, c: int, p: int) -> int:
-        """Begin the morph of choice ``c`` (fork id, DISSOLVE or WRAP) from free node ``p``."""
+        """Begin the morph of choice ``c`` (fork id, DISSOLVE or WRAP) from free node ``p``, adding
+        the a stream's first step to the root motion; returns the b frame now shown."""
         g = self._graph
         if c >= 0:
             a_last = g.fork_src[c]
@@ -690,6 +635,11 @@ class Sprite:
         self._morph_step = 0
         q = base if base > b_floor else b_floor
         self._frame = q
+        rx = g.root_dx
+        if rx is not None and p + 1 <= a_last:  # the a stream steps on; b only jumped
+            t = 1.0 - 1.0 / (self._morph_frames + 1)
+            self._motion_dx += t * self._facing_a() * rx[p + 1]
+            self._motion_dy += t * g.root_dy[p + 1]
         return q
 
     def _facing_a(self) -> int:
@@ -700,7 +650,7 @@ class Sprite:
 
     def _release_frame_of(self, s: int, e: int) -> int:
         """The first node from which leaving occurrence ``[s, e)`` counts as finishing it."""
-        r = s - 1 + math.ceil(self._exit_time * (e - s))
+        r = s - 1 + math.ceil(self._settings.exit_time * (e - s))
         return min(max(r, s), e - 1)
 
     def _end_action(self, kind: str, q: int) -> None:
@@ -797,11 +747,7 @@ class Sprite:
             "format": STATE_FORMAT,
             "version": STATE_VERSION,
             "asset": [g.n, g.fingerprint],
-            "settings": {
-                "random": self._random, "time_scale": self._time_scale, "morph_frames": self._morph_frames,
-                "sigma": self._sigma, "end_window": self._end_window, "exit_time": self._exit_time,
-                "max_pending": self._max_pending, "max_events": self._max_events,
-            },
+            "settings": self._settings.as_dict(),
             "clock": self._clock,
             "acc": self._phase,
             "paused": self._paused,
@@ -831,10 +777,7 @@ class Sprite:
             raise SpriteError("set_state() was called from inside an on_event handler; "
                               "call it from the game loop instead")
         v = CheckedSnapshot(state)
-        old = {name: getattr(self, name) for name in (
-            "_graph", "_morph_frames", "_last_morph_step", "_end_window", "_exit_time", "_sigma", "_random",
-            "_random_options", "_random_fallback", "_time_scale", "_phase_rate", "_update_rate",
-            "_max_pending", "_max_events")}
+        old = {name: getattr(self, name) for name in self._SETTING_SLOTS}
         try:
             self._apply_settings(v.settings)
             v.check_against(self._graph)

@@ -1,6 +1,8 @@
-"""The sprite's settings: their bounds and the checks the constructor, the setters and
-:meth:`~peopletex.Sprite.set_state` share.
+"""The sprite's settings as one frozen type, :class:`SpriteSettings`, with their bounds
+and the checks the constructor, the setters and :meth:`~peopletex.Sprite.set_state` share.
 
+The settings' names are :class:`SpriteSettings`'s fields (:data:`SETTING_NAMES`, the keys
+of a snapshot's ``"settings"``); their defaults are in :mod:`~peopletex.runtime.defaults`.
 Each check raises :class:`~peopletex.errors.SpriteError` naming the setting and
 returns the value as a plain Python bool, int or float. A bad value is quoted in the
 message through :func:`describe`, which names an integer of more than 30 digits by its
@@ -10,12 +12,14 @@ than 4,300 digits, so formatting one in full would raise a plain ValueError inst
 
 from __future__ import annotations
 
+import dataclasses
 import math
 import numbers
 
 import numpy as np
 
 from ..errors import SpriteError
+from . import defaults
 
 __all__ = [
     "MAX_TIME_SCALE",
@@ -27,11 +31,16 @@ __all__ = [
     "check_at_most",
     "check_exit_time",
     "check_bool",
-    "checked_settings",
+    "SpriteSettings",
+    "SETTING_NAMES",
+    "end_window_frames",
 ]
 
 MAX_TIME_SCALE = 100.0  # the fastest playback: footage time per real time
 MAX_END_WINDOW = 60.0  # seconds: the longest window before an occurrence's end
+MAX_MORPH_FRAMES = 1024
+MAX_PENDING = 1 << 20  # the largest max_pending
+MAX_EVENTS = 1 << 30  # the largest max_events
 
 
 def is_int(v) -> bool:
@@ -133,16 +142,79 @@ def check_bool(name, v) -> bool:
     return bool(v)
 
 
-def checked_settings(s: dict) -> dict:
-    """The settings of a sprite (the keys of a snapshot's ``"settings"``), checked in this
-    order and made plain values; the first bad one raises."""
-    return {
-        "random": check_bool("random", s["random"]),
-        "time_scale": check_at_most("time_scale", check_float("time_scale", s["time_scale"]), MAX_TIME_SCALE),
-        "morph_frames": check_int("morph_frames", s["morph_frames"], 1, 1024),
-        "sigma": check_float("sigma", s["sigma"], positive=True, allow_none=True),
-        "end_window": check_at_most("end_window", check_float("end_window", s["end_window"]), MAX_END_WINDOW),
-        "exit_time": check_exit_time(s["exit_time"]),
-        "max_pending": check_int("max_pending", s["max_pending"], 1, 1 << 20),
-        "max_events": check_int("max_events", s["max_events"], 0, 1 << 30),
-    }
+@dataclasses.dataclass(frozen=True, slots=True)
+class SpriteSettings:
+    """A sprite's settings, checked when made (the first bad one raises
+    :class:`~peopletex.errors.SpriteError` naming it) and held as plain values.
+
+    Parameters
+    ----------
+    random
+        With nothing pending, take forks at random as a video texture does,
+        each weighted ``exp(-cost / sigma)`` against 1 for continuing, never
+        into a dead end. False: follow the footage and leave each stretch of
+        it by its cheapest exit.
+    time_scale
+        Playback speed: the footage advances ``asset.fps * time_scale`` frames
+        per second of ``dt``. 0 holds the sprite still while its clock runs.
+    morph_frames
+        Frames of every morph across a join (paper section 3.2's "short,
+        fixed length transition").
+    sigma
+        Random mode's cost scale; None: the median of the asset's positive
+        transition costs (1.0 if there are none).
+    end_window
+        Seconds of footage before the end of a stretch within which an idle
+        sprite takes the cheapest exit.
+    exit_time
+        Fraction of an occurrence after which the sprite may leave it (as
+        Unity's Animator "exit time"): until then a performed action is
+        protected from transitions (unless a new ``perform(queue=False)``
+        lifts that), and leaving at or after it counts as ``finished``. With
+        1.0 every frame of the occurrence is shown plainly first. The baker's
+        exits leave from a little before an occurrence's end, which is why
+        the default is 0.75.
+    max_pending
+        Most actions :meth:`~peopletex.Sprite.perform` may have queued; one more raises.
+    max_events
+        Most undrained events kept; past it the oldest are dropped and counted
+        in :attr:`~peopletex.Sprite.events_dropped`. 0 records no events (unless
+        ``on_event`` is set).
+    """
+
+    random: bool = False
+    time_scale: float = defaults.TIME_SCALE
+    morph_frames: int = defaults.MORPH_FRAMES
+    sigma: float | None = None
+    end_window: float = defaults.END_WINDOW
+    exit_time: float = defaults.EXIT_TIME
+    max_pending: int = defaults.MAX_PENDING
+    max_events: int = defaults.MAX_EVENTS
+
+    def __post_init__(self) -> None:
+        put = object.__setattr__
+        put(self, "random", check_bool("random", self.random))
+        put(self, "time_scale", check_at_most("time_scale", check_float("time_scale", self.time_scale), MAX_TIME_SCALE))
+        put(self, "morph_frames", check_int("morph_frames", self.morph_frames, 1, MAX_MORPH_FRAMES))
+        put(self, "sigma", check_float("sigma", self.sigma, positive=True, allow_none=True))
+        put(self, "end_window", check_at_most("end_window", check_float("end_window", self.end_window), MAX_END_WINDOW))
+        put(self, "exit_time", check_exit_time(self.exit_time))
+        put(self, "max_pending", check_int("max_pending", self.max_pending, 1, MAX_PENDING))
+        put(self, "max_events", check_int("max_events", self.max_events, 0, MAX_EVENTS))
+
+    def replace(self, **changes) -> "SpriteSettings":
+        """These settings with ``changes`` (checked as when made)."""
+        return dataclasses.replace(self, **changes)
+
+    def as_dict(self) -> dict:
+        """The settings by name, in field order: a snapshot's ``"settings"``."""
+        return {name: getattr(self, name) for name in SETTING_NAMES}
+
+
+#: The settings' names, in order.
+SETTING_NAMES: tuple[str, ...] = tuple(f.name for f in dataclasses.fields(SpriteSettings))
+
+
+def end_window_frames(seconds: float, fps: float) -> int:
+    """An end window of ``seconds`` as the whole frames (at least one) a playback graph takes."""
+    return max(1, round(seconds * fps))

@@ -30,7 +30,7 @@ from ..errors import PeopletexError, SpriteError
 from .graph import DISSOLVE, WRAP
 from .phase import ONE, SNAP
 from .rng import MASK64
-from .sprite_settings import checked_settings, describe, is_int
+from .sprite_settings import SETTING_NAMES, SpriteSettings, describe, is_int
 
 __all__ = ["STATE_FORMAT", "STATE_VERSION", "MAX_CLOCK", "STATE_KEYS", "FACING_KEYS", "HOLD_KEY", "SETTING_KEYS",
            "CheckedSnapshot"]
@@ -46,9 +46,7 @@ STATE_KEYS = frozenset(
 )
 FACING_KEYS = frozenset(("facing", "turn"))  # absent from snapshots made before sprites could turn
 HOLD_KEY = "hold"  # optional beside them: absent from snapshots made before perform(facing=) held it
-SETTING_KEYS = frozenset(
-    ("random", "time_scale", "morph_frames", "sigma", "end_window", "exit_time", "max_pending", "max_events")
-)
+SETTING_KEYS = frozenset(SETTING_NAMES)
 
 
 class CheckedSnapshot:
@@ -75,7 +73,7 @@ class CheckedSnapshot:
         if not isinstance(st, dict) or set(st) != SETTING_KEYS:
             raise bad("settings", f"expected a dict with keys {sorted(SETTING_KEYS)}")
         try:
-            self.settings = checked_settings(st)
+            self.settings = SpriteSettings(**st)
         except SpriteError as exc:
             raise bad("settings", str(exc)) from None
         a = s["asset"]
@@ -123,8 +121,8 @@ class CheckedSnapshot:
         p = s["pending"]
         if not isinstance(p, (list, tuple)) or not all(isinstance(x, str) for x in p):
             raise bad("pending", f"expected a list of action names, got {describe(p)}")
-        if len(p) > self.settings["max_pending"]:
-            raise bad("pending", f"{len(p)} actions pending, above max_pending={self.settings['max_pending']}")
+        if len(p) > self.settings.max_pending:
+            raise bad("pending", f"{len(p)} actions pending, above max_pending={self.settings.max_pending}")
         self.pending_names = list(p)
         self.facing, self.turn = s.get("facing", 1), s.get("turn", 0)
         if not is_int(self.facing) or self.facing not in (1, -1):

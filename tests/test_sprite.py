@@ -564,7 +564,7 @@ def test_numpy_numbers_are_accepted_and_snapshots_stay_plain(tiny):
 
 
 def test_splitmix64_reference_values():
-    from peopletex.runtime.rng import below, seed_state, splitmix64_next
+    from reference_rng import below, seed_state, splitmix64_next
 
     s = seed_state(0)
     out = []
@@ -578,7 +578,7 @@ def test_splitmix64_reference_values():
 
 
 def test_random_draws_follow_the_reference_generator(one_fork):
-    from peopletex.runtime.rng import below, splitmix64_next
+    from reference_rng import below, splitmix64_next
 
     g = playback_graph(one_fork, 4, 30)
     options, _ = g.random_tables(1.0)

@@ -101,8 +101,8 @@ def upper_median(stack: np.ndarray) -> np.ndarray:
 
     Found a bit at a time from the top (a radix select): a value's next bit is 1 where fewer
     than ``n // 2 + 1`` samples lie below the value with that bit set. Eight passes of one
-    comparison and one count, a block of pixels at a time: 0.37 s where the partial sort took
-    2.3 to 2.7 s on 60 frames of 1280x720 (docs/baking.md).
+    comparison and one count, a block of pixels at a time, several times faster than the
+    partial sort (measured in docs/baking.md, "Auto's choice and the plate test").
     """
     if stack.dtype != np.uint8 or stack.ndim < 1 or len(stack) == 0:
         raise ValueError(f"upper_median needs a non-empty uint8 stack, got {stack.dtype} {stack.shape}")

@@ -173,8 +173,8 @@ def _reopen(kind, source, fps, size, start, end, has_alpha, roi) -> Footage:
 
 #: FFmpeg's decoding threads for the frames the per-frame pass reads. The pass decodes on a
 #: thread of its own beside the segmentation, which takes far longer per frame, so more decoding
-#: threads win no time, and they cost CPU the other workers need: on the 9,000-frame 720x480
-#: clip one thread took 1.36 to 1.63 ms of CPU a frame, two 1.67 to 1.93 (docs/baking.md).
+#: threads win no time, and they cost CPU the other workers need (measured in docs/baking.md,
+#: "Where the work runs").
 DECODE_THREADS = 1
 
 

@@ -21,7 +21,9 @@ settings were chosen by; ``tests/reference_flow_morph.py`` draws a step with the
 from __future__ import annotations
 
 import math
+import threading
 from collections.abc import Callable, Iterable
+from concurrent.futures import ThreadPoolExecutor
 from typing import NamedTuple
 
 import cv2
@@ -126,33 +128,50 @@ def pair_flow(fa: PlacedFrame, fb: PlacedFrame, mirror_b: bool, dis=None,
     return np.asarray(box, np.float32), grids
 
 
+CHUNK_PAIRS = 256
+"""Pairs whose frames are decoded together (bounds the crops held at once)."""
+
+
 def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], PlacedFrame],
-                progress: Callable[[int], None] | None = None) -> MorphFlows | None:
-    """The flows of ``pairs`` (from :func:`step_pairs`), each frame read once through ``frame``;
-    None where there are no pairs."""
+                progress: Callable[[int], None] | None = None, workers: int = 1) -> MorphFlows | None:
+    """The flows of ``pairs`` (from :func:`step_pairs`), the frames read through ``frame``; None
+    where there are no pairs. ``workers`` threads find the flows (OpenCV's calls release the
+    interpreter's lock); each pair's flow is the same whichever thread finds it."""
     if not pairs:
         return None
-    dis = cv2.DISOpticalFlow_create(FLOW_PRESET)
-    cache: dict[int, PlacedFrame] = {}
-
-    def placed(i: int) -> PlacedFrame:
-        f = cache.get(i)
-        if f is None:
-            f = cache[i] = frame(i)
-        return f
-
     boxes = np.empty((len(pairs), 4), np.float32)
     grids = np.empty((len(pairs), 2, FLOW_GRID, FLOW_GRID, 2), np.float16)
-    for n, (a, b, m) in enumerate(pairs):
-        boxes[n], g = pair_flow(placed(a), placed(b), bool(m), dis)
+    local = threading.local()
+
+    def one(n: int, placed: dict) -> None:
+        dis = getattr(local, "dis", None)
+        if dis is None:
+            dis = local.dis = cv2.DISOpticalFlow_create(FLOW_PRESET)
+        a, b, m = pairs[n]
+        boxes[n], g = pair_flow(placed[a], placed[b], bool(m), dis)
         grids[n] = g
-        if progress is not None:
-            progress(1)
+
+    pool = ThreadPoolExecutor(max_workers=workers) if workers > 1 else None
+    try:
+        for lo in range(0, len(pairs), CHUNK_PAIRS):
+            todo = range(lo, min(lo + CHUNK_PAIRS, len(pairs)))
+            placed = {f: frame(f) for n in todo for f in pairs[n][:2]}
+            if pool is None:
+                for n in todo:
+                    one(n, placed)
+            else:
+                for fut in [pool.submit(one, n, placed) for n in todo]:
+                    fut.result()
+            if progress is not None:
+                progress(len(todo))
+    finally:
+        if pool is not None:
+            pool.shutdown(wait=True, cancel_futures=True)
     arr = np.asarray(pairs, np.int32).reshape(-1, 3)
     for v in (arr, boxes, grids):
         v.flags.writeable = False
     return MorphFlows(arr, boxes, grids)
 
 
-__all__ = ["FLOW_GRID", "FLOW_MARGIN", "FLOW_SIDE", "MORPH_FRAMES", "PlacedFrame", "morph_flows", "pair_flow",
+__all__ = ["CHUNK_PAIRS", "FLOW_GRID", "FLOW_MARGIN", "FLOW_SIDE", "MORPH_FRAMES", "PlacedFrame", "morph_flows", "pair_flow",
            "step_pairs"]

@@ -360,7 +360,8 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
                 flows = morph_flows(pairs, lambda i: PlacedFrame(writer.read_frame(i), int(placement[i, 0]),
                                                                  int(placement[i, 1]), float(anchors[i, 2]),
                                                                  float(anchors[i, 3])),
-                                    progress=bar.update if bar is not None else None)
+                                    progress=bar.update if bar is not None else None,
+                                    workers=local_workers(opts.workers))
             finally:
                 if bar is not None:
                     bar.close()

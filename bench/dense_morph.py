@@ -44,6 +44,7 @@ import joins  # noqa: E402  (bench/joins.py: playback, drawing and the ghost rat
 
 CLIPS = ("walk_wall", "lateral_raise", "r-dancer", "t-mixed")
 EMPTY = np.zeros((0, 8), np.float32)
+ITERATIONS = 1  # fixed-point steps of the backward warp (--iterations)
 PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
            "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
 
@@ -92,9 +93,13 @@ def warped(frames: joins.Frames, view: MorphView, g: joins.Grid, flow: Flow) -> 
     """The morph view drawn with a dense warp from ``flow`` instead of its lines."""
     t = view.t
     sx = -g.x if view.mirrored else g.x  # the whole view mirrored: the renderer's flip
-    fa, fb = flow.at(flow.ab, sx, g.y), flow.at(flow.ba, sx, g.y)
-    a = frame_anchored(*frames.crop(view.frame_a, 0), sx - t * fa[..., 0], g.y - t * fa[..., 1])
-    bx, by = sx - (1 - t) * fb[..., 0], g.y - (1 - t) * fb[..., 1]
+    ax, ay = sx, g.y
+    bx, by = sx, g.y
+    for _ in range(ITERATIONS):  # the point p with p + t F(p) = X, by fixed-point steps from X
+        fa, fb = flow.at(flow.ab, ax, ay), flow.at(flow.ba, bx, by)
+        ax, ay = sx - t * fa[..., 0], g.y - t * fa[..., 1]
+        bx, by = sx - (1 - t) * fb[..., 0], g.y - (1 - t) * fb[..., 1]
+    a = frame_anchored(*frames.crop(view.frame_a, 0), ax, ay)
     b = frame_anchored(*frames.crop(view.frame_b, 0), -bx if view.mirror_b else bx, by)
     return (1 - t) * a + t * b
 
@@ -158,7 +163,11 @@ def main() -> int:
     ap.add_argument("--morphs", type=int, default=30, help="played morphs drawn per clip (default 30)")
     ap.add_argument("--seeds", type=int, default=2, help="random sprites and tries of each action (default 2)")
     ap.add_argument("--preset", choices=sorted(PRESETS), default="medium", help="DIS preset (default medium)")
+    ap.add_argument("--iterations", type=int, default=1, help="fixed-point steps of the backward warp: 1 reads "
+                    "the flow at the output point, more solve p + t F(p) = X (default 1)")
     args = ap.parse_args()
+    global ITERATIONS
+    ITERATIONS = args.iterations
     warnings.simplefilter("ignore")
     print(f"ghost ratio of played morphs (flow canvas {args.side} px, grid {args.grid or 'whole'}, DIS {args.preset})")
     print(f"{'clip':16s} {'morphs':>6s} {'lines':>6s} {'none':>6s} {'join flow':>9s} {'step flow':>9s} {'ms a flow':>9s}")

@@ -27,9 +27,12 @@ Figures, per clip:
   asset): what plain playback would show over that span; **fallback** the
   share that are the dead-end wrap or the straight dissolve; **b2b** the share
   launched straight from the end of another morph, no plain frame between;
+- **flow**: the share of the drawn morph steps drawn with their pair's baked flow (the rest with
+  their lines: no flow was baked for that pair, or ``--lines``);
 - **ghost**: for up to 40 played morphs (evenly spread), the semi-transparent
   share (0.1 < alpha < 0.9 over alpha > 0.5) of the middle morph frames
-  (0.25 < t < 0.75) drawn with the numpy reference of the renderer's morph,
+  (0.25 < t < 0.75) drawn with the numpy reference of the renderer's morph
+  (``runtime/morph_reference.py`` with lines, ``tests/reference_flow_morph.py`` with a flow),
   over the mean share of the two frames each blends drawn alone; the mean
   ratio over the morphs (1: no more soft pixels than the frames themselves);
 - **jump**: with the sprite held at one spot (drawn anchored at the feet), the
@@ -51,7 +54,7 @@ checkerboard, the feet point marked (a cross at the anchor), captioned with the
 join's asset frames ``src->dst``, its kind and IoU.
 
 Usage: python bench/joins.py [--set tune|report|shared|all] [--out DIR] [--rebake]
-                             [--bake KEY=VALUE ...] [--seeds N] [--sheet DIR]
+                             [--bake KEY=VALUE ...] [--seeds N] [--sheet DIR] [--lines]
 """
 
 from __future__ import annotations
@@ -80,6 +83,9 @@ from peopletex.runtime.views import FrameView, MorphView  # noqa: E402
 
 import joins_footage  # noqa: E402  (the generated sets, beside this script)
 
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_flow_morph import flow_morph_anchored  # noqa: E402  (a step drawn with its baked flow)
+
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
 SHARED_CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4")
 GATE = 0.6  # an IoU below this is a join between unlike silhouettes
@@ -89,6 +95,7 @@ PERFORM_AFTER = 30.0  # a performing sprite first runs at random for up to this 
 MAX_DRAWN = 40  # played morphs drawn per clip
 SIDE = 112  # the drawing grid: at most this many points a side
 FALLBACKS = ("wrap", "dissolve")
+USE_FLOWS = True  # draw a morph step with its pair's baked flow where the asset has one (--lines: never)
 
 
 # --------------------------------------------------------------------------- frames
@@ -105,6 +112,7 @@ class Frames:
         self._masks: dict[int, tuple] = {}
         self._centres: dict[int, tuple[float, float] | None] = {}
         self._crops: dict[int, tuple] = {}
+        self.steps = [0, 0]  # morph steps drawn with their lines, with a baked flow
 
     def _decode(self, i: int) -> None:
         p = self.asset.placement(i)
@@ -349,6 +357,12 @@ def draw(frames: Frames, view, g: Grid) -> np.ndarray:
         return frame_anchored(*frames.crop(view.frame, g.level), sx, g.y, texel=texel)
     ca, oa, pa = frames.crop(view.frame_a, g.level)
     cb, ob, pb = frames.crop(view.frame_b, g.level)
+    flows = frames.asset.morph_flows if USE_FLOWS else None
+    i = flows.find(view.frame_a, view.frame_b, view.mirror_b) if flows is not None else -1
+    frames.steps[i >= 0] += 1
+    if i >= 0:
+        return flow_morph_anchored(ca, oa, pa, cb, ob, pb, flows.boxes[i], flows.grids[i].astype(np.float32),
+                                   view.t, sx, g.y, mirror_b=view.mirror_b, texel=texel)
     return morph_anchored(ca, oa, pa, cb, ob, pb, view.lines, view.t, sx, g.y, mirror_b=view.mirror_b,
                           texel=texel)
 
@@ -518,6 +532,7 @@ def clip_figures(asset_path: Path, seeds: int, sheet_path: Path | None) -> dict:
             "off_med": float(np.median(offs)) * pct if offs else None,
             "reach": reach, "actions": len(rec.tries),
             "drawn": len(drawn),
+            "flow": frames.steps[1] / sum(frames.steps) if sum(frames.steps) else None,
         }
 
 
@@ -532,6 +547,7 @@ COLUMNS = [  # key, header, width, format
     ("footage<", "ftg<.6", 6, "{:.2f}"),
     ("fallback", "fallbk", 6, "{:.2f}"),
     ("back_to_back", "b2b", 5, "{:.2f}"),
+    ("flow", "flow", 5, "{:.2f}"),
     ("ghost", "ghost", 6, "{:.2f}"),
     ("jump_max", "jump%max", 8, "{:.1f}"),
     ("jump_med", "med", 5, "{:.1f}"),
@@ -574,7 +590,7 @@ def mean_figures(figs: list[dict]) -> dict | None:
     if not figs:
         return None
     out: dict = {}
-    for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "ghost",
+    for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "flow", "ghost",
                 "jump_max", "jump_med", "plain_p99", "off_max", "off_med", "reach", "actions"):
         vals = [f[key] for f in figs if f.get(key) is not None]
         out[key] = float(np.mean(vals)) if vals else None
@@ -614,7 +630,11 @@ def main() -> int:
                     help="a bake option (a Python literal), repeatable: --bake join_overlap=0.5")
     ap.add_argument("--seeds", type=int, default=4, help="random sprites, and tries of each action (default 4)")
     ap.add_argument("--sheet", help="write a contact sheet of played joins per clip into this folder")
+    ap.add_argument("--lines", action="store_true", help="draw every morph step with its lines, even where "
+                    "the asset holds a flow for it")
     args = ap.parse_args()
+    global USE_FLOWS
+    USE_FLOWS = not args.lines
     out = Path(args.out)
     out.mkdir(parents=True, exist_ok=True)
     options = dict(args.bake)

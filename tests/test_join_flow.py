@@ -287,3 +287,19 @@ def test_a_bake_stores_a_flow_for_every_pair_its_morphs_show(baked_pair):
     with peopletex.load(without.path) as asset:
         assert asset.morph_flows is None and asset.bake_settings["join_flow"] is False
         assert len(asset.transitions) == len(with_flows.transitions)
+
+
+def test_the_flows_are_the_same_found_on_one_thread_or_several(baked_pair):
+    from peopletex.bake.join_flow import morph_flows
+
+    with peopletex.load(baked_pair[0].path) as asset:
+        want = asset.morph_flows
+
+        def frame(f):
+            p = asset.placement(f)
+            return PlacedFrame(np.asarray(asset.frame(f)), p.x, p.y, p.feet_x, p.feet_y)
+
+        pairs = [tuple(p) for p in want.pairs.tolist()][:40]
+        one, two = morph_flows(pairs, frame, workers=1), morph_flows(pairs, frame, workers=3)
+        assert one.grids.tobytes() == two.grids.tobytes() and one.boxes.tobytes() == two.boxes.tobytes()
+        assert one.grids.tobytes() == want.grids[:40].tobytes()

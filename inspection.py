@@ -101,6 +101,8 @@ def describe(asset: Asset) -> dict:
         "join_overlap": asset.bake_settings.get("join_overlap"),
         "unplayable_actions": [name for name in asset.actions if not any(
             any(a <= s and e <= b for a, b in asset.graph_segments) for s, e in asset.action(name).occurrences)],
+        "morph_flows": ({"pairs": len(asset.morph_flows), "grid": list(asset.morph_flows.grid_shape)}
+                        if asset.morph_flows is not None else None),
         "features": sorted(asset.features),
         "pose_frames": int(asset.pose.found.sum()) if asset.pose is not None else None,
         "root_motion_px": (float(np.abs(np.asarray(asset.root_motion[:, 0], np.float64)).sum())
@@ -167,6 +169,10 @@ def format_text(d: dict) -> str:
     gate = d.get("join_overlap")
     gate_text = ("no join between people overlapping under " f"{gate:g} at the feet" if gate else
                  "no join gate")
+    flows = d.get("morph_flows")
+    out.append("morph flows: " + ("none (every morph is drawn with its lines)" if flows is None else
+                                  f"{_n(flows['pairs'], 'pair')} of frames, {flows['grid'][0]}x{flows['grid'][1]} "
+                                  "grids (a morph step whose pair has one is drawn with it)"))
     out.append(f"transitions ({d['transitions']}; {gate_text}; playing frame FROM, the next frame may be TO):")
     if not d["transition_table"]:
         out.append("  (none)")

@@ -108,6 +108,23 @@ def test_actions_outside_the_playable_graph_and_the_join_gate_are_named(tmp_path
     out = capsys.readouterr().out
     assert "not playable" in out and "bow" in out.split("not playable")[1].splitlines()[0]
     assert "no join between people overlapping under 0.6 at the feet" in out
+    assert d["morph_flows"] is None and "morph flows: none" in out
+
+
+def test_inspect_counts_the_morph_flows(tmp_path, capsys):
+    frames = [np.full((4, 3, 4), 200, np.uint8)] * 3
+    header = {"fps": 10, "source_size": [16, 16], "placement": [[1, 1, 3, 4]] * 3,
+              "morph_flows": {"pairs": [[0, 1, 0], [1, 2, 1]], "boxes": [[-3, -5, 3, 1]] * 2,
+                              "grids": np.zeros((2, 2, 5, 4, 2), np.float32)}}
+    path = tmp_path / "f.ptex"
+    with AssetWriter(path, "png") as w:
+        for f in frames:
+            w.add_frame(f)
+        w.finish(header)
+    assert main(["inspect", str(path), "--json"]) == 0
+    assert json.loads(capsys.readouterr().out)["morph_flows"] == {"pairs": 2, "grid": [5, 4]}
+    assert main(["inspect", str(path)]) == 0
+    assert "morph flows: 2 pairs of frames, 5x4 grids" in capsys.readouterr().out
 
 
 def test_empty_asset(tmp_path, capsys):

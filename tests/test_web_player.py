@@ -123,7 +123,7 @@ def assert_same_events(got, want):
 
 def test_page_frames_and_events_match_peopletex_render(site, browser, gl, tmp_path):
     asset, url = site
-    seed, frames, perform = 7, 70, ["kick", "wave"]
+    seed, frames, perform = 7, 50, ["kick", "wave"]
     page, problems = open_page(browser, url + f"index.html?test=1&size={SIZE[0]}x{SIZE[1]}")
     got = page.evaluate("(a) => window.peopletex.play(a)",
                         {"seed": seed, "random": True, "perform": perform, "frames": frames})

@@ -625,7 +625,9 @@ export class SpriteRenderer {
     if (!framed.length) return;
     // runtime/renderer.py's placed_pairs: lines relative to each frame's feet, blended at t,
     // pairs with a line shorter than minLineLength left out.
-    const ta = d.anchors[view.frameA], tb = d.anchors[view.frameB];
+    // (a frame without pixels has no feet: its lines come out NaN and are left out, as in Python)
+    const none4 = [NaN, NaN, NaN, NaN];
+    const ta = d.anchors[view.frameA] || none4, tb = d.anchors[view.frameB] || none4;
     const t = view.t, u = 1.0 - t;
     const flat = [];
     const mids = [];

@@ -50,7 +50,7 @@ class ExportResult:
         sizes = ", ".join(f"{w}x{h}" for w, h in self.pages) or "none"
         return (f"wrote {self.path}: {self.frames} frames on {len(self.pages)} atlas page(s) ({sizes}), "
                 f"{len(self.actions)} actions; to play it in a browser: "
-                f"cd {self.path} && python -m http.server, then open http://127.0.0.1:8000/")
+                f"cd {self.path} && python -m http.server --bind 127.0.0.1, then open http://127.0.0.1:8000/")
 
 
 def _check_max_page(max_page) -> int:

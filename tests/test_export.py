@@ -254,7 +254,7 @@ def test_cli_export_and_a_subset_of_actions(asset, tmp_path, capsys):
     out = tmp_path / "cli"
     assert main(["export", str(asset.path), "-o", str(out), "--actions", "kick"]) == 0
     printed = capsys.readouterr().out
-    assert "python -m http.server" in printed and str(out) in printed
+    assert "python -m http.server --bind 127.0.0.1" in printed and str(out) in printed
     doc = json.loads((out / "sprite.json").read_text())
     assert [a["name"] for a in doc["actions"]] == ["kick"] and len(doc["playback"]["actions"]) == 1
     assert json.loads((out / "atlas-0.json").read_text())["animations"].keys() == {"kick"}

@@ -208,3 +208,48 @@ def test_export_copies_the_player_unchanged(site, tmp_path):
     assert "http://" not in text and "https://" not in text and "//cdn" not in text, \
         "the player loads nothing from the network"
     shutil.rmtree(out)
+
+
+def test_page_draws_as_the_numpy_reference(site, browser):
+    """Single views drawn by the page against runtime/morph_reference.py (what the renderer's
+    shaders are held to): still frames as filmed and mirrored, morphs with lines, across the
+    mirrored join (frame b its mirror image) and as the mirrored sprite, and a cross-dissolve."""
+    from peopletex.runtime.graph import playback_graph
+    from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied, sprite_grid, to_uint8
+    from peopletex.runtime.stage import stage_for
+
+    asset, url = site
+    page, problems = open_page(browser, url + f"index.html?test=1&size={SIZE[0]}x{SIZE[1]}")
+    g = playback_graph(asset, 4, 10)
+    mirror = g.fork_mirror.index(True)
+    fork = next(i for i, f in enumerate(g.forks) if f.kind == "fork")
+    views = [dict(frame=3, mirrored=False), dict(frame=17, mirrored=True)]
+    for fid, t, mirrored in ((fork, 0.4, False), (mirror, 0.6, False), (mirror, 0.2, True)):
+        f = g.forks[fid]
+        a, b = f.src - 1, max(f.dst - 2, f.bstart)
+        views.append(dict(frameA=a, frameB=b, t=t, lines=g.step_lines(fid, a, b).tolist(), mirrored=mirrored,
+                          mirrorB=f.kind == "mirror"))
+    views.append(dict(frameA=10, frameB=30, t=0.5, lines=[], mirrored=False, mirrorB=False))
+    st = stage_for(asset, SIZE)
+
+    def placed(i):
+        p = asset.placement(i)
+        return premultiplied(np.asarray(asset.frame(i))), (p.x, p.y), (p.feet_x, p.feet_y)
+
+    for v in views:
+        got = page.evaluate("(v) => window.peopletex.drawView(v)", v)
+        got = np.frombuffer(base64.b64decode(got), np.uint8).reshape(SIZE[1], SIZE[0], 4).astype(int)
+        gx, gy = sprite_grid(SIZE, (st.x, st.y), st.scale, v["mirrored"])
+        if "frame" in v:
+            want = frame_anchored(*placed(v["frame"]), gx, gy)
+        else:
+            ca, oa, fa = placed(v["frameA"])
+            cb, ob, fb = placed(v["frameB"])
+            want = morph_anchored(ca, oa, fa, cb, ob, fb, np.array(v["lines"]).reshape(-1, 8), v["t"], gx, gy,
+                                  mirror_b=v["mirrorB"])
+        want = to_uint8(want).astype(int)
+        assert (want[..., 3] > 0).sum() > 200, f"{v}: the reference draws the person"
+        diff = np.abs(got - want)
+        assert diff.max() <= 2, f"{ {k: v[k] for k in v if k != 'lines'} }: {diff.max()} levels from the reference"
+    page.close()
+    assert problems == []

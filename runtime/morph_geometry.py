@@ -34,23 +34,33 @@ class MorphSetup(NamedTuple):
 
 def stack_lines(lines_list, frames_a, frames_b) -> tuple[np.ndarray, np.ndarray]:
     """The morphs' lines, each (L, 8), checked and stacked: (R, 8) float64 and each row's morph."""
-    arrays = []
-    for k, lines in enumerate(lines_list):
-        arr = lines if isinstance(lines, np.ndarray) else np.asarray(lines, dtype=np.float64)
-        if arr.ndim != 2 or arr.shape[1] != 8:
-            if arr.size == 0:
+    rows = None
+    if lines_list:
+        try:  # every morph's lines an (L, 8) array: one call
+            rows = np.concatenate(lines_list, axis=0, dtype=np.float64)
+        except (ValueError, TypeError):
+            rows = None
+        if rows is not None and (rows.ndim != 2 or rows.shape[1] != 8):
+            rows = None
+    if rows is None:  # one by one, to say which is wrong or to take empty lines of any shape
+        arrays = []
+        for lines in lines_list:
+            arr = np.asarray(lines, dtype=np.float64)
+            if arr.ndim != 2 or arr.shape[1] != 8:
+                if arr.size != 0:
+                    raise AssetError(f"morph lines must have shape (L, 8), got {arr.shape}")
                 arr = arr.reshape(0, 8)
-            else:
-                raise AssetError(f"morph lines must have shape (L, 8), got {arr.shape}")
-        if len(arr) > MAX_MORPH_LINES:
-            raise AssetError(
-                f"a morph from frame {int(frames_a[k])} to {int(frames_b[k])} has {len(arr)} line pairs; "
-                f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
-            )
-        arrays.append(arr)
-    counts = np.fromiter((len(a) for a in arrays), dtype=np.int64, count=len(arrays))
-    rows = np.concatenate(arrays, axis=0, dtype=np.float64) if arrays else np.zeros((0, 8))
-    owner = np.repeat(np.arange(len(arrays)), counts)
+            arrays.append(arr)
+        lines_list = arrays
+        rows = np.concatenate(arrays, axis=0) if arrays else np.zeros((0, 8))
+    counts = np.fromiter(map(len, lines_list), dtype=np.int64, count=len(lines_list))
+    if len(counts) and counts.max() > MAX_MORPH_LINES:
+        k = int(np.argmax(counts > MAX_MORPH_LINES))
+        raise AssetError(
+            f"a morph from frame {int(frames_a[k])} to {int(frames_b[k])} has {int(counts[k])} line pairs; "
+            f"the renderer takes at most {MAX_MORPH_LINES}: bake with fewer morph lines"
+        )
+    owner = np.repeat(np.arange(len(counts)), counts)
     bad = ~np.isfinite(rows).all(axis=1)
     if bad.any():
         k = int(owner[np.argmax(bad)])

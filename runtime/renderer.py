@@ -60,6 +60,13 @@ _BATCH_INTS = 8
 _BATCH_BYTES = 4 * (_BATCH_FLOATS + _BATCH_INTS)
 _PAIRS_PER_ROW = 64  # line pairs per row of the line texture
 
+#: A run of instances whose share of morphs is at least this draws with the morphs' first line pairs
+#: as flat inputs (``FLAT_PAIRS`` in ``shaders/batch.frag``): a morph's fragments then read them
+#: faster than from the line texture, but software GL sets up every flat input of every triangle of
+#: the run on the drawing thread, still frames' too. Chosen by ``bench/render.py``'s table in
+#: docs/renderer.md ("Batches").
+FLAT_MORPH_SHARE = 0.5
+
 
 #: Octaves a sprite must shrink past a level's own scale before it reads that level:
 #: ``floor(log2(1 / scale) - DETAIL_BIAS)``. Bilinear sampling of block means blurs over two
@@ -439,10 +446,12 @@ class Renderer:
             caches[kk] = self.cache(cols.assets[a], lv)
         runs = []
         whole: dict[int, np.ndarray] = {}  # cache key -> the distinct frames of all its items, when they fit
+        pairs = np.stack([frame_a, frame_b], axis=1)
         for kk, cache in caches.items():
-            mine = key == kk
-            frames = np.unique(np.concatenate([frame_a[mine & live_a], frame_b[mine & live_b]]))
-            if len(frames) <= cache.capacity:
+            mine = (key == kk) if len(caches) > 1 else np.ones(k, bool)
+            asked = pairs[np.stack([mine & live_a, mine & live_b], axis=1)]  # in item order, a before b
+            frames = cache._wanted(asked)
+            if np.count_nonzero(~cache._empty[frames]) <= cache.capacity:
                 whole[kk] = frames
         for s, e in zip(starts.tolist(), ends.tolist()):
             kk = int(key[s])
@@ -455,11 +464,11 @@ class Renderer:
             for i in range(s, e):
                 new = {int(f) for f, ok in ((frame_a[i], live_a[i]), (frame_b[i], live_b[i])) if ok} - live
                 if live and len(live) + len(new) > cache.capacity:
-                    runs.append((kk, begin, i, sorted(live)))
+                    runs.append((kk, begin, i, np.array(sorted(live), np.int64)))
                     begin, live = i, set()
                 live |= new
-            runs.append((kk, begin, e, sorted(live)))
-        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_b, constants)
+            runs.append((kk, begin, e, np.array(sorted(live), np.int64)))
+        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants)
 
     def _draw_plan(self, plan: _Plan | None, target_size) -> DrawStats:
         stats = DrawStats()
@@ -468,19 +477,25 @@ class Renderer:
         before = {kk: _copy_stats(c.stats) for kk, c in plan.caches.items()}
         layers_lut: dict[int, np.ndarray] = {}
         for kk, frames in plan.whole.items():  # every frame of a cache that holds them all, uploaded first
-            layers_lut[kk] = _lut(plan.caches[kk].prepare(frames.tolist()), plan.caches[kk].frame_count)
-        prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines())
+            layers_lut[kk] = plan.caches[kk].prepare_slots(frames).copy()
         lines_tex = self._upload_lines(plan.constants)
-        prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
-        prog["u_weights"].value = (self.morph_params.a, self.morph_params.b)
-        prog["u_frames"].value = 0
-        prog["u_lines"].value = 1
         lines_tex.use(1)
+        ready: set[int] = set()
         for n, (kk, s, e, frames) in enumerate(plan.runs):
             cache = plan.caches[kk]
-            lut = layers_lut[kk] if frames is None else _lut(cache.prepare(frames), cache.frame_count)
+            # A run mostly of morphs hands their first pairs to the fragments as flat inputs; in the
+            # rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
+            flat = self._flat_lines if np.count_nonzero(plan.ints[s:e, 6] >= 0) >= FLAT_MORPH_SHARE * (e - s) else 0
+            prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat))
+            if id(prog) not in ready:
+                prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
+                prog["u_weights"].value = (self.morph_params.a, self.morph_params.b)
+                prog["u_frames"].value = 0
+                prog["u_lines"].value = 1
+                ready.add(id(prog))
+            lut = layers_lut[kk] if frames is None else cache.prepare_slots(frames)
             ints = plan.ints[s:e]
-            ints[:, 4] = lut[plan.frame_a[s:e]]
+            ints[:, 4] = np.where(plan.live_a[s:e], lut[plan.frame_a[s:e]], 0)
             ints[:, 5] = np.where(plan.live_b[s:e], lut[plan.frame_b[s:e]], 0)
             data = np.concatenate([plan.floats[s:e].astype(np.float32), ints.view(np.float32)], axis=1)
             vao = self._batch_vao(prog, n, data.nbytes)
@@ -497,10 +512,10 @@ class Renderer:
             stats.upload_s += s1.upload_s - s0.upload_s
         return stats
 
-    def _batch_defines(self) -> dict:
+    def _batch_defines(self, flat: int) -> dict:
         """The batch program's #defines: the line pairs read as flat inputs, and whether the weight's
         exponent b is 2 (``line_weight`` in ``batch.frag``)."""
-        defines = {"FLAT_PAIRS": self._flat_lines}
+        defines = {"FLAT_PAIRS": flat}
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
         return defines
@@ -779,16 +794,9 @@ class _Plan(NamedTuple):
     ints: np.ndarray    #: (K, 8) their integer values (in_sizes, in_info; layers filled in per run)
     frame_a: np.ndarray
     frame_b: np.ndarray
+    live_a: np.ndarray  #: (K,) frame a (the still frame) has a crop
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
     constants: np.ndarray  #: (G, 24) the morphs' line pairs' constants
-
-
-def _lut(layers: dict, frames: int) -> np.ndarray:
-    """A cache's frame -> slot map as an array over the asset's frames."""
-    lut = np.zeros(frames, np.int32)
-    if layers:
-        lut[np.fromiter(layers.keys(), np.int64, len(layers))] = np.fromiter(layers.values(), np.int64, len(layers))
-    return lut
 
 
 def _copy_stats(s):

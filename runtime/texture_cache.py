@@ -157,8 +157,14 @@ class TextureCache:
             self.texture.filter = (_nearest(), _nearest())
             self.texture.repeat_x = False
             self.texture.repeat_y = False
-        self._lru: OrderedDict[int, int] = OrderedDict()  # frame -> slot, oldest first
-        self._free = list(range(self.capacity - 1, -1, -1))
+        # The LRU as arrays, so that a draw of many frames is a few numpy calls: each frame's slot
+        # (-1: not resident), each slot's frame (-1: free), and when each resident frame was last needed.
+        self._empty = (self._sizes == 0).any(axis=1) if self.frame_count else np.zeros(0, bool)
+        self._slot = np.full(self.frame_count, -1, np.int64)
+        self._owner = np.full(self.capacity, -1, np.int64)
+        self._stamp = np.zeros(self.frame_count, np.int64)
+        self._clock = 0
+        self._count = 0  # resident frames
         self._ahead: OrderedDict[int, object] = OrderedDict()  # frame -> Future of its decode, oldest first
         self.stats = CacheStats()
 
@@ -177,16 +183,18 @@ class TextureCache:
     @property
     def resident(self) -> tuple[int, ...]:
         """Frames on the GPU now, least recently used first."""
-        return tuple(self._lru)
+        frames = self._owner[self._owner >= 0]
+        return tuple(frames[np.argsort(self._stamp[frames], kind="stable")].tolist())
 
     @property
     def fill(self) -> float:
         """How full the cache is: resident frames over slots (0 to 1)."""
-        return len(self._lru) / self.capacity
+        return self._count / self.capacity
 
     def slot_of(self, frame: int) -> int | None:
         """The slot holding ``frame``, or None when it is not resident (no upload)."""
-        return self._lru.get(frame)
+        slot = int(self._slot[self._check(frame)])
+        return None if slot < 0 else slot
 
     def _check(self, frame) -> int:
         if not isinstance(frame, (int, np.integer)) or not 0 <= frame < self.frame_count:
@@ -218,42 +226,64 @@ class TextureCache:
             A frame index outside the asset, or a frame that does not decode
             to its placement's size.
         """
-        wanted = []
-        seen = set()
-        for f in frames:
-            f = self._check(f)
-            if f not in seen:
-                seen.add(f)
-                wanted.append(f)
-        layers = {f: 0 for f in wanted if self.is_empty(f)}
-        live = [f for f in wanted if f not in layers]
+        wanted = self._wanted(frames)
+        slots = self.prepare_slots(wanted)
+        return dict(zip(wanted.tolist(), np.where(self._empty[wanted], 0, slots[wanted]).tolist()))
+
+    def _wanted(self, frames) -> np.ndarray:
+        """``frames`` checked, each once, in the order first asked."""
+        if isinstance(frames, np.ndarray) and frames.dtype.kind in "iu":
+            arr = frames.astype(np.int64, copy=False).ravel()
+        else:
+            frames = list(frames)
+            if not all(isinstance(f, (int, np.integer)) and not isinstance(f, bool) for f in frames):
+                for f in frames:
+                    self._check(f)
+            arr = np.array(frames, dtype=np.int64).reshape(-1)
+        bad = (arr < 0) | (arr >= self.frame_count)
+        if bad.any():
+            self._check(int(arr[np.argmax(bad)]))
+        if len(arr) < 2:
+            return arr
+        distinct, first = np.unique(arr, return_index=True)
+        return arr if len(distinct) == len(arr) else distinct[np.argsort(first)]
+
+    def prepare_slots(self, frames) -> np.ndarray:
+        """:meth:`prepare` for an array of frames (checked, each once: see :meth:`_wanted`), without
+        the dict: returns the cache's frame -> slot table over all the asset's frames, right for
+        every non-empty frame asked for (read it before the next prepare)."""
+        wanted = frames if isinstance(frames, np.ndarray) else self._wanted(frames)
+        live = wanted[~self._empty[wanted]]
         if len(live) > self.capacity:
             raise RenderError(
                 f"one draw needs {len(live)} distinct frames but the texture cache holds "
                 f"{self.capacity}; draw fewer sprites at once or make the cache larger"
             )
-        missing = []
-        for f in live:
-            if f in self._lru:
-                self._lru.move_to_end(f)
-                self.stats.hits += 1
-            else:
-                missing.append(f)
-                self.stats.misses += 1
-        images = self._decode(missing)  # before any slot changes hands, so a bad frame leaves the cache intact
-        # Every needed resident frame is now at the young end, so eviction from
-        # the old end never takes one of them.
-        for f in missing:
-            if self._free:
-                slot = self._free.pop()
-            else:
-                _, slot = self._lru.popitem(last=False)
-                self.stats.evictions += 1
-            self._lru[f] = slot
-        self._upload(missing, images)
-        for f in live:
-            layers[f] = self._lru[f]
-        return layers
+        hit = self._slot[live] >= 0
+        hits, missing = live[hit], live[~hit]
+        self.stats.hits += len(hits)
+        self.stats.misses += len(missing)
+        images = self._decode(missing.tolist())  # before any slot changes hands, so a bad frame leaves the cache intact
+        # The needed resident frames become the youngest, in the order asked, then the new ones.
+        self._stamp[hits] = self._clock + np.arange(len(hits))
+        self._clock += len(hits)
+        if len(missing):
+            free = np.flatnonzero(self._owner < 0)[: len(missing)]  # free slots, lowest first
+            evict = len(missing) - len(free)
+            if evict:
+                frames_in = self._owner[self._owner >= 0]
+                oldest = frames_in[np.argsort(self._stamp[frames_in], kind="stable")[:evict]]
+                taken = self._slot[oldest]
+                self._slot[oldest] = -1
+                self.stats.evictions += evict
+                free = np.concatenate([free, taken])
+            self._slot[missing] = free
+            self._owner[free] = missing
+            self._stamp[missing] = self._clock + np.arange(len(missing))
+            self._clock += len(missing)
+            self._count += len(missing) - evict
+        self._upload(missing.tolist(), images)
+        return self._slot
 
     def prefetch(self, frames) -> int:
         """Begin decoding frames a later draw will need, on the shared decode pool.
@@ -268,7 +298,7 @@ class TextureCache:
         started = 0
         for f in frames:
             f = self._check(f)
-            if f in self._lru or f in self._ahead or self.is_empty(f):
+            if self._slot[f] >= 0 or f in self._ahead or self._empty[f]:
                 continue
             if len(self._ahead) >= PREFETCH_LIMIT:
                 _, old = self._ahead.popitem(last=False)
@@ -310,7 +340,7 @@ class TextureCache:
         t0 = time.perf_counter()
         for f, img in zip(frames, images):
             h, w = img.shape[:2]
-            self.texture.write(np.ascontiguousarray(img), viewport=(0, 0, self._lru[f], w, h, 1))
+            self.texture.write(np.ascontiguousarray(img), viewport=(0, 0, int(self._slot[f]), w, h, 1))
             self.stats.upload_bytes += img.nbytes
         self.stats.uploads += len(frames)
         self.stats.upload_s += time.perf_counter() - t0
@@ -330,8 +360,9 @@ class TextureCache:
         for fut in self._ahead.values():
             fut.cancel()
         self._ahead.clear()
-        self._lru.clear()
-        self._free = list(range(self.capacity - 1, -1, -1))
+        self._slot[:] = -1
+        self._owner[:] = -1
+        self._count = 0
 
     def release(self) -> None:
         """Free the GPU texture; the cache is unusable afterwards."""
@@ -343,7 +374,7 @@ class TextureCache:
     def __repr__(self) -> str:
         return (
             f"TextureCache(level={self.level}, slots={self.capacity}, slot_size={self.slot_size[0]}x{self.slot_size[1]}, "
-            f"resident={len(self._lru)} ({self.fill:.0%} of {self.nbytes / 2**20:.1f} MiB), "
+            f"resident={self._count} ({self.fill:.0%} of {self.nbytes / 2**20:.1f} MiB), "
             f"hit rate {self.stats.hit_rate:.0%})"
         )
 

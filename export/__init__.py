@@ -77,7 +77,7 @@ def _check_output(out: Path) -> Path:
     """The folder to write, refused when it cannot be one (see :func:`export_sprite`)."""
     if out.exists() and not out.is_dir():
         raise ExportError(f"-o {out}: is a file, not a folder; give a folder to write the export into")
-    parent = out.absolute().parent
+    parent = Path(os.path.abspath(out)).parent
     if not parent.is_dir():
         raise ExportError(f"-o {out}: the folder it would go in, {parent}, does not exist (or is not a folder)")
     if out.is_dir() and any(out.iterdir()) and not (out / "sprite.json").is_file():
@@ -121,6 +121,7 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
     names_chosen = _check_actions(asset, actions)
     out = Path(output)
     parent = _check_output(out)
+    target = Path(os.path.abspath(out))  # "." and ".." named as the folders they are
 
     n = int(asset.frame_count)
     names = frame_names(n)
@@ -139,7 +140,7 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
     validate(doc)  # a document its own schema refuses is a bug here: never write one
 
     try:
-        tmp = Path(tempfile.mkdtemp(prefix=f".{out.name}.tmp-", dir=parent))
+        tmp = Path(tempfile.mkdtemp(prefix=f".{target.name}.tmp-", dir=target.parent))
     except OSError as exc:
         raise ExportError(f"-o {out}: cannot write into {parent}: {exc.strerror or exc}") from None
     written: list[str] = []
@@ -161,7 +162,7 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
             (tmp / name).write_bytes(web.joinpath(name).read_bytes())
             written.append(name)
         os.chmod(tmp, 0o777 & ~_umask())
-        _swap_into_place(tmp, out)
+        _swap_into_place(tmp, target)
     except OSError as exc:
         shutil.rmtree(tmp, ignore_errors=True)
         raise ExportError(f"-o {out}: cannot write the export: {exc.strerror or exc}") from None

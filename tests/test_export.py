@@ -329,3 +329,12 @@ def test_export_mode_follows_the_umask(asset, tmp_path):
     finally:
         os.umask(old)
     assert out.stat().st_mode & 0o777 == 0o750
+
+
+def test_the_current_folder_as_dir(asset, tmp_path, monkeypatch):
+    here = tmp_path / "here"
+    here.mkdir()
+    monkeypatch.chdir(here)
+    assert main(["export", str(asset.path), "-o", ".", "-q"]) == 0
+    assert (tmp_path / "here" / "sprite.json").is_file()
+    assert sorted(p.name for p in tmp_path.iterdir()) == ["here"]

@@ -27,7 +27,7 @@ from pathlib import Path
 
 from .atlas import (MAX_PAGE_DEFAULT, ExportError, check_scale, first_occurrence_frames, pack, page_images,
                     scaled_size, texturepacker_json, write_page)
-from .sprite_json import END_WINDOW_SECONDS, MORPH_FRAMES, build_sprite_json, frame_names
+from .sprite_json import END_WINDOW_SECONDS, FLOWS_FILE, MORPH_FRAMES, build_sprite_json, flows_bytes, frame_names
 
 __all__ = ["ExportError", "ExportResult", "export_sprite", "FORMATS", "WEB_FILES"]
 
@@ -153,6 +153,9 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
             written += [image_names[k], json_names[k]]
         _write_json(tmp / "sprite.json", doc, indent=None)
         written.append("sprite.json")
+        if doc["morph"]["correspondence"] is not None:
+            (tmp / FLOWS_FILE).write_bytes(flows_bytes(asset))
+            written.append(FLOWS_FILE)
         from .godot import sprite_frames_tres
 
         (tmp / "sprite.tres").write_text(sprite_frames_tres(asset, doc, names), "utf-8")

@@ -137,13 +137,13 @@ def build_sprite_json(asset, graph, action_names, atlas_regions, atlases, scale:
         "transitions": transitions,
         "segments": [[int(s), int(e)] for s, e in asset.graph_segments],
         "stage": {"feetY": _stage_feet_y(asset)},
-        "morph": _morph_section(graph),
+        "morph": _morph_section(asset, graph),
         "playback": _playback_section(graph, names),
     }
     return doc
 
 
-def _morph_section(graph) -> dict:
+def _morph_section(asset, graph) -> dict:
     from ..runtime.morph_reference import DEFAULT_PARAMS, MIN_LINE_LENGTH
     from ..runtime.renderer import DEFAULT_MORPH_MARGIN
 
@@ -159,10 +159,35 @@ def _morph_section(graph) -> dict:
             [[a, b, _lines(graph.step_lines(fid, a, b))] for a, b in morph_step_pairs(f, k)]
             for fid, f in enumerate(graph.forks)
         ],
-        # A dense correspondence per step pair (a, b, mirror_b) replaces the lines where an asset
-        # holds one; this format version carries none.
-        "correspondence": None,
+        "correspondence": correspondence(asset),
     }
+
+
+FLOWS_FILE = "morph-flows.bin"
+"""The export's file of the asset's morph flows (float32, little-endian), where it has any."""
+
+
+def correspondence(asset) -> dict | None:
+    """The asset's dense correspondences for morph steps (``Asset.morph_flows``), or None: the
+    pairs and boxes here, the grids in :data:`FLOWS_FILE` (see ``docs/export.md``)."""
+    flows = getattr(asset, "morph_flows", None)
+    if flows is None:
+        return None
+    gh, gw = flows.grid_shape
+    return {
+        "method": "flow",
+        "file": FLOWS_FILE,
+        "dtype": "float32",
+        "layout": "pairs x 2 (a to b, b to a) x rows x columns x (dx, dy), C order, little-endian",
+        "gridShape": [gh, gw],
+        "pairs": [[int(a), int(b), int(m)] for a, b, m in np.asarray(flows.pairs).tolist()],
+        "boxes": [[float(v) for v in row] for row in np.asarray(flows.boxes)],
+    }
+
+
+def flows_bytes(asset) -> bytes:
+    """The grids of the asset's morph flows as :data:`FLOWS_FILE` holds them."""
+    return np.ascontiguousarray(np.asarray(asset.morph_flows.grids), dtype="<f4").tobytes()
 
 
 def _playback_section(graph, names) -> dict:

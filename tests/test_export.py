@@ -338,3 +338,31 @@ def test_the_current_folder_as_dir(asset, tmp_path, monkeypatch):
     assert main(["export", str(asset.path), "-o", ".", "-q"]) == 0
     assert (tmp_path / "here" / "sprite.json").is_file()
     assert sorted(p.name for p in tmp_path.iterdir()) == ["here"]
+
+
+def test_morph_flows_are_carried(tmp_path):
+    """An asset's dense correspondences of morph steps go into sprite.json (pairs, boxes) and
+    morph-flows.bin (the grids, float32); an asset without them has none."""
+    from peopletex.asset_format import load
+    from test_export_assets import write_textured_asset
+
+    with load(write_textured_asset(tmp_path / "f.ptex", flows=True)) as a:
+        out = tmp_path / "f"
+        export_sprite(a, out)
+        doc = json.loads((out / "sprite.json").read_text())
+        validate(doc)
+        c = doc["morph"]["correspondence"]
+        assert c["method"] == "flow" and c["gridShape"] == [4, 4] and c["file"] == "morph-flows.bin"
+        assert c["pairs"] == a.morph_flows.pairs.tolist()
+        assert np.array_equal(np.array(c["boxes"], np.float32), a.morph_flows.boxes)
+        grids = np.frombuffer((out / "morph-flows.bin").read_bytes(), "<f4").reshape(3, 2, 4, 4, 2)
+        assert np.array_equal(grids, a.morph_flows.grids.astype(np.float32))
+        bad = copy.deepcopy(doc)
+        bad["morph"]["correspondence"]["pairs"][0][2] = 2
+        with pytest.raises(SchemaViolation):
+            validate(bad)
+
+
+def test_no_flows_no_flow_file(exported):
+    doc = json.loads((exported / "sprite.json").read_text())
+    assert doc["morph"]["correspondence"] is None and not (exported / "morph-flows.bin").exists()

@@ -52,7 +52,8 @@ def box_lines(placement, src: int, dst: int, mirror: bool = False, feet_x=None) 
     return rows
 
 
-def write_textured_asset(path, *, actions=(("wave", 0), ("kick", 1))) -> Path:
+def write_textured_asset(path, *, actions=(("wave", 0), ("kick", 1)), flows: bool = False) -> Path:
+    """Write the asset; ``flows``: with morph flows (4x4 grids) for three step pairs."""
     path = Path(path)
     placement = np.zeros((N, 4), np.int32)
     anchors = np.full((N, 4), np.nan, np.float32)
@@ -90,6 +91,13 @@ def write_textured_asset(path, *, actions=(("wave", 0), ("kick", 1))) -> Path:
             "graph": {"segments": [[0, 38]]},
             "bake": {"made_by": "tests/export_assets.py"},
         }
+        if flows:
+            rng = np.random.default_rng(26)
+            header["morph_flows"] = {
+                "pairs": np.array([[6, 20, 0], [23, 6, 0], [25, 1, 1]], np.int32),
+                "boxes": np.array([[-12, -40, 12, 2], [-11.5, -39, 12.5, 1], [-13, -41, 13, 3]], np.float32),
+                "grids": rng.normal(0, 2, (3, 2, 4, 4, 2)).astype(np.float16),
+            }
         w.finish(header)
     return path
 

@@ -113,6 +113,7 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
         then left as it was).
     """
     from ..runtime.graph import playback_graph
+    from ..runtime.sprite_settings import end_window_frames
 
     if fmt not in FORMATS:
         raise ExportError(f"--format {fmt!r}: choose one of {', '.join(FORMATS)}")
@@ -127,7 +128,7 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
     names = frame_names(n)
     sizes = [scaled_size(int(w), int(h), s) for w, h in asset.placements[:, 2:4].tolist()]
     packing = pack(sizes, max_page)
-    graph = playback_graph(asset, MORPH_FRAMES, max(1, round(END_WINDOW_SECONDS * float(asset.fps))))
+    graph = playback_graph(asset, MORPH_FRAMES, end_window_frames(END_WINDOW_SECONDS, float(asset.fps)))
     pages = len(packing.pages)
     image_names = [f"atlas-{k}.{fmt}" for k in range(pages)]
     json_names = [f"atlas-{k}.json" for k in range(pages)]

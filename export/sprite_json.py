@@ -28,10 +28,13 @@ from .. import __version__
 FORMAT = "peopletex-sprite"
 VERSION = 1
 
-#: Sprite defaults the tables are made for (:class:`peopletex.Sprite`'s own defaults).
-MORPH_FRAMES = 4
-END_WINDOW_SECONDS = 1.0
-EXIT_TIME = 0.75
+from ..runtime import defaults as _defaults
+
+#: Sprite defaults the tables are made for (:class:`peopletex.Sprite`'s own, from runtime/defaults.py).
+MORPH_FRAMES = _defaults.MORPH_FRAMES
+END_WINDOW_SECONDS = _defaults.END_WINDOW
+EXIT_TIME = _defaults.EXIT_TIME
+MAX_PENDING = _defaults.MAX_PENDING
 
 REST_ACTION = "rest"
 """The action the baker names for the rest pose (``bake/rest.py``), where the footage has one."""
@@ -213,7 +216,7 @@ def _playback_section(graph, names) -> dict:
             "endWindowSeconds": END_WINDOW_SECONDS,
             "exitTime": EXIT_TIME,
             "sigma": sigma,
-            "maxPending": 8,
+            "maxPending": MAX_PENDING,
         },
         "startFrame": graph.wrap_start,
         "wrapStart": graph.wrap_start,

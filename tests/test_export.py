@@ -155,7 +155,10 @@ def test_sprite_json_holds_the_assets_actions_and_transitions(asset, exported):
 
 def test_playback_tables_are_the_runtimes(asset, exported):
     doc = json.loads((exported / "sprite.json").read_text())
-    g = playback_graph(asset, 4, 10)
+    from peopletex import Sprite
+
+    g = Sprite(asset).graph  # the tables a sprite with the default settings plays by
+    assert g is playback_graph(asset, 4, 10)
     pb = doc["playback"]
     assert pb["idle"] == g.idle and pb["startFrame"] == g.wrap_start and pb["fingerprint"] == g.fingerprint
     for i, a in enumerate(pb["actions"]):

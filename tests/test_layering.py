@@ -111,7 +111,8 @@ def test_the_demos_never_import_the_command_line():
 
 def _package_graph() -> dict[str, set[str]]:
     """Which of the package's parts (top-level packages and modules) import which, lazy imports included."""
-    parts = {p.name if p.is_dir() else p.stem for p in [*map(ROOT.joinpath, SHIPPING), *ROOT.glob("*.py")]}
+    packages = [p for p in ROOT.iterdir() if (p / "__init__.py").is_file() and p.name not in ("tests", "bench")]
+    parts = {p.name for p in packages} | {p.stem for p in ROOT.glob("*.py")}
     parts -= {"__init__", "__main__"}
     graph: dict[str, set[str]] = {}
     for part in sorted(parts):

@@ -24,9 +24,10 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from test_export_assets import textured_asset
+from test_export_assets import write_textured_asset
 
 from peopletex import Sprite
+from peopletex.asset_format import load
 from peopletex.export import export_sprite
 from peopletex.runtime.morph_reference import premultiply
 from peopletex.runtime.offline import render
@@ -57,9 +58,9 @@ class _Quiet(http.server.SimpleHTTPRequestHandler):
 
 @pytest.fixture(scope="module")
 def site(tmp_path_factory):
-    """An export of the textured test asset, served from 127.0.0.1."""
+    """An export of the textured test asset (with morph flows for three step pairs), served from 127.0.0.1."""
     root = tmp_path_factory.mktemp("web")
-    asset = textured_asset(root)
+    asset = load(write_textured_asset(root / "textured.ptex", flows=True))
     out = root / "out"
     export_sprite(asset, out)
     server = http.server.ThreadingHTTPServer(("127.0.0.1", 0), functools.partial(_Quiet, directory=str(out)))
@@ -253,3 +254,53 @@ def test_page_draws_as_the_numpy_reference(site, browser):
         assert diff.max() <= 2, f"{ {k: v[k] for k in v if k != 'lines'} }: {diff.max()} levels from the reference"
     page.close()
     assert problems == []
+
+
+def test_flow_steps_drawn_as_the_flow_reference(site, browser):
+    """With ?flows=1 a morph step whose pair has a baked flow is drawn with it, as
+    tests/reference_flow_morph.py draws it; by default (as peopletex render) with its lines."""
+    from reference_flow_morph import flow_morph_anchored
+
+    from peopletex.runtime.graph import playback_graph
+    from peopletex.runtime.morph_reference import morph_anchored, premultiplied, sprite_grid, to_uint8
+    from peopletex.runtime.stage import stage_for
+
+    asset, url = site
+    flows = asset.morph_flows
+    g = playback_graph(asset, 4, 10)
+    st = stage_for(asset, SIZE)
+
+    def placed(i):
+        p = asset.placement(i)
+        return premultiplied(np.asarray(asset.frame(i))), (p.x, p.y), (p.feet_x, p.feet_y)
+
+    def fork_of(a, b, m):
+        for fid, f in enumerate(g.forks):
+            if (f.kind == "mirror") == bool(m) and f.lo <= a <= f.src and max(f.dst - 4, f.bstart) <= b < f.dst:
+                return fid
+        raise AssertionError(f"no fork shows {(a, b, m)}")
+
+    views = []
+    for row, (a, b, m) in enumerate(flows.pairs.tolist()):
+        for t, mirrored in ((0.4, False), (0.6, True)):
+            views.append((row, dict(frameA=a, frameB=b, t=t, lines=g.step_lines(fork_of(a, b, m), a, b).tolist(),
+                                    mirrored=mirrored, mirrorB=bool(m))))
+    pages = {flag: open_page(browser, url + f"index.html?test=1&size={SIZE[0]}x{SIZE[1]}&flows={flag}")
+             for flag in (0, 1)}
+    for row, v in views:
+        gx, gy = sprite_grid(SIZE, (st.x, st.y), st.scale, v["mirrored"])
+        ca, oa, fa = placed(v["frameA"])
+        cb, ob, fb = placed(v["frameB"])
+        want_flow = to_uint8(flow_morph_anchored(ca, oa, fa, cb, ob, fb, flows.boxes[row], flows.grids[row], v["t"],
+                                                 gx, gy, mirror_b=v["mirrorB"])).astype(int)
+        want_lines = to_uint8(morph_anchored(ca, oa, fa, cb, ob, fb, np.array(v["lines"]).reshape(-1, 8), v["t"],
+                                             gx, gy, mirror_b=v["mirrorB"])).astype(int)
+        assert np.abs(want_flow - want_lines).max() > 20, "the flow draws the step otherwise than its lines"
+        for flag, want in ((1, want_flow), (0, want_lines)):
+            got = pages[flag][0].evaluate("(v) => window.peopletex.drawView(v)", v)
+            got = np.frombuffer(base64.b64decode(got), np.uint8).reshape(SIZE[1], SIZE[0], 4).astype(int)
+            diff = np.abs(got - want).max()
+            assert diff <= 2, f"flows={flag}, pair {row}, t={v['t']}, mirrored={v['mirrored']}: {diff} levels"
+    for page, problems in pages.values():
+        page.close()
+        assert problems == []

@@ -57,7 +57,18 @@ export async function loadExport(base = ".") {
     // Straight alpha, exactly as stored: no premultiplication, no colour conversion.
     pages.push(await createImageBitmap(await r.blob(), { premultiplyAlpha: "none", colorSpaceConversion: "none" }));
   }
-  return { doc, pages };
+  // The asset's morph flows (sprite.json's morph.correspondence), where it has any.
+  let flows = null;
+  const c = doc.morph.correspondence;
+  if (c) {
+    const r = await fetch(url(c.file));
+    if (!r.ok) throw new Error(`cannot load ${c.file}: HTTP ${r.status}`);
+    const [gh, gw] = c.gridShape;
+    const data = new Float32Array(await r.arrayBuffer());
+    if (data.length !== c.pairs.length * 2 * gh * gw * 2) throw new Error(`${c.file} holds ${data.length} numbers, not the ${c.pairs.length} pairs' grids`);
+    flows = { data, gh, gw, boxes: c.boxes, index: new Map(c.pairs.map(([a, b, m], i) => [a + "," + b + "," + m, i])) };
+  }
+  return { doc, pages, flows };
 }
 
 // ------------------------------------------------------------------------------------------
@@ -464,6 +475,43 @@ void main() {
   f_color = sample_bilinear(u_page, c, u_region);
 }`;
 
+// A morph step drawn with its pair's flow instead of lines (tests/reference_flow_morph.py): X
+// samples frame a at X - t F_ab(X) and frame b at X - (1 - t) F_ba(X), F read bilinearly at the
+// grid's cell centres over its box, clamped to the edge cells. The two grids are rows 0..GH-1
+// (a to b) and GH..2GH-1 (b to a) of u_flow.
+const FLOW_FRAG = COMMON + `
+uniform sampler2D u_page_a;
+uniform sampler2D u_page_b;
+uniform highp sampler2D u_flow;
+uniform vec4 u_crops;
+uniform vec4 u_texels;
+uniform ivec4 u_region_a;
+uniform ivec4 u_region_b;
+uniform vec3 u_blend;
+uniform vec4 u_box;       // the grids' box relative to the feet (x0, y0, x1, y1)
+uniform ivec2 u_grid;     // columns, rows
+vec2 cell(int i, int j, int d) { return texelFetch(u_flow, ivec2(i, j + d * u_grid.y), 0).xy; }
+vec2 flow_at(vec2 X, int d) {
+  float gw = float(u_grid.x), gh = float(u_grid.y);
+  float u = clamp((X.x - u_box.x) / (u_box.z - u_box.x) * gw - 0.5, 0.0, gw - 1.0);
+  float v = clamp((X.y - u_box.y) / (u_box.w - u_box.y) * gh - 0.5, 0.0, gh - 1.0);
+  int i0 = min(int(floor(u)), u_grid.x - 2);
+  int j0 = min(int(floor(v)), u_grid.y - 2);
+  float fu = u - float(i0), fv = v - float(j0);
+  vec2 top = mix(cell(i0, j0, d), cell(i0 + 1, j0, d), fu);
+  vec2 bottom = mix(cell(i0, j0 + 1, d), cell(i0 + 1, j0 + 1, d), fu);
+  return mix(top, bottom, fv);
+}
+void main() {
+  vec2 X = local_point();
+  float t = u_blend.x;
+  vec2 Sa = X - t * flow_at(X, 0);
+  vec2 Sb = X - (1.0 - t) * flow_at(X, 1);
+  vec4 A = sample_bilinear(u_page_a, (Sa - u_crops.xy) * u_texels.xy, u_region_a);
+  vec4 B = sample_bilinear(u_page_b, (vec2(u_blend.z * Sb.x, Sb.y) - u_crops.zw) * u_texels.zw, u_region_b);
+  f_color = (1.0 - t) * A + t * B;
+}`;
+
 const MAX_LINES = 64;
 const MORPH_FRAG = COMMON + `
 uniform sampler2D u_page_a;
@@ -546,7 +594,9 @@ export function stageFor(doc, width, height) {
 }
 
 export class SpriteRenderer {
-  constructor(canvas, exp) {
+  // options.flows: draw a morph step whose pair has a baked flow with it (sprite.json's
+  // morph.correspondence) instead of its lines. Off by default: peopletex render draws lines.
+  constructor(canvas, exp, { flows = false } = {}) {
     const gl = canvas.getContext("webgl2", { alpha: true, premultipliedAlpha: true, antialias: false,
                                              preserveDrawingBuffer: true, depth: false, stencil: false });
     if (!gl) throw new Error("this browser gives no WebGL2 context");
@@ -559,6 +609,14 @@ export class SpriteRenderer {
     gl.pixelStorei(gl.UNPACK_PREMULTIPLY_ALPHA_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_FLIP_Y_WEBGL, false);
     gl.pixelStorei(gl.UNPACK_COLORSPACE_CONVERSION_WEBGL, gl.NONE);
+    this.flows = flows && exp.flows ? exp.flows : null;
+    if (this.flows) {
+      this.flowProg = compile(gl, VERT, FLOW_FRAG);
+      this.flowTexture = gl.createTexture();
+      gl.bindTexture(gl.TEXTURE_2D, this.flowTexture);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MIN_FILTER, gl.NEAREST);
+      gl.texParameteri(gl.TEXTURE_2D, gl.TEXTURE_MAG_FILTER, gl.NEAREST);
+    }
     this.textures = exp.pages.map((img) => {
       const tex = gl.createTexture();
       gl.bindTexture(gl.TEXTURE_2D, tex);
@@ -615,7 +673,16 @@ export class SpriteRenderer {
     gl.drawArrays(gl.TRIANGLES, 0, 3);
   }
 
+  // The row of view's frame pair among the flows, or -1 (none, or flows not in use).
+  flowRow(view) {
+    if (!this.flows) return -1;
+    const i = this.flows.index.get(view.frameA + "," + view.frameB + "," + (view.mirrorB ? 1 : 0));
+    return i === undefined ? -1 : i;
+  }
+
   _drawMorph(view, st) {
+    const row = this.flowRow(view);
+    if (row >= 0) return this._drawFlowMorph(view, st, row);
     const d = this.doc;
     const m = d.morph;
     const fa = this._frame(view.frameA), fb = this._frame(view.frameB);
@@ -665,6 +732,37 @@ export class SpriteRenderer {
     gl.uniform3f(loc.u_weights, m.a, m.b, m.p);
     gl.uniform1i(loc.u_count, mids.length);
     if (flat.length) gl.uniform4fv(loc.u_lines, new Float32Array(flat));
+    gl.activeTexture(gl.TEXTURE0);
+    gl.bindTexture(gl.TEXTURE_2D, this.textures[A.page]);
+    gl.uniform1i(loc.u_page_a, 0);
+    gl.activeTexture(gl.TEXTURE1);
+    gl.bindTexture(gl.TEXTURE_2D, this.textures[B.page]);
+    gl.uniform1i(loc.u_page_b, 1);
+    gl.drawArrays(gl.TRIANGLES, 0, 3);
+  }
+
+  _drawFlowMorph(view, st, row) {
+    const gl = this.gl;
+    const { gh, gw, data, boxes } = this.flows;
+    const n = 2 * gh * gw * 2;
+    gl.activeTexture(gl.TEXTURE2);
+    gl.bindTexture(gl.TEXTURE_2D, this.flowTexture);
+    gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RG32F, gw, 2 * gh, 0, gl.RG, gl.FLOAT, data.subarray(row * n, (row + 1) * n));
+    const none = { x: 0, y: 0, sx: 1, sy: 1, page: 0, region: [0, 0, 0, 0] };
+    const A = this._frame(view.frameA) || none, B = this._frame(view.frameB) || none;
+    const { prog, loc } = this.flowProg;
+    gl.useProgram(prog);
+    gl.uniform2f(loc.u_target, this.canvas.width, this.canvas.height);
+    gl.uniform4f(loc.u_place, st.x, st.y, st.scale, view.mirrored ? -1.0 : 1.0);
+    gl.uniform4f(loc.u_crops, A.x, A.y, B.x, B.y);
+    gl.uniform4f(loc.u_texels, A.sx, A.sy, B.sx, B.sy);
+    gl.uniform4i(loc.u_region_a, ...A.region);
+    gl.uniform4i(loc.u_region_b, ...B.region);
+    gl.uniform3f(loc.u_blend, view.t, 1.0, view.mirrorB ? -1.0 : 1.0);
+    gl.uniform4f(loc.u_box, ...boxes[row]);
+    gl.uniform2i(loc.u_grid, gw, gh);
+    gl.uniform1i(loc.u_flow, 2);
     gl.activeTexture(gl.TEXTURE0);
     gl.bindTexture(gl.TEXTURE_2D, this.textures[A.page]);
     gl.uniform1i(loc.u_page_a, 0);

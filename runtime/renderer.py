@@ -485,13 +485,16 @@ class Renderer:
             cache = plan.caches[kk]
             # A run mostly of morphs hands their first pairs to the fragments as flat inputs; in the
             # rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
-            flat = self._flat_lines if np.count_nonzero(plan.ints[s:e, 6] >= 0) >= FLAT_MORPH_SHARE * (e - s) else 0
-            prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat))
+            morphs = np.count_nonzero(plan.ints[s:e, 6] >= 0)
+            flat = self._flat_lines if morphs >= FLAT_MORPH_SHARE * (e - s) else 0
+            prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat, morphs > 0))
             if id(prog) not in ready:
-                prog["u_target_size"].value = (float(target_size[0]), float(target_size[1]))
-                prog["u_weights"].value = (self.morph_params.a, self.morph_params.b)
-                prog["u_frames"].value = 0
-                prog["u_lines"].value = 1
+                for name, value in (("u_target_size", (float(target_size[0]), float(target_size[1]))),
+                                    ("u_weights", (self.morph_params.a, self.morph_params.b)),
+                                    ("u_frames", 0), ("u_lines", 1)):
+                    uniform = prog.get(name, None)  # a program for still frames alone reads no lines
+                    if uniform is not None:
+                        uniform.value = value
                 ready.add(id(prog))
             lut = layers_lut[kk] if frames is None else cache.prepare_slots(frames)
             ints = plan.ints[s:e]
@@ -500,7 +503,7 @@ class Renderer:
             data = np.concatenate([plan.floats[s:e].astype(np.float32), ints.view(np.float32)], axis=1)
             vao = self._batch_vao(prog, n, data.nbytes)
             vao[0].write(data.tobytes())
-            prog["u_texel"].value = float(cache.texel)
+            prog["u_texel"].value = float(cache.texel)  # (read by every variant)
             cache.use(0)
             vao[1].render(_gl().TRIANGLE_STRIP, vertices=4, instances=e - s)
             stats.sprites += e - s
@@ -512,10 +515,13 @@ class Renderer:
             stats.upload_s += s1.upload_s - s0.upload_s
         return stats
 
-    def _batch_defines(self, flat: int) -> dict:
-        """The batch program's #defines: the line pairs read as flat inputs, and whether the weight's
-        exponent b is 2 (``line_weight`` in ``batch.frag``)."""
+    def _batch_defines(self, flat: int, morphs: bool = True) -> dict:
+        """The batch program's #defines: the line pairs read as flat inputs, whether the weight's
+        exponent b is 2 (``line_weight`` in ``batch.frag``), and ``STILLS_ONLY`` for a run without
+        morphs."""
         defines = {"FLAT_PAIRS": flat}
+        if not morphs:
+            defines["STILLS_ONLY"] = 1
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
         return defines
@@ -536,7 +542,7 @@ class Renderer:
         vao = self.ctx.vertex_array(prog, [
             (self._quad, "2f", "in_corner"),
             (buf, "4f 4f 4f 2f 4i 4i/i", "in_place", "in_rect", "in_crops", "in_blend", "in_sizes", "in_info"),
-        ])
+        ], skip_errors=True)  # a program for still frames alone reads neither crops nor weights
         self._batch_vaos[(id(prog), n)] = (buf, vao)
         return buf, vao
 

@@ -14,8 +14,9 @@
 //
 // The first FLAT_PAIRS pairs come as flat inputs from batch.vert; the rest, for morphs with more
 // pairs, are read from the line texture here. The kind of instance and the pair count are flat,
-// one value for every fragment of a primitive, so software GL runs only the branch taken.
-// MORPH_SQUARE: b is 2 (the default) and the power is a product.
+// one value for every fragment of a primitive. MORPH_SQUARE: b is 2 (the default) and the power
+// is a product. STILLS_ONLY: a run without morphs; software GL runs both sides of a branch for
+// every fragment (masked), and the morph's side about doubles a still frame's cost there.
 
 #include "bilinear.glsl"
 
@@ -60,6 +61,9 @@ void add_pair(vec2 X, vec4 c0, vec4 c1, vec4 c2, vec4 c3, vec4 c4, float len_p,
 }
 
 void main() {
+#ifdef STILLS_ONLY
+    f_color = sample_bilinear(u_frames, v_point, v_sizes.xy, v_info.x);
+#else
     int count = v_info.z;
     if (count < 0) {
         f_color = sample_bilinear(u_frames, v_point, v_sizes.xy, v_info.x);
@@ -96,4 +100,5 @@ void main() {
     vec4 A = sample_bilinear(u_frames, (Sa - v_crops.xy) / texel, v_sizes.xy, v_info.x);
     vec4 B = sample_bilinear(u_frames, (vec2(v_blend.y * Sb.x, Sb.y) - v_crops.zw) / texel, v_sizes.zw, v_info.y);
     f_color = (1.0 - t) * A + t * B;
+#endif
 }

@@ -108,3 +108,153 @@ def test_the_picture_is_the_one_morph_a_draw_renderers(gl, asset, other, name):
     img, stats, items = draw_scene(gl, asset, other, name)
     assert (img[..., 3] > 0).mean() > 0.2  # the scene covers the target
     compare_golden(name, img, atol=0)
+
+
+def test_a_crowd_is_one_draw_call_and_the_picture_of_drawing_its_items_one_by_one(gl, asset):
+    items = overlapping_scene(asset, 160, 7, scales=(0.8, 1.0), morph_share=0.15, lines=(0, 2, 4, 6))
+    morphs = sum(isinstance(it.view, MorphView) and 0 < it.view.t < 1 for it in items)
+    assert morphs >= 15
+    with Renderer(gl, SIZE) as r:
+        stats = r.draw(items, background=(0.1, 0.1, 0.1, 1.0))
+        assert stats.draw_calls == 1 and stats.sprites == sum(
+            not (isinstance(it.view, FrameView) and it.view.frame == 6) for it in items) - sum(
+            isinstance(it.view, MorphView) and it.view.frame_a == 6 and (it.view.frame_b == 6 or it.view.t <= 0)
+            for it in items)
+        together = r.read_rgba(premultiplied=True)
+        r.draw([], background=(0.1, 0.1, 0.1, 1.0))
+        for it in items:
+            r.draw([it], background=None)
+        np.testing.assert_array_equal(together, r.read_rgba(premultiplied=True))
+
+
+def test_runs_change_draw_call_where_the_detail_level_changes(gl, asset):
+    items = sorted(overlapping_scene(asset, 60, 8, scales=(0.2, 0.3, 1.0), morph_share=0.2), key=lambda it: it.scale)
+    levels = [detail_level(it.scale) for it in items]
+    with Renderer(gl, SIZE) as r:
+        assert r.draw(items).draw_calls == len(set(levels)) == 3
+        shuffled = items[::2] + items[1::2]
+        changes = 1 + sum(detail_level(a.scale) != detail_level(b.scale) for a, b in zip(shuffled, shuffled[1:]))
+        assert r.draw(shuffled).draw_calls == changes
+
+
+def test_a_bad_item_is_refused_before_anything_is_drawn(gl, asset):
+    from peopletex.errors import AssetError, RenderError
+
+    items = overlapping_scene(asset, 12, 9)
+    with Renderer(gl, SIZE) as r:
+        r.draw(items, background=(0.2, 0.2, 0.2, 1.0))
+        before = r.read_rgba(premultiplied=True)
+        nan_lines = box_lines(asset, 0, 1)
+        nan_lines[2, 3] = np.nan
+        bad = [
+            (DrawItem(asset, MorphView(0, 1, 0.5, nan_lines), 20, 30), AssetError, "non-finite"),
+            (DrawItem(asset, MorphView(0, 1, 0.5, np.zeros((65, 8), np.float32)), 20, 30), AssetError, "at most 64"),
+            (DrawItem(asset, MorphView(0, 1, 1.5, nan_lines), 20, 30), RenderError, r"draw item 12: morph weight t"),
+            (DrawItem(asset, FrameView(9), 20, 30), AssetError, r"draw item 12: frame 9 is not in the asset"),
+            (DrawItem(asset, MorphView(0, 9, 0.0, nan_lines[:0]), 20, 30), AssetError, "frame 9 is not in the asset"),
+            (DrawItem(asset, FrameView(0), float("inf"), 30), RenderError, r"draw item 12: x must be a finite number"),
+            (DrawItem(asset, FrameView(0), "3", 30), RenderError, r"draw item 12: x must be a finite number"),
+            (DrawItem(asset, FrameView(0), 3, 30, -1.0), RenderError, r"draw item 12: scale must be > 0"),
+            (DrawItem(asset, MorphView(0, 1, 0.5, np.zeros((3, 7), np.float32)), 20, 30), AssetError, r"shape \(L, 8\)"),
+        ]
+        for item, error, message in bad:
+            with pytest.raises(error, match=message):
+                r.draw(items + [item], background=None)
+            np.testing.assert_array_equal(r.read_rgba(premultiplied=True), before)
+        # lines as nested lists and empty lines of any shape are taken
+        r.draw([(asset, MorphView(0, 1, 0.5, box_lines(asset, 0, 1).tolist()), 20, 30),
+                (asset, MorphView(0, 1, 0.5, np.zeros(0, np.float32)), 30, 30)])
+
+
+def test_the_morphs_set_up_together_is_the_one_morph_set_up(gl):
+    # morph_setup (all morphs of a draw in numpy) against the renderer's plain-float helpers,
+    # one morph at a time as the renderer drew them one draw each: usable pairs, constants, quads.
+    from peopletex.runtime.morph_geometry import morph_setup, stack_lines
+    from peopletex.runtime.renderer import line_constants, morph_support, placed_pairs
+
+    rng = np.random.default_rng(11)
+    m = 60
+    lines = []
+    for k in range(m):
+        n = int(rng.integers(0, 7))
+        ln = rng.uniform(-20, 80, (n, 8))
+        if n and k % 3 == 0:
+            ln[0, 2:4] = ln[0, 0:2]  # a point in frame a
+        if n and k % 5 == 0:
+            ln[-1, 4:8] = ln[-1, [2, 3, 0, 1]] + (2.0, 1.0, 2.0, 1.0)  # the blend at t = 0.5 is a point
+        lines.append(ln.astype(np.float32))
+    feet_a, feet_b = rng.uniform(10, 60, (m, 2)), rng.uniform(10, 60, (m, 2))
+    t = np.where(np.arange(m) % 5 == 0, 0.5, rng.uniform(0.05, 0.95, m))
+    box_a = np.concatenate([rng.uniform(-30, -5, (m, 2)), rng.uniform(3, 30, (m, 2))], axis=1)
+    box_b = np.concatenate([rng.uniform(-30, -5, (m, 2)), rng.uniform(3, 30, (m, 2))], axis=1)
+    box_a[7] = np.nan  # frame a without a crop
+    box_b[8] = np.nan
+    texel = rng.choice([1.0, 2.0, 4.0], m)
+    rows, owner = stack_lines(lines, np.zeros(m, int), np.ones(m, int))
+    got = morph_setup(rows, owner, feet_a, feet_b, t, box_a, box_b, texel, 0.25, 0.5)
+    for k in range(m):
+        rel_a, rel_b, mid = placed_pairs(lines[k].astype(np.float64).tolist(), tuple(feet_a[k]), tuple(feet_b[k]),
+                                         float(t[k]))
+        assert got.count[k] == len(mid)
+        framed = [(w, tuple(b)) for w, b in (("a", box_a[k]), ("b", box_b[k])) if np.isfinite(b).all()]
+        x0 = min([b[0] for _, b in framed] + [v for q in mid for v in q[0::2]])
+        y0 = min([b[1] for _, b in framed] + [v for q in mid for v in q[1::2]])
+        x1 = max([b[2] for _, b in framed] + [v for q in mid for v in q[0::2]])
+        y1 = max([b[3] for _, b in framed] + [v for q in mid for v in q[1::2]])
+        g = 1.0 + 0.25 * max(x1 - x0, y1 - y0)
+        want = morph_support((x0 - g, y0 - g, x1 + g, y1 + g), framed, rel_a, rel_b, mid, float(texel[k]))
+        np.testing.assert_allclose(got.rect[k], want, rtol=0, atol=1e-9)
+        c = got.constants[got.first[k]: got.first[k] + got.count[k]].ravel()
+        np.testing.assert_allclose(c, line_constants(mid, rel_a, rel_b, 0.5), rtol=1e-12, atol=1e-12)
+
+
+def test_the_caches_lru_arrays_keep_the_order_a_plain_lru_keeps(gl, tmp_path):
+    # TextureCache holds its LRU in arrays; a plain OrderedDict LRU (hits moved to the young end in
+    # the order asked, then the misses taking free slots lowest first, then the oldest frames' slots)
+    # is the reference, over random batches.
+    from collections import OrderedDict
+
+    from peopletex.errors import RenderError
+    from peopletex.runtime.texture_cache import TextureCache
+
+    frames = [(person(6, 4, i), 0, 0, 2.0, 6.0) for i in range(12)] + [(EMPTY, 0, 0, 0.0, 0.0)]
+    a = write_asset(tmp_path, frames)
+    cache = TextureCache(gl, a, slots=5)
+    rng = np.random.default_rng(2)
+    lru: OrderedDict[int, int] = OrderedDict()
+    free = list(range(4, -1, -1))
+    evictions = 0
+    try:
+        for _ in range(60):
+            batch = [int(f) for f in rng.integers(0, 13, int(rng.integers(1, 9)))]
+            wanted = list(dict.fromkeys(batch))
+            live = [f for f in wanted if f != 12]
+            if len(live) > 5:
+                with pytest.raises(RenderError, match="distinct frames"):
+                    cache.prepare(batch)
+                continue
+            got = cache.prepare(batch)
+            missing = []
+            for f in live:
+                if f in lru:
+                    lru.move_to_end(f)
+                else:
+                    missing.append(f)
+            for f in missing:
+                if free:
+                    lru[f] = free.pop()
+                else:
+                    _, slot = lru.popitem(last=False)
+                    lru[f] = slot
+                    evictions += 1
+            assert tuple(cache.resident) == tuple(lru)
+            assert {f: cache.slot_of(f) for f in lru} == dict(lru)
+            assert got == {f: (0 if f == 12 else lru[f]) for f in wanted}
+        assert cache.stats.evictions == evictions
+        sw, sh = cache.slot_size
+        data = np.frombuffer(cache.texture.read(alignment=1), np.uint8).reshape(cache.capacity, sh, sw, 4)
+        for f, slot in lru.items():
+            np.testing.assert_array_equal(data[slot, :6, :4], np.asarray(a.frame(f)))
+    finally:
+        cache.release()
+        a.close()

@@ -18,6 +18,17 @@ Beier-Neely morph (section 3.2 of the paper):
   is that over the renderer's frame; ``decode x`` the seeking alone over the
   renderer's decode and upload.
 
+First, the renderer's cost on the CPU that drives it (``--cpu`` prints only
+this): main-thread CPU per sprite of ``Renderer.draw`` (``time.thread_time()``,
+which leaves out llvmpipe's raster threads but counts its vertex work and
+triangle set-up, done on the calling thread) and draw calls per frame, for
+100, 1,000 and 10,000 sprites with 0 %, 10 % and 100 % of them morphing, and
+the wall time of a frame (draw to ``ctx.finish()``) against the same views drawn
+again with every texture resident; then a crowd of 1,000 random-mode
+``Sprite`` objects, 80 px tall at random places on the target, drawn back to
+front: ``Sprite.update`` plus ``Renderer.draw`` given a list of ``DrawItem``,
+as game code calls them, per sprite per frame.
+
 Every sprite is at its own phase and advances one footage frame per drawn
 frame, as sprites playing at the footage's rate do, so each frame needs one
 new frame per sprite. Morphing sprites step through the asset's forks, four
@@ -170,6 +181,106 @@ def measure(ctx, path: Path, n: int, morphing: int, frames: int, resident: bool 
     return out[0], out[1]
 
 
+def cpu_row(ctx, asset, n: int, morphing: int, frames: int) -> dict:
+    """Main-thread CPU of ``Renderer.draw`` per sprite (median over ``frames`` frames, the scene
+    advancing a footage frame each), draw calls, and the wall time of a frame advancing and of the
+    same views drawn again with every texture resident (median ms)."""
+    scene = Scene(asset, n, morphing)
+    r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
+    cpu, wall, still, calls = [], [], [], []
+    try:
+        for tick in range(frames + 2):
+            items = scene.items(True)
+            ctx.finish()
+            w0, c0 = time.perf_counter(), time.thread_time()
+            st = r.draw(items)
+            c1 = time.thread_time()
+            ctx.finish()
+            w1 = time.perf_counter()
+            r.draw(items)  # the same views again: every texture resident
+            ctx.finish()
+            w2 = time.perf_counter()
+            r.draw(items)
+            ctx.finish()
+            w3 = time.perf_counter()
+            if tick >= 2:  # the first frames compile programs and fill the caches
+                cpu.append(c1 - c0)
+                wall.append(w1 - w0)
+                still.append(w3 - w2)
+                calls.append(st.draw_calls)
+            scene.tick += 1
+    finally:
+        r.release()
+    return {"cpu_us": 1e6 * float(np.median(cpu)) / n, "calls": float(np.median(calls)),
+            "wall_ms": 1e3 * float(np.median(wall)), "resident_ms": 1e3 * float(np.median(still))}
+
+
+def crowd_row(ctx, asset, n: int, frames: int, dt: float, height: float = 80.0, seed: int = 0) -> dict:
+    """``n`` random-mode sprites, ``height`` px tall at random places, drawn back to front: CPU per
+    sprite of ``Sprite.update`` and of ``Renderer.draw`` given DrawItems, draw calls, and the share
+    of sprites in an in-between morph."""
+    from peopletex import Sprite
+
+    rng = np.random.default_rng(seed)
+    person = float(np.median(np.asarray(asset.placements)[:, 3]))
+    scale = height / person
+    w, h = TARGET
+    spots = sorted(zip(rng.uniform(0, w, n), rng.uniform(height, h, n)), key=lambda p: p[1])
+    sprites = [Sprite(asset, seed=seed + k, random=True) for k in range(n)]
+    for s in sprites:
+        s.update(float(rng.uniform(0, 4)))  # each at its own place in the footage
+    flips = [bool(v) for v in rng.integers(0, 2, n)]
+    r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
+    upd, drw, calls, share = [], [], [], []
+    try:
+        for tick in range(frames + 2):
+            ctx.finish()
+            c0 = time.thread_time()
+            for s in sprites:
+                s.update(dt)
+            c1 = time.thread_time()
+            items = [DrawItem(asset, s.current, x, y, scale, f) for s, (x, y), f in zip(sprites, spots, flips)]
+            st = r.draw(items)
+            c2 = time.thread_time()
+            ctx.finish()
+            if tick >= 2:
+                upd.append(c1 - c0)
+                drw.append(c2 - c1)
+                calls.append(st.draw_calls)
+                share.append(np.mean([isinstance(it.view, MorphView) and 0 < it.view.t < 1 for it in items]))
+    finally:
+        r.release()
+    u, d = 1e6 * float(np.median(upd)) / n, 1e6 * float(np.median(drw)) / n
+    return {"update_us": u, "draw_us": d, "total_us": u + d, "calls": float(np.median(calls)),
+            "morphing": float(np.mean(share))}
+
+
+def cpu_tables(ctx, path: Path) -> None:
+    print("Main-thread CPU of Renderer.draw per sprite (time.thread_time), draw calls per frame, and the wall")
+    print("time of a frame (to ctx.finish()) against the same views drawn again with every texture resident")
+    head = f"{'sprites':>7} {'morph':>6} {'CPU us/sprite':>13} {'calls':>5} {'wall ms':>8} {'resident ms':>11} {'ratio':>5}"
+    print(head)
+    print("-" * len(head))
+    with load(path) as asset:
+        for n in (100, 1000, 10000):
+            for share in (0.0, 0.1, 1.0):
+                frames = {100: 20, 1000: 10, 10000: 4}[n]
+                row = cpu_row(ctx, asset, n, int(round(share * n)), frames)
+                print(f"{n:>7} {share:>6.0%} {row['cpu_us']:>13.2f} {row['calls']:>5.0f} {row['wall_ms']:>8.1f} "
+                      f"{row['resident_ms']:>11.1f} {row['wall_ms'] / row['resident_ms']:>5.2f}")
+        print()
+        print("1,000 random-mode Sprites, 80 px tall at random places, drawn back to front (game code: update,")
+        print("then Renderer.draw of a list of DrawItem), main-thread CPU per sprite per frame")
+        head = f"{'dt':>6} {'update us':>9} {'draw us':>8} {'total us':>8} {'calls':>5} {'morphing':>8}"
+        print(head)
+        print("-" * len(head))
+        for dt in (1 / 60, 1 / 30):
+            row = crowd_row(ctx, asset, 1000, 12, dt)
+            print(f"{dt:>6.4f} {row['update_us']:>9.2f} {row['draw_us']:>8.2f} {row['total_us']:>8.2f} "
+                  f"{row['calls']:>5.0f} {row['morphing']:>8.1%}")
+    print()
+
+
 def opencv_seek_ms(video: Path, n_frames: int, seeks: int = 60) -> tuple[float, float]:
     """Milliseconds per frame: seek + decode at random frames, and plain sequential decode."""
     rng = np.random.default_rng(1)
@@ -194,17 +305,25 @@ def opencv_seek_ms(video: Path, n_frames: int, seeks: int = 60) -> tuple[float, 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=60, help="frames per measurement (default 60)")
+    ap.add_argument("--cpu", action="store_true", help="only the CPU tables")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
     made = demo_asset(SPEC)
     print(f"asset: {made.path} ({'cached' if made.cached else f'baked in {made.seconds:.0f} s'})")
+    ctx = standalone_context()
+    print(f"GL: {ctx.info['GL_RENDERER']}; target {TARGET[0]}x{TARGET[1]}")
+    print()
+    cpu_tables(ctx, made.path)
+    if args.cpu:
+        ctx.release()
+        print(f"total {time.perf_counter() - t0:.0f} s")
+        return 0
     with tempfile.TemporaryDirectory() as tmp:
         video = write_video(generate(n_frames=SPEC.frames, size=SPEC.size, fps=SPEC.fps, seed=SPEC.seed,
                                      background=SPEC.background), Path(tmp) / "source.mp4")
         seek_ms, seq_ms = opencv_seek_ms(video, SPEC.frames)
-    ctx = standalone_context()
-    print(f"GL: {ctx.info['GL_RENDERER']}; target {TARGET[0]}x{TARGET[1]}; {args.frames} frames per row")
+    print(f"{args.frames} frames per row")
     with load(made.path) as asset:
         crop = np.asarray(asset.placements)[:, 2:].max(axis=0)
         print(f"footage {SPEC.size[0]}x{SPEC.size[1]}, {asset.frame_count} frames, {asset.encoding} crops "

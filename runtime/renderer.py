@@ -67,6 +67,12 @@ _PAIRS_PER_ROW = 64  # line pairs per row of the line texture
 #: docs/renderer.md ("Batches").
 FLAT_MORPH_SHARE = 0.5
 
+#: A run of still frames and morphs is checked for still frames that can be drawn first, in the
+#: still-frame program (``Renderer._split_run``), where its morphs times its still frames are at
+#: most this many box pairs a step, for at most this many steps; otherwise it is one draw.
+SPLIT_CHECK_PAIRS = 200_000
+SPLIT_CHECK_STEPS = 4
+
 
 #: Octaves a sprite must shrink past a level's own scale before it reads that level:
 #: ``floor(log2(1 / scale) - DETAIL_BIAS)``. Bilinear sampling of block means blurs over two
@@ -468,7 +474,17 @@ class Renderer:
                     begin, live = i, set()
                 live |= new
             runs.append((kk, begin, e, np.array(sorted(live), np.int64)))
-        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants)
+        # Each instance's box on the target (for _split_run): its quad, placed, a pixel wider.
+        local = floats[:, 4:8].copy()
+        still = ints[:, 6] < 0
+        local[still, 2:4] += local[still, 0:2]  # crop x, y, w, h -> x0, y0, x1, y1
+        local[still, 0:2] -= texel[still, None]
+        local[still, 2:4] += texel[still, None]
+        sx = floats[:, 2] * floats[:, 3]
+        xa, xb = x + sx * local[:, 0], x + sx * local[:, 2]
+        boxes = np.stack([np.minimum(xa, xb) - 1.0, y + scale * local[:, 1] - 1.0,
+                          np.maximum(xa, xb) + 1.0, y + scale * local[:, 3] + 1.0], axis=1)
+        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants, boxes)
 
     def _draw_plan(self, plan: _Plan | None, target_size) -> DrawStats:
         stats = DrawStats()
@@ -481,39 +497,78 @@ class Renderer:
         lines_tex = self._upload_lines(plan.constants)
         lines_tex.use(1)
         ready: set[int] = set()
-        for n, (kk, s, e, frames) in enumerate(plan.runs):
+        n = 0
+        for kk, s, e, frames in plan.runs:
             cache = plan.caches[kk]
-            # A run mostly of morphs hands their first pairs to the fragments as flat inputs; in the
-            # rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
-            morphs = np.count_nonzero(plan.ints[s:e, 6] >= 0)
-            flat = self._flat_lines if morphs >= FLAT_MORPH_SHARE * (e - s) else 0
-            prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat, morphs > 0))
-            if id(prog) not in ready:
-                for name, value in (("u_target_size", (float(target_size[0]), float(target_size[1]))),
-                                    ("u_weights", (self.morph_params.a, self.morph_params.b)),
-                                    ("u_frames", 0), ("u_lines", 1)):
-                    uniform = prog.get(name, None)  # a program for still frames alone reads no lines
-                    if uniform is not None:
-                        uniform.value = value
-                ready.add(id(prog))
             lut = layers_lut[kk] if frames is None else cache.prepare_slots(frames)
-            ints = plan.ints[s:e]
-            ints[:, 4] = np.where(plan.live_a[s:e], lut[plan.frame_a[s:e]], 0)
-            ints[:, 5] = np.where(plan.live_b[s:e], lut[plan.frame_b[s:e]], 0)
-            data = np.concatenate([plan.floats[s:e].astype(np.float32), ints.view(np.float32)], axis=1)
-            vao = self._batch_vao(prog, n, data.nbytes)
-            vao[0].write(data.tobytes())
-            prog["u_texel"].value = float(cache.texel)  # (read by every variant)
-            cache.use(0)
-            vao[1].render(_gl().TRIANGLE_STRIP, vertices=4, instances=e - s)
-            stats.sprites += e - s
-            stats.draw_calls += 1
+            for part in self._split_run(plan, s, e):
+                is_morph = plan.ints[part, 6] >= 0
+                morphs = int(np.count_nonzero(is_morph))
+                # A run mostly of morphs hands their first pairs to the fragments as flat inputs; in
+                # the rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
+                flat = self._flat_lines if morphs >= FLAT_MORPH_SHARE * len(part) else 0
+                prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat, morphs > 0))
+                if id(prog) not in ready:
+                    for name, value in (("u_target_size", (float(target_size[0]), float(target_size[1]))),
+                                        ("u_weights", (self.morph_params.a, self.morph_params.b)),
+                                        ("u_frames", 0), ("u_lines", 1)):
+                        uniform = prog.get(name, None)  # a program for still frames alone reads no lines
+                        if uniform is not None:
+                            uniform.value = value
+                    ready.add(id(prog))
+                ints = plan.ints[part]
+                ints[:, 4] = np.where(plan.live_a[part], lut[plan.frame_a[part]], 0)
+                ints[:, 5] = np.where(plan.live_b[part], lut[plan.frame_b[part]], 0)
+                data = np.concatenate([plan.floats[part].astype(np.float32), ints.view(np.float32)], axis=1)
+                vao = self._batch_vao(prog, n, data.nbytes)
+                n += 1
+                vao[0].write(data.tobytes())
+                prog["u_texel"].value = float(cache.texel)  # (read by every variant)
+                cache.use(0)
+                vao[1].render(_gl().TRIANGLE_STRIP, vertices=4, instances=len(part))
+                stats.sprites += len(part)
+                stats.draw_calls += 1
         for kk, s0 in before.items():
             s1 = plan.caches[kk].stats
             stats.uploads += s1.uploads - s0.uploads
             stats.decode_s += s1.decode_s - s0.decode_s
             stats.upload_s += s1.upload_s - s0.upload_s
         return stats
+
+    def _split_run(self, plan: _Plan, s: int, e: int) -> list[np.ndarray]:
+        """A run's instances as the draws that show it, each in list order: all of them in one, or,
+        where it pays, first the still frames that no morph reaches and then the rest.
+
+        A still frame can be drawn before a morph earlier in the list only where nothing drawn
+        between them in the list overlaps both: the rest are the morphs and every item that
+        overlaps one of the rest earlier in the list, found a step at a time over the items'
+        boxes on the target. Drawing those still frames first, in the still-frame program, leaves
+        the picture as it is (no pair that overlaps changes order) and spares them the morph
+        program's cost on software GL (``STILLS_ONLY``). Where the morphs' reach does not settle
+        in a few steps, or the run is too large to check cheaply, the run stays one draw.
+        """
+        whole = np.arange(s, e)
+        kinds = plan.ints[s:e, 6] >= 0
+        m = int(np.count_nonzero(kinds))
+        if m == 0 or m == e - s or m * (e - s - m) > SPLIT_CHECK_PAIRS:
+            return [whole]
+        box = plan.boxes[s:e]
+        rest = kinds.copy()
+        frontier = np.flatnonzero(kinds)
+        for _ in range(SPLIT_CHECK_STEPS):
+            stills = np.flatnonzero(~rest)
+            if len(stills) == 0:
+                return [whole]
+            f, c = box[frontier], box[stills]
+            hit = ((f[:, None, 0] < c[None, :, 2]) & (c[None, :, 0] < f[:, None, 2])
+                   & (f[:, None, 1] < c[None, :, 3]) & (c[None, :, 1] < f[:, None, 3])
+                   & (frontier[:, None] < stills[None, :])).any(axis=0)
+            if not hit.any():
+                early = np.flatnonzero(~rest)
+                return [s + early, s + np.flatnonzero(rest)] if len(early) else [whole]
+            frontier = stills[hit]
+            rest[frontier] = True
+        return [whole]
 
     def _batch_defines(self, flat: int, morphs: bool = True) -> dict:
         """The batch program's #defines: the line pairs read as flat inputs, whether the weight's
@@ -803,6 +858,7 @@ class _Plan(NamedTuple):
     live_a: np.ndarray  #: (K,) frame a (the still frame) has a crop
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
     constants: np.ndarray  #: (G, 24) the morphs' line pairs' constants
+    boxes: np.ndarray   #: (K, 4) each instance's box on the target, a pixel wider (x0, y0, x1, y1)
 
 
 def _copy_stats(s):

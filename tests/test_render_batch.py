@@ -110,13 +110,14 @@ def test_the_picture_is_the_one_morph_a_draw_renderers(gl, asset, other, name):
     compare_golden(name, img, atol=0)
 
 
-def test_a_crowd_is_one_draw_call_and_the_picture_of_drawing_its_items_one_by_one(gl, asset):
+def test_a_crowd_is_one_or_two_draw_calls_and_the_picture_of_drawing_its_items_one_by_one(gl, asset):
     items = overlapping_scene(asset, 160, 7, scales=(0.8, 1.0), morph_share=0.15, lines=(0, 2, 4, 6))
     morphs = sum(isinstance(it.view, MorphView) and 0 < it.view.t < 1 for it in items)
     assert morphs >= 15
     with Renderer(gl, SIZE) as r:
         stats = r.draw(items, background=(0.1, 0.1, 0.1, 1.0))
-        assert stats.draw_calls == 1 and stats.sprites == sum(
+        # one run; the still frames before the first morph may go first, in the still-frame program
+        assert stats.draw_calls <= 2 and stats.sprites == sum(
             not (isinstance(it.view, FrameView) and it.view.frame == 6) for it in items) - sum(
             isinstance(it.view, MorphView) and it.view.frame_a == 6 and (it.view.frame_b == 6 or it.view.t <= 0)
             for it in items)
@@ -127,11 +128,15 @@ def test_a_crowd_is_one_draw_call_and_the_picture_of_drawing_its_items_one_by_on
         np.testing.assert_array_equal(together, r.read_rgba(premultiplied=True))
 
 
-def test_runs_change_draw_call_where_the_detail_level_changes(gl, asset):
+def test_runs_change_draw_call_where_the_detail_level_changes(gl, asset, monkeypatch):
+    import peopletex.runtime.renderer as renderer_module
+
     items = sorted(overlapping_scene(asset, 60, 8, scales=(0.2, 0.3, 1.0), morph_share=0.2), key=lambda it: it.scale)
     levels = [detail_level(it.scale) for it in items]
     with Renderer(gl, SIZE) as r:
-        assert r.draw(items).draw_calls == len(set(levels)) == 3
+        assert len(set(levels)) == 3 <= r.draw(items).draw_calls <= 6  # a run may draw its early stills first
+        monkeypatch.setattr(renderer_module, "SPLIT_CHECK_PAIRS", 0)  # runs kept whole
+        assert r.draw(items).draw_calls == 3
         shuffled = items[::2] + items[1::2]
         changes = 1 + sum(detail_level(a.scale) != detail_level(b.scale) for a, b in zip(shuffled, shuffled[1:]))
         assert r.draw(shuffled).draw_calls == changes
@@ -258,3 +263,69 @@ def test_the_caches_lru_arrays_keep_the_order_a_plain_lru_keeps(gl, tmp_path):
     finally:
         cache.release()
         a.close()
+
+
+def reference_split(kinds, boxes):
+    """The items that must follow the morphs (the morphs, and whatever overlaps one of those earlier
+    in the list), one item at a time in list order."""
+    rest = []
+    for j in range(len(kinds)):
+        b = boxes[j]
+        if kinds[j] or any(boxes[i][0] < b[2] and b[0] < boxes[i][2] and boxes[i][1] < b[3] and b[1] < boxes[i][3]
+                           for i in rest):
+            rest.append(j)
+    return [j for j in range(len(kinds)) if j not in rest], rest
+
+
+def test_still_frames_no_morph_reaches_are_drawn_first_and_the_picture_stays(gl, asset, monkeypatch):
+    # A row of sprites, each overlapping the next: 0 still, 1 morph, 2 still over 1, 3 still over 2
+    # only, then apart from them 4 and 5. 2 and 3 must follow the morph (3 through 2); 0, 4 and 5
+    # may go first.
+    import peopletex.runtime.renderer as renderer_module
+    from peopletex.runtime.draw_batch import item_columns
+
+    lines = box_lines(asset, 1, 2)
+    views = [FrameView(0), MorphView(1, 2, 0.5, lines), FrameView(3), FrameView(4), FrameView(2), FrameView(1)]
+    xs = [4.0, 11.0, 18.0, 26.0, 42.0, 50.0]
+    items = [DrawItem(asset, v, x, 40.0, 0.5) for v, x in zip(views, xs)]
+    with Renderer(gl, SIZE) as r:
+        plan = r._plan(item_columns(items))
+        early, rest = reference_split([isinstance(v, MorphView) for v in views], plan.boxes.tolist())
+        assert early == [0, 4, 5] and rest == [1, 2, 3]
+        b = plan.boxes
+        assert b[3, 0] > b[1, 2] and b[3, 0] < b[2, 2]  # 3 overlaps 2, not the morph
+        parts = r._split_run(plan, 0, len(items))
+        assert [p.tolist() for p in parts] == [early, rest]
+        stats = r.draw(items, background=(0.3, 0.3, 0.3, 1.0))
+        assert stats.draw_calls == 2
+        split = r.read_rgba(premultiplied=True)
+        monkeypatch.setattr(renderer_module, "SPLIT_CHECK_PAIRS", 0)
+        assert r.draw(items, background=(0.3, 0.3, 0.3, 1.0)).draw_calls == 1
+        np.testing.assert_array_equal(split, r.read_rgba(premultiplied=True))
+        r.draw([], background=(0.3, 0.3, 0.3, 1.0))
+        for it in items:
+            r.draw([it], background=None)
+        np.testing.assert_array_equal(split, r.read_rgba(premultiplied=True))
+        # a morph's reach that does not settle in the steps allowed keeps the run whole
+        monkeypatch.setattr(renderer_module, "SPLIT_CHECK_PAIRS", 10**6)
+        monkeypatch.setattr(renderer_module, "SPLIT_CHECK_STEPS", 1)
+        assert [p.tolist() for p in r._split_run(plan, 0, len(items))] == [list(range(6))]
+
+
+def test_the_split_of_random_crowds_is_the_one_item_at_a_time_closure(gl, asset):
+    from peopletex.runtime.draw_batch import item_columns
+
+    with Renderer(gl, SIZE) as r:
+        for seed in range(6):
+            items = overlapping_scene(asset, 30, 20 + seed, scales=(0.3, 0.4), morph_share=0.2)
+            items = [it for it in items if detail_level(it.scale) == 1]
+            plan = r._plan(item_columns(items))
+            if plan is None or len(plan.runs) != 1:
+                continue
+            kinds = (plan.ints[:, 6] >= 0).tolist()
+            early, rest = reference_split(kinds, plan.boxes.tolist())
+            parts = [p.tolist() for p in r._split_run(plan, 0, len(kinds))]
+            if parts != [list(range(len(kinds)))]:  # split: exactly the closure
+                assert parts == [early, rest]
+            else:  # kept whole: nothing to split, or the reach took more steps than allowed
+                assert not early or not rest or len(rest) - sum(kinds) > 0

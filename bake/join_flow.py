@@ -48,7 +48,7 @@ FLOW_PRESET = cv2.DISOPTICAL_FLOW_PRESET_MEDIUM
 class PlacedFrame(NamedTuple):
     """One asset frame as the flow needs it: its crop and where it sits."""
 
-    rgba: np.ndarray  # uint8 (h, w, 4), straight alpha
+    rgba: np.ndarray  # uint8 (h, w, 4), straight alpha; or, from :func:`grey_frame`, float32 (h, w) grey
     x: int  # the crop's top-left corner in source pixels
     y: int
     feet_x: float  # the feet point in source pixels
@@ -88,11 +88,20 @@ def _extent(f: PlacedFrame, mirrored: bool) -> tuple[float, float, float, float]
     return x0, f.y - f.feet_y, x1, f.y + h - f.feet_y
 
 
-def _canvas(f: PlacedFrame, mirrored: bool, box, s: float, size: tuple[int, int]) -> np.ndarray:
-    """Frame ``f`` drawn on the canvas (``size`` = (w, h), scale ``s`` canvas pixels a source
-    pixel, top-left at ``box``'s corner) as 8-bit grey: half alpha, half premultiplied luminance."""
+def grey_frame(f: PlacedFrame) -> PlacedFrame:
+    """``f`` with its crop as the flow sees it: float32 grey levels in 0..1, half its alpha, half
+    its premultiplied luminance (done once a frame, however many pairs it is in)."""
+    if f.rgba.ndim == 2:
+        return f
     rgba = f.rgba.astype(np.float32) / 255.0
     grey = 0.5 * rgba[..., 3] + 0.5 * rgba[..., 3] * rgba[..., :3].mean(axis=-1)
+    return f._replace(rgba=grey)
+
+
+def _canvas(f: PlacedFrame, mirrored: bool, box, s: float, size: tuple[int, int]) -> np.ndarray:
+    """Frame ``f`` (from :func:`grey_frame`) drawn on the canvas (``size`` = (w, h), scale ``s``
+    canvas pixels a source pixel, top-left at ``box``'s corner) as 8-bit grey."""
+    grey = f.rgba
     x0, y0 = box[0], box[1]
     # canvas pixel (u, v) has its centre at feet-relative (x0 + (u + 0.5) / s, y0 + (v + 0.5) / s);
     # crop pixel (i, j) has its centre at source (x + i + 0.5, y + j + 0.5); a mirrored frame's
@@ -120,7 +129,7 @@ def pair_flow(fa: PlacedFrame, fb: PlacedFrame, mirror_b: bool, dis=None,
     s = min(1.0, side / max(x1 - x0, y1 - y0))
     w, h = max(8, int(math.ceil((x1 - x0) * s))), max(8, int(math.ceil((y1 - y0) * s)))
     box = (x0, y0, x0 + w / s, y0 + h / s)  # exactly the canvas, so its cells are the grid's
-    ga, gb = _canvas(fa, False, box, s, (w, h)), _canvas(fb, mirror_b, box, s, (w, h))
+    ga, gb = _canvas(grey_frame(fa), False, box, s, (w, h)), _canvas(grey_frame(fb), mirror_b, box, s, (w, h))
     grids = np.empty((2, grid, grid, 2), np.float32)
     for d, (i0, i1) in enumerate(((ga, gb), (gb, ga))):
         f = dis.calc(i0, i1, None)
@@ -155,7 +164,7 @@ def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], Placed
     try:
         for lo in range(0, len(pairs), CHUNK_PAIRS):
             todo = range(lo, min(lo + CHUNK_PAIRS, len(pairs)))
-            placed = {f: frame(f) for n in todo for f in pairs[n][:2]}
+            placed = {f: grey_frame(frame(f)) for n in todo for f in pairs[n][:2]}
             if pool is None:
                 for n in todo:
                     one(n, placed)
@@ -173,5 +182,5 @@ def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], Placed
     return MorphFlows(arr, boxes, grids)
 
 
-__all__ = ["CHUNK_PAIRS", "FLOW_GRID", "FLOW_MARGIN", "FLOW_SIDE", "MORPH_FRAMES", "PlacedFrame", "morph_flows", "pair_flow",
-           "step_pairs"]
+__all__ = ["CHUNK_PAIRS", "FLOW_GRID", "FLOW_MARGIN", "FLOW_SIDE", "MORPH_FRAMES", "PlacedFrame", "grey_frame",
+           "morph_flows", "pair_flow", "step_pairs"]

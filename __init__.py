@@ -13,6 +13,7 @@ from __future__ import annotations
 from .errors import (
     AssetError,
     BakeError,
+    ExportError,
     PeopletexError,
     RenderError,
     ShaderError,
@@ -26,6 +27,7 @@ __all__ = [
     "Asset",
     "AssetError",
     "BakeError",
+    "ExportError",
     "PeopletexError",
     "RenderError",
     "ShaderError",
@@ -35,6 +37,7 @@ __all__ = [
     "load",
     "bake",
     "Sprite",
+    "SpriteSettings",
     "Renderer",
     "__version__",
 ]
@@ -46,6 +49,7 @@ _LAZY = {
     "load": ("peopletex.asset_format", "load"),
     "bake": ("peopletex.bake", None),  # the package itself is callable: bake(footage, out)
     "Sprite": ("peopletex.runtime.sprite", "Sprite"),
+    "SpriteSettings": ("peopletex.runtime.sprite_settings", "SpriteSettings"),
     "Renderer": ("peopletex.runtime.renderer", "Renderer"),
     "Event": ("peopletex.runtime.events", "Event"),
 }

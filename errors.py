@@ -35,5 +35,9 @@ class RenderError(PeopletexError, ValueError):
     """A bad argument to the renderer: a size, a colour, a background, a draw item."""
 
 
+class ExportError(PeopletexError):
+    """Export options or an output folder that cannot make an export."""
+
+
 class ShaderError(PeopletexError):
     """A GLSL shader failed to compile or link; the message names file and line."""

@@ -19,16 +19,12 @@ from dataclasses import dataclass
 
 import numpy as np
 
-from ..errors import PeopletexError
+from ..errors import ExportError
 
 PADDING = 2
 """Transparent pixels kept around each frame in a page."""
 
 MAX_PAGE_DEFAULT = 4096
-
-
-class ExportError(PeopletexError):
-    """Export options or an output folder that cannot make an export."""
 
 
 def scaled_size(w: int, h: int, scale: float) -> tuple[int, int]:

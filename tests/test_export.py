@@ -11,7 +11,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from test_export_assets import EMPTY, N, textured_asset
+from export_builders import EMPTY, N, textured_asset
 
 from peopletex.cli import main
 from peopletex.export import ExportError, export_sprite
@@ -347,7 +347,7 @@ def test_morph_flows_are_carried(tmp_path):
     """An asset's dense correspondences of morph steps go into sprite.json (pairs, boxes) and
     morph-flows.bin (the grids, float32); an asset without them has none."""
     from peopletex.asset_format import load
-    from test_export_assets import write_textured_asset
+    from export_builders import write_textured_asset
 
     with load(write_textured_asset(tmp_path / "f.ptex", flows=True)) as a:
         out = tmp_path / "f"

@@ -7,7 +7,7 @@ import os
 
 import numpy as np
 import pytest
-from test_export_assets import write_textured_asset
+from export_builders import write_textured_asset
 
 from peopletex.asset_format import AssetWriter, PREAMBLE_SIZE, load
 from peopletex.asset_format.rename import parse_renames, rename_actions

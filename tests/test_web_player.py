@@ -24,7 +24,7 @@ from pathlib import Path
 import cv2
 import numpy as np
 import pytest
-from test_export_assets import write_textured_asset
+from export_builders import write_textured_asset
 
 from peopletex import Sprite
 from peopletex.asset_format import load

@@ -45,6 +45,7 @@ import joins  # noqa: E402  (bench/joins.py: playback, drawing and the ghost rat
 CLIPS = ("walk_wall", "lateral_raise", "r-dancer", "t-mixed")
 EMPTY = np.zeros((0, 8), np.float32)
 ITERATIONS = 1  # fixed-point steps of the backward warp (--iterations)
+DIS_SETTINGS: dict = {}  # DIS settings over the preset's (--dis NAME=VALUE)
 PRESETS = {"ultrafast": cv2.DISOPTICAL_FLOW_PRESET_ULTRAFAST, "fast": cv2.DISOPTICAL_FLOW_PRESET_FAST,
            "medium": cv2.DISOPTICAL_FLOW_PRESET_MEDIUM}
 
@@ -108,6 +109,8 @@ def ghosts(asset_path: Path, n_morphs: int, side: int, grid: int, seeds: int, pr
     """Ghost ratios of the played single-join morphs of one asset, four ways; and the seconds
     one flow (both ways) took."""
     dis = cv2.DISOpticalFlow_create(PRESETS[preset])
+    for key, value in DIS_SETTINGS.items():  # --dis: e.g. FinestScale=0 calls dis.setFinestScale(0)
+        getattr(dis, "set" + key)(value)
     with peopletex.load(asset_path) as asset:
         frames = joins.Frames(asset)
         rec = joins.playback(asset, seeds, frames)
@@ -165,11 +168,17 @@ def main() -> int:
     ap.add_argument("--preset", choices=sorted(PRESETS), default="medium", help="DIS preset (default medium)")
     ap.add_argument("--iterations", type=int, default=1, help="fixed-point steps of the backward warp: 1 reads "
                     "the flow at the output point, more solve p + t F(p) = X (default 1)")
+    ap.add_argument("--dis", action="append", default=[], metavar="NAME=VALUE",
+                    help="a DIS setting over the preset's, repeatable: --dis FinestScale=0 --dis PatchSize=12")
     args = ap.parse_args()
+    for item in args.dis:
+        key, _, value = item.partition("=")
+        DIS_SETTINGS[key] = float(value) if "." in value else int(value)
     global ITERATIONS
     ITERATIONS = args.iterations
     warnings.simplefilter("ignore")
-    print(f"ghost ratio of played morphs (flow canvas {args.side} px, grid {args.grid or 'whole'}, DIS {args.preset})")
+    print(f"ghost ratio of played morphs (flow canvas {args.side} px, grid {args.grid or 'whole'}, DIS {args.preset}"
+          f"{''.join(f', {k}={v}' for k, v in DIS_SETTINGS.items())})")
     print(f"{'clip':16s} {'morphs':>6s} {'lines':>6s} {'none':>6s} {'join flow':>9s} {'step flow':>9s} {'ms a flow':>9s}")
     for name in args.clips:
         path = Path(args.out) / f"{name}.ptex"

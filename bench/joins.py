@@ -41,7 +41,10 @@ Figures, per clip:
   move between consecutive drawn frames, as % of the figure's height (median
   bbox_h), the largest over the morphs and the median of each morph's largest,
   beside **plain p99**, the 99th percentile of the moves between consecutive
-  plain frames in the same playback;
+  plain frames in the same playback; and **beyond**, the largest over the
+  morphs of a drawn move less the move the two streams make themselves (each
+  drawn frame's streams' frames drawn alone, their centres blended by the
+  morph's weight t): how far a morph jumps beyond the actor's own motion;
 - **off-line**: the largest distance of a morph frame's centre from the straight
   line between the two end frames' centres, % of height (largest, median), over
   the morphs of one join (joins back to back are left out);
@@ -395,13 +398,22 @@ class Drawn:
     ghost: float | None
     jump: float | None  # largest centre move between consecutive drawn frames, pixels
     off: float | None  # largest distance of a morph frame's centre from the end frames' line, pixels
+    beyond: float | None = None  # largest move between drawn frames beyond the two streams' own, pixels
 
 
 def measure_run(frames: Frames, run: Run) -> Drawn:
     views = [run.before] + run.views + [run.after]
     g = grid(frames, views)
     images = [draw(frames, v, g) for v in views]
-    ratios = []
+    ratios, own_centres = [], []
+    for v in views:  # where the two streams' frames lie, drawn alone and blended by the morph's weight
+        if isinstance(v, FrameView):
+            own_centres.append(_centre(draw(frames, v, g), g))
+            continue
+        ca = _centre(draw(frames, FrameView(v.frame_a, v.mirrored), g), g)
+        cb = _centre(draw(frames, FrameView(v.frame_b, v.mirrored != v.mirror_b), g), g)
+        own_centres.append(None if ca is None or cb is None else
+                           ((1 - v.t) * ca[0] + v.t * cb[0], (1 - v.t) * ca[1] + v.t * cb[1]))
     for v, img in zip(run.views, images[1:-1]):
         if not 0.25 < v.t < 0.75:
             continue
@@ -413,12 +425,15 @@ def measure_run(frames: Frames, run: Run) -> Drawn:
             ratios.append((semi, float(np.mean(own))))
     ghost = float(np.mean([r[0] for r in ratios]) / np.mean([r[1] for r in ratios])) if ratios else None
     centres = [_centre(img, g) for img in images]
-    jump = off = None
+    jump = off = beyond = None
     if all(c is not None for c in centres):
         jump = max(math.dist(p, q) for p, q in zip(centres, centres[1:]))
+        if all(c is not None for c in own_centres):
+            beyond = max(math.hypot(q[0] - p[0] - (e[0] - d[0]), q[1] - p[1] - (e[1] - d[1]))
+                         for p, q, d, e in zip(centres, centres[1:], own_centres, own_centres[1:]))
         if len(run.joins) == 1:  # joins back to back have no plain frames of their own to line up with
             off = max(_off_line(c, centres[0], centres[-1]) for c in centres[1:-1])
-    return Drawn(run, images, ghost, jump, off)
+    return Drawn(run, images, ghost, jump, off, beyond)
 
 
 # --------------------------------------------------------------------------- sheets
@@ -508,6 +523,7 @@ def clip_figures(asset_path: Path, seeds: int, sheet_path: Path | None) -> dict:
         drawn = [measure_run(frames, r) for r in _spread(rec.runs, MAX_DRAWN)]
         ghosts = [d.ghost for d in drawn if d.ghost is not None]
         jumps = [d.jump for d in drawn if d.jump is not None]
+        beyonds = [d.beyond for d in drawn if d.beyond is not None]
         offs = [d.off for d in drawn if d.off is not None]
         reach = sum(all(v) for v in rec.tries.values())
         if sheet_path is not None and drawn:
@@ -527,6 +543,7 @@ def clip_figures(asset_path: Path, seeds: int, sheet_path: Path | None) -> dict:
             "ghost": float(np.mean(ghosts)) if ghosts else None,
             "jump_max": max(jumps) * pct if jumps else None,
             "jump_med": float(np.median(jumps)) * pct if jumps else None,
+            "beyond_max": max(beyonds) * pct if beyonds else None,
             "plain_p99": float(np.percentile(rec.plain_moves, 99)) * pct if rec.plain_moves else None,
             "off_max": max(offs) * pct if offs else None,
             "off_med": float(np.median(offs)) * pct if offs else None,
@@ -551,6 +568,7 @@ COLUMNS = [  # key, header, width, format
     ("ghost", "ghost", 6, "{:.2f}"),
     ("jump_max", "jump%max", 8, "{:.1f}"),
     ("jump_med", "med", 5, "{:.1f}"),
+    ("beyond_max", "beyond", 6, "{:.1f}"),
     ("plain_p99", "plain p99", 9, "{:.1f}"),
     ("off_max", "off%max", 7, "{:.1f}"),
     ("off_med", "med", 5, "{:.1f}"),
@@ -591,7 +609,7 @@ def mean_figures(figs: list[dict]) -> dict | None:
         return None
     out: dict = {}
     for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "flow", "ghost",
-                "jump_max", "jump_med", "plain_p99", "off_max", "off_med", "reach", "actions"):
+                "jump_max", "jump_med", "beyond_max", "plain_p99", "off_max", "off_med", "reach", "actions"):
         vals = [f[key] for f in figs if f.get(key) is not None]
         out[key] = float(np.mean(vals)) if vals else None
     out["kinds"] = tuple(float(np.mean([f["kinds"][k] for f in figs])) for k in range(3))
@@ -666,7 +684,7 @@ def main() -> int:
             print(row(name, fig, time.perf_counter() - t0), flush=True)
         print(row(f"mean {which}", mean_figures(figs)))
     print(f"({time.perf_counter() - t_all:.0f} s in all; baked f/e/m: forks/exits/mirrored joins; <.6: share of "
-          "joins with IoU < 0.6; jump, off-line and plain p99 in % of the figure's height)")
+          "joins with IoU < 0.6; jump, beyond, off-line and plain p99 in % of the figure's height)")
     return 0
 
 

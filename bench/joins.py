@@ -22,7 +22,9 @@ Figures, per clip:
   ``perform()`` each action from a random place (a random run of 0 to 30 s
   first). For each morph, its two plain frames (the last ``FrameView`` before
   and the first after, mirrored when their ``mirrored`` differ): **<.6** the
-  share with IoU < 0.6; **ftg<.6** the same share for the footage itself over
+  share with IoU < 0.6; **own<.6** the share of the played joins whose own two
+  frames (``src`` and ``dst``) overlap under 0.6; **ftg<.6** the same share as
+  **<.6** for the footage itself over
   as many frames (the frame before and the one as many frames after it in the
   asset): what plain playback would show over that span; **fallback** the
   share that are the dead-end wrap or the straight dissolve; **b2b** the share
@@ -537,6 +539,7 @@ def clip_figures(asset_path: Path, seeds: int, sheet_path: Path | None) -> dict:
             "kinds": (kinds["fork"], kinds["exit"], kinds["mirror"]),
             "baked<": _share(baked_iou),
             "played": len(rec.joins), "played<": _share([j.iou for j in rec.joins]),
+            "join<": _share([join_iou(asset, j.src, j.dst, j.via == "mirror", frames) for j in rec.joins]),
             "footage<": _share([j.footage_iou for j in rec.joins]),
             "fallback": (float(np.mean([j.via in FALLBACKS for j in rec.joins])) if rec.joins else None),
             "back_to_back": (sum(len(r.joins) - 1 for r in rec.runs) / len(rec.joins)) if rec.joins else None,
@@ -561,6 +564,7 @@ COLUMNS = [  # key, header, width, format
     ("baked<", "<.6", 5, "{:.2f}"),
     ("played", "played", 6, "{:.0f}"),
     ("played<", "<.6", 5, "{:.2f}"),
+    ("join<", "own<.6", 6, "{:.2f}"),
     ("footage<", "ftg<.6", 6, "{:.2f}"),
     ("fallback", "fallbk", 6, "{:.2f}"),
     ("back_to_back", "b2b", 5, "{:.2f}"),
@@ -608,7 +612,7 @@ def mean_figures(figs: list[dict]) -> dict | None:
     if not figs:
         return None
     out: dict = {}
-    for key in ("playable", "baked<", "played", "played<", "footage<", "fallback", "back_to_back", "flow", "ghost",
+    for key in ("playable", "baked<", "played", "played<", "join<", "footage<", "fallback", "back_to_back", "flow", "ghost",
                 "jump_max", "jump_med", "beyond_max", "plain_p99", "off_max", "off_med", "reach", "actions"):
         vals = [f[key] for f in figs if f.get(key) is not None]
         out[key] = float(np.mean(vals)) if vals else None

@@ -29,9 +29,11 @@ from .values import (
     Placement,
     PoseTrack,
     Transition,
+    TransitionKind,
 )
 
-_TRANSITION_KINDS = ("fork", "exit", "mirror")
+_TRANSITION_KINDS = tuple(k.value for k in TransitionKind)  # as the file stores them
+_KIND_OF = {k.value: k for k in TransitionKind}  # a stored kind -> its TransitionKind
 _USER_FIELDS = (
     "fps",
     "source_size",
@@ -423,7 +425,10 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool, memo: dict | None 
     src, dst, cost, motif, kind, lines = t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]
     if not (type(src) is int and 0 <= src < n and type(dst) is int and 0 <= dst < n
             and type(cost) is float and math.isfinite(cost)
-            and type(motif) is int and (motif == -1 or motif in ids) and kind in _TRANSITION_KINDS):
+            and type(motif) is int and (motif == -1 or motif in ids) and isinstance(kind, str)):
+        return None
+    kind = _KIND_OF.get(kind)
+    if kind is None:
         return None
     if stored:
         if not (type(lines) is dict and lines.keys() == _BLOB_KEY_SET and lines["dtype"] == "<f4"):
@@ -452,7 +457,7 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool, memo: dict | None 
         if not (type(shape) is list and len(shape) == 1 and type(shape[0]) is int and shape[0] == count
                 and type(data) is bytes and len(data) == 4 * count):
             return None
-        key = (data, kind == "mirror")
+        key = (data, kind is TransitionKind.MIRROR)
         if memo is not None and key in memo:
             out["line_ids"] = memo[key]
             return out
@@ -463,7 +468,7 @@ def _quick_transition(t: Any, n: int, ids: set, stored: bool, memo: dict | None 
         id_arr = line_ids.copy()
         id_arr.flags.writeable = False
     codes = id_arr.tolist()
-    if not ((_EDGE_IDS if kind == "mirror" else LINE_IDS).issuperset(codes) and len(set(codes)) == count):
+    if not ((_EDGE_IDS if kind is TransitionKind.MIRROR else LINE_IDS).issuperset(codes) and len(set(codes)) == count):
         return None
     if stored and memo is not None:
         memo[key] = id_arr
@@ -489,7 +494,7 @@ def _line_ids(v: Any, where: str, count: int, kind: str, stored: bool) -> np.nda
         if c not in LINE_IDS:
             raise _fail(where, f"{c} is not a line id (0 to {len(LINE_EDGES) - 1}: the box's "
                         f"{', '.join(LINE_EDGES)} edge; {LINE_BONE} to {max(LINE_IDS)}: a bone)")
-        if kind == "mirror" and c not in _EDGE_IDS:
+        if kind is TransitionKind.MIRROR and c not in _EDGE_IDS:
             raise _fail(where, f"{c} is a bone: a mirrored join's lines are box edges only "
                         f"(0 to {len(LINE_EDGES) - 1})")
     if len(set(codes)) != count:
@@ -666,9 +671,9 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
         mid = _int(t["motif"], f"{where}.motif", -1, _INT32_MAX)
         if mid != -1 and mid not in ids:
             raise _fail(f"{where}.motif", f"motif {mid} is not in motifs (use -1 for none)")
-        kind = t["kind"]
-        if kind not in _TRANSITION_KINDS:
-            raise _fail(f"{where}.kind", f"{kind!r} is not one of {_TRANSITION_KINDS}")
+        kind = _KIND_OF.get(t["kind"]) if isinstance(t["kind"], str) else None
+        if kind is None:
+            raise _fail(f"{where}.kind", f"{t['kind']!r} is not one of {_TRANSITION_KINDS}")
         lines = t["lines"]
         if stored:  # a blob comes out a fresh read-only float32 array: only its shape is left to check
             lines = _unblob(lines, f"{where}.lines", "<f4")

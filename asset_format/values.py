@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import struct
+from enum import StrEnum
 from typing import NamedTuple
 
 import numpy as np
@@ -110,6 +111,27 @@ class Action(NamedTuple):
     occurrences: tuple[tuple[int, int], ...]
 
 
+class TransitionKind(StrEnum):
+    """What a transition joins (the ``kind`` a file stores: each member is that string).
+
+    ``FORK``: two occurrences of one motif (its ``motif`` is that motif's id). ``EXIT``: a place
+    where playback leaves an occurrence (or a stretch of footage) to the start of an occurrence of
+    any motif (``motif`` -1). ``MIRROR``: as an exit, into the mirror image of that start; after
+    one the sprite faces the other way.
+
+    A member compares equal to its string (``TransitionKind.FORK == "fork"``), and ``str()`` and
+    formatting give the string, so code and files written with the strings read the same.
+    """
+
+    FORK = "fork"
+    EXIT = "exit"
+    MIRROR = "mirror"
+
+
+TRANSITION_KINDS = tuple(TransitionKind)
+"""Every transition kind, in the order the format documents them."""
+
+
 class Transition(NamedTuple):
     """A jump from asset frame ``src`` to ``dst`` instead of ``src + 1`` (section 3.1).
 
@@ -123,13 +145,16 @@ class Transition(NamedTuple):
     ``mirror`` join, line b is the partner edge of frame ``dst``'s mirror
     image: its right edge for the left one), ``LINE_BONE + i`` the bone
     ``BONES[i]``.
+
+    ``kind`` is a :class:`TransitionKind`. The baker makes these values, the writer stores them,
+    the reader gives them back and the runtime plays them: one record for a join throughout.
     """
 
     src: int
     dst: int
     cost: float
     motif: int
-    kind: str
+    kind: TransitionKind
     lines: np.ndarray
     line_ids: np.ndarray | None = None
 

@@ -31,9 +31,12 @@ a raised arm against a lowered one) is not made.
 
 from __future__ import annotations
 
+from typing import NamedTuple
+
 import numpy as np
 
 from ..asset_format import Transition
+from ..asset_format.values import TransitionKind
 from .pose import BONES, normalised_joints, pose_distance, torso_length
 from .join_gate import mirror_stances, overlap_matrix, stance_masks
 from .silhouette import GRID, comparison_matrix
@@ -54,6 +57,27 @@ MAX_FORK_OCCURRENCES = 24
 EXITS_PER_MOTIF = 3
 # Mirrored joins from one place into one motif's mirrored starts: the cheapest this many.
 MIRRORS_PER_MOTIF = 1
+
+FORK, EXIT, MIRROR = TransitionKind.FORK, TransitionKind.EXIT, TransitionKind.MIRROR
+
+
+class Join(NamedTuple):
+    """A join found between two frames, before its morph lines: the fields of the
+    :class:`~peopletex.asset_format.Transition` it becomes (:func:`build_transitions` adds the lines)."""
+
+    src: int
+    dst: int
+    cost: float
+    motif: int
+    kind: TransitionKind
+
+
+class Candidate(NamedTuple):
+    """An exit or mirrored join before pruning, with the occurrence start it goes into
+    (``into``), which says which motifs it reaches (:func:`prune_exits`)."""
+
+    join: Join
+    into: int
 
 
 def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None) -> tuple[int, int, float]:
@@ -181,8 +205,8 @@ class _Comparisons:
             ok[i] = usable
         return f, g, cost, ok
 
-    def fork(self, a_range, b_range, motif, kind, heading=None):
-        """The best consecutive pair between two ranges as a fork tuple, or None.
+    def fork(self, a_range, b_range, motif: int, kind: TransitionKind, heading=None) -> Join | None:
+        """The best consecutive pair between two ranges as a :class:`Join`, or None.
 
         With ``heading`` (per frame: -1, 0 or +1, see :func:`travel_heading`),
         a pair whose frames travel in opposite directions is refused. (The exits and mirrored
@@ -193,11 +217,11 @@ class _Comparisons:
             return None
         r0, c0 = self.row_at[a0], self.col_at[b0]
         f, g, cost = best_consecutive_pair(self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)])
-        if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1, kind == "mirror"):
+        if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1, kind is MIRROR):
             return None
         if self.pd is not None and limbs_apart(self.pd[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)], f, g):
             return None
-        return a0 + f, b0 + g + 1, cost, motif, kind
+        return Join(a0 + f, b0 + g + 1, cost, motif, kind)
 
 
 def with_pose(xi: np.ndarray, joints, rows, cols) -> tuple[np.ndarray, np.ndarray]:
@@ -245,17 +269,17 @@ def join_starts(motifs) -> list[int]:
     return sorted({s for mo in motifs for s, _ in fork_occurrences(mo)})
 
 
-def prune_exits(exits: list[tuple], start_motifs: dict[int, list[int]], keep_n: int = EXITS_PER_MOTIF) -> list[tuple]:
+def prune_exits(exits: list[Candidate], start_motifs: dict[int, list[int]],
+                keep_n: int = EXITS_PER_MOTIF) -> list[Join]:
     """The cheapest ``keep_n`` exits from each source frame into each motif's starts."""
-    groups: dict[tuple[int, int], list[tuple]] = {}
-    for fk in exits:
-        for m in start_motifs[fk[5]]:
-            groups.setdefault((fk[0], m), []).append(fk)
+    groups: dict[tuple[int, int], list[Join]] = {}
+    for c in exits:
+        for m in start_motifs[c.into]:
+            groups.setdefault((c.join.src, m), []).append(c.join)
     keep = set()
     for lst in groups.values():
-        for fk in sorted(lst, key=lambda t: (t[2], t[1]))[:keep_n]:
-            keep.add(fk[:5])
-    return sorted(keep, key=lambda t: (t[0], t[1]))
+        keep.update(sorted(lst, key=lambda j: (j.cost, j.dst))[:keep_n])
+    return sorted(keep, key=lambda j: (j.src, j.dst))
 
 
 def motifs_by_start(motifs) -> dict[int, list[int]]:
@@ -270,8 +294,8 @@ def motifs_by_start(motifs) -> dict[int, list[int]]:
 def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                exit_window: int, tally: list[int] | None = None,
                heading: np.ndarray | None = None, joints=None, mirror: bool = False,
-               gate: tuple[np.ndarray, float] | None = None) -> list[tuple]:
-    """Every fork of the footage (without lines yet).
+               gate: tuple[np.ndarray, float] | None = None) -> list[Join]:
+    """Every join of the footage (without lines yet): forks, exits and mirrored joins.
 
     Parameters
     ----------
@@ -309,7 +333,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         for p, a in enumerate(occ):
             for q, b in enumerate(occ):
                 if p != q:
-                    fk = cmp.fork(a, b, mo.id, "fork", heading)
+                    fk = cmp.fork(a, b, mo.id, FORK, heading)
                     if fk:
                         forks.append(fk)
     starts = join_starts(motifs)
@@ -321,7 +345,7 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     computed += cmp.size
     start_motifs = motifs_by_start(motifs)
 
-    def joins(c: _Comparisons, kind: str) -> list[tuple]:
+    def joins(c: _Comparisons, kind: TransitionKind) -> list[Join]:
         """From every place playback leaves into every start, pruned: exits, or mirrored joins.
 
         Every pair's :meth:`_Comparisons.fork` at once, as arrays (the tests'
@@ -330,46 +354,47 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         f, g, cost, ok = c.pair_table(rows, cols)
         keep = ok & np.isfinite(cost)
         into = np.array(starts, np.int64)
-        if kind == "exit":  # already continuous (a mirrored join may still turn round there)
+        if kind is EXIT:  # already continuous (a mirrored join may still turn round there)
             e = np.array(leave, np.int64)[:, None]
             keep &= ~((into - w <= e) & (e <= into + w))
         i, j = np.nonzero(keep)  # in row-major order, as the pairs were once visited
         src = np.array([r[0] for r in rows], np.int64)[i] + f[i, j]
         dst = np.array([q[0] for q in cols], np.int64)[j] + g[i, j] + 1
-        if kind == "exit":
+        if kind is EXIT:
             stay = src + 1 != dst
         else:
             stay = np.ones(len(i), bool)
         if heading is not None:
             h = heading.astype(np.int64)
-            stay &= ~(h[src] * h[dst] * (-1 if kind == "mirror" else 1) < 0)  # turns_round
+            stay &= ~(h[src] * h[dst] * (-1 if kind is MIRROR else 1) < 0)  # turns_round
         if c.pd is not None:
             for k in np.flatnonzero(stay):
                 r0, c0 = c.row_at[rows[i[k]][0]], c.col_at[cols[j[k]][0]]
                 if limbs_apart(c.pd[r0:, c0:], int(f[i[k], j[k]]), int(g[i[k], j[k]])):
                     stay[k] = False
         i, j, src, dst = i[stay], j[stay], src[stay], dst[stay]
-        found = [(a, b, co, -1, kind, s) for a, b, co, s in
+        found = [Candidate(Join(a, b, co, -1, kind), s) for a, b, co, s in
                  zip(src.tolist(), dst.tolist(), cost[i, j].tolist(), into[j].tolist())]
-        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)
+        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)
 
-    forks += joins(cmp, "exit")
+    forks += joins(cmp, EXIT)
     if mirror:
         mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
                             mirror_cols=True, gate=gate)
         computed += mcmp.size
-        forks += joins(mcmp, "mirror")
+        forks += joins(mcmp, MIRROR)
     if tally is not None:
         tally[0] += computed
     # One fork per (src, dst, mirrored or not); cheapest kept.
-    best = {}
+    best: dict[tuple[int, int, bool], Join] = {}
     for fk in forks:
-        key = (fk[0], fk[1], fk[4] == "mirror")
-        if fk[0] + 1 == fk[1] and fk[4] != "mirror":
+        mirrored = fk.kind is MIRROR
+        key = (fk.src, fk.dst, mirrored)
+        if fk.src + 1 == fk.dst and not mirrored:
             continue
-        if key not in best or fk[2] < best[key][2]:
+        if key not in best or fk.cost < best[key].cost:
             best[key] = fk
-    return sorted(best.values(), key=lambda t: (t[0], t[1], t[4]))
+    return sorted(best.values(), key=lambda j: (j.src, j.dst, j.kind))
 
 
 def edge_positions(features: dict[str, np.ndarray]) -> np.ndarray:
@@ -459,20 +484,26 @@ def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, thre
 _PARTNER = [EDGES.index(_MIRROR_EDGE[name]) for name in EDGES]  # each edge's partner in the mirror image
 
 
-def fork_lines(features: dict[str, np.ndarray], forks: list[tuple], fixed: np.ndarray,
+def fork_lines(features: dict[str, np.ndarray], forks: list[Join], fixed: np.ndarray,
                feet: np.ndarray, with_ids: bool = False) -> list:
-    """:func:`morph_lines` of every fork of ``forks`` (``(src, dst, cost, motif, kind)``), or
-    :func:`mirror_morph_lines` for kind ``mirror`` with ``feet[dst]`` as its feet: the same
-    arrays, worked out for all the forks at once (the same float64 sums, then float32).
+    """The box-edge line pairs of every join of ``forks`` (:class:`Join` records, or tuples of
+    their fields in order), worked out for all of them at once: for a fork or an exit, the
+    edges fixed around both frames (section 3.2); for a mirrored join, frame a's fixed edges
+    against the partner edges of frame b's mirror image about ``feet[dst]``, as
+    ``MorphView.mirror_b`` draws it (the feet taken as the asset stores them, float32). The
+    plain one-join-at-a-time versions are ``tests/reference_transitions.py``'s
+    ``morph_lines`` and ``mirror_morph_lines``, which these equal bit for bit (the same
+    float64 sums, then float32).
 
     With ``with_ids``, each fork's ``(lines, line_ids)``: the line ids (int32, one a line) are
     the edges' places in :data:`EDGES`, as the asset names them (``LINE_EDGES``; for a mirrored
     join, frame a's edge, whose partner in b's mirror image is line b)."""
     if not forks:
         return []
-    src = np.array([fk[0] for fk in forks], np.int64)
-    dst = np.array([fk[1] for fk in forks], np.int64)
-    mirrored = np.array([fk[4] == "mirror" for fk in forks])
+    forks = [Join._make(fk) for fk in forks]
+    src = np.array([fk.src for fk in forks], np.int64)
+    dst = np.array([fk.dst for fk in forks], np.int64)
+    mirrored = np.array([fk.kind == MIRROR for fk in forks])
     x, y = (np.asarray(features[k], np.float64) for k in ("bbox_x", "bbox_y"))
     right, bottom = x + np.asarray(features["bbox_w"], np.float64), y + np.asarray(features["bbox_h"], np.float64)
     # (N, 4 edges, x0 y0 x1 y1), as edge_line gives them
@@ -534,7 +565,7 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
     frame shown before the join, ``dst`` the first after it, ``cost`` the
     summed error of the consecutive pair (mean squared grey difference, the
     pose distance folded in where a skeleton was baked), ``motif`` -1 for a
-    join between different motifs, ``kind`` "fork", "exit" or "mirror",
+    join between different motifs, ``kind`` its :class:`~peopletex.asset_format.values.TransitionKind`,
     ``lines`` the (L, 8) float32 morph line pairs.
 
     With ``landmarks`` (the (N, 33, 3) skeleton), the pose distance joins the
@@ -559,11 +590,11 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
             if feet_y is None else np.asarray(feet_y, np.float64)
         gate = (stance_masks(sil, valid, features, fx, fy, height), float(join_overlap))
     forks = find_forks(sil, valid, motifs, ends, exit_window, tally, heading, joints, mirror=True, gate=gate)
-    for (src, dst, cost, motif, kind), (lines, ids) in zip(forks, fork_lines(features, forks, fixed, feet, True)):
+    for j, (lines, ids) in zip(forks, fork_lines(features, forks, fixed, feet, True)):
         # a mirrored join's lines are box edges only: the skeleton's sides would need swapping too
-        if kind != "mirror" and landmarks is not None:
-            bones, bone_ids = bone_lines(landmarks, src, dst, with_ids=True)
+        if j.kind is not MIRROR and landmarks is not None:
+            bones, bone_ids = bone_lines(landmarks, j.src, j.dst, with_ids=True)
             lines, ids = np.concatenate([lines, bones]), np.concatenate([ids, bone_ids])
         # the ids name each line, so that the runtime can take it in the other frames of the morph
-        out.append(Transition(src, dst, cost, motif, kind, lines, ids))
+        out.append(Transition(j.src, j.dst, j.cost, j.motif, j.kind, lines, ids))
     return out

@@ -11,9 +11,21 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import NamedTuple
 
-__all__ = ["Event", "PathStep", "EVENT_KINDS"]
+from ..asset_format.values import TransitionKind
+
+__all__ = ["Event", "PathStep", "EVENT_KINDS", "FALLBACKS", "TransitionKind", "VIA_DISSOLVE", "VIA_WRAP"]
 
 EVENT_KINDS = ("started", "finished", "interrupted", "transition")
+
+VIA_WRAP = "wrap"
+"""``via`` of the dead-end dissolve: a segment with no way on, dissolved into the wrap target."""
+VIA_DISSOLVE = "dissolve"
+"""``via`` of the straight dissolve into an action that no transition reaches."""
+FALLBACKS = (VIA_WRAP, VIA_DISSOLVE)
+"""The ``via`` values of the runtime's fallback dissolves. They are not transition kinds: no
+asset stores them, and a fallback has no transition (its ``cost`` is None). Every other ``via``
+is the :class:`~peopletex.asset_format.values.TransitionKind` of the asset's transition that
+was crossed, the very value the asset holds."""
 
 
 @dataclass(frozen=True, slots=True)
@@ -39,10 +51,14 @@ class Event:
         For ``transition`` only: the transition's source frames (``src``, the
         last frame of the footage left, and ``dst``, the first frame shown
         after the morph), its cost from the asset (None for the fallback
-        dissolves) and its kind: ``"fork"``, ``"exit"`` or ``"mirror"`` as baked
-        (after a ``"mirror"`` the sprite faces the other way), ``"wrap"``
-        for the dead-end dissolve, ``"dissolve"`` for the straight dissolve
-        into an action no transition reaches.
+        dissolves) and how it was crossed: the transition's own
+        :class:`~peopletex.asset_format.values.TransitionKind` (``FORK``,
+        ``EXIT`` or ``MIRROR``, equal to the strings ``"fork"``, ``"exit"`` and
+        ``"mirror"`` the asset stores; after a mirrored join the sprite faces
+        the other way), or one of :data:`FALLBACKS`, which are no transition:
+        :data:`VIA_WRAP` (``"wrap"``) for the dead-end dissolve,
+        :data:`VIA_DISSOLVE` (``"dissolve"``) for the straight dissolve into an
+        action no transition reaches.
     """
 
     kind: str
@@ -52,7 +68,7 @@ class Event:
     src: int | None = None
     dst: int | None = None
     cost: float | None = None
-    via: str | None = None
+    via: TransitionKind | str | None = None
 
     def __repr__(self) -> str:
         if self.kind == "transition":
@@ -67,11 +83,12 @@ class PathStep(NamedTuple):
 
     ``launch`` is the frame after which the morph begins; ``src``/``dst`` the
     transition (``dst`` is the first plain frame after the morph); ``cost``
-    its baked cost (None for a dissolve); ``via`` its kind as in :class:`Event`.
+    its baked cost (None for a dissolve); ``via`` as in :class:`Event`: the transition's
+    :class:`~peopletex.asset_format.values.TransitionKind`, or :data:`VIA_DISSOLVE`.
     """
 
     launch: int
     src: int
     dst: int
     cost: float | None
-    via: str
+    via: TransitionKind | str

@@ -48,6 +48,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..asset_format import Transition
+from ..asset_format.values import TransitionKind
 from ..errors import AssetError, UnknownActionError
 from .defaults import END_WINDOW, MORPH_FRAMES
 from .sprite_settings import describe, end_window_frames
@@ -79,6 +80,8 @@ WEIGHT_ONE = 1 << 24
 _WEIGHT_MAX = 1 << 40
 
 EMPTY_LINES = np.zeros((0, 8), np.float32)
+
+_KIND_OF = {k.value: k for k in TransitionKind}  # a kind as a string (or the member itself) -> the member
 
 MAX_STEP_LINES = 1 << 15
 """The most morph steps' lines a playback graph keeps (:meth:`PlaybackGraph.step_lines`); past it
@@ -124,7 +127,7 @@ class PlayableFork(NamedTuple):
         return self.transition.cost
 
     @property
-    def kind(self) -> str:
+    def kind(self) -> TransitionKind:
         return self.transition.kind
 
     @property
@@ -206,7 +209,11 @@ class PlaybackGraph:
                 continue
             lo = max(src - k, int(seg_start[src]))
             bstart = int(seg_start[dst])
-            forks.append(PlayableFork(i, t._replace(src=src, dst=dst, cost=cost, kind=str(t.kind)), lo, bstart,
+            kind = _KIND_OF.get(t.kind) if isinstance(t.kind, str) else None
+            if kind is None:
+                raise AssetError(f"transition {i} ({src} -> {dst}) has kind {t.kind!r}, not one of "
+                                 f"{', '.join(k.value for k in TransitionKind)}")
+            forks.append(PlayableFork(i, t._replace(src=src, dst=dst, cost=cost, kind=kind), lo, bstart,
                                       max(dst - 1, bstart)))
         self.forks: tuple[PlayableFork, ...] = tuple(forks)
         self.fork_src = [f.src for f in forks]
@@ -219,9 +226,9 @@ class PlaybackGraph:
         self._steps = StepLines(asset)
         # Mirrored joins: after one, the sprite faces the other way. Per free node, the
         # mirrored joins it can launch, cheapest first (for Sprite.face).
-        self.fork_mirror = [f.kind == "mirror" for f in forks]
+        self.fork_mirror = [f.kind is TransitionKind.MIRROR for f in forks]
         mirror_at: dict[int, list[int]] = {}
-        for fid in sorted((i for i, f in enumerate(forks) if f.kind == "mirror"), key=lambda i: (forks[i].cost, i)):
+        for fid in sorted((i for i, f in enumerate(forks) if f.kind is TransitionKind.MIRROR), key=lambda i: (forks[i].cost, i)):
             f = forks[fid]
             for u in range(f.lo, f.src + 1):
                 mirror_at.setdefault(u, []).append(fid)

@@ -32,7 +32,7 @@ from collections import deque
 import numpy as np
 
 from ..errors import SpriteError
-from .events import Event, PathStep
+from .events import VIA_DISSOLVE, VIA_WRAP, Event, PathStep
 from .forecast import frames_until
 from .graph import CONTINUE, EMPTY_LINES, UNREACHABLE, WRAP, UnreachableActionError, playback_graph
 from .phase import CROSS, ONE
@@ -676,7 +676,7 @@ class Sprite:
                        ss + f.src, ss + f.dst, f.cost, f.kind)
         else:
             ev = Event("transition", None, ss + q, self._clock - self._phase / self._update_rate,
-                       ss + self._morph_a_last, ss + dst, None, "wrap" if c == WRAP else "dissolve")
+                       ss + self._morph_a_last, ss + dst, None, VIA_WRAP if c == WRAP else VIA_DISSOLVE)
         self._push(ev)
 
     def _push(self, ev: Event) -> None:

@@ -32,6 +32,7 @@ import math
 import numpy as np
 
 from ..asset_format import BONES, LINE_BONE
+from ..asset_format.values import TransitionKind
 
 BONE_VISIBLE = 0.5
 """A bone is a step's line where both its ends are at least this visible in both frames (the
@@ -98,7 +99,7 @@ class StepLines:
         ids = transition.line_ids
         if ids is None:
             return transition.lines
-        mirror = transition.kind == "mirror"
+        mirror = transition.kind == TransitionKind.MIRROR
         rows = []
         edges_a = edges_b = bones_a = bones_b = None
         for c in ids.tolist():

@@ -13,9 +13,14 @@ from peopletex.bake.join_gate import stance_shape
 from peopletex.bake.silhouette import comparison_matrix
 from reference_join_gate import overlap_reference
 from peopletex.bake.transitions import (
+    EXIT,
     EXITS_PER_MOTIF,
+    FORK,
     LINE_WINDOW,
+    MIRROR,
     MIRRORS_PER_MOTIF,
+    Candidate,
+    Join,
     best_consecutive_pair,
     fork_occurrences,
     join_starts,
@@ -53,7 +58,7 @@ def comparison_matrix_levels_reference(a: np.ndarray, b: np.ndarray) -> np.ndarr
 
 
 def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, joints=None,
-                         mirror: bool = False, gate=None) -> list[tuple]:
+                         mirror: bool = False, gate=None) -> list[Join]:
     """The forks of :func:`~peopletex.bake.transitions.find_forks`, one small comparison matrix per
     pair of ranges (and with ``gate``, each pair of frames' overlap one pair at a time)."""
     n = len(valid)
@@ -65,7 +70,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
             return None
-        xi = comparison_matrix(sil[ia], (msil if kind == "mirror" else sil)[ib])
+        xi = comparison_matrix(sil[ia], (msil if kind is MIRROR else sil)[ib])
         xi[~valid[ia], :] = np.inf
         xi[:, ~valid[ib]] = np.inf
         if gate is not None:
@@ -75,7 +80,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
                 for c, fb in enumerate(ib):
                     mb = masks[fb].reshape(mh, mw)
                     if overlap_reference(masks[fa].reshape(mh, mw) > 0,
-                                         (mb[:, ::-1] if kind == "mirror" else mb) > 0) < least:
+                                         (mb[:, ::-1] if kind is MIRROR else mb) > 0) < least:
                         xi[r, c] = np.inf
         pd = None
         if joints is not None:
@@ -85,42 +90,42 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
             return None
         if pd is not None and limbs_apart(pd, f, g):
             return None
-        if turns_round(heading, int(ia[f]), int(ib[g + 1]), kind == "mirror"):
+        if turns_round(heading, int(ia[f]), int(ib[g + 1]), kind is MIRROR):
             return None
-        return int(ia[f]), int(ib[g + 1]), cost, motif, kind
+        return Join(int(ia[f]), int(ib[g + 1]), cost, motif, kind)
 
     forks = []
     for mo in motifs:
         occ = fork_occurrences(mo)
         for p, a in enumerate(occ):
             for q, b in enumerate(occ):
-                if p != q and (fk := pair(a, b, mo.id, "fork")):
+                if p != q and (fk := pair(a, b, mo.id, FORK)):
                     forks.append(fk)
     starts = join_starts(motifs)
     leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
     start_motifs = motifs_by_start(motifs)
 
-    def joins(kind: str) -> list[tuple]:
+    def joins(kind) -> list[Join]:
         found = []
         for e in leave:
             for s in starts:
-                if kind == "exit" and s - w <= e <= s + w:
+                if kind is EXIT and s - w <= e <= s + w:
                     continue
                 fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, kind)
-                if fk and (kind == "mirror" or fk[0] + 1 != fk[1]):
-                    found.append(fk + (s,))
-        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind == "mirror" else EXITS_PER_MOTIF)
+                if fk and (kind is MIRROR or fk.src + 1 != fk.dst):
+                    found.append(Candidate(fk, s))
+        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)
 
-    forks += joins("exit")
+    forks += joins(EXIT)
     if mirror:
-        forks += joins("mirror")
+        forks += joins(MIRROR)
     best = {}
     for fk in forks:
-        key = (fk[0], fk[1], fk[4] == "mirror")
-        if (fk[0] + 1 != fk[1] or fk[4] == "mirror") and (key not in best or fk[2] < best[key][2]):
+        key = (fk.src, fk.dst, fk.kind is MIRROR)
+        if (fk.src + 1 != fk.dst or fk.kind is MIRROR) and (key not in best or fk.cost < best[key].cost):
             best[key] = fk
-    return sorted(best.values(), key=lambda t: (t[0], t[1], t[4]))
+    return sorted(best.values(), key=lambda j: (j.src, j.dst, j.kind))
 
 
 def fixed_edges_reference(edges: np.ndarray, frame: int, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:

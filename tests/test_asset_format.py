@@ -30,6 +30,7 @@ from peopletex.asset_format import (
     Transition,
     load,
 )
+from peopletex.asset_format.values import TransitionKind
 
 FPS = 25.0
 SOURCE = [64, 48]
@@ -213,6 +214,8 @@ def test_round_trip_lossless_header_and_frames(tmp_path):
         assert (t0.src, t0.dst, t0.cost, t0.motif, t0.kind) == (1, 4, 0.25, 0, "fork")
         np.testing.assert_array_equal(t0.lines, [[0, 0, 0, 9, 1, 1, 1, 9]])
         assert t1.lines.shape == (0, 8) and t1.lines.dtype == np.float32 and t1.kind == "exit"
+        # the kinds come back as the enum, whose members are the strings the file stores
+        assert t0.kind is TransitionKind.FORK and t1.kind is TransitionKind.EXIT
         assert a.graph_segments == ((0, 3), (4, 6))
         assert a.bake_settings == header["bake"]
         assert a.placement(2) == Placement(4, 5, 6, 12, 7.0, 11.0, 7.0, 17.0)
@@ -1372,3 +1375,24 @@ def test_written_line_ids_make_the_same_file_through_the_quick_check(tmp_path, m
     quick = written("quick.ptex")
     monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
     assert written("full.ptex") == quick
+
+
+def test_transition_kinds_are_one_enum_from_the_writer_to_the_reader(tmp_path):
+    """A kind given as the enum or as its string is stored as the string and read back as the
+    enum member; the file's bytes are the same either way."""
+    assert [k.value for k in TransitionKind] == ["fork", "exit", "mirror"]
+    assert TransitionKind.MIRROR == "mirror" and str(TransitionKind.EXIT) == "exit"
+    assert f"{TransitionKind.FORK}" == "fork"
+    files = []
+    for name, kinds in (("strings", ("fork", "exit")), ("enum", (TransitionKind.FORK, TransitionKind.EXIT))):
+        frames = make_frames()
+        header = make_header(frames)
+        for t, kind in zip(header["transitions"], kinds):
+            t["kind"] = kind
+        path = write_asset(tmp_path / f"{name}.ptex", frames, header)
+        files.append(path.read_bytes())
+        assert [t["kind"] for t in split(path)[1]["transitions"]] == ["fork", "exit"]
+        with peopletex.load(path) as a:
+            assert [type(t.kind) for t in a.transitions] == [TransitionKind, TransitionKind]
+            assert [t.kind for t in a.transitions] == [TransitionKind.FORK, TransitionKind.EXIT]
+    assert files[0] == files[1]

@@ -10,7 +10,9 @@ from peopletex.bake.pruning import prune
 from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
 from peopletex.bake.silhouette import GRID, comparison_matrix, normalized_silhouette
-from peopletex.bake.transitions import best_consecutive_pair, edge_positions, find_forks, fixed_edge_table, morph_lines
+from peopletex.asset_format.values import TransitionKind
+from peopletex.bake.transitions import (Join, best_consecutive_pair, edge_positions, find_forks, fixed_edge_table,
+                                        morph_lines)
 from reference_frame_pass import normalized_silhouette_reference, shade_reference
 from reference_transitions import (comparison_matrix_levels_reference, comparison_matrix_reference,
                                   find_forks_reference, fixed_edges_reference)
@@ -134,14 +136,15 @@ def test_forks_jump_between_occurrences_where_silhouettes_match():
     valid = np.ones(80, bool)
     motif = FoundMotif(0, 20, 0, [(0, 20), (40, 60)])
     forks = find_forks(sil, valid, [motif], ends=[80], exit_window=3)
-    inside = [f for f in forks if f[4] == "fork"]
+    assert all(isinstance(f, Join) and isinstance(f.kind, TransitionKind) for f in forks)
+    inside = [f for f in forks if f.kind is TransitionKind.FORK]
     assert len(inside) == 2  # alpha -> beta and beta -> alpha
-    for src, dst, cost, mid, kind in inside:
-        assert cost == pytest.approx(0.0, abs=1e-6)
-        assert (src + 40) % 80 + 1 == dst or (src - 40) + 1 == dst  # beta's next frame after the match
-    exits = [f for f in forks if f[4] == "exit"]
-    assert exits and all(f[3] == -1 for f in exits)
-    assert all(s + 1 != d for s, d, *_ in forks)
+    for f in inside:
+        assert f.cost == pytest.approx(0.0, abs=1e-6) and f.motif == 0
+        assert (f.src + 40) % 80 + 1 == f.dst or (f.src - 40) + 1 == f.dst  # beta's next frame after the match
+    exits = [f for f in forks if f.kind is TransitionKind.EXIT]
+    assert exits and all(f.motif == -1 for f in exits)
+    assert all(f.src + 1 != f.dst for f in forks)
 
 
 def test_the_pair_table_of_all_ranges_at_once_holds_each_blocks_best_consecutive_pair():
@@ -223,9 +226,9 @@ def test_batched_forks_equal_the_per_pair_reference():
               FoundMotif(1, 15, 40, [(40, 55), (130, 145), (250, 265)])]
     fast = find_forks(sil, valid, motifs, ends=[57, 140, 299], exit_window=5)
     ref = find_forks_reference(sil, valid, motifs, ends=[57, 140, 299], exit_window=5)
-    assert [f[:2] + f[3:] for f in fast] == [f[:2] + f[3:] for f in ref]
-    np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
-    assert not any(valid[[f[0], f[1]]].tolist().count(False) for f in fast)
+    assert [f._replace(cost=0.0) for f in fast] == [f._replace(cost=0.0) for f in ref]
+    np.testing.assert_allclose([f.cost for f in fast], [f.cost for f in ref], rtol=1e-5, atol=1e-6)
+    assert not any(valid[[f.src, f.dst]].tolist().count(False) for f in fast)
 
 
 def test_no_fork_turns_a_walker_round():
@@ -245,9 +248,9 @@ def test_no_fork_turns_a_walker_round():
     valid = np.ones(n, bool)
     forks = find_forks(sil, valid, [motif], ends=[n], exit_window=3, heading=heading)
     ref = find_forks_reference(sil, valid, [motif], ends=[n], exit_window=3, heading=heading)
-    assert [f[:2] for f in forks] == [f[:2] for f in ref]
-    assert forks and all(heading[s] * heading[d] >= 0 for s, d, *_ in forks)
-    within = {(s // 40, d // 40) for s, d, _, _, kind in forks if kind == "fork"}
+    assert [(f.src, f.dst) for f in forks] == [(f.src, f.dst) for f in ref]
+    assert forks and all(heading[f.src] * heading[f.dst] >= 0 for f in forks)
+    within = {(f.src // 40, f.dst // 40) for f in forks if f.kind is TransitionKind.FORK}
     assert (0, 1) not in within and (1, 0) not in within  # left walk <-> right walk refused
     assert {(0, 2), (2, 0), (1, 2), (2, 1)} <= within  # to and from standing still is fine
 
@@ -271,10 +274,10 @@ def test_batched_forks_with_the_pose_equal_the_reference():
     fast = find_forks(sil, valid, motifs, ends=[57, 140, 299], exit_window=5, joints=(j, v))
     ref = find_forks_reference(sil, valid, motifs, ends=[57, 140, 299], exit_window=5, joints=(j, v))
     # (A fork and an exit between the same two frames at equal cost may swap kinds: float rounding.)
-    assert fast and [f[:2] for f in fast] == [f[:2] for f in ref]
-    np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
+    assert fast and [(f.src, f.dst) for f in fast] == [(f.src, f.dst) for f in ref]
+    np.testing.assert_allclose([f.cost for f in fast], [f.cost for f in ref], rtol=1e-5, atol=1e-6)
     plain = find_forks(sil, valid, motifs, ends=[57, 140, 299], exit_window=5)
-    assert [f[:2] for f in fast] != [f[:2] for f in plain]  # the pose changed the choice
+    assert [(f.src, f.dst) for f in fast] != [(f.src, f.dst) for f in plain]  # the pose changed the choice
 
 
 def test_no_fork_joins_limbs_that_do_not_match():
@@ -289,11 +292,11 @@ def test_no_fork_joins_limbs_that_do_not_match():
     motif = FoundMotif(0, 20, 0, [(5, 25), (45, 65), (90, 110)])
     valid = np.ones(n, bool)
     forks = find_forks(sil, valid, [motif], ends=[n], exit_window=3, joints=(j, v))
-    pairs = {(s // 40, d // 40) for s, d, _, _, kind in forks if kind == "fork"}
+    pairs = {(f.src // 40, f.dst // 40) for f in forks if f.kind is TransitionKind.FORK}
     assert (0, 2) in pairs and (2, 0) in pairs
     assert not {(0, 1), (1, 0), (1, 2), (2, 1)} & pairs
     blind = find_forks(sil, valid, [motif], ends=[n], exit_window=3)
-    assert {(0, 1), (1, 0)} <= {(s // 40, d // 40) for s, d, _, _, kind in blind if kind == "fork"}
+    assert {(0, 1), (1, 0)} <= {(f.src // 40, f.dst // 40) for f in blind if f.kind is TransitionKind.FORK}
 
 
 def test_bone_lines_follow_the_bones_seen_in_both_frames():
@@ -347,13 +350,13 @@ def test_mirrored_joins_find_the_mirror_image_and_equal_the_reference():
     plain = find_forks(sil, valid, motifs, ends=[120], exit_window=5)
     fast = find_forks(sil, valid, motifs, ends=[120], exit_window=5, mirror=True)
     ref = find_forks_reference(sil, valid, motifs, ends=[120], exit_window=5, mirror=True)
-    assert [f[:2] + f[3:] for f in fast] == [f[:2] + f[3:] for f in ref]
-    np.testing.assert_allclose([f[2] for f in fast], [f[2] for f in ref], rtol=1e-5, atol=1e-6)
-    assert not [f for f in plain if f[4] == "mirror"]
-    mirrors = [f for f in fast if f[4] == "mirror"]
+    assert [f._replace(cost=0.0) for f in fast] == [f._replace(cost=0.0) for f in ref]
+    np.testing.assert_allclose([f.cost for f in fast], [f.cost for f in ref], rtol=1e-5, atol=1e-6)
+    assert not [f for f in plain if f.kind is TransitionKind.MIRROR]
+    mirrors = [f for f in fast if f.kind is TransitionKind.MIRROR]
     # leaving the first walk's end into the start of its mirror image costs nothing
-    best = min((f for f in mirrors if 20 <= f[0] < 30 and 55 <= f[1] < 62), key=lambda f: f[2])
-    assert best[2] == pytest.approx(0.0, abs=1e-6) and best[1] == best[0] + 33 + 1
+    best = min((f for f in mirrors if 20 <= f.src < 30 and 55 <= f.dst < 62), key=lambda f: f.cost)
+    assert best.cost == pytest.approx(0.0, abs=1e-6) and best.dst == best.src + 33 + 1
     np.testing.assert_array_equal(mirror_silhouettes(mirror_silhouettes(sil)), sil)
 
 
@@ -406,14 +409,14 @@ def test_the_lines_of_all_forks_at_once_are_each_forks_lines():
     fixed = fixed_edge_table(edge_positions(feats), 2.0)
     assert fixed.any(axis=0).all() and not fixed.all()
     feet = feats["bbox_x"] + rng.uniform(0, 1, n) * feats["bbox_w"] + 1 / 3
-    forks = [(int(a), int(b), 0.1, -1, kind) for a, b, kind in
+    forks = [Join(int(a), int(b), 0.1, -1, TransitionKind(kind)) for a, b, kind in
              zip(rng.integers(0, n, 400), rng.integers(0, n, 400), rng.choice(["fork", "exit", "mirror"], 400))]
     got = fork_lines(feats, forks, fixed, feet)
     assert len(got) == len(forks)
-    for (src, dst, _, _, kind), lines in zip(forks, got):
-        want = (mirror_morph_lines(feats, src, dst, 2.0, float(feet[dst]), fixed) if kind == "mirror"
-                else morph_lines(feats, src, dst, 2.0, fixed))
+    for fk, lines in zip(forks, got):
+        want = (mirror_morph_lines(feats, fk.src, fk.dst, 2.0, float(feet[fk.dst]), fixed)
+                if fk.kind is TransitionKind.MIRROR else morph_lines(feats, fk.src, fk.dst, 2.0, fixed))
         assert lines.dtype == want.dtype and lines.shape == want.shape and lines.tobytes() == want.tobytes()
     assert sum(len(v) for v in got) > 100  # not vacuous: many lines, of mirrored joins too
-    assert sum(len(v) for fk, v in zip(forks, got) if fk[4] == "mirror") > 30
+    assert sum(len(v) for fk, v in zip(forks, got) if fk.kind is TransitionKind.MIRROR) > 30
     assert fork_lines(feats, [], fixed, feet) == []

@@ -13,7 +13,7 @@ import pytest
 
 from peopletex.runtime.sprite import Sprite
 
-from asset_builders import tiny_asset
+from asset_builders import chained_asset, tiny_asset
 
 STEPS = [1 / 60, 1 / 30, 0.1, 1.0, 30.0]
 TOTAL = 30.0
@@ -119,3 +119,34 @@ def test_random_session_is_step_independent(tiny, dt):
     assert as_rows(ev) == as_rows(ref_ev) and len(ev) > 5
     assert repr(s.current) == repr(ref.current)
     assert s.get_state()["rng"] == ref.get_state()["rng"]
+
+
+def test_transition_events_and_planned_steps_carry_the_assets_own_kind(tmp_path):
+    """A transition event's ``via`` and a planned step's are the crossed transition's
+    TransitionKind, the very value the asset holds; the fallbacks' are the runtime's own
+    names, which are no transition kind."""
+    from peopletex.asset_format.values import TransitionKind
+    from peopletex.runtime.events import FALLBACKS, VIA_DISSOLVE, VIA_WRAP
+
+    assert FALLBACKS == ("wrap", "dissolve") and not set(FALLBACKS) & set(TransitionKind)
+    asset = tiny_asset(tmp_path)
+    kinds = {(t.src + asset.source_start, t.dst + asset.source_start): t.kind for t in asset.transitions}
+    s = Sprite(asset, morph_frames=2, end_window=0.3)
+    s.perform("kick")
+    s.perform("wave", queue=True)
+    steps, ev = [], []
+    for _ in range(300):
+        steps += s.planned_path
+        s.update(0.1)
+        ev += [e for e in s.poll_events() if e.kind == "transition"]
+    assert ev and {e.via for e in ev} == {TransitionKind.EXIT}
+    for e in ev:
+        assert type(e.via) is TransitionKind and e.via is kinds[(e.src, e.dst)]
+    assert steps and all(type(p.via) is TransitionKind and p.via is kinds[(p.src + asset.source_start,
+                                                                           p.dst + asset.source_start)]
+                         for p in steps)
+    chain = chained_asset(tmp_path, 2)  # ends nowhere: the sprite wraps
+    wrapped = [e for e in run(Sprite(chain), 0.1) if e.kind == "transition"]
+    assert wrapped and all(e.via == VIA_WRAP and e.cost is None and not isinstance(e.via, TransitionKind)
+                           for e in wrapped)
+    assert VIA_DISSOLVE == "dissolve"

@@ -424,61 +424,7 @@ def fixed_edge_table(edges: np.ndarray, threshold: float, window: int = LINE_WIN
     return seen[:, None] & ((top - bottom) < threshold)
 
 
-def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[float, float, float, float]:
-    """The line (x0, y0, x1, y1) of one bbox edge of a frame, in source pixels."""
-    x = float(features["bbox_x"][frame])
-    y = float(features["bbox_y"][frame])
-    w = float(features["bbox_w"][frame])
-    h = float(features["bbox_h"][frame])
-    return {
-        "left": (x, y, x, y + h),
-        "right": (x + w, y, x + w, y + h),
-        "top": (x, y, x + w, y),
-        "bottom": (x, y + h, x + w, y + h),
-    }[edge]
-
-
-def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
-                fixed: np.ndarray | None = None) -> np.ndarray:
-    """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2).
-
-    ``fixed`` is :func:`fixed_edge_table` of ``features`` at ``threshold``, passed in when many
-    forks of one footage are done at once.
-    """
-    if fixed is None:
-        fixed = fixed_edge_table(edge_positions(features), threshold)
-    rows = [edge_line(features, src, name) + edge_line(features, dst, name)
-            for name, keep in zip(EDGES, fixed[src] & fixed[dst]) if keep]
-    return np.asarray(rows, np.float32).reshape(-1, 8)
-
-
 _MIRROR_EDGE = {"left": "right", "right": "left", "top": "top", "bottom": "bottom"}
-
-
-def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
-                       feet_x: float, fixed: np.ndarray | None = None) -> np.ndarray:
-    """Line pairs of a mirrored join: frame a's fixed box edges against those of frame b's mirror image.
-
-    Mirrored about b's feet (``x -> 2 feet_x - x``), b's right edge becomes its
-    left and the horizontal edges run the other way; each b line is given in
-    that mirror image, as ``MorphView.mirror_b`` draws it. ``fixed`` as in :func:`morph_lines`.
-    The feet are taken as the asset stores them (float32), which is where the runtime mirrors b.
-    """
-    if fixed is None:
-        fixed = fixed_edge_table(edge_positions(features), threshold)
-    feet_x = float(np.float32(feet_x))
-    fixed_a, fixed_b = fixed[src], fixed[dst]
-    rows = []
-    for k, name in enumerate(EDGES):
-        partner = _MIRROR_EDGE[name]
-        if not (fixed_a[k] and fixed_b[EDGES.index(partner)]):
-            continue
-        x0, y0, x1, y1 = edge_line(features, dst, partner)
-        m = (2 * feet_x - x0, y0, 2 * feet_x - x1, y1)
-        if name in ("top", "bottom"):
-            m = (m[2], m[3], m[0], m[1])
-        rows.append(edge_line(features, src, name) + m)
-    return np.asarray(rows, np.float32).reshape(-1, 8)
 
 
 _PARTNER = [EDGES.index(_MIRROR_EDGE[name]) for name in EDGES]  # each edge's partner in the mirror image
@@ -506,7 +452,7 @@ def fork_lines(features: dict[str, np.ndarray], forks: list[Join], fixed: np.nda
     mirrored = np.array([fk.kind == MIRROR for fk in forks])
     x, y = (np.asarray(features[k], np.float64) for k in ("bbox_x", "bbox_y"))
     right, bottom = x + np.asarray(features["bbox_w"], np.float64), y + np.asarray(features["bbox_h"], np.float64)
-    # (N, 4 edges, x0 y0 x1 y1), as edge_line gives them
+    # (N, 4 edges, x0 y0 x1 y1), as the reference's edge_line gives them
     table = np.stack([np.stack([x, y, x, bottom], 1), np.stack([right, y, right, bottom], 1),
                       np.stack([x, y, right, y], 1), np.stack([x, bottom, right, bottom], 1)], 1)
     a, b = table[src], table[dst]

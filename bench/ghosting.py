@@ -39,10 +39,13 @@ import numpy as np
 
 import peopletex
 from peopletex.bake.pipeline import bake
-from peopletex.bake.transitions import edge_positions, fixed_edge_table, morph_lines
+from peopletex.bake.transitions import edge_positions, fixed_edge_table
 from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied
 from peopletex.asset_format import LINE_BONE
 from peopletex.runtime.step_lines import StepLines
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_transitions import morph_lines  # noqa: E402  (the box edges alone, one join at a time)
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
 CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4")

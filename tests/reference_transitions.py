@@ -1,8 +1,10 @@
 """Plain versions of the transition search, to hold the batched ones to.
 
-The silhouette comparison one pair of frames at a time, and the forks with
-one small comparison matrix per pair of frame ranges instead of one matrix
-sliced for every pair; only small inputs are fed to them.
+The silhouette comparison one pair of frames at a time, the forks with one
+small comparison matrix per pair of frame ranges instead of one matrix sliced
+for every pair, and the morph lines of one join at a time (box edges, and
+those of a mirrored join) that the baker's ``fork_lines`` makes for all joins
+at once; only small inputs are fed to them.
 """
 
 from __future__ import annotations
@@ -13,6 +15,8 @@ from peopletex.bake.join_gate import stance_shape
 from peopletex.bake.silhouette import comparison_matrix
 from reference_join_gate import overlap_reference
 from peopletex.bake.transitions import (
+    _MIRROR_EDGE,
+    EDGES,
     EXIT,
     EXITS_PER_MOTIF,
     FORK,
@@ -22,6 +26,8 @@ from peopletex.bake.transitions import (
     Candidate,
     Join,
     best_consecutive_pair,
+    edge_positions,
+    fixed_edge_table,
     fork_occurrences,
     join_starts,
     limbs_apart,
@@ -137,3 +143,57 @@ def fixed_edges_reference(edges: np.ndarray, frame: int, threshold: float, windo
     if len(part) == 0:
         return np.zeros(4, bool)
     return (part.max(axis=0) - part.min(axis=0)) < threshold
+
+
+def edge_line(features: dict[str, np.ndarray], frame: int, edge: str) -> tuple[float, float, float, float]:
+    """The line (x0, y0, x1, y1) of one bbox edge of a frame, in source pixels."""
+    x = float(features["bbox_x"][frame])
+    y = float(features["bbox_y"][frame])
+    w = float(features["bbox_w"][frame])
+    h = float(features["bbox_h"][frame])
+    return {
+        "left": (x, y, x, y + h),
+        "right": (x + w, y, x + w, y + h),
+        "top": (x, y, x + w, y),
+        "bottom": (x, y + h, x + w, y + h),
+    }[edge]
+
+
+def morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
+                fixed: np.ndarray | None = None) -> np.ndarray:
+    """Beier-Neely line pairs of a fork: the bbox edges fixed around both frames (section 3.2).
+
+    ``fixed`` is :func:`fixed_edge_table` of ``features`` at ``threshold``, passed in when many
+    forks of one footage are done at once.
+    """
+    if fixed is None:
+        fixed = fixed_edge_table(edge_positions(features), threshold)
+    rows = [edge_line(features, src, name) + edge_line(features, dst, name)
+            for name, keep in zip(EDGES, fixed[src] & fixed[dst]) if keep]
+    return np.asarray(rows, np.float32).reshape(-1, 8)
+
+
+def mirror_morph_lines(features: dict[str, np.ndarray], src: int, dst: int, threshold: float,
+                       feet_x: float, fixed: np.ndarray | None = None) -> np.ndarray:
+    """Line pairs of a mirrored join: frame a's fixed box edges against those of frame b's mirror image.
+
+    Mirrored about b's feet (``x -> 2 feet_x - x``), b's right edge becomes its
+    left and the horizontal edges run the other way; each b line is given in
+    that mirror image, as ``MorphView.mirror_b`` draws it. ``fixed`` as in :func:`morph_lines`.
+    The feet are taken as the asset stores them (float32), which is where the runtime mirrors b.
+    """
+    if fixed is None:
+        fixed = fixed_edge_table(edge_positions(features), threshold)
+    feet_x = float(np.float32(feet_x))
+    fixed_a, fixed_b = fixed[src], fixed[dst]
+    rows = []
+    for k, name in enumerate(EDGES):
+        partner = _MIRROR_EDGE[name]
+        if not (fixed_a[k] and fixed_b[EDGES.index(partner)]):
+            continue
+        x0, y0, x1, y1 = edge_line(features, dst, partner)
+        m = (2 * feet_x - x0, y0, 2 * feet_x - x1, y1)
+        if name in ("top", "bottom"):
+            m = (m[2], m[3], m[0], m[1])
+        rows.append(edge_line(features, src, name) + m)
+    return np.asarray(rows, np.float32).reshape(-1, 8)

@@ -11,11 +11,10 @@ from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.matte import SegmentSettings, clean_mask
 from peopletex.bake.silhouette import GRID, comparison_matrix, normalized_silhouette
 from peopletex.asset_format.values import TransitionKind
-from peopletex.bake.transitions import (Join, best_consecutive_pair, edge_positions, find_forks, fixed_edge_table,
-                                        morph_lines)
+from peopletex.bake.transitions import Join, best_consecutive_pair, edge_positions, find_forks, fixed_edge_table
 from reference_frame_pass import normalized_silhouette_reference, shade_reference
 from reference_transitions import (comparison_matrix_levels_reference, comparison_matrix_reference,
-                                  find_forks_reference, fixed_edges_reference)
+                                  find_forks_reference, fixed_edges_reference, mirror_morph_lines, morph_lines)
 
 
 def test_comparison_matrix_equals_the_per_pair_computation():
@@ -361,8 +360,6 @@ def test_mirrored_joins_find_the_mirror_image_and_equal_the_reference():
 
 
 def test_mirrored_join_lines_pair_each_edge_with_its_mirror_image():
-    from peopletex.bake.transitions import mirror_morph_lines
-
     n = 20
     feats = {"bbox_x": np.full(n, 10.0), "bbox_y": np.full(n, 20.0),
              "bbox_w": np.full(n, 40.0), "bbox_h": np.full(n, 100.0)}
@@ -396,7 +393,7 @@ def test_the_shade_looked_up_is_the_shade_worked_per_pixel():
 
 
 def test_the_lines_of_all_forks_at_once_are_each_forks_lines():
-    from peopletex.bake.transitions import fork_lines, mirror_morph_lines
+    from peopletex.bake.transitions import fork_lines
 
     rng = np.random.default_rng(5)
     n = 120

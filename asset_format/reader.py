@@ -265,15 +265,6 @@ class Asset:
             return {"hits": s.hits, "misses": s.misses, "prefetched": s.prefetched,
                     "size": len(s.cache), "capacity": s.capacity, "bytes": s.bytes, "budget": s.budget}
 
-    def wait_readahead(self, timeout: float | None = None) -> bool:
-        """Block until the read-ahead thread has nothing left to do; False on timeout."""
-        return True if self._readahead is None else self._readahead.wait_idle(timeout)
-
-    @property
-    def readahead_running(self) -> bool:
-        """Whether the read-ahead thread is alive."""
-        return self._readahead is not None and self._readahead.alive
-
     @property
     def closed(self) -> bool:
         return self._store.closed

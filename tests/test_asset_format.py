@@ -932,24 +932,33 @@ def test_lru_cache_is_bounded(tmp_path):
         assert a.cache_info()["size"] == 0 and a.cache_info()["misses"] == 2
 
 
+def _readahead(asset):
+    """The asset's read-ahead worker (asset_format/frame_store.py's ``_ReadAhead``), which the
+    reader keeps private: these tests wait on it and watch its thread."""
+    worker = asset._readahead
+    assert worker is not None, "the asset was loaded without read-ahead"
+    return worker
+
+
 def test_readahead_decodes_the_next_frames_and_close_stops_it(tmp_path):
     frames = [person_crop(6, 4, i) for i in range(10)]
     header = {"fps": 1, "source_size": [8, 8], "placement": [[0, 0, 4, 6]] * 10}
     path = write_asset(tmp_path / "a.ptex", frames, header)
     a = load(path, cache_frames=8, readahead=3)
     names = {t.name for t in threading.enumerate()}
-    assert a.readahead_running and "peopletex-readahead" in names
+    worker = _readahead(a)
+    assert worker.alive and "peopletex-readahead" in names
     a.frame(0)
-    assert a.wait_readahead(timeout=30)
+    assert worker.wait_idle(timeout=30)
     info = a.cache_info()
     assert info["prefetched"] == 3 and info["misses"] == 1
     for i in (1, 2, 3):
         np.testing.assert_array_equal(a.frame(i), frames[i])
     assert a.cache_info()["misses"] == 1  # all three were already decoded
     a.frame(9)  # nothing after the last frame
-    assert a.wait_readahead(timeout=30)
+    assert worker.wait_idle(timeout=30)
     a.close()
-    assert not a.readahead_running and a.closed
+    assert not worker.alive and a.closed
     assert "peopletex-readahead" not in {t.name for t in threading.enumerate()}
     a.close()  # twice is fine
     with pytest.raises(AssetError, match="closed"):
@@ -963,7 +972,7 @@ def test_readahead_of_a_corrupt_frame_raises_when_it_is_read(asset_path):
     asset_path.write_bytes(bytes(b))
     with load(asset_path, cache_frames=8, readahead=4) as a:
         a.frame(4)
-        assert a.wait_readahead(timeout=30)
+        assert _readahead(a).wait_idle(timeout=30)
         with pytest.raises(AssetError, match="frame 5 chunk checksum"):
             a.frame(5)
 

@@ -305,8 +305,12 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     # legs side by side. A body in one piece is left as it is.
     if len(kept) > 1 or cv2.connectedComponents(mask.view(np.uint8))[0] > 2:
         bridge = max(3, int(round(BRIDGE_FRACTION * bh)))
-        mask = cv2.morphologyEx(mask.view(np.uint8), cv2.MORPH_CLOSE,
-                                cv2.getStructuringElement(cv2.MORPH_RECT, (1, bridge))).astype(bool)
+        # closed with background beyond the region's edges (OpenCV's own border would let the
+        # closing's erosion keep what its dilation pushed up to the frame's bottom edge)
+        pad = bridge
+        padded = cv2.copyMakeBorder(mask.view(np.uint8), pad, pad, 0, 0, cv2.BORDER_CONSTANT, value=0)
+        padded = cv2.morphologyEx(padded, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (1, bridge)))
+        mask = padded[pad:-pad].astype(bool)
     # Soft alpha: opaque inside the person, the raw score in a thin band at
     # the edge, feathered, and nothing beyond the band.
     sc = np.clip(local, 0.0, 1.0)

@@ -341,14 +341,26 @@ class PersonMatter:
     refine: str = "guided"  # or "none": the model's output scaled up, for comparison
     steady: bool = True  # hold the crop and blend still pixels with the last frame
     guide_scale: int = GUIDE_SCALE  # the guided filter's coefficients at 1/guide_scale of the size
+    lower: bool = True  # a second pass on a crop around the legs and feet (bake/lower_body.py)
+    pockets: bool = True  # background pockets inside the outline cut by colour (bake/pockets.py)
+    _lower: object = field(default=None, repr=False)
     _crop: Crop | None = field(default=None, repr=False)
     _last: tuple | None = field(default=None, repr=False)  # (crop, grey, prob) of the last frame
     _box: tuple | None = field(default=None, repr=False)  # the person's box in the last matte
+
+    def __post_init__(self):
+        if self.lower:
+            from .lower_body import LowerBodyPass
+
+            self._lower = LowerBodyPass(self.model, steady=self.steady, refine=self.refine,
+                                        guide_scale=self.guide_scale)
 
     def __call__(self, found: Found) -> PersonMatte:
         frame = found.frame
         if found.person is None:
             self._crop = self._last = self._box = None
+            if self._lower is not None:
+                self._lower.reset()
             return PersonMatte(frame, None)
         box = found.person.box
         # Pass 1 sees the person at a quarter of the detail; the last matte's
@@ -369,6 +381,12 @@ class PersonMatter:
         if self.refine == "guided":
             cell = crop.side / self.model.side
             prob = guided_refine(guide, prob, max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
+        if self._lower is not None:
+            prob = self._lower(frame, prob, (x0, y0))
+        if self.pockets:
+            from .pockets import cut_pockets
+
+            prob = cut_pockets(guide, prob)
         if self.steady:
             grey = cv2.cvtColor(guide, cv2.COLOR_BGR2GRAY)
             if self._last is not None and self._last[0] == crop:

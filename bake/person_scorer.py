@@ -25,16 +25,19 @@ class PersonScorer(Scorer):
     description = ("learned person matte (MediaPipe selfie segmentation on the frame, then on a crop "
                    "around the person; guided-filter edge at source resolution)")
 
-    def __init__(self, person: str | None = None, refine: str = "guided", steady: bool = True):
+    def __init__(self, person: str | None = None, refine: str = "guided", steady: bool = True,
+                 lower: bool = True, pockets: bool = True):
         self.choose = parse_person(person)
         self.refine, self.steady = refine, steady
+        self.lower, self.pockets = lower, pockets  # the legs' closer look, the pockets' cut (docs/baking.md)
         self.finder: PersonFinder | None = None
         self.matter: PersonMatter | None = None
 
     def prepare(self, footage=None):
         """Load the two networks (one per stage): a missing or corrupt model fails here, before any work."""
         self.finder = PersonFinder(Model(), self.choose)
-        self.matter = PersonMatter(Model(), refine=self.refine, steady=self.steady)
+        self.matter = PersonMatter(Model(), refine=self.refine, steady=self.steady, lower=self.lower,
+                                   pockets=self.pockets)
 
     def for_chunk(self):
         """A fresh scorer of the same choice: each chunk loads its own networks and tracks on its own.

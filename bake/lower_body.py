@@ -1,0 +1,149 @@
+"""A second, closer look at the legs and feet for the learned person matte.
+
+The whole-body pass (:class:`~.person_matte.PersonMatter`) gives the model a
+square crop around the whole person, so a shoe is a few of its 256 cells and
+a shoe the colour of the floor is easily dropped. This pass runs the same
+model again on a square crop around the lower part of the person (from the
+whole-body matte's own outline: the rows below :data:`LOWER_SHARE` of its
+height, as wide as the legs there, not the arms), where the legs and feet
+span the model's input, and blends its refined probability into the
+whole-body one, the weight ramping from 0 at the crop's top to 1 a quarter of
+the way down, so the seam is soft. Where the close look finds less of the
+person than the whole-body pass, the weight is scaled by how decided it is,
+and it takes nothing away at all in a frame where it lost much of what the
+whole-body pass found (see :func:`blend`). Like the whole-body crop, the lower crop
+holds still while the legs stay inside it.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+
+import cv2
+import numpy as np
+
+from .person_matte import Crop, Model, cut, guided_refine
+
+LOWER_SHARE = 0.65  # the crop covers the person's rows below this share of their height from the top
+BELOW = 0.06  # ... and this share of their height below the matte's bottom (a shoe the first pass dropped)
+SIDE_MARGIN = 1.15  # the crop's side over the larger of the lower part's height and its width
+RAMP = 0.25  # the blend weight ramps from 0 to 1 over this share of the crop's side from its top
+SIDE_RAMP = 0.1  # ... and over this share from its left and right edges
+FIND_LEVEL = 0.5  # probability above which the whole-body matte's pixels outline the person
+MIN_HEIGHT = 24  # people shorter than this (source pixels) get no second look
+STEADY_SLACK = 0.04  # the crop holds while the lower part keeps this share of its side from the edges
+STEADY_SHRINK = 0.8  # ... and while the side it would want stays above this share of its side
+GUIDE_RADIUS = 4.0  # guided-filter radius in the lower crop's model cells, as the whole-body pass
+STEP = 2  # the outline is found on every STEP-th pixel (a box, not an edge, is wanted)
+AGREE = 0.8  # the close look may take away only where it keeps this share of the whole-body pass's person
+
+
+def lower_box(prob: np.ndarray, level: float = FIND_LEVEL) -> tuple[int, int, int, int, int] | None:
+    """``(x0, top, x1, bottom, height)`` of the lower part of the largest blob of ``prob > level``
+    in ``prob``'s own pixels: the rows from :data:`LOWER_SHARE` of its height down, and the columns
+    the blob holds there. None when there is no blob or it is shorter than :data:`MIN_HEIGHT`."""
+    small = np.ascontiguousarray(prob[::STEP, ::STEP] > level).view(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(small, connectivity=8)
+    if n < 2:
+        return None
+    i = 1 + int(np.argmax(stats[1:, cv2.CC_STAT_AREA]))
+    y, h = int(stats[i, cv2.CC_STAT_TOP]), int(stats[i, cv2.CC_STAT_HEIGHT])
+    if h * STEP < MIN_HEIGHT:
+        return None
+    top = y + int(LOWER_SHARE * h)
+    rows = labels[top : y + h] == i
+    cols = np.flatnonzero(rows.any(axis=0))
+    return (int(cols[0]) * STEP, top * STEP, (int(cols[-1]) + 1) * STEP, (y + h) * STEP, h * STEP)
+
+
+def wanted_crop(box: tuple[int, int, int, int, int], origin: tuple[int, int]) -> Crop:
+    """The square crop (frame pixels) around a :func:`lower_box` found in a region at ``origin``."""
+    x0, top, x1, bottom, height = box
+    bottom = bottom + BELOW * height
+    side = max(8, int(np.ceil(SIDE_MARGIN * max(bottom - top, x1 - x0))))
+    cx = origin[0] + (x0 + x1) / 2
+    # the crop's top on the lower part's top: the blend's ramp lies over the thighs, not the feet
+    return Crop(int(round(cx - side / 2)), int(round(origin[1] + top - RAMP * side * 0.5)), side)
+
+
+def _holds(crop: Crop, want: Crop) -> bool:
+    """Whether ``crop`` still holds everything ``want`` would, with slack, at a similar size."""
+    slack = STEADY_SLACK * crop.side
+    inside = (want.x >= crop.x - slack and want.y >= crop.y - slack
+              and want.x + want.side <= crop.x + crop.side + slack
+              and want.y + want.side <= crop.y + crop.side + slack)
+    return inside and STEADY_SHRINK * crop.side <= want.side <= crop.side
+
+
+def _step(t: np.ndarray) -> np.ndarray:
+    t = np.clip(t, 0.0, 1.0)
+    return t * t * (3.0 - 2.0 * t)
+
+
+def ramps(side: int) -> tuple[np.ndarray, np.ndarray]:
+    """The blend weight's two factors for a crop of ``side``: down its rows (0 at the top, 1 from
+    :data:`RAMP` of the side) and across its columns (0 at either edge, 1 within :data:`SIDE_RAMP`)."""
+    i = np.arange(side, dtype=np.float32)
+    down = _step(i / max(1.0, RAMP * side))
+    across = _step(np.minimum(i, side - 1 - i) / max(1.0, SIDE_RAMP * side))
+    return down, across
+
+
+@dataclass
+class LowerBodyPass:
+    """The model on a crop around the legs and feet, blended into the whole-body probability."""
+
+    model: Model
+    steady: bool = True
+    refine: str = "guided"
+    guide_scale: int = 4
+    _crop: Crop | None = field(default=None, repr=False)
+
+    def reset(self) -> None:
+        self._crop = None
+
+    def __call__(self, frame: np.ndarray, prob: np.ndarray, origin: tuple[int, int]) -> np.ndarray:
+        """``prob`` (the whole-body probability over the region of ``frame`` at ``origin``) with the
+        lower body's closer look blended in; a new array, or ``prob`` itself when there is no person."""
+        box = lower_box(prob)
+        if box is None:
+            self._crop = None
+            return prob
+        want = wanted_crop(box, origin)
+        if not (self.steady and self._crop is not None and _holds(self._crop, want)):
+            self._crop = want
+        crop = self._crop
+        ph, pw = prob.shape
+        ox, oy = origin
+        # the part of the crop inside both the frame and the region
+        x0, y0 = max(ox, crop.x), max(oy, crop.y)
+        x1, y1 = min(ox + pw, crop.x + crop.side), min(oy + ph, crop.y + crop.side)
+        if x1 <= x0 or y1 <= y0:
+            return prob
+        near = self.model(cut(frame, crop))
+        near = cv2.resize(near, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
+        near = np.ascontiguousarray(near[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
+        if self.refine == "guided":
+            cell = crop.side / self.model.side
+            near = guided_refine(np.ascontiguousarray(frame[y0:y1, x0:x1, :3]), near,
+                                 max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
+        down, across = ramps(crop.side)
+        w = down[y0 - crop.y : y1 - crop.y, None] * across[None, x0 - crop.x : x1 - crop.x]
+        return blend(prob, near, w, (y0 - oy, x0 - ox))
+
+
+def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int, int]) -> np.ndarray:
+    """``prob`` with ``near`` blended in at row, column ``at``, by ``weight``: in full where the close
+    look finds more of the person (a shoe the whole-body pass dropped); where it finds less, times
+    how decided it is (``|2 near - 1|``), and only when it keeps at least :data:`AGREE` of the person
+    the whole-body pass found under the weight's full half. A close look that loses the legs (the
+    model does not take a drawn figure's legs alone for a person) then only adds. A new array."""
+    out = prob.copy()
+    r, c = at
+    part = out[r : r + near.shape[0], c : c + near.shape[1]]
+    whole = (part > 0.5) & (weight > 0.5)
+    kept = np.count_nonzero(whole & (near > 0.5)) / max(1, np.count_nonzero(whole))
+    less = np.abs(2.0 * near - 1.0) if kept >= AGREE else np.float32(0.0)
+    sure = np.where(near > part, np.float32(1.0), less)
+    part += weight * sure * (near - part)
+    return out

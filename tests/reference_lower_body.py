@@ -1,0 +1,118 @@
+"""Plain references for the learned matte's closer look at the feet and its pocket cut.
+
+``bake/lower_body.py`` blends the lower crop's probability in with array
+slices, and ``bake/pockets.py`` finds pockets with OpenCV's Gaussian blur and
+morphology; these compute the same pixel by pixel, the straightforward way.
+"""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+
+
+def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tuple[int, int],
+                    region_xy: tuple[int, int], ramp: float, side_ramp: float, agree: float) -> np.ndarray:
+    """Each pixel of ``prob`` (a region whose top-left in the frame is ``region_xy``) that a square crop
+    of ``side`` at ``crop_xy`` covers: p + w s (q - p), q the crop's ``near`` (side x side) there, s 1
+    where q > p and elsewhere |2 q - 1|, or 0 when of the pixels with w > 0.5 and p > 0.5 under a
+    share ``agree`` have q > 0.5,
+    w the smoothstep of the row's distance from the crop's top over ``ramp * side`` times that of the
+    column's distance from the nearer side edge over ``side_ramp * side``."""
+    out = prob.astype(np.float64).copy()
+
+    def step(t):
+        t = min(1.0, max(0.0, t))
+        return t * t * (3 - 2 * t)
+
+    cx, cy = crop_xy
+    rx, ry = region_xy
+    cells = []
+    for r in range(prob.shape[0]):
+        for c in range(prob.shape[1]):
+            i, j = ry + r - cy, rx + c - cx
+            if 0 <= i < side and 0 <= j < side:
+                cells.append((r, c, i, j))
+    weights = {}
+    for r, c, i, j in cells:
+        weights[r, c] = step(i / max(1.0, ramp * side)) * step(min(j, side - 1 - j) / max(1.0, side_ramp * side))
+    found = [(r, c, i, j) for r, c, i, j in cells if weights[r, c] > 0.5 and prob[r, c] > 0.5]
+    kept = sum(1 for r, c, i, j in found if near[i, j] > 0.5) / max(1, len(found))
+    for r in range(prob.shape[0]):
+        for c in range(prob.shape[1]):
+            i, j = ry + r - cy, rx + c - cx  # the pixel's row and column in the crop
+            if not (0 <= i < side and 0 <= j < side):
+                continue
+            w = step(i / max(1.0, ramp * side)) * step(min(j, side - 1 - j) / max(1.0, side_ramp * side))
+            q = float(near[i, j])
+            s = 1.0 if q > out[r, c] else (abs(2 * q - 1) if kept >= agree else 0.0)
+            out[r, c] += w * s * (q - out[r, c])
+    return out
+
+
+def _gaussian_mean(values, weight, sigma):
+    """Gaussian-weighted sums of values * weight and of weight, the image's edge pixels repeated
+    beyond it, with OpenCV's own kernel for ``sigma`` (its size as GaussianBlur picks it for floats)."""
+    k = int(round(sigma * 4 * 2 + 1)) | 1
+    g = cv2.getGaussianKernel(k, sigma, cv2.CV_64F)[:, 0]
+    r = k // 2
+    h, w = weight.shape
+
+    def blur(x):
+        pad = np.pad(x, [(r, r), (r, r)] + [(0, 0)] * (x.ndim - 2), mode="edge")
+        out = np.zeros_like(x, dtype=np.float64)
+        for a in range(k):
+            for b in range(k):
+                out += g[a] * g[b] * pad[a : a + h, b : b + w]
+        return out
+
+    wsum = blur(weight.astype(np.float64))
+    vsum = blur(values.astype(np.float64) * weight[..., None])
+    return vsum / np.maximum(wsum, 1e-6)[..., None], wsum
+
+
+def _disc(radius):
+    return cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1)).astype(bool)
+
+
+def _dilate(mask, radius):
+    """Each pixel set where any pixel of the disc around it is (outside the image: unset)."""
+    d = _disc(radius)
+    h, w = mask.shape
+    pad = np.pad(mask, radius, constant_values=False)
+    out = np.zeros_like(mask)
+    for a, b in zip(*np.nonzero(d)):
+        out |= pad[a : a + h, b : b + w]
+    return out
+
+
+def _erode(mask, radius):
+    """Each pixel set where every pixel of the disc around it is (outside the image: set)."""
+    d = _disc(radius)
+    h, w = mask.shape
+    pad = np.pad(mask, radius, constant_values=True)
+    out = np.ones_like(mask)
+    for a, b in zip(*np.nonzero(d)):
+        out &= pad[a : a + h, b : b + w]
+    return out
+
+
+def pocket_grid_reference(lab, prob, height, level, clear_level, ring, window, near, ratio, gap, support):
+    """The pockets of a grid, as :func:`peopletex.bake.pockets.pocket_grid` defines them, step by step."""
+    inside = prob > level
+    ring_r = max(1, int(round(ring * height)))
+    clear = (prob < clear_level) & _dilate(inside, ring_r)
+    sigma = max(1.0, window * height)
+    bg, bg_w = _gaussian_mean(lab, clear.astype(np.float64), sigma)
+    d_bg = np.sqrt(((lab - bg) ** 2).sum(-1))
+    bg_like = inside & (d_bg < near) & (bg_w > support)
+    person = inside & ~bg_like
+    fg, fg_w = _gaussian_mean(lab, person.astype(np.float64), sigma)
+    d_fg = np.sqrt(((lab - fg) ** 2).sum(-1))
+    reach = max(1, int(round(gap * height)))
+    h, w = person.shape
+    between = np.zeros_like(person)
+    for r in range(h):
+        for c in range(w):
+            between[r, c] = person[r, max(0, c - reach) : c + 1].any() and person[r, c : c + reach + 1].any()
+    return bg_like & between & (fg_w > support) & (ratio * d_bg < d_fg)

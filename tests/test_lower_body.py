@@ -1,0 +1,192 @@
+"""The learned matte's closer look at the legs and feet, and its cut of background pockets."""
+
+from __future__ import annotations
+
+import cv2
+import numpy as np
+import pytest
+
+from peopletex.bake import lower_body, pockets
+from peopletex.bake.lower_body import LowerBodyPass, blend, lower_box, ramps, wanted_crop
+from peopletex.bake.person_matte import Crop, Model, PersonFinder, PersonMatter
+from peopletex.bake.person_scorer import PersonScorer
+from peopletex.sample_footage import generate
+
+from reference_lower_body import blend_reference, pocket_grid_reference
+
+FLOOR, WALL = (205, 210, 212), (235, 235, 235)
+SKIN, SHOE = (90, 120, 190), (200, 200, 200)
+
+
+def _legs_scene(trousers=None, floor=FLOOR, wall=WALL, gap_filled=True):
+    """A 120 x 90 BGR picture of a person's lower half: a torso block over two legs standing apart,
+    the wall above row 70 and the floor below, and the matte's probability a model would give with
+    the gap between the legs filled (the pocket) or not."""
+    img = np.zeros((120, 90, 3), np.uint8)
+    img[:70], img[70:] = wall, floor
+    prob = np.zeros((120, 90), np.float32)
+    colour = SKIN if trousers is None else trousers
+    img[10:40, 25:65] = (40, 40, 170)  # shorts / shirt
+    prob[10:40, 25:65] = 1.0
+    for x0 in (27, 51):
+        img[40:100, x0 : x0 + 12] = colour
+        prob[40:100, x0 : x0 + 12] = 1.0
+    if gap_filled:
+        prob[40:100, 39:51] = 1.0  # the floor and wall between the legs, taken for person
+    return img, prob
+
+
+def test_the_pocket_between_the_legs_is_cut():
+    img, prob = _legs_scene()
+    out = pockets.cut_pockets(img, prob)
+    gap = out[50:95, 42:48]
+    legs = np.concatenate([out[50:95, 29:37].ravel(), out[50:95, 53:61].ravel()])
+    assert gap.max() < 0.5, "the background between the legs is still person"
+    assert legs.min() > 0.9, "the legs were cut"
+    assert out[12:38, 27:63].min() > 0.9, "the shorts were cut"
+
+
+def test_dark_trousers_on_a_dark_floor_are_kept():
+    # Black trousers whose lower legs cross a floor as dark as they are: close to the floor's colour,
+    # but as close to the trousers above, so not a pocket; the pocket between them still goes.
+    dark = (30, 30, 32)
+    img, prob = _legs_scene(trousers=dark, floor=(40, 42, 44))
+    out = pockets.cut_pockets(img, prob)
+    legs = np.concatenate([out[45:98, 29:37].ravel(), out[45:98, 53:61].ravel()])
+    assert legs.min() > 0.9, f"dark trousers on a dark floor were cut ({(legs < 0.5).mean():.0%} of them)"
+
+
+def test_a_shoe_the_colour_of_the_floor_at_the_end_of_a_leg_is_kept():
+    img, prob = _legs_scene(gap_filled=False)
+    img[95:106, 24:40] = SHOE  # a pale shoe on a pale floor, below the leg
+    img[95:106, 50:66] = SHOE
+    prob[95:106, 24:40] = prob[95:106, 50:66] = 1.0
+    out = pockets.cut_pockets(img, prob)
+    assert out[97:104, 27:37].min() > 0.9 and out[97:104, 53:63].min() > 0.9
+
+
+def test_nothing_is_cut_without_a_pocket_or_a_person():
+    img, prob = _legs_scene(gap_filled=False)
+    out = pockets.cut_pockets(img, prob)
+    assert np.array_equal(out, prob)
+    empty = np.zeros_like(prob)
+    assert pockets.cut_pockets(img, empty) is empty
+
+
+@pytest.mark.parametrize("seed", [1, 2, 3])
+def test_the_pocket_grid_is_its_reference(seed):
+    rng = np.random.default_rng(seed)
+    img, prob = _legs_scene()
+    img = np.clip(img.astype(int) + rng.integers(-6, 7, img.shape), 0, 255).astype(np.uint8)
+    small = cv2.resize(img, (45, 60), interpolation=cv2.INTER_AREA)
+    p = cv2.resize(prob, (45, 60), interpolation=cv2.INTER_AREA)
+    lab = cv2.cvtColor(small.astype(np.float32) * np.float32(1 / 255), cv2.COLOR_BGR2Lab)
+    got = pockets.pocket_grid(lab, p, 45.0)
+    want = pocket_grid_reference(lab.astype(np.float64), p, 45.0, pockets.LEVEL, pockets.CLEAR, pockets.RING,
+                                 pockets.WINDOW, pockets.NEAR, pockets.RATIO, pockets.GAP, pockets.SUPPORT)
+    assert want.any() and np.array_equal(got, want)
+
+
+@pytest.mark.parametrize("crop,region", [((5, 8, 20), (0, 0)), ((-4, 30, 24), (2, 3)), ((30, -6, 16), (10, 0))])
+@pytest.mark.parametrize("agreeing", [True, False])
+def test_the_blend_is_its_reference(crop, region, agreeing):
+    rng = np.random.default_rng(7)
+    prob = rng.random((40, 44)).astype(np.float32)
+    cx, cy, side = crop
+    near = rng.random((side, side)).astype(np.float32)
+    if agreeing:  # the close look keeps what the whole-body pass found, so it may take away too
+        near = np.clip(near + 0.6, 0, 1)
+    rx, ry = region
+    ph, pw = prob.shape
+    x0, y0 = max(rx, cx), max(ry, cy)
+    x1, y1 = min(rx + pw, cx + side), min(ry + ph, cy + side)
+    down, across = ramps(side)
+    w = down[y0 - cy : y1 - cy, None] * across[None, x0 - cx : x1 - cx]
+    got = blend(prob, near[y0 - cy : y1 - cy, x0 - cx : x1 - cx], w, (y0 - ry, x0 - rx))
+    want = blend_reference(prob, near, side, (cx, cy), region, lower_body.RAMP, lower_body.SIDE_RAMP,
+                           lower_body.AGREE)
+    np.testing.assert_allclose(got, want, atol=1e-5)
+
+
+def test_the_lower_crop_is_around_the_legs_not_the_arms():
+    prob = np.zeros((200, 200), np.float32)
+    prob[20:60, 20:180] = 1.0  # arms out at the shoulders
+    prob[20:120, 80:120] = 1.0  # body
+    prob[120:190, 84:96] = prob[120:190, 104:116] = 1.0  # legs
+    x0, top, x1, bottom, height = lower_box(prob)
+    assert height == 170 and bottom == 190 and top == 20 + round(lower_body.LOWER_SHARE * 170)
+    assert 80 <= x0 <= 84 and 116 <= x1 <= 120  # the legs (and the body above them), not the arms
+    crop = wanted_crop((x0, top, x1, bottom, height), (10, 5))
+    assert crop.side < 0.6 * 170 and crop.y + crop.side >= 5 + 190 and crop.x <= 10 + 84
+
+
+def test_the_closer_look_leaves_the_head_and_keeps_a_drawn_figures_legs():
+    fp = generate(n_frames=8, size=(320, 240), seed=61, background="textured")
+    finder = PersonFinder(Model())
+    plain = PersonMatter(Model(), lower=False, pockets=False)
+    closer = PersonMatter(Model(), lower=True, pockets=False)
+    for i in range(len(fp)):
+        found = finder(fp[i])
+        a, b = plain(found), closer(found)
+    assert a.origin == b.origin
+    rows = np.flatnonzero((a.prob > 0.5).any(axis=1))
+    top, height = rows[0], rows[-1] - rows[0] + 1
+    head = slice(0, top + int(0.25 * height))
+    assert np.array_equal(a.prob[head], b.prob[head])
+    crop = closer._lower._crop
+    assert isinstance(crop, Crop) and crop.side < 0.6 * height
+    assert crop.y + crop.side >= b.origin[1] + rows[-1]  # the feet are in the crop
+    # the model does not take a drawn figure's legs alone for a person: the close look takes nothing away
+    x0, y0 = b.origin
+    truth = fp.mask(len(fp) - 1)[y0 : y0 + a.prob.shape[0], x0 : x0 + a.prob.shape[1]] > 127
+    legs = slice(top + int(0.6 * height), None)
+    assert ((b.prob[legs] > 0.5) & truth[legs]).sum() >= ((a.prob[legs] > 0.5) & truth[legs]).sum()
+
+
+def test_a_close_look_that_keeps_the_person_takes_away_what_it_is_sure_of():
+    prob = np.ones((30, 30), np.float32)
+    near = np.ones((30, 30), np.float32)
+    near[20:, 12:18] = 0.0  # a pocket between the feet, seen closer
+    out = blend(prob, near, np.ones((30, 30), np.float32), (0, 0))
+    assert out[20:, 12:18].max() == 0.0 and out[:, :12].min() == 1.0
+    lost = np.zeros((30, 30), np.float32)  # the close look found nothing: nothing is taken away
+    assert np.array_equal(blend(prob, lost, np.ones((30, 30), np.float32), (0, 0)), prob)
+
+
+def test_the_learned_matte_looks_closer_and_cuts_pockets_by_default():
+    scorer = PersonScorer()
+    scorer.prepare()
+    assert scorer.matter._lower is not None and isinstance(scorer.matter._lower, LowerBodyPass)
+    assert scorer.matter.pockets == PersonMatter(Model()).pockets
+
+
+@pytest.mark.parametrize("clip,shape", [("lateral_raise.mp4", (720, 1280)), ("walk_wall.mp4", (720, 1280)),
+                                        ("kth_boxing.avi", (120, 160))])
+def test_the_hand_drawn_feet_cover_legs_below_their_top_row(clip, shape):
+    import importlib.util
+    from pathlib import Path
+
+    spec = importlib.util.spec_from_file_location(
+        "feet_masks", Path(__file__).resolve().parent / "data" / "feet" / "masks.py")
+    feet = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(feet)
+    drawn = feet.masks(clip, shape)
+    assert len(drawn) >= 12
+    for i, (top, mask) in drawn.items():
+        rows = np.flatnonzero(mask.any(axis=1))
+        assert 0 < top < shape[0] and mask.any(), i
+        assert rows[0] <= top + 2 and rows[-1] > top + 0.3 * (shape[0] - top), i  # from the top row down
+        for poly in feet.load(clip)[i]["polygons"]:
+            p = np.asarray(poly)
+            assert (p >= 0).all() and (p[:, 0] <= shape[1]).all() and (p[:, 1] <= shape[0]).all(), i
+
+
+def test_the_bridging_closing_does_not_stretch_feet_to_the_frame_edge():
+    from peopletex.bake.matte import SegmentSettings, clean_mask
+
+    score = np.zeros((100, 80), np.float32)
+    score[5:55, 25:55] = 1.0  # the body
+    score[59:97, 28:36] = score[59:97, 44:52] = 1.0  # legs split from it by a band the colour of the wall
+    mask = clean_mask(score, SegmentSettings(open_px=0, close_px=0)).full("mask")
+    assert mask[55:59, 30:34].all()  # the band is bridged
+    assert mask[95, 30:34].all() and not mask[98:, :].any()  # the feet end where they end

@@ -1,6 +1,6 @@
 """Learned person matte benchmark: the choices behind ``--segment person`` and the matte check.
 
-Prints six tables (figures for docs/baking.md):
+Prints these tables (figures for docs/baking.md):
 
 1. **Edge refinement**, on generated footage with the true matte (seeds and
    sizes other than the tests' and the tuning clip's): IoU and the mean alpha
@@ -17,6 +17,14 @@ Prints six tables (figures for docs/baking.md):
 5. **Real clips against a second opinion**: with no true matte for real
    footage, the default bake's matte against BlazePose's own segmentation
    (another model, run on a crop around the person) on sampled frames.
+6. **The guided filter's scale** on real clips: time and how far the alpha moves.
+7. **The feet**, on the shared clips: the share of BlazePose's heel and toe
+   landmarks inside the matte, the share of the frames with a gap between
+   the legs whose midpoint is kept as person, and the IoU on the legs and
+   feet with the hand-drawn masks of tests/data/feet/, for the whole-body
+   pass alone, with the pocket cut, with the lower-body pass, and both
+   (7b: the same on generated footage against its true matte).
+8. **Speed at 640x360** of the matte with and without them.
 
 Usage: python bench/person_matte.py [--quick]
 """
@@ -323,10 +331,207 @@ def scale_table(quick: bool) -> None:
               f"{np.mean(ious):6.4f}")
 
 
+# ---- 7. the feet: heel and toe landmarks, the gap between the legs, hand-drawn legs and feet ----
+
+FEET_DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "feet"
+FEET_VARIANTS = (("whole-body pass only (before)", dict(lower=False, pockets=False)),
+                 ("+ pocket cut", dict(lower=False, pockets=True)),
+                 ("+ lower-body pass", dict(lower=True, pockets=False)),
+                 ("+ lower-body pass + pocket cut (default)", dict(lower=True, pockets=True)))
+FEET_CLIPS = (("lateral_raise.mp4", None), ("walk_wall.mp4", None), ("kth_boxing.avi", None),
+              ("group_exercise.avi", "135,60,100,228"))
+POSE_STEP = 4  # the mattes are made on every fourth frame (and the drawn ones), the skeleton on those
+NEAR_PX = 3  # a landmark is in the matte where alpha > 127 within this many pixels
+APART = 0.12  # ankles or knees further apart than this share of the person's height have a gap between
+
+
+def hand_masks(clip: str, shape: tuple[int, int]) -> dict[int, tuple[int, np.ndarray]]:
+    """The hand-drawn legs-and-feet masks of a clip (tests/data/feet/CLIP.json): frame -> (top row,
+    bool mask). Each mask holds the person's pixels on and below its top row."""
+    import importlib.util
+
+    spec = importlib.util.spec_from_file_location("feet_masks", FEET_DATA / "masks.py")
+    module = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(module)
+    return module.masks(clip, shape)
+
+
+def _feet_figures(alphas, poses, heights, truths):
+    """(share of heel/toe points in the matte, of gap midpoints kept, frames with a gap, hand IoU)."""
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * NEAR_PX + 1, 2 * NEAR_PX + 1))
+    hits, points, kept, gaps = 0, 0, 0, 0
+    for i, lm in poses.items():
+        a = alphas.get(i)
+        if a is None:
+            continue
+        h, w = a.shape
+        near = cv2.dilate((a > 127).view(np.uint8), disc)
+        for k in range(29, 33):
+            x, y, v = lm[k]
+            if np.isfinite(x) and v > 0.5 and 0 <= x < w and 0 <= y < h:
+                points += 1
+                hits += bool(near[int(y), int(x)])
+        mids = []
+        for l, r in ((27, 28), (25, 26)):
+            if np.all(np.isfinite(lm[[l, r], :2])) and min(lm[l, 2], lm[r, 2]) > 0.5 \
+                    and np.hypot(*(lm[l, :2] - lm[r, :2])) > APART * heights[i]:
+                mids.append((lm[l, :2] + lm[r, :2]) / 2)
+        if mids:
+            gaps += 1
+            kept += any(a[int(min(h - 1, max(0, y))), int(min(w - 1, max(0, x)))] > 127 for x, y in mids)
+    ious = []
+    for i, (top, truth) in truths.items():
+        if i in alphas:
+            m = alphas[i][top:] > 127
+            t = truth[top:]
+            ious.append((m & t).sum() / max(1, (m | t).sum()))
+    return (hits / max(1, points), kept / max(1, gaps), gaps, float(np.mean(ious)) if ious else float("nan"),
+            points, len(ious))
+
+
+def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict]:
+    """The default clean-up's alpha (and its box) with a PersonScorer of ``kw``, streamed over the
+    frames ``keep`` alone, in order (a quarter of the frames: the steadying sees larger steps than in
+    a bake, which leaves the feet's figures as they are and the benchmark four times faster)."""
+    alphas, boxes, previous = {}, {}, None
+    order = sorted(keep)
+    picked = (f for i, f in enumerate(footage) if i in keep)
+    for i, (frame, score) in zip(order, PersonScorer(**kw).stream(picked)):
+        m = clean_mask(score, SETTINGS, previous)
+        if m.bbox is not None:
+            previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
+        alphas[i], boxes[i] = m.full("alpha"), m.bbox
+    return alphas, boxes
+
+
+def feet_table(quick: bool) -> None:
+    from peopletex.bake.footage import Roi
+    from peopletex.bake.pose import PoseModel
+
+    print("\n== 7. the feet: heel/toe landmarks in the matte, the gap between the legs kept, hand-drawn truth")
+    print(f"   (BlazePose on the before-matte's box every {POSE_STEP} frames; heel and toe points 29-32 of "
+          f"visibility over 0.5 in the matte when alpha > 127 within {NEAR_PX} px; a gap where ankles or "
+          f"knees lie over {APART:.0%} of the height apart, kept when its midpoint has alpha > 127; IoU of "
+          "alpha > 127 with the hand-drawn legs and feet, on and below each drawing's top row)")
+    print(f"  {'clip':30s} {'matte':42s} {'heel/toe in':>11s} {'gap kept':>9s} {'gaps':>5s} "
+          f"{'hand IoU':>9s} {'points':>7s} {'drawn':>6s}")
+    pose_model = PoseModel()
+    for name, roi in FEET_CLIPS[:2] if quick else FEET_CLIPS:
+        path = SHARED / "footage" / name
+        if not path.exists():
+            continue
+        footage = open_footage(str(path), roi=Roi.parse(roi) if roi else None)
+        n = len(footage)
+        first = next(iter(footage))
+        truths = hand_masks(name, first.shape[:2])
+        keep = set(range(0, n, POSE_STEP)) | set(truths)
+        poses, heights = None, {}
+        for label, kw in FEET_VARIANTS:
+            alphas, boxes = _baked_alphas(footage, keep, **kw)
+            if poses is None:  # the skeleton on the before-matte's boxes, the same points for every row
+                poses = {}
+                for i, frame in enumerate(footage):
+                    if i in keep and boxes.get(i) is not None:
+                        p = pose_model(frame, boxes[i])
+                        if p.presence >= 0.5:
+                            poses[i], heights[i] = p.landmarks, boxes[i][3]
+            hit, kept, gaps, hand, points, drawn = _feet_figures(alphas, poses, heights, truths)
+            print(f"  {name + (' roi' if roi else ''):30s} {label:42s} {hit:11.1%} {kept:9.1%} {gaps:5d} "
+                  f"{hand:9.3f} {points:7d} {drawn:6d}", flush=True)
+
+
+def feet_generated_table(quick: bool) -> None:
+    """The same figures on generated footage, where the truth is known: the ankles drawn (their
+    joints) stand for the heel and toe points, and the true matte's legs for the hand-drawn ones."""
+    print("\n== 7b. the feet on generated footage (report clips; the ankle joints in the matte, the gap "
+          "between ankles or knees kept where the truth there is background, IoU with the true matte "
+          "below the hips)")
+    print(f"  {'clip':40s} {'matte':42s} {'ankles in':>10s} {'gap kept':>9s} {'gaps':>5s} {'legs IoU':>9s}")
+    specs = REPORT[:3] if quick else REPORT
+    specs = [(bg, size, seed, noise, None) for bg, size, seed, noise in specs] + [
+        ("textured", (640, 360), 141, 3.0, [("idle", 10, 1.0, -0.25), ("kick", 40, 1.0, -0.25),
+                                            ("idle", 50, 1.0, 0.25), ("march", 40, 1.0, 0.25),
+                                            ("idle", 40, 1.0, 0.0), ("jump", 40, 1.0, 0.0)]),
+        ("plain", (480, 270), 142, 2.0, [("squat", 40, 1.0, 0.0), ("idle", 50, 1.0, -0.25),
+                                         ("kick", 40, 1.0, -0.25), ("idle", 50, 1.0, 0.2)])]
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * NEAR_PX + 1, 2 * NEAR_PX + 1))
+    for bg, size, seed, noise, script in specs:
+        kw = dict(size=size, seed=seed, background=bg, noise=noise)
+        fp = generate(script=script, **kw) if script else generate(n_frames=90, **kw)
+        label = f"{bg} {size[0]}x{size[1]} seed {seed}" + (" (legs move)" if script else "")
+        keep = set(range(2, len(fp), 4))
+        for vname, vkw in FEET_VARIANTS:
+            alphas, _ = _baked_alphas(fp, keep, **vkw)
+            hits = points = kept = gaps = 0
+            ious = []
+            for i in sorted(keep):
+                a = alphas.get(i)
+                truth = fp.mask(i) > 127
+                j = fp.joints(i)
+                if a is None:
+                    a = np.zeros(truth.shape, np.uint8)
+                h, w = a.shape
+                near = cv2.dilate((a > 127).view(np.uint8), disc)
+                for k in ("ankle_l", "ankle_r"):
+                    x, y = j[k]
+                    if 0 <= x < w and 0 <= y < h:
+                        points += 1
+                        hits += bool(near[int(y), int(x)])
+                rows = np.flatnonzero(truth.any(axis=1))
+                height = rows[-1] - rows[0] + 1 if rows.size else 1
+                mids = []
+                for l, r in (("ankle_l", "ankle_r"), ("knee_l", "knee_r")):
+                    pl, pr = np.array(j[l]), np.array(j[r])
+                    if np.hypot(*(pl - pr)) > APART * height:
+                        x, y = (pl + pr) / 2
+                        if 0 <= x < w and 0 <= y < h and not truth[int(y), int(x)]:
+                            mids.append((x, y))
+                if mids:
+                    gaps += 1
+                    kept += any(a[int(y), int(x)] > 127 for x, y in mids)
+                top = int(min(j["hip_l"][1], j["hip_r"][1]))
+                m, t = a[top:] > 127, truth[top:]
+                ious.append((m & t).sum() / max(1, (m | t).sum()))
+            print(f"  {label:40s} {vname:42s} {hits / max(1, points):10.1%} {kept / max(1, gaps):9.1%} "
+                  f"{gaps:5d} {np.mean(ious):9.3f}", flush=True)
+
+
+def feet_speed_table(quick: bool) -> None:
+    """The matte's frame rate at 640x360 with and without the closer look and the pocket cut: the
+    scorer's two threads and the clean-up, as the bake's segment stage runs them (no decoding: the
+    frames are in memory), alternated, best of three (the machine is shared)."""
+    import time
+
+    print("\n== 8. speed at 640x360: the learned matte's stream and clean-up, frames/s (best of 3, alternated)")
+    clips = [("generated 640x360, textured, seed 7", list(generate(n_frames=240, size=(640, 360), seed=7,
+                                                                     background="textured")))]
+    real = SHARED / "footage" / "lateral_raise.mp4"
+    if real.exists():
+        clips.append(("lateral_raise.mp4 scaled to 640x360",
+                      [cv2.resize(f[..., :3], (640, 360), interpolation=cv2.INTER_AREA)
+                       for f in open_footage(str(real), end=240)]))
+    print(f"  {'clip':40s} " + " ".join(f"{label[:30]:>31s}" for label, _ in FEET_VARIANTS))
+    for label, frames in clips[:1] if quick else clips:
+        best = {name: 0.0 for name, _ in FEET_VARIANTS}
+        for _ in range(3):
+            for name, kw in FEET_VARIANTS:
+                scorer = PersonScorer(**kw)
+                scorer.prepare()
+                t = time.perf_counter()
+                previous = None
+                for frame, score in scorer.stream(iter(frames)):
+                    m = clean_mask(score, SETTINGS, previous)
+                    if m.bbox is not None:
+                        previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
+                best[name] = max(best[name], len(frames) / (time.perf_counter() - t))
+        print(f"  {label:40s} " + " ".join(f"{best[name]:31.1f}" for name, _ in FEET_VARIANTS), flush=True)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer clips")
-    ap.add_argument("--only", choices=("refine", "flicker", "auto", "check", "real", "scale"))
+    ap.add_argument("--only", choices=("refine", "flicker", "auto", "check", "real", "scale", "feet",
+                                                 "feet-generated", "feet-speed"))
     ap.add_argument("--tune", action="store_true", help="the refinement table on the tuning clips")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
@@ -344,6 +549,12 @@ def main() -> int:
             second_opinion_table(args.quick)
         if args.only in (None, "scale"):
             scale_table(args.quick)
+        if args.only in (None, "feet"):
+            feet_table(args.quick)
+        if args.only in (None, "feet-generated"):
+            feet_generated_table(args.quick)
+        if args.only in (None, "feet-speed"):
+            feet_speed_table(args.quick)
     return 0
 
 

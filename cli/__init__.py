@@ -37,6 +37,47 @@ def _command(module: str, function: str) -> Callable[[argparse.Namespace], int]:
     return run
 
 
+class _Subcommand(argparse.ArgumentParser):
+    """A subcommand's parser whose options may be added the first time it is used.
+
+    ``fill(parser)``, where given, adds the options when the parser first parses or prints its
+    help or usage: the bake options' choices and the numbers in their help are read from the
+    baker's own modules, and only ``peopletex bake`` pays for importing those.
+    """
+
+    def __init__(self, *args, fill: Callable[[argparse.ArgumentParser], None] | None = None, **kwargs):
+        super().__init__(*args, **kwargs)
+        self._fill = fill
+
+    def filled(self) -> _Subcommand:
+        """This parser with its options added (they are added once)."""
+        if self._fill is not None:
+            fill, self._fill = self._fill, None
+            fill(self)
+        return self
+
+    def parse_known_args(self, args=None, namespace=None):
+        self.filled()
+        return super().parse_known_args(args, namespace)
+
+    def format_help(self) -> str:
+        self.filled()
+        return super().format_help()
+
+    def format_usage(self) -> str:
+        self.filled()
+        return super().format_usage()
+
+
+def _seconds(value: float) -> str:
+    """A length in seconds as the help texts write it: a fraction with a small denominator
+    (``4/3``) or a plain number."""
+    from fractions import Fraction
+
+    f = Fraction(value).limit_denominator(12)
+    return str(f.numerator) if f.denominator == 1 else f"{f.numerator}/{f.denominator}"
+
+
 def _int_or_auto(what: str):
     """An argparse type: a whole number or the word 'auto' (``what`` names the number in errors)."""
 
@@ -52,47 +93,66 @@ def _int_or_auto(what: str):
 
 
 def _add_bake(sub: argparse._SubParsersAction) -> None:
-    from ..bake.options import BakeOptions
-
-    d = BakeOptions()  # every default below is read from here
-    p = sub.add_parser(
+    sub.add_parser(
         "bake",
         help="turn footage of a person into an asset file",
         description="Segment the person, find the repeated actions (motifs), "
         "build transitions and morph lines, and write one .ptex asset.",
+        fill=_bake_options,
     )
+
+
+def _bake_motif_options(g, d) -> None:
+    """The bake options that steer motif discovery, into argument group ``g`` (``d``: the defaults)."""
+    from ..bake import discovery, pipeline
+    from ..bake.features import SIGNALS
+    from ..bake.options import METHODS
+
+    window = discovery.DEFAULT_SECONDS
+    exact = discovery.EXACT_MAX_WINDOWS
+    g.add_argument("--motif-length", type=_int_or_auto("a number of frames"), default=d.motif_length,
+                   metavar="N",
+                   help="search window in frames, or 'auto'. Default: where the actor keeps coming back "
+                   "to a rest pose, each action is taken whole from one rest to the next; otherwise "
+                   f"windows of {_seconds(window)} s ({max(4, round(30 * window))} frames at 30 fps); auto "
+                   f"tries {_seconds(min(discovery.AUTO_LENGTHS))} to {_seconds(max(discovery.AUTO_LENGTHS))} s "
+                   "there and keeps the one whose motifs cover the footage best")
+    g.add_argument("--motifs", type=_int_or_auto("a whole number"), default=d.motifs, metavar="K",
+                   help=f"how many actions to find, the rest pose not counted (default {d.motifs}), or 'auto': "
+                   "every action that is repeated")
+    g.add_argument("--range", type=float, default=d.range, metavar="R",
+                   help="match range in standardized signal units (default from the data: "
+                   f"{discovery.SPAN_RANGE_FACTOR:g}x the median nearest-neighbour distance between whole "
+                   f"actions, at most {discovery.SPAN_MAX_RANGE:g}, where a rest pose "
+                   "recurs; twice that between windows otherwise)")
+    g.add_argument("--method", choices=METHODS, default=d.method,
+                   help="the window search: exhaustive, SAX + random projection (checked against the "
+                   f"exhaustive one), or auto: exhaustive up to {exact:,} windows (about "
+                   f"{exact / 30 / 60:.0f} minutes at 30 fps), SAX beyond (default {d.method})")
+    g.add_argument("--signal", choices=SIGNALS, default=d.signal,
+                   help="what drives the search: the bbox aspect ratio alone (the paper's), several "
+                   "standardized features (aspect, box height and width, centroid height, area), the "
+                   "skeleton's joints (implies --pose), or auto: the skeleton where --pose found one in "
+                   f"{pipeline.AUTO_POSE_SHARE * 100:g}%% of frames, else multi (default {d.signal})")
+    g.add_argument("--name", action="append", default=[], metavar="NAME=K",
+                   help="name motif K (0 = most significant) NAME; repeatable")
+    g.add_argument("--seed", type=int, default=d.seed, help=f"seed of the stochastic search (default {d.seed})")
+
+
+def _bake_options(p: argparse.ArgumentParser) -> None:
+    """The bake parser's options: every default, choice list and number in a help text is read
+    from the baker's definitions (bake/options.py, and the modules whose constants they are)."""
+    from ..bake.options import BakeOptions
+    from ..bake.segment import MODES
+
+    d = BakeOptions()  # every default below is read from here
     p.add_argument("footage", nargs="+",
                    help="a video file, a folder or glob of images, or RGBA PNGs; several clips bake one "
                    "after another into the folder -o names")
     p.add_argument("-o", "--output", required=True,
                    help="the asset file to write (.ptex); with several clips, or given a folder, the "
                    "folder to write NAME.ptex into for each clip NAME")
-    g = p.add_argument_group("actions (motif discovery)")
-    g.add_argument("--motif-length", type=_int_or_auto("a number of frames"), default=d.motif_length,
-                   metavar="N",
-                   help="search window in frames, or 'auto'. Default: where the actor keeps coming back "
-                   "to a rest pose, each action is taken whole from one rest to the next; otherwise "
-                   "windows of 4/3 s (40 frames at 30 fps); auto tries 2/3 to 16/3 s there and keeps "
-                   "the one whose motifs cover the footage best")
-    g.add_argument("--motifs", type=_int_or_auto("a whole number"), default=d.motifs, metavar="K",
-                   help=f"how many actions to find, the rest pose not counted (default {d.motifs}), or 'auto': "
-                   "every action that is repeated")
-    g.add_argument("--range", type=float, default=d.range, metavar="R",
-                   help="match range in standardized signal units (default from the data: 2.5x the median "
-                   "nearest-neighbour distance between whole actions, at most 1, where a rest pose "
-                   "recurs; twice that between windows otherwise)")
-    g.add_argument("--method", choices=("auto", "exact", "stochastic"), default=d.method,
-                   help="the window search: exhaustive, SAX + random projection (checked against the "
-                   "exhaustive one), or auto: exhaustive up to 20,000 windows (about 11 minutes at "
-                   f"30 fps), SAX beyond (default {d.method})")
-    g.add_argument("--signal", choices=("aspect", "multi", "pose", "auto"), default=d.signal,
-                   help="what drives the search: the bbox aspect ratio alone (the paper's), several "
-                   "standardized features (aspect, box height and width, centroid height, area), the "
-                   "skeleton's joints (implies --pose), or auto: the skeleton where --pose found one in "
-                   f"95%% of frames, else multi (default {d.signal})")
-    g.add_argument("--name", action="append", default=[], metavar="NAME=K",
-                   help="name motif K (0 = most significant) NAME; repeatable")
-    g.add_argument("--seed", type=int, default=d.seed, help=f"seed of the stochastic search (default {d.seed})")
+    _bake_motif_options(p.add_argument_group("actions (motif discovery)"), d)
     g = p.add_argument_group("joins")
     g.add_argument("--join-overlap", type=float, default=d.join_overlap, metavar="IOU",
                    help="the least overlap of two frames' people, placed at their feet, that a join may "
@@ -100,7 +160,7 @@ def _add_bake(sub: argparse._SubParsersAction) -> None:
                    "leaves an action unreachable, the bake says which")
     g = p.add_argument_group("input and segmentation")
     g.add_argument("--segment", default=d.segment,
-                   choices=("auto", "person", "plate", "median", "mog2", "knn", "chroma", "color", "alpha"),
+                   choices=MODES,
                    help=f"how to separate the person from the background (default {d.segment}: a supplied "
                    "matte or plate, a green or blue screen, a plate estimated from the clip where it "
                    "agrees with the learned person matte, otherwise the learned person matte)")
@@ -268,7 +328,7 @@ def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
     parser.add_argument("--version", action="version", version=f"peopletex {__version__}")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", parser_class=_Subcommand)
     sub.required = True
     for add in (_add_bake, _add_inspect, _add_render, _add_play, _add_demo, _add_export, _add_rename):
         add(sub)

@@ -53,7 +53,7 @@ def test_render_play_and_demo_read_the_runtime_defaults():
 
 def _bake_choices(parser, option: str) -> tuple:
     sub = next(a for a in parser._subparsers._group_actions if a.choices and "bake" in a.choices)
-    return tuple(next(a for a in sub.choices["bake"]._actions if option in a.option_strings).choices)
+    return tuple(next(a for a in sub.choices["bake"].filled()._actions if option in a.option_strings).choices)
 
 
 def test_the_bake_choices_are_the_bakers_own():
@@ -64,3 +64,37 @@ def test_the_bake_choices_are_the_bakers_own():
     assert set(_bake_choices(parser, "--method")) == set(options.METHODS)
     assert set(_bake_choices(parser, "--signal")) == set(SIGNALS)
     assert set(_bake_choices(parser, "--segment")) == set(MODES)
+
+
+def test_the_bake_help_numbers_are_the_bakers_own(monkeypatch, capsys):
+    """The numbers the bake options' help gives are read from the constants the baker uses."""
+    from peopletex.bake import discovery, pipeline
+
+    monkeypatch.setattr(discovery, "DEFAULT_SECONDS", 2.0)
+    monkeypatch.setattr(discovery, "AUTO_LENGTHS", (0.5, 2.0, 7.0))
+    monkeypatch.setattr(discovery, "SPAN_RANGE_FACTOR", 3.25)
+    monkeypatch.setattr(discovery, "EXACT_MAX_WINDOWS", 9_000)
+    monkeypatch.setattr(pipeline, "AUTO_POSE_SHARE", 0.8)
+    with pytest.raises(SystemExit):
+        build_parser().parse_args(["bake", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    for words in ("windows of 2 s (60 frames at 30 fps)", "auto tries 1/2 to 7 s", "3.25x the median",
+                  "up to 9,000 windows (about 5 minutes at 30 fps)", "found one in 80% of frames"):
+        assert words in text, words
+
+
+def test_the_command_line_imports_the_baker_only_for_a_bake():
+    import ast
+    import subprocess
+    import sys
+
+    code = ("import sys; from peopletex.cli import build_parser; p = build_parser(); "
+            "p.parse_args(sys.argv[1:]); "
+            "print(sorted(m for m in sys.modules if m.startswith('peopletex.bake.')))")
+
+    def baker_modules(*argv):
+        out = subprocess.run([sys.executable, "-c", code, *argv], capture_output=True, text=True, check=True)
+        return ast.literal_eval(out.stdout)
+
+    assert baker_modules("inspect", "a.ptex") == []
+    assert "peopletex.bake.discovery" in baker_modules("bake", "clip.mp4", "-o", "clip.ptex")

@@ -8,10 +8,9 @@ whole-body matte's own outline: the rows below :data:`LOWER_SHARE` of its
 height, as wide as the legs there, not the arms), where the legs and feet
 span the model's input, and blends its refined probability into the
 whole-body one, the weight ramping from 0 at the crop's top to 1 a quarter of
-the way down, so the seam is soft. Where the close look finds less of the
-person than the whole-body pass, the weight is scaled by how decided it is,
-and it takes nothing away at all in a frame where it lost much of what the
-whole-body pass found (see :func:`blend`). Like the whole-body crop, the lower crop
+the way down, so the seam is soft. It adds to the whole-body matte only at
+the feet, and takes away where it is sure, never in a frame where it lost
+much of what the whole-body pass found (see :func:`blend`). Like the whole-body crop, the lower crop
 holds still while the legs stay inside it.
 """
 
@@ -36,6 +35,7 @@ STEADY_SHRINK = 0.8  # ... and while the side it would want stays above this sha
 GUIDE_RADIUS = 4.0  # guided-filter radius in the lower crop's model cells, as the whole-body pass
 STEP = 2  # the outline is found on every STEP-th pixel (a box, not an edge, is wanted)
 AGREE = 0.8  # the close look may take away only where it keeps this share of the whole-body pass's person
+FEET = 0.15  # it adds in full in the person's bottom rows, this share of the height (above: only where sure)
 
 
 def lower_box(prob: np.ndarray, level: float = FIND_LEVEL) -> tuple[int, int, int, int, int] | None:
@@ -129,21 +129,30 @@ class LowerBodyPass:
                                  max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
         down, across = ramps(crop.side)
         w = down[y0 - crop.y : y1 - crop.y, None] * across[None, x0 - crop.x : x1 - crop.x]
-        return blend(prob, near, w, (y0 - oy, x0 - ox))
+        # the feet's rows: from FEET of the height above the matte's bottom, ramping in over half as much
+        rows = np.arange(y0, y1, dtype=np.float32) - oy
+        start = box[3] - FEET * box[4]
+        feet = _step((rows - start) / max(1.0, 0.5 * FEET * box[4]))
+        return blend(prob, near, w, (y0 - oy, x0 - ox), feet.astype(np.float32))
 
 
-def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int, int]) -> np.ndarray:
-    """``prob`` with ``near`` blended in at row, column ``at``, by ``weight``: in full where the close
-    look finds more of the person (a shoe the whole-body pass dropped); where it finds less, times
-    how decided it is (``|2 near - 1|``), and only when it keeps at least :data:`AGREE` of the person
-    the whole-body pass found under the weight's full half. A close look that loses the legs (the
-    model does not take a drawn figure's legs alone for a person) then only adds. A new array."""
+def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int, int],
+          feet: np.ndarray | None = None) -> np.ndarray:
+    """``prob`` with ``near`` blended in at row, column ``at``, by ``weight``. Where the close look
+    finds more of the person than the whole-body pass, it adds that only on the feet's rows, in full
+    by ``feet`` (a weight per row of ``near``, 0 to 1; None: nowhere): a shoe the colour of the
+    floor, which the model sees only dimly (higher up, what it adds is mostly the floor between legs
+    walking). Where it finds less, it takes that away times how decided it is (``|2 near - 1|``),
+    and not at all in a frame where it kept under :data:`AGREE` of the person the whole-body pass
+    found under the weight's full half (the model does not take a drawn figure's legs alone for a
+    person). A new array."""
     out = prob.copy()
     r, c = at
     part = out[r : r + near.shape[0], c : c + near.shape[1]]
     whole = (part > 0.5) & (weight > 0.5)
     kept = np.count_nonzero(whole & (near > 0.5)) / max(1, np.count_nonzero(whole))
-    less = np.abs(2.0 * near - 1.0) if kept >= AGREE else np.float32(0.0)
-    sure = np.where(near > part, np.float32(1.0), less)
+    decided = np.abs(2.0 * near - 1.0)
+    more = np.float32(0.0) if feet is None else feet[:, None]
+    sure = np.where(near > part, more, decided if kept >= AGREE else np.float32(0.0))
     part += weight * sure * (near - part)
     return out

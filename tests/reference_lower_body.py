@@ -12,11 +12,12 @@ import numpy as np
 
 
 def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tuple[int, int],
-                    region_xy: tuple[int, int], ramp: float, side_ramp: float, agree: float) -> np.ndarray:
+                    region_xy: tuple[int, int], ramp: float, side_ramp: float, agree: float,
+                    feet=None) -> np.ndarray:
     """Each pixel of ``prob`` (a region whose top-left in the frame is ``region_xy``) that a square crop
-    of ``side`` at ``crop_xy`` covers: p + w s (q - p), q the crop's ``near`` (side x side) there, s 1
-    where q > p and elsewhere |2 q - 1|, or 0 when of the pixels with w > 0.5 and p > 0.5 under a
-    share ``agree`` have q > 0.5,
+    of ``side`` at ``crop_xy`` covers: p + w s (q - p), q the crop's ``near`` (side x side) there, d =
+    |2 q - 1|, s = f where q > p (f: ``feet`` at the pixel's row of the crop, 0 without),
+    elsewhere d, or 0 when of the pixels with w > 0.5 and p > 0.5 under a share ``agree`` have q > 0.5;
     w the smoothstep of the row's distance from the crop's top over ``ramp * side`` times that of the
     column's distance from the nearer side edge over ``side_ramp * side``."""
     out = prob.astype(np.float64).copy()
@@ -45,7 +46,9 @@ def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tupl
                 continue
             w = step(i / max(1.0, ramp * side)) * step(min(j, side - 1 - j) / max(1.0, side_ramp * side))
             q = float(near[i, j])
-            s = 1.0 if q > out[r, c] else (abs(2 * q - 1) if kept >= agree else 0.0)
+            d = abs(2 * q - 1)
+            f = 0.0 if feet is None else float(feet[i])
+            s = f if q > out[r, c] else (d if kept >= agree else 0.0)
             out[r, c] += w * s * (q - out[r, c])
     return out
 

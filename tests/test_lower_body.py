@@ -102,9 +102,10 @@ def test_the_blend_is_its_reference(crop, region, agreeing):
     x1, y1 = min(rx + pw, cx + side), min(ry + ph, cy + side)
     down, across = ramps(side)
     w = down[y0 - cy : y1 - cy, None] * across[None, x0 - cx : x1 - cx]
-    got = blend(prob, near[y0 - cy : y1 - cy, x0 - cx : x1 - cx], w, (y0 - ry, x0 - rx))
+    feet = rng.random(side).astype(np.float32)
+    got = blend(prob, near[y0 - cy : y1 - cy, x0 - cx : x1 - cx], w, (y0 - ry, x0 - rx), feet[y0 - cy : y1 - cy])
     want = blend_reference(prob, near, side, (cx, cy), region, lower_body.RAMP, lower_body.SIDE_RAMP,
-                           lower_body.AGREE)
+                           lower_body.AGREE, feet)
     np.testing.assert_allclose(got, want, atol=1e-5)
 
 
@@ -151,6 +152,13 @@ def test_a_close_look_that_keeps_the_person_takes_away_what_it_is_sure_of():
     assert out[20:, 12:18].max() == 0.0 and out[:, :12].min() == 1.0
     lost = np.zeros((30, 30), np.float32)  # the close look found nothing: nothing is taken away
     assert np.array_equal(blend(prob, lost, np.ones((30, 30), np.float32), (0, 0)), prob)
+    # a shoe the close look sees dimly (0.6) is added in full at the feet, not at all above them
+    dim = np.full((30, 30), 0.6, np.float32)
+    feet = np.zeros(30, np.float32)
+    feet[24:] = 1.0
+    out = blend(np.zeros((30, 30), np.float32), dim, np.ones((30, 30), np.float32), (0, 0), feet)
+    np.testing.assert_allclose(out[25:], 0.6, atol=1e-6)
+    assert not out[:20].any()
 
 
 def test_the_learned_matte_looks_closer_and_cuts_pockets_by_default():

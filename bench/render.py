@@ -27,7 +27,8 @@ the wall time of a frame (draw to ``ctx.finish()``) against the same views drawn
 again with every texture resident; then a crowd of 1,000 random-mode
 ``Sprite`` objects, 80 px tall at random places on the target, drawn back to
 front: ``Sprite.update`` plus ``Renderer.draw`` given a list of ``DrawItem``,
-as game code calls them, per sprite per frame.
+as game code calls them, per sprite per frame, once the cache holds the frames
+they show (``uploads``: frames still uploaded a frame, on average).
 
 Every sprite is at its own phase and advances one footage frame per drawn
 frame, as sprites playing at the footage's rate do, so each frame needs one
@@ -231,9 +232,10 @@ def crowd_row(ctx, asset, n: int, frames: int, dt: float, height: float = 80.0, 
         s.update(float(rng.uniform(0, 4)))  # each at its own place in the footage
     flips = [bool(v) for v in rng.integers(0, 2, n)]
     r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
-    upd, drw, calls, share = [], [], [], []
+    upd, drw, calls, share, uploads = [], [], [], [], []
+    warm = 24  # frames to fill the cache with the frames the sprites show (uploads are main-thread work)
     try:
-        for tick in range(frames + 2):
+        for tick in range(frames + warm):
             ctx.finish()
             c0 = time.thread_time()
             for s in sprites:
@@ -243,16 +245,17 @@ def crowd_row(ctx, asset, n: int, frames: int, dt: float, height: float = 80.0, 
             st = r.draw(items)
             c2 = time.thread_time()
             ctx.finish()
-            if tick >= 2:
+            if tick >= warm:
                 upd.append(c1 - c0)
                 drw.append(c2 - c1)
                 calls.append(st.draw_calls)
+                uploads.append(st.uploads)
                 share.append(np.mean([isinstance(it.view, MorphView) and 0 < it.view.t < 1 for it in items]))
     finally:
         r.release()
     u, d = 1e6 * float(np.median(upd)) / n, 1e6 * float(np.median(drw)) / n
     return {"update_us": u, "draw_us": d, "total_us": u + d, "calls": float(np.median(calls)),
-            "morphing": float(np.mean(share))}
+            "morphing": float(np.mean(share)), "uploads": float(np.mean(uploads))}
 
 
 def cpu_tables(ctx, path: Path) -> None:
@@ -271,13 +274,56 @@ def cpu_tables(ctx, path: Path) -> None:
         print()
         print("1,000 random-mode Sprites, 80 px tall at random places, drawn back to front (game code: update,")
         print("then Renderer.draw of a list of DrawItem), main-thread CPU per sprite per frame")
-        head = f"{'dt':>6} {'update us':>9} {'draw us':>8} {'total us':>8} {'calls':>5} {'morphing':>8}"
+        head = (f"{'dt':>6} {'update us':>9} {'draw us':>8} {'total us':>8} {'calls':>5} {'morphing':>8} "
+                f"{'uploads':>7}")
         print(head)
         print("-" * len(head))
         for dt in (1 / 60, 1 / 30):
             row = crowd_row(ctx, asset, 1000, 12, dt)
             print(f"{dt:>6.4f} {row['update_us']:>9.2f} {row['draw_us']:>8.2f} {row['total_us']:>8.2f} "
-                  f"{row['calls']:>5.0f} {row['morphing']:>8.1%}")
+                  f"{row['calls']:>5.0f} {row['morphing']:>8.1%} {row['uploads']:>7.1f}")
+    print()
+
+
+def flat_table(ctx, path: Path, frames: int = 8) -> None:
+    """The choice of ``renderer.FLAT_MORPH_SHARE``: each scene drawn with the morphs' first line pairs
+    as flat inputs in every run (share 0) and in none (share above 1), main-thread CPU per sprite
+    and the frame's wall time, alternating the two frame by frame."""
+    from peopletex.runtime import renderer as renderer_module
+
+    print("Morph line pairs as flat inputs (every run) or read from the line texture (no run):")
+    head = f"{'sprites':>7} {'morph':>6} {'flat CPU us':>11} {'flat ms':>8} {'texture CPU us':>14} {'texture ms':>10}"
+    print(head)
+    print("-" * len(head))
+    keep = renderer_module.FLAT_MORPH_SHARE
+    try:
+        with load(path) as asset:
+            for n, share in ((100, 0.1), (100, 0.5), (100, 1.0), (1000, 0.1), (1000, 0.5), (1000, 1.0)):
+                scene = Scene(asset, n, int(round(share * n)))
+                runs = {k: (Renderer(ctx, size=TARGET, cache_slots=2 * n + 8), [], []) for k in ("flat", "texture")}
+                try:
+                    for tick in range(frames + 2):
+                        items = scene.items(True)
+                        for k in (("flat", "texture") if tick % 2 else ("texture", "flat")):
+                            r, cpu, wall = runs[k]
+                            renderer_module.FLAT_MORPH_SHARE = 0.0 if k == "flat" else 2.0
+                            ctx.finish()
+                            w0, c0 = time.perf_counter(), time.thread_time()
+                            r.draw(items)
+                            c1 = time.thread_time()
+                            ctx.finish()
+                            if tick >= 2:
+                                cpu.append(c1 - c0)
+                                wall.append(time.perf_counter() - w0)
+                        scene.tick += 1
+                finally:
+                    for r, _, _ in runs.values():
+                        r.release()
+                f, t = runs["flat"], runs["texture"]
+                print(f"{n:>7} {share:>6.0%} {1e6 * np.median(f[1]) / n:>11.2f} {1e3 * np.median(f[2]):>8.1f} "
+                      f"{1e6 * np.median(t[1]) / n:>14.2f} {1e3 * np.median(t[2]):>10.1f}")
+    finally:
+        renderer_module.FLAT_MORPH_SHARE = keep
     print()
 
 
@@ -306,6 +352,10 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--frames", type=int, default=60, help="frames per measurement (default 60)")
     ap.add_argument("--cpu", action="store_true", help="only the CPU tables")
+    ap.add_argument("--floor", action="store_true",
+                    help="the fps table's rows 100 and 100* alone (the scene against its resident floor)")
+    ap.add_argument("--flat", action="store_true",
+                    help="only the table of morph line pairs as flat inputs or from the line texture")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -314,7 +364,12 @@ def main(argv=None) -> int:
     ctx = standalone_context()
     print(f"GL: {ctx.info['GL_RENDERER']}; target {TARGET[0]}x{TARGET[1]}")
     print()
-    cpu_tables(ctx, made.path)
+    if args.flat:
+        flat_table(ctx, made.path)
+        ctx.release()
+        return 0
+    if not args.floor:
+        cpu_tables(ctx, made.path)
     if args.cpu:
         ctx.release()
         print(f"total {time.perf_counter() - t0:.0f} s")
@@ -346,6 +401,8 @@ def main(argv=None) -> int:
                 (100, 10, False, True, 0, False), (100, 10, True, False, 0, False),
                 (1000, 0, False, False, top, False), (1000, 100, False, False, top, False),
                 (1000, 1000, False, False, top, False)]
+        if args.floor:  # the 100-sprite scene against its resident floor alone
+            rows = [(100, 10, False, False, top, False), (100, 10, True, False, top, False)]
         for n, k, resident, ahead, max_level, stream in rows:
             # a thousand sprites take a second or more a frame in software GL: fewer frames there
             m, b = measure(ctx, made.path, n, k, args.frames if n < 1000 else min(args.frames, 6), resident, ahead,

@@ -1,7 +1,7 @@
 """The Beier-Neely feature-line morph in plain numpy: the reference for the shaders.
 
-This module is the slow, obvious version of what ``shaders/morph.frag`` and
-``shaders/sprite.frag`` compute. Tests hold the shaders to it on small images.
+This module is the slow, obvious version of what ``shaders/batch.frag`` (and
+``shaders/morph.frag`` and ``sprite.frag`` before it) compute. Tests hold the shaders to it on small images.
 It is also usable on its own (``morph`` works on two whole images).
 
 Coordinates are continuous pixel coordinates, y down: the centre of pixel

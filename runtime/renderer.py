@@ -70,7 +70,7 @@ FLAT_MORPH_SHARE = 0.5
 #: A run of still frames and morphs is checked for still frames that can be drawn first, in the
 #: still-frame program (``Renderer._split_run``), where its morphs times its still frames are at
 #: most this many box pairs a step, for at most this many steps; otherwise it is one draw.
-SPLIT_CHECK_PAIRS = 200_000
+SPLIT_CHECK_PAIRS = 20_000
 SPLIT_CHECK_STEPS = 4
 
 

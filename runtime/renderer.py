@@ -48,6 +48,7 @@ from .morph_reference import (
 from .shader_loader import ProgramCache
 from .texture_cache import DEFAULT_SLOTS, CacheStats, TextureCache
 from .draw_batch import Columns, DrawItem, item_columns
+from .morph_flows_gpu import FlowTextures, flow_support
 from .morph_geometry import MAX_MORPH_LINES, PAIR_VEC4, morph_setup, stack_lines
 from .views import FrameView, MorphView  # noqa: F401  (the views a DrawItem holds)
 
@@ -190,6 +191,7 @@ class Renderer:
         self._batch_vaos: dict[tuple[int, int], tuple[Any, Any]] = {}  # (program, run) -> instances, vao
         self._lines_tex = None  # the frame's morph line constants (batch.vert)
         self._tables: dict[int, tuple[Any, np.ndarray, np.ndarray]] = {}  # id(asset) -> asset, placements, anchors
+        self._flows: dict[int, tuple[Any, FlowTextures | None]] = {}  # id(asset) -> asset, its flows on the GPU
         self._flat_lines = flat_line_limit(ctx.info)  # a morph's first pairs, read as flat inputs
         self._blit_vao = None
         self.framebuffer = None
@@ -297,6 +299,9 @@ class Renderer:
         for key in [k for k in self._caches if k[0] == id(asset)]:
             self._caches.pop(key)[1].release()
         self._tables.pop(id(asset), None)
+        entry = self._flows.pop(id(asset), None)
+        if entry is not None and entry[1] is not None:
+            entry[1].release()
 
     def background_image(self, image) -> BackgroundImage:
         """Upload a background picture once, to pass to :meth:`draw` every frame.
@@ -369,6 +374,15 @@ class Renderer:
             return placements[0], anchors[0], np.zeros(1, np.int64)
         return np.concatenate(placements), np.concatenate(anchors), np.array(offsets[:-1], np.int64)
 
+    def _flow_textures(self, asset) -> FlowTextures | None:
+        """``asset``'s baked morph flows on the GPU (uploaded on first use), or None without any."""
+        entry = self._flows.get(id(asset))
+        if entry is None or entry[0] is not asset:
+            flows = getattr(asset, "morph_flows", None)
+            entry = (asset, FlowTextures(self.ctx, flows) if flows is not None and len(flows) else None)
+            self._flows[id(asset)] = entry
+        return entry[1]
+
     def _plan(self, cols: Columns) -> _Plan | None:
         """One frame's batched draw, worked out in arrays over all items: each item's detail level
         and cache, its instance values, the morphs' lines and quads, and the runs of items that
@@ -432,15 +446,49 @@ class Renderer:
             mb = mirror_b[mi]
             box_b[mb] = np.stack([-(cb[mb, 0] + wb[mb, 0]), cb[mb, 1], -cb[mb, 0], cb[mb, 1] + wb[mb, 1]], axis=1)
             box_b[~live_b[mi]] = np.nan
-            rows, owner = stack_lines(lines, frame_a[mi], frame_b[mi])
-            setup = morph_setup(rows, owner, fa[mi], fb[mi], t[mi], box_a, box_b, texel[mi], self.morph_margin,
-                                self.morph_params.p)
-            floats[mi, 4:8] = setup.rect
-            ints[mi, 6] = setup.count
-            ints[mi, 7] = setup.first
+            # A morph whose pair has a baked flow is drawn with it instead of its lines.
+            flow_row = np.full(len(mi), -1, np.int64)
+            flow_tex: dict[int, FlowTextures] = {}
+            for a_index, a in enumerate(cols.assets):
+                ft = self._flow_textures(a)
+                if ft is None:
+                    continue
+                flow_tex[a_index] = ft
+                sel = asset[mi] == a_index
+                flow_row[sel] = ft.rows_of(frame_a[mi][sel], frame_b[mi][sel], mirror_b[mi][sel])
+            by_lines = flow_row < 0
+            lm = mi[by_lines]
+            if len(lm) < len(mi):
+                lines = [ln for ln, keep in zip(lines, by_lines.tolist()) if keep]
+            rows, owner = stack_lines(lines, frame_a[lm], frame_b[lm])
+            sub = np.flatnonzero(by_lines)
+            setup = morph_setup(rows, owner, fa[lm], fb[lm], t[lm], box_a[sub], box_b[sub], texel[lm],
+                                self.morph_margin, self.morph_params.p)
+            floats[lm, 4:8] = setup.rect
+            ints[lm, 6] = setup.count
+            ints[lm, 7] = setup.first
             constants = setup.constants
+            fl = np.flatnonzero(~by_lines)
+            if len(fl):
+                # Each flow morph's entry after the line pairs: its box, and its two grids' tiles.
+                entries = np.zeros((len(fl), 24))
+                for a_index, ft in flow_tex.items():
+                    here = fl[asset[mi[fl]] == a_index]
+                    if not len(here):
+                        continue
+                    r = flow_row[here]
+                    at = np.searchsorted(fl, here)
+                    entries[at, 0:4] = ft.boxes[r]
+                    entries[at, 4:6] = ft.tiles[2 * r]
+                    entries[at, 6:8] = ft.tiles[2 * r + 1]
+                    floats[mi[here], 4:8] = flow_support(r, t[mi[here]], box_a[here], box_b[here], texel[mi[here]],
+                                                         ft.reach)
+                ints[mi[fl], 6] = -2
+                ints[mi[fl], 7] = len(constants) + np.arange(len(fl))
+                constants = np.concatenate([constants, entries])
         else:
             constants = np.zeros((0, 24))
+            flow_tex = {}
 
         # Runs of items of one cache, in list order; a run needing more frames than its cache holds is split.
         key = asset * (MAX_DETAIL_LEVEL + 1) + level
@@ -476,7 +524,7 @@ class Renderer:
             runs.append((kk, begin, e, np.array(sorted(live), np.int64)))
         # Each instance's box on the target (for _split_run): its quad, placed, a pixel wider.
         local = floats[:, 4:8].copy()
-        still = ints[:, 6] < 0
+        still = ints[:, 6] == -1
         local[still, 2:4] += local[still, 0:2]  # crop x, y, w, h -> x0, y0, x1, y1
         local[still, 0:2] -= texel[still, None]
         local[still, 2:4] += texel[still, None]
@@ -484,7 +532,8 @@ class Renderer:
         xa, xb = x + sx * local[:, 0], x + sx * local[:, 2]
         boxes = np.stack([np.minimum(xa, xb) - 1.0, y + scale * local[:, 1] - 1.0,
                           np.maximum(xa, xb) + 1.0, y + scale * local[:, 3] + 1.0], axis=1)
-        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants, boxes)
+        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants, boxes,
+                     {kk: flow_tex.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
 
     def _draw_plan(self, plan: _Plan | None, target_size) -> DrawStats:
         stats = DrawStats()
@@ -502,12 +551,18 @@ class Renderer:
             cache = plan.caches[kk]
             lut = layers_lut[kk] if frames is None else cache.prepare_slots(frames)
             for part in self._split_run(plan, s, e):
-                is_morph = plan.ints[part, 6] >= 0
-                morphs = int(np.count_nonzero(is_morph))
-                # A run mostly of morphs hands their first pairs to the fragments as flat inputs; in
-                # the rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
-                flat = self._flat_lines if morphs >= FLAT_MORPH_SHARE * len(part) else 0
-                prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat, morphs > 0))
+                kind = plan.ints[part, 6]
+                morphs = int(np.count_nonzero(kind != -1))
+                by_flow = bool((kind == -2).any())
+                # A run mostly of line morphs hands their first pairs to the fragments as flat inputs;
+                # in the rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
+                flat = self._flat_lines if np.count_nonzero(kind >= 0) >= FLAT_MORPH_SHARE * len(part) else 0
+                prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat, morphs > 0, by_flow))
+                if by_flow:
+                    flows = plan.flows[kk]
+                    flows.use(2)
+                    prog["u_flows"].value = 2
+                    prog["u_flow_grid"].value = (flows.grid_shape[1], flows.grid_shape[0])
                 if id(prog) not in ready:
                     for name, value in (("u_target_size", (float(target_size[0]), float(target_size[1]))),
                                         ("u_weights", (self.morph_params.a, self.morph_params.b)),
@@ -548,7 +603,7 @@ class Renderer:
         in a few steps, or the run is too large to check cheaply, the run stays one draw.
         """
         whole = np.arange(s, e)
-        kinds = plan.ints[s:e, 6] >= 0
+        kinds = plan.ints[s:e, 6] != -1  # morphs, by lines or by flow
         m = int(np.count_nonzero(kinds))
         if m == 0 or m == e - s or m * (e - s - m) > SPLIT_CHECK_PAIRS:
             return [whole]
@@ -570,13 +625,15 @@ class Renderer:
             rest[frontier] = True
         return [whole]
 
-    def _batch_defines(self, flat: int, morphs: bool = True) -> dict:
+    def _batch_defines(self, flat: int, morphs: bool = True, flows: bool = False) -> dict:
         """The batch program's #defines: the line pairs read as flat inputs, whether the weight's
         exponent b is 2 (``line_weight`` in ``batch.frag``), and ``STILLS_ONLY`` for a run without
         morphs."""
         defines = {"FLAT_PAIRS": flat}
         if not morphs:
             defines["STILLS_ONLY"] = 1
+        if flows:
+            defines["FLOWS"] = 1
         if self.morph_params.b == 2.0:
             defines["MORPH_SQUARE"] = 1
         return defines
@@ -662,6 +719,10 @@ class Renderer:
             buf.release()
         self._batch_vaos.clear()
         self._tables.clear()
+        for _, flows in self._flows.values():
+            if flows is not None:
+                flows.release()
+        self._flows.clear()
         for obj in (self._blit_vao, self._lines_tex, self._quad):
             if obj is not None:
                 obj.release()
@@ -859,6 +920,7 @@ class _Plan(NamedTuple):
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
     constants: np.ndarray  #: (G, 24) the morphs' line pairs' constants
     boxes: np.ndarray   #: (K, 4) each instance's box on the target, a pixel wider (x0, y0, x1, y1)
+    flows: dict         #: cache key -> its asset's FlowTextures, or None
 
 
 def _copy_stats(s):

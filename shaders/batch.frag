@@ -15,7 +15,8 @@
 // The first FLAT_PAIRS pairs come as flat inputs from batch.vert; the rest, for morphs with more
 // pairs, are read from the line texture here. The kind of instance and the pair count are flat,
 // one value for every fragment of a primitive. MORPH_SQUARE: b is 2 (the default) and the power
-// is a product. STILLS_ONLY: a run without morphs; software GL runs both sides of a branch for
+// is a product. FLOWS: a run with morphs drawn with baked flows (draw_flow). STILLS_ONLY: a run
+// without morphs; software GL runs both sides of a branch for
 // every fragment (masked), and the morph's side about doubles a still frame's cost there.
 
 #include "bilinear.glsl"
@@ -60,15 +61,58 @@ void add_pair(vec2 X, vec4 c0, vec4 c1, vec4 c2, vec4 c3, vec4 c4, float len_p,
     sum_w += w;
 }
 
+#ifdef FLOWS
+// A morph drawn with its pair's baked flow (tests/reference_flow_morph.py): at weight t the point X
+// samples frame a at X - t F_ab(X) and frame b at X - (1 - t) F_ba(X) (b's x negated in a mirrored
+// join), blended (1 - t) A + t B. Its entry in the line texture holds the flow's box (x0, y0, x1,
+// y1, feet-relative source pixels) and the first texels of its two grids' tiles in u_flows.
+uniform sampler2D u_flows;   // the asset's grids, tiles side by side (runtime/morph_flows_gpu.py)
+uniform ivec2 u_flow_grid;   // GW, GH: cells of every grid
+
+// The displacement at X of the grid whose tile starts at `tile`: bilinear between cell centres,
+// clamped to the edge cells (reference_flow_morph.py:flow_at).
+vec2 flow_at(ivec2 tile, vec4 box, vec2 X) {
+    vec2 cells = vec2(u_flow_grid);
+    vec2 uv = clamp((X - box.xy) / (box.zw - box.xy) * cells - 0.5, vec2(0.0), cells - 1.0);
+    ivec2 i0 = min(ivec2(floor(uv)), u_flow_grid - 2);
+    vec2 f = uv - vec2(i0);
+    vec2 c00 = texelFetch(u_flows, tile + i0, 0).xy;
+    vec2 c10 = texelFetch(u_flows, tile + i0 + ivec2(1, 0), 0).xy;
+    vec2 c01 = texelFetch(u_flows, tile + i0 + ivec2(0, 1), 0).xy;
+    vec2 c11 = texelFetch(u_flows, tile + i0 + ivec2(1, 1), 0).xy;
+    return mix(mix(c00, c10, f.x), mix(c01, c11, f.x), f.y);
+}
+
+void draw_flow() {
+    ivec2 at = ivec2(6 * (v_info.w % 64), v_info.w / 64);
+    vec4 box = texelFetch(u_lines, at, 0);
+    vec4 tiles = texelFetch(u_lines, at + ivec2(1, 0), 0);
+    float t = v_blend.x;
+    float texel = v_blend.z;
+    vec2 X = v_point;
+    vec2 Sa = X - t * flow_at(ivec2(tiles.xy + 0.5), box, X);
+    vec2 Sb = X - (1.0 - t) * flow_at(ivec2(tiles.zw + 0.5), box, X);
+    vec4 A = sample_bilinear(u_frames, (Sa - v_crops.xy) / texel, v_sizes.xy, v_info.x);
+    vec4 B = sample_bilinear(u_frames, (vec2(v_blend.y * Sb.x, Sb.y) - v_crops.zw) / texel, v_sizes.zw, v_info.y);
+    f_color = (1.0 - t) * A + t * B;
+}
+#endif
+
 void main() {
 #ifdef STILLS_ONLY
     f_color = sample_bilinear(u_frames, v_point, v_sizes.xy, v_info.x);
 #else
     int count = v_info.z;
-    if (count < 0) {
+    if (count == -1) {
         f_color = sample_bilinear(u_frames, v_point, v_sizes.xy, v_info.x);
         return;
     }
+#ifdef FLOWS
+    if (count == -2) {
+        draw_flow();
+        return;
+    }
+#endif
     vec2 X = v_point;
     vec2 sum_a = vec2(0.0);
     vec2 sum_b = vec2(0.0);

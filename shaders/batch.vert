@@ -3,9 +3,10 @@
 // Beier-Neely morphs among them, one instance each, drawn in the order of the instances (GL blends
 // the primitives of one draw in order, so the picture is that of drawing them one by one).
 //
-// A still frame (in_info.z < 0) is placed as sprite.vert places it: its quad covers the crop plus
+// A still frame (in_info.z == -1) is placed as sprite.vert places it: its quad covers the crop plus
 // a one-texel margin and v_point is the texel coordinate in the frame. A morph's quad is in_rect
-// (relative to the feet, source pixels) and v_point the point relative to the feet; its first
+// (relative to the feet, source pixels; a flow morph's too) and v_point the point relative to the
+// feet; a line morph's first
 // FLAT_PAIRS line pairs are fetched here from the line texture and handed on as flat inputs
 // (software GL reads those faster than a texture or uniforms; see batch.frag).
 //
@@ -19,7 +20,8 @@ in vec4 in_rect;     // still: crop top-left relative to the feet, crop width, h
 in vec4 in_crops;    // morph: frame a's and b's crop top-left relative to its feet (ax, ay, bx, by)
 in vec2 in_blend;    // morph: t in (0, 1); -1 where frame b is its mirror image about its feet, else +1
 in ivec4 in_sizes;   // the crops' width, height in texels (aw, ah, bw, bh)
-in ivec4 in_info;    // layer of frame a, layer of frame b, line pairs (-1: a still frame), first pair
+in ivec4 in_info;    // layer of frame a, layer of frame b, line pairs (-1: a still frame, -2: a morph
+                     // drawn with its flow), first pair (a flow morph: its entry in the line texture)
 
 uniform vec2 u_target_size;  // target width, height in pixels
 uniform float u_texel;       // crop pixels per texel along a side (2**detail level)
@@ -43,7 +45,7 @@ void main() {
     v_blend = vec4(in_blend, u_texel, 0.0);
     v_weights = u_weights;
     vec2 local;
-    if (in_info.z < 0) {
+    if (in_info.z == -1) {
         float texel = u_texel;
         local = in_rect.xy - texel + in_corner * (in_rect.zw + 2.0 * texel);
         v_point = (local - in_rect.xy) / texel;

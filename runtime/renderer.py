@@ -154,6 +154,10 @@ class Renderer:
         Octaves past a level's own scale before a sprite reads it (default
         :data:`DETAIL_BIAS`, 0.25, the closest to the true picture as
         measured); larger is sharper, smaller is smoother and cheaper.
+    use_flows : bool, optional
+        Draw a morph whose frame pair has a baked flow (``asset.morph_flows``)
+        with the flow instead of its lines (default True; False draws every
+        morph with its lines).
 
     Notes
     -----
@@ -165,7 +169,7 @@ class Renderer:
 
     def __init__(self, ctx, size=(640, 480), *, cache_slots: int | None = None, cache_bytes: int | None = None,
                  morph_params: MorphParams = DEFAULT_PARAMS, morph_margin: float = DEFAULT_MORPH_MARGIN,
-                 max_level: int = MAX_DETAIL_LEVEL, detail_bias: float = DETAIL_BIAS):
+                 max_level: int = MAX_DETAIL_LEVEL, detail_bias: float = DETAIL_BIAS, use_flows: bool = True):
         if not isinstance(morph_params, MorphParams):
             raise TypeError(f"morph_params must be a MorphParams, got {type(morph_params).__name__}")
         if not (math.isfinite(morph_margin) and morph_margin >= 0):
@@ -183,6 +187,7 @@ class Renderer:
         self.detail_bias = float(detail_bias)
         self.morph_params = morph_params
         self.morph_margin = float(morph_margin)
+        self.use_flows = bool(use_flows)
         self.cache_slots = cache_slots
         self.cache_bytes = cache_bytes
         self.programs = ProgramCache(ctx)
@@ -376,6 +381,8 @@ class Renderer:
 
     def _flow_textures(self, asset) -> FlowTextures | None:
         """``asset``'s baked morph flows on the GPU (uploaded on first use), or None without any."""
+        if not self.use_flows:
+            return None
         entry = self._flows.get(id(asset))
         if entry is None or entry[0] is not asset:
             flows = getattr(asset, "morph_flows", None)

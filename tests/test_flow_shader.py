@@ -154,6 +154,15 @@ def test_a_flow_morph_matches_the_numpy_reference(gl, asset, case):
     assert np.abs(got.astype(np.int16) - lines_reference(asset, view, pos, scale, flip)).max() > 16
 
 
+def test_use_flows_false_draws_every_morph_with_its_lines(gl, asset):
+    view = MorphView(0, 1, 0.5, LINES)
+    with Renderer(gl, SIZE, use_flows=False) as r:
+        r.draw([(asset, view, 32, 60)])
+        got = r.read_rgba(premultiplied=True)
+    ref = lines_reference(asset, view, (32, 60))
+    assert np.abs(got.astype(np.int16) - ref)[~edge_mask(ref)].max() <= 2
+
+
 def test_a_pair_without_a_flow_is_drawn_with_its_lines(gl, asset):
     view = MorphView(1, 0, 0.4, LINES[:, [4, 5, 6, 7, 0, 1, 2, 3]])  # (1, 0) has no flow; (0, 1) has
     with Renderer(gl, SIZE) as r:

@@ -511,7 +511,7 @@ class Renderer:
         for kk, cache in caches.items():
             mine = (key == kk) if len(caches) > 1 else np.ones(k, bool)
             asked = pairs[np.stack([mine & live_a, mine & live_b], axis=1)]  # in item order, a before b
-            frames = cache._wanted(asked)
+            frames = cache.distinct_frames(asked)
             if np.count_nonzero(~cache._empty[frames]) <= cache.capacity:
                 whole[kk] = frames
         for s, e in zip(starts.tolist(), ends.tolist()):

@@ -226,12 +226,13 @@ class TextureCache:
             A frame index outside the asset, or a frame that does not decode
             to its placement's size.
         """
-        wanted = self._wanted(frames)
+        wanted = self.distinct_frames(frames)
         slots = self.prepare_slots(wanted)
         return dict(zip(wanted.tolist(), np.where(self._empty[wanted], 0, slots[wanted]).tolist()))
 
-    def _wanted(self, frames) -> np.ndarray:
-        """``frames`` checked, each once, in the order first asked."""
+    def distinct_frames(self, frames) -> np.ndarray:
+        """``frames`` checked (each in the asset, else :class:`AssetError`), each once, in the order
+        first asked, as an int64 array."""
         if isinstance(frames, np.ndarray) and frames.dtype.kind in "iu":
             arr = frames.astype(np.int64, copy=False).ravel()
         else:
@@ -249,10 +250,10 @@ class TextureCache:
         return arr if len(distinct) == len(arr) else distinct[np.argsort(first)]
 
     def prepare_slots(self, frames) -> np.ndarray:
-        """:meth:`prepare` for an array of frames (checked, each once: see :meth:`_wanted`), without
-        the dict: returns the cache's frame -> slot table over all the asset's frames, right for
-        every non-empty frame asked for (read it before the next prepare)."""
-        wanted = frames if isinstance(frames, np.ndarray) else self._wanted(frames)
+        """:meth:`prepare` without the dict: returns the cache's frame -> slot table over all the
+        asset's frames, right for every non-empty frame asked for (read it before the next
+        prepare). ``frames`` as for :meth:`prepare` (an integer array is fastest)."""
+        wanted = self.distinct_frames(frames)
         live = wanted[~self._empty[wanted]]
         if len(live) > self.capacity:
             raise RenderError(

@@ -327,6 +327,58 @@ def flat_table(ctx, path: Path, frames: int = 8) -> None:
     print()
 
 
+def flow_table(ctx, path: Path, frames: int = 8) -> None:
+    """The cost of drawing morphs with the asset's baked flows (``asset.morph_flows``) against their
+    lines: each scene's morphs take pairs that have a flow, drawn by a renderer with
+    ``use_flows=True`` and one with ``use_flows=False``, frame by frame in turn; main-thread CPU
+    per sprite of ``Renderer.draw`` and the frame's time with every texture resident."""
+    with load(path) as asset:
+        flows = asset.morph_flows
+        if flows is None or not len(flows):
+            print("the asset has no morph flows: no flow table")
+            return
+        pairs = np.asarray(flows.pairs)
+        forks = [t for t in asset.transitions if len(t.lines)]
+        lines = forks[0].lines if forks else np.zeros((0, 8), np.float32)
+        print(f"Morphs drawn with the asset's flows ({len(flows)} pairs, grids {flows.grid_shape[0]}x"
+              f"{flows.grid_shape[1]}) against their lines ({len(lines)} pairs a morph):")
+        head = (f"{'sprites':>7} {'morph':>6} {'lines CPU us':>12} {'lines ms':>8} {'flow CPU us':>11} {'flow ms':>8} "
+                f"{'flow/lines':>10}")
+        print(head)
+        print("-" * len(head))
+        for n, share in ((10, 1.0), (100, 0.1), (100, 1.0), (1000, 0.1), (1000, 1.0)):
+            scene = Scene(asset, n, int(round(share * n)))
+            runs = {k: (Renderer(ctx, size=TARGET, cache_slots=2 * n + 8, use_flows=(k == "flow")), [], [])
+                    for k in ("lines", "flow")}
+            try:
+                for tick in range(frames + 2):
+                    items = scene.items(False)
+                    for k, it in enumerate(items[: scene.morphing]):
+                        a, b, m = (int(v) for v in pairs[(k * 7 + tick) % len(pairs)])
+                        items[k] = it._replace(view=MorphView(a, b, 0.2 + 0.6 * ((k + tick) % 4) / 3, lines,
+                                                              mirror_b=bool(m)))
+                    for key in (("lines", "flow") if tick % 2 else ("flow", "lines")):
+                        r, cpu, wall = runs[key]
+                        ctx.finish()
+                        c0 = time.thread_time()
+                        r.draw(items)
+                        cpu.append(time.thread_time() - c0)
+                        ctx.finish()
+                        w0 = time.perf_counter()
+                        r.draw(items)  # again, every texture resident
+                        ctx.finish()
+                        wall.append(time.perf_counter() - w0)
+                    scene.tick += 1
+            finally:
+                for r, _, _ in runs.values():
+                    r.release()
+            (_, lc, lw), (_, fc, fw) = runs["lines"], runs["flow"]
+            lc, lw, fc, fw = (float(np.median(v[2:])) for v in (lc, lw, fc, fw))
+            print(f"{n:>7} {share:>6.0%} {1e6 * lc / n:>12.2f} {1e3 * lw:>8.1f} {1e6 * fc / n:>11.2f} {1e3 * fw:>8.1f} "
+                  f"{fw / lw:>10.2f}")
+    print()
+
+
 def opencv_seek_ms(video: Path, n_frames: int, seeks: int = 60) -> tuple[float, float]:
     """Milliseconds per frame: seek + decode at random frames, and plain sequential decode."""
     rng = np.random.default_rng(1)
@@ -354,6 +406,8 @@ def main(argv=None) -> int:
     ap.add_argument("--cpu", action="store_true", help="only the CPU tables")
     ap.add_argument("--floor", action="store_true",
                     help="the fps table's rows 100 and 100* alone (the scene against its resident floor)")
+    ap.add_argument("--flow", action="store_true",
+                    help="only the table of morphs drawn with the asset's flows against their lines")
     ap.add_argument("--flat", action="store_true",
                     help="only the table of morph line pairs as flat inputs or from the line texture")
     args = ap.parse_args(argv)
@@ -364,12 +418,13 @@ def main(argv=None) -> int:
     ctx = standalone_context()
     print(f"GL: {ctx.info['GL_RENDERER']}; target {TARGET[0]}x{TARGET[1]}")
     print()
-    if args.flat:
-        flat_table(ctx, made.path)
+    if args.flat or args.flow:
+        (flat_table if args.flat else flow_table)(ctx, made.path)
         ctx.release()
         return 0
     if not args.floor:
         cpu_tables(ctx, made.path)
+        flow_table(ctx, made.path)
     if args.cpu:
         ctx.release()
         print(f"total {time.perf_counter() - t0:.0f} s")

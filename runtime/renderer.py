@@ -529,17 +529,7 @@ class Renderer:
                     begin, live = i, set()
                 live |= new
             runs.append((kk, begin, e, np.array(sorted(live), np.int64)))
-        # Each instance's box on the target (for _split_run): its quad, placed, a pixel wider.
-        local = floats[:, 4:8].copy()
-        still = ints[:, 6] == -1
-        local[still, 2:4] += local[still, 0:2]  # crop x, y, w, h -> x0, y0, x1, y1
-        local[still, 0:2] -= texel[still, None]
-        local[still, 2:4] += texel[still, None]
-        sx = floats[:, 2] * floats[:, 3]
-        xa, xb = x + sx * local[:, 0], x + sx * local[:, 2]
-        boxes = np.stack([np.minimum(xa, xb) - 1.0, y + scale * local[:, 1] - 1.0,
-                          np.maximum(xa, xb) + 1.0, y + scale * local[:, 3] + 1.0], axis=1)
-        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants, boxes,
+        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants, texel,
                      {kk: flow_tex.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
 
     def _draw_plan(self, plan: _Plan | None, target_size) -> DrawStats:
@@ -614,7 +604,7 @@ class Renderer:
         m = int(np.count_nonzero(kinds))
         if m == 0 or m == e - s or m * (e - s - m) > SPLIT_CHECK_PAIRS:
             return [whole]
-        box = plan.boxes[s:e]
+        box = _target_boxes(plan.floats[s:e], plan.ints[s:e], plan.texel[s:e])
         rest = kinds.copy()
         frontier = np.flatnonzero(kinds)
         for _ in range(SPLIT_CHECK_STEPS):
@@ -926,8 +916,23 @@ class _Plan(NamedTuple):
     live_a: np.ndarray  #: (K,) frame a (the still frame) has a crop
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
     constants: np.ndarray  #: (G, 24) the morphs' line pairs' constants
-    boxes: np.ndarray   #: (K, 4) each instance's box on the target, a pixel wider (x0, y0, x1, y1)
+    texel: np.ndarray   #: (K,) crop pixels per texel of each instance's detail level
     flows: dict         #: cache key -> its asset's FlowTextures, or None
+
+
+def _target_boxes(floats: np.ndarray, ints: np.ndarray, texel: np.ndarray) -> np.ndarray:
+    """Instances' boxes on the target (x0, y0, x1, y1), a pixel wider: a still frame's crop and its
+    one-texel margin, a morph's quad, placed as ``batch.vert`` places them."""
+    local = floats[:, 4:8].copy()
+    still = ints[:, 6] == -1
+    local[still, 2:4] += local[still, 0:2]  # crop x, y, w, h -> x0, y0, x1, y1
+    local[still, 0:2] -= texel[still, None]
+    local[still, 2:4] += texel[still, None]
+    x, y, scale = floats[:, 0], floats[:, 1], floats[:, 2]
+    sx = scale * floats[:, 3]
+    xa, xb = x + sx * local[:, 0], x + sx * local[:, 2]
+    return np.stack([np.minimum(xa, xb) - 1.0, y + scale * local[:, 1] - 1.0,
+                     np.maximum(xa, xb) + 1.0, y + scale * local[:, 3] + 1.0], axis=1)
 
 
 def _copy_stats(s):

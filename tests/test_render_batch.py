@@ -290,9 +290,11 @@ def test_still_frames_no_morph_reaches_are_drawn_first_and_the_picture_stays(gl,
     items = [DrawItem(asset, v, x, 40.0, 0.5) for v, x in zip(views, xs)]
     with Renderer(gl, SIZE) as r:
         plan = r._plan(item_columns(items))
-        early, rest = reference_split([isinstance(v, MorphView) for v in views], plan.boxes.tolist())
+        from peopletex.runtime.renderer import _target_boxes
+
+        b = _target_boxes(plan.floats, plan.ints, plan.texel)
+        early, rest = reference_split([isinstance(v, MorphView) for v in views], b.tolist())
         assert early == [0, 4, 5] and rest == [1, 2, 3]
-        b = plan.boxes
         assert b[3, 0] > b[1, 2] and b[3, 0] < b[2, 2]  # 3 overlaps 2, not the morph
         parts = r._split_run(plan, 0, len(items))
         assert [p.tolist() for p in parts] == [early, rest]
@@ -322,8 +324,10 @@ def test_the_split_of_random_crowds_is_the_one_item_at_a_time_closure(gl, asset)
             plan = r._plan(item_columns(items))
             if plan is None or len(plan.runs) != 1:
                 continue
+            from peopletex.runtime.renderer import _target_boxes
+
             kinds = (plan.ints[:, 6] >= 0).tolist()
-            early, rest = reference_split(kinds, plan.boxes.tolist())
+            early, rest = reference_split(kinds, _target_boxes(plan.floats, plan.ints, plan.texel).tolist())
             parts = [p.tolist() for p in r._split_run(plan, 0, len(kinds))]
             if parts != [list(range(len(kinds)))]:  # split: exactly the closure
                 assert parts == [early, rest]

@@ -78,10 +78,17 @@ def _slow_item(item, index: int) -> DrawItem:
 
 
 def _numbers(values, name: str, items) -> np.ndarray:
-    if not set(map(type, values)) <= _NUMBER_TYPES:
-        for i, it in enumerate(items):
-            _slow_item(it, i)  # raises for the first bad one
-    arr = np.array(values, dtype=np.float64)
+    try:
+        arr = np.array(values)
+    except (TypeError, ValueError, OverflowError):
+        arr = None
+    if arr is None or arr.dtype.kind not in "fiub" or arr.shape != (len(values),):
+        # not all plain numbers (a string numpy would parse, an object, a huge integer): one by one
+        if not set(map(type, values)) <= _NUMBER_TYPES:
+            for i, it in enumerate(items):
+                _slow_item(it, i)  # raises for the first bad one
+        arr = np.array(values, dtype=np.float64)
+    arr = arr.astype(np.float64, copy=False)
     bad = ~np.isfinite(arr)
     if bad.any():
         i = int(np.argmax(bad))
@@ -143,18 +150,15 @@ def item_columns(items) -> Columns:
     mirrored = np.array([v.mirrored for v in views], dtype=bool)
     mirror_b = np.zeros(n, bool)
     lines: list = []
-    if is_morph.all():
-        still_views, morph_views = [], list(views)
-    elif not is_morph.any():
-        still_views, morph_views = list(views), []
+    mi = np.flatnonzero(is_morph)
+    if len(mi) == 0:
+        frame_a[:] = [v.frame for v in views]
+        morph_views = []
     else:
-        still_views = [v for v, m in zip(views, is_morph.tolist()) if not m]
-        morph_views = [v for v, m in zip(views, is_morph.tolist()) if m]
-    if still_views:
-        frame_a[~is_morph] = frame_b[~is_morph] = [v.frame for v in still_views]
+        frame_a[:] = [v.frame if vt is FrameView else v.frame_a for v, vt in zip(views, view_types)]
+        morph_views = [views[i] for i in mi.tolist()]
+    frame_b[:] = frame_a
     if morph_views:
-        mi = np.flatnonzero(is_morph)
-        frame_a[mi] = [v.frame_a for v in morph_views]
         frame_b[mi] = [v.frame_b for v in morph_views]
         tm = np.array([v.t for v in morph_views], dtype=np.float64)
         bad = ~((tm >= 0.0) & (tm <= 1.0))

@@ -93,8 +93,11 @@ def grey_frame(f: PlacedFrame) -> PlacedFrame:
     its premultiplied luminance (done once a frame, however many pairs it is in)."""
     if f.rgba.ndim == 2:
         return f
-    rgba = f.rgba.astype(np.float32) / 255.0
-    grey = 0.5 * rgba[..., 3] + 0.5 * rgba[..., 3] * rgba[..., :3].mean(axis=-1)
+    rgba = f.rgba
+    # a/2 + a (r + g + b) / 6, with a and the colours in 0..1: a (765 + r + g + b) / 390150 in
+    # 8-bit values, worked out in integers and divided once
+    s = rgba[..., 0].astype(np.int32) + rgba[..., 1] + rgba[..., 2] + 765
+    grey = (s * rgba[..., 3]).astype(np.float32) * np.float32(1.0 / 390150.0)
     return f._replace(rgba=grey)
 
 
@@ -164,7 +167,7 @@ def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], Placed
     try:
         for lo in range(0, len(pairs), CHUNK_PAIRS):
             todo = range(lo, min(lo + CHUNK_PAIRS, len(pairs)))
-            placed = {f: grey_frame(frame(f)) for n in todo for f in pairs[n][:2]}
+            placed = {f: grey_frame(frame(f)) for f in sorted({f for n in todo for f in pairs[n][:2]})}
             if pool is None:
                 for n in todo:
                     one(n, placed)

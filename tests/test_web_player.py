@@ -220,7 +220,7 @@ def test_page_draws_as_the_numpy_reference(site, browser):
     from peopletex.runtime.stage import stage_for
 
     asset, url = site
-    page, problems = open_page(browser, url + f"index.html?test=1&size={SIZE[0]}x{SIZE[1]}")
+    page, problems = open_page(browser, url + f"index.html?test=1&size={SIZE[0]}x{SIZE[1]}&flows=0")  # lines
     g = playback_graph(asset, 4, 10)
     mirror = g.fork_mirror.index(True)
     fork = next(i for i, f in enumerate(g.forks) if f.kind == "fork")
@@ -257,8 +257,8 @@ def test_page_draws_as_the_numpy_reference(site, browser):
 
 
 def test_flow_steps_drawn_as_the_flow_reference(site, browser):
-    """With ?flows=1 a morph step whose pair has a baked flow is drawn with it, as
-    tests/reference_flow_morph.py draws it; by default (as peopletex render) with its lines."""
+    """With ?flows=1 (the default, as peopletex render) a morph step whose pair has a baked flow
+    is drawn with it, as tests/reference_flow_morph.py draws it; with ?flows=0 with its lines."""
     from reference_flow_morph import flow_morph_anchored
 
     from peopletex.runtime.graph import playback_graph

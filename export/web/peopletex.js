@@ -595,8 +595,9 @@ export function stageFor(doc, width, height) {
 
 export class SpriteRenderer {
   // options.flows: draw a morph step whose pair has a baked flow with it (sprite.json's
-  // morph.correspondence) instead of its lines. Off by default: peopletex render draws lines.
-  constructor(canvas, exp, { flows = false } = {}) {
+  // morph.correspondence) instead of its lines; on by default, as peopletex render draws them
+  // (false: every step with its lines, as Renderer(use_flows=False)).
+  constructor(canvas, exp, { flows = true } = {}) {
     const gl = canvas.getContext("webgl2", { alpha: true, premultipliedAlpha: true, antialias: false,
                                              preserveDrawingBuffer: true, depth: false, stencil: false });
     if (!gl) throw new Error("this browser gives no WebGL2 context");

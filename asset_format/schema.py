@@ -34,6 +34,7 @@ from .values import (
 
 _TRANSITION_KINDS = tuple(k.value for k in TransitionKind)  # as the file stores them
 _KIND_OF = {k.value: k for k in TransitionKind}  # a stored kind -> its TransitionKind
+_MIRROR = TransitionKind.MIRROR  # (an enum member read from its class costs an attribute lookup each time)
 _USER_FIELDS = (
     "fps",
     "source_size",
@@ -145,7 +146,7 @@ def _map(v: Any, where: str, allowed: tuple[str, ...], required: tuple[str, ...]
 _BLOB_KEYS = ("dtype", "shape", "bytes")  # a stored numeric array (see _blob)
 _TRANSITION_KEYS = ("from", "to", "cost", "motif", "kind", "lines")  # required
 _TRANSITION_ALL_KEYS = _TRANSITION_KEYS + ("line_ids",)  # ... and the optional one
-_BLOB_KEY_SET, _TRANSITION_KEY_SET = frozenset(_BLOB_KEYS), frozenset(_TRANSITION_KEYS)  # for _quick_transition
+_BLOB_KEY_SET, _TRANSITION_KEY_SET = frozenset(_BLOB_KEYS), frozenset(_TRANSITION_KEYS)  # for _transition
 _TRANSITION_ID_KEY_SET = frozenset(_TRANSITION_ALL_KEYS)
 _EDGE_IDS = frozenset(range(len(LINE_EDGES)))  # the line ids a mirrored join may hold
 _BBOX_FEATURES = ("bbox_x", "bbox_y", "bbox_w", "bbox_h")  # what a box edge's line is made from
@@ -402,81 +403,119 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
     return h, action_occurrences
 
 
-def _quick_transition(t: Any, n: int, ids: set, stored: bool, memo: dict | None = None) -> dict | None:
-    """A transition in canonical form where every field is plainly right (the common case: a
-    few checks of exact types), or None to check it field by field.
+def _transition(t: Any, j: int, n: int, ids: set, stored: bool, memo: dict) -> dict:
+    """``transitions[j]`` in canonical form, or an error that says what is wrong with it.
 
-    It accepts only what the full check accepts and gives the same result; anything else (a
-    wrong or odd value, an int where a float is usual) goes the full way, which also words the
-    error. ``stored``: the lines (and line ids) are a file's blobs; else a float32 (L, 8) array
-    and an int32 (L,) one (the baker's), copied so the caller's arrays are never frozen.
-    ``memo`` keeps the stored line ids already found right, by their bytes (a header holds few
-    distinct ones), and gives the same read-only array for each again.
+    Each field is checked once, in the order the errors are given: the keys, ``motif``,
+    ``kind``, ``lines`` (a blob or array of shape (L, 8), all finite), ``from``, ``to``,
+    ``cost``, the lines' positions and the optional ``line_ids``. A field of the exact type a
+    bake or a file gives (a plain int, a float, a float32 blob or array) is taken after a few
+    comparisons here; anything else goes to the field's general checker (:func:`_int`,
+    :func:`_float`, :func:`_lines`, :func:`_transition_line_ids`), which accepts what it accepts (an int
+    cost, listed lines) and words the error. ``stored``: the lines (and line ids) are a file's
+    blobs; else arrays or lists, copied, so the caller's are never frozen. ``memo`` keeps the
+    stored line ids already found right, by their bytes and whether the join is mirrored (a
+    header holds few distinct ones), and gives the same read-only array for each again.
     """
-    if type(t) is not dict:
-        return None
-    keys = t.keys()
-    if keys == _TRANSITION_KEY_SET:
-        line_ids = None
-    elif keys == _TRANSITION_ID_KEY_SET:
-        line_ids = t["line_ids"]
-    else:
-        return None
+    if type(t) is not dict or (t.keys() != _TRANSITION_ID_KEY_SET and t.keys() != _TRANSITION_KEY_SET):
+        t = _map(t, f"transitions[{j}]", _TRANSITION_ALL_KEYS, _TRANSITION_KEYS)
     src, dst, cost, motif, kind, lines = t["from"], t["to"], t["cost"], t["motif"], t["kind"], t["lines"]
-    if not (type(src) is int and 0 <= src < n and type(dst) is int and 0 <= dst < n
-            and type(cost) is float and math.isfinite(cost)
-            and type(motif) is int and (motif == -1 or motif in ids) and isinstance(kind, str)):
-        return None
-    kind = _KIND_OF.get(kind)
+    if not (type(motif) is int and (motif == -1 or motif in ids)):
+        motif = _int(motif, f"transitions[{j}].motif", -1, _INT32_MAX)
+        if motif != -1 and motif not in ids:
+            raise _fail(f"transitions[{j}].motif", f"motif {motif} is not in motifs (use -1 for none)")
+    kind = _KIND_OF.get(kind) if isinstance(kind, str) else None
     if kind is None:
-        return None
+        raise _fail(f"transitions[{j}].kind", f"{t['kind']!r} is not one of {_TRANSITION_KINDS}")
     if stored:
-        if not (type(lines) is dict and lines.keys() == _BLOB_KEY_SET and lines["dtype"] == "<f4"):
-            return None
-        shape, data = lines["shape"], lines["bytes"]
-        if not (type(shape) is list and len(shape) == 2 and type(shape[0]) is int and shape[1] == 8
-                and type(shape[1]) is int and type(data) is bytes and len(data) == 32 * shape[0] >= 0):
-            return None
-        arr = np.frombuffer(data, "<f4").reshape(shape[0], 8)
+        shape = lines["shape"] if type(lines) is dict and lines.keys() == _BLOB_KEY_SET else None
+        if (type(shape) is list and len(shape) == 2 and lines["dtype"] == "<f4" and type(shape[0]) is int
+                and shape[1] == 8 and type(shape[1]) is int and type(lines["bytes"]) is bytes
+                and len(lines["bytes"]) == 32 * shape[0]):  # the usual blob
+            lines = np.frombuffer(lines["bytes"], "<f4").reshape(shape[0], 8)
+        else:
+            lines = _lines(lines, j, stored)
+    elif type(lines) is np.ndarray and lines.dtype == np.float32 and lines.ndim == 2 and lines.shape[1] == 8:
+        lines = lines.copy()  # the baker's
+        lines.flags.writeable = False
     else:
-        if not (type(lines) is np.ndarray and lines.dtype == np.float32 and lines.ndim == 2
-                and lines.shape[1] == 8):
-            return None
-        arr = lines.copy()
-        arr.flags.writeable = False
-    if arr.size and not np.abs(arr).max() <= MAX_POSITION:  # finite and in bounds (a NaN max fails it)
-        return None
-    out = {"from": src, "to": dst, "cost": cost, "motif": motif, "kind": kind, "lines": arr}
-    if line_ids is None:
-        return out
-    count = len(arr)
-    if stored:
-        if not (type(line_ids) is dict and line_ids.keys() == _BLOB_KEY_SET and line_ids["dtype"] == "<i4"):
-            return None
-        shape, data = line_ids["shape"], line_ids["bytes"]
-        if not (type(shape) is list and len(shape) == 1 and type(shape[0]) is int and shape[0] == count
-                and type(data) is bytes and len(data) == 4 * count):
-            return None
-        key = (data, kind is TransitionKind.MIRROR)
-        if memo is not None and key in memo:
-            out["line_ids"] = memo[key]
-            return out
-        id_arr = np.frombuffer(data, "<i4")
-    else:
-        if not (type(line_ids) is np.ndarray and line_ids.dtype == np.int32 and line_ids.shape == (count,)):
-            return None
-        id_arr = line_ids.copy()
-        id_arr.flags.writeable = False
-    codes = id_arr.tolist()
-    if not ((_EDGE_IDS if kind is TransitionKind.MIRROR else LINE_IDS).issuperset(codes) and len(set(codes)) == count):
-        return None
-    if stored and memo is not None:
-        memo[key] = id_arr
-    out["line_ids"] = id_arr
+        lines = _lines(lines, j, stored)
+    # finite and within the bounds at once (a NaN fails the comparison); which, is told below
+    outside = lines.size and not np.abs(lines).max() <= MAX_POSITION
+    if outside and not np.isfinite(lines).all():
+        raise _fail(f"transitions[{j}].lines", "holds a non-finite value")
+    if not (type(src) is int and 0 <= src < n):
+        src = _int(src, f"transitions[{j}].from", 0, n - 1)
+    if not (type(dst) is int and 0 <= dst < n):
+        dst = _int(dst, f"transitions[{j}].to", 0, n - 1)
+    if not (type(cost) is float and math.isfinite(cost)):
+        cost = _float(cost, f"transitions[{j}].cost")
+    if outside:
+        row, col = (int(v[0]) for v in np.nonzero(_beyond(lines)))
+        raise _fail(f"transitions[{j}].lines", f"line {row}, in frame {src if col < 4 else dst}, holds "
+                    f"{float(lines[row, col]):.9g}, {_OUT_OF_RANGE}")
+    out = {"from": src, "to": dst, "cost": cost, "motif": motif, "kind": kind, "lines": lines}
+    if "line_ids" in t:
+        out["line_ids"] = _transition_line_ids(t["line_ids"], j, len(lines), kind, stored, memo)
     return out
 
 
-def _line_ids(v: Any, where: str, count: int, kind: str, stored: bool) -> np.ndarray:
+def _transition_line_ids(v: Any, j: int, count: int, kind: TransitionKind, stored: bool, memo: dict) -> np.ndarray:
+    """``transitions[j].line_ids``: the usual blob or baked array taken after a few comparisons
+    (a stored one kept in ``memo``), anything else checked by :func:`_line_ids`."""
+    allowed = _EDGE_IDS if kind is _MIRROR else LINE_IDS
+    key = None
+    if stored:
+        shape = v["shape"] if type(v) is dict and v.keys() == _BLOB_KEY_SET else None
+        if (type(shape) is list and len(shape) == 1 and v["dtype"] == "<i4" and type(shape[0]) is int
+                and shape[0] == count and type(v["bytes"]) is bytes and len(v["bytes"]) == 4 * count):
+            key = (v["bytes"], allowed is _EDGE_IDS)
+            got = memo.get(key)
+            if got is not None:
+                return got
+            got = np.frombuffer(v["bytes"], "<i4")
+    elif type(v) is np.ndarray and v.dtype == np.int32 and v.shape == (count,):
+        got = v.copy()
+        got.flags.writeable = False
+        key = ()
+    if key is not None:
+        codes = got.tolist()
+        if not (allowed.issuperset(codes) and len(set(codes)) == count):
+            key = None
+    if key is None:
+        return _line_ids(v, f"transitions[{j}].line_ids", count, kind, stored)
+    if stored:
+        memo[key] = got
+    return got
+
+
+def _lines(v: Any, j: int, stored: bool) -> np.ndarray:
+    """A transition's ``lines`` given otherwise than as a bake or a file gives them: a read-only
+    float32 (L, 8) array (its values not yet checked), or the error that says why not."""
+    where = f"transitions[{j}].lines"
+    if stored:
+        lines = _unblob(v, where, "<f4")  # a fresh read-only array: only its shape is left to check
+        lshape = (lines.shape[0], 8) if lines.ndim == 2 else (-1, 8)
+        if lines.shape != lshape:
+            raise _fail(where, f"shape {lines.shape}, expected {lshape}")
+        return lines
+    try:
+        lines = np.asarray(v, dtype=np.float32)
+    except Exception as exc:
+        raise _fail(where, f"not an (L, 8) array of numbers ({exc})") from exc
+    if lines.size == 0:
+        lines = lines.reshape(0, 8)
+    lshape = (lines.shape[0], 8) if lines.ndim == 2 else (-1, 8)
+    return _array(lines, where, "<f4", lshape, False)
+
+
+def _transitions(v: Any, n: int, ids: set, stored: bool) -> list[dict]:
+    """The ``transitions`` field: each one by :func:`_transition`."""
+    memo: dict = {}
+    return [_transition(t, j, n, ids, stored, memo) for j, t in enumerate(_list(v, "transitions"))]
+
+
+def _line_ids(v: Any, where: str, count: int, kind: TransitionKind, stored: bool) -> np.ndarray:
     """A transition's optional ``line_ids``: one id of :data:`LINE_IDS` per line, each once, box
     edges only for a mirrored join; a read-only int32 (count,) array."""
     if stored:
@@ -494,7 +533,7 @@ def _line_ids(v: Any, where: str, count: int, kind: str, stored: bool) -> np.nda
         if c not in LINE_IDS:
             raise _fail(where, f"{c} is not a line id (0 to {len(LINE_EDGES) - 1}: the box's "
                         f"{', '.join(LINE_EDGES)} edge; {LINE_BONE} to {max(LINE_IDS)}: a bone)")
-        if kind is TransitionKind.MIRROR and c not in _EDGE_IDS:
+        if kind is _MIRROR and c not in _EDGE_IDS:
             raise _fail(where, f"{c} is a bone: a mirrored join's lines are box edges only "
                         f"(0 to {len(LINE_EDGES) - 1})")
     if len(set(codes)) != count:
@@ -524,8 +563,150 @@ def _check_line_sources(trans: list[dict], out: dict) -> None:
                             "(a bone's line is made from its landmarks)")
 
 
+def _fps(v: Any) -> float:
+    fps = _float(v, "fps", positive=True)
+    if not MIN_FPS <= fps <= MAX_FPS:
+        raise _fail("fps", f"{fps:g} is outside {MIN_FPS:g} to {MAX_FPS:g} frames a second")
+    return fps
+
+
+def _source_size(v: Any) -> list[int]:
+    ss = _list(v, "source_size")
+    if len(ss) != 2:
+        raise _fail("source_size", f"expected [width, height], got {len(ss)} values")
+    return [_int(ss[0], "source_size[0]", 1, _INT32_MAX), _int(ss[1], "source_size[1]", 1, _INT32_MAX)]
+
+
+def _placement(v: Any, n: int, stored: bool) -> np.ndarray:
+    """Each frame's crop ``x, y, w, h``: sizes 0 to MAX_FRAME_SIDE (both 0 or neither), corners in bounds."""
+    pl = _array(v, "placement", "<i4", (n, 4), stored)
+    w, hh = pl[:, 2], pl[:, 3]
+    if (w < 0).any() or (hh < 0).any():
+        raise _fail("placement", f"negative crop size at frame {int(np.flatnonzero((w < 0) | (hh < 0))[0])}")
+    if ((w > MAX_FRAME_SIDE) | (hh > MAX_FRAME_SIDE)).any():
+        raise _fail("placement", f"crop side above {MAX_FRAME_SIDE} pixels")
+    bad = (w == 0) != (hh == 0)
+    if bad.any():
+        raise _fail("placement", f"frame {int(np.flatnonzero(bad)[0])} has one side 0 and the other not")
+    corners = np.concatenate([pl[:, :2], pl[:, :2].astype(np.int64) + pl[:, 2:]], axis=1)
+    beyond = _beyond(corners)
+    if beyond.any():
+        raise _position_error("placement", corners, beyond, " (the crop's x, y, x + w, y + h)")
+    return pl
+
+
+def _anchors(h: Mapping, pl: np.ndarray, n: int, stored: bool, empty: np.ndarray) -> np.ndarray:
+    """The optional ``anchors`` (centroid and feet per frame), or those of each crop where not given."""
+    if "anchors" in h:
+        an = _array(h["anchors"], "anchors", "<f4", (n, 4), stored)
+    else:  # centroid at the crop centre, feet at its bottom centre
+        an = np.empty((n, 4), np.float32)
+        an[:, 0] = pl[:, 0] + pl[:, 2] / 2
+        an[:, 1] = pl[:, 1] + pl[:, 3] / 2
+        an[:, 2] = an[:, 0]
+        an[:, 3] = pl[:, 1] + pl[:, 3]
+        an.flags.writeable = False
+    nonfinite = ~np.isfinite(an).all(axis=1) & ~empty
+    if nonfinite.any():
+        raise _fail("anchors", f"frame {int(np.flatnonzero(nonfinite)[0])} has a non-finite anchor")
+    beyond = _beyond(an)  # on an empty frame too: there an anchor is NaN or a position
+    if beyond.any():
+        raise _position_error("anchors", an, beyond)
+    return an
+
+
+def _features(feats: Any, n: int, stored: bool) -> dict[str, np.ndarray]:
+    """The per-frame features, name to float32 (n,); the box and centroid ones in bounds."""
+    if not isinstance(feats, Mapping):
+        raise _fail("features", f"expected a map of name to array, got {type(feats).__name__}")
+    out = {_str(k, "features key"): _array(v, f"features[{k!r}]", "<f4", (n,), stored) for k, v in feats.items()}
+    for k in _POSITION_FEATURES:  # positions (NaN where undefined)
+        if k in out:
+            beyond = _beyond(out[k])
+            if beyond.any():
+                raise _position_error(f"features[{k!r}]", out[k], beyond)
+    return out
+
+
+def _root_motion(v: Any, n: int, stored: bool, empty: np.ndarray) -> np.ndarray:
+    """The optional ``root_motion``: the feet's finite displacement into each frame, 0 on one without a person."""
+    rm = _array(v, "root_motion", "<f4", (n, 2), stored)
+    if not np.isfinite(rm).all():
+        raise _fail("root_motion", f"frame {int(np.flatnonzero(~np.isfinite(rm).all(axis=1))[0])} "
+                    "has a non-finite displacement")
+    if (np.abs(rm) > MAX_FRAME_SIDE * 4).any():
+        raise _fail("root_motion", f"a displacement above {MAX_FRAME_SIDE * 4} pixels in one frame")
+    moved = empty & (rm != 0).any(axis=1)
+    if moved.any():
+        i = int(np.flatnonzero(moved)[0])
+        raise _fail("root_motion", f"frame {i} has no person (a 0x0 crop) but a displacement of "
+                    f"({float(rm[i, 0]):g}, {float(rm[i, 1]):g}): a frame without a person has 0")
+    return rm
+
+
+def _motifs(v: Any, n: int) -> list[dict]:
+    motifs, ids = [], set()
+    for j, m in enumerate(_list(v, "motifs")):
+        where = f"motifs[{j}]"
+        m = _map(m, where, ("id", "length", "occurrences"), ("id", "length", "occurrences"))
+        mid = _int(m["id"], f"{where}.id", 0, _INT32_MAX)
+        if mid in ids:
+            raise _fail(f"{where}.id", f"motif id {mid} appears twice")
+        ids.add(mid)
+        motifs.append(
+            {
+                "id": mid,
+                "length": _int(m["length"], f"{where}.length", 1, max(n, 1)),
+                "occurrences": _ranges(m["occurrences"], f"{where}.occurrences", n),
+            }
+        )
+    return motifs
+
+
+def _actions(v: Any, motifs: list[dict], action_occurrences: dict[int, Any]) -> list[dict]:
+    """The action alphabet: unique names, each a motif's (``action_occurrences``: those given
+    as :class:`Action` values, whose occurrences must be the motif's)."""
+    ids = {m["id"] for m in motifs}
+    actions, names = [], set()
+    for j, a in enumerate(_list(v, "actions")):
+        where = f"actions[{j}]"
+        a = _map(a, where, ("name", "motif"), ("name", "motif"))
+        name = _str(a["name"], f"{where}.name")
+        if name in names:
+            raise _fail(f"{where}.name", f"action {name!r} appears twice")
+        names.add(name)
+        mid = _int(a["motif"], f"{where}.motif", 0, _INT32_MAX)
+        if mid not in ids:
+            raise _fail(f"{where}.motif", f"motif {mid} is not in motifs")
+        if j in action_occurrences:
+            occurrences = next(tuple(map(tuple, m["occurrences"])) for m in motifs if m["id"] == mid)
+            if _range_pairs(action_occurrences[j]) != occurrences:
+                raise _fail(f"{where}.occurrences", f"are not those of motif {mid} "
+                            "(an action occurs where its motif does)")
+        actions.append({"name": name, "motif": mid})
+    return actions
+
+
+def _graph(h: Mapping, n: int) -> dict:
+    if "graph" in h:
+        g = _map(h["graph"], "graph", ("segments",), ("segments",))
+        return {"segments": _ranges(g["segments"], "graph.segments", n)}
+    return {"segments": [[0, n]] if n else []}
+
+
+def _bake_settings(bake: Any) -> Mapping:
+    if not isinstance(bake, Mapping) or not all(isinstance(k, str) for k in bake):
+        raise _fail("bake", "expected a map with string keys")
+    _check_depth(bake, "bake", string_keys=True)
+    return bake
+
+
 def _validate(h: Any, n: int, stored: bool) -> dict:
     """Check a header against the schema and return it in canonical form.
+
+    Each field has its checker, called in this order (the first problem found is the one
+    reported); the fields a later one depends on (the frames without a person, the motif ids,
+    the features and pose a line id needs) are checked first.
 
     Parameters
     ----------
@@ -552,179 +733,23 @@ def _validate(h: Any, n: int, stored: bool) -> dict:
     h = _map(h, "(top level)", allowed, _REQUIRED_FIELDS)
     _check_depth(h, "(top level)")
     out: dict[str, Any] = {}
-    out["fps"] = _float(h["fps"], "fps", positive=True)
-    if not MIN_FPS <= out["fps"] <= MAX_FPS:
-        raise _fail("fps", f"{out['fps']:g} is outside {MIN_FPS:g} to {MAX_FPS:g} frames a second")
-    ss = _list(h["source_size"], "source_size")
-    if len(ss) != 2:
-        raise _fail("source_size", f"expected [width, height], got {len(ss)} values")
-    out["source_size"] = [_int(ss[0], "source_size[0]", 1, _INT32_MAX), _int(ss[1], "source_size[1]", 1, _INT32_MAX)]
+    out["fps"] = _fps(h["fps"])
+    out["source_size"] = _source_size(h["source_size"])
     out["source_start"] = _int(h.get("source_start", 0), "source_start", 0, _INT32_MAX)
-
-    pl = _array(h["placement"], "placement", "<i4", (n, 4), stored)
-    w, hh = pl[:, 2], pl[:, 3]
-    if (w < 0).any() or (hh < 0).any():
-        raise _fail("placement", f"negative crop size at frame {int(np.flatnonzero((w < 0) | (hh < 0))[0])}")
-    if ((w > MAX_FRAME_SIDE) | (hh > MAX_FRAME_SIDE)).any():
-        raise _fail("placement", f"crop side above {MAX_FRAME_SIDE} pixels")
-    bad = (w == 0) != (hh == 0)
-    if bad.any():
-        raise _fail("placement", f"frame {int(np.flatnonzero(bad)[0])} has one side 0 and the other not")
-    corners = np.concatenate([pl[:, :2], pl[:, :2].astype(np.int64) + pl[:, 2:]], axis=1)
-    beyond = _beyond(corners)
-    if beyond.any():
-        raise _position_error("placement", corners, beyond, " (the crop's x, y, x + w, y + h)")
-    out["placement"] = pl
-    empty = w == 0
-
-    if "anchors" in h:
-        an = _array(h["anchors"], "anchors", "<f4", (n, 4), stored)
-    else:  # centroid at the crop centre, feet at its bottom centre
-        an = np.empty((n, 4), np.float32)
-        an[:, 0] = pl[:, 0] + pl[:, 2] / 2
-        an[:, 1] = pl[:, 1] + pl[:, 3] / 2
-        an[:, 2] = an[:, 0]
-        an[:, 3] = pl[:, 1] + pl[:, 3]
-        an.flags.writeable = False
-    nonfinite = ~np.isfinite(an).all(axis=1) & ~empty
-    if nonfinite.any():
-        raise _fail("anchors", f"frame {int(np.flatnonzero(nonfinite)[0])} has a non-finite anchor")
-    beyond = _beyond(an)  # on an empty frame too: there an anchor is NaN or a position
-    if beyond.any():
-        raise _position_error("anchors", an, beyond)
-    out["anchors"] = an
-
-    feats = h.get("features", {})
-    if not isinstance(feats, Mapping):
-        raise _fail("features", f"expected a map of name to array, got {type(feats).__name__}")
-    out["features"] = {
-        _str(k, "features key"): _array(v, f"features[{k!r}]", "<f4", (n,), stored) for k, v in feats.items()
-    }
-    for k in _POSITION_FEATURES:  # positions (NaN where undefined)
-        if k in out["features"]:
-            beyond = _beyond(out["features"][k])
-            if beyond.any():
-                raise _position_error(f"features[{k!r}]", out["features"][k], beyond)
-
+    out["placement"] = _placement(h["placement"], n, stored)
+    empty = out["placement"][:, 2] == 0  # frames without a person
+    out["anchors"] = _anchors(h, out["placement"], n, stored, empty)
+    out["features"] = _features(h.get("features", {}), n, stored)
     if "pose" in h:
         out["pose"] = _pose(h["pose"], n, stored, empty)
-
     if "root_motion" in h:
-        rm = _array(h["root_motion"], "root_motion", "<f4", (n, 2), stored)
-        if not np.isfinite(rm).all():
-            raise _fail("root_motion", f"frame {int(np.flatnonzero(~np.isfinite(rm).all(axis=1))[0])} "
-                        "has a non-finite displacement")
-        if (np.abs(rm) > MAX_FRAME_SIDE * 4).any():
-            raise _fail("root_motion", f"a displacement above {MAX_FRAME_SIDE * 4} pixels in one frame")
-        moved = empty & (rm != 0).any(axis=1)
-        if moved.any():
-            i = int(np.flatnonzero(moved)[0])
-            raise _fail("root_motion", f"frame {i} has no person (a 0x0 crop) but a displacement of "
-                        f"({float(rm[i, 0]):g}, {float(rm[i, 1]):g}): a frame without a person has 0")
-        out["root_motion"] = rm
-
-    motifs, ids = [], set()
-    for j, m in enumerate(_list(h.get("motifs", []), "motifs")):
-        where = f"motifs[{j}]"
-        m = _map(m, where, ("id", "length", "occurrences"), ("id", "length", "occurrences"))
-        mid = _int(m["id"], f"{where}.id", 0, _INT32_MAX)
-        if mid in ids:
-            raise _fail(f"{where}.id", f"motif id {mid} appears twice")
-        ids.add(mid)
-        motifs.append(
-            {
-                "id": mid,
-                "length": _int(m["length"], f"{where}.length", 1, max(n, 1)),
-                "occurrences": _ranges(m["occurrences"], f"{where}.occurrences", n),
-            }
-        )
-    out["motifs"] = motifs
-
-    actions, names = [], set()
-    for j, a in enumerate(_list(h.get("actions", []), "actions")):
-        where = f"actions[{j}]"
-        a = _map(a, where, ("name", "motif"), ("name", "motif"))
-        name = _str(a["name"], f"{where}.name")
-        if name in names:
-            raise _fail(f"{where}.name", f"action {name!r} appears twice")
-        names.add(name)
-        mid = _int(a["motif"], f"{where}.motif", 0, _INT32_MAX)
-        if mid not in ids:
-            raise _fail(f"{where}.motif", f"motif {mid} is not in motifs")
-        if j in action_occurrences:
-            occurrences = next(tuple(map(tuple, m["occurrences"])) for m in motifs if m["id"] == mid)
-            if _range_pairs(action_occurrences[j]) != occurrences:
-                raise _fail(f"{where}.occurrences", f"are not those of motif {mid} "
-                            "(an action occurs where its motif does)")
-        actions.append({"name": name, "motif": mid})
-    out["actions"] = actions
-
-    trans = []
-    line_id_memo: dict = {}
-    for j, t in enumerate(_list(h.get("transitions", []), "transitions")):
-        quick = _quick_transition(t, n, ids, stored, line_id_memo)
-        if quick is not None:
-            trans.append(quick)
-            continue
-        where = f"transitions[{j}]"
-        t = _map(t, where, _TRANSITION_ALL_KEYS, _TRANSITION_KEYS)
-        mid = _int(t["motif"], f"{where}.motif", -1, _INT32_MAX)
-        if mid != -1 and mid not in ids:
-            raise _fail(f"{where}.motif", f"motif {mid} is not in motifs (use -1 for none)")
-        kind = _KIND_OF.get(t["kind"]) if isinstance(t["kind"], str) else None
-        if kind is None:
-            raise _fail(f"{where}.kind", f"{t['kind']!r} is not one of {_TRANSITION_KINDS}")
-        lines = t["lines"]
-        if stored:  # a blob comes out a fresh read-only float32 array: only its shape is left to check
-            lines = _unblob(lines, f"{where}.lines", "<f4")
-            lshape = (lines.shape[0], 8) if lines.ndim == 2 else (-1, 8)
-            if lines.shape != lshape:
-                raise _fail(f"{where}.lines", f"shape {lines.shape}, expected {lshape}")
-        else:
-            try:
-                lines = np.asarray(lines, dtype=np.float32)
-            except Exception as exc:
-                raise _fail(f"{where}.lines", f"not an (L, 8) array of numbers ({exc})") from exc
-            if lines.size == 0:
-                lines = lines.reshape(0, 8)
-            lshape = (lines.shape[0], 8) if lines.ndim == 2 else (-1, 8)
-            lines = _array(lines, f"{where}.lines", "<f4", lshape, False)
-        if not np.isfinite(lines).all():
-            raise _fail(f"{where}.lines", "holds a non-finite value")
-        canon = {
-            "from": _int(t["from"], f"{where}.from", 0, n - 1),
-            "to": _int(t["to"], f"{where}.to", 0, n - 1),
-            "cost": _float(t["cost"], f"{where}.cost"),
-            "motif": mid,
-            "kind": kind,
-            "lines": lines,
-        }
-        beyond = _beyond(lines)
-        if beyond.any():
-            row, col = (int(v[0]) for v in np.nonzero(beyond))
-            frame = canon["from"] if col < 4 else canon["to"]
-            raise _fail(f"{where}.lines", f"line {row}, in frame {frame}, holds {float(lines[row, col]):.9g}, "
-                        f"{_OUT_OF_RANGE}")
-        if "line_ids" in t:
-            canon["line_ids"] = _line_ids(t["line_ids"], f"{where}.line_ids", len(lines), kind, stored)
-        trans.append(canon)
-    _check_line_sources(trans, out)
-    out["transitions"] = trans
-
+        out["root_motion"] = _root_motion(h["root_motion"], n, stored, empty)
+    out["motifs"] = _motifs(h.get("motifs", []), n)
+    out["actions"] = _actions(h.get("actions", []), out["motifs"], action_occurrences)
+    out["transitions"] = _transitions(h.get("transitions", []), n, {m["id"] for m in out["motifs"]}, stored)
+    _check_line_sources(out["transitions"], out)
     if "morph_flows" in h:
         out["morph_flows"] = _morph_flows(h["morph_flows"], n, stored, empty)
-
-    if "graph" in h:
-        g = _map(h["graph"], "graph", ("segments",), ("segments",))
-        segs = _ranges(g["segments"], "graph.segments", n)
-    else:
-        segs = [[0, n]] if n else []
-    out["graph"] = {"segments": segs}
-
-    bake = h.get("bake", {})
-    if not isinstance(bake, Mapping) or not all(isinstance(k, str) for k in bake):
-        raise _fail("bake", "expected a map with string keys")
-    _check_depth(bake, "bake", string_keys=True)
-    out["bake"] = bake
+    out["graph"] = _graph(h, n)
+    out["bake"] = _bake_settings(h.get("bake", {}))
     return out
-

@@ -25,6 +25,14 @@ memory (VmHWM), so neither the parent nor the writer counts against the reader.
 Goal: >= 400 frames/s sequential on one core for the ``photo`` crop, and peak
 memory < 200 MB while streaming. Run: ``python bench/asset_io.py`` (about a
 minute or two; ``--quick`` for a smaller run).
+
+``--header-load`` times ``load`` alone (the header read and validated, no frame decoded) on a
+9,000-frame asset whose header is laid out as a bake's: eight features, ten motifs, 22,386
+transitions (the 9,000-frame chroma clip's count, baked without the skeleton) of 0 to 4
+box-edge lines each, with their line ids. With ``--against DIR`` (a folder holding another
+copy of the package, e.g. ``git archive REV`` unpacked), the two copies load the same file in
+one process, in turns (the order swapped each round), and the least CPU time of ``--repeat``
+loads of each is printed with the ratio.
 """
 
 from __future__ import annotations
@@ -241,6 +249,72 @@ def child_read(path: str, readahead: int) -> dict:
     return {"frames": n, "load_s": t_load, "stream_fps": n / dt, "peak_mb": _vm_hwm_mb(), "baseline_mb": base}
 
 
+def baked_like_header(n: int = 9000, transitions: int = 22_386, seed: int = 0) -> tuple[list, dict]:
+    """Tiny frames and a header shaped as a bake's of ``n`` frames (see ``--header-load``)."""
+    rng = np.random.default_rng(seed)
+    frame = np.zeros((2, 2, 4), np.uint8)
+    frame[..., 3] = 255
+    x, y = rng.uniform(100, 500, n).astype(np.float32), rng.uniform(20, 60, n).astype(np.float32)
+    w, h = rng.uniform(80, 120, n).astype(np.float32), rng.uniform(300, 380, n).astype(np.float32)
+    features = {"bbox_x": x, "bbox_y": y, "bbox_w": w, "bbox_h": h, "aspect": w / h, "area": w * h,
+                "centroid_x": x + w / 2, "centroid_y": y + h / 2}
+    motifs = [{"id": m, "length": 40, "occurrences": [[s, s + 40] for s in range(m * 80, n - 40, 900)]}
+              for m in range(10)]
+    trans = []
+    for j in range(transitions):
+        src, dst = (int(v) for v in rng.integers(0, n, 2))
+        kind = ("fork", "exit", "mirror")[j % 3]
+        ids = np.array(sorted(rng.choice(4, int(rng.integers(0, 5)), replace=False).tolist()), np.int32)
+        lines = rng.uniform(0, 640, (len(ids), 8)).astype(np.float32)
+        trans.append({"from": src, "to": dst, "cost": float(rng.uniform(0, 2)), "motif": j % 10 if kind == "fork" else -1,
+                      "kind": kind, "lines": lines, "line_ids": ids})
+    header = {"fps": 30.0, "source_size": [720, 480], "placement": [[0, 0, 2, 2]] * n, "features": features,
+              "motifs": motifs,
+              "actions": [{"name": f"a{m}", "motif": m} for m in range(10)], "transitions": trans,
+              "graph": {"segments": [[0, n]]}}
+    return [frame] * n, header
+
+
+def header_load(args) -> None:
+    """``--header-load``: the least time of ``load`` over ``--repeat`` runs, this package (and another)."""
+    import gc
+    import importlib.util
+
+    loaders = {"this tree": load}
+    if args.against:
+        root = Path(args.against).resolve()
+        spec = importlib.util.spec_from_file_location("peopletex_against", root / "__init__.py",
+                                                      submodule_search_locations=[str(root)])
+        other = importlib.util.module_from_spec(spec)
+        sys.modules["peopletex_against"] = other
+        spec.loader.exec_module(other)
+        loaders = {"against": importlib.import_module("peopletex_against.asset_format").load, **loaders}
+    with tempfile.TemporaryDirectory() as d:
+        path = Path(d) / "baked_like.ptex"
+        frames, header = baked_like_header()
+        with AssetWriter(path, "png") as w:
+            for f in frames:
+                w.add_frame(f)
+            w.finish(header)
+        hsize = int.from_bytes(path.read_bytes()[12:16], "little")
+        best = {k: float("inf") for k in loaders}
+        for r in range(args.repeat):
+            for name, fn in (list(loaders.items())[::-1] if r % 2 else loaders.items()):
+                gc.collect()
+                t = time.process_time()  # CPU time: what another program on the machine takes is not counted
+                a = fn(path)
+                dt = time.process_time() - t
+                assert len(a.transitions) == len(header["transitions"])
+                a.close()
+                best[name] = min(best[name], dt)
+    print(f"load of a 9,000-frame asset laid out as a bake's ({len(header['transitions']):,} transitions, "
+          f"a {hsize / 1e6:.1f} MB header), least CPU time of {args.repeat}:")
+    for name, t in best.items():
+        print(f"  {name:<10} {t * 1e3:7.1f} ms")
+    if args.against:
+        print(f"  ratio (this tree / against): {best['this tree'] / best['against']:.3f}")
+
+
 def run_child(*args: str) -> dict:
     out = subprocess.run([sys.executable, __file__, "--child", *args], capture_output=True, text=True, check=True)
     return json.loads(out.stdout.strip().splitlines()[-1])
@@ -255,7 +329,13 @@ def main(argv=None) -> None:
     p.add_argument("--stream-frames", type=int, default=9000, help="frames in the streaming asset (default 9000)")
     p.add_argument("--quick", action="store_true", help="fewer frames, photo crops only")
     p.add_argument("--child", nargs="+", help=argparse.SUPPRESS)
+    p.add_argument("--header-load", action="store_true", help="time load() alone on a bake-like 9,000-frame header")
+    p.add_argument("--against", metavar="DIR", help="with --header-load: another copy of the package to time too")
+    p.add_argument("--repeat", type=int, default=15, help="with --header-load: loads of each (default 15)")
     args = p.parse_args(argv)
+    if args.header_load:
+        header_load(args)
+        return
     if args.child:
         what, *rest = args.child
         res = child_write(rest[0], int(rest[1]), rest[2]) if what == "write" else child_read(rest[0], int(rest[1]))

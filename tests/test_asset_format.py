@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import json
 import os
 import re
 import stat
@@ -140,24 +141,51 @@ STORED_TRANSITION_VARIANTS = {
 }
 
 
+# What each variant below gives (the transitions read back, those stored, or the error without
+# the file's name), as the schema gave it when it had a quick check and a field-by-field one that
+# had to agree: its one check per field gives the same.
+VARIANT_OUTCOMES = json.loads((Path(__file__).parent / "golden" / "transition_variants.json").read_text())
+
+
+def _stored_bytes(o):
+    """A decoded header value with its bytes as hex, as the outcomes file holds them."""
+    if isinstance(o, bytes):
+        return {"hex": o.hex()}
+    if isinstance(o, dict):
+        return {k: _stored_bytes(v) for k, v in o.items()}
+    if isinstance(o, (list, tuple)):
+        return [_stored_bytes(v) for v in o]
+    return o
+
+
+def _error(exc: AssetError) -> str:
+    text = str(exc)
+    return text.split(": ", 1)[1] if text.startswith("/") else text  # the message without the file's name
+
+
+def _read_outcome(path, ids: bool):
+    try:
+        with peopletex.load(path) as a:
+            if ids:
+                return [[t.lines.tolist(), None if t.line_ids is None else [t.line_ids.tolist(), t.line_ids.dtype.str]]
+                        for t in a.transitions]
+            return [[t.src, t.dst, t.cost, t.motif, str(t.kind), t.lines.tolist(), t.lines.dtype.str]
+                    for t in a.transitions]
+    except AssetError as exc:
+        return _error(exc)
+
+
+def _written_outcome(path, frames, header):
+    try:
+        return _stored_bytes(split(write_asset(path, frames, header))[1]["transitions"])
+    except AssetError as exc:
+        return _error(exc)
+
+
 @pytest.mark.parametrize("variant", sorted(STORED_TRANSITION_VARIANTS))
-def test_a_stored_transition_reads_the_same_through_the_quick_check(tmp_path, monkeypatch, variant):
-    # _quick_transition takes plainly right transitions at a glance; whatever it takes must come
-    # out as the field-by-field check gives it, and whatever it passes on is that check's to word.
-    from peopletex.asset_format import schema
-
+def test_a_stored_transition_reads_as_the_schema_has_always_read_it(tmp_path, variant):
     path = rewrite(write_asset(tmp_path / "a.ptex"), lambda h: STORED_TRANSITION_VARIANTS[variant](h["transitions"][0]))
-
-    def read():
-        try:
-            with peopletex.load(path) as a:
-                return [(t.src, t.dst, t.cost, t.motif, t.kind, t.lines.tolist(), t.lines.dtype.str) for t in a.transitions]
-        except AssetError as exc:
-            return str(exc)
-
-    quick = read()
-    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
-    assert read() == quick
+    assert _read_outcome(path, False) == VARIANT_OUTCOMES[f"stored transition: {variant}"]
 
 
 WRITTEN_TRANSITION_VARIANTS = {
@@ -174,22 +202,12 @@ WRITTEN_TRANSITION_VARIANTS = {
 
 
 @pytest.mark.parametrize("variant", sorted(WRITTEN_TRANSITION_VARIANTS))
-def test_a_written_transition_makes_the_same_file_through_the_quick_check(tmp_path, monkeypatch, variant):
-    from peopletex.asset_format import schema
-
-    def written(name):
-        frames = make_frames()
-        header = make_header(frames)
-        for t in header["transitions"]:
-            WRITTEN_TRANSITION_VARIANTS[variant](t)
-        try:
-            return write_asset(tmp_path / name, frames, header).read_bytes()
-        except AssetError as exc:
-            return str(exc)
-
-    quick = written("quick.ptex")
-    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
-    assert written("full.ptex") == quick
+def test_a_written_transition_is_stored_as_the_schema_has_always_stored_it(tmp_path, variant):
+    frames = make_frames()
+    header = make_header(frames)
+    for t in header["transitions"]:
+        WRITTEN_TRANSITION_VARIANTS[variant](t)
+    assert _written_outcome(tmp_path / "a.ptex", frames, header) == VARIANT_OUTCOMES[f"written transition: {variant}"]
 
 
 def test_round_trip_lossless_header_and_frames(tmp_path):
@@ -1340,24 +1358,11 @@ STORED_ID_VARIANTS = {
 
 
 @pytest.mark.parametrize("variant", sorted(STORED_ID_VARIANTS))
-def test_stored_line_ids_read_the_same_through_the_quick_check(tmp_path, monkeypatch, variant):
-    from peopletex.asset_format import schema
-
+def test_stored_line_ids_read_as_the_schema_has_always_read_them(tmp_path, variant):
     frames = make_frames()
     path = rewrite(write_asset(tmp_path / "a.ptex", frames, id_header(frames)),
                    lambda h: STORED_ID_VARIANTS[variant](h["transitions"][0]))
-
-    def read():
-        try:
-            with peopletex.load(path) as a:
-                return [(t.lines.tolist(), None if t.line_ids is None else (t.line_ids.tolist(), t.line_ids.dtype.str))
-                        for t in a.transitions]
-        except AssetError as exc:
-            return str(exc)
-
-    quick = read()
-    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
-    assert read() == quick
+    assert _read_outcome(path, True) == VARIANT_OUTCOMES[f"stored line ids: {variant}"]
 
 
 WRITTEN_ID_VARIANTS = {
@@ -1369,21 +1374,11 @@ WRITTEN_ID_VARIANTS = {
 
 
 @pytest.mark.parametrize("variant", sorted(WRITTEN_ID_VARIANTS))
-def test_written_line_ids_make_the_same_file_through_the_quick_check(tmp_path, monkeypatch, variant):
-    from peopletex.asset_format import schema
-
-    def written(name):
-        frames = make_frames()
-        header = id_header(frames)
-        WRITTEN_ID_VARIANTS[variant](header["transitions"][0])
-        try:
-            return write_asset(tmp_path / name, frames, header).read_bytes()
-        except AssetError as exc:
-            return str(exc)
-
-    quick = written("quick.ptex")
-    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
-    assert written("full.ptex") == quick
+def test_written_line_ids_are_stored_as_the_schema_has_always_stored_them(tmp_path, variant):
+    frames = make_frames()
+    header = id_header(frames)
+    WRITTEN_ID_VARIANTS[variant](header["transitions"][0])
+    assert _written_outcome(tmp_path / "a.ptex", frames, header) == VARIANT_OUTCOMES[f"written line ids: {variant}"]
 
 
 def test_transition_kinds_are_one_enum_from_the_writer_to_the_reader(tmp_path):

@@ -190,15 +190,12 @@ def test_the_writer_refuses_it_naming_field_frame_and_range(tmp_path, name):
 
 
 @pytest.mark.parametrize("name", list(REFUSED))
-@pytest.mark.parametrize("quick", [True, False], ids=["quick", "full"])
-def test_the_reader_refuses_it_in_a_file(tmp_path, monkeypatch, name, quick):
+def test_the_reader_refuses_it_in_a_file(tmp_path, name):
     change, message = REFUSED[name]
     path = _write(tmp_path / "a.ptex")
     header = _header(_frames())
     change(header)
     _store_changed(path, header)
-    if not quick:  # every transition the full way
-        monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
     with pytest.raises(AssetError, match=message):
         load(path)
 
@@ -222,30 +219,27 @@ def test_the_bound_is_float32_exact_and_the_bakers_presence():
 
 @pytest.mark.parametrize("offset", [(LIMIT - 64, LIMIT - 64), (-LIMIT, -LIMIT), (LIMIT - 64, -LIMIT)],
                          ids=["far corner", "near corner", "mixed"])
-def test_positions_at_the_bound_are_valid_the_same_both_ways(tmp_path, monkeypatch, offset):
+def test_positions_at_the_bound_are_valid(tmp_path, offset):
     header = _header(_frames(), offset)
     at = header["transitions"][0]["lines"]
     at[0, 0] = math.copysign(LIMIT, offset[0])  # one line end on the bound itself
     path = _write(tmp_path / "a.ptex", header)
     with load(path) as a:
-        quick = (a.anchors.tobytes(), [t.lines.tobytes() for t in a.transitions])
         assert a.transitions[0].lines[0, 0] == math.copysign(LIMIT, offset[0])
+        np.testing.assert_array_equal(a.transitions[0].lines, at)
         assert np.nanmax(np.abs(a.pose.landmarks[..., :2])) <= LIMIT
-    assert schema._quick_transition(dict(header["transitions"][0]), N, {0}, False) is not None
-    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
-    with load(path) as a:
-        assert (a.anchors.tobytes(), [t.lines.tobytes() for t in a.transitions]) == quick
 
 
-def test_the_quick_check_leaves_a_line_past_the_bound_to_the_full_one():
+def test_a_line_past_the_bound_is_refused_written_or_stored():
     header = _header(_frames())
     t = dict(header["transitions"][0])
-    assert schema._quick_transition(t, N, {0}, False) is not None
+    assert schema._transition(t, 0, N, {0}, False, {})["lines"].tobytes() == t["lines"].tobytes()
     t["lines"] = t["lines"].copy()
     t["lines"][1, 2] = LIMIT + 2
-    assert schema._quick_transition(t, N, {0}, False) is None
     stored = {**t, "lines": _blob(t["lines"])}
-    assert schema._quick_transition(stored, N, {0}, True) is None
+    for given, from_file in ((t, False), (stored, True)):
+        with pytest.raises(AssetError, match=r"transitions\[0\]\.lines: line 1, in frame \d+, holds 16777218"):
+            schema._transition(given, 0, N, {0}, from_file, {})
 
 
 def test_the_findings_asset_is_refused_at_load_before_any_render(tmp_path):
@@ -299,7 +293,7 @@ def baked_with_pose(tmp_path_factory):
                     motif_length=8).path
 
 
-def test_a_real_bake_with_the_skeleton_loads_and_keeps_the_rules(baked_with_pose, tmp_path, monkeypatch):
+def test_a_real_bake_with_the_skeleton_loads_and_keeps_the_rules(baked_with_pose, tmp_path):
     with load(baked_with_pose) as a:
         empty = a.placements[:, 2] == 0
         assert empty[30:40].all() and empty.sum() == 10
@@ -310,8 +304,8 @@ def test_a_real_bake_with_the_skeleton_loads_and_keeps_the_rules(baked_with_pose
         assert (pose.presence[pose.found] >= POSE_PRESENCE).all()
         for v in (a.anchors, pose.landmarks[..., :2], *(t.lines for t in a.transitions)):
             assert not (np.abs(v) > MAX_POSITION).any()
-        quick = [(t.src, t.dst, t.lines.tobytes()) for t in a.transitions]
-        assert quick
+        joins = [(t.src, t.dst, t.kind, t.lines.tobytes()) for t in a.transitions]
+        assert joins
         # what load gives writes back through the writer, the same checks run
         frames = [a.frame(i) for i in range(len(a))]
         header = {"fps": a.fps, "source_size": list(a.source_size), "source_start": a.source_start,
@@ -323,6 +317,5 @@ def test_a_real_bake_with_the_skeleton_loads_and_keeps_the_rules(baked_with_pose
         for f in frames:
             w.add_frame(np.ascontiguousarray(f))
         w.finish(header)
-    monkeypatch.setattr(schema, "_quick_transition", lambda *args: None)
-    with load(baked_with_pose) as a:
-        assert [(t.src, t.dst, t.lines.tobytes()) for t in a.transitions] == quick
+    with load(tmp_path / "again.ptex") as a:
+        assert [(t.src, t.dst, t.kind, t.lines.tobytes()) for t in a.transitions] == joins

@@ -180,9 +180,33 @@ class PlaybackGraph:
         self.end_window = max(1, int(end_window_frames(END_WINDOW, float(asset.fps)) if end_window is None else end_window))
         self.fps = float(asset.fps)
         self.source_start = int(asset.source_start)
+        self._segment_tables(asset)
+        self._fork_tables(self._playable_forks(asset), asset)
+        rm = getattr(asset, "root_motion", None)
+        # The feet's displacement into each frame (source pixels), or None for an asset without it.
+        self.root_dx = [float(v) for v in rm[:, 0]] if rm is not None else None
+        self.root_dy = [float(v) for v in rm[:, 1]] if rm is not None else None
+
+        self.alive = self._alive()
+        self.alive_list = self.alive.tolist()
+        self._wrap_target()
+        self.idle = self._idle_table()
+        self._action_tables(asset)
+
+        costs = self._f_cost[self._f_cost > 0]
+        self.default_sigma = float(np.median(costs)) if costs.size else 1.0
+        self._random_tables: dict[float, tuple[list, list]] = {}
+        self._steady: dict[int, list[int]] = {}
+        self._lock = threading.Lock()
+        self.fingerprint = self._fingerprint(asset)
+
+    # -- construction ---------------------------------------------------------
+
+    def _segment_tables(self, asset) -> None:
+        """The graph's segments (merged), and per frame its segment, start and end (-1 outside)."""
+        n = self.n
         segs = _merge_segments(asset.graph_segments, n) or [(0, n)]
         self.segments: tuple[tuple[int, int], ...] = tuple(segs)
-
         seg_id = np.full(n, -1, np.int64)
         seg_start = np.full(n, -1, np.int64)
         seg_end = np.full(n, -1, np.int64)
@@ -196,7 +220,10 @@ class PlaybackGraph:
         self.seg_start = seg_start.tolist()
         self.seg_end = seg_end.tolist()
 
-        # Transitions the runtime can play: both ends inside the graph.
+    def _playable_forks(self, asset) -> list[PlayableFork]:
+        """The transitions the runtime can play (both ends inside the graph, a finite cost), each
+        with where it can be launched from and where it lands."""
+        n, k, seg_id, seg_start = self.n, self.k, self._seg_id, self._seg_start_arr
         forks: list[PlayableFork] = []
         for i, t in enumerate(asset.transitions):
             src, dst = int(t.src), int(t.dst)
@@ -215,6 +242,12 @@ class PlaybackGraph:
                                  f"{', '.join(k.value for k in TransitionKind)}")
             forks.append(PlayableFork(i, t._replace(src=src, dst=dst, cost=cost, kind=kind), lo, bstart,
                                       max(dst - 1, bstart)))
+        return forks
+
+    def _fork_tables(self, forks: list[PlayableFork], asset) -> None:
+        """The playable forks, and the per-fork lists and arrays the step and the planners index
+        by fork id (all read from the forks' own records), and the mirrored joins per node."""
+        k = self.k
         self.forks: tuple[PlayableFork, ...] = tuple(forks)
         self.fork_src = [f.src for f in forks]
         self.fork_dst = [f.dst for f in forks]
@@ -233,11 +266,6 @@ class PlaybackGraph:
             for u in range(f.lo, f.src + 1):
                 mirror_at.setdefault(u, []).append(fid)
         self.mirror_at = mirror_at
-        rm = getattr(asset, "root_motion", None)
-        # The feet's displacement into each frame (source pixels), or None for an asset without it.
-        self.root_dx = [float(v) for v in rm[:, 0]] if rm is not None else None
-        self.root_dy = [float(v) for v in rm[:, 1]] if rm is not None else None
-
         F = len(forks)
         self._f_lo = np.array([f.lo for f in forks], np.int64)
         self._f_src = np.array([f.src for f in forks], np.int64)
@@ -252,12 +280,10 @@ class PlaybackGraph:
             if F else np.zeros(0, np.int64)
         )
 
-        self.alive = self._alive()
-        self.alive_list = self.alive.tolist()
-        self._wrap_target()
-        self.idle = self._idle_table()
-
-        # Actions and their usable occurrences.
+    def _action_tables(self, asset) -> None:
+        """The actions, their occurrences inside the graph, and per action the way to it from
+        every node (``plan``, ``dist``); the way to a mirrored join (``turn_plan``)."""
+        n, seg_id = self.n, self._seg_id
         self.actions: tuple[str, ...] = tuple(asset.actions)
         tables = len(self.actions) + bool(self.mirror_at)  # one planning table per action, one for turning
         if tables * n > MAX_ACTION_FRAMES:
@@ -298,15 +324,6 @@ class PlaybackGraph:
         #: the ones ``perform`` accepts (a user interface offers these).
         self.performable: tuple[str, ...] = tuple(
             name for name, occ in zip(self.actions, self.occurrences) if occ)
-
-        costs = self._f_cost[self._f_cost > 0]
-        self.default_sigma = float(np.median(costs)) if costs.size else 1.0
-        self._random_tables: dict[float, tuple[list, list]] = {}
-        self._steady: dict[int, list[int]] = {}
-        self._lock = threading.Lock()
-        self.fingerprint = self._fingerprint(asset)
-
-    # -- construction ---------------------------------------------------------
 
     def _fingerprint(self, asset) -> int:
         """A CRC-32 of what playback depends on, to match snapshots to assets."""
@@ -464,11 +481,19 @@ class PlaybackGraph:
         dist : ndarray of float
             ``D``, with ``inf`` where unreachable.
         """
-        n, k = self.n, self.k
+        n = self.n
         idx = np.arange(n, dtype=np.float64)
         is_start = np.zeros(n, bool)
         is_start[starts] = True
-        arrive = np.where(is_start, idx, np.inf)
+        within, off = self._within_morph(starts, blocked)
+        D = self._relax(np.where(is_start, idx, np.inf), within, off)
+        return self._choose(D, within, off, is_start)
+
+    def _within_morph(self, starts: np.ndarray, blocked: np.ndarray | None) -> tuple[np.ndarray, np.ndarray]:
+        """Per fork: ``j + 1`` where its morph's b stream reaches one of ``starts`` at morph frame
+        ``j`` (inf where it reaches none), and what a blocked fork adds to its value (inf; 0 for
+        the others), already added to the first."""
+        k = self.k
         F = len(self.forks)
         within = np.full(F, np.inf)
         if F and len(starts):
@@ -482,6 +507,14 @@ class PlaybackGraph:
             within[ok] = j[ok] + 1
         off = np.zeros(F) if blocked is None else np.where(blocked, np.inf, 0.0)  # added to a blocked V
         within += off
+        return within, off
+
+    def _relax(self, arrive: np.ndarray, within: np.ndarray, off: np.ndarray) -> np.ndarray:
+        """``D`` of :meth:`_plan_table`, by relaxing until nothing changes (``arrive``: a start's
+        own index, inf elsewhere)."""
+        n, k = self.n, self.k
+        idx = np.arange(n, dtype=np.float64)
+        F = len(self.forks)
         has_within = np.isfinite(within)
         D = np.full(n, np.inf)
         # Each pass recomputes only the segments holding a node that launches a fork
@@ -548,6 +581,15 @@ class PlaybackGraph:
                 todo = np.flatnonzero(dirty).tolist()
             else:
                 todo = np.unique(hit).tolist()
+        return D
+
+    def _choose(self, D: np.ndarray, within: np.ndarray, off: np.ndarray,
+                is_start: np.ndarray) -> tuple[list[int], np.ndarray]:
+        """Per node, continuing or the fork to launch on the shortest way (ties: continuing, the
+        cheaper fork, the lower id), from ``D``; and ``D`` made read-only, inf outside the graph."""
+        n, k = self.n, self.k
+        F = len(self.forks)
+        has_within = np.isfinite(within)
         V = np.where(has_within, within, k + D[self._f_land] + off) if F else within
         cont = np.full(n, np.inf)
         for s, e in self.segments:

@@ -341,7 +341,7 @@ class PersonMatter:
     refine: str = "guided"  # or "none": the model's output scaled up, for comparison
     steady: bool = True  # hold the crop and blend still pixels with the last frame
     guide_scale: int = GUIDE_SCALE  # the guided filter's coefficients at 1/guide_scale of the size
-    lower: bool = True  # a second pass on a crop around the legs and feet (bake/lower_body.py)
+    lower: bool = False  # a closer look at the legs and feet (bake/lower_body.py): a third model pass, off by default for its cost
     pockets: bool = True  # background pockets inside the outline cut by colour (bake/pockets.py)
     _lower: object = field(default=None, repr=False)
     _crop: Crop | None = field(default=None, repr=False)

@@ -26,7 +26,7 @@ class PersonScorer(Scorer):
                    "around the person; guided-filter edge at source resolution)")
 
     def __init__(self, person: str | None = None, refine: str = "guided", steady: bool = True,
-                 lower: bool = True, pockets: bool = True):
+                 lower: bool = False, pockets: bool = True):
         self.choose = parse_person(person)
         self.refine, self.steady = refine, steady
         self.lower, self.pockets = lower, pockets  # the legs' closer look, the pockets' cut (docs/baking.md)

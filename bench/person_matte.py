@@ -335,9 +335,9 @@ def scale_table(quick: bool) -> None:
 
 FEET_DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "feet"
 FEET_VARIANTS = (("whole-body pass only (before)", dict(lower=False, pockets=False)),
-                 ("+ pocket cut", dict(lower=False, pockets=True)),
+                 ("+ pocket cut (default)", dict(lower=False, pockets=True)),
                  ("+ lower-body pass", dict(lower=True, pockets=False)),
-                 ("+ lower-body pass + pocket cut (default)", dict(lower=True, pockets=True)))
+                 ("+ lower-body pass + pocket cut", dict(lower=True, pockets=True)))
 FEET_CLIPS = (("lateral_raise.mp4", None), ("walk_wall.mp4", None), ("kth_boxing.avi", None),
               ("group_exercise.avi", "135,60,100,228"))
 POSE_STEP = 4  # the mattes are made on every fourth frame (and the drawn ones), the skeleton on those
@@ -391,8 +391,8 @@ def _feet_figures(alphas, poses, heights, truths):
 
 def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict]:
     """The default clean-up's alpha (and its box) with a PersonScorer of ``kw``, streamed over the
-    frames ``keep`` alone, in order (a quarter of the frames: the steadying sees larger steps than in
-    a bake, which leaves the feet's figures as they are and the benchmark four times faster)."""
+    frames ``keep`` alone, in order: about a quarter of the frames, so the steady crop and the
+    still-pixel blend see steps four times larger than in a bake (the benchmark is four times faster)."""
     alphas, boxes, previous = {}, {}, None
     order = sorted(keep)
     picked = (f for i, f in enumerate(footage) if i in keep)
@@ -497,34 +497,39 @@ def feet_generated_table(quick: bool) -> None:
 
 
 def feet_speed_table(quick: bool) -> None:
-    """The matte's frame rate at 640x360 with and without the closer look and the pocket cut: the
-    scorer's two threads and the clean-up, as the bake's segment stage runs them (no decoding: the
-    frames are in memory), alternated, best of three (the machine is shared)."""
+    """The matte's cost at 640x360 with and without the closer look and the pocket cut: the scorer's
+    two threads and the clean-up, as the bake's segment stage runs them (no decoding: the frames are
+    in memory), alternated, best of three. Beside the wall-clock rate, the CPU time a frame takes
+    over all the process's threads, which a machine shared with other work disturbs less."""
     import time
 
-    print("\n== 8. speed at 640x360: the learned matte's stream and clean-up, frames/s (best of 3, alternated)")
-    clips = [("generated 640x360, textured, seed 7", list(generate(n_frames=240, size=(640, 360), seed=7,
+    print("\n== 8. speed at 640x360: the learned matte's stream and clean-up (best of 3, alternated):"
+          " frames/s by the wall clock, and CPU ms a frame over all threads")
+    clips = [("generated 640x360, textured, seed 7", list(generate(n_frames=150, size=(640, 360), seed=7,
                                                                      background="textured")))]
     real = SHARED / "footage" / "lateral_raise.mp4"
     if real.exists():
         clips.append(("lateral_raise.mp4 scaled to 640x360",
                       [cv2.resize(f[..., :3], (640, 360), interpolation=cv2.INTER_AREA)
-                       for f in open_footage(str(real), end=240)]))
-    print(f"  {'clip':40s} " + " ".join(f"{label[:30]:>31s}" for label, _ in FEET_VARIANTS))
+                       for f in open_footage(str(real), end=150)]))
+    print(f"  {'clip':38s} {'matte':42s} {'frames/s':>9s} {'CPU ms/frame':>13s}")
     for label, frames in clips[:1] if quick else clips:
-        best = {name: 0.0 for name, _ in FEET_VARIANTS}
+        rate = {name: 0.0 for name, _ in FEET_VARIANTS}
+        cpu = {name: float("inf") for name, _ in FEET_VARIANTS}
         for _ in range(3):
             for name, kw in FEET_VARIANTS:
                 scorer = PersonScorer(**kw)
                 scorer.prepare()
-                t = time.perf_counter()
+                t, c = time.perf_counter(), time.process_time()
                 previous = None
                 for frame, score in scorer.stream(iter(frames)):
                     m = clean_mask(score, SETTINGS, previous)
                     if m.bbox is not None:
                         previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
-                best[name] = max(best[name], len(frames) / (time.perf_counter() - t))
-        print(f"  {label:40s} " + " ".join(f"{best[name]:31.1f}" for name, _ in FEET_VARIANTS), flush=True)
+                rate[name] = max(rate[name], len(frames) / (time.perf_counter() - t))
+                cpu[name] = min(cpu[name], (time.process_time() - c) / len(frames) * 1e3)
+        for name, _ in FEET_VARIANTS:
+            print(f"  {label:38s} {name:42s} {rate[name]:9.1f} {cpu[name]:13.1f}", flush=True)
 
 
 def main() -> int:

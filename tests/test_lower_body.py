@@ -161,11 +161,13 @@ def test_a_close_look_that_keeps_the_person_takes_away_what_it_is_sure_of():
     assert not out[:20].any()
 
 
-def test_the_learned_matte_looks_closer_and_cuts_pockets_by_default():
+def test_the_learned_matte_cuts_pockets_by_default_and_looks_closer_when_asked():
     scorer = PersonScorer()
     scorer.prepare()
-    assert scorer.matter._lower is not None and isinstance(scorer.matter._lower, LowerBodyPass)
-    assert scorer.matter.pockets == PersonMatter(Model()).pockets
+    assert scorer.matter.pockets and scorer.matter._lower is None
+    closer = PersonScorer(lower=True)
+    closer.prepare()
+    assert isinstance(closer.matter._lower, LowerBodyPass)
 
 
 @pytest.mark.parametrize("clip,shape", [("lateral_raise.mp4", (720, 1280)), ("walk_wall.mp4", (720, 1280)),

@@ -168,8 +168,259 @@ def _name_actions(motifs: list[FoundMotif], names: dict[str, int], rest: FoundMo
     return out
 
 
+@dataclass
+class _Input:
+    """What the bake reads: the footage, its search window and its segmentation, prepared."""
+
+    footage: object  # the opened footage (open_footage)
+    m: int  # the motif window the footage must hold twice
+    scorer: PersonScorer  # the segmentation, prepared on the footage
+    settings: SegmentSettings
+
+
+@dataclass
+class _Frames:
+    """The per-frame pass's output: every frame segmented, cropped and written."""
+
+    got: object  # frame_pass's result (features, silhouettes, anchors, poses, samples, ...)
+    n: int  # frames
+    features: dict[str, np.ndarray]  # the per-frame features table
+    landmarks: np.ndarray | None  # (n, 33, 3), with --pose
+    check: MatteCheck
+
+
+@dataclass
+class _Motifs:
+    """The motif search and what it ran on."""
+
+    signal: str  # the signal used (with "+travel" where the travel channel joined it)
+    height: float  # the person's median height, source pixels
+    anchors: np.ndarray  # (n, 4) centroid and feet, grounded
+    motion: np.ndarray  # (n, 2) root motion
+    series: np.ndarray  # the standardized motif signal
+    valid: np.ndarray  # (n,) bool: the frames the search and the graph use
+    disc: object  # discover's result: motifs, m, R, rest, ...
+
+
+@dataclass
+class _Joins:
+    """The actions and the transitions kept in the playable graph."""
+
+    actions: list[Action]
+    silhouettes: np.ndarray  # (n, D)
+    forks: list[Transition]
+    comparisons: int
+    graph: object  # prune's result: segments, kept, unreachable
+
+
+def _check_output(out: Path, opts: BakeOptions) -> None:
+    if out.is_dir():
+        raise BakeError(f"output {out} is a folder; give a file name such as {out / 'actor.ptex'}")
+    if not out.parent.exists():
+        raise BakeError(f"the output folder {out.parent} does not exist")
+    if not out.parent.is_dir():
+        raise BakeError(f"cannot write {out}: {out.parent} is a file, not a folder")
+    if opts.report:
+        from .report import check_report
+
+        check_report(opts.report)  # fail before the work, not after it
+
+
+def _open_input(footage, opts: BakeOptions) -> _Input:
+    """The footage opened (long enough for two motif windows) and its segmentation prepared."""
+    roi = Roi.parse(opts.roi) if opts.roi else None
+    fp = open_footage(footage, start=opts.start, end=opts.end, roi=roi, fps=opts.fps)
+    if opts.motif_length is None:
+        m = max(4, round(fp.fps * 4 / 3))
+    elif opts.motif_length == "auto":
+        m = max(4, round(fp.fps * AUTO_LENGTHS[0]))  # the shortest candidate window must fit
+    else:
+        m = opts.motif_length
+    if len(fp) < 2 * m:
+        raise BakeError(
+            f"the footage has {len(fp)} frames, fewer than two motif lengths (2 x {m}); "
+            "use a shorter --motif-length or more footage"
+        )
+    background = None
+    if opts.background:
+        background = _read_image(opts.background, "background image")
+        if roi is not None:
+            background = background[roi.y : roi.y + roi.h, roi.x : roi.x + roi.w]
+    matte = open_footage(opts.matte, start=opts.start, end=opts.end, roi=roi) if opts.matte else None
+    settings = SegmentSettings()
+    scorer = make_scorer(opts.segment, fp, background=background, color=opts.color, matte=matte,
+                         settings=settings, person=opts.person)
+    scorer.prepare(fp)
+    return _Input(fp, m, scorer, settings)
+
+
+def _segment_frames(inp: _Input, opts: BakeOptions, writer, executor, msgs: list[str]) -> _Frames:
+    """The per-frame pass (segmentation, crops written to ``writer``, features) and the matte check."""
+    fp, scorer = inp.footage, inp.scorer
+    bar = _progress(None, len(fp), "segment", opts.progress)
+    try:
+        got = frame_pass(fp, scorer, inp.settings, pad=opts.pad, pose=opts.pose, encoding=writer.encoding,
+                         quality=writer.quality, picks=sample_indices(len(fp)), executor=executor,
+                         workers=local_workers(opts.workers),
+                         progress=bar.update if bar is not None else None, write=writer.add_encoded)
+    finally:
+        if bar is not None:
+            bar.close()
+    n = len(got.features)
+    if n == 0:
+        raise BakeError(f"{fp.source} yielded no frames in the range {fp.start}..{fp.end}")
+    features = features_table(got.features)
+    valid = np.isfinite(features["aspect"])
+    if not valid.any():
+        raise BakeError(
+            f"no person was found in any frame by {scorer.description}; try another --segment "
+            "mode, a --background plate, or a --roi around the person"
+        )
+    msgs.extend(scorer.notes(got.stats))
+    landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
+    check = _check_matte(got.samples, features, scorer, opts, inp.settings)
+    msgs.extend(check.problems)
+    return _Frames(got, n, features, landmarks, check)
+
+
+def _signal(fr: _Frames, fps: float, opts: BakeOptions, msgs: list[str]) -> tuple[str, np.ndarray | None]:
+    """The signal the motif search runs on (``--signal auto`` decided) and the pose channels, if used."""
+    pose_signal, signal = None, opts.signal
+    if opts.pose and signal in ("pose", "auto"):
+        pose_signal, found = pose_channels(fr.landmarks, fps)
+        share = found[np.isfinite(fr.features["aspect"])].mean()
+        if signal == "auto":
+            signal = "pose" if share >= AUTO_POSE_SHARE else "multi"
+            msgs.append(f"--signal auto used the {'skeleton' if signal == 'pose' else 'box features'}: "
+                        f"a skeleton was found in {share:.0%} of the frames with a person")
+        elif share < POSE_SIGNAL_SHARE:
+            raise BakeError(
+                f"the skeleton was found in only {share:.0%} of the frames with a person, too few to "
+                "drive the motif search: bake with --signal aspect (or multi)")
+    elif signal == "auto":
+        signal = "multi"  # no skeleton baked
+    return signal, pose_signal
+
+
+def _find_motifs(inp: _Input, fr: _Frames, opts: BakeOptions, msgs: list[str]) -> _Motifs:
+    """The motif signal (with root motion's travel), the frames it may use, and the search."""
+    fp, features, n = inp.footage, fr.features, fr.n
+    signal, pose_signal = _signal(fr, fp.fps, opts, msgs)
+    height = float(np.nanmedian(features["bbox_h"]))
+    anchors = ground_anchors(np.asarray(fr.got.anchors, np.float64).reshape(n, 4), fp.fps)
+    motion = root_motion(np.asarray(fr.got.soles, np.float64), anchors[:, 2], anchors[:, 3], height, fp.fps)
+    # the aspect signal stays the paper's one channel
+    travel = travel_channel(motion[:, 0], height, fp.fps) if signal != "aspect" else None
+    series, valid = motif_signal(features, signal, pose_signal, travel)
+    if travel is not None:
+        signal += "+travel"
+    cut = cut_by_frame_edge(features, fp.size)
+    if cut.any() and cut[valid].mean() < 0.5:
+        # Half in view is no sprite frame (and its box is not the person's):
+        # such frames stay in the asset but out of the search and the graph.
+        valid = valid & ~cut
+        msgs.append(f"{int(cut.sum())} frames where the person is cut by the frame's edge are left out")
+    disc = discover(series, valid, fp.fps, None if opts.motifs == "auto" else opts.motifs,
+                    motif_length=opts.motif_length, R=opts.range, method=opts.method, seed=opts.seed)
+    m, R = disc.m, disc.R
+    if not disc.actions:
+        if disc.search == "spans":
+            raise BakeError(
+                f"no repeated action was found: of the {len(disc.rest.active_runs(valid))} stretches "
+                f"between returns to the rest pose, none is repeated within range R={R:.3g}. Try a larger "
+                f"--range, or footage where each action is done at least {MIN_OCCURRENCES} times")
+        raise BakeError(
+            f"no repeated action was found: no {m}-frame stretch repeats within range R={R:.3g}. Try a shorter --motif-length, a larger --range, or footage where actions repeat"
+        )
+    if opts.motifs != "auto" and len(disc.actions) < opts.motifs:
+        k = len(disc.actions)
+        msgs.append(
+            f"found {k} action{'s' if k != 1 else ''} of the {opts.motifs} asked for: at range "
+            f"R = {R:.3g} the rest of the footage matches those or is not repeated; a smaller "
+            "--range may separate more"
+        )
+    return _Motifs(signal, height, anchors, motion, series, valid, disc)
+
+
+def _build_joins(fr: _Frames, mo: _Motifs, fps: float, opts: BakeOptions) -> _Joins:
+    """The actions named and every transition of the footage with its morph lines (graph not yet pruned)."""
+    disc, valid, n = mo.disc, mo.valid, fr.n
+    actions = _name_actions(disc.motifs, opts.names, disc.rest_motif)
+    sil = np.stack(fr.got.silhouettes)
+    fr.got.silhouettes.clear()  # held once, as the one (N, D) array
+    ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
+    tally = [0]
+    forks = build_transitions(sil, valid, fr.features, disc.motifs, ends,
+                              opts.exit_window or max(2, disc.m // 4), opts.line_threshold * mo.height, tally,
+                              fr.landmarks, fps, mo.anchors[:, 2], mo.anchors[:, 3], opts.join_overlap)
+    return _Joins(actions, sil, forks, tally[0], None)
+
+
+def _prune_joins(joins: _Joins, mo: _Motifs, opts: BakeOptions, msgs: list[str]) -> _Joins:
+    """The playable graph: the transitions it keeps, and the actions left unreachable said."""
+    occ_by_name = {a.name: list(a.occurrences) for a in joins.actions}
+    graph = prune(mo.valid, [(f.src, f.dst) for f in joins.forks], occ_by_name)
+    if not graph.segments:
+        raise BakeError(
+            "the footage and its transitions form no loop that playback could follow forever; "
+            "try more --motifs or a longer clip"
+        )
+    for name in graph.unreachable:
+        msgs.append(f"action {name} cannot be reached from every state and left again"
+                    + (f": no join between frames overlapping at least {opts.join_overlap:g} at the feet "
+                       "leads into it and out (a lower --join-overlap makes more joins, some of them "
+                       "between unlike poses)" if opts.join_overlap > 0 else ""))
+    return _Joins(joins.actions, joins.silhouettes, [joins.forks[i] for i in graph.kept], joins.comparisons, graph)
+
+
+def _flows(joins: _Joins, placement: np.ndarray, anchors: np.ndarray, writer, opts: BakeOptions):
+    """The morph flows of the kept joins' steps (bake/join_flow.py), or None without ``join_flow``."""
+    if not opts.join_flow:
+        return None
+    pairs = step_pairs(joins.forks, joins.graph.segments)
+    bar = _progress(None, len(pairs), "flows", opts.progress)
+    try:
+        return morph_flows(pairs, lambda i: PlacedFrame(writer.read_frame(i), int(placement[i, 0]),
+                                                        int(placement[i, 1]), float(anchors[i, 2]),
+                                                        float(anchors[i, 3])),
+                           progress=bar.update if bar is not None else None,
+                           workers=local_workers(opts.workers))
+    finally:
+        if bar is not None:
+            bar.close()
+
+
+def _header(inp: _Input, fr: _Frames, mo: _Motifs, joins: _Joins, placement: np.ndarray, flows,
+            opts: BakeOptions) -> dict:
+    """The asset's header, as the writer takes it."""
+    fp, disc = inp.footage, mo.disc
+    return {
+        "fps": fp.fps,
+        "source_size": list(fp.size),
+        "source_start": fp.start,
+        "placement": placement,
+        "anchors": mo.anchors,
+        "root_motion": mo.motion,
+        "features": fr.features,
+        **({"pose": {"landmarks": fr.landmarks,
+                     "presence": np.array([p.presence for p in fr.got.poses], np.float32)}}
+           if opts.pose else {}),
+        "actions": joins.actions,
+        "motifs": [m.as_motif() for m in disc.motifs],
+        "transitions": joins.forks,
+        **({"morph_flows": flows} if flows is not None else {}),
+        "graph": {"segments": [list(s) for s in joins.graph.segments]},
+        "bake": {**opts.settings(), "motif_length": disc.m, "range": disc.R, "signal_used": mo.signal,
+                 "search": disc.search,
+                 "segmentation": inp.scorer.description},
+    }
+
+
 def bake(footage, out, *, executor=None, **options) -> BakeResult:
     """Bake footage of a person into an asset file.
+
+    Its stages read and return typed values: :class:`_Input` (the footage and its segmentation),
+    :class:`_Frames` (the per-frame pass), :class:`_Motifs`, :class:`_Joins`; then the flows.
 
     Parameters
     ----------
@@ -199,41 +450,10 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         raise BakeError(f"unknown bake option: {exc}") from None
     opts.check()
     out = Path(out)
-    if out.is_dir():
-        raise BakeError(f"output {out} is a folder; give a file name such as {out / 'actor.ptex'}")
-    if not out.parent.exists():
-        raise BakeError(f"the output folder {out.parent} does not exist")
-    if not out.parent.is_dir():
-        raise BakeError(f"cannot write {out}: {out.parent} is a file, not a folder")
-    if opts.report:
-        from .report import check_report
-
-        check_report(opts.report)  # fail before the work, not after it
+    _check_output(out, opts)
     timings: dict[str, float] = {}
     t0 = time.perf_counter()
-    roi = Roi.parse(opts.roi) if opts.roi else None
-    fp = open_footage(footage, start=opts.start, end=opts.end, roi=roi, fps=opts.fps)
-    if opts.motif_length is None:
-        m = max(4, round(fp.fps * 4 / 3))
-    elif opts.motif_length == "auto":
-        m = max(4, round(fp.fps * AUTO_LENGTHS[0]))  # the shortest candidate window must fit
-    else:
-        m = opts.motif_length
-    if len(fp) < 2 * m:
-        raise BakeError(
-            f"the footage has {len(fp)} frames, fewer than two motif lengths (2 x {m}); "
-            "use a shorter --motif-length or more footage"
-        )
-    background = None
-    if opts.background:
-        background = _read_image(opts.background, "background image")
-        if roi is not None:
-            background = background[roi.y : roi.y + roi.h, roi.x : roi.x + roi.w]
-    matte = open_footage(opts.matte, start=opts.start, end=opts.end, roi=roi) if opts.matte else None
-    settings = SegmentSettings()
-    scorer = make_scorer(opts.segment, fp, background=background, color=opts.color, matte=matte,
-                         settings=settings, person=opts.person)
-    scorer.prepare(fp)
+    inp = _open_input(footage, opts)
     timings["prepare"] = time.perf_counter() - t0
 
     msgs: list[str] = []
@@ -246,167 +466,48 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         raise BakeError(str(exc)) from None
     with writer:
         t = time.perf_counter()
-        bar = _progress(None, len(fp), "segment", opts.progress)
-        try:
-            got = frame_pass(fp, scorer, settings, pad=opts.pad, pose=opts.pose, encoding=writer.encoding,
-                             quality=writer.quality, picks=sample_indices(len(fp)), executor=executor,
-                             workers=local_workers(opts.workers),
-                             progress=bar.update if bar is not None else None, write=writer.add_encoded)
-        finally:
-            if bar is not None:
-                bar.close()
-        n = len(got.features)
-        if n == 0:
-            raise BakeError(f"{fp.source} yielded no frames in the range {fp.start}..{fp.end}")
-        features = features_table(got.features)
-        valid = np.isfinite(features["aspect"])
-        if not valid.any():
-            raise BakeError(
-                f"no person was found in any frame by {scorer.description}; try another --segment "
-                "mode, a --background plate, or a --roi around the person"
-            )
-        msgs.extend(scorer.notes(got.stats))
-        landmarks = np.stack([p.landmarks for p in got.poses]) if opts.pose else None
-        check = _check_matte(got.samples, features, scorer, opts, settings)
-        msgs.extend(check.problems)
+        fr = _segment_frames(inp, opts, writer, executor, msgs)
         timings["segment"] = time.perf_counter() - t
-
         t = time.perf_counter()
-        pose_signal, signal = None, opts.signal
-        if opts.pose and signal in ("pose", "auto"):
-            pose_signal, found = pose_channels(landmarks, fp.fps)
-            share = found[np.isfinite(features["aspect"])].mean()
-            if signal == "auto":
-                signal = "pose" if share >= AUTO_POSE_SHARE else "multi"
-                msgs.append(f"--signal auto used the {'skeleton' if signal == 'pose' else 'box features'}: "
-                            f"a skeleton was found in {share:.0%} of the frames with a person")
-            elif share < POSE_SIGNAL_SHARE:
-                raise BakeError(
-                    f"the skeleton was found in only {share:.0%} of the frames with a person, too few to "
-                    "drive the motif search: bake with --signal aspect (or multi)")
-        elif signal == "auto":
-            signal = "multi"  # no skeleton baked
-        height = float(np.nanmedian(features["bbox_h"]))
-        anchors = ground_anchors(np.asarray(got.anchors, np.float64).reshape(n, 4), fp.fps)
-        motion = root_motion(np.asarray(got.soles, np.float64), anchors[:, 2], anchors[:, 3], height, fp.fps)
-        # the aspect signal stays the paper's one channel
-        travel = travel_channel(motion[:, 0], height, fp.fps) if signal != "aspect" else None
-        series, valid = motif_signal(features, signal, pose_signal, travel)
-        if travel is not None:
-            signal += "+travel"
-        cut = cut_by_frame_edge(features, fp.size)
-        if cut.any() and cut[valid].mean() < 0.5:
-            # Half in view is no sprite frame (and its box is not the person's):
-            # such frames stay in the asset but out of the search and the graph.
-            valid = valid & ~cut
-            msgs.append(f"{int(cut.sum())} frames where the person is cut by the frame's edge are left out")
-        disc = discover(series, valid, fp.fps, None if opts.motifs == "auto" else opts.motifs,
-                        motif_length=opts.motif_length, R=opts.range, method=opts.method, seed=opts.seed)
-        motifs, m, R, tried = disc.motifs, disc.m, disc.R, disc.tried
-        action_motifs = disc.actions
-        if not action_motifs:
-            if disc.search == "spans":
-                raise BakeError(
-                    f"no repeated action was found: of the {len(disc.rest.active_runs(valid))} stretches "
-                    f"between returns to the rest pose, none is repeated within range R={R:.3g}. Try a larger "
-                    f"--range, or footage where each action is done at least {MIN_OCCURRENCES} times")
-            raise BakeError(
-                f"no repeated action was found: no {m}-frame stretch repeats within range R={R:.3g}. Try a shorter --motif-length, a larger --range, or footage where actions repeat"
-            )
-        if opts.motifs != "auto" and len(action_motifs) < opts.motifs:
-            k = len(action_motifs)
-            msgs.append(
-                f"found {k} action{'s' if k != 1 else ''} of the {opts.motifs} asked for: at range "
-                f"R = {R:.3g} the rest of the footage matches those or is not repeated; a smaller "
-                "--range may separate more"
-            )
+        mo = _find_motifs(inp, fr, opts, msgs)
         timings["motifs"] = time.perf_counter() - t
-
         t = time.perf_counter()
-        actions = _name_actions(motifs, opts.names, disc.rest_motif)
-        sil = np.stack(got.silhouettes)
-        got.silhouettes.clear()  # held once, as the one (N, D) array
-        ends = [int(i) for i in np.flatnonzero(valid[:-1] & ~valid[1:]) + 1] + [n]
-        tally = [0]
-        forks = build_transitions(sil, valid, features, motifs, ends,
-                                  opts.exit_window or max(2, m // 4), opts.line_threshold * height, tally,
-                                  landmarks, fp.fps, anchors[:, 2], anchors[:, 3], opts.join_overlap)
-        comparisons = tally[0]
+        joins = _build_joins(fr, mo, inp.footage.fps, opts)
         timings["transitions"] = time.perf_counter() - t
-
         t = time.perf_counter()
-        occ_by_name = {a.name: list(a.occurrences) for a in actions}
-        graph = prune(valid, [(f.src, f.dst) for f in forks], occ_by_name)
-        if not graph.segments:
-            raise BakeError(
-                "the footage and its transitions form no loop that playback could follow forever; "
-                "try more --motifs or a longer clip"
-            )
-        forks = [forks[i] for i in graph.kept]
-        for name in graph.unreachable:
-            msgs.append(f"action {name} cannot be reached from every state and left again"
-                        + (f": no join between frames overlapping at least {opts.join_overlap:g} at the feet "
-                           "leads into it and out (a lower --join-overlap makes more joins, some of them "
-                           "between unlike poses)" if opts.join_overlap > 0 else ""))
+        joins = _prune_joins(joins, mo, opts, msgs)
         timings["graph"] = time.perf_counter() - t
-
         t = time.perf_counter()
-        placement = np.asarray(got.placement, np.int32).reshape(n, 4)
-        flows = None
-        if opts.join_flow:
-            pairs = step_pairs(forks, graph.segments)
-            bar = _progress(None, len(pairs), "flows", opts.progress)
-            try:
-                flows = morph_flows(pairs, lambda i: PlacedFrame(writer.read_frame(i), int(placement[i, 0]),
-                                                                 int(placement[i, 1]), float(anchors[i, 2]),
-                                                                 float(anchors[i, 3])),
-                                    progress=bar.update if bar is not None else None,
-                                    workers=local_workers(opts.workers))
-            finally:
-                if bar is not None:
-                    bar.close()
+        placement = np.asarray(fr.got.placement, np.int32).reshape(fr.n, 4)
+        flows = _flows(joins, placement, mo.anchors, writer, opts)
         timings["flows"] = time.perf_counter() - t
-
         t = time.perf_counter()
-        header = {
-            "fps": fp.fps,
-            "source_size": list(fp.size),
-            "source_start": fp.start,
-            "placement": placement,
-            "anchors": anchors,
-            "root_motion": motion,
-            "features": features,
-            **({"pose": {"landmarks": landmarks,
-                         "presence": np.array([p.presence for p in got.poses], np.float32)}}
-               if opts.pose else {}),
-            "actions": actions,
-            "motifs": [mo.as_motif() for mo in motifs],
-            "transitions": forks,
-            **({"morph_flows": flows} if flows is not None else {}),
-            "graph": {"segments": [list(s) for s in graph.segments]},
-            "bake": {**opts.settings(), "motif_length": m, "range": R, "signal_used": signal,
-                     "search": disc.search,
-                     "segmentation": scorer.description},
-        }
-        path = writer.finish(header)
+        path = writer.finish(_header(inp, fr, mo, joins, placement, flows, opts))
         timings["write"] = time.perf_counter() - t
     timings["total"] = time.perf_counter() - t0
     for msg in msgs:
         warnings.warn(msg, BakeWarning, stacklevel=2)
-    result = BakeResult(
-        path=Path(path), frames=n, fps=fp.fps, segmentation=scorer.description, motif_length=m, range=R,
-        motifs=motifs, actions=[a.name for a in actions], transitions=forks, segments=graph.segments,
-        unreachable=graph.unreachable, join_overlap=opts.join_overlap, timings=timings, warnings=msgs, stochastic=disc.stochastic,
-        comparisons=comparisons, lengths_tried=tried, source_start=fp.start, series=series, valid=valid,
-        silhouettes=sil, segmentation_chosen=scorer.chosen, matte_check=check, rest=disc.rest,
-        search=disc.search)
+    result = _result(Path(path), inp, fr, mo, joins, opts, timings, msgs)
     if opts.report:
         from .report import write_report
 
         t = time.perf_counter()
-        write_report(opts.report, result, got.thumbs, features)
+        write_report(opts.report, result, fr.got.thumbs, fr.features)
         timings["report"] = time.perf_counter() - t
     return result
+
+
+def _result(path: Path, inp: _Input, fr: _Frames, mo: _Motifs, joins: _Joins, opts: BakeOptions,
+            timings: dict[str, float], msgs: list[str]) -> BakeResult:
+    disc, scorer = mo.disc, inp.scorer
+    return BakeResult(
+        path=path, frames=fr.n, fps=inp.footage.fps, segmentation=scorer.description, motif_length=disc.m,
+        range=disc.R, motifs=disc.motifs, actions=[a.name for a in joins.actions], transitions=joins.forks,
+        segments=joins.graph.segments, unreachable=joins.graph.unreachable, join_overlap=opts.join_overlap,
+        timings=timings, warnings=msgs, stochastic=disc.stochastic, comparisons=joins.comparisons,
+        lengths_tried=disc.tried, source_start=inp.footage.start, series=mo.series, valid=mo.valid,
+        silhouettes=joins.silhouettes, segmentation_chosen=scorer.chosen, matte_check=fr.check, rest=disc.rest,
+        search=disc.search)
 
 
 __all__ = ["bake", "BakeResult", "BakeWarning", "FEATURE_NAMES"]

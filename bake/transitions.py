@@ -343,49 +343,20 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
     b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
     cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints, gate=gate)
     computed += cmp.size
-    start_motifs = motifs_by_start(motifs)
-
-    def joins(c: _Comparisons, kind: TransitionKind) -> list[Join]:
-        """From every place playback leaves into every start, pruned: exits, or mirrored joins.
-
-        Every pair's :meth:`_Comparisons.fork` at once, as arrays (the tests'
-        ``find_forks_reference`` makes them one pair at a time)."""
-        rows, cols = [a_ranges[e] for e in leave], [b_ranges[s] for s in starts]
-        f, g, cost, ok = c.pair_table(rows, cols)
-        keep = ok & np.isfinite(cost)
-        into = np.array(starts, np.int64)
-        if kind is EXIT:  # already continuous (a mirrored join may still turn round there)
-            e = np.array(leave, np.int64)[:, None]
-            keep &= ~((into - w <= e) & (e <= into + w))
-        i, j = np.nonzero(keep)  # in row-major order, as the pairs were once visited
-        src = np.array([r[0] for r in rows], np.int64)[i] + f[i, j]
-        dst = np.array([q[0] for q in cols], np.int64)[j] + g[i, j] + 1
-        if kind is EXIT:
-            stay = src + 1 != dst
-        else:
-            stay = np.ones(len(i), bool)
-        if heading is not None:
-            h = heading.astype(np.int64)
-            stay &= ~(h[src] * h[dst] * (-1 if kind is MIRROR else 1) < 0)  # turns_round
-        if c.pd is not None:
-            for k in np.flatnonzero(stay):
-                r0, c0 = c.row_at[rows[i[k]][0]], c.col_at[cols[j[k]][0]]
-                if limbs_apart(c.pd[r0:, c0:], int(f[i[k], j[k]]), int(g[i[k], j[k]])):
-                    stay[k] = False
-        i, j, src, dst = i[stay], j[stay], src[stay], dst[stay]
-        found = [Candidate(Join(a, b, co, -1, kind), s) for a, b, co, s in
-                 zip(src.tolist(), dst.tolist(), cost[i, j].tolist(), into[j].tolist())]
-        return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)
-
-    forks += joins(cmp, EXIT)
+    places = _Places(leave, starts, a_ranges, b_ranges, w, motifs_by_start(motifs))
+    forks += _place_joins(cmp, EXIT, places, heading)
     if mirror:
         mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
                             mirror_cols=True, gate=gate)
         computed += mcmp.size
-        forks += joins(mcmp, MIRROR)
+        forks += _place_joins(mcmp, MIRROR, places, heading)
     if tally is not None:
         tally[0] += computed
-    # One fork per (src, dst, mirrored or not); cheapest kept.
+    return _cheapest_per_pair(forks)
+
+
+def _cheapest_per_pair(forks: list[Join]) -> list[Join]:
+    """One join per (src, dst, mirrored or not), the cheapest; none that only continues the footage."""
     best: dict[tuple[int, int, bool], Join] = {}
     for fk in forks:
         mirrored = fk.kind is MIRROR
@@ -395,6 +366,51 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
         if key not in best or fk.cost < best[key].cost:
             best[key] = fk
     return sorted(best.values(), key=lambda j: (j.src, j.dst, j.kind))
+
+
+class _Places(NamedTuple):
+    """Where exits and mirrored joins leave from and go into (:func:`find_forks`)."""
+
+    leave: list[int]  # frames where playback leaves: occurrence ends and stretch ends
+    starts: list[int]  # the occurrence starts joined into (join_starts)
+    a_ranges: dict[int, tuple[int, int]]  # per place left, the frames searched before it
+    b_ranges: dict[int, tuple[int, int]]  # per start, the frames searched around it
+    window: int  # the exit window
+    start_motifs: dict[int, list[int]]  # motifs_by_start
+
+
+def _place_joins(c: _Comparisons, kind: TransitionKind, places: _Places, heading) -> list[Join]:
+    """From every place playback leaves into every start, pruned: exits, or mirrored joins.
+
+    Every pair's :meth:`_Comparisons.fork` at once, as arrays (the tests'
+    ``find_forks_reference`` makes them one pair at a time)."""
+    leave, starts, a_ranges, b_ranges, w = places.leave, places.starts, places.a_ranges, places.b_ranges, places.window
+    rows, cols = [a_ranges[e] for e in leave], [b_ranges[s] for s in starts]
+    f, g, cost, ok = c.pair_table(rows, cols)
+    keep = ok & np.isfinite(cost)
+    into = np.array(starts, np.int64)
+    if kind is EXIT:  # already continuous (a mirrored join may still turn round there)
+        e = np.array(leave, np.int64)[:, None]
+        keep &= ~((into - w <= e) & (e <= into + w))
+    i, j = np.nonzero(keep)  # in row-major order, as the pairs were once visited
+    src = np.array([r[0] for r in rows], np.int64)[i] + f[i, j]
+    dst = np.array([q[0] for q in cols], np.int64)[j] + g[i, j] + 1
+    if kind is EXIT:
+        stay = src + 1 != dst
+    else:
+        stay = np.ones(len(i), bool)
+    if heading is not None:
+        h = heading.astype(np.int64)
+        stay &= ~(h[src] * h[dst] * (-1 if kind is MIRROR else 1) < 0)  # turns_round
+    if c.pd is not None:
+        for k in np.flatnonzero(stay):
+            r0, c0 = c.row_at[rows[i[k]][0]], c.col_at[cols[j[k]][0]]
+            if limbs_apart(c.pd[r0:, c0:], int(f[i[k], j[k]]), int(g[i[k], j[k]])):
+                stay[k] = False
+    i, j, src, dst = i[stay], j[stay], src[stay], dst[stay]
+    found = [Candidate(Join(a, b, co, -1, kind), s) for a, b, co, s in
+             zip(src.tolist(), dst.tolist(), cost[i, j].tolist(), into[j].tolist())]
+    return prune_exits(found, places.start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)
 
 
 def edge_positions(features: dict[str, np.ndarray]) -> np.ndarray:

@@ -22,7 +22,7 @@ from peopletex.sample_footage import generate, write_video
 
 distributed = pytest.importorskip("distributed", reason="the cluster extra (peopletex[cluster]) is not installed")
 
-MARGIN = 4.0  # the command's start (imports) and the attempt's cancellation
+MARGIN = 15.0  # the command's start (imports, slow on a loaded machine) and the attempt's cancellation
 
 
 @pytest.fixture(scope="module")

@@ -65,6 +65,7 @@ class BakeResult:
     segments: list[tuple[int, int]]  # playable frame ranges, end exclusive
     unreachable: list[str]  # actions with an occurrence outside the playable part
     join_overlap: float = 0.0  # the join gate the transitions were made under (0: none)
+    morph_flows: int = 0  # pairs of frames with a baked optical flow (0: none, or join_flow off)
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
     warnings: list[str] = field(default_factory=list)  # the messages also raised as BakeWarning
     stochastic: dict | None = None  # rounds, iterations, exact motifs recovered
@@ -488,6 +489,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
     for msg in msgs:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = _result(Path(path), inp, fr, mo, joins, opts, timings, msgs)
+    result.morph_flows = len(flows) if flows is not None else 0
     if opts.report:
         from .report import write_report
 

@@ -158,6 +158,9 @@ def _bake_options(p: argparse.ArgumentParser) -> None:
                    help="the least overlap of two frames' people, placed at their feet, that a join may "
                    f"connect (default {d.join_overlap:g}; 0 joins any pair, as the paper does). Where it "
                    "leaves an action unreachable, the bake says which")
+    g.add_argument("--no-join-flow", dest="join_flow", action="store_false", default=d.join_flow,
+                   help="bake no optical flow for the morph steps (smaller asset, faster bake): every morph "
+                   "is then drawn along its feature lines (docs/joins.md)")
     g = p.add_argument_group("input and segmentation")
     g.add_argument("--segment", default=d.segment,
                    choices=MODES,

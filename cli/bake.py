@@ -36,6 +36,7 @@ def bake_options(args: argparse.Namespace) -> dict:
         background=args.background, color=args.color, person=args.person, pose=args.pose, matte=args.matte,
         start=args.start, end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
         progress=not args.quiet and sys.stderr.isatty(), workers=args.workers, join_overlap=args.join_overlap,
+        join_flow=args.join_flow,
     )
 
 
@@ -341,6 +342,8 @@ def summary(result) -> str:
     lines.append("transitions: " + (", ".join(f"{v} {k}" for k, v in sorted(kinds.items())) or "none")
                  + (f" (none between people overlapping under {gate:.2f} at the feet)" if gate > 0 else
                     " (no join gate)"))
+    lines.append(f"morph flows: {result.morph_flows} pairs of frames" if result.morph_flows else
+                 "morph flows: none (every morph is drawn along its lines)")
     if result.unreachable:
         lines.append("unreachable actions (no join alike enough leads into them and out again): "
                      + ", ".join(result.unreachable))

@@ -303,3 +303,17 @@ def test_the_flows_are_the_same_found_on_one_thread_or_several(baked_pair):
         one, two = morph_flows(pairs, frame, workers=1), morph_flows(pairs, frame, workers=3)
         assert one.grids.tobytes() == two.grids.tobytes() and one.boxes.tobytes() == two.boxes.tobytes()
         assert one.grids.tobytes() == want.grids[:40].tobytes()
+
+
+def test_the_command_line_bakes_flows_unless_told_not_to(baked_pair):
+    from peopletex.cli import build_parser
+    from peopletex.cli.bake import bake_options, summary
+
+    parse = build_parser().parse_args
+    assert bake_options(parse(["bake", "clip.mp4", "-o", "a.ptex"]))["join_flow"] is True
+    assert bake_options(parse(["bake", "clip.mp4", "-o", "a.ptex", "--no-join-flow"]))["join_flow"] is False
+    with_flows, without = baked_pair
+    with peopletex.load(with_flows.path) as asset:
+        assert with_flows.morph_flows == len(asset.morph_flows) > 0
+    assert f"morph flows: {with_flows.morph_flows} pairs of frames" in summary(with_flows)
+    assert "morph flows: none" in summary(without)

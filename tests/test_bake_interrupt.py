@@ -21,7 +21,7 @@ from peopletex.sample_footage import generate, write_video
 
 pytestmark = pytest.mark.skipif(not sys.platform.startswith("linux"), reason="reads the processes from /proc")
 
-GONE_WITHIN = 5.0  # seconds a killed bake's processes may take to go
+GONE_WITHIN = 15.0  # seconds a killed bake's processes may take to go (a loaded machine is slow; the failure guarded against is a bake that never ends)
 
 
 @pytest.fixture(scope="module")

@@ -58,6 +58,7 @@ from .values import (
     Placement,
     PoseTrack,
     Transition,
+    TransitionKind,
 )
 from .writer import AssetWriter
 
@@ -73,6 +74,7 @@ __all__ = [
     "Motif",
     "Action",
     "Transition",
+    "TransitionKind",
     "Placement",
     "MorphFlows",
     "PoseTrack",

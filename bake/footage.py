@@ -22,6 +22,8 @@ from ..errors import BakeError
 from .stages import run_ahead
 
 IMAGE_SUFFIXES = (".png", ".jpg", ".jpeg", ".bmp", ".tif", ".tiff", ".webp")
+DEFAULT_FPS = 30.0
+"""The frame rate of an image sequence given none, and of a video whose own is missing or nonsense."""
 
 # FFmpeg's own log lines ("moov atom not found") would print before the bake's one-line
 # error; its level is read when OpenCV first opens a video. A user's own setting wins.
@@ -277,7 +279,7 @@ def _count_video_frames(path: str) -> tuple[int, float, tuple[int, int]]:
     finally:
         cap.release()
     if not (MIN_FPS <= fps <= MAX_FPS):
-        fps = 30.0  # missing or nonsense metadata
+        fps = DEFAULT_FPS  # missing or nonsense metadata
     return count, float(fps), (w, h)
 
 
@@ -327,7 +329,7 @@ def open_footage(
         if first is None:
             raise BakeError(f"cannot read image {images[0]}: not an image OpenCV can decode")
         first = _to_bgr_or_bgra(first, images[0])
-        count, rate, size = len(images), 30.0 if fps is None else fps, (first.shape[1], first.shape[0])
+        count, rate, size = len(images), DEFAULT_FPS if fps is None else fps, (first.shape[1], first.shape[0])
         has_alpha = first.ndim == 3 and first.shape[2] == 4
         reader = _image_reader(images)
         reader_at = _image_reader_at(images)

@@ -142,6 +142,7 @@ def _bake_motif_options(g, d) -> None:
 def _bake_options(p: argparse.ArgumentParser) -> None:
     """The bake parser's options: every default, choice list and number in a help text is read
     from the baker's definitions (bake/options.py, and the modules whose constants they are)."""
+    from ..bake.footage import DEFAULT_FPS
     from ..bake.options import BakeOptions
     from ..bake.segment import MODES
 
@@ -181,7 +182,7 @@ def _bake_options(p: argparse.ArgumentParser) -> None:
     g.add_argument("--start", type=int, default=d.start, help=f"first source frame (default {d.start})")
     g.add_argument("--end", type=int, default=d.end, help="source frame to stop before (default: the end)")
     g.add_argument("--roi", default=d.roi, metavar="X,Y,W,H", help="bake only this region of the frame")
-    g.add_argument("--fps", type=float, default=d.fps, help="frame rate of an image sequence (default 30)")
+    g.add_argument("--fps", type=float, default=d.fps, help=f"frame rate of an image sequence (default {DEFAULT_FPS:g})")
     g = p.add_argument_group("where the work runs (the asset is the same byte for byte whichever)")
     g.add_argument("--workers", type=int, default=d.workers, metavar="N",
                    help="processes for the per-frame pass (default: every core; 1: all in this process)")

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 import math
 
-from .events import PathStep
+from .events import VIA_DISSOLVE, PathStep
 from .graph import CONTINUE, PlaybackGraph
 
 __all__ = ["frames_until"]
@@ -61,7 +61,7 @@ def frames_until(graph: PlaybackGraph, a: int, frame: int, morph_step: int, morp
         else:  # UNREACHABLE: the straight dissolve
             dst = g.first_start[a]
             bstart = g.seg_start[dst]
-            steps is None or steps.append(PathStep(p, g.seg_end[p] - 1, dst, None, "dissolve"))
+            steps is None or steps.append(PathStep(p, g.seg_end[p] - 1, dst, None, VIA_DISSOLVE))
         prev = -1
         for j in range(k):
             ticks += 1

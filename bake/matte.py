@@ -217,6 +217,122 @@ def grid_components(grid: np.ndarray, open_r: int, close_r: int):
     return n, labels, stats, centroids
 
 
+@dataclass
+class _Grid:
+    """The components of the thresholded score on every ``f``-th pixel, cleaned at that scale."""
+
+    f: int
+    labels: np.ndarray
+    stats: np.ndarray
+    centroids: np.ndarray
+    candidates: list[int]  # the components of at least person size
+
+
+def _grid(score, settings: SegmentSettings, open_px: int, close_px: int) -> _Grid:
+    """Components are found on every f-th pixel of a large frame, cleaned by morphology at that
+    scale; the person's outline is then refined at full resolution inside its region only."""
+    h, w = score.shape
+    f = max(1, max(h, w) // ANALYSIS_SIDE)
+    small = (_sampled(score, f) > settings.threshold).view(np.uint8)
+    so, sc = max(0, round(open_px / f)), max(0, round(close_px / f))
+    n, labels, stats, centroids = grid_components(small, so, sc)
+    min_area = settings.min_area * h * w / (f * f)
+    areas = stats[:, cv2.CC_STAT_AREA]
+    return _Grid(f, labels, stats, centroids, [i for i in range(1, n) if areas[i] >= min_area])
+
+
+def _grid_box(grid: _Grid, i: int) -> tuple[int, int, int, int]:
+    x, y, bw, bh = grid.stats[i, :4]
+    return x, y, x + bw, y + bh
+
+
+def _person_parts(grid: _Grid, close_px: int, previous: tuple[float, float] | None) -> list[int]:
+    """The person's components, the body first: the largest, or with ``previous`` the one of
+    person size nearest it; then the parts whose box lies near the body's (lower legs cut off
+    by a band where the trousers match the skirting board)."""
+    areas = grid.stats[:, cv2.CC_STAT_AREA]
+    if previous is not None and len(grid.candidates) > 1:
+        largest = max(areas[i] for i in grid.candidates)
+        big = [i for i in grid.candidates if areas[i] >= 0.3 * largest]
+        prev = np.asarray(previous) / grid.f
+        keep = min(big, key=lambda i: np.hypot(*(grid.centroids[i] - prev)))
+    else:
+        keep = max(grid.candidates, key=lambda i: areas[i])
+    kx0, ky0, kx1, ky1 = _grid_box(grid, keep)
+    reach = max(3 / grid.f, close_px * 2 / grid.f, PART_REACH * (ky1 - ky0))
+    kept = [keep]
+    for i in grid.candidates:
+        if i == keep:
+            continue
+        x0, y0, x1, y1 = _grid_box(grid, i)
+        if x0 <= kx1 + reach and x1 >= kx0 - reach and y0 <= ky1 + reach and y1 >= ky0 - reach:
+            kept.append(i)
+    return kept
+
+
+def _person_region(grid: _Grid, kept: list[int], shape: tuple[int, int]) -> tuple[int, int, int, int]:
+    """``(x0, y0, x1, y1)``: the kept parts' box in frame pixels with the margin, inside the frame."""
+    f = grid.f
+    boxes = np.array([_grid_box(grid, i) for i in kept]) * f
+    margin = MARGIN + f
+    return (max(0, boxes[:, 0].min() - margin), max(0, boxes[:, 1].min() - margin),
+            min(shape[1], boxes[:, 2].max() + margin), min(shape[0], boxes[:, 3].max() + margin))
+
+
+def _outline(grid: _Grid, kept: list[int], local: np.ndarray, region: tuple[int, int, int, int],
+             settings: SegmentSettings, open_px: int, close_px: int) -> np.ndarray:
+    """The person's mask (bool) over the region: the kept grid components, refined at full
+    resolution by the score's own threshold and morphology where the grid is reduced."""
+    f = grid.f
+    ox0, oy0, ox1, oy1 = region
+    lab = grid.labels[oy0 // f : -(-oy1 // f), ox0 // f : -(-ox1 // f)]
+    parts = lab == kept[0]
+    for i in kept[1:]:
+        parts |= lab == i
+    if f == 1:
+        return parts
+    # each grid pixel repeated f x f (OpenCV's nearest enlargement by a whole factor: the
+    # same pixels as np.repeat along both axes, in a fraction of its time)
+    rh, rw = parts.shape
+    up = cv2.resize(parts.view(np.uint8), (rw * f, rh * f), interpolation=cv2.INTER_NEAREST)
+    up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
+    up = cv2.dilate(up, ellipse(f))
+    part = (local > settings.threshold).view(np.uint8)
+    if open_px:
+        part = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(open_px))
+    if close_px:
+        part = cv2.morphologyEx(part, cv2.MORPH_CLOSE, ellipse(close_px))
+    return part.astype(bool) & up.astype(bool)
+
+
+def _bridge(mask: np.ndarray, height: int) -> np.ndarray:
+    """Thin horizontal bands where the person matches the background (dark trousers across a
+    dark skirting board) filled by a closing with a short vertical line, which does not join
+    the legs side by side; closed with background beyond the region's edges (OpenCV's own
+    border would let the closing's erosion keep what its dilation pushed up to the frame's
+    bottom edge)."""
+    bridge = max(3, int(round(BRIDGE_FRACTION * height)))
+    pad = bridge
+    padded = cv2.copyMakeBorder(mask.view(np.uint8), pad, pad, 0, 0, cv2.BORDER_CONSTANT, value=0)
+    padded = cv2.morphologyEx(padded, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (1, bridge)))
+    return padded[pad:-pad].astype(bool)
+
+
+def _soft_alpha(local: np.ndarray, mask: np.ndarray, settings: SegmentSettings) -> np.ndarray:
+    """Soft alpha (uint8): opaque inside the person, the raw score in a thin band at the edge,
+    feathered, and nothing beyond the band."""
+    sc = np.clip(local, 0.0, 1.0)
+    m8 = mask.view(np.uint8)
+    inner = cv2.erode(m8, ellipse(1)).astype(np.float32)
+    band = cv2.dilate(m8, ellipse(2)).astype(np.float32)
+    soft = np.maximum(inner, sc * band)
+    if settings.feather_px > 0:
+        soft = np.maximum(cv2.GaussianBlur(soft, (0, 0), settings.feather_px), inner) * band
+    soft *= np.float32(255.0)  # in place: soft * 255 + 0.5, at most 255, truncated
+    soft += np.float32(0.5)
+    return np.minimum(soft, np.float32(255.0), out=soft).astype(np.uint8)
+
+
 def clean_mask(score: np.ndarray, settings: SegmentSettings,
                previous: tuple[float, float] | None = None) -> Matte:
     """Threshold, clean and keep the person (paper section 2.1).
@@ -237,90 +353,18 @@ def clean_mask(score: np.ndarray, settings: SegmentSettings,
     """
     h, w = score.shape
     open_px, close_px = settings.radii(h, w)
-    # Components are found on every f-th pixel of a large frame, cleaned by
-    # morphology at that scale; the person's outline is then refined at full
-    # resolution inside its region only.
-    f = max(1, max(h, w) // ANALYSIS_SIDE)
-    small = (_sampled(score, f) > settings.threshold).view(np.uint8)
-    so, sc = max(0, round(open_px / f)), max(0, round(close_px / f))
-    n, labels, stats, centroids = grid_components(small, so, sc)
-    min_area = settings.min_area * h * w / (f * f)
-    areas = stats[:, cv2.CC_STAT_AREA]
-    candidates = [i for i in range(1, n) if areas[i] >= min_area]
-    if not candidates:
+    grid = _grid(score, settings, open_px, close_px)
+    if not grid.candidates:
         return Matte((h, w), None)
-    if previous is not None and len(candidates) > 1:
-        largest = max(areas[i] for i in candidates)
-        big = [i for i in candidates if areas[i] >= 0.3 * largest]
-        prev = np.asarray(previous) / f
-        keep = min(big, key=lambda i: np.hypot(*(centroids[i] - prev)))
-    else:
-        keep = max(candidates, key=lambda i: areas[i])
-    def box(i):
-        x, y, bw, bh = stats[i, :4]
-        return x, y, x + bw, y + bh
-
-    kx0, ky0, kx1, ky1 = box(keep)
-    # Parts within a small fraction of the body's height belong to it (lower
-    # legs cut off by a band where the trousers match the skirting board).
-    reach = max(3 / f, close_px * 2 / f, PART_REACH * (ky1 - ky0))
-    kept = [keep]
-    for i in candidates:
-        if i == keep:
-            continue
-        x0, y0, x1, y1 = box(i)
-        if x0 <= kx1 + reach and x1 >= kx0 - reach and y0 <= ky1 + reach and y1 >= ky0 - reach:
-            kept.append(i)
-    boxes = np.array([box(i) for i in kept]) * f
-    margin = MARGIN + f
-    ox0, oy0 = max(0, boxes[:, 0].min() - margin), max(0, boxes[:, 1].min() - margin)
-    ox1, oy1 = min(w, boxes[:, 2].max() + margin), min(h, boxes[:, 3].max() + margin)
-    lab = labels[oy0 // f : -(-oy1 // f), ox0 // f : -(-ox1 // f)]
+    kept = _person_parts(grid, close_px, previous)
+    ox0, oy0, ox1, oy1 = region = _person_region(grid, kept, (h, w))
     local = _region(score, oy0, oy1, ox0, ox1)
-    region = lab == kept[0]
-    for i in kept[1:]:
-        region |= lab == i
-    if f > 1:
-        # each grid pixel repeated f x f (OpenCV's nearest enlargement by a whole factor: the
-        # same pixels as np.repeat along both axes, in a fraction of its time)
-        rh, rw = region.shape
-        up = cv2.resize(region.view(np.uint8), (rw * f, rh * f), interpolation=cv2.INTER_NEAREST)
-        up = up[oy0 - (oy0 // f) * f :, ox0 - (ox0 // f) * f :][: oy1 - oy0, : ox1 - ox0]
-        up = cv2.dilate(up, ellipse(f))
-        part = (local > settings.threshold).view(np.uint8)
-        if open_px:
-            part = cv2.morphologyEx(part, cv2.MORPH_OPEN, ellipse(open_px))
-        if close_px:
-            part = cv2.morphologyEx(part, cv2.MORPH_CLOSE, ellipse(close_px))
-        mask = part.astype(bool) & up.astype(bool)
-        if not mask.any():
-            return Matte((h, w), None)
-    else:
-        mask = region
+    mask = _outline(grid, kept, local, region, settings, open_px, close_px)
+    if not mask.any():
+        return Matte((h, w), None)
     bx, by, bw, bh = cv2.boundingRect(mask.view(np.uint8))
-    bbox = (int(ox0 + bx), int(oy0 + by), int(bw), int(bh))
-    # Bridge thin horizontal bands where the person matches the background
-    # (dark trousers across a dark skirting board) and the body came apart:
-    # a closing with a short vertical line fills them without joining the
-    # legs side by side. A body in one piece is left as it is.
+    # a body in one piece is left as it is
     if len(kept) > 1 or cv2.connectedComponents(mask.view(np.uint8))[0] > 2:
-        bridge = max(3, int(round(BRIDGE_FRACTION * bh)))
-        # closed with background beyond the region's edges (OpenCV's own border would let the
-        # closing's erosion keep what its dilation pushed up to the frame's bottom edge)
-        pad = bridge
-        padded = cv2.copyMakeBorder(mask.view(np.uint8), pad, pad, 0, 0, cv2.BORDER_CONSTANT, value=0)
-        padded = cv2.morphologyEx(padded, cv2.MORPH_CLOSE, cv2.getStructuringElement(cv2.MORPH_RECT, (1, bridge)))
-        mask = padded[pad:-pad].astype(bool)
-    # Soft alpha: opaque inside the person, the raw score in a thin band at
-    # the edge, feathered, and nothing beyond the band.
-    sc = np.clip(local, 0.0, 1.0)
-    m8 = mask.view(np.uint8)
-    inner = cv2.erode(m8, ellipse(1)).astype(np.float32)
-    band = cv2.dilate(m8, ellipse(2)).astype(np.float32)
-    soft = np.maximum(inner, sc * band)
-    if settings.feather_px > 0:
-        soft = np.maximum(cv2.GaussianBlur(soft, (0, 0), settings.feather_px), inner) * band
-    soft *= np.float32(255.0)  # in place: soft * 255 + 0.5, at most 255, truncated
-    soft += np.float32(0.5)
-    alpha = np.minimum(soft, np.float32(255.0), out=soft).astype(np.uint8)
-    return Matte((h, w), bbox, (int(ox0), int(oy0)), mask, alpha)
+        mask = _bridge(mask, bh)
+    return Matte((h, w), (int(ox0 + bx), int(oy0 + by), int(bw), int(bh)), (int(ox0), int(oy0)), mask,
+                 _soft_alpha(local, mask, settings))

@@ -14,7 +14,7 @@ from typing import NamedTuple
 import numpy as np
 
 from ..errors import AssetError
-from .morph_reference import MIN_LINE_LENGTH
+from .morph_params import MIN_LINE_LENGTH
 
 #: Most line pairs one morph may use.
 MAX_MORPH_LINES = 64

@@ -24,7 +24,7 @@ point to ``(x, y)``; a source offset ``d`` from the feet lands at
 ``(x, y) + scale * (flip ? -d.x : d.x, d.y)``. For a morph each frame is
 anchored by its own feet and the lines are taken relative to each frame's
 feet before they are blended (section 3.2 of the paper; see
-``docs/renderer.md`` and :mod:`peopletex.runtime.morph_reference`).
+``docs/renderer.md``; the numpy reference the shaders are held to is ``tests/reference_morph.py``).
 """
 
 from __future__ import annotations
@@ -38,7 +38,7 @@ import numpy as np
 from ..asset_format.image_codecs import level_size
 from ..asset_format.values import MAX_DETAIL_LEVEL, is_detail_level
 from ..errors import RenderError
-from .morph_reference import (
+from .morph_params import (
     DEFAULT_PARAMS,
     MIN_LINE_LENGTH,
     MorphParams,
@@ -759,7 +759,7 @@ def flat_line_limit(info) -> int:
 
 def line_constants(mid, rel_a, rel_b, p: float) -> list[float]:
     """What ``morph.frag`` reads of each usable line pair (:func:`placed_pairs`): the terms of
-    :func:`~peopletex.runtime.morph_reference.pair_map` and of the weight that do not depend on the
+    ``pair_map`` of ``tests/reference_morph.py`` and of the weight that do not depend on the
     point, :data:`LINE_VEC4` vec4 a pair, flattened::
 
         P, E / |E|^2        (E = Q - P, the in-between line)
@@ -790,7 +790,7 @@ def line_constants(mid, rel_a, rel_b, p: float) -> list[float]:
 def placed_pairs(lines, feet_a, feet_b, t: float) -> tuple[list, list, list]:
     """A morph's usable line pairs relative to each frame's feet, and the lines between them at
     ``t``: ``usable_pairs(*relative_lines(lines, feet_a, feet_b), interpolate_lines(...))`` of
-    :mod:`~peopletex.runtime.morph_reference`, in plain floats (lists of ``(x0, y0, x1, y1)``).
+    ``tests/reference_morph.py``, in plain floats (lists of ``(x0, y0, x1, y1)``).
 
     ``lines`` are rows ``(ax0, ay0, ax1, ay1, bx0, by0, bx1, by1)`` (the asset's (L, 8), as a list).
     A morph's set-up is a few dozen numbers, where numpy's cost per call would be most of the
@@ -816,7 +816,7 @@ def max_displacement(mid, src, points) -> float:
     """The largest distance any one line pair carries any of ``points`` (a few (x, y)): ``|X' - X|``
     with X' where the pair's line in the in-between image (``mid``) and in the source frame
     (``src``), each a sequence of usable pairs' ``(x0, y0, x1, y1)``, take it
-    (:func:`~peopletex.runtime.morph_reference.pair_map`, the shader's formula, here in plain
+    (``pair_map`` of ``tests/reference_morph.py``, the shader's formula, here in plain
     floats).
 
     Each pair's X' - X is an affine function of X, and the shader's warp is a weighted mean of

@@ -11,7 +11,7 @@ and treat everything outside the frame's own ``(w, h)`` as transparent.
 Crops are uploaded as the asset decodes them, straight alpha, with no work
 on the CPU; the shaders premultiply each texel as they fetch it
 (``shaders/bilinear.glsl``; the numpy reference is
-:func:`~peopletex.runtime.morph_reference.premultiplied`) and blend with
+``premultiplied`` of ``tests/reference_morph.py``) and blend with
 ``(ONE, ONE_MINUS_SRC_ALPHA)``.
 
 Uploads are batched: :meth:`TextureCache.prepare` takes every frame one

@@ -741,24 +741,22 @@ class Renderer:
 _MORPH_OUTPUTS = 7
 
 
-#: vec4 a morph's line pair takes as flat inputs (:func:`line_constants`), and as uniforms (its
-#: in-between line and its line in each frame).
-LINE_VEC4 = 6
-UNIFORM_LINE_VEC4 = 3
+#: vec4 a morph's line pair takes as flat inputs (:func:`line_constants`).
+LINE_VEC4 = PAIR_VEC4
 
 
 def flat_line_limit(info) -> int:
     """The most line pairs a morph hands from its vertex to its fragment shader as flat inputs
-    (``LINES_FLAT`` in ``morph.frag``: :data:`LINE_VEC4` vec4 a pair), from the context's ``info``:
+    (``FLAT_PAIRS`` in ``batch.vert``: :data:`LINE_VEC4` vec4 a pair), from the context's ``info``:
     what both the vertex outputs and the fragment inputs hold, less the morph's other outputs.
-    Morphs with more pairs read them from uniforms."""
+    A morph's further pairs are read from the line texture."""
     comps = min(int(info.get("GL_MAX_VERTEX_OUTPUT_COMPONENTS") or 64),
                 int(info.get("GL_MAX_FRAGMENT_INPUT_COMPONENTS") or 64))
     return max(0, (comps // 4 - _MORPH_OUTPUTS) // LINE_VEC4)
 
 
 def line_constants(mid, rel_a, rel_b, p: float) -> list[float]:
-    """What ``morph.frag`` reads of each usable line pair (:func:`placed_pairs`): the terms of
+    """What ``batch.frag`` reads of each usable line pair (:func:`placed_pairs`): the terms of
     ``pair_map`` of ``tests/reference_morph.py`` and of the weight that do not depend on the
     point, :data:`LINE_VEC4` vec4 a pair, flattened::
 

@@ -1,8 +1,8 @@
 #version 330 core
 // A still frame or a Beier-Neely morph (Beier and Neely 1992), per instance of batch.vert's draw.
 //
-// A still frame is sprite.frag: one bilinear sample of its crop. A morph is morph.frag's
-// computation (the same as runtime/morph_reference.py:morph_anchored), its line pairs as the
+// A still frame is one bilinear sample of its crop. A morph is the computation of
+// tests/reference_morph.py:morph_anchored, its line pairs as the
 // terms of the formulas that do not depend on the point (runtime/renderer.py:line_constants):
 // for pair i the six vec4 P, E/|E|^2 (E = Q - P, the in-between line); perp(E)/|E|, Q; frame a's
 // P', E'; perp(E'a)/|E'a|, frame b's P'; E'b, perp(E'b)/|E'b|; |E|^p and three zeros. Then

@@ -3,7 +3,7 @@
 // Beier-Neely morphs among them, one instance each, drawn in the order of the instances (GL blends
 // the primitives of one draw in order, so the picture is that of drawing them one by one).
 //
-// A still frame (in_info.z == -1) is placed as sprite.vert places it: its quad covers the crop plus
+// A still frame (in_info.z == -1) is placed by its feet: its quad covers the crop plus
 // a one-texel margin and v_point is the texel coordinate in the frame. A morph's quad is in_rect
 // (relative to the feet, source pixels; a flow morph's too) and v_point the point relative to the
 // feet; a line morph's first

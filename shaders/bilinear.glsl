@@ -1,6 +1,6 @@
 // Bilinear sampling of one RGBA layer of a texture array, by hand, premultiplied.
 //
-// The same arithmetic as runtime/morph_reference.py:sample_bilinear. Texel
+// The same arithmetic as tests/reference_morph.py:sample_bilinear. Texel
 // (i, j) of a crop of `size` pixels has its centre at (i + 0.5, j + 0.5) in
 // crop coordinates, row 0 at the top; texels outside the crop count as
 // transparent zero, so nothing outside a frame is ever smeared in. The
@@ -8,7 +8,7 @@
 // on the driver's filtering precision or on what else is stored in the slot.
 // The texture holds straight-alpha texels as the asset decodes them; each
 // fetched texel is premultiplied here, before the interpolation, exactly as
-// runtime/morph_reference.py:premultiplied does in numpy.
+// tests/reference_morph.py:premultiplied does in numpy.
 
 vec4 fetch_texel(sampler2DArray frames, ivec2 p, ivec2 size, int layer) {
     if (p.x < 0 || p.y < 0 || p.x >= size.x || p.y >= size.y) {

@@ -1,4 +1,4 @@
-"""The GLSL morph (shaders/morph.frag through the Renderer) held to the numpy reference."""
+"""The GLSL morph (shaders/batch.frag through the Renderer) held to the numpy reference."""
 
 from __future__ import annotations
 
@@ -105,7 +105,7 @@ CASES = [
 @pytest.mark.parametrize("flat", [True, False], ids=["flat lines", "uniform lines"])
 @pytest.mark.parametrize("case", CASES, ids=[f"{c[0]}-t{c[1]}-s{c[3]}-f{int(c[4])}" for c in CASES])
 def test_glsl_morph_matches_the_numpy_reference(gl, asset, case, flat, monkeypatch):
-    # Both ways the shader gets its lines: as flat inputs from morph.vert (a few pairs, the
+    # Both ways the shader gets its lines: as flat inputs from batch.vert (a few pairs, the
     # default where the driver has the inputs) and as uniforms (more pairs than that).
     import peopletex.runtime.renderer as renderer_module
 
@@ -248,7 +248,7 @@ def test_more_lines_than_the_flat_inputs_hold(renderer, asset):
 
 
 def test_the_line_constants_give_the_references_pair_map():
-    # What morph.frag works out from line_constants, per pair and point, is pair_map's u, v and X'
+    # What batch.frag works out from line_constants, per pair and point, is pair_map's u, v and X'
     # toward both frames, and the weight's |E|^p.
     from peopletex.runtime.renderer import LINE_VEC4, line_constants
 

@@ -28,29 +28,45 @@ def names_line(message: str, name: str, line: int) -> bool:
 
 
 def test_every_package_shader_compiles_and_links(gl):
-    from peopletex.runtime.renderer import LINE_VEC4, UNIFORM_LINE_VEC4, flat_line_limit
+    from peopletex.runtime.renderer import flat_line_limit
 
     most = flat_line_limit(gl.info)  # the most pairs a morph reads as flat inputs on this driver
+    assert most >= 1  # llvmpipe and every desktop driver hold at least one pair
     cache = sl.ProgramCache(gl)
     try:
-        for vert, frag, defines in (
-            ("sprite.vert", "sprite.frag", None),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": 0, "LINE_VEC4S": 1}),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": 64, "LINE_VEC4S": 64 * UNIFORM_LINE_VEC4}),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": 1, "LINE_VEC4S": LINE_VEC4, "LINES_FLAT": 1}),
-            ("morph.vert", "morph.frag", {"LINE_COUNT": most, "LINE_VEC4S": most * LINE_VEC4, "LINES_FLAT": 1}),
-            ("blit.vert", "blit.frag", None),
+        variants = [("blit.vert", "blit.frag", None)]
+        for defines in (
+            {"FLAT_PAIRS": 0, "STILLS_ONLY": 1},                   # a run of still frames
+            {"FLAT_PAIRS": 0, "STILLS_ONLY": 1, "MORPH_SQUARE": 1},
+            {"FLAT_PAIRS": 0},                                      # morphs read every pair from the texture
+            {"FLAT_PAIRS": 0, "MORPH_SQUARE": 1},
+            {"FLAT_PAIRS": 1, "MORPH_SQUARE": 1},
+            {"FLAT_PAIRS": most},                                   # the renderer's flat inputs
+            {"FLAT_PAIRS": most, "MORPH_SQUARE": 1},
+            {"FLAT_PAIRS": 0, "FLOWS": 1, "MORPH_SQUARE": 1},       # morphs with baked flows
+            {"FLAT_PAIRS": most, "FLOWS": 1},
         ):
+            variants.append(("batch.vert", "batch.frag", defines))
+        programs = []
+        for vert, frag, defines in variants:
             prog = cache.get(vert, frag, defines)
             assert cache.get(vert, frag, defines) is prog  # cached
+            programs.append(prog)
+        assert len({id(p) for p in programs}) == len(variants)  # each define set its own program
+        # the variants are what their defines say: the stills-only program reads no lines
+        stills = cache.get("batch.vert", "batch.frag", {"FLAT_PAIRS": 0, "STILLS_ONLY": 1})
+        morphs = cache.get("batch.vert", "batch.frag", {"FLAT_PAIRS": 0})
+        flows = cache.get("batch.vert", "batch.frag", {"FLAT_PAIRS": 0, "FLOWS": 1, "MORPH_SQUARE": 1})
+        assert stills.get("u_weights", None) is None and morphs.get("u_weights", None) is not None
+        assert flows.get("u_flows", None) is not None and morphs.get("u_flows", None) is None
     finally:
         cache.release()
 
 
 def test_files_are_read_from_the_package():
-    src = sl.read_shader("morph.frag")
-    assert src.name == "morph.frag" and src.text.startswith("#version 330 core")
-    assert sl.read_shader("morph.frag") is src
+    src = sl.read_shader("batch.frag")
+    assert src.name == "batch.frag" and src.text.startswith("#version 330 core")
+    assert sl.read_shader("batch.frag") is src
     with pytest.raises(peopletex.ShaderError, match="nosuch.frag: no such shader file"):
         sl.read_shader("nosuch.frag")
 
@@ -65,8 +81,8 @@ def test_preprocess_keeps_version_first_injects_defines_and_line():
 
 
 def test_includes_get_their_own_source_numbers():
-    text, files = sl.preprocess("sprite.frag")
-    assert files == ("sprite.frag", "bilinear.glsl")
+    text, files = sl.preprocess("batch.frag")
+    assert files == ("batch.frag", "bilinear.glsl")
     assert "#line 1 1" in text and "vec4 sample_bilinear(" in text
     assert '#include' not in text
 

@@ -36,11 +36,13 @@ import cv2
 import numpy as np
 
 import peopletex
-from peopletex.runtime.morph_reference import frame_anchored
 from peopletex.runtime.views import MorphView
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
 import joins  # noqa: E402  (bench/joins.py: playback, drawing and the ghost ratio)
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_morph import frame_anchored  # noqa: E402  (a still frame as the renderer draws it)
 
 CLIPS = ("walk_wall", "lateral_raise", "r-dancer", "t-mixed")
 EMPTY = np.zeros((0, 8), np.float32)

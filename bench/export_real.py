@@ -31,7 +31,7 @@ from peopletex.asset_format import load
 from peopletex.export import export_sprite
 from peopletex.export.schema_check import validate
 from peopletex.runtime.gl_context import headless_context
-from peopletex.runtime.morph_reference import premultiply
+from peopletex.runtime.morph_params import premultiply
 from peopletex.runtime.offline import render
 
 ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -4,7 +4,7 @@ Each clip is baked with ``--pose``. For its forks and exits (up to 30, evenly
 chosen; mirrored joins are left out, as they take box edges only),
 the four morph frames the runtime draws by default (frame a = src + 1 + j,
 frame b = dst + j, t = (j + 1) / 5) are computed with the numpy reference of
-the morph shader (``runtime/morph_reference.py``), once with the box edges
+the morph shader (``tests/reference_morph.py``), once with the box edges
 alone and once with the asset's lines (edges and bones). Two figures:
 
 - **semi-transparent share**: pixels with 0.1 < alpha < 0.9 over the pixels
@@ -40,11 +40,11 @@ import numpy as np
 import peopletex
 from peopletex.bake.pipeline import bake
 from peopletex.bake.transitions import edge_positions, fixed_edge_table
-from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied
 from peopletex.asset_format import LINE_BONE
 from peopletex.runtime.step_lines import StepLines
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
+from reference_morph import frame_anchored, morph_anchored, premultiplied  # noqa: E402  (the morph shader's reference)
 from reference_transitions import morph_lines  # noqa: E402  (the box edges alone, one join at a time)
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"

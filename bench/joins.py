@@ -34,7 +34,7 @@ Figures, per clip:
 - **ghost**: for up to 40 played morphs (evenly spread), the semi-transparent
   share (0.1 < alpha < 0.9 over alpha > 0.5) of the middle morph frames
   (0.25 < t < 0.75) drawn with the numpy reference of the renderer's morph
-  (``runtime/morph_reference.py`` with lines, ``tests/reference_flow_morph.py`` with a flow),
+  (``tests/reference_morph.py`` with lines, ``tests/reference_flow_morph.py`` with a flow),
   over the mean share of the two frames each blends drawn alone; the mean
   ratio over the morphs (1: no more soft pixels than the frames themselves);
 - **jump**: with the sprite held at one spot (drawn anchored at the feet), the
@@ -83,13 +83,13 @@ sys.path.insert(0, str(Path(__file__).resolve().parent))
 import peopletex  # noqa: E402
 from peopletex.bake.pipeline import bake  # noqa: E402
 from peopletex.runtime.graph import playback_graph  # noqa: E402
-from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied  # noqa: E402
 from peopletex.runtime.views import FrameView, MorphView  # noqa: E402
 
 import joins_footage  # noqa: E402  (the generated sets, beside this script)
 
 sys.path.insert(0, str(Path(__file__).resolve().parents[1] / "tests"))
 from reference_flow_morph import flow_morph_anchored  # noqa: E402  (a step drawn with its baked flow)
+from reference_morph import frame_anchored, morph_anchored, premultiplied  # noqa: E402  (a step drawn with its lines)
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
 SHARED_CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4")
@@ -154,7 +154,7 @@ class Frames:
         return (-c[0], c[1]) if view.mirrored else c
 
     def crop(self, i: int, level: int = 0):
-        """``(premultiplied float crop, origin, feet)`` as ``morph_reference`` takes them, the crop
+        """``(premultiplied float crop, origin, feet)`` as ``reference_morph`` takes them, the crop
         at detail ``level`` (``2**level`` crop pixels a texel, as the renderer reads a small sprite)."""
         got = self._crops.pop((i, level), None)
         if got is None:

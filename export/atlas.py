@@ -93,7 +93,7 @@ def crop_at_scale(crop: np.ndarray, size: tuple[int, int]) -> np.ndarray:
         return crop
     import cv2
 
-    from ..runtime.morph_reference import premultiply, unpremultiply
+    from ..runtime.morph_params import premultiply, unpremultiply
 
     interp = cv2.INTER_AREA if size[0] < w0 else cv2.INTER_LINEAR
     small = cv2.resize(premultiply(crop), size, interpolation=interp)

@@ -147,7 +147,7 @@ def build_sprite_json(asset, graph, action_names, atlas_regions, atlases, scale:
 
 
 def _morph_section(asset, graph) -> dict:
-    from ..runtime.morph_reference import DEFAULT_PARAMS, MIN_LINE_LENGTH
+    from ..runtime.morph_params import DEFAULT_PARAMS, MIN_LINE_LENGTH
     from ..runtime.renderer import DEFAULT_MORPH_MARGIN
 
     k = graph.k

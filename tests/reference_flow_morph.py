@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import numpy as np
 
-from peopletex.runtime.morph_reference import sample_bilinear
+from reference_morph import sample_bilinear
 
 
 def flow_at(box, grid, x, y) -> tuple[np.ndarray, np.ndarray]:

@@ -14,9 +14,9 @@ from peopletex.bake.join_flow import FLOW_GRID, MORPH_FRAMES, PlacedFrame, pair_
 from peopletex.errors import AssetError
 from peopletex.runtime import defaults
 from peopletex.runtime.graph import PlaybackGraph
-from peopletex.runtime.morph_reference import morph_anchored, premultiplied
 
 from asset_builders import line_pair
+from reference_morph import morph_anchored, premultiplied
 from reference_flow_morph import flow_at, flow_morph_anchored
 
 

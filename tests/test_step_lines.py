@@ -7,6 +7,7 @@ from types import SimpleNamespace
 
 import numpy as np
 import pytest
+import reference_morph as mr
 from reference_step_lines import step_lines_reference
 
 import peopletex
@@ -15,7 +16,6 @@ from peopletex.bake import pose as bake_pose
 from peopletex.bake import transitions as bake_transitions
 from peopletex.bake.pipeline import BakeWarning, bake
 from peopletex.runtime import graph as graph_module
-from peopletex.runtime import morph_reference as mr
 from peopletex.runtime import step_lines
 from peopletex.runtime.graph import playback_graph
 from peopletex.runtime.sprite import Sprite

@@ -29,7 +29,7 @@ from export_builders import write_textured_asset
 from peopletex import Sprite
 from peopletex.asset_format import load
 from peopletex.export import export_sprite
-from peopletex.runtime.morph_reference import premultiply
+from peopletex.runtime.morph_params import premultiply
 from peopletex.runtime.offline import render
 
 CHROMIUM = Path("/usr/bin/chromium")
@@ -212,11 +212,11 @@ def test_export_copies_the_player_unchanged(site, tmp_path):
 
 
 def test_page_draws_as_the_numpy_reference(site, browser):
-    """Single views drawn by the page against runtime/morph_reference.py (what the renderer's
+    """Single views drawn by the page against tests/reference_morph.py (what the renderer's
     shaders are held to): still frames as filmed and mirrored, morphs with lines, across the
     mirrored join (frame b its mirror image) and as the mirrored sprite, and a cross-dissolve."""
     from peopletex.runtime.graph import playback_graph
-    from peopletex.runtime.morph_reference import frame_anchored, morph_anchored, premultiplied, sprite_grid, to_uint8
+    from reference_morph import frame_anchored, morph_anchored, premultiplied, sprite_grid, to_uint8
     from peopletex.runtime.stage import stage_for
 
     asset, url = site
@@ -262,7 +262,7 @@ def test_flow_steps_drawn_as_the_flow_reference(site, browser):
     from reference_flow_morph import flow_morph_anchored
 
     from peopletex.runtime.graph import playback_graph
-    from peopletex.runtime.morph_reference import morph_anchored, premultiplied, sprite_grid, to_uint8
+    from reference_morph import morph_anchored, premultiplied, sprite_grid, to_uint8
     from peopletex.runtime.stage import stage_for
 
     asset, url = site

@@ -6,8 +6,7 @@ import math
 
 import numpy as np
 import pytest
-
-from peopletex.runtime import morph_reference as mr
+import reference_morph as mr
 
 
 def scalar_warp(x, y, dst, src, a, b, p):

@@ -208,24 +208,30 @@ class Sprite:
 
     @property
     def current(self) -> FrameView | MorphView:
-        """What to draw now: a :class:`FrameView`, or a :class:`MorphView` during a morph."""
+        """What to draw now: a :class:`FrameView`, or a :class:`MorphView` during a morph.
+
+        Views are immutable, so sprites showing the same thing share one view object
+        (:func:`_frame_view`, :func:`_morph_view`): making one costs more than the rest of this."""
         step = self._morph_step
         if step < 0:
-            return FrameView(self._frame, self._facing < 0)
+            try:
+                return _FRAME_VIEWS[2 * self._frame + (self._facing < 0)]
+            except IndexError:
+                return _frame_view(self._frame, self._facing < 0)
         a = self._morph_a_first + step
         if a > self._morph_a_last:
             a = self._morph_a_last
         join = self._morph_join
         b = self._frame
         if join < 0:  # a dissolve: no lines
-            return MorphView(a, b, (step + 1) / (self._morph_frames + 1), EMPTY_LINES, self._facing < 0, False)
+            return _morph_view(a, b, step, self._morph_frames, EMPTY_LINES, self._facing < 0, False)
         g = self._graph
         lines = g.step_cache.get((join, a, b))  # the join's lines in frames a and b (step_lines.py)
         if lines is None:
             lines = g.step_lines(join, a, b)
         mirror = g.fork_mirror[join]
-        return MorphView(a, b, (step + 1) / (self._morph_frames + 1), lines,
-                         (-self._facing if mirror else self._facing) < 0, mirror)
+        return _morph_view(a, b, step, self._morph_frames, lines, (-self._facing if mirror else self._facing) < 0,
+                           mirror)
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things
@@ -427,17 +433,8 @@ class Sprite:
             ``dt`` negative, not finite or not a number; or called from ``on_event``.
         """
         if self._in_handler:
-            raise SpriteError("update() was called from inside an on_event handler; "
-                              "call it from the game loop instead")
-        if dt.__class__ is not float:
-            if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, numbers.Real):
-                raise SpriteError(f"dt must be a number of seconds, got {describe(dt)}")
-            try:
-                dt = float(dt)
-            except OverflowError:  # an integer too large for a float
-                raise SpriteError(f"dt must be a finite number of seconds >= 0, got {describe(dt)}") from None
-        if not 0.0 <= dt < math.inf:
-            raise SpriteError(f"dt must be a finite number of seconds >= 0, got {describe(dt)}")
+            raise SpriteError(_IN_HANDLER)
+        dt = _seconds(dt)
         self._motion_dx = self._motion_dy = 0.0
         if self._paused:
             return
@@ -459,6 +456,48 @@ class Sprite:
                     self._stop_at_boundary()
                     return
         self._phase = phase
+
+    @staticmethod
+    def update_all(sprites, dt: float) -> None:
+        """``sprite.update(dt)`` for each of ``sprites`` in turn, with exactly its effects (events,
+        frames, clocks, handlers called, errors raised at the same sprite), for less: ``dt`` is
+        checked once and the frames it advances worked out once for each playback rate.
+
+        Raises
+        ------
+        SpriteError
+            ``dt`` negative, not finite or not a number (before any sprite is updated); or a
+            sprite's ``update`` called from its ``on_event`` (the sprites before it are updated).
+        """
+        dt = _seconds(dt)
+        rate_seen = step = None
+        for s in sprites:
+            if s._in_handler:
+                raise SpriteError(_IN_HANDLER)
+            s._motion_dx = s._motion_dy = 0.0
+            if s._paused:
+                continue
+            rate = s._phase_rate
+            s._clock += dt
+            if rate != rate_seen:
+                rate_seen, step = rate, round(dt * rate)
+            phase = s._phase + step
+            if phase < CROSS:
+                s._phase = phase
+                continue
+            s._update_rate = rate
+            tick = s._tick
+            while phase >= CROSS:
+                phase -= ONE
+                s._phase = phase
+                tick()
+                if s.on_event is not None and s._events:
+                    s._deliver()
+                    if s._paused:  # paused by a handler: stop at this boundary
+                        s._stop_at_boundary()
+                        break
+            else:
+                s._phase = phase
 
     def _stop_at_boundary(self) -> None:
         self._clock -= self._phase / self._update_rate
@@ -800,3 +839,51 @@ class Sprite:
         self._target = self._pending[0] if self._pending else -1
         self._facing, self._turn_to, self._hold_facing = v.facing, v.turn, v.hold
         self._events.clear()
+
+
+_IN_HANDLER = "update() was called from inside an on_event handler; call it from the game loop instead"
+
+
+def _seconds(dt) -> float:
+    """``dt`` as a float number of seconds, checked (:meth:`Sprite.update`)."""
+    if dt.__class__ is not float:
+        if isinstance(dt, (bool, np.bool_)) or not isinstance(dt, numbers.Real):
+            raise SpriteError(f"dt must be a number of seconds, got {describe(dt)}")
+        try:
+            dt = float(dt)
+        except OverflowError:  # an integer too large for a float
+            raise SpriteError(f"dt must be a finite number of seconds >= 0, got {describe(dt)}") from None
+    if not 0.0 <= dt < math.inf:
+        raise SpriteError(f"dt must be a finite number of seconds >= 0, got {describe(dt)}")
+    return dt
+
+
+#: ``FrameView(f, False)`` and ``FrameView(f, True)`` at ``2 f`` and ``2 f + 1``, for every frame
+#: shown so far: every sprite hands out these.
+_FRAME_VIEWS: list[FrameView] = []
+
+#: Morph views made so far, by their lines' identity and the rest of their values (at most
+#: ``_MORPH_VIEWS_MAX``, then begun again).
+_MORPH_VIEWS: dict[tuple, MorphView] = {}
+_MORPH_VIEWS_MAX = 4096
+
+
+def _frame_view(frame: int, mirrored: bool) -> FrameView:
+    """The shared ``FrameView(frame, mirrored)``."""
+    if frame < 0:  # (never for a sprite's frame; no table entry for it)
+        return FrameView(frame, mirrored)
+    while len(_FRAME_VIEWS) <= 2 * frame + 1:
+        f = len(_FRAME_VIEWS) // 2
+        _FRAME_VIEWS.extend((FrameView(f, False), FrameView(f, True)))
+    return _FRAME_VIEWS[2 * frame + mirrored]
+
+
+def _morph_view(a: int, b: int, step: int, morph_frames: int, lines, mirrored: bool, mirror_b: bool) -> MorphView:
+    """The shared ``MorphView`` of step ``step`` of ``morph_frames`` from ``a`` to ``b`` along ``lines``."""
+    key = (id(lines), a, b, step, morph_frames, mirrored, mirror_b)
+    view = _MORPH_VIEWS.get(key)
+    if view is None or view.lines is not lines:
+        if len(_MORPH_VIEWS) >= _MORPH_VIEWS_MAX:
+            _MORPH_VIEWS.clear()
+        view = _MORPH_VIEWS[key] = MorphView(a, b, (step + 1) / (morph_frames + 1), lines, mirrored, mirror_b)
+    return view

@@ -1,0 +1,114 @@
+"""Sprite.update_all against one update() a sprite, and the shared views of Sprite.current."""
+
+from __future__ import annotations
+
+import numpy as np
+import pytest
+
+from peopletex.runtime.sprite import Sprite, SpriteError
+from peopletex.runtime.views import FrameView, MorphView
+
+from asset_builders import tiny_asset
+
+
+@pytest.fixture(scope="module")
+def tiny(tmp_path_factory):
+    return tiny_asset(tmp_path_factory.mktemp("tiny"))
+
+
+def crowd(asset, n=24):
+    """Sprites in every mode the step has: random, idle, with actions queued, faster, paused."""
+    out = []
+    for k in range(n):
+        s = Sprite(asset, seed=k, random=k % 3 != 0, time_scale=(1.0, 1.5, 0.75)[k % 3], morph_frames=1 + k % 3)
+        if k % 4 == 1:
+            s.perform("wave")
+            s.perform("kick", queue=True)
+        if k % 5 == 2:
+            s.face(-1)
+        if k % 7 == 3:
+            s.pause()
+        out.append(s)
+    return out
+
+
+def state(s):
+    return (s.get_state(), s.current, s.time, s.root_motion, s.poll_events(), s.events_dropped)
+
+
+@pytest.mark.parametrize("dt", [1 / 60, 1 / 30, 0.1, 0.37, 0.0, 3])
+def test_update_all_is_one_update_a_sprite(tiny, dt):
+    one, many = crowd(tiny), crowd(tiny)
+    for frame in range(40):
+        if frame == 17:  # commands and pauses mid-play, the same on both
+            for group in (one, many):
+                group[5].perform("kick")
+                group[7].resume()
+                group[8].pause()
+        for s in one:
+            s.update(dt)
+        Sprite.update_all(many, dt)
+        assert [state(s) for s in one] == [state(s) for s in many], frame
+
+
+def test_update_all_calls_handlers_and_stops_where_update_does(tiny):
+    logs = ([], [])
+    groups = (crowd(tiny, 6), crowd(tiny, 6))
+    for group, log in zip(groups, logs):
+        for k, s in enumerate(group):
+            def handler(ev, k=k, s=s, log=log):
+                log.append((k, ev))
+                if ev.kind == "transition" and k == 2:
+                    s.pause()  # stops this update at the boundary
+            s.on_event = handler
+            s.random = True
+    for _ in range(30):
+        for s in groups[0]:
+            s.update(0.35)
+        Sprite.update_all(groups[1], 0.35)
+    assert logs[0] == logs[1] and len(logs[0]) > 0
+    assert [state(s) for s in groups[0]] == [state(s) for s in groups[1]]
+
+
+def test_update_all_checks_dt_once_before_any_sprite(tiny):
+    group = crowd(tiny, 3)
+    before = [s.get_state() for s in group]
+    for bad in (-0.1, float("nan"), float("inf"), "0.1", True, 10 ** 400):
+        with pytest.raises(SpriteError, match="dt must be"):
+            Sprite.update_all(group, bad)
+    assert [s.get_state() for s in group] == before
+    Sprite.update_all([], 0.1)  # nothing to update
+    Sprite.update_all(group, np.float32(0.1))  # any real number, as update() takes
+
+
+def test_update_all_refuses_a_sprite_in_its_handler_after_updating_those_before(tiny):
+    group = crowd(tiny, 3)
+    seen = []
+
+    def handler(ev):
+        seen.append(ev)
+        Sprite.update_all(group, 0.1)
+
+    group[1].on_event = handler
+    group[1].random = True
+    with pytest.raises(SpriteError, match="inside an on_event handler"):
+        for _ in range(50):
+            Sprite.update_all(group, 0.5)
+    assert seen
+
+
+def test_current_shares_equal_views(tiny):
+    a, b = Sprite(tiny, seed=1), Sprite(tiny, seed=1)
+    for _ in range(60):
+        a.update(0.1)
+        b.update(0.1)
+        va, vb = a.current, b.current
+        assert va == vb and va is vb  # one object for what both show
+        assert type(va) in (FrameView, MorphView)
+    s = Sprite(tiny)
+    s.face(-1)
+    for _ in range(30):
+        s.update(0.1)
+    v = s.current
+    if isinstance(v, FrameView):
+        assert v == FrameView(s.frame, s.facing < 0)

@@ -17,6 +17,7 @@ from peopletex.runtime.sprite import Sprite, SpriteError
 from peopletex.runtime.sprite_settings import describe
 
 from asset_builders import TINY, tiny_asset, write_asset
+from sprite_helpers import facing_when_started
 
 HUGE = 10 ** 5000  # 5,001 digits
 HUGE_VALUES = [HUGE, -HUGE]
@@ -240,15 +241,6 @@ def test_agreeing_facing_turn_and_hold_load(mirrors, facing, turn, hold):
     assert (s.facing, s.turning, s.get_state()["hold"]) == (facing, turn != 0, hold)
 
 
-def _started_facing(sprite, action="wave", steps=200):
-    for _ in range(steps):
-        sprite.update(0.1)
-        for e in sprite.poll_events():
-            if e.kind == "started" and e.action == action:
-                return sprite.facing
-    raise AssertionError(f"{action} never started")
-
-
 @pytest.mark.parametrize("first, then", [(-1, 1), (1, -1), (-1, -1)])
 def test_face_after_perform_with_a_facing_moves_the_hold(mirrors, first, then):
     s = Sprite(mirrors, start_frame=2)
@@ -258,7 +250,7 @@ def test_face_after_perform_with_a_facing_moves_the_hold(mirrors, first, then):
     assert st["hold"] == (st["turn"] or st["facing"]) == then
     t = Sprite(mirrors)
     t.set_state(st)  # the snapshot real play made loads
-    assert _started_facing(t) == _started_facing(s)
+    assert facing_when_started(t) == facing_when_started(s)
 
 
 def test_face_without_a_hold_holds_nothing(mirrors):

@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 from asset_builders import TINY, write_asset
+from sprite_helpers import facing_when_started
 
 from peopletex import SpriteError
 from peopletex.asset_format import load
@@ -163,26 +164,17 @@ def two_mirrors(tmp_path):
     a.close()
 
 
-def _facing_at_start(sprite, action, steps=120):
-    for _ in range(steps):
-        sprite.update(0.1)
-        for e in sprite.poll_events():
-            if e.kind == "started" and e.action == action:
-                return sprite.facing
-    raise AssertionError(f"{action} never started")
-
-
 def test_perform_with_a_facing_keeps_it_on_the_way_to_the_action(two_mirrors):
     held = Sprite(two_mirrors, start_frame=2)
     held.perform("wave", facing=-1)
-    assert _facing_at_start(held, "wave") == -1
+    assert facing_when_started(held, "wave") == -1
     # The same request without facing=, made once turned, takes the second join and starts mirrored back.
     free = Sprite(two_mirrors, start_frame=2)
     free.face(-1)
     while free.turning:
         free.update(0.1)
     free.perform("wave")
-    assert _facing_at_start(free, "wave") == 1
+    assert facing_when_started(free, "wave") == 1
 
 
 def test_the_steady_plan_is_the_plan_of_the_footage_without_its_mirrored_joins(two_mirrors, tmp_path):
@@ -214,7 +206,7 @@ def test_a_held_facing_is_part_of_a_snapshot(two_mirrors):
     assert state["hold"] == -1
     t = Sprite(two_mirrors)
     t.set_state(state)
-    assert _facing_at_start(t, "wave") == _facing_at_start(s, "wave") == -1
+    assert facing_when_started(t, "wave") == facing_when_started(s, "wave") == -1
     for bad, message in ((2, "expected 0, 1 or -1"), (True, "expected 0, 1 or -1")):
         with pytest.raises(SpriteError, match=message):
             t.set_state(dict(state, hold=bad))

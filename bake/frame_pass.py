@@ -255,6 +255,13 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
             executor = process_pool(min(workers, len(parts)))
         except OSError:  # no process pool on this machine (no shared memory for its locks): one process
             return serial()
+    _in_pool(executor, own, parts, job, merge, progress, workers)
+    return out
+
+
+def _in_pool(executor, own: bool, parts, job, merge, progress, workers: int) -> None:
+    """Run the chunks ``parts`` on ``executor``, a few in flight at a time, and ``merge`` each
+    result in frame order (see :func:`frame_pass`); ``own``: the pool is this bake's, shut down here."""
     pending: deque = deque()
     try:
         ahead = 2 * max(1, workers) + 1  # chunks in flight: bounds the memory results take
@@ -285,7 +292,6 @@ def frame_pass(footage: Footage, scorer: Scorer, settings: SegmentSettings, *, p
     finally:
         if own:
             executor.shutdown(wait=True, cancel_futures=True)
-    return out
 
 
 def _main_reimportable() -> bool:

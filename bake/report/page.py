@@ -42,15 +42,15 @@ height:.9em;margin-right:.4em;vertical-align:middle}p.how{color:#555;max-width:6
 """
 
 
-def index_page(result, asset, sheets: dict[str, str]) -> str:
-    """The text of ``index.html`` for a bake, its asset open, and the file names of its action sheets by action."""
+def _summary(result, asset) -> list[tuple[str, str]]:
+    """The summary table's rows: (name, HTML)."""
     e = html.escape
     forks = [f for f in result.transitions if f.kind == "fork"]
     exits = [f for f in result.transitions if f.kind == "exit"]
     mirrors = [f for f in result.transitions if f.kind == "mirror"]
     costs = np.array([f.cost for f in result.transitions], np.float64)
     covered = sum(b - a for a, b in result.segments)
-    summary = [
+    return [
         ("asset", e(str(result.path))),
         ("frames", f"{result.frames} ({result.frames / result.fps:.1f} s at {result.fps:g} fps); "
                    + (f"asset frame i is source frame {asset.source_start} + i" if asset.source_start
@@ -68,6 +68,12 @@ def index_page(result, asset, sheets: dict[str, str]) -> str:
                      f"{_ranges_text(result.segments)}"),
         ("unreachable actions", e(", ".join(result.unreachable)) or "none"),
     ]
+
+
+def _action_rows(result, sheets: dict[str, str]) -> list[tuple]:
+    """The action alphabet's rows, one a motif, as HTML cells."""
+    e = html.escape
+    forks = [f for f in result.transitions if f.kind == "fork"]
     actions = []
     for k, mo in enumerate(result.motifs):
         name = result.actions[k]
@@ -77,6 +83,41 @@ def index_page(result, asset, sheets: dict[str, str]) -> str:
         actions.append((f'<span class="sw" style="background:{hex_colour(k)}"></span>{e(name)}', str(mo.id),
                         str(mo.count), str(mo.length), f"{np.mean(d):.3g}" if d else "&ndash;",
                         str(n_forks), _ranges_text(mo.occurrences), link))
+    return actions
+
+
+#: The report's figures: title, file and how to read it, in the page's order.
+_FIGURES = (
+    ("Matte check", "mattes.png",
+     "The frames the matte check sampled: outside the baked matte the footage is darkened and tinted "
+     "red; where the bake used another mode than the learned person matte, that matte's outline is "
+     "drawn in cyan and the caption gives the two mattes' IoU. Background inside the sprite, or a "
+     "part of the person outside it, shows here first."),
+    ("Motif signal", "series.png",
+     "The bounding box's aspect ratio (height / width) over the clip, in black; the other channels of "
+     "the motif signal faintly (standardized, right axis). Each motif's occurrences are coloured spans, "
+     "and the lanes below give one row per action; the occurrence outlined in black is the motif itself. "
+     "Hatched grey: frames with no person."),
+    ("Motif-transition matrix", "transition_matrix.png",
+     "Frame against frame. For every pair of occurrences of one motif, the block of their frames takes "
+     "the motif's colour, so a motif shows as an ordered grid of vertical and horizontal repetition "
+     "(darker blocks on the diagonal: each occurrence with itself). Points are the transitions at "
+     "(to, from): circles fork inside a motif, triangles exit an action; colour is the cost."),
+    ("Bounding-box trajectories", "trajectories.png",
+     "Each motif's matches overlaid from their first frame: the aspect ratio on the left, the box's "
+     "height and width (over the clip's median person height) on the right. Black is the motif itself; "
+     "the closer the coloured lines follow it, the tighter the match."),
+    ("Mask contact sheet", "masks.png",
+     "Evenly spaced frames of the person's matte, numbered by asset frame, framed in the colour of the "
+     "action they lie in (light grey: none)."),
+)
+
+
+def index_page(result, asset, sheets: dict[str, str]) -> str:
+    """The text of ``index.html`` for a bake, its asset open, and the file names of its action sheets by action."""
+    e = html.escape
+    summary = _summary(result, asset)
+    actions = _action_rows(result, sheets)
     parts = [
         "<!DOCTYPE html>",
         '<html lang="en"><head><meta charset="utf-8">',
@@ -101,31 +142,7 @@ def index_page(result, asset, sheets: dict[str, str]) -> str:
         parts.append("<ul>" + "".join(f'<li class="warn">{e(w)}</li>' for w in result.warnings) + "</ul>")
     else:
         parts.append("<p>none</p>")
-    figures = [
-        ("Matte check", "mattes.png",
-         "The frames the matte check sampled: outside the baked matte the footage is darkened and tinted "
-         "red; where the bake used another mode than the learned person matte, that matte's outline is "
-         "drawn in cyan and the caption gives the two mattes' IoU. Background inside the sprite, or a "
-         "part of the person outside it, shows here first."),
-        ("Motif signal", "series.png",
-         "The bounding box's aspect ratio (height / width) over the clip, in black; the other channels of "
-         "the motif signal faintly (standardized, right axis). Each motif's occurrences are coloured spans, "
-         "and the lanes below give one row per action; the occurrence outlined in black is the motif itself. "
-         "Hatched grey: frames with no person."),
-        ("Motif-transition matrix", "transition_matrix.png",
-         "Frame against frame. For every pair of occurrences of one motif, the block of their frames takes "
-         "the motif's colour, so a motif shows as an ordered grid of vertical and horizontal repetition "
-         "(darker blocks on the diagonal: each occurrence with itself). Points are the transitions at "
-         "(to, from): circles fork inside a motif, triangles exit an action; colour is the cost."),
-        ("Bounding-box trajectories", "trajectories.png",
-         "Each motif's matches overlaid from their first frame: the aspect ratio on the left, the box's "
-         "height and width (over the clip's median person height) on the right. Black is the motif itself; "
-         "the closer the coloured lines follow it, the tighter the match."),
-        ("Mask contact sheet", "masks.png",
-         "Evenly spaced frames of the person's matte, numbered by asset frame, framed in the colour of the "
-         "action they lie in (light grey: none)."),
-    ]
-    for title, src, how in figures:
+    for title, src, how in _FIGURES:
         parts += [f"<h2>{e(title)}</h2>", f'<p class="how">{e(how)}</p>',
                   f'<img src="{quote(src)}" alt="{e(title)}">']
     parts += ["<h2>Actions</h2>",

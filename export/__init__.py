@@ -146,25 +146,7 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
         raise ExportError(f"-o {out}: cannot write into {parent}: {exc.strerror or exc}") from None
     written: list[str] = []
     try:
-        anims = first_occurrence_frames(asset, names, names_chosen)
-        for k, img in enumerate(page_images(asset, packing)):
-            write_page(tmp / image_names[k], img, fmt)
-            tp = texturepacker_json(asset, packing, k, names, image_names, json_names, s, anims if k == 0 else None)
-            _write_json(tmp / json_names[k], tp, indent=1)
-            written += [image_names[k], json_names[k]]
-        _write_json(tmp / "sprite.json", doc, indent=None)
-        written.append("sprite.json")
-        if doc["morph"]["correspondence"] is not None:
-            (tmp / FLOWS_FILE).write_bytes(flows_bytes(asset))
-            written.append(FLOWS_FILE)
-        from .godot import sprite_frames_tres
-
-        (tmp / "sprite.tres").write_text(sprite_frames_tres(asset, doc, names), "utf-8")
-        written.append("sprite.tres")
-        web = resources.files("peopletex.export").joinpath("web")
-        for name in WEB_FILES:
-            (tmp / name).write_bytes(web.joinpath(name).read_bytes())
-            written.append(name)
+        _write_files(tmp, written, asset, packing, doc, names, names_chosen, image_names, json_names, s, fmt)
         os.chmod(tmp, 0o777 & ~_umask())
         _swap_into_place(tmp, target)
     except OSError as exc:
@@ -174,6 +156,32 @@ def export_sprite(asset, output, *, scale: float = 1.0, actions=None, max_page: 
         shutil.rmtree(tmp, ignore_errors=True)
         raise
     return ExportResult(out, list(packing.pages), sum(r is not None for r in regions), names_chosen, written)
+
+
+def _write_files(tmp: Path, written: list, asset, packing, doc, names, names_chosen, image_names, json_names,
+                 s: float, fmt: str) -> None:
+    """Write the export's files into the folder ``tmp``, appending each file's name to ``written``
+    as it is written: the atlas pages and their JSON, ``sprite.json`` (``doc``), the flows where the
+    morph has them, ``sprite.tres`` and the web player."""
+    anims = first_occurrence_frames(asset, names, names_chosen)
+    for k, img in enumerate(page_images(asset, packing)):
+        write_page(tmp / image_names[k], img, fmt)
+        tp = texturepacker_json(asset, packing, k, names, image_names, json_names, s, anims if k == 0 else None)
+        _write_json(tmp / json_names[k], tp, indent=1)
+        written += [image_names[k], json_names[k]]
+    _write_json(tmp / "sprite.json", doc, indent=None)
+    written.append("sprite.json")
+    if doc["morph"]["correspondence"] is not None:
+        (tmp / FLOWS_FILE).write_bytes(flows_bytes(asset))
+        written.append(FLOWS_FILE)
+    from .godot import sprite_frames_tres
+
+    (tmp / "sprite.tres").write_text(sprite_frames_tres(asset, doc, names), "utf-8")
+    written.append("sprite.tres")
+    web = resources.files("peopletex.export").joinpath("web")
+    for name in WEB_FILES:
+        (tmp / name).write_bytes(web.joinpath(name).read_bytes())
+        written.append(name)
 
 
 def _write_json(path: Path, doc, indent) -> None:

@@ -113,7 +113,6 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size: tup
         Bad size, rate, length or output, or no headless OpenGL.
     """
     from ..asset_format import Asset, load
-    from .sprite import Sprite
 
     log = log or (lambda line: print(line, file=sys.stderr))
     own_asset = not isinstance(asset, Asset)
@@ -125,15 +124,8 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size: tup
         # the footage's size, where it is the default, as the output's codec stores it (odd sides made even)
         size = storable_size(output, asset.source_size) if size is None else check_size(size)
         actions = list(perform)
-        sprite = Sprite(asset, seed=int(seed), random=bool(random), max_pending=max(8, len(actions)))
-        for i, name in enumerate(actions):  # raises UnknownActionError before any output is made
-            sprite.perform(name, queue=i > 0)
-        if seconds is not None:
-            total = max(1, round(seconds * fps))
-        elif actions:
-            total = max(1, round(MAX_AUTO_SECONDS * fps))
-        else:
-            total = max(1, round(DEFAULT_SECONDS * fps))
+        sprite = _performing(asset, actions, seed, random)  # raises UnknownActionError before any output is made
+        total = _most_frames(seconds, fps, bool(actions))
         tail = max(1, round(TAIL_SECONDS * fps))
 
         sink = FrameSink(output, size, fps)
@@ -149,6 +141,28 @@ def render(asset, output, *, perform=(), seconds: float | None = None, size: tup
     finally:
         if own_asset:
             asset.close()
+
+
+def _performing(asset, actions: list, seed, random):
+    """A sprite of ``asset`` with ``actions`` given to it: the first performed, the rest queued."""
+    from .sprite import Sprite
+
+    sprite = Sprite(asset, seed=int(seed), random=bool(random), max_pending=max(8, len(actions)))
+    for i, name in enumerate(actions):
+        sprite.perform(name, queue=i > 0)
+    return sprite
+
+
+def _most_frames(seconds: float | None, fps: float, performs: bool) -> int:
+    """Frames :func:`render` writes at most: ``seconds`` long where given, else
+    :data:`~peopletex.runtime.defaults.MAX_AUTO_SECONDS` when actions are performed (the render
+    stops earlier, once they have played) and :data:`~peopletex.runtime.defaults.DEFAULT_SECONDS`
+    when none are."""
+    if seconds is not None:
+        return max(1, round(seconds * fps))
+    if performs:
+        return max(1, round(MAX_AUTO_SECONDS * fps))
+    return max(1, round(DEFAULT_SECONDS * fps))
 
 
 def _render_frames(ctx, asset, sprite, sink, size, fps, background, opaque, total, tail, fixed, n_actions,

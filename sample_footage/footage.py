@@ -229,6 +229,29 @@ class SampleFootage:
         }
 
 
+def _checked(size, fps, background: str, figure: str, height, noise, drift) -> tuple[int, int]:
+    """The settings of :func:`generate` checked, in its order; returns ``size`` as ``(w, h)``."""
+    try:
+        w, h = (int(size[0]), int(size[1]))
+    except (TypeError, ValueError, IndexError):
+        raise PeopletexError(f"size must be (width, height), not {size!r}") from None
+    if not (32 <= w <= 8192 and 32 <= h <= 8192):
+        raise PeopletexError(f"size {w}x{h} is outside 32 to 8192 pixels a side")
+    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 1 <= fps <= 1000):
+        raise PeopletexError(f"fps must be a number from 1 to 1000, not {fps!r}")
+    if background not in BACKGROUNDS:
+        raise PeopletexError(f"unknown background {background!r}: use one of {', '.join(BACKGROUNDS)}")
+    if figure not in FIGURES:
+        raise PeopletexError(f"unknown figure {figure!r}: use one of {', '.join(FIGURES)}")
+    if not (isinstance(height, (int, float)) and 0.2 <= height <= 0.8):
+        raise PeopletexError(f"height must be 0.2 to 0.8 of the frame height, not {height!r}")
+    if not (isinstance(noise, (int, float)) and 0 <= noise <= 50):
+        raise PeopletexError(f"noise must be 0 to 50 grey levels, not {noise!r}")
+    if not (0 <= drift <= 0.2):
+        raise PeopletexError(f"drift must be 0 to 0.2 of the width, not {drift!r}")
+    return w, h
+
+
 def generate(seconds: float | None = None, n_frames: int | None = None, size: tuple[int, int] = (320, 240),
              fps: float = 30.0, seed: int = 0, background: str = "green", script: Sequence[Any] | None = None,
              noise: float = 2.0, drift: float = 0.03, figure: str = "ada",
@@ -281,24 +304,7 @@ def generate(seconds: float | None = None, n_frames: int | None = None, size: tu
     The figure's standing height is 68 % of the frame height (less when the frame
     is too narrow for the kick), its soles on a ground line at 93 % of the height.
     """
-    try:
-        w, h = (int(size[0]), int(size[1]))
-    except (TypeError, ValueError, IndexError):
-        raise PeopletexError(f"size must be (width, height), not {size!r}") from None
-    if not (32 <= w <= 8192 and 32 <= h <= 8192):
-        raise PeopletexError(f"size {w}x{h} is outside 32 to 8192 pixels a side")
-    if not (isinstance(fps, (int, float)) and math.isfinite(fps) and 1 <= fps <= 1000):
-        raise PeopletexError(f"fps must be a number from 1 to 1000, not {fps!r}")
-    if background not in BACKGROUNDS:
-        raise PeopletexError(f"unknown background {background!r}: use one of {', '.join(BACKGROUNDS)}")
-    if figure not in FIGURES:
-        raise PeopletexError(f"unknown figure {figure!r}: use one of {', '.join(FIGURES)}")
-    if not (isinstance(height, (int, float)) and 0.2 <= height <= 0.8):
-        raise PeopletexError(f"height must be 0.2 to 0.8 of the frame height, not {height!r}")
-    if not (isinstance(noise, (int, float)) and 0 <= noise <= 50):
-        raise PeopletexError(f"noise must be 0 to 50 grey levels, not {noise!r}")
-    if not (0 <= drift <= 0.2):
-        raise PeopletexError(f"drift must be 0 to 0.2 of the width, not {drift!r}")
+    w, h = _checked(size, fps, background, figure, height, noise, drift)
     if seconds is not None:
         if not (isinstance(seconds, (int, float)) and seconds > 0):
             raise PeopletexError(f"seconds must be positive, not {seconds!r}")

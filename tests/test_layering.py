@@ -144,3 +144,50 @@ def test_the_package_graph_has_no_cycle():
 
     for node in sorted(graph):
         walk(node, [])
+
+
+MAX_FUNCTION_LINES = 80
+#: Shipping functions still over :data:`MAX_FUNCTION_LINES`, each with the most lines it may keep
+#: until it is cut into named steps (it may shrink; it may not grow, and no other may join it).
+LONG_FUNCTIONS_LEFT = {
+    "runtime/draw_batch.py:item_columns": 85,
+    "runtime/renderer.py:Renderer._plan": 141,
+}
+
+
+def _shipping_functions():
+    """(``path:qualified name``, lines from ``def`` to the last line) of every function and method
+    of the package outside ``tests/`` and ``bench/``."""
+    out = []
+    for path in sorted(ROOT.rglob("*.py")):
+        rel = path.relative_to(ROOT)
+        if rel.parts[0] in ("tests", "bench") or rel.parts[0].startswith("."):
+            continue
+
+        def visit(node, prefix):
+            for child in ast.iter_child_nodes(node):
+                if isinstance(child, (ast.FunctionDef, ast.AsyncFunctionDef)):
+                    name = prefix + child.name
+                    out.append((f"{rel.as_posix()}:{name}", child.end_lineno - child.lineno + 1))
+                    visit(child, name + ".")
+                elif isinstance(child, ast.ClassDef):
+                    visit(child, prefix + child.name + ".")
+                else:
+                    visit(child, prefix)
+
+        visit(ast.parse(path.read_text(), filename=str(path)), "")
+    return out
+
+
+def test_the_function_reader_measures_functions():
+    found = dict(_shipping_functions())
+    assert found["runtime/offline.py:render"] > 20
+    assert "runtime/offline.py:RenderResult.summary" in found
+    assert not any(name.startswith(("tests/", "bench/")) for name in found)
+
+
+def test_no_shipping_function_is_over_80_lines():
+    found = dict(_shipping_functions())
+    over = {name: n for name, n in found.items()
+            if n > LONG_FUNCTIONS_LEFT.get(name, MAX_FUNCTION_LINES)}
+    assert over == {}, "cut these into named steps of at most 80 lines each"

@@ -12,6 +12,12 @@ the way down, so the seam is soft. It adds to the whole-body matte only at
 the feet, and takes away where it is sure, never in a frame where it lost
 much of what the whole-body pass found (see :func:`blend`). Like the whole-body crop, the lower crop
 holds still while the legs stay inside it.
+
+The model is not run on every frame (:class:`LowerBodyPass`): while the crop holds and its pixels
+have not changed since the last look, that look is blended in again (the same input would give
+the same answer); and after looks that changed the whole-body matte little (a person whose feet
+the whole-body pass already sees), the next look waits a few frames, the wait doubling up to
+:data:`MAX_WAIT`, and back to none as soon as a look changes much.
 """
 
 from __future__ import annotations
@@ -36,6 +42,10 @@ GUIDE_RADIUS = 4.0  # guided-filter radius in the lower crop's model cells, as t
 STEP = 2  # the outline is found on every STEP-th pixel (a box, not an edge, is wanted)
 AGREE = 0.8  # the close look may take away only where it keeps this share of the whole-body pass's person
 FEET = 0.15  # it adds in full in the person's bottom rows, this share of the height (above: only where sure)
+STILL_LEVEL = 4.0  # grey levels (of a 5 x 5 mean): a pixel that changed less since the last look is still
+STILL_SHARE = 0.99  # the last look is blended in again while this share of the crop's pixels stay still
+EFFECT = 0.01  # a look that turns under this share of the crop's person pixels (either way) did little
+MAX_WAIT = 4  # after looks that did little, the next waits up to this many frames (doubling from 1)
 
 
 def lower_box(prob: np.ndarray, level: float = FIND_LEVEL) -> tuple[int, int, int, int, int] | None:
@@ -90,25 +100,48 @@ def ramps(side: int) -> tuple[np.ndarray, np.ndarray]:
 
 
 @dataclass
+class _Look:
+    """The model's refined answer on a crop: over the crop's part inside the frame at ``at``."""
+
+    crop: Crop
+    at: tuple[int, int]  # (x, y) of ``near`` and ``grey`` in the frame
+    near: np.ndarray  # float32, the guided-filtered probability
+    grey: np.ndarray  # uint8, the 5 x 5 mean of the grey image the look was made on
+
+
+@dataclass
 class LowerBodyPass:
-    """The model on a crop around the legs and feet, blended into the whole-body probability."""
+    """The model on a crop around the legs and feet, blended into the whole-body probability.
+
+    ``schedule``: reuse a look while its pixels are still, and wait after looks that did little
+    (module docstring); off, the model runs on every frame. ``looks`` and ``frames`` count how
+    often it ran."""
 
     model: Model
     steady: bool = True
     refine: str = "guided"
     guide_scale: int = 4
+    schedule: bool = True
+    looks: int = 0
+    frames: int = 0
     _crop: Crop | None = field(default=None, repr=False)
+    _look: _Look | None = field(default=None, repr=False)
+    _wait: int = field(default=0, repr=False)  # frames the next look waits after one that did little
+    _waited: int = field(default=0, repr=False)
 
     def reset(self) -> None:
-        self._crop = None
+        self._crop = self._look = None
+        self._wait = self._waited = 0
 
     def __call__(self, frame: np.ndarray, prob: np.ndarray, origin: tuple[int, int]) -> np.ndarray:
         """``prob`` (the whole-body probability over the region of ``frame`` at ``origin``) with the
-        lower body's closer look blended in; a new array, or ``prob`` itself when there is no person."""
+        lower body's closer look blended in; a new array, or ``prob`` itself when there is no person
+        or no look this frame."""
         box = lower_box(prob)
         if box is None:
-            self._crop = None
+            self.reset()
             return prob
+        self.frames += 1
         want = wanted_crop(box, origin)
         if not (self.steady and self._crop is not None and _holds(self._crop, want)):
             self._crop = want
@@ -120,20 +153,62 @@ class LowerBodyPass:
         x1, y1 = min(ox + pw, crop.x + crop.side), min(oy + ph, crop.y + crop.side)
         if x1 <= x0 or y1 <= y0:
             return prob
-        near = self.model(cut(frame, crop))
-        near = cv2.resize(near, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
-        near = np.ascontiguousarray(near[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
-        if self.refine == "guided":
-            cell = crop.side / self.model.side
-            near = guided_refine(np.ascontiguousarray(frame[y0:y1, x0:x1, :3]), near,
-                                 max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
+        look, fresh = self._reuse(frame, crop), False
+        if look is None:
+            if self.schedule and self._waited < self._wait:
+                self._waited += 1
+                return prob
+            look, fresh = self._run(frame, crop), True
+            self._look = look
+        near = look.near[y0 - look.at[1] : y1 - look.at[1], x0 - look.at[0] : x1 - look.at[0]]
         down, across = ramps(crop.side)
         w = down[y0 - crop.y : y1 - crop.y, None] * across[None, x0 - crop.x : x1 - crop.x]
         # the feet's rows: from FEET of the height above the matte's bottom, ramping in over half as much
         rows = np.arange(y0, y1, dtype=np.float32) - oy
         start = box[3] - FEET * box[4]
         feet = _step((rows - start) / max(1.0, 0.5 * FEET * box[4]))
-        return blend(prob, near, w, (y0 - oy, x0 - ox), feet.astype(np.float32))
+        out = blend(prob, near, w, (y0 - oy, x0 - ox), feet.astype(np.float32))
+        if fresh:  # how much a new look did sets the wait before the next
+            self._waited = 0
+            did = _turned(prob[y0 - oy : y1 - oy, x0 - ox : x1 - ox], out[y0 - oy : y1 - oy, x0 - ox : x1 - ox])
+            self._wait = min(MAX_WAIT, max(1, 2 * self._wait)) if did < EFFECT else 0
+        return out
+
+    def _reuse(self, frame: np.ndarray, crop: Crop) -> _Look | None:
+        """The last look, where it was made on this crop and its pixels are still; else None."""
+        look = self._look
+        if not (self.schedule and look is not None and look.crop == crop):
+            return None
+        gh, gw = look.grey.shape
+        x, y = look.at
+        grey = cv2.blur(cv2.cvtColor(np.ascontiguousarray(frame[y : y + gh, x : x + gw, :3]),
+                                     cv2.COLOR_BGR2GRAY), (5, 5))
+        moved = cv2.countNonZero((cv2.absdiff(grey, look.grey) >= STILL_LEVEL).view(np.uint8))
+        if moved > (1.0 - STILL_SHARE) * grey.size:
+            return None
+        return look
+
+    def _run(self, frame: np.ndarray, crop: Crop) -> _Look:
+        """The model on ``crop``, refined over its part inside the frame."""
+        self.looks += 1
+        h, w = frame.shape[:2]
+        x0, y0 = max(0, crop.x), max(0, crop.y)
+        x1, y1 = min(w, crop.x + crop.side), min(h, crop.y + crop.side)
+        near = self.model(cut(frame, crop))
+        near = cv2.resize(near, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
+        near = np.ascontiguousarray(near[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
+        guide = np.ascontiguousarray(frame[y0:y1, x0:x1, :3])
+        if self.refine == "guided":
+            cell = crop.side / self.model.side
+            near = guided_refine(guide, near, max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
+        grey = cv2.blur(cv2.cvtColor(guide, cv2.COLOR_BGR2GRAY), (5, 5)) if self.schedule else None
+        return _Look(crop, (x0, y0), near, grey)
+
+
+def _turned(before: np.ndarray, after: np.ndarray) -> float:
+    """The share of the person's pixels (in either) on the other side of 0.5 after than before."""
+    b, a = before > 0.5, after > 0.5
+    return np.count_nonzero(a != b) / max(1, np.count_nonzero(a | b))
 
 
 def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int, int],

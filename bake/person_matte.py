@@ -341,7 +341,8 @@ class PersonMatter:
     refine: str = "guided"  # or "none": the model's output scaled up, for comparison
     steady: bool = True  # hold the crop and blend still pixels with the last frame
     guide_scale: int = GUIDE_SCALE  # the guided filter's coefficients at 1/guide_scale of the size
-    lower: bool = False  # a closer look at the legs and feet (bake/lower_body.py): a third model pass, off by default for its cost
+    lower: bool = True  # a closer look at the legs and feet (bake/lower_body.py): a third model pass where it is needed
+    lower_schedule: bool = True  # ... reused while its pixels are still, and waiting where it does little
     pockets: bool = True  # background pockets inside the outline cut by colour (bake/pockets.py)
     _lower: object = field(default=None, repr=False)
     _crop: Crop | None = field(default=None, repr=False)
@@ -353,7 +354,7 @@ class PersonMatter:
             from .lower_body import LowerBodyPass
 
             self._lower = LowerBodyPass(self.model, steady=self.steady, refine=self.refine,
-                                        guide_scale=self.guide_scale)
+                                        guide_scale=self.guide_scale, schedule=self.lower_schedule)
 
     def __call__(self, found: Found) -> PersonMatte:
         frame = found.frame

@@ -26,10 +26,11 @@ class PersonScorer(Scorer):
                    "around the person; guided-filter edge at source resolution)")
 
     def __init__(self, person: str | None = None, refine: str = "guided", steady: bool = True,
-                 lower: bool = False, pockets: bool = True):
+                 lower: bool = True, pockets: bool = True, lower_schedule: bool = True):
         self.choose = parse_person(person)
         self.refine, self.steady = refine, steady
-        self.lower, self.pockets = lower, pockets  # the legs' closer look, the pockets' cut (docs/baking.md)
+        # the legs' closer look (and whether it runs only where needed), the pockets' cut (docs/baking.md)
+        self.lower, self.lower_schedule, self.pockets = lower, lower_schedule, pockets
         self.finder: PersonFinder | None = None
         self.matter: PersonMatter | None = None
 
@@ -37,7 +38,7 @@ class PersonScorer(Scorer):
         """Load the two networks (one per stage): a missing or corrupt model fails here, before any work."""
         self.finder = PersonFinder(Model(), self.choose)
         self.matter = PersonMatter(Model(), refine=self.refine, steady=self.steady, lower=self.lower,
-                                   pockets=self.pockets)
+                                   lower_schedule=self.lower_schedule, pockets=self.pockets)
 
     def for_chunk(self):
         """A fresh scorer of the same choice: each chunk loads its own networks and tracks on its own.

@@ -334,10 +334,10 @@ def scale_table(quick: bool) -> None:
 # ---- 7. the feet: heel and toe landmarks, the gap between the legs, hand-drawn legs and feet ----
 
 FEET_DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "feet"
-FEET_VARIANTS = (("whole-body pass only (before)", dict(lower=False, pockets=False)),
-                 ("+ pocket cut (default)", dict(lower=False, pockets=True)),
-                 ("+ lower-body pass", dict(lower=True, pockets=False)),
-                 ("+ lower-body pass + pocket cut", dict(lower=True, pockets=True)))
+FEET_VARIANTS = (("whole-body pass only", dict(lower=False, pockets=False)),
+                 ("+ pocket cut (the earlier default)", dict(lower=False, pockets=True)),
+                 ("+ pocket cut + closer look, every frame", dict(lower=True, lower_schedule=False)),
+                 ("+ pocket cut + closer look, scheduled (default)", dict(lower=True)))
 FEET_CLIPS = (("lateral_raise.mp4", None), ("walk_wall.mp4", None), ("kth_boxing.avi", None),
               ("group_exercise.avi", "135,60,100,228"))
 POSE_STEP = 4  # the mattes are made on every fourth frame (and the drawn ones), the skeleton on those
@@ -389,19 +389,22 @@ def _feet_figures(alphas, poses, heights, truths):
             points, len(ious))
 
 
-def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict]:
-    """The default clean-up's alpha (and its box) with a PersonScorer of ``kw``, streamed over the
-    frames ``keep`` alone, in order: about a quarter of the frames, so the steady crop and the
-    still-pixel blend see steps four times larger than in a bake (the benchmark is four times faster)."""
+def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict, float]:
+    """The default clean-up's alpha (and its box) with a PersonScorer of ``kw`` on the frames
+    ``keep``, streamed over every frame up to the last kept one, as a bake does (the closer look's
+    schedule sees the frames a bake would); and the share of frames the closer look ran on."""
     alphas, boxes, previous = {}, {}, None
-    order = sorted(keep)
-    picked = (f for i, f in enumerate(footage) if i in keep)
-    for i, (frame, score) in zip(order, PersonScorer(**kw).stream(picked)):
+    last = max(keep)
+    scorer = PersonScorer(**kw)
+    frames = (f for i, f in enumerate(footage) if i <= last)
+    for i, (frame, score) in enumerate(scorer.stream(frames)):
         m = clean_mask(score, SETTINGS, previous)
         if m.bbox is not None:
             previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
-        alphas[i], boxes[i] = m.full("alpha"), m.bbox
-    return alphas, boxes
+        if i in keep:
+            alphas[i], boxes[i] = m.full("alpha"), m.bbox
+    lower = scorer.matter._lower
+    return alphas, boxes, (lower.looks / max(1, lower.frames) if lower is not None else 0.0)
 
 
 def feet_table(quick: bool) -> None:
@@ -413,8 +416,8 @@ def feet_table(quick: bool) -> None:
           f"visibility over 0.5 in the matte when alpha > 127 within {NEAR_PX} px; a gap where ankles or "
           f"knees lie over {APART:.0%} of the height apart, kept when its midpoint has alpha > 127; IoU of "
           "alpha > 127 with the hand-drawn legs and feet, on and below each drawing's top row)")
-    print(f"  {'clip':30s} {'matte':42s} {'heel/toe in':>11s} {'gap kept':>9s} {'gaps':>5s} "
-          f"{'hand IoU':>9s} {'points':>7s} {'drawn':>6s}")
+    print(f"  {'clip':30s} {'matte':48s} {'heel/toe in':>11s} {'gap kept':>9s} {'gaps':>5s} "
+          f"{'hand IoU':>9s} {'points':>7s} {'drawn':>6s} {'looked':>7s}")
     pose_model = PoseModel()
     for name, roi in FEET_CLIPS[:2] if quick else FEET_CLIPS:
         path = SHARED / "footage" / name
@@ -427,7 +430,7 @@ def feet_table(quick: bool) -> None:
         keep = set(range(0, n, POSE_STEP)) | set(truths)
         poses, heights = None, {}
         for label, kw in FEET_VARIANTS:
-            alphas, boxes = _baked_alphas(footage, keep, **kw)
+            alphas, boxes, looked = _baked_alphas(footage, keep, **kw)
             if poses is None:  # the skeleton on the before-matte's boxes, the same points for every row
                 poses = {}
                 for i, frame in enumerate(footage):
@@ -436,8 +439,8 @@ def feet_table(quick: bool) -> None:
                         if p.presence >= 0.5:
                             poses[i], heights[i] = p.landmarks, boxes[i][3]
             hit, kept, gaps, hand, points, drawn = _feet_figures(alphas, poses, heights, truths)
-            print(f"  {name + (' roi' if roi else ''):30s} {label:42s} {hit:11.1%} {kept:9.1%} {gaps:5d} "
-                  f"{hand:9.3f} {points:7d} {drawn:6d}", flush=True)
+            print(f"  {name + (' roi' if roi else ''):30s} {label:48s} {hit:11.1%} {kept:9.1%} {gaps:5d} "
+                  f"{hand:9.3f} {points:7d} {drawn:6d} {looked:7.0%}", flush=True)
 
 
 def feet_generated_table(quick: bool) -> None:
@@ -446,7 +449,8 @@ def feet_generated_table(quick: bool) -> None:
     print("\n== 7b. the feet on generated footage (report clips; the ankle joints in the matte, the gap "
           "between ankles or knees kept where the truth there is background, IoU with the true matte "
           "below the hips)")
-    print(f"  {'clip':40s} {'matte':42s} {'ankles in':>10s} {'gap kept':>9s} {'gaps':>5s} {'legs IoU':>9s}")
+    print(f"  {'clip':40s} {'matte':48s} {'ankles in':>10s} {'gap kept':>9s} {'gaps':>5s} {'legs IoU':>9s} "
+          f"{'looked':>7s}")
     specs = REPORT[:3] if quick else REPORT
     specs = [(bg, size, seed, noise, None) for bg, size, seed, noise in specs] + [
         ("textured", (640, 360), 141, 3.0, [("idle", 10, 1.0, -0.25), ("kick", 40, 1.0, -0.25),
@@ -461,7 +465,7 @@ def feet_generated_table(quick: bool) -> None:
         label = f"{bg} {size[0]}x{size[1]} seed {seed}" + (" (legs move)" if script else "")
         keep = set(range(2, len(fp), 4))
         for vname, vkw in FEET_VARIANTS:
-            alphas, _ = _baked_alphas(fp, keep, **vkw)
+            alphas, _, looked = _baked_alphas(fp, keep, **vkw)
             hits = points = kept = gaps = 0
             ious = []
             for i in sorted(keep):
@@ -492,8 +496,8 @@ def feet_generated_table(quick: bool) -> None:
                 top = int(min(j["hip_l"][1], j["hip_r"][1]))
                 m, t = a[top:] > 127, truth[top:]
                 ious.append((m & t).sum() / max(1, (m | t).sum()))
-            print(f"  {label:40s} {vname:42s} {hits / max(1, points):10.1%} {kept / max(1, gaps):9.1%} "
-                  f"{gaps:5d} {np.mean(ious):9.3f}", flush=True)
+            print(f"  {label:40s} {vname:48s} {hits / max(1, points):10.1%} {kept / max(1, gaps):9.1%} "
+                  f"{gaps:5d} {np.mean(ious):9.3f} {looked:7.0%}", flush=True)
 
 
 def feet_speed_table(quick: bool) -> None:
@@ -512,7 +516,12 @@ def feet_speed_table(quick: bool) -> None:
         clips.append(("lateral_raise.mp4 scaled to 640x360",
                       [cv2.resize(f[..., :3], (640, 360), interpolation=cv2.INTER_AREA)
                        for f in open_footage(str(real), end=150)]))
-    print(f"  {'clip':38s} {'matte':42s} {'frames/s':>9s} {'CPU ms/frame':>13s}")
+    walk = SHARED / "footage" / "walk_wall.mp4"
+    if walk.exists():
+        clips.append(("walk_wall.mp4 30-180 scaled to 640x360",
+                      [cv2.resize(f[..., :3], (640, 360), interpolation=cv2.INTER_AREA)
+                       for f in open_footage(str(walk), start=30, end=180)]))
+    print(f"  {'clip':38s} {'matte':48s} {'frames/s':>9s} {'CPU ms/frame':>13s} {'CPU / the first':>16s}")
     for label, frames in clips[:1] if quick else clips:
         rate = {name: 0.0 for name, _ in FEET_VARIANTS}
         cpu = {name: float("inf") for name, _ in FEET_VARIANTS}
@@ -528,8 +537,10 @@ def feet_speed_table(quick: bool) -> None:
                         previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
                 rate[name] = max(rate[name], len(frames) / (time.perf_counter() - t))
                 cpu[name] = min(cpu[name], (time.process_time() - c) / len(frames) * 1e3)
+        first = cpu[FEET_VARIANTS[0][0]]
         for name, _ in FEET_VARIANTS:
-            print(f"  {label:38s} {name:42s} {rate[name]:9.1f} {cpu[name]:13.1f}", flush=True)
+            print(f"  {label:38s} {name:48s} {rate[name]:9.1f} {cpu[name]:13.1f} {cpu[name] / first:16.2f}",
+                  flush=True)
 
 
 def main() -> int:

@@ -125,7 +125,7 @@ def test_the_closer_look_leaves_the_head_and_keeps_a_drawn_figures_legs():
     fp = generate(n_frames=8, size=(320, 240), seed=61, background="textured")
     finder = PersonFinder(Model())
     plain = PersonMatter(Model(), lower=False, pockets=False)
-    closer = PersonMatter(Model(), lower=True, pockets=False)
+    closer = PersonMatter(Model(), lower=True, lower_schedule=False, pockets=False)
     for i in range(len(fp)):
         found = finder(fp[i])
         a, b = plain(found), closer(found)
@@ -161,13 +161,82 @@ def test_a_close_look_that_keeps_the_person_takes_away_what_it_is_sure_of():
     assert not out[:20].any()
 
 
-def test_the_learned_matte_cuts_pockets_by_default_and_looks_closer_when_asked():
+def test_the_learned_matte_cuts_pockets_and_looks_closer_by_default():
     scorer = PersonScorer()
     scorer.prepare()
-    assert scorer.matter.pockets and scorer.matter._lower is None
-    closer = PersonScorer(lower=True)
-    closer.prepare()
-    assert isinstance(closer.matter._lower, LowerBodyPass)
+    assert scorer.matter.pockets and isinstance(scorer.matter._lower, LowerBodyPass)
+    assert scorer.matter._lower.schedule
+    whole = PersonScorer(lower=False)
+    whole.prepare()
+    assert whole.matter._lower is None
+
+
+class _Constant:
+    """A stand-in for the model: the same probability everywhere, and a count of its calls."""
+
+    side = 64
+
+    def __init__(self, value):
+        self.value, self.calls = value, 0
+
+    def __call__(self, bgr):
+        self.calls += 1
+        return np.full((self.side, self.side), self.value, np.float32)
+
+
+def _standing(n, moving=True, seed=0):
+    """``n`` frames (120 x 90) of the legs scene, with fresh noise in each where ``moving``, and the
+    whole-body probability (legs apart, the gap between them not filled)."""
+    img, prob = _legs_scene(gap_filled=False)
+    rng = np.random.default_rng(seed)
+    frames = [np.clip(img + rng.normal(0, 12, img.shape), 0, 255).astype(np.uint8) if moving else img.copy()
+              for _ in range(n)]
+    return frames, prob
+
+
+def test_a_still_crop_reuses_the_last_look_and_gives_what_a_new_one_would():
+    fp = generate(n_frames=1, size=(320, 240), seed=62, background="textured")
+    finder = PersonFinder(Model())
+    found = finder(fp[0])
+    every = PersonMatter(Model(), lower_schedule=False, pockets=False, steady=False)
+    scheduled = PersonMatter(Model(), pockets=False, steady=False)
+    for _ in range(5):  # the same frame five times: the crop and its pixels are still
+        a, b = every(found), scheduled(found)
+        np.testing.assert_array_equal(a.prob, b.prob)
+    assert every._lower.looks == 5 and scheduled._lower.looks == 1
+
+
+def test_looks_that_change_nothing_wait_longer_and_looks_that_change_much_run_every_frame():
+    frames, prob = _standing(21)
+    idle = LowerBodyPass(_Constant(0.0), refine="none")  # finds nothing: takes nothing away, adds nothing
+    for f in frames:
+        np.testing.assert_array_equal(idle(f, prob, (0, 0)), prob)
+    # looks at frames 0, 2 (after a wait of 1), 5 (2), 10 (4), 15 and 20 (the wait at most MAX_WAIT)
+    assert lower_body.MAX_WAIT == 4 and idle.looks == 6 and idle.frames == 21
+    busy = LowerBodyPass(_Constant(1.0), refine="none")  # adds the feet's rows every time
+    outs = [busy(f, prob, (0, 0)) for f in frames]
+    assert busy.looks == 21 and all((o > prob).any() for o in outs)
+    every = LowerBodyPass(_Constant(0.0), refine="none", schedule=False)
+    for f in frames:
+        every(f, prob, (0, 0))
+    assert every.looks == 21
+
+
+def test_a_look_is_redone_when_the_crop_moves_or_its_pixels_change():
+    frames, prob = _standing(3, moving=False)
+    model = _Constant(1.0)
+    lp = LowerBodyPass(model, refine="none")
+    lp(frames[0], prob, (0, 0))
+    lp(frames[1], prob, (0, 0))
+    assert model.calls == 1  # still: reused
+    changed = frames[2].copy()
+    changed[90:110, 20:70] = 255 - changed[90:110, 20:70]  # the feet's rows change
+    lp(changed, prob, (0, 0))
+    assert model.calls == 2
+    moved = np.zeros_like(prob)
+    moved[:, 20:] = prob[:, :-20]  # the person steps aside: another crop
+    lp(changed, moved, (0, 0))
+    assert model.calls == 3
 
 
 @pytest.mark.parametrize("clip,shape", [("lateral_raise.mp4", (720, 1280)), ("walk_wall.mp4", (720, 1280)),

@@ -57,11 +57,13 @@ class PlacedFrame(NamedTuple):
 
 def step_pairs(transitions: Iterable[Transition], segments: Iterable[tuple[int, int]],
                k: int = MORPH_FRAMES) -> list[tuple[int, int, int]]:
-    """Every ``(a, b, mirror_b)`` the ``k`` steps of a morph show across the transitions that lie
-    in the playable segments when launched from the first node they can be launched from (the
-    runtime's plans launch there; a morph launched later holds frame a at ``src`` and draws
-    those steps with its lines), each once, sorted. A pair of a frame with itself (not mirrored)
-    has nothing to warp and is left out."""
+    """Every ``(a, b, mirror_b)`` the ``k`` steps of a morph can show across the transitions that
+    lie in the playable segments, each once, sorted: launched from any node ``u`` from the first
+    it can be launched from, ``lo = max(src - k, start of src's segment)``, to ``src`` (the
+    runtime's plans launch at ``lo`` where they can; a sprite that reaches the join's window
+    later launches there and holds frame a at ``src``), step ``j`` shows ``a = min(u + 1 + j,
+    src)`` and ``b = max(dst - k + j, start of dst's segment)``. A pair of a frame with itself
+    (not mirrored) has nothing to warp and is left out."""
     starts = {}
     for s, e in segments:
         for f in range(s, e):
@@ -71,11 +73,12 @@ def step_pairs(transitions: Iterable[Transition], segments: Iterable[tuple[int, 
         if t.src not in starts or t.dst not in starts:
             continue
         mirror = int(t.kind == "mirror")
-        u, b_floor = max(t.src - k, starts[t.src]), starts[t.dst]
-        for j in range(k):
-            a, b = min(u + 1 + j, t.src), max(t.dst - k + j, b_floor)
-            if a != b or mirror:
-                pairs.add((a, b, mirror))
+        lo, b_floor = max(t.src - k, starts[t.src]), starts[t.dst]
+        for u in range(lo, t.src + 1):
+            for j in range(k):
+                a, b = min(u + 1 + j, t.src), max(t.dst - k + j, b_floor)
+                if a != b or mirror:
+                    pairs.add((a, b, mirror))
     return sorted(pairs)
 
 

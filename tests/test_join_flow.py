@@ -48,9 +48,9 @@ def _transition(src, dst, kind="fork"):
     return Transition(src, dst, 0.1, -1, kind, np.array([line_pair(src, dst)], np.float32))
 
 
-def test_the_pairs_are_those_a_morph_shows_launched_from_its_first_node(tmp_path):
-    # the runtime's own rule (runtime/graph.py): launched from lo, step j shows
-    # a = min(lo + 1 + j, src) and b = max(dst - k + j, start of dst's segment)
+def test_the_pairs_are_those_a_morph_shows_launched_from_any_node_of_its_window(tmp_path):
+    # the runtime's own rule (runtime/graph.py): launched from u in [lo, src], step j shows
+    # a = min(u + 1 + j, src) and b = max(dst - k + j, start of dst's segment)
     assert MORPH_FRAMES == defaults.MORPH_FRAMES
     ts = [_transition(30, 12), _transition(3, 45), _transition(47, 41, "mirror"), _transition(20, 21),
           _transition(33, 4), _transition(55, 5)]  # 55 lies outside the segments: no pairs
@@ -58,11 +58,13 @@ def test_the_pairs_are_those_a_morph_shows_launched_from_its_first_node(tmp_path
     pairs = step_pairs(ts, segs)
     want = set()
     for src, dst, m, lo in ((30, 12, 0, 26), (3, 45, 0, 2), (47, 41, 1, 43), (20, 21, 0, 16), (33, 4, 0, 29)):
-        for j in range(MORPH_FRAMES):
-            a, b = min(lo + 1 + j, src), max(dst - MORPH_FRAMES + j, 2)
-            if a != b or m:
-                want.add((a, b, m))
+        for u in range(lo, src + 1):
+            for j in range(MORPH_FRAMES):
+                a, b = min(u + 1 + j, src), max(dst - MORPH_FRAMES + j, 2)
+                if a != b or m:
+                    want.add((a, b, m))
     assert pairs == sorted(want)
+    assert (30, 9, 0) in pairs and (30, 8, 0) in pairs  # a late launch holds frame a at src
     assert (30, 2, 0) in pairs and (31, 2, 0) in pairs  # b held at its segment's start
     assert (17, 17, 0) not in pairs and (47, 40, 1) in pairs  # no pair of a frame with itself
 
@@ -75,8 +77,9 @@ def test_the_pairs_match_the_playback_graphs_launches(tmp_path):
         g = PlaybackGraph(asset, morph_frames=MORPH_FRAMES)
         shown = set()
         for f in g.forks:
-            for j in range(MORPH_FRAMES):
-                shown.add((min(f.lo + 1 + j, f.src), max(f.dst - MORPH_FRAMES + j, f.bstart), 0))
+            for u in range(f.lo, f.src + 1):
+                for j in range(MORPH_FRAMES):
+                    shown.add((min(u + 1 + j, f.src), max(f.dst - MORPH_FRAMES + j, f.bstart), 0))
         assert set(step_pairs(asset.transitions, asset.graph_segments)) == shown
 
 

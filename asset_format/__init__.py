@@ -59,6 +59,7 @@ from .values import (
     PoseTrack,
     Transition,
     TransitionKind,
+    encode_flow_grids,
 )
 from .writer import AssetWriter
 
@@ -92,4 +93,5 @@ __all__ = [
     "PREAMBLE_SIZE",
     "encode_frame",
     "encode_crop",
+    "encode_flow_grids",
 ]

@@ -78,7 +78,9 @@ class Asset:
         self._pose = PoseTrack(pose["landmarks"], pose["presence"]) if pose else None
         self._root_motion = canon.get("root_motion")
         flows = canon.get("morph_flows")
-        self._morph_flows = MorphFlows(flows["pairs"], flows["boxes"], flows["grids"]) if flows else None
+        self._morph_flows = (None if not flows else
+                             MorphFlows(flows["pairs"], flows["boxes"], flows.get("grids"), flows.get("codes"),
+                                        flows.get("scales")))
 
     # -- header fields -------------------------------------------------------
 

@@ -18,6 +18,7 @@ from .values import (
     MAX_DEPTH,
     MAX_FPS,
     MAX_FRAME_SIDE,
+    FLOW_CODE_MAX,
     LINE_BONE,
     LINE_EDGES,
     LINE_IDS,
@@ -53,7 +54,7 @@ _USER_FIELDS = (
 )
 _REQUIRED_FIELDS = ("fps", "source_size", "placement")
 _STORED_FIELDS = _USER_FIELDS + ("frame_count", "encoding", "quality", "data_size", "index", "writer")
-_BLOB_DTYPES = ("|u1", "<i4", "<u4", "<u8", "<f2", "<f4")
+_BLOB_DTYPES = ("|u1", "|i1", "<i4", "<u4", "<u8", "<f2", "<f4")
 _INT32_MAX = (1 << 31) - 1
 
 MAX_POSITION = 1 << 24
@@ -289,24 +290,48 @@ MAX_FLOW_GRID = 64
 """The most rows or columns a morph flow's grid may have."""
 
 
-def _morph_flows(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
-    """The optional ``morph_flows`` field: frame pairs, each with a box and two displacement grids."""
-    f = _map(v, "morph_flows", ("pairs", "boxes", "grids"), ("pairs", "boxes", "grids"))
-    where = "morph_flows.grids"
+def _flow_numbers(v: Any, where: str, dtype: str, stored: bool) -> np.ndarray:
+    """A flow field's array as stored (a blob of exactly ``dtype``) or as given (any numbers)."""
     if stored:
-        grids = _unblob(f["grids"], where, "<f2")
-    else:
-        try:
-            grids = np.asarray(f["grids"])
-        except Exception as exc:
-            raise _fail(where, f"not an array ({exc})") from exc
-        if grids.dtype.kind not in "iuf":
-            raise _fail(where, f"expected numbers, got dtype {grids.dtype}")
+        return _unblob(v, where, dtype)
+    try:
+        arr = np.asarray(v)
+    except Exception as exc:
+        raise _fail(where, f"not an array ({exc})") from exc
+    if arr.dtype.kind not in "iuf":
+        raise _fail(where, f"expected numbers, got dtype {arr.dtype}")
+    return arr
+
+
+def _flow_grids(f: Mapping, stored: bool) -> tuple[str, np.ndarray, np.ndarray | None]:
+    """The flows' grids, as ``grids`` (float16) or as ``codes`` (int8) with their ``scales``
+    (float32, one a grid): (the key, the grids or the codes, the scales or None)."""
+    if ("grids" in f) == ("codes" in f) or ("codes" in f) != ("scales" in f):
+        raise _fail("morph_flows", "holds either grids, or codes with their scales")
+    key = "grids" if "grids" in f else "codes"
+    where = f"morph_flows.{key}"
+    grids = _flow_numbers(f[key], where, "<f2" if key == "grids" else "|i1", stored)
     if grids.ndim != 5 or grids.shape[1] != 2 or grids.shape[4] != 2:
         raise _fail(where, f"shape {grids.shape}, expected (pairs, 2, rows, columns, 2)")
-    m, _, gh, gw, _ = grids.shape
+    _, _, gh, gw, _ = grids.shape
     if not (2 <= gh <= MAX_FLOW_GRID and 2 <= gw <= MAX_FLOW_GRID):
         raise _fail(where, f"a grid of {gh}x{gw} cells: each side must be 2 to {MAX_FLOW_GRID}")
+    scales = None
+    if key == "codes":
+        if grids.dtype.kind not in "iu" or (grids.size and (grids.min() < -FLOW_CODE_MAX or grids.max() > FLOW_CODE_MAX)):
+            raise _fail(where, f"a code that is not a whole number from -{FLOW_CODE_MAX} to {FLOW_CODE_MAX}")
+        scales = _flow_numbers(f["scales"], "morph_flows.scales", "<f4", stored)
+        if scales.shape != grids.shape[:2]:
+            raise _fail("morph_flows.scales", f"shape {scales.shape}, expected {grids.shape[:2]} (one scale a grid)")
+        with np.errstate(invalid="ignore"):
+            if not np.isfinite(scales).all() or (scales < 0).any():
+                raise _fail("morph_flows.scales", "a scale that is negative or not finite")
+            if (scales * FLOW_CODE_MAX > MAX_FRAME_SIDE * 4).any():
+                raise _fail("morph_flows.scales", f"a displacement above {MAX_FRAME_SIDE * 4} pixels")
+        if not stored:
+            grids = _array(grids, where, "|i1", grids.shape, False)
+            scales = _array(scales, "morph_flows.scales", "<f4", scales.shape, False)
+        return key, grids, scales
     with np.errstate(invalid="ignore"):
         if not np.isfinite(grids).all():
             raise _fail(where, "holds a value that is not finite")
@@ -314,6 +339,15 @@ def _morph_flows(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
             raise _fail(where, f"a displacement above {MAX_FRAME_SIDE * 4} pixels")
     if not stored:
         grids = _array(grids, where, "<f2", grids.shape, False)
+    return key, grids, None
+
+
+def _morph_flows(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
+    """The optional ``morph_flows`` field: frame pairs, each with a box and two displacement grids
+    (stored as float16 ``grids``, or as int8 ``codes`` with a float32 scale a grid)."""
+    f = _map(v, "morph_flows", ("pairs", "boxes", "grids", "codes", "scales"), ("pairs", "boxes"))
+    key, grids, scales = _flow_grids(f, stored)
+    m = grids.shape[0]
     pairs = _array(f["pairs"], "morph_flows.pairs", "<i4", (m, 3), stored)
     boxes = _array(f["boxes"], "morph_flows.boxes", "<f4", (m, 4), stored)
     if m:
@@ -332,7 +366,10 @@ def _morph_flows(v: Any, n: int, stored: bool, empty: np.ndarray) -> dict:
         beyond = _beyond(boxes)
         if beyond.any():
             raise _position_error("morph_flows.boxes", boxes, beyond)
-    return {"pairs": pairs, "boxes": boxes, "grids": grids}
+    out = {"pairs": pairs, "boxes": boxes, key: grids}
+    if scales is not None:
+        out["scales"] = scales
+    return out
 
 
 def _range_pairs(v: Any) -> tuple[tuple[int, int], ...] | None:
@@ -375,7 +412,8 @@ def _from_value_types(h: Any) -> tuple[Any, dict[int, Any]]:
         h["pose"] = {"landmarks": h["pose"].landmarks, "presence": h["pose"].presence}
     if isinstance(h.get("morph_flows"), MorphFlows):
         f = h["morph_flows"]
-        h["morph_flows"] = {"pairs": f.pairs, "boxes": f.boxes, "grids": f.grids}
+        h["morph_flows"] = ({"pairs": f.pairs, "boxes": f.boxes, "codes": f.codes, "scales": f.scales}
+                            if f.codes is not None else {"pairs": f.pairs, "boxes": f.boxes, "grids": f.grids})
     motifs = h.get("motifs")
     if isinstance(motifs, (list, tuple)):
         h["motifs"] = [

@@ -192,6 +192,30 @@ class PoseTrack(NamedTuple):
         return np.isfinite(self.landmarks[:, 0, 0])
 
 
+FLOW_CODE_MAX = 127
+"""The largest magnitude of a stored flow code (codes are int8 from -127 to 127)."""
+
+
+def encode_flow_grids(grids) -> tuple[np.ndarray, np.ndarray]:
+    """Flow grids (M, 2, GH, GW, 2) as stored: int8 codes and a float32 scale per grid, (M, 2),
+    so that ``codes * scale`` is each grid to within half its scale (the grid's largest
+    displacement over :data:`FLOW_CODE_MAX`); a grid of zeros has scale 0."""
+    g = np.asarray(grids, np.float32)
+    if g.ndim != 5:
+        raise ValueError(f"flow grids of shape {g.shape}, expected (pairs, 2, rows, columns, 2)")
+    peak = np.abs(g).reshape(g.shape[0], g.shape[1], -1).max(axis=2, initial=0.0)
+    scales = (peak / np.float32(FLOW_CODE_MAX)).astype(np.float32)
+    safe = np.where(scales > 0, scales, np.float32(1.0))[:, :, None, None, None]
+    codes = np.clip(np.rint(g / safe), -FLOW_CODE_MAX, FLOW_CODE_MAX).astype(np.int8)
+    return codes, scales
+
+
+def decode_flow_grids(codes: np.ndarray, scales: np.ndarray) -> np.ndarray:
+    """Stored codes and scales back as float16 grids: ``codes * scale``, worked out in float32."""
+    c = np.asarray(codes, np.float32)
+    return (c * np.asarray(scales, np.float32)[:, :, None, None, None]).astype(np.float16)
+
+
 class MorphFlows:
     """Dense correspondences for morph steps (the optional ``morph_flows`` field).
 
@@ -208,14 +232,28 @@ class MorphFlows:
     frame b, ``grids[i, 1]`` from frame b to frame a, in source pixels; cell ``(r, c)`` is centred
     at ``(x0 + (c + 0.5) (x1 - x0) / GW, y0 + (r + 0.5) (y1 - y0) / GH)``, read bilinearly and
     clamped to the edge cells outside.
+
+    A file stores the grids as 8-bit codes (:func:`encode_flow_grids`): ``codes`` read-only int8
+    (M, 2, GH, GW, 2) and ``scales`` read-only float32 (M, 2), one a grid, the grid being
+    ``codes * scale`` (the two given instead of ``grids``; ``grids`` is then made from them).
+    Flows given as ``grids`` alone (an asset written before the codes) have ``codes`` and
+    ``scales`` None and are stored as they are.
     """
 
-    __slots__ = ("pairs", "boxes", "grids", "_index")
+    __slots__ = ("pairs", "boxes", "grids", "codes", "scales", "_index")
 
-    def __init__(self, pairs: np.ndarray, boxes: np.ndarray, grids: np.ndarray):
+    def __init__(self, pairs: np.ndarray, boxes: np.ndarray, grids: np.ndarray | None = None,
+                 codes: np.ndarray | None = None, scales: np.ndarray | None = None):
+        if (grids is None) == (codes is None) or (codes is None) != (scales is None):
+            raise ValueError("MorphFlows takes grids, or codes with their scales")
+        if codes is not None:
+            grids = decode_flow_grids(codes, scales)
+            grids.flags.writeable = False
         self.pairs = pairs
         self.boxes = boxes
         self.grids = grids
+        self.codes = codes
+        self.scales = scales
         self._index = {(int(a), int(b), bool(m)): i for i, (a, b, m) in enumerate(pairs.tolist())}
 
     def __len__(self) -> int:

@@ -29,7 +29,7 @@ from typing import NamedTuple
 import cv2
 import numpy as np
 
-from ..asset_format import MorphFlows, Transition
+from ..asset_format import MorphFlows, Transition, encode_flow_grids
 
 MORPH_FRAMES = 4
 """Steps of a morph the flows are baked for: the runtime's default ``morph_frames``
@@ -151,11 +151,12 @@ def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], Placed
                 progress: Callable[[int], None] | None = None, workers: int = 1) -> MorphFlows | None:
     """The flows of ``pairs`` (from :func:`step_pairs`), the frames read through ``frame``; None
     where there are no pairs. ``workers`` threads find the flows (OpenCV's calls release the
-    interpreter's lock); each pair's flow is the same whichever thread finds it."""
+    interpreter's lock); each pair's flow is the same whichever thread finds it. The grids are
+    held as the file stores them: 8-bit codes with a scale a grid (``MorphFlows.codes``)."""
     if not pairs:
         return None
     boxes = np.empty((len(pairs), 4), np.float32)
-    grids = np.empty((len(pairs), 2, FLOW_GRID, FLOW_GRID, 2), np.float16)
+    grids = np.empty((len(pairs), 2, FLOW_GRID, FLOW_GRID, 2), np.float32)
     local = threading.local()
 
     def one(n: int, placed: dict) -> None:
@@ -183,9 +184,10 @@ def morph_flows(pairs: list[tuple[int, int, int]], frame: Callable[[int], Placed
         if pool is not None:
             pool.shutdown(wait=True, cancel_futures=True)
     arr = np.asarray(pairs, np.int32).reshape(-1, 3)
-    for v in (arr, boxes, grids):
+    codes, scales = encode_flow_grids(grids)  # as the file stores them, so the bake's flows are the file's
+    for v in (arr, boxes, codes, scales):
         v.flags.writeable = False
-    return MorphFlows(arr, boxes, grids)
+    return MorphFlows(arr, boxes, codes=codes, scales=scales)
 
 
 __all__ = ["CHUNK_PAIRS", "FLOW_GRID", "FLOW_MARGIN", "FLOW_SIDE", "MORPH_FRAMES", "PlacedFrame", "grey_frame",

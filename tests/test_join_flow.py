@@ -202,6 +202,30 @@ def test_flows_round_trip_through_the_file(tmp_path):
         np.testing.assert_array_equal(f.boxes, np.float32(given["boxes"]))
 
 
+def test_flows_as_codes_round_trip_exactly_and_older_grids_still_load(tmp_path):
+    from peopletex.asset_format import encode_flow_grids
+
+    grids = _flows()["grids"]
+    codes, scales = encode_flow_grids(grids)
+    assert codes.dtype == np.int8 and np.abs(codes).max() == 127 and scales.shape == (2, 2)
+    # each value within half its grid's scale: the largest displacement over 127
+    err = np.abs(codes * scales[:, :, None, None, None] - grids).reshape(2, 2, -1).max(axis=2)
+    assert (err <= 0.5 * scales + 1e-6).all() and (scales <= np.abs(grids).max() / 127 + 1e-7).all()
+    given = {k: v for k, v in _flows().items() if k != "grids"} | {"codes": codes, "scales": scales}
+    with peopletex.load(_write(tmp_path / "c.ptex", given)) as asset:
+        f = asset.morph_flows
+        np.testing.assert_array_equal(f.codes, codes)
+        np.testing.assert_array_equal(f.scales, scales)
+        assert f.grids.dtype == np.float16 and not f.grids.flags.writeable
+        np.testing.assert_array_equal(f.grids, (codes * scales[:, :, None, None, None]).astype(np.float16))
+        path = _write(tmp_path / "d.ptex", f)  # written back as read: the same codes, byte for byte
+    with peopletex.load(path) as again:
+        assert again.morph_flows.codes.tobytes() == codes.tobytes()
+    # grids given as float16 (an asset from before the codes) load as they were
+    with peopletex.load(_write(tmp_path / "g.ptex", _flows())) as old:
+        assert old.morph_flows.codes is None and old.morph_flows.scales is None
+
+
 def test_an_asset_without_flows_has_none(tmp_path):
     from asset_builders import tiny_asset
 
@@ -224,6 +248,20 @@ def test_an_asset_without_flows_has_none(tmp_path):
     (lambda f: f.update(grids=np.zeros((2, 2, 4, 3), np.float32)), "expected (pairs, 2, rows, columns, 2)"),
     (lambda f: f.update(grids=np.zeros((2, 2, 1, 3, 2), np.float32)), "each side must be 2 to"),
     (lambda f: f.update(grids=np.zeros((3, 2, 4, 3, 2), np.float32)), "shape"),
+    (lambda f: f.update(codes=np.zeros((2, 2, 4, 3, 2), np.int8), scales=np.ones((2, 2), np.float32)),
+     "either grids, or codes with their scales"),
+    (lambda f: (f.pop("grids"), f.update(codes=np.zeros((2, 2, 4, 3, 2), np.int8))),
+     "either grids, or codes with their scales"),
+    (lambda f: (f.pop("grids"), f.update(codes=np.full((2, 2, 4, 3, 2), -128, np.int8), scales=np.ones((2, 2)))),
+     "from -127 to 127"),
+    (lambda f: (f.pop("grids"), f.update(codes=np.zeros((2, 2, 4, 3, 2), np.float32), scales=np.ones((2, 2)))),
+     "from -127 to 127"),
+    (lambda f: (f.pop("grids"), f.update(codes=np.zeros((2, 2, 4, 3, 2), np.int8), scales=np.ones((2, 3)))),
+     "one scale a grid"),
+    (lambda f: (f.pop("grids"), f.update(codes=np.zeros((2, 2, 4, 3, 2), np.int8), scales=-np.ones((2, 2)))),
+     "negative or not finite"),
+    (lambda f: (f.pop("grids"), f.update(codes=np.zeros((2, 2, 4, 3, 2), np.int8), scales=np.full((2, 2), 1e4))),
+     "a displacement above 32768"),
 ])
 def test_bad_flows_are_refused_with_what_is_wrong(tmp_path, change, message):
     f = _flows()
@@ -286,7 +324,11 @@ def test_a_bake_stores_a_flow_for_every_pair_its_morphs_show(baked_pair):
 
         box, grids = pair_flow(frame(a), frame(b), bool(m))
         np.testing.assert_allclose(flows.boxes[i], box, rtol=1e-6)
-        np.testing.assert_allclose(flows.grids[i].astype(np.float32), grids, atol=0.02, rtol=1e-3)
+        # stored as 8-bit codes: each value within half its grid's scale (and float16's rounding)
+        assert flows.codes is not None and flows.codes.dtype == np.int8 and flows.scales.shape == (len(want), 2)
+        for d in range(2):
+            np.testing.assert_allclose(flows.grids[i, d].astype(np.float32), grids[d],
+                                       atol=0.5 * float(flows.scales[i, d]) + 0.02, rtol=1e-3)
     with peopletex.load(without.path) as asset:
         assert asset.morph_flows is None and asset.bake_settings["join_flow"] is False
         assert len(asset.transitions) == len(with_flows.transitions)
@@ -305,6 +347,7 @@ def test_the_flows_are_the_same_found_on_one_thread_or_several(baked_pair):
         pairs = [tuple(p) for p in want.pairs.tolist()][:40]
         one, two = morph_flows(pairs, frame, workers=1), morph_flows(pairs, frame, workers=3)
         assert one.grids.tobytes() == two.grids.tobytes() and one.boxes.tobytes() == two.boxes.tobytes()
+        assert one.codes.tobytes() == want.codes[:40].tobytes() and one.scales.tobytes() == want.scales[:40].tobytes()
         assert one.grids.tobytes() == want.grids[:40].tobytes()
 
 

@@ -9,6 +9,7 @@ what is wrong with a bad item as the renderer always has (its index, the field, 
 from __future__ import annotations
 
 import math
+from itertools import repeat
 from dataclasses import dataclass
 from typing import Any, NamedTuple
 
@@ -50,9 +51,147 @@ class Columns:
     mirrored: np.ndarray     #: (N,) bool: the view drawn mirrored
     mirror_b: np.ndarray     #: (N,) bool
     lines: list              #: the lines of each item with ``morph``, in item order
+    view: np.ndarray | None = None   #: (N,) each item's view's code in ``views``
+    views: ViewTable | None = None   #: the table the codes are of
 
     def __len__(self) -> int:
         return len(self.x)
+
+    def take(self, keep: np.ndarray) -> Columns:
+        """The items at ``keep`` (increasing indices)."""
+        kept = np.zeros(len(self), bool)
+        kept[keep] = True
+        lines = [ln for ln, k in zip(self.lines, kept[self.morph].tolist()) if k]
+        arrays = {k: getattr(self, k)[keep] for k in ("asset", "x", "y", "scale", "flip", "morph", "frame_a",
+                                                        "frame_b", "t", "mirrored", "mirror_b")}
+        view = None if self.view is None else self.view[keep]
+        return Columns(self.assets, lines=lines, view=view, views=self.views, **arrays)
+
+
+#: Views a :class:`ViewTable` holds before it begins again.
+MAX_VIEWS = 1 << 15
+
+
+class ViewTable:
+    """The views drawn so far, each by its identity, with its columns' values worked out once.
+
+    Views are immutable, and a sprite hands out one shared view for what it shows
+    (``Sprite.current``), so a frame's views are mostly ones drawn before: looking each up by
+    ``id`` costs less than reading its fields. New views are read a column at a time, as before.
+    The table keeps every view it holds alive (so no id is reused while it is there), at most
+    :data:`MAX_VIEWS`; past that it begins again and :attr:`generation` counts up (codes of an
+    earlier generation mean nothing).
+
+    By code, :attr:`arrays` holds ``frame_a``, ``frame_b``, ``t``, ``mirrored``, ``mirror_b`` and
+    ``morph`` (an in-between morph; end weights are their end frames), ``raw_a`` and ``raw_b``
+    (the frames the view names) and ``frozen`` (a morph whose lines cannot change: a read-only
+    array); :attr:`lines` each morph's lines.
+    """
+
+    _TYPES = {"frame_a": np.int64, "frame_b": np.int64, "t": np.float64, "mirrored": bool, "mirror_b": bool,
+              "morph": bool, "raw_a": np.int64, "raw_b": np.int64, "frozen": bool}
+
+    def __init__(self, limit: int = MAX_VIEWS):
+        self.limit = int(limit)
+        self.generation = 0
+        self._clear()
+
+    def _clear(self) -> None:
+        self._code: dict[int, int] = {}
+        self._views: list = []
+        self.lines: list = []
+        self._store = {k: np.zeros(64, d) for k, d in self._TYPES.items()}
+        self.arrays = {k: a[:0] for k, a in self._store.items()}
+
+    def __len__(self) -> int:
+        return len(self._views)
+
+    def codes(self, views) -> np.ndarray:
+        """Each view's code, adding the views not seen yet (checked; a bad one is named by the
+        index of its first item)."""
+        ids = list(map(id, views))
+        got = np.array(list(map(self._code.get, ids, repeat(-1))), np.int64)
+        missing = np.flatnonzero(got < 0)
+        if len(missing):
+            new = {ids[i]: views[i] for i in missing.tolist()}  # (a view twice in the list: once)
+            if len(self._views) + len(new) > self.limit:
+                self._clear()
+                self.generation += 1
+                new = dict(zip(ids, views))
+            self._add(list(new.values()), views)
+            got = np.array(list(map(self._code.__getitem__, ids)), np.int64)
+        return got
+
+    def _add(self, new: list, views) -> None:
+        if not set(map(type, new)) <= {FrameView, MorphView}:
+            for v in new:
+                if not isinstance(v, (FrameView, MorphView)):
+                    i = next(i for i, w in enumerate(views) if w is v)
+                    raise TypeError(f"draw item {i}: view must be a FrameView or MorphView, got {type(v).__name__}")
+        k = len(new)
+        morph = np.array([isinstance(v, MorphView) for v in new], dtype=bool)
+        raw_a = np.array([v.frame_a if m else v.frame for v, m in zip(new, morph.tolist())], np.int64)
+        col = {"raw_a": raw_a, "raw_b": raw_a.copy(), "t": np.zeros(k), "mirror_b": np.zeros(k, bool),
+               "mirrored": np.array([v.mirrored for v in new], dtype=bool), "frozen": np.ones(k, bool)}
+        lines: list = [None] * k
+        mi = np.flatnonzero(morph)
+        if len(mi):
+            mv = [new[i] for i in mi.tolist()]
+            tm = np.array([v.t for v in mv], dtype=np.float64)
+            bad = ~((tm >= 0.0) & (tm <= 1.0))
+            if bad.any():
+                v = mv[int(np.argmax(bad))]
+                i = next(i for i, w in enumerate(views) if w is v)
+                raise RenderError(f"draw item {i}: morph weight t must be in [0, 1], got {v.t!r}")
+            col["raw_b"][mi] = [v.frame_b for v in mv]
+            col["t"][mi] = tm
+            col["mirror_b"][mi] = [v.mirror_b for v in mv]
+            col["frozen"][mi] = [_read_only(v.lines) for v in mv]
+            for i, v in zip(mi.tolist(), mv):
+                lines[i] = v.lines
+        _end_weights(col, morph)
+        start = len(self._views)
+        self._code.update(zip(map(id, new), range(start, start + k)))
+        self._views.extend(new)
+        self.lines.extend(lines)
+        end = start + k
+        if end > len(self._store["t"]):
+            cap = len(self._store["t"])
+            while cap < end:
+                cap *= 2
+            for name, arr in self._store.items():
+                grown = np.zeros(cap, arr.dtype)
+                grown[:start] = arr[:start]
+                self._store[name] = grown
+        for name, arr in self._store.items():
+            arr[start:end] = col[name]
+        self.arrays = {name: arr[:end] for name, arr in self._store.items()}
+
+
+def _end_weights(col: dict, morph: np.ndarray) -> None:
+    """The views' drawn values from what they name: a morph at ``t = 0`` or ``1`` is its end
+    frame, drawn as a still frame (exactly the same pixels)."""
+    t = col["t"]
+    inside = morph & (t > 0.0) & (t < 1.0)
+    col["morph"] = inside
+    col["frame_a"] = col["raw_a"].copy()
+    col["frame_b"] = np.where(inside, col["raw_b"], col["raw_a"])
+    end_b = morph & (t >= 1.0)
+    col["frame_a"][end_b] = col["raw_b"][end_b]
+    col["frame_b"][end_b] = col["raw_b"][end_b]
+    col["mirrored"] = col["mirrored"] ^ (end_b & col["mirror_b"])
+    col["t"] = np.where(inside, t, 0.0)
+    col["mirror_b"] = col["mirror_b"] & inside
+
+
+def _read_only(lines) -> bool:
+    """``lines`` is an array no one can write, nor any array it is a view of."""
+    arr = lines
+    while isinstance(arr, np.ndarray):
+        if arr.flags.writeable:
+            return False
+        arr = arr.base
+    return isinstance(lines, np.ndarray) and (arr is None or isinstance(arr, bytes))
 
 
 def _slow_item(item, index: int) -> DrawItem:
@@ -96,91 +235,61 @@ def _numbers(values, name: str, items) -> np.ndarray:
     return arr
 
 
-def item_columns(items) -> Columns:
-    """Check ``items`` and make their columns (see :class:`Columns`)."""
+def item_columns(items, views: ViewTable | None = None) -> Columns:
+    """Check ``items`` and make their columns (see :class:`Columns`); ``views``: the table of views
+    seen before (a fresh one by default)."""
     items = items if isinstance(items, list) else list(items)
     if set(map(type, items)) - {DrawItem}:
         items = [_slow_item(it, i) for i, it in enumerate(items)]
-    n = len(items)
-    if n == 0:
+    table = ViewTable() if views is None else views
+    if not items:
         empty_i, empty_f, empty_b = np.zeros(0, np.int64), np.zeros(0), np.zeros(0, bool)
         return Columns([], empty_i, empty_f, empty_f, empty_f, empty_b, empty_b, empty_i, empty_i, empty_f,
-                       empty_b, empty_b, [])
-    assets_col, views, xs, ys, scales, flips = zip(*items)
-    view_types = list(map(type, views))
-    kinds = set(view_types)
-    if not kinds <= {FrameView, MorphView}:
-        for i, v in enumerate(views):
-            if not isinstance(v, (FrameView, MorphView)):
-                raise TypeError(f"draw item {i}: view must be a FrameView or MorphView, got {type(v).__name__}")
-        view_types = [MorphView if isinstance(v, MorphView) else FrameView for v in views]
+                       empty_b, empty_b, [], empty_i, table)
+    assets_col, view_col, xs, ys, scales, flips = zip(*items)
+    code = table.codes(view_col)
     x = _numbers(xs, "x", items)
     y = _numbers(ys, "y", items)
     scale = _numbers(scales, "scale", items)
     if (scale <= 0).any():
         i = int(np.argmax(scale <= 0))
         raise RenderError(f"draw item {i}: scale must be > 0, got {scales[i]!r}")
+    flip = _flags(flips)
+    assets, asset = _asset_codes(assets_col)
+    v = table.arrays
+    _check_frames(assets, asset, v["raw_a"][code], v["raw_b"][code], view_col)
+    morph = v["morph"][code]
+    lines = [table.lines[c] for c in code[morph].tolist()] if morph.any() else []
+    return Columns(assets, asset, x, y, scale, flip, morph, v["frame_a"][code], v["frame_b"][code], v["t"][code],
+                   v["mirrored"][code], v["mirror_b"][code], lines, code, table)
+
+
+def _flags(flips) -> np.ndarray:
     try:
         flip = np.array(flips, dtype=bool)
     except (TypeError, ValueError):
+        flip = None
+    if flip is None or flip.shape != (len(flips),):
         flip = np.array([bool(f) for f in flips], dtype=bool)
-    if flip.shape != (n,):
-        flip = np.array([bool(f) for f in flips], dtype=bool)
+    return flip
 
-    # The distinct assets.
+
+def _asset_codes(assets_col) -> tuple[list, np.ndarray]:
+    """The distinct assets, first seen first, and each item's index among them."""
     first = assets_col[0]
-    if assets_col.count(first) == n:
-        assets, asset = [first], np.zeros(n, np.int64)
-    else:
-        index: dict[int, int] = {}
-        assets = []
-        codes = []
-        for a in assets_col:
-            k = index.get(id(a))
-            if k is None:
-                k = index[id(a)] = len(assets)
-                assets.append(a)
-            codes.append(k)
-        asset = np.array(codes, np.int64)
+    if assets_col.count(first) == len(assets_col):
+        return [first], np.zeros(len(assets_col), np.int64)
+    index: dict[int, int] = {}
+    assets = []
+    codes = []
+    for a in assets_col:
+        k = index.get(id(a))
+        if k is None:
+            k = index[id(a)] = len(assets)
+            assets.append(a)
+        codes.append(k)
+    return assets, np.array(codes, np.int64)
 
-    is_morph = np.array([vt is MorphView for vt in view_types], dtype=bool)
-    frame_a = np.empty(n, np.int64)
-    frame_b = np.empty(n, np.int64)
-    t = np.zeros(n)
-    mirrored = np.array([v.mirrored for v in views], dtype=bool)
-    mirror_b = np.zeros(n, bool)
-    lines: list = []
-    mi = np.flatnonzero(is_morph)
-    if len(mi) == 0:
-        frame_a[:] = [v.frame for v in views]
-        morph_views = []
-    else:
-        frame_a[:] = [v.frame if vt is FrameView else v.frame_a for v, vt in zip(views, view_types)]
-        morph_views = [views[i] for i in mi.tolist()]
-    frame_b[:] = frame_a
-    if morph_views:
-        frame_b[mi] = [v.frame_b for v in morph_views]
-        tm = np.array([v.t for v in morph_views], dtype=np.float64)
-        bad = ~((tm >= 0.0) & (tm <= 1.0))
-        if bad.any():
-            i = int(mi[np.argmax(bad)])
-            raise RenderError(f"draw item {i}: morph weight t must be in [0, 1], got {views[i].t!r}")
-        t[mi] = tm
-        mirror_b[mi] = [v.mirror_b for v in morph_views]
-    _check_frames(assets, asset, frame_a, frame_b, views)
-    if morph_views:
-        # The end weights are the end frames: drawn as still frames (exactly the same pixels).
-        inside = (tm > 0.0) & (tm < 1.0)
-        lines = [v.lines for v, keep in zip(morph_views, inside.tolist()) if keep]
-        end_a, end_b = mi[tm <= 0.0], mi[tm >= 1.0]
-        frame_b[end_a] = frame_a[end_a]
-        frame_a[end_b] = frame_b[end_b]
-        mirrored[end_b] ^= mirror_b[end_b]
-        is_morph[mi[~inside]] = False
-        t[mi[~inside]] = 0.0
-        mirror_b[mi[~inside]] = False
-
-    return Columns(assets, asset, x, y, scale, flip, is_morph, frame_a, frame_b, t, mirrored, mirror_b, lines)
 
 def _check_frames(assets, asset, frame_a, frame_b, views) -> None:
     """Every frame in its asset."""

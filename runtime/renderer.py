@@ -47,7 +47,8 @@ from .morph_params import (
 )
 from .shader_loader import ProgramCache
 from .texture_cache import DEFAULT_SLOTS, CacheStats, TextureCache
-from .draw_batch import Columns, DrawItem, item_columns
+from .draw_batch import Columns, DrawItem, ViewTable, item_columns
+from .morph_cache import PAIR_FLOATS, LineStore, MorphTemplates, StoreFull
 from .morph_flows_gpu import FlowTextures, flow_support
 from .morph_geometry import MAX_MORPH_LINES, PAIR_VEC4, morph_setup, stack_lines
 from .views import FrameView, MorphView  # noqa: F401  (the views a DrawItem holds)
@@ -194,7 +195,11 @@ class Renderer:
         self._caches: dict[tuple[int, int], tuple[Any, TextureCache]] = {}  # (id(asset), level)
         self._quad = ctx.buffer(np.array([0, 0, 1, 0, 0, 1, 1, 1], dtype="f4").tobytes())
         self._batch_vaos: dict[tuple[int, int], tuple[Any, Any]] = {}  # (program, run) -> instances, vao
-        self._lines_tex = None  # the frame's morph line constants (batch.vert)
+        self._lines_tex = None  # the line store's rows: the morphs' line constants (batch.vert)
+        self._views = ViewTable()  # every view drawn, by identity (item_columns)
+        self._templates: dict[tuple[int, int], MorphTemplates] = {}  # (id(asset), level) -> its morphs kept
+        self._store = LineStore()  # the kept morphs' constants, then the frame's others
+        self._morph_setting = None  # what the kept morphs were worked out with
         self._tables: dict[int, tuple[Any, np.ndarray, np.ndarray]] = {}  # id(asset) -> asset, placements, anchors
         self._flows: dict[int, tuple[Any, FlowTextures | None]] = {}  # id(asset) -> asset, its flows on the GPU
         self._flat_lines = flat_line_limit(ctx.info)  # a morph's first pairs, read as flat inputs
@@ -304,6 +309,8 @@ class Renderer:
         for key in [k for k in self._caches if k[0] == id(asset)]:
             self._caches.pop(key)[1].release()
         self._tables.pop(id(asset), None)
+        for key in [k for k in self._templates if k[0] == id(asset)]:
+            del self._templates[key]
         entry = self._flows.pop(id(asset), None)
         if entry is not None and entry[1] is not None:
             entry[1].release()
@@ -347,7 +354,7 @@ class Renderer:
         ctx = self.ctx
         fbo = self.framebuffer if target is None else target
         width, height = _check_size(size if size is not None else fbo.size)
-        cols = item_columns(items)
+        cols = item_columns(items, self._views)
         plan = self._plan(cols)  # every check before anything is drawn
 
         fbo.use()
@@ -392,12 +399,29 @@ class Renderer:
 
     def _plan(self, cols: Columns) -> _Plan | None:
         """One frame's batched draw, worked out in arrays over all items: each item's detail level
-        and cache, its instance values, the morphs' lines and quads, and the runs of items that
-        share a cache (one draw call each, in list order)."""
+        and cache, its instance values, the morphs' quads and line pairs (kept from frame to frame
+        for views of this renderer's :class:`ViewTable`), and the runs of items that share a cache
+        (one draw call each, in list order)."""
         if len(cols) == 0:
             return None
-        limit = 2.0 ** -self.detail_bias
+        keep = cols.views is self._views
+        setting = (self._views.generation, self.morph_margin, self.morph_params, self.use_flows)
+        if setting != self._morph_setting:  # codes of another generation, or other morph settings
+            self._forget_morphs()
+            self._morph_setting = setting
+        try:
+            return self._plan_items(cols, keep)
+        except StoreFull:  # the kept morphs fill the line store: begin again
+            self._forget_morphs()
+        try:
+            return self._plan_items(cols, keep)
+        except StoreFull:  # this frame's morphs alone pass the bound: keep none
+            self._forget_morphs()
+            return self._plan_items(cols, False)
+
+    def _plan_items(self, cols: Columns, keep: bool) -> _Plan | None:
         level = np.zeros(len(cols), np.int64)
+        limit = 2.0 ** -self.detail_bias
         for lv in range(self.max_level):  # detail_level(): the levels a scale passes, one by one
             level += cols.scale * (2 << lv) <= limit
         placements, anchors, offsets = self._asset_tables(cols.assets)
@@ -408,97 +432,122 @@ class Renderer:
         live_b = (pb[:, 2] > 0) & (pb[:, 3] > 0) & cols.morph
         drawn = live_a | live_b  # empty frames (no person) draw nothing
         if not drawn.all():
-            keep = np.flatnonzero(drawn)
-            lines = [ln for ln, d in zip(cols.lines, drawn[cols.morph].tolist()) if d]
-            level, ga, gb, pa, pb, live_a, live_b = (v[keep] for v in (level, ga, gb, pa, pb, live_a, live_b))
-            x, y, scale, flip, morph, t, mirrored, mirror_b, asset, frame_a, frame_b = (
-                getattr(cols, k)[keep] for k in ("x", "y", "scale", "flip", "morph", "t", "mirrored", "mirror_b",
-                                                 "asset", "frame_a", "frame_b"))
-        else:
-            lines = cols.lines
-            x, y, scale, flip, morph, t, mirrored, mirror_b, asset, frame_a, frame_b = (
-                cols.x, cols.y, cols.scale, cols.flip, cols.morph, cols.t, cols.mirrored, cols.mirror_b, cols.asset,
-                cols.frame_a, cols.frame_b)
-        k = len(x)
-        if k == 0:
-            return None
-        fa, fb = anchors[ga, 2:4], anchors[gb, 2:4]
-        crop_a = pa[:, :2] - fa
-        crop_b = pb[:, :2] - fb
-        texel = (1 << level).astype(np.float64)
+            kept = np.flatnonzero(drawn)
+            if len(kept) == 0:
+                return None
+            cols = cols.take(kept)
+            level, ga, gb, pa, pb, live_a, live_b = (v[kept] for v in (level, ga, gb, pa, pb, live_a, live_b))
+        at = _Placed(level, (1 << level).astype(np.float64), pa, pb, pa[:, :2] - anchors[ga, 2:4],
+                     pb[:, :2] - anchors[gb, 2:4], anchors[ga, 2:4], anchors[gb, 2:4], live_a, live_b)
+        floats, ints = _instances(cols, at)
+        self._store.begin_frame()
+        flows = self._place_morphs(cols, at, floats, ints, keep)
+        caches, whole, runs = self._runs(cols, level, live_a, live_b)
+        return _Plan(caches, whole, runs, floats, ints, cols.frame_a, cols.frame_b, live_a, live_b, at.texel,
+                     {kk: flows.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
 
-        floats = np.zeros((k, _BATCH_FLOATS), np.float64)
-        ints = np.zeros((k, _BATCH_INTS), np.int32)
-        floats[:, 0] = x
-        floats[:, 1] = y
-        floats[:, 2] = scale
-        floats[:, 3] = np.where(flip != mirrored, -1.0, 1.0)
-        floats[:, 4:6] = crop_a
-        floats[:, 6:8] = pa[:, 2:4]
-        ints[:, 0], ints[:, 1] = level_size(pa[:, 2].astype(np.int64), pa[:, 3].astype(np.int64), level)
-        ints[:, 6] = -1
-        mi = np.flatnonzero(morph)
-        if len(mi):
-            # The morphs: crops, weights, sizes, and their usable line pairs and quads, all together.
-            floats[mi, 8:10] = crop_a[mi]
-            floats[mi, 10:12] = crop_b[mi]
-            floats[mi, 12] = t[mi]
-            floats[mi, 13] = np.where(mirror_b[mi], -1.0, 1.0)
-            ints[mi, 2], ints[mi, 3] = level_size(pb[mi, 2].astype(np.int64), pb[mi, 3].astype(np.int64), level[mi])
-            wa, wb = pa[mi, 2:4], pb[mi, 2:4]
-            ca, cb = crop_a[mi], crop_b[mi]
-            box_a = np.concatenate([ca, ca + wa], axis=1)
-            box_a[~live_a[mi]] = np.nan
-            box_b = np.concatenate([cb, cb + wb], axis=1)
-            mb = mirror_b[mi]
-            box_b[mb] = np.stack([-(cb[mb, 0] + wb[mb, 0]), cb[mb, 1], -cb[mb, 0], cb[mb, 1] + wb[mb, 1]], axis=1)
-            box_b[~live_b[mi]] = np.nan
-            # A morph whose pair has a baked flow is drawn with it instead of its lines.
-            flow_row = np.full(len(mi), -1, np.int64)
-            flow_tex: dict[int, FlowTextures] = {}
-            for a_index, a in enumerate(cols.assets):
-                ft = self._flow_textures(a)
-                if ft is None:
-                    continue
+    def _forget_morphs(self) -> None:
+        self._templates.clear()
+        self._store.clear()
+
+    def _morph_templates(self, asset, level: int) -> MorphTemplates:
+        key = (id(asset), level)
+        tpl = self._templates.get(key)
+        if tpl is None or tpl.asset is not asset:
+            tpl = self._templates[key] = MorphTemplates(asset)
+        return tpl
+
+    def _place_morphs(self, cols: Columns, at: _Placed, floats, ints, keep: bool) -> dict:
+        """The morphs' quads, pair counts and first rows in the line store, into the instances:
+        kept ones looked up by view, new ones worked out together (and kept where their lines
+        cannot change), the rest written after the kept rows. Returns each asset's flows (by
+        index in ``cols.assets``) where it has any."""
+        mi = np.flatnonzero(cols.morph)
+        flow_tex: dict[int, FlowTextures] = {}
+        if not len(mi):
+            return flow_tex
+        group = cols.asset[mi] * (MAX_DETAIL_LEVEL + 1) + at.level[mi]
+        groups = np.unique(group).tolist()
+        later = []  # (items, quads, counts, first rows among their constants, constants) not kept
+        for kk in groups:
+            sel = mi if len(groups) == 1 else mi[group == kk]
+            a_index, lv = divmod(kk, MAX_DETAIL_LEVEL + 1)
+            ft = self._flow_textures(cols.assets[a_index])
+            if ft is not None:
                 flow_tex[a_index] = ft
-                sel = asset[mi] == a_index
-                flow_row[sel] = ft.rows_of(frame_a[mi][sel], frame_b[mi][sel], mirror_b[mi][sel])
-            by_lines = flow_row < 0
-            lm = mi[by_lines]
-            if len(lm) < len(mi):
-                lines = [ln for ln, keep in zip(lines, by_lines.tolist()) if keep]
-            rows, owner = stack_lines(lines, frame_a[lm], frame_b[lm])
-            sub = np.flatnonzero(by_lines)
-            setup = morph_setup(rows, owner, fa[lm], fb[lm], t[lm], box_a[sub], box_b[sub], texel[lm],
-                                self.morph_margin, self.morph_params.p)
-            floats[lm, 4:8] = setup.rect
-            ints[lm, 6] = setup.count
-            ints[lm, 7] = setup.first
-            constants = setup.constants
-            fl = np.flatnonzero(~by_lines)
-            if len(fl):
-                # Each flow morph's entry after the line pairs: its box, and its two grids' tiles.
-                entries = np.zeros((len(fl), 24))
-                for a_index, ft in flow_tex.items():
-                    here = fl[asset[mi[fl]] == a_index]
-                    if not len(here):
-                        continue
-                    r = flow_row[here]
-                    at = np.searchsorted(fl, here)
-                    entries[at, 0:4] = ft.boxes[r]
-                    entries[at, 4:6] = ft.tiles[2 * r]
-                    entries[at, 6:8] = ft.tiles[2 * r + 1]
-                    floats[mi[here], 4:8] = flow_support(r, t[mi[here]], box_a[here], box_b[here], texel[mi[here]],
-                                                         ft.reach)
-                ints[mi[fl], 6] = -2
-                ints[mi[fl], 7] = len(constants) + np.arange(len(fl))
-                constants = np.concatenate([constants, entries])
-        else:
-            constants = np.zeros((0, 24))
-            flow_tex = {}
+            tpl = self._morph_templates(cols.assets[a_index], lv) if keep else None
+            rows = tpl.rows(cols.view[sel]) if tpl is not None else np.full(len(sel), -1, np.int64)
+            if (rows < 0).any():
+                new = sel[rows < 0]
+                codes, one, which = np.unique(cols.view[new], return_index=True, return_inverse=True)
+                rect, count, first, constants = self._morph_geometry(cols, at, new[one], mi, ft)
+                frozen = np.zeros(len(codes), bool) if tpl is None else (
+                    cols.views.arrays["frozen"][codes] | (count == -2))  # a flow morph reads no lines
+                if frozen.any():
+                    f = np.flatnonzero(frozen)
+                    rows_f, first_f = _pair_rows(first[f], count[f])
+                    base = self._store.keep(constants[rows_f])
+                    tpl.add(codes[f], rect[f], count[f], base + first_f)
+                    rows = tpl.rows(cols.view[sel])
+                if not frozen.all():
+                    rest = np.flatnonzero(~frozen[which])
+                    later.append((new[rest], rect[which[rest]], count[which[rest]], first[which[rest]], constants))
+            found = rows >= 0
+            if found.any():
+                r, items = rows[found], sel[found]
+                floats[items, 4:8] = tpl.rect[r]
+                ints[items, 6] = tpl.count[r]
+                ints[items, 7] = tpl.first[r]
+        for items, rect, count, first, constants in later:
+            base = self._store.add(constants)
+            floats[items, 4:8] = rect
+            ints[items, 6] = count
+            ints[items, 7] = base + first
+        return flow_tex
 
-        # Runs of items of one cache, in list order; a run needing more frames than its cache holds is split.
-        key = asset * (MAX_DETAIL_LEVEL + 1) + level
+    def _morph_geometry(self, cols: Columns, at: _Placed, one: np.ndarray, mi: np.ndarray, ft):
+        """The quads, pair counts (-2: drawn with its flow), first rows and constants of the morphs
+        ``one`` (item indices; ``mi``: every morph's), line morphs' pairs first, then one entry a
+        flow morph: its box and its two grids' tiles."""
+        wa, wb, ca, cb = at.pa[one, 2:4], at.pb[one, 2:4], at.crop_a[one], at.crop_b[one]
+        box_a = np.concatenate([ca, ca + wa], axis=1)
+        box_a[~at.live_a[one]] = np.nan
+        box_b = np.concatenate([cb, cb + wb], axis=1)
+        mb = cols.mirror_b[one]
+        box_b[mb] = np.stack([-(cb[mb, 0] + wb[mb, 0]), cb[mb, 1], -cb[mb, 0], cb[mb, 1] + wb[mb, 1]], axis=1)
+        box_b[~at.live_b[one]] = np.nan
+        # A morph whose pair has a baked flow is drawn with it instead of its lines.
+        flow_row = (ft.rows_of(cols.frame_a[one], cols.frame_b[one], mb) if ft is not None
+                    else np.full(len(one), -1, np.int64))
+        lm = np.flatnonzero(flow_row < 0)
+        li = one[lm]
+        lines = [cols.lines[k] for k in np.searchsorted(mi, li).tolist()]
+        rows, owner = stack_lines(lines, cols.frame_a[li], cols.frame_b[li])
+        setup = morph_setup(rows, owner, at.feet_a[li], at.feet_b[li], cols.t[li], box_a[lm], box_b[lm], at.texel[li],
+                            self.morph_margin, self.morph_params.p)
+        rect = np.zeros((len(one), 4))
+        count = np.full(len(one), -2, np.int64)
+        first = np.zeros(len(one), np.int64)
+        rect[lm], count[lm], first[lm] = setup.rect, setup.count, setup.first
+        fl = np.flatnonzero(flow_row >= 0)
+        if not len(fl):
+            return rect, count, first, setup.constants
+        r, fi = flow_row[fl], one[fl]
+        entries = np.zeros((len(fl), PAIR_FLOATS))
+        entries[:, 0:4] = ft.boxes[r]
+        entries[:, 4:6] = ft.tiles[2 * r]
+        entries[:, 6:8] = ft.tiles[2 * r + 1]
+        rect[fl] = flow_support(r, cols.t[fi], box_a[fl], box_b[fl], at.texel[fi], ft.reach)
+        first[fl] = len(setup.constants) + np.arange(len(fl))
+        return rect, count, first, np.concatenate([setup.constants, entries])
+
+    def _runs(self, cols: Columns, level, live_a, live_b) -> tuple[dict, dict, list]:
+        """Runs of items of one cache, in list order; a run needing more frames than its cache
+        holds is split. Returns the caches by key, each cache's distinct frames where it holds
+        all of them, and the runs."""
+        k = len(cols)
+        frame_a, frame_b = cols.frame_a, cols.frame_b
+        key = cols.asset * (MAX_DETAIL_LEVEL + 1) + level
         starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
         ends = np.r_[starts[1:], k]
         caches: dict[int, TextureCache] = {}
@@ -529,8 +578,7 @@ class Renderer:
                     begin, live = i, set()
                 live |= new
             runs.append((kk, begin, e, np.array(sorted(live), np.int64)))
-        return _Plan(caches, whole, runs, floats, ints, frame_a, frame_b, live_a, live_b, constants, texel,
-                     {kk: flow_tex.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
+        return caches, whole, runs
 
     def _draw_plan(self, plan: _Plan | None, target_size) -> DrawStats:
         stats = DrawStats()
@@ -540,7 +588,7 @@ class Renderer:
         layers_lut: dict[int, np.ndarray] = {}
         for kk, frames in plan.whole.items():  # every frame of a cache that holds them all, uploaded first
             layers_lut[kk] = plan.caches[kk].prepare_slots(frames).copy()
-        lines_tex = self._upload_lines(plan.constants)
+        lines_tex = self._upload_lines()
         lines_tex.use(1)
         ready: set[int] = set()
         n = 0
@@ -655,11 +703,12 @@ class Renderer:
         self._batch_vaos[(id(prog), n)] = (buf, vao)
         return buf, vao
 
-    def _upload_lines(self, constants: np.ndarray):
-        """The frame's line constants in the line texture: pair g's six vec4 at column 6 (g % 64) + k,
-        row g // 64 (``batch.vert``)."""
-        g = len(constants)
-        rows = max(1, -(-g // _PAIRS_PER_ROW))
+    def _upload_lines(self):
+        """The line store's rows written since the last frame into the line texture: pair g's six
+        vec4 at column 6 (g % 64) + k, row g // 64 (``batch.vert``)."""
+        store = self._store
+        start, end = store.dirty()
+        rows = max(1, -(-store.used // _PAIRS_PER_ROW))
         tex = self._lines_tex
         if tex is None or tex.size[1] < rows:
             if tex is not None:
@@ -669,10 +718,12 @@ class Renderer:
                 cap *= 2
             tex = self._lines_tex = self.ctx.texture((_PAIRS_PER_ROW * PAIR_VEC4, cap), 4, dtype="f4")
             tex.filter = (_gl().NEAREST, _gl().NEAREST)
-        if g:
-            data = np.zeros((rows * _PAIRS_PER_ROW, 24), np.float32)
-            data[:g] = constants
-            tex.write(data.tobytes(), viewport=(0, 0, _PAIRS_PER_ROW * PAIR_VEC4, rows))
+            start = 0  # a new texture: every row
+        if end > start:
+            r0, r1 = start // _PAIRS_PER_ROW, -(-end // _PAIRS_PER_ROW)
+            block = store.data[r0 * _PAIRS_PER_ROW:r1 * _PAIRS_PER_ROW]  # (the store holds whole rows)
+            tex.write(block.tobytes(), viewport=(0, r0, _PAIRS_PER_ROW * PAIR_VEC4, r1 - r0))
+        store.uploaded()
         return tex
 
     def _draw_background(self, background, fbo) -> None:
@@ -716,6 +767,8 @@ class Renderer:
             buf.release()
         self._batch_vaos.clear()
         self._tables.clear()
+        self._forget_morphs()
+        self._views = ViewTable()
         for _, flows in self._flows.values():
             if flows is not None:
                 flows.release()
@@ -913,9 +966,57 @@ class _Plan(NamedTuple):
     frame_b: np.ndarray
     live_a: np.ndarray  #: (K,) frame a (the still frame) has a crop
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
-    constants: np.ndarray  #: (G, 24) the morphs' line pairs' constants
     texel: np.ndarray   #: (K,) crop pixels per texel of each instance's detail level
     flows: dict         #: cache key -> its asset's FlowTextures, or None
+
+
+class _Placed(NamedTuple):
+    """A frame's items' values the instances and the morphs are worked out from."""
+
+    level: np.ndarray   #: (K,) detail level
+    texel: np.ndarray   #: (K,) crop pixels per texel at it
+    pa: np.ndarray      #: (K, 4) frame a's placement (x, y, w, h in source pixels)
+    pb: np.ndarray      #: (K, 4) frame b's
+    crop_a: np.ndarray  #: (K, 2) frame a's crop's top-left relative to its feet
+    crop_b: np.ndarray
+    feet_a: np.ndarray  #: (K, 2) frame a's feet (source pixels)
+    feet_b: np.ndarray
+    live_a: np.ndarray  #: (K,) frame a has a crop
+    live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
+
+
+def _instances(cols: Columns, at: _Placed) -> tuple[np.ndarray, np.ndarray]:
+    """The instances' values (``batch.vert``'s attributes) but for the morphs' quads, pair counts
+    and first pairs (:meth:`Renderer._place_morphs`) and the layers (filled in per run)."""
+    k = len(cols)
+    floats = np.zeros((k, _BATCH_FLOATS), np.float64)
+    ints = np.zeros((k, _BATCH_INTS), np.int32)
+    floats[:, 0] = cols.x
+    floats[:, 1] = cols.y
+    floats[:, 2] = cols.scale
+    floats[:, 3] = np.where(cols.flip != cols.mirrored, -1.0, 1.0)
+    floats[:, 4:6] = at.crop_a
+    floats[:, 6:8] = at.pa[:, 2:4]
+    ints[:, 0], ints[:, 1] = level_size(at.pa[:, 2].astype(np.int64), at.pa[:, 3].astype(np.int64), at.level)
+    ints[:, 6] = -1
+    mi = np.flatnonzero(cols.morph)
+    if len(mi):
+        floats[mi, 8:10] = at.crop_a[mi]
+        floats[mi, 10:12] = at.crop_b[mi]
+        floats[mi, 12] = cols.t[mi]
+        floats[mi, 13] = np.where(cols.mirror_b[mi], -1.0, 1.0)
+        ints[mi, 2], ints[mi, 3] = level_size(at.pb[mi, 2].astype(np.int64), at.pb[mi, 3].astype(np.int64),
+                                              at.level[mi])
+    return floats, ints
+
+
+def _pair_rows(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """The rows of some morphs' constants (each from ``first``, ``count`` pairs; -2: one flow
+    entry), in order, and where each morph's begin among them."""
+    size = np.where(count == -2, 1, count)
+    start = np.cumsum(size) - size
+    rows = np.repeat(first - start, size) + np.arange(int(size.sum()))
+    return rows, start
 
 
 def _target_boxes(floats: np.ndarray, ints: np.ndarray, texel: np.ndarray) -> np.ndarray:

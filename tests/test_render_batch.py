@@ -333,3 +333,71 @@ def test_the_split_of_random_crowds_is_the_one_item_at_a_time_closure(gl, asset)
                 assert parts == [early, rest]
             else:  # kept whole: nothing to split, or the reach took more steps than allowed
                 assert not early or not rest or len(rest) - sum(kinds) > 0
+
+
+def read_only(items):
+    """The items with their morphs' lines read-only arrays, as a sprite's are: the renderer keeps such
+    morphs' quads and pairs from frame to frame."""
+    out = []
+    for it in items:
+        v = it.view
+        if isinstance(v, MorphView):
+            ln = np.array(v.lines, np.float32)
+            ln.flags.writeable = False
+            v = MorphView(v.frame_a, v.frame_b, v.t, ln, v.mirrored, v.mirror_b)
+        out.append(it._replace(view=v))
+    return out
+
+
+def kept_morphs(r):
+    return sum(len(t.count) for t in r._templates.values())
+
+
+@pytest.mark.parametrize("name", list(SCENES))
+def test_kept_morphs_draw_the_golden_pictures_frame_after_frame(gl, asset, other, name):
+    n, seed, scales, share, lines, two, slots = SCENES[name]
+    items = read_only(overlapping_scene(asset, n, seed, scales, share, lines, other if two else None))
+    with Renderer(gl, SIZE, cache_slots=slots) as r:
+        for frame in range(3):
+            r.draw(items, background=(0.15, 0.2, 0.25, 0.9))
+            compare_golden(name, r.read_rgba(premultiplied=True), atol=0)
+            if frame == 0:
+                kept = kept_morphs(r)
+                assert kept > 0
+        assert kept_morphs(r) == kept  # nothing new after the first frame
+
+
+def test_kept_new_and_changing_morphs_draw_as_a_fresh_renderer_draws_them(gl, asset, monkeypatch):
+    # Frames of a crowd whose views recur (kept morphs), with new views, a morph whose lines are a
+    # writable array changed in place between frames (never kept), the line store and the view table
+    # running full, and a changed margin: every frame the picture of a renderer drawing it first.
+    rng = np.random.default_rng(5)
+    base = read_only(overlapping_scene(asset, 50, 12, morph_share=0.5, lines=(2, 4, 6)))
+    live = box_lines(asset, 1, 2)
+    changing = MorphView(1, 2, 0.4, live)  # one view, its lines changed in place frame by frame
+    forgot = []
+    with Renderer(gl, SIZE) as r:
+        forget = r._forget_morphs
+        monkeypatch.setattr(r, "_forget_morphs", lambda: (forgot.append(r._store.kept), forget()))
+        for frame in range(9):
+            items = [base[i] for i in sorted(rng.permutation(len(base))[:35].tolist())]
+            items += read_only(overlapping_scene(asset, 4, 100 + frame, morph_share=1.0))
+            live[:, 1] += 0.75  # in place: the same array, other lines
+            items.append(DrawItem(asset, changing, 28.0, 40.0, 1.0, frame % 2 == 1))
+            if frame == 3:
+                r._store.limit = r._store.kept + 8  # full in the next frames: begun again
+            if frame == 5:
+                r._store.limit = 2  # not even one frame's: none kept
+            if frame == 6:
+                r._store.limit = 1 << 16
+                r._views.limit = 60  # the views table begins again
+            if frame == 8:
+                r.morph_margin = 0.5
+            r.draw(items, background=(0.2, 0.2, 0.2, 1.0))
+            got = r.read_rgba(premultiplied=True)
+            with Renderer(gl, SIZE, morph_margin=r.morph_margin) as fresh:
+                fresh.draw(items, background=(0.2, 0.2, 0.2, 1.0))
+                np.testing.assert_array_equal(got, fresh.read_rgba(premultiplied=True), err_msg=f"frame {frame}")
+            if frame in (2, 7):
+                assert kept_morphs(r) > 0
+        assert r._views.generation >= 1 and len(forgot) >= 3 and any(forgot)

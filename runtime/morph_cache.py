@@ -1,0 +1,114 @@
+"""What the renderer keeps of its morphs from frame to frame: each morph view's quad and line
+pairs, worked out once per asset and detail level, and the line texture's rows on the CPU.
+
+A morph's quad and its pairs' constants (:func:`~peopletex.runtime.morph_geometry.morph_setup`,
+or a flow morph's quad and entry) depend only on its view, its asset and its detail level, not on
+where or how large it is drawn. A sprite hands out one shared view for each morph step
+(``Sprite.current``), and a crowd shows the same steps frame after frame, so the renderer keeps
+them: :class:`MorphTemplates` by view code (:class:`~peopletex.runtime.draw_batch.ViewTable`),
+their constants in :class:`LineStore`, which the line texture mirrors (only rows that changed are
+written). Morphs whose lines could change (a writable array, or lists) are worked out again each
+frame, into the store's rows after the kept ones.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+#: Line pairs (and flow entries) the store keeps from frame to frame before it begins again.
+MAX_KEPT_PAIRS = 1 << 16
+
+#: float32 values of one line pair's constants (six vec4) or one flow morph's entry.
+PAIR_FLOATS = 24
+
+
+class StoreFull(Exception):
+    """The kept rows would pass :data:`MAX_KEPT_PAIRS`: begin again."""
+
+
+class LineStore:
+    """The rows of the line texture: ``kept`` rows kept from frame to frame, then this frame's
+    others. :meth:`dirty` says which rows changed since the last :meth:`uploaded`."""
+
+    def __init__(self, limit: int = MAX_KEPT_PAIRS):
+        self.limit = int(limit)
+        self.data = np.zeros((64, PAIR_FLOATS), np.float32)
+        self.kept = 0
+        self.used = 0
+        self._dirty_from = 0
+
+    def clear(self) -> None:
+        self.kept = self.used = self._dirty_from = 0
+
+    def begin_frame(self) -> None:
+        """Forget the last frame's rows after the kept ones."""
+        self.used = self.kept
+        self._dirty_from = min(self._dirty_from, self.kept)
+
+    def keep(self, rows: np.ndarray) -> int:
+        """Keep ``rows`` (G, 24) for later frames; their first row's index. Only before any
+        :meth:`add` of the frame."""
+        if self.used != self.kept:
+            raise RuntimeError("LineStore.keep() after add() in one frame")
+        if self.kept + len(rows) > self.limit:
+            raise StoreFull
+        first = self._put(rows)
+        self.kept = self.used
+        return first
+
+    def add(self, rows: np.ndarray) -> int:
+        """This frame's ``rows``; their first row's index."""
+        return self._put(rows)
+
+    def _put(self, rows: np.ndarray) -> int:
+        first = self.used
+        end = first + len(rows)
+        if end > len(self.data):
+            cap = len(self.data)
+            while cap < end:
+                cap *= 2
+            grown = np.zeros((cap, PAIR_FLOATS), np.float32)
+            grown[:first] = self.data[:first]
+            self.data = grown
+        self.data[first:end] = rows
+        self.used = end
+        return first
+
+    def dirty(self) -> tuple[int, int]:
+        """The rows ``[start, end)`` written since the last upload."""
+        return min(self._dirty_from, self.used), self.used
+
+    def uploaded(self) -> None:
+        self._dirty_from = self.used
+
+
+class MorphTemplates:
+    """One asset's morphs at one detail level, by view code: each one's quad (``rect``, relative
+    to the feet), its line pairs' count (-2: drawn with its flow) and where its rows start in the
+    :class:`LineStore`."""
+
+    def __init__(self, asset):
+        self.asset = asset
+        self.row = np.full(64, -1, np.int64)  # view code -> row here, -1 where not kept
+        self.rect = np.zeros((0, 4))
+        self.count = np.zeros(0, np.int64)
+        self.first = np.zeros(0, np.int64)
+
+    def rows(self, codes: np.ndarray) -> np.ndarray:
+        """Each code's row, -1 where not kept."""
+        out = np.full(len(codes), -1, np.int64)
+        inside = codes < len(self.row)
+        out[inside] = self.row[codes[inside]]
+        return out
+
+    def add(self, codes: np.ndarray, rect: np.ndarray, count: np.ndarray, first: np.ndarray) -> None:
+        top = int(codes.max()) + 1 if len(codes) else 0
+        if top > len(self.row):
+            cap = len(self.row)
+            while cap < top:
+                cap *= 2
+            self.row = np.concatenate([self.row, np.full(cap - len(self.row), -1, np.int64)])
+        self.row[codes] = len(self.count) + np.arange(len(codes))
+        self.rect = np.concatenate([self.rect, rect])
+        self.count = np.concatenate([self.count, count])
+        self.first = np.concatenate([self.first, first])

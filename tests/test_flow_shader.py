@@ -13,7 +13,7 @@ from test_renderer_support import person, solid
 
 import peopletex
 from peopletex.asset_format import AssetWriter
-from peopletex.runtime import morph_reference as mr
+import reference_morph as mr
 from peopletex.runtime.renderer import DrawItem, Renderer, detail_level
 from peopletex.runtime.views import FrameView, MorphView
 

@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from test_renderer_support import person, solid, write_asset
 
-from peopletex.runtime import morph_reference as mr
+import reference_morph as mr
 from peopletex.runtime.renderer import Renderer, detail_level
 from peopletex.runtime.views import FrameView, MorphView
 
@@ -281,7 +281,7 @@ def test_the_flat_line_limit_leaves_room_for_the_morphs_other_outputs():
 
 def test_a_degenerate_line_is_dropped_for_both_frames_as_in_the_shader():
     """One frame's line shrunk to a point: the reference and the shader both ignore the whole pair."""
-    from peopletex.runtime.morph_reference import usable_pairs
+    from reference_morph import usable_pairs
 
     a = np.array([[0.0, 0.0, 0.0, 10.0], [5.0, 0.0, 5.0, 10.0]])
     b = np.array([[0.0, 0.0, 0.0, 10.0], [5.0, 5.0, 5.0, 5.0]])  # second line is a point in b

@@ -8,7 +8,7 @@ import numpy as np
 import pytest
 from test_renderer_support import compare_golden, person, write_asset
 
-from peopletex.runtime import morph_reference as mr
+import reference_morph as mr
 from peopletex.runtime.renderer import DrawItem, Renderer, detail_level
 from peopletex.runtime.views import FrameView, MorphView
 

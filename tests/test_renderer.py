@@ -8,7 +8,7 @@ from test_renderer_support import compare_golden, person, solid, write_asset
 
 import peopletex
 from peopletex.errors import RenderError
-from peopletex.runtime import morph_reference as mr
+import reference_morph as mr
 from peopletex.runtime.renderer import DrawItem, Renderer, detail_level
 from peopletex.runtime.texture_cache import TextureCache
 from peopletex.runtime.views import FrameView, MorphView

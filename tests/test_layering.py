@@ -2,8 +2,8 @@
 
 ``bake/`` never imports the renderer or anything of ``runtime/``; ``runtime/``
 never imports ``bake/``; ``asset_format/`` imports neither; no shipping module
-imports the test suite's tools; and no package reaches into another package's
-underscore names.
+imports the test suite's tools; no package reaches into another package's
+underscore names; and no shipping function is over 80 lines.
 """
 
 from __future__ import annotations
@@ -146,13 +146,7 @@ def test_the_package_graph_has_no_cycle():
         walk(node, [])
 
 
-MAX_FUNCTION_LINES = 80
-#: Shipping functions still over :data:`MAX_FUNCTION_LINES`, each with the most lines it may keep
-#: until it is cut into named steps (it may shrink; it may not grow, and no other may join it).
-LONG_FUNCTIONS_LEFT = {
-    "runtime/draw_batch.py:item_columns": 85,
-    "runtime/renderer.py:Renderer._plan": 141,
-}
+MAX_FUNCTION_LINES = 80  # a longer function is cut into named steps
 
 
 def _shipping_functions():
@@ -187,7 +181,5 @@ def test_the_function_reader_measures_functions():
 
 
 def test_no_shipping_function_is_over_80_lines():
-    found = dict(_shipping_functions())
-    over = {name: n for name, n in found.items()
-            if n > LONG_FUNCTIONS_LEFT.get(name, MAX_FUNCTION_LINES)}
+    over = {name: n for name, n in _shipping_functions() if n > MAX_FUNCTION_LINES}
     assert over == {}, "cut these into named steps of at most 80 lines each"

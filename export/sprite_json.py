@@ -24,6 +24,7 @@ import math
 import numpy as np
 
 from .. import __version__
+from ..asset_format import encode_flow_grids
 
 FORMAT = "peopletex-sprite"
 VERSION = 1
@@ -167,7 +168,7 @@ def _morph_section(asset, graph) -> dict:
 
 
 FLOWS_FILE = "morph-flows.bin"
-"""The export's file of the asset's morph flows (float32, little-endian), where it has any."""
+"""The export's file of the asset's morph flows (8-bit codes, a scale a grid in sprite.json), where it has any."""
 
 
 def correspondence(asset) -> dict | None:
@@ -177,20 +178,30 @@ def correspondence(asset) -> dict | None:
     if flows is None:
         return None
     gh, gw = flows.grid_shape
+    _, scales = flow_codes(flows)
     return {
         "method": "flow",
         "file": FLOWS_FILE,
-        "dtype": "float32",
-        "layout": "pairs x 2 (a to b, b to a) x rows x columns x (dx, dy), C order, little-endian",
+        "dtype": "int8",
+        "layout": "pairs x 2 (a to b, b to a) x rows x columns x (dx, dy), C order; a grid is its codes times its scale",
         "gridShape": [gh, gw],
         "pairs": [[int(a), int(b), int(m)] for a, b, m in np.asarray(flows.pairs).tolist()],
         "boxes": [[float(v) for v in row] for row in np.asarray(flows.boxes)],
+        "scales": [[float(v) for v in row] for row in scales],
     }
 
 
+def flow_codes(flows) -> tuple[np.ndarray, np.ndarray]:
+    """The flows' grids as 8-bit codes and a float32 scale a grid: the asset's own where it stores
+    them so, else made from its float16 grids (``asset_format.encode_flow_grids``)."""
+    if flows.codes is not None:
+        return np.asarray(flows.codes), np.asarray(flows.scales, np.float32)
+    return encode_flow_grids(flows.grids)
+
+
 def flows_bytes(asset) -> bytes:
-    """The grids of the asset's morph flows as :data:`FLOWS_FILE` holds them."""
-    return np.ascontiguousarray(np.asarray(asset.morph_flows.grids), dtype="<f4").tobytes()
+    """The codes of the asset's morph flows as :data:`FLOWS_FILE` holds them."""
+    return np.ascontiguousarray(flow_codes(asset.morph_flows)[0], dtype="i1").tobytes()
 
 
 def _playback_section(graph, names) -> dict:

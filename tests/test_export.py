@@ -345,7 +345,8 @@ def test_the_current_folder_as_dir(asset, tmp_path, monkeypatch):
 
 def test_morph_flows_are_carried(tmp_path):
     """An asset's dense correspondences of morph steps go into sprite.json (pairs, boxes) and
-    morph-flows.bin (the grids, float32); an asset without them has none."""
+    morph-flows.bin (the grids as 8-bit codes, a scale a grid in sprite.json); an asset without
+    them has none."""
     from peopletex.asset_format import load
     from export_builders import write_textured_asset
 
@@ -358,8 +359,12 @@ def test_morph_flows_are_carried(tmp_path):
         assert c["method"] == "flow" and c["gridShape"] == [4, 4] and c["file"] == "morph-flows.bin"
         assert c["pairs"] == a.morph_flows.pairs.tolist()
         assert np.array_equal(np.array(c["boxes"], np.float32), a.morph_flows.boxes)
-        grids = np.frombuffer((out / "morph-flows.bin").read_bytes(), "<f4").reshape(3, 2, 4, 4, 2)
-        assert np.array_equal(grids, a.morph_flows.grids.astype(np.float32))
+        codes = np.frombuffer((out / "morph-flows.bin").read_bytes(), "i1").reshape(3, 2, 4, 4, 2)
+        scales = np.array(c["scales"], np.float32)
+        assert c["dtype"] == "int8" and scales.shape == (3, 2)
+        grids = a.morph_flows.grids.astype(np.float32)  # this asset holds float16 grids: coded on export
+        err = np.abs(codes * scales[:, :, None, None, None] - grids).reshape(3, 2, -1).max(axis=2)
+        assert (err <= 0.5 * scales + 1e-3).all() and np.abs(codes).max() == 127
         bad = copy.deepcopy(doc)
         bad["morph"]["correspondence"]["pairs"][0][2] = 2
         with pytest.raises(SchemaViolation):

@@ -64,9 +64,10 @@ export async function loadExport(base = ".") {
     const r = await fetch(url(c.file));
     if (!r.ok) throw new Error(`cannot load ${c.file}: HTTP ${r.status}`);
     const [gh, gw] = c.gridShape;
-    const data = new Float32Array(await r.arrayBuffer());
-    if (data.length !== c.pairs.length * 2 * gh * gw * 2) throw new Error(`${c.file} holds ${data.length} numbers, not the ${c.pairs.length} pairs' grids`);
-    flows = { data, gh, gw, boxes: c.boxes, index: new Map(c.pairs.map(([a, b, m], i) => [a + "," + b + "," + m, i])) };
+    const codes = new Int8Array(await r.arrayBuffer());
+    if (codes.length !== c.pairs.length * 2 * gh * gw * 2) throw new Error(`${c.file} holds ${codes.length} codes, not the ${c.pairs.length} pairs' grids`);
+    if (c.scales.length !== c.pairs.length) throw new Error(`sprite.json holds ${c.scales.length} flow scales, not one per pair (${c.pairs.length})`);
+    flows = { codes, scales: c.scales, gh, gw, boxes: c.boxes, index: new Map(c.pairs.map(([a, b, m], i) => [a + "," + b + "," + m, i])) };
   }
   return { doc, pages, flows };
 }
@@ -744,12 +745,18 @@ export class SpriteRenderer {
 
   _drawFlowMorph(view, st, row) {
     const gl = this.gl;
-    const { gh, gw, data, boxes } = this.flows;
-    const n = 2 * gh * gw * 2;
+    const { gh, gw, codes, scales, boxes } = this.flows;
+    const half = gh * gw * 2, n = 2 * half;
+    // the pair's two grids, each its codes times its scale (float32, as the asset's reader makes them)
+    const data = new Float32Array(n);
+    for (let d = 0; d < 2; d++) {
+      const s = Math.fround(scales[row][d]), base = row * n + d * half;
+      for (let k = 0; k < half; k++) data[d * half + k] = Math.fround(codes[base + k] * s);
+    }
     gl.activeTexture(gl.TEXTURE2);
     gl.bindTexture(gl.TEXTURE_2D, this.flowTexture);
     gl.pixelStorei(gl.UNPACK_ALIGNMENT, 1);
-    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RG32F, gw, 2 * gh, 0, gl.RG, gl.FLOAT, data.subarray(row * n, (row + 1) * n));
+    gl.texImage2D(gl.TEXTURE_2D, 0, gl.RG32F, gw, 2 * gh, 0, gl.RG, gl.FLOAT, data);
     const none = { x: 0, y: 0, sx: 1, sy: 1, page: 0, region: [0, 0, 0, 0] };
     const A = this._frame(view.frameA) || none, B = this._frame(view.frameB) || none;
     const { prog, loc } = this.flowProg;

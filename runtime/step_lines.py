@@ -19,7 +19,7 @@ there in a step's frames are left out of that step: a box edge that is not finit
 without a person has a NaN box), and a bone unless, as the baker asks of the join's frames,
 all the landmarks of both frames are known, both its ends are at least :data:`BONE_VISIBLE`
 visible in both frames and it is at least :data:`BONE_MIN_LENGTH` torso lengths long in each.
-(The renderer also leaves out any line shorter than ``morph_reference.MIN_LINE_LENGTH``.)
+(The renderer also leaves out any line shorter than ``morph_params.MIN_LINE_LENGTH``.)
 
 A join without line ids (an asset baked before them) keeps its stored lines at every step.
 ``tests/reference_step_lines.py`` is the plain version the tests hold this one to.

@@ -167,7 +167,7 @@ class LowerBodyPass:
         rows = np.arange(y0, y1, dtype=np.float32) - oy
         start = box[3] - FEET * box[4]
         feet = _step((rows - start) / max(1.0, 0.5 * FEET * box[4]))
-        out = blend(prob, near, w, (y0 - oy, x0 - ox), feet.astype(np.float32))
+        out = blend(prob, near, w, (y0 - oy, x0 - ox), feet.astype(np.float32), ends=True)
         if fresh:  # how much a new look did sets the wait before the next
             self._waited = 0
             did = _turned(prob[y0 - oy : y1 - oy, x0 - ox : x1 - ox], out[y0 - oy : y1 - oy, x0 - ox : x1 - ox])
@@ -212,22 +212,31 @@ def _turned(before: np.ndarray, after: np.ndarray) -> float:
 
 
 def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int, int],
-          feet: np.ndarray | None = None) -> np.ndarray:
+          feet: np.ndarray | None = None, ends: bool = False) -> np.ndarray:
     """``prob`` with ``near`` blended in at row, column ``at``, by ``weight``. Where the close look
     finds more of the person than the whole-body pass, it adds that only on the feet's rows, in full
     by ``feet`` (a weight per row of ``near``, 0 to 1; None: nowhere): a shoe the colour of the
     floor, which the model sees only dimly (higher up, what it adds is mostly the floor between legs
-    walking). Where it finds less, it takes that away times how decided it is (``|2 near - 1|``),
-    and not at all in a frame where it kept under :data:`AGREE` of the person the whole-body pass
-    found under the weight's full half (the model does not take a drawn figure's legs alone for a
-    person). A new array."""
+    walking); and with ``ends``, only at the ends of the whole-body matte's rows, not where it has
+    the person both on the left and on the right in the row (the floor between two feet). Where
+    it finds less, it takes that away times how decided it is (``|2 near - 1|``), with ``ends``
+    only on the feet's rows too (higher up, what it takes away is mostly a leg blurred by its
+    swing), and not at all in a frame where it kept under :data:`AGREE` of the person the
+    whole-body pass found under the weight's full half (the model does not take a drawn figure's
+    legs alone for a person). A new array."""
     out = prob.copy()
     r, c = at
     part = out[r : r + near.shape[0], c : c + near.shape[1]]
-    whole = (part > 0.5) & (weight > 0.5)
+    person = part > 0.5
+    whole = person & (weight > 0.5)
     kept = np.count_nonzero(whole & (near > 0.5)) / max(1, np.count_nonzero(whole))
     decided = np.abs(2.0 * near - 1.0)
     more = np.float32(0.0) if feet is None else feet[:, None]
+    if feet is not None and ends:
+        left = np.logical_or.accumulate(person, axis=1)
+        right = np.logical_or.accumulate(person[:, ::-1], axis=1)[:, ::-1]
+        more = np.where(person | ~(left & right), more, np.float32(0.0))
+        decided = decided * feet[:, None]
     sure = np.where(near > part, more, decided if kept >= AGREE else np.float32(0.0))
     part += weight * sure * (near - part)
     return out

@@ -55,6 +55,7 @@ STILL_BLEND = 0.4  # weight of the new matte on still pixels (the rest is the la
 
 SMOOTH_FRAMES = 3  # pass 1's boxes are a running median over this many frames either side
 KEEP_OVERLAP = 0.3  # the last matte's box joins the crop while it overlaps pass 1's box this much
+KEEP_INSIDE = 0.8  # ... or while this share of pass 1's box lies inside it (pass 1 saw a part of the person)
 
 CHOICES = ("largest", "left", "right", "centre")
 
@@ -255,6 +256,13 @@ def box_overlap(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> f
     return inter / max(1, a[2] * a[3] + b[2] * b[3] - inter)
 
 
+def box_inside(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> float:
+    """The share of x, y, w, h box ``a``'s area that lies inside box ``b``."""
+    ix = max(0, min(a[0] + a[2], b[0] + b[2]) - max(a[0], b[0]))
+    iy = max(0, min(a[1] + a[3], b[1] + b[3]) - max(a[1], b[1]))
+    return ix * iy / max(1, a[2] * a[3])
+
+
 def box_union(a: tuple[int, int, int, int], b: tuple[int, int, int, int]) -> tuple[int, int, int, int]:
     x0, y0 = min(a[0], b[0]), min(a[1], b[1])
     return (x0, y0, max(a[0] + a[2], b[0] + b[2]) - x0, max(a[1] + a[3], b[1] + b[3]) - y0)
@@ -365,8 +373,10 @@ class PersonMatter:
             return PersonMatte(frame, None)
         box = found.person.box
         # Pass 1 sees the person at a quarter of the detail; the last matte's
-        # box (the head pass 1 missed, a hand) joins it while it is the same person.
-        if self._box is not None and box_overlap(box, self._box) >= KEEP_OVERLAP:
+        # box (the head pass 1 missed, a hand, the legs it lost under raised arms)
+        # joins it while it is the same person.
+        if self._box is not None and (box_overlap(box, self._box) >= KEEP_OVERLAP
+                                      or box_inside(box, self._box) >= KEEP_INSIDE):
             box = box_union(box, self._box)
         wanted = crop_around(box)
         if not (self.steady and self._crop is not None and self._crop.holds(box, wanted.side)):

@@ -356,10 +356,24 @@ def hand_masks(clip: str, shape: tuple[int, int]) -> dict[int, tuple[int, np.nda
     return module.masks(clip, shape)
 
 
+def _gap_midpoints(lm, height):
+    """The midpoints between the ankles and between the knees where the two lie over APART of the
+    person's height apart (both of visibility over 0.5)."""
+    mids = []
+    for l, r in ((27, 28), (25, 26)):
+        if np.all(np.isfinite(lm[[l, r], :2])) and min(lm[l, 2], lm[r, 2]) > 0.5 \
+                and np.hypot(*(lm[l, :2] - lm[r, :2])) > APART * height:
+            mids.append((lm[l, :2] + lm[r, :2]) / 2)
+    return mids
+
+
 def _feet_figures(alphas, poses, heights, truths):
-    """(share of heel/toe points in the matte, of gap midpoints kept, frames with a gap, hand IoU)."""
+    """(share of heel/toe points in the matte, of gap midpoints kept, frames with a gap, hand IoU,
+    points, drawings, and on the drawn frames: midpoints the drawing has as background, those of
+    them kept, and all midpoints there)."""
     disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * NEAR_PX + 1, 2 * NEAR_PX + 1))
     hits, points, kept, gaps = 0, 0, 0, 0
+    drawn_bg = drawn_bg_kept = drawn_mids = 0
     for i, lm in poses.items():
         a = alphas.get(i)
         if a is None:
@@ -371,14 +385,18 @@ def _feet_figures(alphas, poses, heights, truths):
             if np.isfinite(x) and v > 0.5 and 0 <= x < w and 0 <= y < h:
                 points += 1
                 hits += bool(near[int(y), int(x)])
-        mids = []
-        for l, r in ((27, 28), (25, 26)):
-            if np.all(np.isfinite(lm[[l, r], :2])) and min(lm[l, 2], lm[r, 2]) > 0.5 \
-                    and np.hypot(*(lm[l, :2] - lm[r, :2])) > APART * heights[i]:
-                mids.append((lm[l, :2] + lm[r, :2]) / 2)
+        mids = [(int(min(w - 1, max(0, x))), int(min(h - 1, max(0, y)))) for x, y in _gap_midpoints(lm, heights[i])]
         if mids:
             gaps += 1
-            kept += any(a[int(min(h - 1, max(0, y))), int(min(w - 1, max(0, x)))] > 127 for x, y in mids)
+            kept += any(a[y, x] > 127 for x, y in mids)
+        if i in truths:
+            top, truth = truths[i]
+            for x, y in mids:
+                if y >= top:
+                    drawn_mids += 1
+                    if not truth[y, x]:
+                        drawn_bg += 1
+                        drawn_bg_kept += a[y, x] > 127
     ious = []
     for i, (top, truth) in truths.items():
         if i in alphas:
@@ -386,7 +404,7 @@ def _feet_figures(alphas, poses, heights, truths):
             t = truth[top:]
             ious.append((m & t).sum() / max(1, (m | t).sum()))
     return (hits / max(1, points), kept / max(1, gaps), gaps, float(np.mean(ious)) if ious else float("nan"),
-            points, len(ious))
+            points, len(ious), drawn_bg, drawn_bg_kept, drawn_mids)
 
 
 def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict, float]:
@@ -416,8 +434,9 @@ def feet_table(quick: bool) -> None:
           f"visibility over 0.5 in the matte when alpha > 127 within {NEAR_PX} px; a gap where ankles or "
           f"knees lie over {APART:.0%} of the height apart, kept when its midpoint has alpha > 127; IoU of "
           "alpha > 127 with the hand-drawn legs and feet, on and below each drawing's top row)")
+    print("   (on the drawn frames: of the midpoints, those the drawing has as background, and of them those kept)")
     print(f"  {'clip':30s} {'matte':48s} {'heel/toe in':>11s} {'gap kept':>9s} {'gaps':>5s} "
-          f"{'hand IoU':>9s} {'points':>7s} {'drawn':>6s} {'looked':>7s}")
+          f"{'hand IoU':>9s} {'points':>7s} {'drawn':>6s} {'looked':>7s} {'drawn gaps kept':>16s}")
     pose_model = PoseModel()
     for name, roi in FEET_CLIPS[:2] if quick else FEET_CLIPS:
         path = SHARED / "footage" / name
@@ -438,9 +457,10 @@ def feet_table(quick: bool) -> None:
                         p = pose_model(frame, boxes[i])
                         if p.presence >= 0.5:
                             poses[i], heights[i] = p.landmarks, boxes[i][3]
-            hit, kept, gaps, hand, points, drawn = _feet_figures(alphas, poses, heights, truths)
+            hit, kept, gaps, hand, points, drawn, bg, bg_kept, mids = _feet_figures(alphas, poses, heights, truths)
             print(f"  {name + (' roi' if roi else ''):30s} {label:48s} {hit:11.1%} {kept:9.1%} {gaps:5d} "
-                  f"{hand:9.3f} {points:7d} {drawn:6d} {looked:7.0%}", flush=True)
+                  f"{hand:9.3f} {points:7d} {drawn:6d} {looked:7.0%} {f'{bg_kept}/{bg} of {mids}':>16s}",
+                  flush=True)
 
 
 def feet_generated_table(quick: bool) -> None:

@@ -13,13 +13,15 @@ import numpy as np
 
 def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tuple[int, int],
                     region_xy: tuple[int, int], ramp: float, side_ramp: float, agree: float,
-                    feet=None) -> np.ndarray:
+                    feet=None, ends=False) -> np.ndarray:
     """Each pixel of ``prob`` (a region whose top-left in the frame is ``region_xy``) that a square crop
     of ``side`` at ``crop_xy`` covers: p + w s (q - p), q the crop's ``near`` (side x side) there, d =
     |2 q - 1|, s = f where q > p (f: ``feet`` at the pixel's row of the crop, 0 without),
     elsewhere d, or 0 when of the pixels with w > 0.5 and p > 0.5 under a share ``agree`` have q > 0.5;
     w the smoothstep of the row's distance from the crop's top over ``ramp * side`` times that of the
-    column's distance from the nearer side edge over ``side_ramp * side``."""
+    column's distance from the nearer side edge over ``side_ramp * side``. With ``ends`` (and
+    ``feet``): s = 0 where q > p at a pixel with p <= 0.5 that has a pixel of p > 0.5 under the crop
+    somewhere on its left and somewhere on its right in its row, and d is times f."""
     out = prob.astype(np.float64).copy()
 
     def step(t):
@@ -48,6 +50,12 @@ def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tupl
             q = float(near[i, j])
             d = abs(2 * q - 1)
             f = 0.0 if feet is None else float(feet[i])
+            if feet is not None and ends:
+                row = [cc for rr, cc, _, _ in cells if rr == r and prob[rr, cc] > 0.5]
+                between = prob[r, c] <= 0.5 and any(cc < c for cc in row) and any(cc > c for cc in row)
+                if between:
+                    f = 0.0
+                d *= float(feet[i])
             s = f if q > out[r, c] else (d if kept >= agree else 0.0)
             out[r, c] += w * s * (q - out[r, c])
     return out

@@ -89,7 +89,8 @@ def test_the_pocket_grid_is_its_reference(seed):
 
 @pytest.mark.parametrize("crop,region", [((5, 8, 20), (0, 0)), ((-4, 30, 24), (2, 3)), ((30, -6, 16), (10, 0))])
 @pytest.mark.parametrize("agreeing", [True, False])
-def test_the_blend_is_its_reference(crop, region, agreeing):
+@pytest.mark.parametrize("ends", [False, True])
+def test_the_blend_is_its_reference(crop, region, agreeing, ends):
     rng = np.random.default_rng(7)
     prob = rng.random((40, 44)).astype(np.float32)
     cx, cy, side = crop
@@ -103,9 +104,10 @@ def test_the_blend_is_its_reference(crop, region, agreeing):
     down, across = ramps(side)
     w = down[y0 - cy : y1 - cy, None] * across[None, x0 - cx : x1 - cx]
     feet = rng.random(side).astype(np.float32)
-    got = blend(prob, near[y0 - cy : y1 - cy, x0 - cx : x1 - cx], w, (y0 - ry, x0 - rx), feet[y0 - cy : y1 - cy])
+    got = blend(prob, near[y0 - cy : y1 - cy, x0 - cx : x1 - cx], w, (y0 - ry, x0 - rx), feet[y0 - cy : y1 - cy],
+                ends=ends)
     want = blend_reference(prob, near, side, (cx, cy), region, lower_body.RAMP, lower_body.SIDE_RAMP,
-                           lower_body.AGREE, feet)
+                           lower_body.AGREE, feet, ends)
     np.testing.assert_allclose(got, want, atol=1e-5)
 
 
@@ -159,6 +161,30 @@ def test_a_close_look_that_keeps_the_person_takes_away_what_it_is_sure_of():
     out = blend(np.zeros((30, 30), np.float32), dim, np.ones((30, 30), np.float32), (0, 0), feet)
     np.testing.assert_allclose(out[25:], 0.6, atol=1e-6)
     assert not out[:20].any()
+
+
+def test_the_close_look_adds_at_the_ends_of_the_feet_not_the_floor_between_them():
+    # two feet the whole-body pass found; the close look takes the floor between them, and a toe
+    # beyond the right foot, for person: only the toe is added
+    prob = np.zeros((30, 40), np.float32)
+    prob[20:, 8:14] = prob[20:, 24:30] = 1.0
+    near = np.zeros((30, 40), np.float32)
+    near[20:, 8:36] = 0.9
+    feet = np.zeros(30, np.float32)
+    feet[18:] = 1.0
+    ones = np.ones((30, 40), np.float32)
+    out = blend(prob, near, ones, (0, 0), feet, ends=True)
+    assert out[20:, 15:23].max() == 0.0, "the floor between the feet was added"
+    np.testing.assert_allclose(out[20:, 31:36], 0.9, atol=1e-6)
+    assert blend(prob, near, ones, (0, 0), feet)[20:, 15:23].min() > 0.8  # without the rule it was
+    # and it takes away only on the feet's rows: a swinging leg above them it does not see stays
+    leg = np.zeros((30, 40), np.float32)
+    leg[:, 8:14] = 1.0
+    seen = leg.copy()
+    seen[5:8, 8:14] = 0.0
+    seen[27:, 8:14] = 0.0  # it keeps 80 % of the leg: it may take away
+    out = blend(leg, seen, ones, (0, 0), feet, ends=True)
+    assert out[5:8, 8:14].min() == 1.0 and out[27:, 8:14].max() == 0.0
 
 
 def test_the_learned_matte_cuts_pockets_and_looks_closer_by_default():

@@ -368,3 +368,22 @@ def test_the_finders_square_is_the_padded_frame_shrunk(w, h):
     want = cv2.resize(square, (side, side), interpolation=cv2.INTER_AREA if s > side else cv2.INTER_LINEAR)
     got = model_square(frame, side)
     assert got.shape == (side, side, 3) and np.array_equal(got, want)
+
+
+def test_a_find_pass_that_sees_only_the_torso_keeps_the_whole_person():
+    # Under raised arms the find pass at times sees only the upper body; its box lies inside the
+    # last matte's, which then keeps the legs in the crop (a box overlap alone lost them).
+    from peopletex.bake.person_matte import Found, Model, Person, PersonFinder, PersonMatter
+
+    fp = generate(n_frames=6, size=(320, 240), seed=63, background="plain")
+    finder, matter = PersonFinder(Model()), PersonMatter(Model())
+    for i in range(5):
+        whole = matter(finder(fp[i]))
+    rows = np.flatnonzero((whole.prob > 0.5).any(axis=1))
+    found = finder(fp[5])
+    x, y, w, h = found.person.box
+    torso = Person((x + int(0.2 * w), y, int(0.6 * w), int(0.25 * h)), found.person.area, found.person.centre)
+    assert matter._box is not None
+    out = matter(Found(fp[5], torso))
+    kept = np.flatnonzero((out.full() > 0.5).any(axis=1))
+    assert kept[-1] - kept[0] >= 0.9 * (rows[-1] - rows[0]), "the legs were lost with the find pass's box"

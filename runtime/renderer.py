@@ -520,26 +520,29 @@ class Renderer:
         flow_row = (ft.rows_of(cols.frame_a[one], cols.frame_b[one], mb) if ft is not None
                     else np.full(len(one), -1, np.int64))
         lm = np.flatnonzero(flow_row < 0)
-        li = one[lm]
-        lines = [cols.lines[k] for k in np.searchsorted(mi, li).tolist()]
-        rows, owner = stack_lines(lines, cols.frame_a[li], cols.frame_b[li])
-        setup = morph_setup(rows, owner, at.feet_a[li], at.feet_b[li], cols.t[li], box_a[lm], box_b[lm], at.texel[li],
-                            self.morph_margin, self.morph_params.p)
         rect = np.zeros((len(one), 4))
         count = np.full(len(one), -2, np.int64)
         first = np.zeros(len(one), np.int64)
-        rect[lm], count[lm], first[lm] = setup.rect, setup.count, setup.first
+        constants = np.zeros((0, PAIR_FLOATS))
+        if len(lm):
+            li = one[lm]
+            lines = [cols.lines[k] for k in np.searchsorted(mi, li).tolist()]
+            rows, owner = stack_lines(lines, cols.frame_a[li], cols.frame_b[li])
+            setup = morph_setup(rows, owner, at.feet_a[li], at.feet_b[li], cols.t[li], box_a[lm], box_b[lm],
+                                at.texel[li], self.morph_margin, self.morph_params.p)
+            rect[lm], count[lm], first[lm] = setup.rect, setup.count, setup.first
+            constants = setup.constants
         fl = np.flatnonzero(flow_row >= 0)
         if not len(fl):
-            return rect, count, first, setup.constants
+            return rect, count, first, constants
         r, fi = flow_row[fl], one[fl]
         entries = np.zeros((len(fl), PAIR_FLOATS))
         entries[:, 0:4] = ft.boxes[r]
         entries[:, 4:6] = ft.tiles[2 * r]
         entries[:, 6:8] = ft.tiles[2 * r + 1]
         rect[fl] = flow_support(r, cols.t[fi], box_a[fl], box_b[fl], at.texel[fi], ft.reach)
-        first[fl] = len(setup.constants) + np.arange(len(fl))
-        return rect, count, first, np.concatenate([setup.constants, entries])
+        first[fl] = len(constants) + np.arange(len(fl))
+        return rect, count, first, np.concatenate([constants, entries])
 
     def _runs(self, cols: Columns, level, live_a, live_b) -> tuple[dict, dict, list]:
         """Runs of items of one cache, in list order; a run needing more frames than its cache

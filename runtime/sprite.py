@@ -39,6 +39,7 @@ from .phase import CROSS, ONE
 from .rng import MASK64
 from .sprite_settings import SETTING_NAMES, SpriteSettings, check_int, describe, end_window_frames, is_int
 from .sprite_snapshot import STATE_FORMAT, STATE_VERSION, CheckedSnapshot
+from .draw_batch import DrawItem
 from .views import FrameView, MorphView
 
 __all__ = ["Sprite", "SpriteSettings", "SpriteError", "UnreachableActionError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
@@ -232,6 +233,11 @@ class Sprite:
         mirror = g.fork_mirror[join]
         return _morph_view(a, b, step, self._morph_frames, lines, (-self._facing if mirror else self._facing) < 0,
                            mirror)
+
+    def draw_item(self, x: float, y: float, scale: float = 1.0, flip: bool = False) -> DrawItem:
+        """``DrawItem(sprite.asset, sprite.current, x, y, scale, flip)``, what a game hands
+        ``Renderer.draw`` for this sprite, made for less (no call of the item's constructor)."""
+        return _new_tuple(DrawItem, (self._asset, self.current, x, y, scale, flip))
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things
@@ -840,6 +846,8 @@ class Sprite:
         self._facing, self._turn_to, self._hold_facing = v.facing, v.turn, v.hold
         self._events.clear()
 
+
+_new_tuple = tuple.__new__
 
 _IN_HANDLER = "update() was called from inside an on_event handler; call it from the game loop instead"
 

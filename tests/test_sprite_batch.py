@@ -112,3 +112,18 @@ def test_current_shares_equal_views(tiny):
     v = s.current
     if isinstance(v, FrameView):
         assert v == FrameView(s.frame, s.facing < 0)
+
+
+def test_draw_item_is_the_item_a_game_makes(tiny):
+    from peopletex.runtime.renderer import DrawItem
+
+    s = Sprite(tiny, seed=3, random=True, morph_frames=3)
+    seen = set()
+    for _ in range(80):
+        s.update(0.1)
+        item = s.draw_item(12.5, 30.0, 0.5, True)
+        assert type(item) is DrawItem and item == DrawItem(tiny, s.current, 12.5, 30.0, 0.5, True)
+        assert item.asset is tiny and item.view is s.current and item.flip is True
+        seen.add(type(item.view))
+    assert seen == {FrameView, MorphView}
+    assert s.draw_item(1, 2) == DrawItem(tiny, s.current, 1, 2) == (tiny, s.current, 1, 2, 1.0, False)

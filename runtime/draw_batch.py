@@ -80,7 +80,8 @@ class ViewTable:
     ``id`` costs less than reading its fields. New views are read a column at a time, as before.
     The table keeps every view it holds alive (so no id is reused while it is there), at most
     :data:`MAX_VIEWS`; past that it begins again and :attr:`generation` counts up (codes of an
-    earlier generation mean nothing).
+    earlier generation mean nothing). :attr:`seen` tells the views of the last call that were drawn
+    before from those new in it.
 
     By code, :attr:`arrays` holds ``frame_a``, ``frame_b``, ``t``, ``mirrored``, ``mirror_b`` and
     ``morph`` (an in-between morph; end weights are their end frames), ``raw_a`` and ``raw_b``
@@ -94,6 +95,8 @@ class ViewTable:
     def __init__(self, limit: int = MAX_VIEWS):
         self.limit = int(limit)
         self.generation = 0
+        #: Codes below this were in the table before the last :meth:`codes` call: views drawn again.
+        self.seen = 0
         self._clear()
 
     def _clear(self) -> None:
@@ -110,16 +113,18 @@ class ViewTable:
         """Each view's code, adding the views not seen yet (checked; a bad one is named by the
         index of its first item)."""
         ids = list(map(id, views))
-        got = np.array(list(map(self._code.get, ids, repeat(-1))), np.int64)
+        got = np.fromiter(map(self._code.get, ids, repeat(-1)), np.int64, count=len(ids))
         missing = np.flatnonzero(got < 0)
+        self.seen = len(self._views)
         if len(missing):
             new = {ids[i]: views[i] for i in missing.tolist()}  # (a view twice in the list: once)
             if len(self._views) + len(new) > self.limit:
                 self._clear()
                 self.generation += 1
+                self.seen = 0
                 new = dict(zip(ids, views))
             self._add(list(new.values()), views)
-            got = np.array(list(map(self._code.__getitem__, ids)), np.int64)
+            got = np.fromiter(map(self._code.__getitem__, ids), np.int64, count=len(ids))
         return got
 
     def _add(self, new: list, views) -> None:

@@ -90,9 +90,22 @@ class MorphTemplates:
     def __init__(self, asset):
         self.asset = asset
         self.row = np.full(64, -1, np.int64)  # view code -> row here, -1 where not kept
-        self.rect = np.zeros((0, 4))
-        self.count = np.zeros(0, np.int64)
-        self.first = np.zeros(0, np.int64)
+        self._rect = np.zeros((64, 4))
+        self._count = np.zeros(64, np.int64)
+        self._first = np.zeros(64, np.int64)
+        self.kept = 0
+
+    @property
+    def rect(self) -> np.ndarray:
+        return self._rect[:self.kept]
+
+    @property
+    def count(self) -> np.ndarray:
+        return self._count[:self.kept]
+
+    @property
+    def first(self) -> np.ndarray:
+        return self._first[:self.kept]
 
     def rows(self, codes: np.ndarray) -> np.ndarray:
         """Each code's row, -1 where not kept."""
@@ -104,11 +117,21 @@ class MorphTemplates:
     def add(self, codes: np.ndarray, rect: np.ndarray, count: np.ndarray, first: np.ndarray) -> None:
         top = int(codes.max()) + 1 if len(codes) else 0
         if top > len(self.row):
-            cap = len(self.row)
-            while cap < top:
-                cap *= 2
-            self.row = np.concatenate([self.row, np.full(cap - len(self.row), -1, np.int64)])
-        self.row[codes] = len(self.count) + np.arange(len(codes))
-        self.rect = np.concatenate([self.rect, rect])
-        self.count = np.concatenate([self.count, count])
-        self.first = np.concatenate([self.first, first])
+            self.row = np.concatenate([self.row, np.full(_grown(len(self.row), top) - len(self.row), -1, np.int64)])
+        start, end = self.kept, self.kept + len(codes)
+        if end > len(self._count):
+            cap = _grown(len(self._count), end)
+            self._rect = np.concatenate([self._rect, np.zeros((cap - len(self._rect), 4))])
+            self._count = np.concatenate([self._count, np.zeros(cap - len(self._count), np.int64)])
+            self._first = np.concatenate([self._first, np.zeros(cap - len(self._first), np.int64)])
+        self.row[codes] = np.arange(start, end)
+        self._rect[start:end] = rect
+        self._count[start:end] = count
+        self._first[start:end] = first
+        self.kept = end
+
+
+def _grown(cap: int, need: int) -> int:
+    while cap < need:
+        cap *= 2
+    return cap

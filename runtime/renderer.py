@@ -481,8 +481,10 @@ class Renderer:
                 new = sel[rows < 0]
                 codes, one, which = np.unique(cols.view[new], return_index=True, return_inverse=True)
                 rect, count, first, constants = self._morph_geometry(cols, at, new[one], mi, ft)
+                # kept: views drawn in an earlier frame too (a view drawn once is not worth keeping),
+                # whose lines cannot change (a flow morph reads none)
                 frozen = np.zeros(len(codes), bool) if tpl is None else (
-                    cols.views.arrays["frozen"][codes] | (count == -2))  # a flow morph reads no lines
+                    (cols.views.arrays["frozen"][codes] | (count == -2)) & (codes < cols.views.seen))
                 if frozen.any():
                     f = np.flatnonzero(frozen)
                     rows_f, first_f = _pair_rows(first[f], count[f])

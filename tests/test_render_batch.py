@@ -362,9 +362,11 @@ def test_kept_morphs_draw_the_golden_pictures_frame_after_frame(gl, asset, other
             r.draw(items, background=(0.15, 0.2, 0.25, 0.9))
             compare_golden(name, r.read_rgba(premultiplied=True), atol=0)
             if frame == 0:
+                assert kept_morphs(r) == 0  # views drawn once are not kept
+            if frame == 1:
                 kept = kept_morphs(r)
-                assert kept > 0
-        assert kept_morphs(r) == kept  # nothing new after the first frame
+                assert kept > 0  # drawn again: kept
+        assert kept_morphs(r) == kept  # nothing new after that
 
 
 def test_kept_new_and_changing_morphs_draw_as_a_fresh_renderer_draws_them(gl, asset, monkeypatch):

@@ -71,6 +71,10 @@ class Columns:
 #: Views a :class:`ViewTable` holds before it begins again.
 MAX_VIEWS = 1 << 15
 
+#: Of the calls whose views are mostly new, one in this many adds them to the table; the others
+#: read them without it.
+FRESH_ADDED = 4
+
 
 class ViewTable:
     """The views drawn so far, each by its identity, with its columns' values worked out once.
@@ -97,6 +101,7 @@ class ViewTable:
         self.generation = 0
         #: Codes below this were in the table before the last :meth:`codes` call: views drawn again.
         self.seen = 0
+        self._fresh = 0
         self._clear()
 
     def _clear(self) -> None:
@@ -109,14 +114,20 @@ class ViewTable:
     def __len__(self) -> int:
         return len(self._views)
 
-    def codes(self, views) -> np.ndarray:
+    def codes(self, views) -> np.ndarray | None:
         """Each view's code, adding the views not seen yet (checked; a bad one is named by the
-        index of its first item)."""
+        index of its first item); None where most of them are new (views made afresh each
+        frame, which adding would cost more than reading them), but in one such call of
+        :data:`FRESH_ADDED`, which adds them."""
         ids = list(map(id, views))
         got = np.fromiter(map(self._code.get, ids, repeat(-1)), np.int64, count=len(ids))
         missing = np.flatnonzero(got < 0)
         self.seen = len(self._views)
         if len(missing):
+            if 4 * len(missing) > 3 * len(ids):  # mostly views made afresh for this call
+                self._fresh += 1
+                if (self._fresh - 1) % FRESH_ADDED:
+                    return None  # read without the table (one such call in FRESH_ADDED adds them)
             new = {ids[i]: views[i] for i in missing.tolist()}  # (a view twice in the list: once)
             if len(self._views) + len(new) > self.limit:
                 self._clear()
@@ -128,33 +139,8 @@ class ViewTable:
         return got
 
     def _add(self, new: list, views) -> None:
-        if not set(map(type, new)) <= {FrameView, MorphView}:
-            for v in new:
-                if not isinstance(v, (FrameView, MorphView)):
-                    i = next(i for i, w in enumerate(views) if w is v)
-                    raise TypeError(f"draw item {i}: view must be a FrameView or MorphView, got {type(v).__name__}")
+        col, lines = read_views(new, views)
         k = len(new)
-        morph = np.array([isinstance(v, MorphView) for v in new], dtype=bool)
-        raw_a = np.array([v.frame_a if m else v.frame for v, m in zip(new, morph.tolist())], np.int64)
-        col = {"raw_a": raw_a, "raw_b": raw_a.copy(), "t": np.zeros(k), "mirror_b": np.zeros(k, bool),
-               "mirrored": np.array([v.mirrored for v in new], dtype=bool), "frozen": np.ones(k, bool)}
-        lines: list = [None] * k
-        mi = np.flatnonzero(morph)
-        if len(mi):
-            mv = [new[i] for i in mi.tolist()]
-            tm = np.array([v.t for v in mv], dtype=np.float64)
-            bad = ~((tm >= 0.0) & (tm <= 1.0))
-            if bad.any():
-                v = mv[int(np.argmax(bad))]
-                i = next(i for i, w in enumerate(views) if w is v)
-                raise RenderError(f"draw item {i}: morph weight t must be in [0, 1], got {v.t!r}")
-            col["raw_b"][mi] = [v.frame_b for v in mv]
-            col["t"][mi] = tm
-            col["mirror_b"][mi] = [v.mirror_b for v in mv]
-            col["frozen"][mi] = [_read_only(v.lines) for v in mv]
-            for i, v in zip(mi.tolist(), mv):
-                lines[i] = v.lines
-        _end_weights(col, morph)
         start = len(self._views)
         self._code.update(zip(map(id, new), range(start, start + k)))
         self._views.extend(new)
@@ -171,6 +157,40 @@ class ViewTable:
         for name, arr in self._store.items():
             arr[start:end] = col[name]
         self.arrays = {name: arr[:end] for name, arr in self._store.items()}
+
+
+def read_views(new: list, views) -> tuple[dict, list]:
+    """The values of the views ``new`` (:attr:`ViewTable.arrays`' columns), read a column at a
+    time and checked, and each one's lines (None for a still frame); a bad one is named by the
+    index of its first item in ``views``."""
+    if not set(map(type, new)) <= {FrameView, MorphView}:
+        for v in new:
+            if not isinstance(v, (FrameView, MorphView)):
+                i = next(i for i, w in enumerate(views) if w is v)
+                raise TypeError(f"draw item {i}: view must be a FrameView or MorphView, got {type(v).__name__}")
+    k = len(new)
+    morph = np.array([isinstance(v, MorphView) for v in new], dtype=bool)
+    raw_a = np.array([v.frame_a if m else v.frame for v, m in zip(new, morph.tolist())], np.int64)
+    col = {"raw_a": raw_a, "raw_b": raw_a.copy(), "t": np.zeros(k), "mirror_b": np.zeros(k, bool),
+           "mirrored": np.array([v.mirrored for v in new], dtype=bool), "frozen": np.ones(k, bool)}
+    lines: list = [None] * k
+    mi = np.flatnonzero(morph)
+    if len(mi):
+        mv = [new[i] for i in mi.tolist()]
+        tm = np.array([v.t for v in mv], dtype=np.float64)
+        bad = ~((tm >= 0.0) & (tm <= 1.0))
+        if bad.any():
+            v = mv[int(np.argmax(bad))]
+            i = next(i for i, w in enumerate(views) if w is v)
+            raise RenderError(f"draw item {i}: morph weight t must be in [0, 1], got {v.t!r}")
+        col["raw_b"][mi] = [v.frame_b for v in mv]
+        col["t"][mi] = tm
+        col["mirror_b"][mi] = [v.mirror_b for v in mv]
+        col["frozen"][mi] = [_read_only(v.lines) for v in mv]
+        for i, v in zip(mi.tolist(), mv):
+            lines[i] = v.lines
+    _end_weights(col, morph)
+    return col, lines
 
 
 def _end_weights(col: dict, morph: np.ndarray) -> None:
@@ -253,6 +273,9 @@ def item_columns(items, views: ViewTable | None = None) -> Columns:
                        empty_b, empty_b, [], empty_i, table)
     assets_col, view_col, xs, ys, scales, flips = zip(*items)
     code = table.codes(view_col)
+    if code is None:  # views made afresh: read as they are, not kept
+        v, view_lines = read_views(list(view_col), view_col)
+        table = None
     x = _numbers(xs, "x", items)
     y = _numbers(ys, "y", items)
     scale = _numbers(scales, "scale", items)
@@ -261,6 +284,11 @@ def item_columns(items, views: ViewTable | None = None) -> Columns:
         raise RenderError(f"draw item {i}: scale must be > 0, got {scales[i]!r}")
     flip = _flags(flips)
     assets, asset = _asset_codes(assets_col)
+    if table is None:
+        _check_frames(assets, asset, v["raw_a"], v["raw_b"], view_col)
+        lines = [view_lines[i] for i in np.flatnonzero(v["morph"]).tolist()]
+        return Columns(assets, asset, x, y, scale, flip, v["morph"], v["frame_a"], v["frame_b"], v["t"],
+                       v["mirrored"], v["mirror_b"], lines)
     v = table.arrays
     _check_frames(assets, asset, v["raw_a"][code], v["raw_b"][code], view_col)
     morph = v["morph"][code]

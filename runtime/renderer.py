@@ -468,6 +468,7 @@ class Renderer:
             return flow_tex
         group = cols.asset[mi] * (MAX_DETAIL_LEVEL + 1) + at.level[mi]
         groups = np.unique(group).tolist()
+        view = cols.view if keep else np.arange(len(cols))  # (without the table: each item its own)
         later = []  # (items, quads, counts, first rows among their constants, constants) not kept
         for kk in groups:
             sel = mi if len(groups) == 1 else mi[group == kk]
@@ -476,10 +477,10 @@ class Renderer:
             if ft is not None:
                 flow_tex[a_index] = ft
             tpl = self._morph_templates(cols.assets[a_index], lv) if keep else None
-            rows = tpl.rows(cols.view[sel]) if tpl is not None else np.full(len(sel), -1, np.int64)
+            rows = tpl.rows(view[sel]) if tpl is not None else np.full(len(sel), -1, np.int64)
             if (rows < 0).any():
                 new = sel[rows < 0]
-                codes, one, which = np.unique(cols.view[new], return_index=True, return_inverse=True)
+                codes, one, which = np.unique(view[new], return_index=True, return_inverse=True)
                 rect, count, first, constants = self._morph_geometry(cols, at, new[one], mi, ft)
                 # kept: views drawn in an earlier frame too (a view drawn once is not worth keeping),
                 # whose lines cannot change (a flow morph reads none)
@@ -490,7 +491,7 @@ class Renderer:
                     rows_f, first_f = _pair_rows(first[f], count[f])
                     base = self._store.keep(constants[rows_f])
                     tpl.add(codes[f], rect[f], count[f], base + first_f)
-                    rows = tpl.rows(cols.view[sel])
+                    rows = tpl.rows(view[sel])
                 if not frozen.all():
                     rest = np.flatnonzero(~frozen[which])
                     later.append((new[rest], rect[which[rest]], count[which[rest]], first[which[rest]], constants))

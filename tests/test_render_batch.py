@@ -403,3 +403,19 @@ def test_kept_new_and_changing_morphs_draw_as_a_fresh_renderer_draws_them(gl, as
             if frame in (2, 7):
                 assert kept_morphs(r) > 0
         assert r._views.generation >= 1 and len(forgot) >= 3 and any(forgot)
+
+
+def test_views_made_afresh_every_frame_draw_as_a_fresh_renderer_draws_them(gl, asset):
+    # Views made anew for each draw (as a caller without sprites may): mostly read without the view
+    # table, one such draw in FRESH_ADDED adding them; every frame the picture of a first draw.
+    from peopletex.runtime.draw_batch import FRESH_ADDED
+
+    with Renderer(gl, SIZE) as r:
+        for frame in range(FRESH_ADDED + 2):
+            items = read_only(overlapping_scene(asset, 30, 40 + frame % 2, morph_share=0.4))
+            r.draw(items, background=(0.2, 0.2, 0.2, 1.0))
+            got = r.read_rgba(premultiplied=True)
+            with Renderer(gl, SIZE) as fresh:
+                fresh.draw(items, background=(0.2, 0.2, 0.2, 1.0))
+                np.testing.assert_array_equal(got, fresh.read_rgba(premultiplied=True), err_msg=f"frame {frame}")
+        assert len(r._views) == 2 * 30  # added in the first and the (FRESH_ADDED + 1)-th draw only

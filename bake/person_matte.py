@@ -13,7 +13,9 @@ person. It runs twice per frame:
    the model's 256 pixels span the person instead of the frame; the result is
    scaled up to source resolution and its edge refined there with a guided
    filter whose guide is the frame itself, so hair, fingers and feet follow
-   the image instead of a 256-pixel blur.
+   the image instead of a 256-pixel blur; then, where it is needed, a closer
+   look at the legs and feet (:mod:`.lower_body`) and the cut of background
+   pockets (:mod:`.pockets`).
 
 Steadiness: the crop holds still while the person stays well inside it (a
 crop that moved every frame would resample the model's input and make the

@@ -28,7 +28,11 @@ again with every texture resident; then a crowd of 1,000 random-mode
 ``Sprite`` objects, 80 px tall at random places on the target, drawn back to
 front: ``Sprite.update`` plus ``Renderer.draw`` given a list of ``DrawItem``,
 as game code calls them, per sprite per frame, once the cache holds the frames
-they show (``uploads``: frames still uploaded a frame, on average).
+they show (``uploads``: frames still uploaded a frame, on average), with
+today's game code and with ``Sprite.update_all`` and ``sprite.draw_item``, in
+turn frame by frame (``--crowd`` prints only this; ``--against DIR`` runs
+another copy of the package, a folder with its ``__init__.py``, in the same
+frames and gives the ratio to it).
 
 Every sprite is at its own phase and advances one footage frame per drawn
 frame, as sprites playing at the footage's rate do, so each frame needs one
@@ -216,46 +220,113 @@ def cpu_row(ctx, asset, n: int, morphing: int, frames: int) -> dict:
             "wall_ms": 1e3 * float(np.median(wall)), "resident_ms": 1e3 * float(np.median(still))}
 
 
-def crowd_row(ctx, asset, n: int, frames: int, dt: float, height: float = 80.0, seed: int = 0) -> dict:
-    """``n`` random-mode sprites, ``height`` px tall at random places, drawn back to front: CPU per
-    sprite of ``Sprite.update`` and of ``Renderer.draw`` given DrawItems, draw calls, and the share
-    of sprites in an in-between morph."""
-    from peopletex import Sprite
+class Crowd:
+    """``n`` random-mode sprites, ``height`` px tall at random places, drawn back to front by their
+    own renderer, with the game code of ``way``: ``"today"``, ``sprite.update(dt)`` for each and
+    ``DrawItem(asset, sprite.current, x, y, scale, flip)``; ``"batch"``, ``Sprite.update_all`` and
+    ``sprite.draw_item(x, y, scale, flip)``. ``package``: the package to run (this tree's
+    ``peopletex``, or another copy's name)."""
 
-    rng = np.random.default_rng(seed)
-    person = float(np.median(np.asarray(asset.placements)[:, 3]))
-    scale = height / person
-    w, h = TARGET
-    spots = sorted(zip(rng.uniform(0, w, n), rng.uniform(height, h, n)), key=lambda p: p[1])
-    sprites = [Sprite(asset, seed=seed + k, random=True) for k in range(n)]
-    for s in sprites:
-        s.update(float(rng.uniform(0, 4)))  # each at its own place in the footage
-    flips = [bool(v) for v in rng.integers(0, 2, n)]
-    r = Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
-    upd, drw, calls, share, uploads = [], [], [], [], []
-    warm = 24  # frames to fill the cache with the frames the sprites show (uploads are main-thread work)
-    try:
-        for tick in range(frames + warm):
-            ctx.finish()
-            c0 = time.thread_time()
+    def __init__(self, ctx, path: Path, n: int, way: str, package: str = "peopletex", height: float = 80.0,
+                 seed: int = 0):
+        import importlib
+
+        self.sprite_type = importlib.import_module(f"{package}.runtime.sprite").Sprite
+        renderer = importlib.import_module(f"{package}.runtime.renderer")
+        self.asset = asset = importlib.import_module(f"{package}.asset_format").load(path)
+        self.item_type, self.views = renderer.DrawItem, importlib.import_module(f"{package}.runtime.views")
+        rng = np.random.default_rng(seed)
+        person = float(np.median(np.asarray(asset.placements)[:, 3]))
+        self.scale = height / person
+        w, h = TARGET
+        self.spots = sorted(zip(rng.uniform(0, w, n), rng.uniform(height, h, n)), key=lambda p: p[1])
+        self.sprites = [self.sprite_type(asset, seed=seed + k, random=True) for k in range(n)]
+        for s in self.sprites:
+            s.update(float(rng.uniform(0, 4)))  # each at its own place in the footage
+        self.flips = [bool(v) for v in rng.integers(0, 2, n)]
+        self.renderer = renderer.Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
+        self.way = way
+
+    def frame(self, ctx, dt: float) -> tuple[float, float, object, float]:
+        """One frame: main-thread CPU of the update and of the draw (items made and drawn), the
+        draw's stats, and the share of sprites in an in-between morph."""
+        sprites, scale, asset, item = self.sprites, self.scale, self.asset, self.item_type
+        ctx.finish()
+        c0 = time.thread_time()
+        if self.way == "batch":
+            self.sprite_type.update_all(sprites, dt)
+        else:
             for s in sprites:
                 s.update(dt)
-            c1 = time.thread_time()
-            items = [DrawItem(asset, s.current, x, y, scale, f) for s, (x, y), f in zip(sprites, spots, flips)]
-            st = r.draw(items)
-            c2 = time.thread_time()
-            ctx.finish()
-            if tick >= warm:
-                upd.append(c1 - c0)
-                drw.append(c2 - c1)
-                calls.append(st.draw_calls)
-                uploads.append(st.uploads)
-                share.append(np.mean([isinstance(it.view, MorphView) and 0 < it.view.t < 1 for it in items]))
-    finally:
-        r.release()
-    u, d = 1e6 * float(np.median(upd)) / n, 1e6 * float(np.median(drw)) / n
-    return {"update_us": u, "draw_us": d, "total_us": u + d, "calls": float(np.median(calls)),
-            "morphing": float(np.mean(share)), "uploads": float(np.mean(uploads))}
+        c1 = time.thread_time()
+        if self.way == "batch":
+            items = [s.draw_item(x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
+        else:
+            items = [item(asset, s.current, x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
+        st = self.renderer.draw(items)
+        c2 = time.thread_time()
+        ctx.finish()
+        morph = self.views.MorphView
+        share = float(np.mean([isinstance(it.view, morph) and 0 < it.view.t < 1 for it in items]))
+        return c1 - c0, c2 - c1, st, share
+
+    def release(self) -> None:
+        self.renderer.release()
+        self.asset.close()
+
+
+def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, frames: int = 12, warm: int = 60) -> None:
+    """The crowd (:class:`Crowd`) with today's game code and with the batch calls, and with
+    ``against`` (another copy of the package, today's game code) where given, frame by frame in
+    turn: main-thread CPU per sprite, median and best of ``frames`` frames after ``warm``."""
+    print(f"{n:,} random-mode Sprites, 80 px tall at random places, drawn back to front: main-thread CPU per")
+    print(f"sprite per frame (update, then Renderer.draw of a list of DrawItem), median and best of {frames} frames")
+    print(f"after {warm} (every way in turn each frame)")
+    head = (f"{'dt':>6} {'game code':>14} {'update us':>9} {'best':>5} {'draw us':>7} {'best':>5} {'total us':>8} "
+            f"{'best':>5} {'calls':>5} {'morphing':>8} {'uploads':>7} {'/ against':>9}")
+    print(head)
+    print("-" * len(head))
+    ways = [("today", "peopletex"), ("batch", "peopletex")] + ([("today", "peopletex_against")] if against else [])
+    for dt in (1 / 60, 1 / 30):
+        crowds = [Crowd(ctx, path, n, way, package) for way, package in ways]
+        got: list[list] = [[] for _ in crowds]
+        try:
+            for tick in range(warm + frames):
+                order = list(range(len(crowds)))
+                order = order[tick % len(order):] + order[:tick % len(order)]
+                for k in order:
+                    u, d, st, share = crowds[k].frame(ctx, dt)
+                    if tick >= warm:
+                        got[k].append((u, d, st.draw_calls, st.uploads, share))
+        finally:
+            for c in crowds:
+                c.release()
+        base = np.array(got[-1]) if against else None
+        for (way, package), rows in zip(ways, got):
+            a = np.array(rows)
+            total = a[:, 0] + a[:, 1]
+            ratio = f"{np.median(total / (base[:, 0] + base[:, 1])):>9.2f}" if against else f"{'-':>9}"
+            label = way if package == "peopletex" else "today, against"
+            print(f"{dt:>6.4f} {label:>14} {1e6 * np.median(a[:, 0]) / n:>9.2f} {1e6 * a[:, 0].min() / n:>5.2f} "
+                  f"{1e6 * np.median(a[:, 1]) / n:>7.2f} {1e6 * a[:, 1].min() / n:>5.2f} "
+                  f"{1e6 * np.median(total) / n:>8.2f} {1e6 * total.min() / n:>5.2f} {np.median(a[:, 2]):>5.0f} "
+                  f"{a[:, 4].mean():>8.1%} {a[:, 3].mean():>7.1f} {ratio}")
+    print("today: sprite.update(dt) each, DrawItem(asset, sprite.current, ...); batch: Sprite.update_all(sprites, dt),")
+    print("sprite.draw_item(...); / against: total over the other copy's in the same frames (median of the ratios).")
+    print()
+
+
+def load_against(directory: str) -> None:
+    """Import another copy of the package (a folder holding its ``__init__.py``) as ``peopletex_against``."""
+    import importlib.util
+    import sys
+
+    root = Path(directory).resolve()
+    spec = importlib.util.spec_from_file_location("peopletex_against", root / "__init__.py",
+                                                  submodule_search_locations=[str(root)])
+    module = importlib.util.module_from_spec(spec)
+    sys.modules["peopletex_against"] = module
+    spec.loader.exec_module(module)
 
 
 def cpu_tables(ctx, path: Path) -> None:
@@ -271,18 +342,8 @@ def cpu_tables(ctx, path: Path) -> None:
                 row = cpu_row(ctx, asset, n, int(round(share * n)), frames)
                 print(f"{n:>7} {share:>6.0%} {row['cpu_us']:>13.2f} {row['calls']:>5.0f} {row['wall_ms']:>8.1f} "
                       f"{row['resident_ms']:>11.1f} {row['wall_ms'] / row['resident_ms']:>5.2f}")
-        print()
-        print("1,000 random-mode Sprites, 80 px tall at random places, drawn back to front (game code: update,")
-        print("then Renderer.draw of a list of DrawItem), main-thread CPU per sprite per frame")
-        head = (f"{'dt':>6} {'update us':>9} {'draw us':>8} {'total us':>8} {'calls':>5} {'morphing':>8} "
-                f"{'uploads':>7}")
-        print(head)
-        print("-" * len(head))
-        for dt in (1 / 60, 1 / 30):
-            row = crowd_row(ctx, asset, 1000, 12, dt)
-            print(f"{dt:>6.4f} {row['update_us']:>9.2f} {row['draw_us']:>8.2f} {row['total_us']:>8.2f} "
-                  f"{row['calls']:>5.0f} {row['morphing']:>8.1%} {row['uploads']:>7.1f}")
     print()
+    crowd_table(ctx, path)
 
 
 def flat_table(ctx, path: Path, frames: int = 8) -> None:
@@ -410,6 +471,10 @@ def main(argv=None) -> int:
                     help="only the table of morphs drawn with the asset's flows against their lines")
     ap.add_argument("--flat", action="store_true",
                     help="only the table of morph line pairs as flat inputs or from the line texture")
+    ap.add_argument("--crowd", action="store_true", help="only the crowd's table (main-thread CPU of game code)")
+    ap.add_argument("--against", metavar="DIR",
+                    help="with --crowd: another copy of the package (a folder with its __init__.py) drawing the "
+                         "same crowd in the same frames")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
@@ -421,6 +486,13 @@ def main(argv=None) -> int:
     if args.flat or args.flow:
         (flat_table if args.flat else flow_table)(ctx, made.path)
         ctx.release()
+        return 0
+    if args.crowd:
+        if args.against:
+            load_against(args.against)
+        crowd_table(ctx, made.path, args.against)
+        ctx.release()
+        print(f"total {time.perf_counter() - t0:.0f} s")
         return 0
     if not args.floor:
         cpu_tables(ctx, made.path)

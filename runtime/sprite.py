@@ -215,10 +215,10 @@ class Sprite:
         (:func:`_frame_view`, :func:`_morph_view`): making one costs more than the rest of this."""
         step = self._morph_step
         if step < 0:
-            try:
-                return _FRAME_VIEWS[2 * self._frame + (self._facing < 0)]
-            except IndexError:
-                return _frame_view(self._frame, self._facing < 0)
+            k = 2 * self._frame + (self._facing < 0)
+            if 0 <= k < len(_FRAME_VIEWS):
+                return _FRAME_VIEWS[k]
+            return _frame_view(self._frame, self._facing < 0)
         a = self._morph_a_first + step
         if a > self._morph_a_last:
             a = self._morph_a_last

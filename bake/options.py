@@ -25,6 +25,7 @@ class BakeOptions:
     background: str | None = None  # clean plate image, for --segment plate
     color: str = "purple"  # colour range for --segment color
     person: str | None = None  # who to bake with several people in view; None: the largest
+    closer_legs: bool = False  # the learned matte's second look at the legs and feet (docs/baking.md, "The feet")
     pose: bool = False  # also bake the 2-D skeleton (33 landmarks) of every frame
     matte: str | None = None  # matte video or images, for --segment alpha
     start: int = 0
@@ -81,6 +82,8 @@ class BakeOptions:
             raise BakeError(f"--workers {self.workers!r} must be a whole number of at least 1")
         if self.pad < 0:
             raise BakeError(f"--pad {self.pad} must be 0 or more")
+        if not isinstance(self.closer_legs, bool):
+            raise BakeError(f"closer_legs must be True or False, got {self.closer_legs!r}")
         if not isinstance(self.join_flow, bool):
             raise BakeError(f"join_flow must be True or False, got {self.join_flow!r}")
         if (not isinstance(self.join_overlap, (int, float)) or isinstance(self.join_overlap, bool)

@@ -250,7 +250,7 @@ def _open_input(footage, opts: BakeOptions) -> _Input:
     matte = open_footage(opts.matte, start=opts.start, end=opts.end, roi=roi) if opts.matte else None
     settings = SegmentSettings()
     scorer = make_scorer(opts.segment, fp, background=background, color=opts.color, matte=matte,
-                         settings=settings, person=opts.person)
+                         settings=settings, person=opts.person, closer_legs=opts.closer_legs)
     scorer.prepare(fp)
     return _Input(fp, m, scorer, settings)
 

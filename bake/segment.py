@@ -44,7 +44,7 @@ def _auto_samples(footage: Footage) -> tuple[list[np.ndarray], list[np.ndarray] 
 
 
 def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: str | None,
-                           samples: list[np.ndarray] | None = None) -> Scorer:
+                           samples: list[np.ndarray] | None = None, closer_legs: bool = False) -> Scorer:
     """``--segment auto`` with no matte, plate or screen: a median plate where it is clean, else the learned matte.
 
     The temporal median is the paper's background subtraction and gives edges
@@ -52,11 +52,12 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
     of the frame. It is used when it passes its own check and its matte
     overlaps the learned person matte with IoU of at least
     :data:`AUTO_PLATE_IOU` on sampled frames; otherwise the learned matte is
-    used and :attr:`Scorer.chosen` says why. ``samples``: the plate's frames, where already read.
+    used and :attr:`Scorer.chosen` says why. ``samples``: the plate's frames, where already read;
+    ``closer_legs``: the learned matte looks at the legs a second time (:class:`PersonScorer` ``lower``).
     """
     plate, stack = estimate_median_plate(footage, frames=samples)
     median = MedianScorer(settings, plate)
-    learned = PersonScorer(person)
+    learned = PersonScorer(person, lower=closer_legs)
     problem = median_plate_problem(plate, stack, median, settings)
     if problem is None:
         picks = stack[sorted(sample_indices(len(stack), AUTO_CHECK_FRAMES))]
@@ -81,7 +82,8 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
 
 def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = None,
                 color: str = "purple", matte: Footage | None = None,
-                settings: SegmentSettings | None = None, person: str | None = None) -> Scorer:
+                settings: SegmentSettings | None = None, person: str | None = None,
+                closer_legs: bool = False) -> Scorer:
     """The scorer for ``mode``; ``auto`` picks one from what the input offers."""
     settings = settings or SegmentSettings()
     if mode not in MODES:
@@ -97,9 +99,9 @@ def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = 
             if (screen := detect_screen(screen_frames)):
                 mode = "chroma"
             else:
-                return choose_plate_or_person(footage, settings, person, plate_frames)
+                return choose_plate_or_person(footage, settings, person, plate_frames, closer_legs)
     if mode == "person":
-        return PersonScorer(person)
+        return PersonScorer(person, lower=closer_legs)
     if mode == "plate":
         if background is None:
             raise BakeError("--segment plate needs --background IMG, an image of the empty scene")

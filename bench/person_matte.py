@@ -335,9 +335,9 @@ def scale_table(quick: bool) -> None:
 
 FEET_DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "feet"
 FEET_VARIANTS = (("whole-body pass only", dict(lower=False, pockets=False)),
-                 ("+ pocket cut (the earlier default)", dict(lower=False, pockets=True)),
+                 ("+ pocket cut (default)", dict(lower=False, pockets=True)),
                  ("+ pocket cut + closer look, every frame", dict(lower=True, lower_schedule=False)),
-                 ("+ pocket cut + closer look, scheduled (default)", dict(lower=True)))
+                 ("+ pocket cut + closer look, scheduled (--closer-legs)", dict(lower=True)))
 FEET_CLIPS = (("lateral_raise.mp4", None), ("walk_wall.mp4", None), ("kth_boxing.avi", None),
               ("group_exercise.avi", "135,60,100,228"))
 POSE_STEP = 4  # the mattes are made on every fourth frame (and the drawn ones), the skeleton on those

@@ -33,7 +33,8 @@ def bake_options(args: argparse.Namespace) -> dict:
     return dict(
         motif_length=args.motif_length, motifs=args.motifs, range=args.range, method=args.method,
         signal=args.signal, names=parse_names(args.name), seed=args.seed, segment=args.segment,
-        background=args.background, color=args.color, person=args.person, pose=args.pose, matte=args.matte,
+        background=args.background, color=args.color, person=args.person, closer_legs=args.closer_legs,
+        pose=args.pose, matte=args.matte,
         start=args.start, end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
         progress=not args.quiet and sys.stderr.isatty(), workers=args.workers, join_overlap=args.join_overlap,
         join_flow=args.join_flow,

@@ -187,14 +187,31 @@ def test_the_close_look_adds_at_the_ends_of_the_feet_not_the_floor_between_them(
     assert out[5:8, 8:14].min() == 1.0 and out[27:, 8:14].max() == 0.0
 
 
-def test_the_learned_matte_cuts_pockets_and_looks_closer_by_default():
-    scorer = PersonScorer()
+def test_the_learned_matte_cuts_pockets_by_default_and_looks_closer_when_asked():
+    scorer = PersonScorer(lower=True)
     scorer.prepare()
     assert scorer.matter.pockets and isinstance(scorer.matter._lower, LowerBodyPass)
     assert scorer.matter._lower.schedule
-    whole = PersonScorer(lower=False)
+    whole = PersonScorer()
     whole.prepare()
-    assert whole.matter._lower is None
+    assert whole.matter.pockets and whole.matter._lower is None
+
+
+def test_the_bake_option_closer_legs_reaches_the_learned_matte():
+    from peopletex.bake.options import BakeOptions
+    from peopletex.bake.segment import make_scorer
+    from peopletex.cli import build_parser
+    from peopletex.cli.bake import bake_options
+    from peopletex.errors import BakeError
+
+    footage = generate(n_frames=2, size=(160, 120), seed=5, background="textured")
+    assert BakeOptions().closer_legs is False
+    for flag, want in (([], False), (["--closer-legs"], True)):
+        args = build_parser().parse_args(["bake", "clip.mp4", "-o", "a.ptex", *flag])
+        assert bake_options(args)["closer_legs"] is want
+        assert make_scorer("person", footage, closer_legs=want).lower is want
+    with pytest.raises(BakeError, match="closer_legs must be True or False"):
+        BakeOptions(closer_legs="yes").check()
 
 
 class _Constant:

@@ -13,7 +13,7 @@ preprocessed:
   driver reports the included file's own lines under source-string number N.
 
 A compile or link failure raises :class:`peopletex.ShaderError` whose message
-names the file and line (``sprite.frag:12: error: ...``), from the driver's
+names the file and line (``batch.frag:12: error: ...``), from the driver's
 log in any of the usual formats (Mesa ``0:12(5):``, NVIDIA ``0(12) :``,
 AMD/Intel ``ERROR: 0:12:``).
 """

@@ -385,7 +385,7 @@ def morph_anchored(crop_a, origin_a, feet_a, crop_b, origin_b, feet_b, lines, t,
 
 
 def frame_anchored(crop, origin, feet, gx, gy, texel: int = 1):
-    """One placed crop sampled at anchor-relative points (what ``sprite.frag`` draws); ``crop``
+    """One placed crop sampled at anchor-relative points (what ``shaders/batch.frag`` draws for a still frame); ``crop``
     held at a detail level of ``texel`` crop pixels per texel (see :func:`morph_anchored`)."""
     return sample_bilinear(crop, (np.asarray(gx) + feet[0] - origin[0]) / texel,
                            (np.asarray(gy) + feet[1] - origin[1]) / texel)

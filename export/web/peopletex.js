@@ -6,7 +6,7 @@
 // peopletex.Sprite (runtime/sprite.py), so for one seed and one list of commands it shows
 // the same frames and reports the same events. Drawing is runtime/renderer.py's: each frame
 // pinned by its feet, sampled bilinearly by hand in premultiplied colour, and morphs by
-// Beier-Neely lines as shaders/morph.frag draws them.
+// Beier-Neely lines (or the pair's baked flow) as shaders/batch.frag draws them.
 //
 //   import { loadExport, Sprite, SpriteRenderer } from "./peopletex.js";
 //   const exp = await loadExport(".");              // sprite.json and its atlas pages
@@ -425,7 +425,7 @@ export class Sprite {
 }
 
 // ------------------------------------------------------------------------------------------
-// Drawing: runtime/renderer.py's placement, shaders/sprite.frag's and shaders/morph.frag's sampling
+// Drawing: runtime/renderer.py's placement, shaders/batch.frag's sampling
 
 const VERT = `#version 300 es
 void main() {

@@ -32,9 +32,11 @@ def small_chunks(monkeypatch):
 
 
 def _bake(clip, out, **kw):
+    """A bake of the clip; without morph flows, found after the per-frame pass in this process
+    (tests/test_join_flow.py holds them the same on any number of threads)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        return bake(clip, out, motifs=2, **kw)
+        return bake(clip, out, motifs=2, **{"join_flow": False, **kw})
 
 
 def test_chunks_cover_the_footage_once(small_chunks):
@@ -113,7 +115,7 @@ def test_many_clips_bake_into_a_folder_and_a_bad_one_fails_alone(clip, tmp_path,
     shutil.copy(clip, b)
     bad = tmp_path / "broken.mp4"
     bad.write_bytes(b"not a video")
-    rc = cli.main(["bake", str(a), str(bad), str(b), "-o", str(tmp_path / "out"), "--motifs", "2", "-q"])
+    rc = cli.main(["bake", str(a), str(bad), str(b), "-o", str(tmp_path / "out"), "--motifs", "2", "--no-join-flow", "-q"])
     err = capsys.readouterr().err
     assert rc == 2
     assert f"{bad}: cannot open" in err and "1 of 3 clips failed" in err

@@ -13,9 +13,10 @@ from peopletex.errors import BakeError
 
 
 def _bake(path, out, **kw):
+    """A bake of a real clip; without morph flows, which these tests do not look at (tests/test_join_flow.py does)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        return bake(path, out, **kw)
+        return bake(path, out, **{"join_flow": False, **kw})
 
 
 def test_walk_wall_with_a_median_plate_finds_the_walk_cycle(shared_footage, tmp_path):

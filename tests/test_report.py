@@ -31,7 +31,7 @@ def baked(tmp_path_factory):
     rep = tmp / "nested" / "rep"  # a folder that does not exist yet
     with warnings.catch_warnings():
         warnings.simplefilter("ignore")
-        result = bake(video, tmp / "a.ptex", report=str(rep), motifs=3, motif_length=10)
+        result = bake(video, tmp / "a.ptex", report=str(rep), motifs=3, motif_length=10, join_flow=False)
     return tmp, video, rep, result
 
 

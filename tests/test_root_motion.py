@@ -108,7 +108,7 @@ def test_a_baked_sidestep_moves_the_sprite_as_far_as_the_person_walked(tmp_path)
     video = write_video(fp, str(tmp_path / "walk.mp4"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        r = bake(video, tmp_path / "walk.ptex", motifs=1)
+        r = bake(video, tmp_path / "walk.ptex", motifs=1, join_flow=False)
     with peopletex.load(r.path) as a:
         rm = np.asarray(a.root_motion)
     w = fp.size[0]

@@ -46,6 +46,12 @@ STILL_LEVEL = 4.0  # grey levels (of a 5 x 5 mean): a pixel that changed less si
 STILL_SHARE = 0.99  # the last look is blended in again while this share of the crop's pixels stay still
 EFFECT = 0.01  # a look that turns under this share of the crop's person pixels (either way) did little
 MAX_WAIT = 4  # after looks that did little, the next waits up to this many frames (doubling from 1)
+SHOE_DEPTH = 0.12  # a piece the close look adds spans at most this share of the person's height in rows
+SHOE_WIDTH = 0.3  # ... and this share in columns (two shoes side by side and the floor between them)
+FLOOR_NEAR = 8.0  # Lab distance under which an added pixel has the colour of the floor around the piece
+FLOOR_SHARE = 0.9  # a piece with at least this share of such pixels is floor, not a shoe
+FLOOR_RING = 0.05  # the floor around a piece: clear pixels within this share of the height of it
+CLEAR = 0.05  # probability under which a pixel is clear background for both looks
 
 
 def lower_box(prob: np.ndarray, level: float = FIND_LEVEL) -> tuple[int, int, int, int, int] | None:
@@ -168,6 +174,10 @@ class LowerBodyPass:
         start = box[3] - FEET * box[4]
         feet = _step((rows - start) / max(1.0, 0.5 * FEET * box[4]))
         out = blend(prob, near, w, (y0 - oy, x0 - ox), feet.astype(np.float32), ends=True)
+        part = (slice(y0 - oy, y1 - oy), slice(x0 - ox, x1 - ox))
+        undo = floor_pieces(prob[part], out[part], frame[y0:y1, x0:x1], box[4])
+        if undo is not None:
+            out[part] = np.where(undo, prob[part], out[part])
         if fresh:  # how much a new look did sets the wait before the next
             self._waited = 0
             did = _turned(prob[y0 - oy : y1 - oy, x0 - ox : x1 - ox], out[y0 - oy : y1 - oy, x0 - ox : x1 - ox])
@@ -203,6 +213,48 @@ class LowerBodyPass:
             near = guided_refine(guide, near, max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
         grey = cv2.blur(cv2.cvtColor(guide, cv2.COLOR_BGR2GRAY), (5, 5)) if self.schedule else None
         return _Look(crop, (x0, y0), near, grey)
+
+
+def floor_pieces(before: np.ndarray, after: np.ndarray, image: np.ndarray, height: float) -> np.ndarray | None:
+    """Where the close look's additions are undone (bool over ``before``, the whole-body probability,
+    and ``after``, it with the close look blended in, over the BGR ``image``), or None where none is:
+    each connected piece it turns to the person (across 0.5) that is larger than a shoe
+    (:data:`SHOE_DEPTH` of the person's ``height`` in rows, :data:`SHOE_WIDTH` in columns) or that
+    has the colour of the floor around it (:data:`FLOOR_SHARE` of its pixels within
+    :data:`FLOOR_NEAR` Lab units of the mean of the clear pixels within :data:`FLOOR_RING` of the
+    height of it), and the soft rise around such a piece. On a walker the model takes a stretch of
+    floor under and between the feet for the person in some frames; a shoe the whole-body pass
+    dropped is a small piece with colours of its own."""
+    added = ((after > FIND_LEVEL) & (before <= FIND_LEVEL)).view(np.uint8)
+    n, labels, stats, _ = cv2.connectedComponentsWithStats(added, connectivity=8)
+    if n < 2:
+        return None
+    ring = max(2, int(round(FLOOR_RING * height)))
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * ring + 1, 2 * ring + 1))
+    clear = (after < CLEAR) & (before < CLEAR)
+    floor = np.zeros(n, bool)
+    for k in range(1, n):
+        x, y, w, h = (int(v) for v in stats[k, :4])
+        if h > SHOE_DEPTH * height or w > SHOE_WIDTH * height:
+            floor[k] = True
+            continue
+        ys = slice(max(0, y - ring), y + h + ring)
+        xs = slice(max(0, x - ring), x + w + ring)
+        piece = labels[ys, xs] == k
+        around = cv2.dilate(piece.view(np.uint8), disc).astype(bool) & clear[ys, xs]
+        if not around.any():
+            continue  # no floor to compare with: a shoe at the frame's edge stays
+        lab = cv2.cvtColor(np.ascontiguousarray(image[ys, xs, :3]).astype(np.float32) * np.float32(1 / 255),
+                           cv2.COLOR_BGR2Lab)
+        bg = lab[around].mean(axis=0)
+        near = np.linalg.norm(lab[piece] - bg, axis=1) < FLOOR_NEAR
+        floor[k] = np.count_nonzero(near) >= FLOOR_SHARE * near.size
+    if not floor[1:].any():
+        return None
+    soft = max(2, int(round(0.5 * FLOOR_RING * height)))
+    undo = cv2.dilate(floor[labels].view(np.uint8), cv2.getStructuringElement(
+        cv2.MORPH_ELLIPSE, (2 * soft + 1, 2 * soft + 1))).astype(bool)
+    return undo & (after > before)
 
 
 def _turned(before: np.ndarray, after: np.ndarray) -> float:

@@ -127,3 +127,69 @@ def pocket_grid_reference(lab, prob, height, level, clear_level, ring, window, n
         for c in range(w):
             between[r, c] = person[r, max(0, c - reach) : c + 1].any() and person[r, c : c + reach + 1].any()
     return bg_like & between & (fg_w > support) & (ratio * d_bg < d_fg)
+
+
+def floor_pieces_reference(before: np.ndarray, after: np.ndarray, image: np.ndarray, height: float,
+                           shoe_depth: float, shoe_width: float, near: float, share: float,
+                           ring_share: float, clear_level: float, level: float = 0.5):
+    """Where ``bake/lower_body.floor_pieces`` undoes the close look's additions, the slow way: the
+    added pixels (after > level >= before) grouped into 8-connected pieces by a flood fill; a piece
+    is floor where its rows span over ``shoe_depth * height`` or its columns over ``shoe_width *
+    height``, or where at least ``share`` of its pixels lie within ``near`` Lab units of the mean
+    colour of the clear pixels (both under ``clear_level``) that OpenCV's elliptic element of radius
+    r = max(2, round(ring_share * height)) centred on some piece pixel covers (a piece with no such
+    pixel is kept). Undone: the pixels with after > before that the elliptic element of radius
+    max(2, round(ring_share * height / 2)) centred on a floor piece's pixel covers. None where
+    nothing is undone."""
+    h, w = before.shape
+    added = (after > level) & (before <= level)
+    label = np.zeros((h, w), int)
+    pieces = []
+    for r0 in range(h):
+        for c0 in range(w):
+            if not added[r0, c0] or label[r0, c0]:
+                continue
+            label[r0, c0] = len(pieces) + 1
+            todo, px = [(r0, c0)], []
+            while todo:
+                r, c = todo.pop()
+                px.append((r, c))
+                for dr in (-1, 0, 1):
+                    for dc in (-1, 0, 1):
+                        rr, cc = r + dr, c + dc
+                        if 0 <= rr < h and 0 <= cc < w and added[rr, cc] and not label[rr, cc]:
+                            label[rr, cc] = len(pieces) + 1
+                            todo.append((rr, cc))
+            pieces.append(px)
+
+    def element(radius):
+        k = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * radius + 1, 2 * radius + 1))
+        return [(i - radius, j - radius) for i in range(2 * radius + 1) for j in range(2 * radius + 1) if k[i, j]]
+
+    lab = cv2.cvtColor(image[..., :3].astype(np.float32) / 255, cv2.COLOR_BGR2Lab).astype(np.float64)
+    ring = element(max(2, int(round(ring_share * height))))
+    clear = (after < clear_level) & (before < clear_level)
+    floor = []
+    for px in pieces:
+        rows = [r for r, _ in px]
+        cols = [c for _, c in px]
+        if max(rows) - min(rows) + 1 > shoe_depth * height or max(cols) - min(cols) + 1 > shoe_width * height:
+            floor.append(px)
+            continue
+        around = {(r + i, c + j) for r, c in px for i, j in ring
+                  if 0 <= r + i < h and 0 <= c + j < w and clear[r + i, c + j]}
+        if not around:
+            continue
+        bg = np.mean([lab[p] for p in around], axis=0)
+        close = sum(1 for p in px if np.linalg.norm(lab[p] - bg) < near)
+        if close >= share * len(px):
+            floor.append(px)
+    if not floor:
+        return None
+    undo = np.zeros((h, w), bool)
+    for px in floor:
+        for r, c in px:
+            for i, j in element(max(2, int(round(0.5 * ring_share * height)))):
+                if 0 <= r + i < h and 0 <= c + j < w and after[r + i, c + j] > before[r + i, c + j]:
+                    undo[r + i, c + j] = True
+    return undo

@@ -7,15 +7,16 @@ import numpy as np
 import pytest
 
 from peopletex.bake import lower_body, pockets
-from peopletex.bake.lower_body import LowerBodyPass, blend, lower_box, ramps, wanted_crop
+from peopletex.bake.lower_body import LowerBodyPass, blend, floor_pieces, lower_box, ramps, wanted_crop
 from peopletex.bake.person_matte import Crop, Model, PersonFinder, PersonMatter
 from peopletex.bake.person_scorer import PersonScorer
 from peopletex.sample_footage import generate
 
-from reference_lower_body import blend_reference, pocket_grid_reference
+from reference_lower_body import blend_reference, floor_pieces_reference, pocket_grid_reference
 
 FLOOR, WALL = (205, 210, 212), (235, 235, 235)
 SKIN, SHOE = (90, 120, 190), (200, 200, 200)
+DARK = (50, 45, 40)
 
 
 def _legs_scene(trousers=None, floor=FLOOR, wall=WALL, gap_filled=True):
@@ -227,10 +228,28 @@ class _Constant:
         return np.full((self.side, self.side), self.value, np.float32)
 
 
-def _standing(n, moving=True, seed=0):
+class _Unlike(_Constant):
+    """A stand-in for the model that takes for the person what is far from the floor's and the wall's
+    colours."""
+
+    def __init__(self):
+        super().__init__(0.0)
+
+    def __call__(self, bgr):
+        self.calls += 1
+        small = cv2.resize(bgr, (self.side, self.side), interpolation=cv2.INTER_AREA).astype(np.float32)
+        far = [np.abs(small - np.float32(c)).max(axis=2) for c in (FLOOR, WALL)]
+        return (np.minimum(*far) > 60).astype(np.float32)
+
+
+def _standing(n, moving=True, seed=0, shoes=False):
     """``n`` frames (120 x 90) of the legs scene, with fresh noise in each where ``moving``, and the
-    whole-body probability (legs apart, the gap between them not filled)."""
+    whole-body probability (legs apart, the gap between them not filled); with ``shoes``, dark
+    shoes under the legs that the whole-body probability dropped."""
     img, prob = _legs_scene(gap_filled=False)
+    if shoes:
+        for x0 in (25, 49):
+            img[100:106, x0 : x0 + 16] = DARK
     rng = np.random.default_rng(seed)
     frames = [np.clip(img + rng.normal(0, 12, img.shape), 0, 255).astype(np.uint8) if moving else img.copy()
               for _ in range(n)]
@@ -256,9 +275,10 @@ def test_looks_that_change_nothing_wait_longer_and_looks_that_change_much_run_ev
         np.testing.assert_array_equal(idle(f, prob, (0, 0)), prob)
     # looks at frames 0, 2 (after a wait of 1), 5 (2), 10 (4), 15 and 20 (the wait at most MAX_WAIT)
     assert lower_body.MAX_WAIT == 4 and idle.looks == 6 and idle.frames == 21
-    busy = LowerBodyPass(_Constant(1.0), refine="none")  # adds the feet's rows every time
+    frames, prob = _standing(21, shoes=True)
+    busy = LowerBodyPass(_Unlike(), refine="none")  # adds the two shoes every time
     outs = [busy(f, prob, (0, 0)) for f in frames]
-    assert busy.looks == 21 and all((o > prob).any() for o in outs)
+    assert busy.looks == 21 and all(((o > 0.5) & (prob <= 0.5)).any() for o in outs)
     every = LowerBodyPass(_Constant(0.0), refine="none", schedule=False)
     for f in frames:
         every(f, prob, (0, 0))
@@ -266,14 +286,14 @@ def test_looks_that_change_nothing_wait_longer_and_looks_that_change_much_run_ev
 
 
 def test_a_look_is_redone_when_the_crop_moves_or_its_pixels_change():
-    frames, prob = _standing(3, moving=False)
-    model = _Constant(1.0)
+    frames, prob = _standing(3, moving=False, shoes=True)
+    model = _Unlike()
     lp = LowerBodyPass(model, refine="none")
     lp(frames[0], prob, (0, 0))
     lp(frames[1], prob, (0, 0))
     assert model.calls == 1  # still: reused
     changed = frames[2].copy()
-    changed[90:110, 20:70] = 255 - changed[90:110, 20:70]  # the feet's rows change
+    changed[90:110, 20:70] += 20  # the feet's rows change
     lp(changed, prob, (0, 0))
     assert model.calls == 2
     moved = np.zeros_like(prob)
@@ -312,3 +332,65 @@ def test_the_bridging_closing_does_not_stretch_feet_to_the_frame_edge():
     mask = clean_mask(score, SegmentSettings(open_px=0, close_px=0)).full("mask")
     assert mask[55:59, 30:34].all()  # the band is bridged
     assert mask[95, 30:34].all() and not mask[98:, :].any()  # the feet end where they end
+
+
+def test_the_close_look_adds_the_shoes_and_not_a_stretch_of_floor_under_them(monkeypatch):
+    frames, prob = _standing(1, shoes=True)
+    found = LowerBodyPass(_Unlike(), refine="none")(frames[0], prob, (0, 0))
+    added = (found > 0.5) & (prob <= 0.5)
+    assert added[100:106, 27:39].all() and added[100:106, 51:63].all()  # the shoes
+    assert not added[:100].any() and not added[106:].any() and not added[100:106, 41:47].any()
+    # a model that takes the whole crop for the person: the floor under and between the feet
+    # (a piece wider and deeper than a shoe) is not added
+    floor = LowerBodyPass(_Constant(1.0), refine="none")
+    out = floor(frames[0], prob, (0, 0))
+    assert not ((out > 0.5) & (prob <= 0.5)).any()
+    assert floor._wait == 1  # the look did nothing: the next waits
+    monkeypatch.setattr(lower_body, "floor_pieces", lambda *a: None)
+    without = LowerBodyPass(_Constant(1.0), refine="none")(frames[0], prob, (0, 0))
+    assert ((without > 0.5) & (prob <= 0.5))[100:106, 40:48].all()  # without the rule it was
+
+
+def test_floor_pieces_undo_floor_coloured_and_oversized_pieces_and_keep_a_shoe():
+    img = np.full((60, 80, 3), FLOOR, np.uint8)
+    before = np.zeros((60, 80), np.float32)
+    before[0:40, 10:16] = before[0:40, 40:46] = before[0:40, 64:70] = 1.0  # three legs, 40 high
+    after = before.copy()
+    after[40:44, 8:20] = 0.9  # a dark shoe under the first leg
+    img[40:44, 8:20] = DARK
+    after[40:44, 38:50] = 0.9  # a piece of the floor's colour under the second
+    after[40:52, 62:72] = 0.9  # a dark piece deeper than a shoe (12 rows > SHOE_DEPTH of 40)
+    img[40:52, 62:72] = DARK
+    after[44:46, 38:50] = 0.3  # the soft rise below the floor piece
+    undo = floor_pieces(before, after, img, 40.0)
+    assert not undo[:, :30].any()  # the shoe stays
+    assert undo[40:46, 38:50].all() and undo[40:52, 62:72].all()
+    assert not (undo & (after <= before)).any()
+    assert floor_pieces(before, before, img, 40.0) is None  # nothing added: nothing undone
+
+
+@pytest.mark.parametrize("seed", [0, 4, 5, 8])  # each has pieces kept and pieces undone
+def test_floor_pieces_is_its_reference(seed):
+    rng = np.random.default_rng(seed)
+    h, w, height = 36, 48, 30.0
+    img = np.clip(np.array(FLOOR, np.float32) + rng.normal(0, 3, (h, w, 3)), 0, 255)
+    before = np.zeros((h, w), np.float32)
+    before[:24, 6:12] = before[:24, 30:36] = 1.0
+    after = before.copy()
+    for _ in range(4):  # pieces of random sizes, some the floor's colour, some of their own
+        y, x = int(rng.integers(22, h - 3)), int(rng.integers(0, w - 3))
+        ph, pw = int(rng.integers(2, 6)), int(rng.integers(2, 10))
+        after[y : y + ph, x : x + pw] = np.maximum(after[y : y + ph, x : x + pw], rng.uniform(0.55, 1.0))
+        if rng.random() < 0.5:
+            img[y : y + ph, x : x + pw] = rng.uniform(0, 255, 3)
+    after = np.maximum(after, cv2.GaussianBlur(after, (3, 3), 0) * np.float32(0.9))
+    img = img.astype(np.uint8)
+    got = floor_pieces(before, after, img, height)
+    added = (after > 0.5) & (before <= 0.5)
+    assert got is not None and 0 < np.count_nonzero(got & added) < np.count_nonzero(added)
+    want = floor_pieces_reference(before, after, img, height, lower_body.SHOE_DEPTH, lower_body.SHOE_WIDTH,
+                                  lower_body.FLOOR_NEAR, lower_body.FLOOR_SHARE, lower_body.FLOOR_RING,
+                                  lower_body.CLEAR)
+    assert (got is None) == (want is None)
+    if got is not None:
+        np.testing.assert_array_equal(got, want)

@@ -85,7 +85,7 @@ class Sprite:
         "_morph_join", "_facing", "_turn_to", "_motion_dx", "_motion_dy", "_rng_state",
         "_action", "_occurrence_start", "_occurrence_end", "_release_frame", "_protected",
         "_pending", "_target", "_hold_facing",
-        "_events", "_events_dropped", "_in_handler",
+        "_events", "_events_dropped", "_in_handler", "_view",
         "on_event", "__weakref__",
     )
 
@@ -130,6 +130,7 @@ class Sprite:
         self._protected = True
         self._pending: list[int] = []
         self._target = -1
+        self._view = None
 
     def _start_frame(self, start_frame) -> int:
         g = self._graph
@@ -157,6 +158,7 @@ class Sprite:
         self._phase_rate = fps * s.time_scale * ONE
         self._update_rate = self._phase_rate
         self._max_events = s.max_events
+        self._view = None
 
     # -- settings -------------------------------------------------------------
 
@@ -212,7 +214,14 @@ class Sprite:
         """What to draw now: a :class:`FrameView`, or a :class:`MorphView` during a morph.
 
         Views are immutable, so sprites showing the same thing share one view object
-        (:func:`_frame_view`, :func:`_morph_view`): making one costs more than the rest of this."""
+        (:func:`_frame_view`, :func:`_morph_view`): making one costs more than the rest of this.
+        The sprite keeps the view it handed out until its next boundary (or ``set_state``)."""
+        v = self._view
+        if v is None:
+            v = self._view = self._current_view()
+        return v
+
+    def _current_view(self) -> FrameView | MorphView:
         step = self._morph_step
         if step < 0:
             k = 2 * self._frame + (self._facing < 0)
@@ -237,7 +246,10 @@ class Sprite:
     def draw_item(self, x: float, y: float, scale: float = 1.0, flip: bool = False) -> DrawItem:
         """``DrawItem(sprite.asset, sprite.current, x, y, scale, flip)``, what a game hands
         ``Renderer.draw`` for this sprite, made for less (no call of the item's constructor)."""
-        return _new_tuple(DrawItem, (self._asset, self.current, x, y, scale, flip))
+        v = self._view
+        if v is None:
+            v = self._view = self._current_view()
+        return _new_tuple(DrawItem, (self._asset, v, x, y, scale, flip))
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things
@@ -535,6 +547,7 @@ class Sprite:
         the multiply-shift of :mod:`~peopletex.runtime.rng`, inlined: a call per draw
         costs more than the draw). A morph's step, the way toward a pending action and
         what follows a step that moves an action on each have their own method."""
+        self._view = None
         g = self._graph
         p = self._frame
         step = self._morph_step
@@ -844,6 +857,7 @@ class Sprite:
         self._pending = list(v.pending)
         self._target = self._pending[0] if self._pending else -1
         self._facing, self._turn_to, self._hold_facing = v.facing, v.turn, v.hold
+        self._view = None
         self._events.clear()
 
 

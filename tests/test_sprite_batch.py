@@ -127,3 +127,27 @@ def test_draw_item_is_the_item_a_game_makes(tiny):
         seen.add(type(item.view))
     assert seen == {FrameView, MorphView}
     assert s.draw_item(1, 2) == DrawItem(tiny, s.current, 1, 2) == (tiny, s.current, 1, 2, 1.0, False)
+
+
+def test_the_kept_view_is_what_the_sprite_shows(tiny):
+    """``current`` keeps its view until the next boundary: after every update, look ahead, restore
+    and command it is the view worked out afresh from the sprite's state."""
+    sprites = crowd(tiny, 12)
+    other = Sprite(tiny, seed=99, random=True, morph_frames=2)
+    for step in range(90):
+        dt = (1 / 60, 1 / 30, 0.1, 0.0)[step % 4]
+        Sprite.update_all(sprites, dt)
+        other.update(0.07)
+        for k, s in enumerate(sprites):
+            before = s.current
+            assert before == s._current_view()
+            s.upcoming(3)  # a twin plays ahead; the sprite's view stays
+            assert s.current is before
+            if step % 17 == k % 17:
+                s.set_state(other.get_state())  # another place in the footage, another view
+                assert s.current == other.current == s._current_view()
+            if step % 23 == k:
+                s.face(-s.facing)
+                s.perform("wave", queue=True)
+                assert s.current == s._current_view()
+    assert len({type(s.current) for s in sprites} | {FrameView, MorphView}) == 2

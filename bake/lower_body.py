@@ -257,6 +257,13 @@ def floor_pieces(before: np.ndarray, after: np.ndarray, image: np.ndarray, heigh
     return undo & (after > before)
 
 
+def _flanked(mask: np.ndarray) -> np.ndarray:
+    """The pixels with a ``mask`` pixel somewhere on their left and somewhere on their right in their
+    row, a pixel of ``mask`` counting on both sides of itself."""
+    left = np.logical_or.accumulate(mask, axis=1)
+    return left & np.logical_or.accumulate(mask[:, ::-1], axis=1)[:, ::-1]
+
+
 def _turned(before: np.ndarray, after: np.ndarray) -> float:
     """The share of the person's pixels (in either) on the other side of 0.5 after than before."""
     b, a = before > 0.5, after > 0.5
@@ -273,7 +280,9 @@ def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int,
     the person both on the left and on the right in the row (the floor between two feet). Where
     it finds less, it takes that away times how decided it is (``|2 near - 1|``), with ``ends``
     only on the feet's rows too (higher up, what it takes away is mostly a leg blurred by its
-    swing), and not at all in a frame where it kept under :data:`AGREE` of the person the
+    swing) and only between pixels that stay the person (both looks', or added), on the left and on
+    the right in the row: the floor between two feet, not the end of a foot blurred by its swing;
+    and not at all in a frame where it kept under :data:`AGREE` of the person the
     whole-body pass found under the weight's full half (the model does not take a drawn figure's
     legs alone for a person). A new array."""
     out = prob.copy()
@@ -285,10 +294,10 @@ def blend(prob: np.ndarray, near: np.ndarray, weight: np.ndarray, at: tuple[int,
     decided = np.abs(2.0 * near - 1.0)
     more = np.float32(0.0) if feet is None else feet[:, None]
     if feet is not None and ends:
-        left = np.logical_or.accumulate(person, axis=1)
-        right = np.logical_or.accumulate(person[:, ::-1], axis=1)[:, ::-1]
-        more = np.where(person | ~(left & right), more, np.float32(0.0))
-        decided = decided * feet[:, None]
+        more = np.where(person | ~_flanked(person), more, np.float32(0.0))
+        # what stays the person once added to: the close look takes away only between such pixels
+        stays = (near > 0.5) & (np.where(near > part, part + weight * more * (near - part), part) > 0.5)
+        decided = np.where(_flanked(stays), decided * feet[:, None], np.float32(0.0))
     sure = np.where(near > part, more, decided if kept >= AGREE else np.float32(0.0))
     part += weight * sure * (near - part)
     return out

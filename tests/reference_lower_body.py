@@ -21,7 +21,9 @@ def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tupl
     w the smoothstep of the row's distance from the crop's top over ``ramp * side`` times that of the
     column's distance from the nearer side edge over ``side_ramp * side``. With ``ends`` (and
     ``feet``): s = 0 where q > p at a pixel with p <= 0.5 that has a pixel of p > 0.5 under the crop
-    somewhere on its left and somewhere on its right in its row, and d is times f."""
+    somewhere on its left and somewhere on its right in its row, and d is times f, or 0 where the
+    pixel has no pixel under the crop that stays the person (q > 0.5, and p + w s (q - p) > 0.5 where
+    q > p, else p > 0.5) at or left of it and none at or right of it in its row."""
     out = prob.astype(np.float64).copy()
 
     def step(t):
@@ -41,6 +43,20 @@ def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tupl
         weights[r, c] = step(i / max(1.0, ramp * side)) * step(min(j, side - 1 - j) / max(1.0, side_ramp * side))
     found = [(r, c, i, j) for r, c, i, j in cells if weights[r, c] > 0.5 and prob[r, c] > 0.5]
     kept = sum(1 for r, c, i, j in found if near[i, j] > 0.5) / max(1, len(found))
+    def add_factor(r, c, i):
+        f = 0.0 if feet is None else float(feet[i])
+        if feet is not None and ends:
+            row = [cc for rr, cc, _, _ in cells if rr == r and prob[rr, cc] > 0.5]
+            if prob[r, c] <= 0.5 and any(cc < c for cc in row) and any(cc > c for cc in row):
+                f = 0.0  # between two parts of the person in the row: not added
+        return f
+
+    stays = set()  # with ends: the pixels the close look and the result (additions made) call the person
+    for r, c, i, j in cells:
+        q, p = float(near[i, j]), float(prob[r, c])
+        after = p + weights[r, c] * add_factor(r, c, i) * (q - p) if q > p else p
+        if q > 0.5 and after > 0.5:
+            stays.add((r, c))
     for r in range(prob.shape[0]):
         for c in range(prob.shape[1]):
             i, j = ry + r - cy, rx + c - cx  # the pixel's row and column in the crop
@@ -49,13 +65,11 @@ def blend_reference(prob: np.ndarray, near: np.ndarray, side: int, crop_xy: tupl
             w = step(i / max(1.0, ramp * side)) * step(min(j, side - 1 - j) / max(1.0, side_ramp * side))
             q = float(near[i, j])
             d = abs(2 * q - 1)
-            f = 0.0 if feet is None else float(feet[i])
+            f = add_factor(r, c, i)
             if feet is not None and ends:
-                row = [cc for rr, cc, _, _ in cells if rr == r and prob[rr, cc] > 0.5]
-                between = prob[r, c] <= 0.5 and any(cc < c for cc in row) and any(cc > c for cc in row)
-                if between:
-                    f = 0.0
-                d *= float(feet[i])
+                row = [cc for rr, cc in stays if rr == r]
+                flanked = any(cc <= c for cc in row) and any(cc >= c for cc in row)
+                d = d * float(feet[i]) if flanked else 0.0
             s = f if q > out[r, c] else (d if kept >= agree else 0.0)
             out[r, c] += w * s * (q - out[r, c])
     return out

@@ -98,6 +98,7 @@ def test_the_blend_is_its_reference(crop, region, agreeing, ends):
     near = rng.random((side, side)).astype(np.float32)
     if agreeing:  # the close look keeps what the whole-body pass found, so it may take away too
         near = np.clip(near + 0.6, 0, 1)
+        near[-side // 4 :, -side // 4 :] = 0.0  # and finds nothing at the right end of its bottom rows
     rx, ry = region
     ph, pw = prob.shape
     x0, y0 = max(rx, cx), max(ry, cy)
@@ -178,14 +179,19 @@ def test_the_close_look_adds_at_the_ends_of_the_feet_not_the_floor_between_them(
     assert out[20:, 15:23].max() == 0.0, "the floor between the feet was added"
     np.testing.assert_allclose(out[20:, 31:36], 0.9, atol=1e-6)
     assert blend(prob, near, ones, (0, 0), feet)[20:, 15:23].min() > 0.8  # without the rule it was
-    # and it takes away only on the feet's rows: a swinging leg above them it does not see stays
-    leg = np.zeros((30, 40), np.float32)
-    leg[:, 8:14] = 1.0
-    seen = leg.copy()
+    # and it takes away only on the feet's rows, between what stays the person: a swinging leg above
+    # them, and the blurred end of a foot, that it does not see stay; the floor between two feet goes
+    legs = np.zeros((30, 40), np.float32)
+    legs[:, 8:14] = legs[:, 24:30] = 1.0
+    legs[27:, 14:24] = 1.0  # the floor between the feet, taken for the person
+    legs[27:, 30:36] = 1.0  # the end of the right foot, blurred
+    seen = legs.copy()
     seen[5:8, 8:14] = 0.0
-    seen[27:, 8:14] = 0.0  # it keeps 80 % of the leg: it may take away
-    out = blend(leg, seen, ones, (0, 0), feet, ends=True)
-    assert out[5:8, 8:14].min() == 1.0 and out[27:, 8:14].max() == 0.0
+    seen[27:, 14:24] = seen[27:, 30:36] = 0.0  # it keeps 80 % of the legs: it may take away
+    out = blend(legs, seen, ones, (0, 0), feet, ends=True)
+    assert out[5:8, 8:14].min() == 1.0 and out[27:, 30:36].min() == 1.0
+    assert out[27:, 14:24].max() == 0.0
+    assert blend(legs, seen, ones, (0, 0), feet)[27:, 30:36].max() == 0.0  # without ends it went
 
 
 def test_the_learned_matte_cuts_pockets_by_default_and_looks_closer_when_asked():

@@ -20,12 +20,13 @@ from peopletex.errors import BakeError
 
 @pytest.fixture(scope="module")
 def baked(tmp_path_factory):
+    """The module's bake, without morph flows, which these tests do not look at (tests/test_join_flow.py does)."""
     root = tmp_path_factory.mktemp("bake")
     fp = generate(n_frames=900, size=(160, 120), seed=0, background="green")
     video = write_video(fp, str(root / "clip.mp4"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        result = bake(video, root / "actor.ptex", motifs=5, names={"hello": 1})
+        result = bake(video, root / "actor.ptex", motifs=5, names={"hello": 1}, join_flow=False)
     return fp, result, root
 
 
@@ -122,7 +123,8 @@ def test_stochastic_bake_reports_how_much_of_the_exact_result_it_found(baked, tm
     _, _, root = baked
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        r = bake(root / "clip.mp4", tmp_path / "s.ptex", motifs=5, method="stochastic", seed=3, motif_length=40)
+        r = bake(root / "clip.mp4", tmp_path / "s.ptex", motifs=5, method="stochastic", seed=3, motif_length=40,
+                 join_flow=False)
     assert r.search == "windows"  # a window length given: the paper's search
     s = r.stochastic
     assert s["exact_total"] >= 3 and s["exact_found"] >= s["exact_total"] - 1
@@ -133,7 +135,7 @@ def test_a_bake_range_and_roi(baked, tmp_path):
     _, _, root = baked
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        r = bake(root / "clip.mp4", tmp_path / "r.ptex", start=100, end=600, roi="20,0,120,120", motifs=2)
+        r = bake(root / "clip.mp4", tmp_path / "r.ptex", start=100, end=600, roi="20,0,120,120", motifs=2, join_flow=False)
     with peopletex.load(r.path) as a:
         assert a.frame_count == 500 and a.source_start == 100 and a.source_size == (120, 120)
 
@@ -211,7 +213,7 @@ def test_a_failed_bake_leaves_the_previous_asset_untouched(baked, tmp_path):
 def test_fewer_motifs_than_asked_is_a_warning(baked, tmp_path):
     _, _, root = baked
     with pytest.warns(BakeWarning, match="actions of the 40 asked for"):
-        r = bake(root / "clip.mp4", tmp_path / "w.ptex", motifs=40)
+        r = bake(root / "clip.mp4", tmp_path / "w.ptex", motifs=40, join_flow=False)
     assert 1 <= len(r.motifs) < 40
 
 

@@ -20,9 +20,10 @@ from peopletex.errors import BakeError
 
 
 def _bake(*args, **kw):
+    """A bake without morph flows, which these tests do not look at (tests/test_join_flow.py does)."""
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        return bake(*args, **kw)
+        return bake(*args, **{"join_flow": False, **kw})
 
 
 @pytest.fixture(scope="module")

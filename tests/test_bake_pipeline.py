@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import json
+import re
 import warnings
 
 import cv2
@@ -143,10 +144,12 @@ def test_a_bake_range_and_roi(baked, tmp_path):
 def test_cli_bake_prints_a_summary(baked, tmp_path, capsys):
     _, _, root = baked
     out = tmp_path / "c.ptex"
-    code = main(["bake", str(root / "clip.mp4"), "-o", str(out), "--motifs", "3", "--name", "first=0"])
+    code = main(["bake", str(root / "clip.mp4"), "-o", str(out), "--motifs", "3", "--name", "first=0",
+                 "--end", "360"])
     assert code == 0 and out.exists()
     text = capsys.readouterr().out
     assert "first:" in text and "transitions:" in text
+    assert re.search(r"morph flows: [1-9]\d* pairs of frames", text), text
 
 
 def _bad(args, capsys, match):
@@ -265,9 +268,11 @@ def test_auto_motif_length_follows_the_length_of_the_actions():
 def test_cli_takes_auto_motif_length(baked, tmp_path, capsys):
     _, _, root = baked
     code = main(["bake", str(root / "clip.mp4"), "-o", str(tmp_path / "a.ptex"), "--motif-length", "auto",
-                 "--motifs", "4"])
+                 "--motifs", "4", "--no-join-flow"])
     assert code == 0
-    assert "motif length chosen from: 20 frames" in capsys.readouterr().out
+    text = capsys.readouterr().out
+    assert "motif length chosen from: 20 frames" in text
+    assert "morph flows: none (every morph is drawn along its lines)" in text
     with pytest.raises(SystemExit) as exc:  # argparse: usage and exit status 2
         main(["bake", str(root / "clip.mp4"), "-o", str(tmp_path / "b.ptex"), "--motif-length", "long"])
     assert exc.value.code == 2

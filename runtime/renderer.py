@@ -370,21 +370,28 @@ class Renderer:
 
     # ---------------------------------------------------------------- planning
 
-    def _asset_tables(self, assets) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-        """The assets' placements and anchors stacked, float64, and each asset's first row."""
-        placements, anchors, offsets = [], [], [0]
+    def _frame_tables(self, assets) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+        """The assets' frames stacked, worked out once an asset: each frame's crop's top-left
+        relative to its feet, its crop's size and its feet (source pixels; (F, 6) float64: crop x,
+        y, w, h, feet x, y), whether it has a crop, its size at each detail level ((levels, F, 2)
+        int32, ``level_size``), and each asset's first row."""
+        tables = []
         for a in assets:
             entry = self._tables.get(id(a))
             if entry is None or entry[0] is not a:
-                entry = (a, np.asarray(a.placements, dtype=np.float64).reshape(-1, 4),
-                         np.asarray(a.anchors, dtype=np.float64).reshape(-1, 4))
+                placements = np.asarray(a.placements, dtype=np.float64).reshape(-1, 4)
+                feet = np.asarray(a.anchors, dtype=np.float64).reshape(-1, 4)[:, 2:4]
+                table = np.concatenate([placements[:, :2] - feet, placements[:, 2:4], feet], axis=1)
+                w, h = placements[:, 2].astype(np.int64), placements[:, 3].astype(np.int64)
+                sizes = np.stack([np.stack(level_size(w, h, lv), axis=1) for lv in range(MAX_DETAIL_LEVEL + 1)])
+                entry = (a, table, (placements[:, 2] > 0) & (placements[:, 3] > 0), sizes.astype(np.int32))
                 self._tables[id(a)] = entry
-            placements.append(entry[1])
-            anchors.append(entry[2])
-            offsets.append(offsets[-1] + len(entry[1]))
-        if len(assets) == 1:
-            return placements[0], anchors[0], np.zeros(1, np.int64)
-        return np.concatenate(placements), np.concatenate(anchors), np.array(offsets[:-1], np.int64)
+            tables.append(entry)
+        if len(tables) == 1:
+            return tables[0][1], tables[0][2], tables[0][3], np.zeros(1, np.int64)
+        offsets = np.cumsum([0] + [len(e[1]) for e in tables[:-1]]).astype(np.int64)
+        return (np.concatenate([e[1] for e in tables]), np.concatenate([e[2] for e in tables]),
+                np.concatenate([e[3] for e in tables], axis=1), offsets)
 
     def _flow_textures(self, asset) -> FlowTextures | None:
         """``asset``'s baked morph flows on the GPU (uploaded on first use), or None without any."""
@@ -420,31 +427,42 @@ class Renderer:
             return self._plan_items(cols, False)
 
     def _plan_items(self, cols: Columns, keep: bool) -> _Plan | None:
-        level = np.zeros(len(cols), np.int64)
-        limit = 2.0 ** -self.detail_bias
-        for lv in range(self.max_level):  # detail_level(): the levels a scale passes, one by one
-            level += cols.scale * (2 << lv) <= limit
-        placements, anchors, offsets = self._asset_tables(cols.assets)
-        ga = offsets[cols.asset] + cols.frame_a
-        gb = offsets[cols.asset] + cols.frame_b
-        pa, pb = placements[ga], placements[gb]
-        live_a = (pa[:, 2] > 0) & (pa[:, 3] > 0)
-        live_b = (pb[:, 2] > 0) & (pb[:, 3] > 0) & cols.morph
+        level = self._levels(cols.scale)
+        table, live, sizes, offsets = self._frame_tables(cols.assets)
+        if len(cols.assets) == 1:
+            ga, gb = cols.frame_a, cols.frame_b
+        else:
+            first = offsets.take(cols.asset)
+            ga, gb = first + cols.frame_a, first + cols.frame_b
+        live_a = live.take(ga)
+        live_b = live.take(gb) & cols.morph
         drawn = live_a | live_b  # empty frames (no person) draw nothing
         if not drawn.all():
             kept = np.flatnonzero(drawn)
             if len(kept) == 0:
                 return None
             cols = cols.take(kept)
-            level, ga, gb, pa, pb, live_a, live_b = (v[kept] for v in (level, ga, gb, pa, pb, live_a, live_b))
-        at = _Placed(level, (1 << level).astype(np.float64), pa, pb, pa[:, :2] - anchors[ga, 2:4],
-                     pb[:, :2] - anchors[gb, 2:4], anchors[ga, 2:4], anchors[gb, 2:4], live_a, live_b)
+            level, ga, gb, live_a, live_b = (v.take(kept) for v in (level, ga, gb, live_a, live_b))
+        ta, tb = table.take(ga, axis=0), table.take(gb, axis=0)
+        at = _Placed(level, np.left_shift(1, level).astype(np.float64), ta, tb, ta[:, 2:4], tb[:, 2:4],
+                     ta[:, 0:2], tb[:, 0:2], ta[:, 4:6], tb[:, 4:6], live_a, live_b, ga, gb, sizes)
         floats, ints = _instances(cols, at)
         self._store.begin_frame()
         flows = self._place_morphs(cols, at, floats, ints, keep)
         caches, whole, runs = self._runs(cols, level, live_a, live_b)
         return _Plan(caches, whole, runs, floats, ints, cols.frame_a, cols.frame_b, live_a, live_b, at.texel,
                      {kk: flows.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
+
+    def _levels(self, scale: np.ndarray) -> np.ndarray:
+        """Each item's detail level (:func:`detail_level`)."""
+        s0 = float(scale[0])
+        if (scale == s0).all():  # one scale (a crowd drawn alike): one level
+            return np.full(len(scale), detail_level(s0, self.max_level, self.detail_bias), np.int64)
+        level = np.zeros(len(scale), np.int64)
+        limit = 2.0 ** -self.detail_bias
+        for lv in range(self.max_level):  # detail_level(): the levels a scale passes, one by one
+            level += scale * (2 << lv) <= limit
+        return level
 
     def _forget_morphs(self) -> None:
         self._templates.clear()
@@ -466,8 +484,8 @@ class Renderer:
         flow_tex: dict[int, FlowTextures] = {}
         if not len(mi):
             return flow_tex
-        group = cols.asset[mi] * (MAX_DETAIL_LEVEL + 1) + at.level[mi]
-        groups = np.unique(group).tolist()
+        group = cols.asset.take(mi) * (MAX_DETAIL_LEVEL + 1) + at.level.take(mi)
+        groups = [int(group[0])] if (group == group[0]).all() else np.unique(group).tolist()
         view = cols.view if keep else np.arange(len(cols))  # (without the table: each item its own)
         later = []  # (items, quads, counts, first rows among their constants, constants) not kept
         for kk in groups:
@@ -480,7 +498,7 @@ class Renderer:
             rows = tpl.rows(view[sel]) if tpl is not None else np.full(len(sel), -1, np.int64)
             if (rows < 0).any():
                 new = sel[rows < 0]
-                codes, one, which = np.unique(view[new], return_index=True, return_inverse=True)
+                codes, one, which = _unique(view[new])
                 rect, count, first, constants = self._morph_geometry(cols, at, new[one], mi, ft)
                 # kept: views drawn in an earlier frame too (a view drawn once is not worth keeping),
                 # whose lines cannot change (a flow morph reads none)
@@ -498,9 +516,9 @@ class Renderer:
             found = rows >= 0
             if found.any():
                 r, items = rows[found], sel[found]
-                floats[items, 4:8] = tpl.rect[r]
-                ints[items, 6] = tpl.count[r]
-                ints[items, 7] = tpl.first[r]
+                floats[items, 4:8] = tpl.rect.take(r, axis=0)
+                ints[items, 6] = tpl.count.take(r)
+                ints[items, 7] = tpl.first.take(r)
         for items, rect, count, first, constants in later:
             base = self._store.add(constants)
             floats[items, 4:8] = rect
@@ -512,7 +530,8 @@ class Renderer:
         """The quads, pair counts (-2: drawn with its flow), first rows and constants of the morphs
         ``one`` (item indices; ``mi``: every morph's), line morphs' pairs first, then one entry a
         flow morph: its box and its two grids' tiles."""
-        wa, wb, ca, cb = at.pa[one, 2:4], at.pb[one, 2:4], at.crop_a[one], at.crop_b[one]
+        wa, wb, ca, cb = at.size_a.take(one, axis=0), at.size_b.take(one, axis=0), at.crop_a.take(one, axis=0), \
+            at.crop_b.take(one, axis=0)
         box_a = np.concatenate([ca, ca + wa], axis=1)
         box_a[~at.live_a[one]] = np.nan
         box_b = np.concatenate([cb, cb + wb], axis=1)
@@ -531,8 +550,9 @@ class Renderer:
             li = one[lm]
             lines = [cols.lines[k] for k in np.searchsorted(mi, li).tolist()]
             rows, owner = stack_lines(lines, cols.frame_a[li], cols.frame_b[li])
-            setup = morph_setup(rows, owner, at.feet_a[li], at.feet_b[li], cols.t[li], box_a[lm], box_b[lm],
-                                at.texel[li], self.morph_margin, self.morph_params.p)
+            setup = morph_setup(rows, owner, at.feet_a.take(li, axis=0), at.feet_b.take(li, axis=0), cols.t[li],
+                                box_a.take(lm, axis=0), box_b.take(lm, axis=0), at.texel[li], self.morph_margin,
+                                self.morph_params.p)
             rect[lm], count[lm], first[lm] = setup.rect, setup.count, setup.first
             constants = setup.constants
         fl = np.flatnonzero(flow_row >= 0)
@@ -554,10 +574,14 @@ class Renderer:
         k = len(cols)
         frame_a, frame_b = cols.frame_a, cols.frame_b
         key = cols.asset * (MAX_DETAIL_LEVEL + 1) + level
-        starts = np.flatnonzero(np.r_[True, key[1:] != key[:-1]])
-        ends = np.r_[starts[1:], k]
+        if (key == key[0]).all():  # one cache: one run
+            starts, ends, keys = [0], [k], [int(key[0])]
+        else:
+            starts = np.flatnonzero(np.concatenate([[True], key[1:] != key[:-1]]))
+            ends = np.concatenate([starts[1:], [k]]).tolist()
+            starts, keys = starts.tolist(), np.unique(key).tolist()
         caches: dict[int, TextureCache] = {}
-        for kk in np.unique(key).tolist():
+        for kk in keys:
             a, lv = divmod(kk, MAX_DETAIL_LEVEL + 1)
             caches[kk] = self.cache(cols.assets[a], lv)
         runs = []
@@ -569,7 +593,7 @@ class Renderer:
             frames = cache.distinct_frames(asked)
             if np.count_nonzero(~cache._empty[frames]) <= cache.capacity:
                 whole[kk] = frames
-        for s, e in zip(starts.tolist(), ends.tolist()):
+        for s, e in zip(starts, ends):
             kk = int(key[s])
             if kk in whole:
                 runs.append((kk, s, e, None))
@@ -602,12 +626,14 @@ class Renderer:
             cache = plan.caches[kk]
             lut = layers_lut[kk] if frames is None else cache.prepare_slots(frames)
             for part in self._split_run(plan, s, e):
+                count = len(part)
+                part = slice(s, e) if count == e - s else part  # (a whole run: its rows, no gather)
                 kind = plan.ints[part, 6]
                 morphs = int(np.count_nonzero(kind != -1))
                 by_flow = bool((kind == -2).any())
                 # A run mostly of line morphs hands their first pairs to the fragments as flat inputs;
                 # in the rest every instance would pay for those inputs (FLAT_MORPH_SHARE, docs/renderer.md).
-                flat = self._flat_lines if np.count_nonzero(kind >= 0) >= FLAT_MORPH_SHARE * len(part) else 0
+                flat = self._flat_lines if np.count_nonzero(kind >= 0) >= FLAT_MORPH_SHARE * count else 0
                 prog = self.programs.get("batch.vert", "batch.frag", self._batch_defines(flat, morphs > 0, by_flow))
                 if by_flow:
                     flows = plan.flows[kk]
@@ -622,17 +648,19 @@ class Renderer:
                         if uniform is not None:
                             uniform.value = value
                     ready.add(id(prog))
-                ints = plan.ints[part]
-                ints[:, 4] = np.where(plan.live_a[part], lut[plan.frame_a[part]], 0)
-                ints[:, 5] = np.where(plan.live_b[part], lut[plan.frame_b[part]], 0)
-                data = np.concatenate([plan.floats[part].astype(np.float32), ints.view(np.float32)], axis=1)
+                data = np.empty((count, _BATCH_FLOATS + _BATCH_INTS), np.float32)
+                data[:, :_BATCH_FLOATS] = plan.floats[part]
+                ints = data[:, _BATCH_FLOATS:].view(np.int32)
+                ints[:] = plan.ints[part]
+                ints[:, 4] = np.where(plan.live_a[part], lut.take(plan.frame_a[part]), 0)
+                ints[:, 5] = np.where(plan.live_b[part], lut.take(plan.frame_b[part]), 0)
                 vao = self._batch_vao(prog, n, data.nbytes)
                 n += 1
-                vao[0].write(data.tobytes())
+                vao[0].write(data)
                 prog["u_texel"].value = float(cache.texel)  # (read by every variant)
                 cache.use(0)
-                vao[1].render(_gl().TRIANGLE_STRIP, vertices=4, instances=len(part))
-                stats.sprites += len(part)
+                vao[1].render(_gl().TRIANGLE_STRIP, vertices=4, instances=count)
+                stats.sprites += count
                 stats.draw_calls += 1
         for kk, s0 in before.items():
             s1 = plan.caches[kk].stats
@@ -981,14 +1009,26 @@ class _Placed(NamedTuple):
 
     level: np.ndarray   #: (K,) detail level
     texel: np.ndarray   #: (K,) crop pixels per texel at it
-    pa: np.ndarray      #: (K, 4) frame a's placement (x, y, w, h in source pixels)
-    pb: np.ndarray      #: (K, 4) frame b's
+    row_a: np.ndarray   #: (K, 6) frame a's row of the frame table (``Renderer._frame_tables``)
+    row_b: np.ndarray   #: (K, 6) frame b's
+    size_a: np.ndarray  #: (K, 2) frame a's crop's w, h (source pixels)
+    size_b: np.ndarray
     crop_a: np.ndarray  #: (K, 2) frame a's crop's top-left relative to its feet
     crop_b: np.ndarray
     feet_a: np.ndarray  #: (K, 2) frame a's feet (source pixels)
     feet_b: np.ndarray
     live_a: np.ndarray  #: (K,) frame a has a crop
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
+    ga: np.ndarray      #: (K,) frame a's row in the frame tables
+    gb: np.ndarray
+    sizes: np.ndarray   #: (levels, F, 2) the frame tables' crop sizes at each detail level
+
+
+def _level_sizes(sizes: np.ndarray, level: np.ndarray, rows: np.ndarray) -> np.ndarray:
+    """(K, 2) int32: the crop sizes of frame-table ``rows`` at ``level`` (``level_size``)."""
+    if len(level) and (level == level[0]).all():
+        return sizes[int(level[0])].take(rows, axis=0)
+    return sizes.reshape(-1, 2).take(level * sizes.shape[1] + rows, axis=0)
 
 
 def _instances(cols: Columns, at: _Placed) -> tuple[np.ndarray, np.ndarray]:
@@ -1001,19 +1041,30 @@ def _instances(cols: Columns, at: _Placed) -> tuple[np.ndarray, np.ndarray]:
     floats[:, 1] = cols.y
     floats[:, 2] = cols.scale
     floats[:, 3] = np.where(cols.flip != cols.mirrored, -1.0, 1.0)
-    floats[:, 4:6] = at.crop_a
-    floats[:, 6:8] = at.pa[:, 2:4]
-    ints[:, 0], ints[:, 1] = level_size(at.pa[:, 2].astype(np.int64), at.pa[:, 3].astype(np.int64), at.level)
+    floats[:, 4:8] = at.row_a[:, 0:4]  # crop x, y relative to the feet, w, h
+    ints[:, 0:2] = _level_sizes(at.sizes, at.level, at.ga)
     ints[:, 6] = -1
     mi = np.flatnonzero(cols.morph)
     if len(mi):
-        floats[mi, 8:10] = at.crop_a[mi]
-        floats[mi, 10:12] = at.crop_b[mi]
+        floats[mi, 8:10] = at.crop_a.take(mi, axis=0)
+        floats[mi, 10:12] = at.crop_b.take(mi, axis=0)
         floats[mi, 12] = cols.t[mi]
         floats[mi, 13] = np.where(cols.mirror_b[mi], -1.0, 1.0)
-        ints[mi, 2], ints[mi, 3] = level_size(at.pb[mi, 2].astype(np.int64), at.pb[mi, 3].astype(np.int64),
-                                              at.level[mi])
+        ints[mi, 2:4] = _level_sizes(at.sizes, at.level[mi], at.gb[mi])
     return floats, ints
+
+
+def _unique(values: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """``np.unique(values, return_index=True, return_inverse=True)`` for a 1-D integer array, for
+    less: the distinct values in order, each one's first place, each value's place among them."""
+    order = np.argsort(values, kind="stable")
+    ordered = values[order]
+    head = np.empty(len(values), bool)
+    head[:1] = True
+    np.not_equal(ordered[1:], ordered[:-1], out=head[1:])
+    which = np.empty(len(values), np.int64)
+    which[order] = np.cumsum(head) - 1
+    return ordered[head], order[head], which
 
 
 def _pair_rows(first: np.ndarray, count: np.ndarray) -> tuple[np.ndarray, np.ndarray]:

@@ -246,8 +246,14 @@ class TextureCache:
             self._check(int(arr[np.argmax(bad)]))
         if len(arr) < 2:
             return arr
-        distinct, first = np.unique(arr, return_index=True)
-        return arr if len(distinct) == len(arr) else distinct[np.argsort(first)]
+        # each frame's first place in ``arr`` (the frame table is small: no sort of the frames)
+        first = np.full(self.frame_count, len(arr), np.int64)
+        np.minimum.at(first, arr, np.arange(len(arr)))
+        first = first[first < len(arr)]
+        if len(first) == len(arr):
+            return arr
+        first.sort()
+        return arr[first]
 
     def prepare_slots(self, frames) -> np.ndarray:
         """:meth:`prepare` without the dict: returns the cache's frame -> slot table over all the

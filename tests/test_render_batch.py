@@ -233,6 +233,7 @@ def test_the_caches_lru_arrays_keep_the_order_a_plain_lru_keeps(gl, tmp_path):
         for _ in range(60):
             batch = [int(f) for f in rng.integers(0, 13, int(rng.integers(1, 9)))]
             wanted = list(dict.fromkeys(batch))
+            assert cache.distinct_frames(np.array(batch)).tolist() == wanted  # each once, first asked first
             live = [f for f in wanted if f != 12]
             if len(live) > 5:
                 with pytest.raises(RenderError, match="distinct frames"):
@@ -263,6 +264,17 @@ def test_the_caches_lru_arrays_keep_the_order_a_plain_lru_keeps(gl, tmp_path):
     finally:
         cache.release()
         a.close()
+
+
+def test_the_plans_unique_is_numpys():
+    from peopletex.runtime.renderer import _unique
+
+    rng = np.random.default_rng(5)
+    for size in (1, 2, 7, 40, 300):
+        for top in (1, 3, 50, 10_000):
+            values = rng.integers(0, top, size)
+            for got, want in zip(_unique(values), np.unique(values, return_index=True, return_inverse=True)):
+                np.testing.assert_array_equal(got, want)
 
 
 def reference_split(kinds, boxes):

@@ -25,7 +25,7 @@ class BakeOptions:
     background: str | None = None  # clean plate image, for --segment plate
     color: str = "purple"  # colour range for --segment color
     person: str | None = None  # who to bake with several people in view; None: the largest
-    closer_legs: bool = False  # the learned matte's second look at the legs and feet (docs/baking.md, "The feet")
+    closer_legs: bool = True  # the learned matte's second look at the legs and feet (docs/baking.md, "The feet")
     pose: bool = False  # also bake the 2-D skeleton (33 landmarks) of every frame
     matte: str | None = None  # matte video or images, for --segment alpha
     start: int = 0

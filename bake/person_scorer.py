@@ -26,10 +26,10 @@ class PersonScorer(Scorer):
                    "around the person; guided-filter edge at source resolution)")
 
     def __init__(self, person: str | None = None, refine: str = "guided", steady: bool = True,
-                 lower: bool = False, pockets: bool = True, lower_schedule: bool = True):
+                 lower: bool = True, pockets: bool = True, lower_schedule: bool = True):
         self.choose = parse_person(person)
         self.refine, self.steady = refine, steady
-        # the legs' closer look (off unless asked: --closer-legs) and whether it runs only where needed,
+        # the legs' closer look (on by default: BakeOptions.closer_legs) and whether it runs only where needed,
         # the pockets' cut (docs/baking.md, "The feet")
         self.lower, self.lower_schedule, self.pockets = lower, lower_schedule, pockets
         self.finder: PersonFinder | None = None

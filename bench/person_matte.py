@@ -22,8 +22,9 @@ Prints these tables (figures for docs/baking.md):
    landmarks inside the matte, the share of the frames with a gap between
    the legs whose midpoint is kept as person, and the IoU on the legs and
    feet with the hand-drawn masks of tests/data/feet/, for the whole-body
-   pass alone, with the pocket cut, with the lower-body pass, and both
-   (7b: the same on generated footage against its true matte).
+   pass alone, with the pocket cut, and with the closer look at the legs too
+   (on every frame, and scheduled: the default) (7b: the same on generated
+   footage against its true matte).
 8. **Speed at 640x360** of the matte with and without them.
 
 Usage: python bench/person_matte.py [--quick]
@@ -335,9 +336,9 @@ def scale_table(quick: bool) -> None:
 
 FEET_DATA = Path(__file__).resolve().parents[1] / "tests" / "data" / "feet"
 FEET_VARIANTS = (("whole-body pass only", dict(lower=False, pockets=False)),
-                 ("+ pocket cut (default)", dict(lower=False, pockets=True)),
+                 ("+ pocket cut (the earlier default)", dict(lower=False, pockets=True)),
                  ("+ pocket cut + closer look, every frame", dict(lower=True, lower_schedule=False)),
-                 ("+ pocket cut + closer look, scheduled (--closer-legs)", dict(lower=True)))
+                 ("+ pocket cut + closer look, scheduled (default)", dict(lower=True)))
 FEET_CLIPS = (("lateral_raise.mp4", None), ("walk_wall.mp4", None), ("kth_boxing.avi", None),
               ("group_exercise.avi", "135,60,100,228"))
 POSE_STEP = 4  # the mattes are made on every fourth frame (and the drawn ones), the skeleton on those

@@ -194,12 +194,12 @@ def test_the_close_look_adds_at_the_ends_of_the_feet_not_the_floor_between_them(
     assert blend(legs, seen, ones, (0, 0), feet)[27:, 30:36].max() == 0.0  # without ends it went
 
 
-def test_the_learned_matte_cuts_pockets_by_default_and_looks_closer_when_asked():
-    scorer = PersonScorer(lower=True)
+def test_the_learned_matte_cuts_pockets_and_looks_closer_by_default():
+    scorer = PersonScorer()
     scorer.prepare()
     assert scorer.matter.pockets and isinstance(scorer.matter._lower, LowerBodyPass)
     assert scorer.matter._lower.schedule
-    whole = PersonScorer()
+    whole = PersonScorer(lower=False)
     whole.prepare()
     assert whole.matter.pockets and whole.matter._lower is None
 
@@ -212,10 +212,10 @@ def test_the_bake_option_closer_legs_reaches_the_learned_matte():
     from peopletex.errors import BakeError
 
     footage = generate(n_frames=2, size=(160, 120), seed=5, background="textured")
-    assert BakeOptions().closer_legs is False
-    for flag, want in (([], False), (["--closer-legs"], True)):
-        args = build_parser().parse_args(["bake", "clip.mp4", "-o", "a.ptex", *flag])
-        assert bake_options(args)["closer_legs"] is want
+    assert BakeOptions().closer_legs is True
+    args = build_parser().parse_args(["bake", "clip.mp4", "-o", "a.ptex"])
+    assert bake_options(args)["closer_legs"] is True
+    for want in (False, True):
         assert make_scorer("person", footage, closer_legs=want).lower is want
     with pytest.raises(BakeError, match="closer_legs must be True or False"):
         BakeOptions(closer_legs="yes").check()

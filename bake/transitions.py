@@ -336,18 +336,12 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                     fk = cmp.fork(a, b, mo.id, FORK, heading)
                     if fk:
                         forks.append(fk)
-    starts = join_starts(motifs)
-    leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
-    w = exit_window
-    a_ranges = {e: (max(0, e - 2 * w), min(n, e)) for e in leave}
-    b_ranges = {s: (max(0, s - w), min(n, s + 2)) for s in starts}
-    cmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()), joints, gate=gate)
+    places = join_places(valid, motifs, ends, exit_window)
+    cmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, joints, gate=gate)
     computed += cmp.size
-    places = _Places(leave, starts, a_ranges, b_ranges, w, motifs_by_start(motifs))
     forks += _place_joins(cmp, EXIT, places, heading)
     if mirror:
-        mcmp = _Comparisons(sil, valid, list(a_ranges.values()), list(b_ranges.values()),
-                            mirror_cols=True, gate=gate)
+        mcmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, mirror_cols=True, gate=gate)
         computed += mcmp.size
         forks += _place_joins(mcmp, MIRROR, places, heading)
     if tally is not None:
@@ -368,24 +362,67 @@ def _cheapest_per_pair(forks: list[Join]) -> list[Join]:
     return sorted(best.values(), key=lambda j: (j.src, j.dst, j.kind))
 
 
-class _Places(NamedTuple):
-    """Where exits and mirrored joins leave from and go into (:func:`find_forks`)."""
+FIRST_FRAMES = -1
+"""The group (in place of a motif id) of the joins into a stretch's first frames (:func:`join_places`)."""
 
-    leave: list[int]  # frames where playback leaves: occurrence ends and stretch ends
-    starts: list[int]  # the occurrence starts joined into (join_starts)
-    a_ranges: dict[int, tuple[int, int]]  # per place left, the frames searched before it
-    b_ranges: dict[int, tuple[int, int]]  # per start, the frames searched around it
+
+class Places(NamedTuple):
+    """Where exits and mirrored joins leave from and go into (:func:`join_places`)."""
+
+    leave: list[int]  # per place left, its frame: an occurrence's end or a stretch's end
+    a_ranges: list[tuple[int, int]]  # per place left, the frames searched before it
+    starts: list[int]  # per place joined into, its frame: an occurrence's start or a stretch's first frame
+    b_ranges: list[tuple[int, int]]  # per place joined into, the frames searched around it
     window: int  # the exit window
-    start_motifs: dict[int, list[int]]  # motifs_by_start
+    start_motifs: dict[int, list[int]]  # per place joined into, the motifs it leads into (FIRST_FRAMES: none)
 
 
-def _place_joins(c: _Comparisons, kind: TransitionKind, places: _Places, heading) -> list[Join]:
+def stretch_starts(valid: np.ndarray) -> list[int]:
+    """The first frame of every stretch of footage with a person."""
+    v = np.asarray(valid, bool)
+    return [int(i) for i in np.flatnonzero(v & ~np.concatenate([[False], v[:-1]]))]
+
+
+def join_places(valid: np.ndarray, motifs, ends: list[int], exit_window: int) -> Places:
+    """The places exits and mirrored joins leave from and go into.
+
+    Left: every occurrence's end and every stretch's end (``ends``), searched over the
+    ``2 w`` frames before it (``w`` the exit window); and each stretch's end once more over its
+    last two frames alone. Playback that reaches a stretch's end can only take a join, so
+    every frame after the source of the last join from there is a dead end and lost to the
+    playable graph: the window's best pair may lie anywhere in it, the last frames' pair loses
+    none.
+
+    Joined into: every start of the occurrences forks join (:func:`join_starts`), searched
+    over the ``w`` frames before it and its first frame; and the first frame of every stretch
+    (:func:`stretch_starts`) that is none of those, over its first two frames alone: the
+    frames before a stretch's first join destination are otherwise reached by nothing.
+    """
+    n = len(valid)
+    w = exit_window
+    leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
+    a_ranges = [(max(0, e - 2 * w), min(n, e)) for e in leave]
+    for e in sorted(set(ends)):
+        leave.append(e)
+        a_ranges.append((max(0, e - 2), min(n, e)))
+    starts = join_starts(motifs)
+    joined = set(starts)
+    b_ranges = [(max(0, s - w), min(n, s + 2)) for s in starts]
+    start_motifs = motifs_by_start(motifs)
+    for s in stretch_starts(valid):
+        if s not in joined:
+            starts.append(s)
+            b_ranges.append((s, min(n, s + 2)))
+            start_motifs.setdefault(s, [FIRST_FRAMES])
+    return Places(leave, a_ranges, starts, b_ranges, w, start_motifs)
+
+
+def _place_joins(c: _Comparisons, kind: TransitionKind, places: Places, heading) -> list[Join]:
     """From every place playback leaves into every start, pruned: exits, or mirrored joins.
 
     Every pair's :meth:`_Comparisons.fork` at once, as arrays (the tests'
     ``find_forks_reference`` makes them one pair at a time)."""
-    leave, starts, a_ranges, b_ranges, w = places.leave, places.starts, places.a_ranges, places.b_ranges, places.window
-    rows, cols = [a_ranges[e] for e in leave], [b_ranges[s] for s in starts]
+    leave, starts, rows, cols, w = places.leave, places.starts, places.a_ranges, places.b_ranges, places.window
     f, g, cost, ok = c.pair_table(rows, cols)
     keep = ok & np.isfinite(cost)
     into = np.array(starts, np.int64)

@@ -19,6 +19,7 @@ from peopletex.bake.transitions import (
     EDGES,
     EXIT,
     EXITS_PER_MOTIF,
+    FIRST_FRAMES,
     FORK,
     LINE_WINDOW,
     MIRROR,
@@ -107,18 +108,28 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
             for q, b in enumerate(occ):
                 if p != q and (fk := pair(a, b, mo.id, FORK)):
                     forks.append(fk)
-    starts = join_starts(motifs)
-    leave = sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))
     w = exit_window
+    # left: each occurrence's and stretch's end over the 2w frames before it, and each stretch's
+    # end over its last two frames; joined into: each start over the w frames before it and its
+    # first, and each stretch's first frame (where no start is) over its first two frames
+    leave = [(e, (max(0, e - 2 * w), min(n, e)))
+             for e in sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))]
+    leave += [(e, (max(0, e - 2), min(n, e))) for e in sorted(set(ends))]
+    into = [(s, (max(0, s - w), min(n, s + 2))) for s in join_starts(motifs)]
     start_motifs = motifs_by_start(motifs)
+    firsts = [i for i in range(n) if valid[i] and (i == 0 or not valid[i - 1])]
+    for s in firsts:
+        if s not in join_starts(motifs):
+            into.append((s, (s, min(n, s + 2))))
+            start_motifs.setdefault(s, [FIRST_FRAMES])
 
     def joins(kind) -> list[Join]:
         found = []
-        for e in leave:
-            for s in starts:
+        for e, a_range in leave:
+            for s, b_range in into:
                 if kind is EXIT and s - w <= e <= s + w:
                     continue
-                fk = pair((max(0, e - 2 * w), min(n, e)), (max(0, s - w), min(n, s + 2)), -1, kind)
+                fk = pair(a_range, b_range, -1, kind)
                 if fk and (kind is MIRROR or fk.src + 1 != fk.dst):
                     found.append(Candidate(fk, s))
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)

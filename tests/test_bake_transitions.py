@@ -417,3 +417,24 @@ def test_the_lines_of_all_forks_at_once_are_each_forks_lines():
     assert sum(len(v) for v in got) > 100  # not vacuous: many lines, of mirrored joins too
     assert sum(len(v) for fk, v in zip(forks, got) if fk.kind is TransitionKind.MIRROR) > 30
     assert fork_lines(feats, [], fixed, feet) == []
+
+
+def test_the_footages_first_and_last_frames_are_joined_so_that_playback_keeps_them():
+    """A take that opens and closes standing, away from every occurrence: the last frames join the
+    first, so the frames before the first occurrence and after the last exit stay playable."""
+    rng = np.random.default_rng(11)
+    stand = rng.random(16).astype(np.float32)
+    move = rng.random((20, 16)).astype(np.float32)
+    n = 120
+    sil = rng.random((n, 16)).astype(np.float32)
+    sil[:16] = stand + 0.01 * rng.random((16, 16)).astype(np.float32)
+    sil[104:] = stand + 0.01 * rng.random((16, 16)).astype(np.float32)
+    sil[40:60] = sil[70:90] = move
+    valid = np.ones(n, bool)
+    motif = FoundMotif(0, 20, 0, [(40, 60), (70, 90)])
+    forks = find_forks(sil, valid, [motif], ends=[n], exit_window=3)
+    assert (n - 2, 1, TransitionKind.EXIT) in {(f.src, f.dst, f.kind) for f in forks}
+    ref = find_forks_reference(sil, valid, [motif], ends=[n], exit_window=3)
+    assert [f._replace(cost=0.0) for f in forks] == [f._replace(cost=0.0) for f in ref]
+    graph = prune(valid, [(f.src, f.dst) for f in forks], {"move": motif.occurrences})
+    assert graph.segments == [(1, n - 1)] and not graph.unreachable

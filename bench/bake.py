@@ -9,9 +9,12 @@ Prints
   same silhouette resolution (what video textures does): ratios of
   comparisons and of time;
 - ``--segment person`` (the learned matte) on 640x360 footage, generated and
-  real (goal: at least 30 frames/s on 2 cores), beside its floor: the model's
-  own forward passes (two per frame) on both cores, and decoding alone; and
-  the default bake of the real 1280x720 clips (``--only person-hd`` alone).
+  real, standing and walking (goal: at least 30 frames/s on 2 cores), and the
+  same bake without the closer look at the legs (``closer_legs=False``: the
+  rates, and the ratio of the two bakes' CPU time), beside its floor: the
+  model's own forward passes (two per frame) on both cores, and decoding
+  alone (``--only person-640``); and the default bake of the real 1280x720
+  clips (``--only person-hd``; ``--only person``: both).
 
 - where the per-frame pass runs (``--only workers``): the chroma bake on 1
   process, on every core (the default) and on a 2-worker Dask LocalCluster,
@@ -24,7 +27,7 @@ Prints
   4, ... cores (as many workers) and to all of them in one process, alternated twice, for the
   chroma clip and the learned matte's 640x360 clip, against the key floor.
 
-Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person|person-hd|workers|workers-person|scaling]
+Usage: python bench/bake.py [--frames 9000] [--size 720x480] [--cache DIR] [--only person|person-640|person-hd|workers|workers-person|scaling]
 stumpy is installed for this benchmark only (pip install stumpy); without it
 that line is skipped.
 """
@@ -87,19 +90,21 @@ def person_speed(cache: Path, frames: int = 900) -> None:
     from peopletex.bake.pipeline import BakeWarning, bake
 
     clips = [("generated, textured plate", person_clip(cache, frames))]
-    real = Path(__file__).resolve().parents[2] / "shared" / "footage" / "lateral_raise.mp4"
-    if real.exists():
-        small = cache / "lateral_raise_640x360.mp4"
+    for name, fps in (("lateral_raise.mp4", 29.97), ("walk_wall.mp4", 30.0)):  # standing, walking
+        real = Path(__file__).resolve().parents[2] / "shared" / "footage" / name
+        if not real.exists():
+            continue
+        small = cache / f"{Path(name).stem}_640x360.mp4"
         if not small.exists():
             cap = cv2.VideoCapture(str(real))
-            out = cv2.VideoWriter(str(small), cv2.VideoWriter_fourcc(*"mp4v"), 29.97, (640, 360))
+            out = cv2.VideoWriter(str(small), cv2.VideoWriter_fourcc(*"mp4v"), fps, (640, 360))
             while True:
                 ok, f = cap.read()
                 if not ok:
                     break
                 out.write(cv2.resize(f, (640, 360), interpolation=cv2.INTER_AREA))
             out.release()
-        clips.append(("lateral_raise.mp4 scaled to 640x360", small))
+        clips.append((f"{name} scaled to 640x360", small))
     print(f"\n== --segment person at 640x360 ({os.cpu_count()} cores)")
     for label, clip in clips:
         n = len(open_footage(str(clip)))
@@ -107,14 +112,20 @@ def person_speed(cache: Path, frames: int = 900) -> None:
         for _ in open_footage(str(clip)):
             pass
         decode = time.perf_counter() - t
-        with warnings.catch_warnings():
-            warnings.simplefilter("ignore", BakeWarning)
-            t = time.perf_counter()
-            r = bake(clip, cache / "person.ptex", segment="person", motifs=3)
-            wall = time.perf_counter() - t
-        seg = r.timings["segment"]
+        wall, cpu, seg = {}, {}, {}
+        for closer in (True, False):  # the default, and without the closer look at the legs
+            with warnings.catch_warnings():
+                warnings.simplefilter("ignore", BakeWarning)
+                t, c = time.perf_counter(), time.process_time()
+                r = bake(clip, cache / "person.ptex", segment="person", motifs=3, closer_legs=closer)
+                wall[closer], cpu[closer] = time.perf_counter() - t, time.process_time() - c
+            seg[closer] = r.timings["segment"]
         print(f"  {label}: {n} frames")
-        print(f"    segment stage {n / seg:6.1f} frames/s, whole bake {n / wall:6.1f} frames/s (goal >= 30)")
+        print(f"    segment stage {n / seg[True]:6.1f} frames/s, whole bake {n / wall[True]:6.1f} frames/s "
+              "(goal >= 30)")
+        print(f"    without the closer look at the legs: segment stage {n / seg[False]:6.1f} frames/s, whole "
+              f"bake {n / wall[False]:6.1f} frames/s; the whole bake's CPU time (all threads) with it "
+              f"{cpu[True] / cpu[False]:.2f} times that without")
         print(f"    decoding alone {n / decode:6.0f} frames/s")
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BakeWarning)
@@ -335,14 +346,16 @@ def main() -> int:
     ap.add_argument("--frames", type=int, default=9000)
     ap.add_argument("--size", default="720x480")
     ap.add_argument("--cache", default=os.path.join(tempfile.gettempdir(), "peopletex-bench"))
-    ap.add_argument("--only", choices=("person", "person-hd", "workers", "workers-person", "scaling"), help="run only this part")
+    ap.add_argument("--only", choices=("person", "person-640", "person-hd", "workers", "workers-person", "scaling"),
+                    help="run only this part (person: person-640 and person-hd)")
     args = ap.parse_args()
     size = tuple(int(v) for v in args.size.split("x"))
     cache = Path(args.cache)
     cache.mkdir(parents=True, exist_ok=True)
-    if args.only == "person":
+    if args.only in ("person", "person-640"):
         person_speed(cache)
-        person_speed_hd(cache)
+        if args.only == "person":
+            person_speed_hd(cache)
         return 0
     if args.only == "person-hd":
         person_speed_hd(cache)

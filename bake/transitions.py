@@ -5,7 +5,11 @@ one motif, the silhouette-to-silhouette comparison matrix xi of their frames
 is built, and the consecutive pair with the smallest summed error,
 ``xi[f, g] + xi[f + 1, g + 1]``, is the fork: playing alpha's frame f, the
 next frame shown is beta's g + 1 (so that beta's motion from g to g + 1
-continues alpha's from f to f + 1, as in video textures).
+continues alpha's from f to f + 1, as in video textures). Beyond the paper,
+the sum also holds the pairs the join's morph blends before it,
+``xi[f - d, g - d]`` for ``d`` up to :data:`MORPH_LEAD` (:func:`morph_lead`),
+as video textures' filter over a few frames preserves dynamics: a pair alike
+at the join whose morph would blend unlike frames on the way costs more.
 
 Exit forks: so that playback can move on after an action, the frames around
 the end of each occurrence (and the end of each stretch of footage) are
@@ -38,6 +42,7 @@ import numpy as np
 from ..asset_format import Transition
 from ..asset_format.values import TransitionKind
 from .pose import BONES, normalised_joints, pose_distance, torso_length
+from .join_flow import MORPH_FRAMES
 from .join_gate import mirror_stances, overlap_matrix, stance_masks
 from .silhouette import GRID, comparison_matrix
 
@@ -80,14 +85,43 @@ class Candidate(NamedTuple):
     into: int
 
 
-def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None) -> tuple[int, int, float]:
-    """(f, g, cost) minimizing xi[f, g] + xi[f + 1, g + 1] where ``ok[f, g]`` allows it."""
+def best_consecutive_pair(xi: np.ndarray, ok: np.ndarray | None = None,
+                          lead: np.ndarray | None = None) -> tuple[int, int, float]:
+    """(f, g, cost) minimizing xi[f, g] + xi[f + 1, g + 1] (plus ``lead[f, g]``, the morph's
+    earlier steps of :func:`morph_lead`, where given) where ``ok[f, g]`` allows it."""
     e = xi[:-1, :-1] + xi[1:, 1:]
+    if lead is not None:
+        e = e + lead[:-1, :-1]
     if ok is not None:
         e = np.where(ok, e, np.inf)
     k = int(np.argmin(e))
     f, g = divmod(k, e.shape[1])
     return f, g, float(e[f, g])
+
+
+MORPH_LEAD = MORPH_FRAMES - 1
+"""The morph's steps before the join's own pair: a morph of ``k`` steps (the runtime's default
+``morph_frames``) across ``f -> g + 1`` blends ``(f - d, g - d)`` for ``d`` from ``k - 1`` down to 0."""
+
+
+def morph_lead(xi: np.ndarray, rows: np.ndarray, cols: np.ndarray) -> np.ndarray:
+    """Per pair of frames ``(f, g)``, the summed error of the pairs the morph's earlier steps
+    blend, ``xi[f - d, g - d]`` for ``d`` from 1 to :data:`MORPH_LEAD`, where both frames are
+    among the compared ones and have a person; elsewhere the step counts as ``xi[f, g]`` (the
+    pair a morph holds where a stream cannot go back), and 0 where that is not finite either."""
+    out = np.zeros(xi.shape, np.float64)
+    own = np.where(np.isfinite(xi), xi, 0.0)
+    rows, cols = np.asarray(rows), np.asarray(cols)
+    for d in range(1, MORPH_LEAD + 1):
+        tap = np.array(own)
+        if d < len(rows) and d < len(cols):
+            r_ok = rows[d:] - rows[:-d] == d
+            c_ok = cols[d:] - cols[:-d] == d
+            back = xi[:-d, :-d]
+            use = r_ok[:, None] & c_ok[None, :] & np.isfinite(back)
+            tap[d:, d:] = np.where(use, back, own[d:, d:])
+        out += tap
+    return out.astype(xi.dtype)
 
 
 def travel_heading(centroid_x: np.ndarray, height: float, window: int = 5,
@@ -134,8 +168,8 @@ class _Comparisons:
 
     def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None,
                  mirror_cols: bool = False, gate: tuple[np.ndarray, float] | None = None):
-        self.rows = self._union(rows, len(valid))
-        self.cols = self._union(cols, len(valid))
+        self.rows = self._union([(max(0, a - MORPH_LEAD), b) for a, b in rows], len(valid))
+        self.cols = self._union([(max(0, a - MORPH_LEAD), b) for a, b in cols], len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
         self.col_at = {f: k for k, f in enumerate(self.cols)}
         self.pd = None
@@ -144,6 +178,7 @@ class _Comparisons:
             self.xi = comparison_matrix(sil[self.rows], mirror_silhouettes(b) if mirror_cols else b)
             self.xi[~valid[self.rows], :] = np.inf
             self.xi[:, ~valid[self.cols]] = np.inf
+            self.lead = morph_lead(self.xi, self.rows, self.cols)
             if gate is not None:  # pairs a viewer would see as unlike poses are never joined
                 masks, least = gate
                 mb = masks[self.cols]
@@ -153,6 +188,7 @@ class _Comparisons:
                 self.xi, self.pd = with_pose(self.xi, joints, self.rows, self.cols)
         else:
             self.xi = np.zeros((0, 0), np.float32)
+            self.lead = self.xi
         self.size = self.xi.size
 
     @staticmethod
@@ -196,7 +232,7 @@ class _Comparisons:
             r0 = self.row_at[a0]
             rows = self.xi[r0 : r0 + (a1 - a0)]
             sums = np.empty((len(rows) - 1, cols), self.xi.dtype)
-            sums[:, :-1] = rows[:-1, :-1] + rows[1:, 1:]
+            sums[:, :-1] = rows[:-1, :-1] + rows[1:, 1:] + self.lead[r0 : r0 + (a1 - a0) - 1, :-1]
             sums[:, -1] = np.inf  # the padding column
             blocks = sums[:, idx].transpose(1, 0, 2).reshape(len(b_ranges), -1)  # (B, rows - 1, width)
             k = np.argmin(blocks, axis=1)
@@ -216,7 +252,8 @@ class _Comparisons:
         if a1 - a0 < 2 or b1 - b0 < 2:
             return None
         r0, c0 = self.row_at[a0], self.col_at[b0]
-        f, g, cost = best_consecutive_pair(self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)])
+        f, g, cost = best_consecutive_pair(self.xi[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)],
+                                           lead=self.lead[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)])
         if not np.isfinite(cost) or turns_round(heading, a0 + f, b0 + g + 1, kind is MIRROR):
             return None
         if self.pd is not None and limbs_apart(self.pd[r0 : r0 + (a1 - a0), c0 : c0 + (b1 - b0)], f, g):
@@ -562,8 +599,9 @@ def build_transitions(sil, valid, features, motifs, ends, exit_window, line_thre
 
     Each is a :class:`~peopletex.asset_format.Transition`: ``src`` the last
     frame shown before the join, ``dst`` the first after it, ``cost`` the
-    summed error of the consecutive pair (mean squared grey difference, the
-    pose distance folded in where a skeleton was baked), ``motif`` -1 for a
+    summed error of the consecutive pair and of the pairs its morph blends before it
+    (mean squared grey differences, :func:`best_consecutive_pair` with :func:`morph_lead`;
+    the pose distance folded into the pair's where a skeleton was baked), ``motif`` -1 for a
     join between different motifs, ``kind`` its :class:`~peopletex.asset_format.values.TransitionKind`,
     ``lines`` the (L, 8) float32 morph line pairs.
 

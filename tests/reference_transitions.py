@@ -23,6 +23,7 @@ from peopletex.bake.transitions import (
     FORK,
     LINE_WINDOW,
     MIRROR,
+    MORPH_LEAD,
     MIRRORS_PER_MOTIF,
     Candidate,
     Join,
@@ -77,9 +78,25 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
             return None
-        xi = comparison_matrix(sil[ia], (msil if kind is MIRROR else sil)[ib])
+        cols_sil = msil if kind is MIRROR else sil
+
+        def plain(fa, fb):  # one pair's error; infinite where a frame has no person
+            if fa < 0 or fb < 0 or not (valid[fa] and valid[fb]):
+                return np.inf
+            return float(comparison_matrix(sil[fa : fa + 1], cols_sil[fb : fb + 1])[0, 0])
+
+        xi = comparison_matrix(sil[ia], cols_sil[ib])
         xi[~valid[ia], :] = np.inf
         xi[:, ~valid[ib]] = np.inf
+        # the morph's earlier steps, (fa - d, fb - d), each counted as the pair itself where it
+        # has no frames to go back to
+        lead = np.zeros(xi.shape)
+        for r, fa in enumerate(ia):
+            for c, fb in enumerate(ib):
+                own = float(xi[r, c]) if np.isfinite(xi[r, c]) else 0.0
+                for d in range(1, MORPH_LEAD + 1):
+                    back = plain(fa - d, fb - d)
+                    lead[r, c] += back if np.isfinite(back) else own
         if gate is not None:
             masks, least = gate
             mw, mh = stance_shape()
@@ -92,7 +109,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         pd = None
         if joints is not None:
             xi, pd = with_pose(xi, joints, ia, ib)
-        f, g, cost = best_consecutive_pair(xi.astype(np.float64))
+        f, g, cost = best_consecutive_pair(xi.astype(np.float64), lead=lead)
         if not np.isfinite(cost):
             return None
         if pd is not None and limbs_apart(pd, f, g):

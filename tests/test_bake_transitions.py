@@ -170,7 +170,8 @@ def test_the_pair_table_of_all_ranges_at_once_holds_each_blocks_best_consecutive
                     assert not ok[i, j]
                     continue
                 r0, c0 = c.row_at[a0], c.col_at[b0]
-                want = best_consecutive_pair(c.xi[r0:r0 + a1 - a0, c0:c0 + b1 - b0])
+                want = best_consecutive_pair(c.xi[r0:r0 + a1 - a0, c0:c0 + b1 - b0],
+                                             lead=c.lead[r0:r0 + a1 - a0, c0:c0 + b1 - b0])
                 assert ok[i, j] and (int(f[i, j]), int(g[i, j]), float(cost[i, j])) == want, (trial, i, j)
 
 
@@ -438,3 +439,26 @@ def test_the_footages_first_and_last_frames_are_joined_so_that_playback_keeps_th
     assert [f._replace(cost=0.0) for f in forks] == [f._replace(cost=0.0) for f in ref]
     graph = prune(valid, [(f.src, f.dst) for f in forks], {"move": motif.occurrences})
     assert graph.segments == [(1, n - 1)] and not graph.unreachable
+
+
+def test_a_join_is_chosen_where_the_frames_its_morph_blends_are_alike_too():
+    """Two pairs of one block match as well as each other; before one of them the footage's frames
+    differ, before the other they repeat: the join is made where the morph's earlier steps
+    (``MORPH_LEAD`` frames back on both sides) blend alike frames, and its cost counts them."""
+    from peopletex.bake.transitions import MORPH_LEAD
+
+    rng = np.random.default_rng(5)
+    n = 100
+    sil = rng.random((n, 16)).astype(np.float32)
+    sil[60:80] = sil[10:30]  # the second occurrence repeats the first ...
+    sil[60:66] = rng.random((6, 16)).astype(np.float32)  # ... but for its first frames
+    sil[60:62] = sil[10:12]  # a pair as alike as any, whose earlier frames differ
+    valid = np.ones(n, bool)
+    motif = FoundMotif(0, 20, 0, [(10, 30), (60, 80)])
+    forks = [f for f in find_forks(sil, valid, [motif], ends=[n], exit_window=3) if f.kind is TransitionKind.FORK]
+    ahead = next(f for f in forks if f.src < 30)  # first occurrence -> second
+    assert ahead.dst == ahead.src + 51 and ahead.src - MORPH_LEAD >= 16  # its morph's steps all repeat
+    assert ahead.cost == pytest.approx(0.0, abs=1e-6)
+    ref = find_forks_reference(sil, valid, [motif], ends=[n], exit_window=3)
+    assert [f._replace(cost=0.0) for f in find_forks(sil, valid, [motif], ends=[n], exit_window=3)] == \
+        [f._replace(cost=0.0) for f in ref]

@@ -163,10 +163,11 @@ def _bake_options(p: argparse.ArgumentParser) -> None:
                    help="bake no optical flow for the morph steps (smaller asset, faster bake): every morph "
                    "is then drawn along its feature lines (docs/joins.md)")
     g = p.add_argument_group("input and segmentation")
-    g.add_argument("--closer-legs", action="store_true", default=d.closer_legs,
-                   help="the learned person matte looks at the legs and feet a second time, on a crop "
-                   "around them (keeps shoes the first look drops, on a standing person; slower, and on a "
-                   "walker it can keep floor under the feet: docs/baking.md, \"The feet\")")
+    g.add_argument("--closer-legs", action=argparse.BooleanOptionalAction, default=d.closer_legs,
+                   help="whether the learned person matte looks at the legs and feet a second time, on a "
+                   "crop around them, to keep the shoes the first look drops (default: "
+                   f"{'on' if d.closer_legs else 'off'}; --no-closer-legs bakes faster on walking footage: "
+                   "docs/baking.md, \"The feet\")")
     g.add_argument("--segment", default=d.segment,
                    choices=MODES,
                    help=f"how to separate the person from the background (default {d.segment}: a supplied "

@@ -98,3 +98,20 @@ def test_the_command_line_imports_the_baker_only_for_a_bake():
 
     assert baker_modules("inspect", "a.ptex") == []
     assert "peopletex.bake.discovery" in baker_modules("bake", "clip.mp4", "-o", "clip.ptex")
+
+
+@pytest.mark.parametrize("default", [True, False])
+def test_the_closer_look_at_the_legs_can_be_turned_either_way(monkeypatch, capsys, default):
+    @dataclasses.dataclass
+    class Changed(BakeOptions):
+        closer_legs: bool = default
+
+    monkeypatch.setattr(options, "BakeOptions", Changed)
+    parser = build_parser()
+    for argv, want in (([], default), (["--closer-legs"], True), (["--no-closer-legs"], False)):
+        args = parser.parse_args(["bake", "clip.mp4", "-o", "clip.ptex", *argv])
+        assert bake_options(args)["closer_legs"] is want, argv
+    with pytest.raises(SystemExit):
+        parser.parse_args(["bake", "--help"])
+    text = " ".join(capsys.readouterr().out.split())
+    assert f"(default: {'on' if default else 'off'};" in text

@@ -84,8 +84,10 @@ class ViewTable:
     ``id`` costs less than reading its fields. New views are read a column at a time, as before.
     The table keeps every view it holds alive (so no id is reused while it is there), at most
     :data:`MAX_VIEWS`; past that it begins again and :attr:`generation` counts up (codes of an
-    earlier generation mean nothing). :attr:`seen` tells the views of the last call that were drawn
-    before from those new in it.
+    earlier generation mean nothing). :attr:`seen` tells the views of the last call that recur
+    (codes below it) from those that may not: views drawn before, and views new in a call whose
+    views are mostly ones drawn before (a sprite's next step), against views new in a call of
+    mostly new views (made afresh for it).
 
     By code, :attr:`arrays` holds ``frame_a``, ``frame_b``, ``t``, ``mirrored``, ``mirror_b`` and
     ``morph`` (an in-between morph; end weights are their end frames), ``raw_a`` and ``raw_b``
@@ -124,18 +126,26 @@ class ViewTable:
         missing = np.flatnonzero(got < 0)
         self.seen = len(self._views)
         if len(missing):
-            if 4 * len(missing) > 3 * len(ids):  # mostly views made afresh for this call
+            fresh = 4 * len(missing) > 3 * len(ids)
+            if fresh:  # mostly views made afresh for this call
                 self._fresh += 1
                 if (self._fresh - 1) % FRESH_ADDED:
                     return None  # read without the table (one such call in FRESH_ADDED adds them)
-            new = {ids[i]: views[i] for i in missing.tolist()}  # (a view twice in the list: once)
+            where = missing.tolist()
+            new = {ids[i]: views[i] for i in where}  # (a view twice in the list: once)
             if len(self._views) + len(new) > self.limit:
                 self._clear()
                 self.generation += 1
                 self.seen = 0
                 new = dict(zip(ids, views))
+                where = None
             self._add(list(new.values()), views)
-            got = np.fromiter(map(self._code.__getitem__, ids), np.int64, count=len(ids))
+            if not fresh:  # new among views drawn before: a sprite's next step, which recurs
+                self.seen = len(self._views)
+            code = self._code
+            if where is None:  # a new generation: every view's code is new
+                return np.fromiter(map(code.__getitem__, ids), np.int64, count=len(ids))
+            got[missing] = [code[ids[i]] for i in where]
         return got
 
     def _add(self, new: list, views) -> None:

@@ -85,15 +85,44 @@ class LineStore:
 class MorphTemplates:
     """One asset's morphs at one detail level, by view code: each one's quad (``rect``, relative
     to the feet), its line pairs' count (-2: drawn with its flow) and where its rows start in the
-    :class:`LineStore`."""
+    :class:`LineStore`; and every view's instance values but for its place (:meth:`base`): what
+    depends on the view, the asset and the level alone."""
 
-    def __init__(self, asset):
+    def __init__(self, asset, floats: int = 14, ints: int = 8):
         self.asset = asset
         self.row = np.full(64, -1, np.int64)  # view code -> row here, -1 where not kept
         self._rect = np.zeros((64, 4))
         self._count = np.zeros(64, np.int64)
         self._first = np.zeros(64, np.int64)
         self.kept = 0
+        self._based = np.zeros(64, bool)  # view code -> its instance values are in _floats, _ints
+        self._floats = np.zeros((64, floats))
+        self._ints = np.zeros((64, ints), np.int32)
+
+    def unbased(self, codes: np.ndarray) -> np.ndarray:
+        """The codes among ``codes`` without instance values yet, each once (increasing)."""
+        top = int(codes.max()) + 1
+        if top > len(self._based):
+            cap = _grown(len(self._based), top)
+            self._based = np.concatenate([self._based, np.zeros(cap - len(self._based), bool)])
+            self._floats = np.concatenate([self._floats, np.zeros((cap - len(self._floats), self._floats.shape[1]))])
+            self._ints = np.concatenate([self._ints, np.zeros((cap - len(self._ints), self._ints.shape[1]), np.int32)])
+        missing = ~self._based.take(codes)
+        if not missing.any():
+            return codes[:0]
+        mark = np.zeros(len(self._based), bool)
+        mark[codes[missing]] = True
+        return np.flatnonzero(mark)
+
+    def set_base(self, codes: np.ndarray, floats: np.ndarray, ints: np.ndarray) -> None:
+        """The instance values of views ``codes`` (all below the size :meth:`unbased` made room for)."""
+        self._floats[codes] = floats
+        self._ints[codes] = ints
+        self._based[codes] = True
+
+    def base(self, codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """The instance values of views ``codes`` (each based): fresh (K, floats) and (K, ints) arrays."""
+        return self._floats.take(codes, axis=0), self._ints.take(codes, axis=0)
 
     @property
     def rect(self) -> np.ndarray:

@@ -443,15 +443,39 @@ class Renderer:
                 return None
             cols = cols.take(kept)
             level, ga, gb, live_a, live_b = (v.take(kept) for v in (level, ga, gb, live_a, live_b))
-        ta, tb = table.take(ga, axis=0), table.take(gb, axis=0)
-        at = _Placed(level, np.left_shift(1, level).astype(np.float64), ta, tb, ta[:, 2:4], tb[:, 2:4],
-                     ta[:, 0:2], tb[:, 0:2], ta[:, 4:6], tb[:, 4:6], live_a, live_b, ga, gb, sizes)
-        floats, ints = _instances(cols, at)
+        at = _Placed(level, np.left_shift(1, level).astype(np.float64), table, sizes, ga, gb, live_a, live_b)
+        made = self._kept_instances(cols, at, offsets) if keep else None
+        floats, ints = made if made is not None else _instances(cols, at)
         self._store.begin_frame()
         flows = self._place_morphs(cols, at, floats, ints, keep)
         caches, whole, runs = self._runs(cols, level, live_a, live_b)
         return _Plan(caches, whole, runs, floats, ints, cols.frame_a, cols.frame_b, live_a, live_b, at.texel,
                      {kk: flows.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
+
+    def _kept_instances(self, cols: Columns, at: _Placed, offsets) -> tuple[np.ndarray, np.ndarray] | None:
+        """:func:`_instances` from each view's values kept by view code (``MorphTemplates.base``),
+        those of views new to them worked out (``_view_instances``) and kept; None where the items
+        are of more than one asset or level."""
+        level = int(at.level[0])
+        a = cols.asset[0]
+        if not ((at.level == level).all() and (len(cols.assets) == 1 or (cols.asset == a).all())):
+            return None
+        tpl = self._morph_templates(cols.assets[a], level)
+        code = cols.view
+        new = tpl.unbased(code)
+        if len(new):
+            v = cols.views.arrays
+            first = offsets[a]
+            fa, fb = first + v["frame_a"][new], first + v["frame_b"][new]
+            tpl.set_base(new, *_view_instances(v["morph"][new], v["t"][new], v["mirrored"][new], v["mirror_b"][new],
+                                               at.table.take(fa, axis=0), at.table.take(fb, axis=0),
+                                               at.sizes[level].take(fa, axis=0), at.sizes[level].take(fb, axis=0)))
+        floats, ints = tpl.base(code)
+        floats[:, 0] = cols.x
+        floats[:, 1] = cols.y
+        floats[:, 2] = cols.scale
+        floats[:, 3] = np.where(cols.flip, -floats[:, 3], floats[:, 3])
+        return floats, ints
 
     def _levels(self, scale: np.ndarray) -> np.ndarray:
         """Each item's detail level (:func:`detail_level`)."""
@@ -472,7 +496,7 @@ class Renderer:
         key = (id(asset), level)
         tpl = self._templates.get(key)
         if tpl is None or tpl.asset is not asset:
-            tpl = self._templates[key] = MorphTemplates(asset)
+            tpl = self._templates[key] = MorphTemplates(asset, _BATCH_FLOATS, _BATCH_INTS)
         return tpl
 
     def _place_morphs(self, cols: Columns, at: _Placed, floats, ints, keep: bool) -> dict:
@@ -530,8 +554,8 @@ class Renderer:
         """The quads, pair counts (-2: drawn with its flow), first rows and constants of the morphs
         ``one`` (item indices; ``mi``: every morph's), line morphs' pairs first, then one entry a
         flow morph: its box and its two grids' tiles."""
-        wa, wb, ca, cb = at.size_a.take(one, axis=0), at.size_b.take(one, axis=0), at.crop_a.take(one, axis=0), \
-            at.crop_b.take(one, axis=0)
+        row_a, row_b = at.table.take(at.ga.take(one), axis=0), at.table.take(at.gb.take(one), axis=0)
+        ca, wa, cb, wb = row_a[:, 0:2], row_a[:, 2:4], row_b[:, 0:2], row_b[:, 2:4]
         box_a = np.concatenate([ca, ca + wa], axis=1)
         box_a[~at.live_a[one]] = np.nan
         box_b = np.concatenate([cb, cb + wb], axis=1)
@@ -550,7 +574,7 @@ class Renderer:
             li = one[lm]
             lines = [cols.lines[k] for k in np.searchsorted(mi, li).tolist()]
             rows, owner = stack_lines(lines, cols.frame_a[li], cols.frame_b[li])
-            setup = morph_setup(rows, owner, at.feet_a.take(li, axis=0), at.feet_b.take(li, axis=0), cols.t[li],
+            setup = morph_setup(rows, owner, row_a[lm, 4:6], row_b[lm, 4:6], cols.t[li],
                                 box_a.take(lm, axis=0), box_b.take(lm, axis=0), at.texel[li], self.morph_margin,
                                 self.morph_params.p)
             rect[lm], count[lm], first[lm] = setup.rect, setup.count, setup.first
@@ -1009,19 +1033,12 @@ class _Placed(NamedTuple):
 
     level: np.ndarray   #: (K,) detail level
     texel: np.ndarray   #: (K,) crop pixels per texel at it
-    row_a: np.ndarray   #: (K, 6) frame a's row of the frame table (``Renderer._frame_tables``)
-    row_b: np.ndarray   #: (K, 6) frame b's
-    size_a: np.ndarray  #: (K, 2) frame a's crop's w, h (source pixels)
-    size_b: np.ndarray
-    crop_a: np.ndarray  #: (K, 2) frame a's crop's top-left relative to its feet
-    crop_b: np.ndarray
-    feet_a: np.ndarray  #: (K, 2) frame a's feet (source pixels)
-    feet_b: np.ndarray
+    table: np.ndarray   #: (F, 6) the frame table (``Renderer._frame_tables``)
+    sizes: np.ndarray   #: (levels, F, 2) its crops' sizes at each detail level
+    ga: np.ndarray      #: (K,) frame a's row in the frame table
+    gb: np.ndarray      #: (K,) frame b's
     live_a: np.ndarray  #: (K,) frame a has a crop
     live_b: np.ndarray  #: (K,) a morph whose frame b has a crop
-    ga: np.ndarray      #: (K,) frame a's row in the frame tables
-    gb: np.ndarray
-    sizes: np.ndarray   #: (levels, F, 2) the frame tables' crop sizes at each detail level
 
 
 def _level_sizes(sizes: np.ndarray, level: np.ndarray, rows: np.ndarray) -> np.ndarray:
@@ -1031,26 +1048,39 @@ def _level_sizes(sizes: np.ndarray, level: np.ndarray, rows: np.ndarray) -> np.n
     return sizes.reshape(-1, 2).take(level * sizes.shape[1] + rows, axis=0)
 
 
+def _view_instances(morph, t, mirrored, mirror_b, row_a, row_b, size_a, size_b) -> tuple[np.ndarray, np.ndarray]:
+    """The instance values (``batch.vert``'s attributes) that depend on the view, its asset and its
+    level alone, for K views: (K, 14) floats but for the place (x, y, scale: 0) and with the
+    view's own mirror sign, and (K, 8) ints but for the morphs' quads, pair counts and first pairs
+    and the layers. ``row_a``, ``row_b``: their frames' rows of the frame table; ``size_a``,
+    ``size_b``: their crops' sizes at the level."""
+    k = len(morph)
+    floats = np.zeros((k, _BATCH_FLOATS), np.float64)
+    ints = np.zeros((k, _BATCH_INTS), np.int32)
+    floats[:, 3] = np.where(mirrored, -1.0, 1.0)
+    floats[:, 4:8] = row_a[:, 0:4]  # crop x, y relative to the feet, w, h
+    ints[:, 0:2] = size_a
+    ints[:, 6] = -1
+    mi = np.flatnonzero(morph)
+    if len(mi):
+        floats[mi, 8:10] = row_a.take(mi, axis=0)[:, 0:2]
+        floats[mi, 10:12] = row_b.take(mi, axis=0)[:, 0:2]
+        floats[mi, 12] = t[mi]
+        floats[mi, 13] = np.where(mirror_b[mi], -1.0, 1.0)
+        ints[mi, 2:4] = size_b.take(mi, axis=0)
+    return floats, ints
+
+
 def _instances(cols: Columns, at: _Placed) -> tuple[np.ndarray, np.ndarray]:
     """The instances' values (``batch.vert``'s attributes) but for the morphs' quads, pair counts
     and first pairs (:meth:`Renderer._place_morphs`) and the layers (filled in per run)."""
-    k = len(cols)
-    floats = np.zeros((k, _BATCH_FLOATS), np.float64)
-    ints = np.zeros((k, _BATCH_INTS), np.int32)
+    floats, ints = _view_instances(cols.morph, cols.t, cols.mirrored, cols.mirror_b,
+                                   at.table.take(at.ga, axis=0), at.table.take(at.gb, axis=0),
+                                   _level_sizes(at.sizes, at.level, at.ga), _level_sizes(at.sizes, at.level, at.gb))
     floats[:, 0] = cols.x
     floats[:, 1] = cols.y
     floats[:, 2] = cols.scale
-    floats[:, 3] = np.where(cols.flip != cols.mirrored, -1.0, 1.0)
-    floats[:, 4:8] = at.row_a[:, 0:4]  # crop x, y relative to the feet, w, h
-    ints[:, 0:2] = _level_sizes(at.sizes, at.level, at.ga)
-    ints[:, 6] = -1
-    mi = np.flatnonzero(cols.morph)
-    if len(mi):
-        floats[mi, 8:10] = at.crop_a.take(mi, axis=0)
-        floats[mi, 10:12] = at.crop_b.take(mi, axis=0)
-        floats[mi, 12] = cols.t[mi]
-        floats[mi, 13] = np.where(cols.mirror_b[mi], -1.0, 1.0)
-        ints[mi, 2:4] = _level_sizes(at.sizes, at.level[mi], at.gb[mi])
+    floats[:, 3] = np.where(cols.flip, -floats[:, 3], floats[:, 3])
     return floats, ints
 
 

@@ -27,7 +27,9 @@ from __future__ import annotations
 import copy
 import math
 import numbers
+import operator
 from collections import deque
+from itertools import repeat
 
 import numpy as np
 
@@ -250,6 +252,31 @@ class Sprite:
         if v is None:
             v = self._view = self._current_view()
         return _new_tuple(DrawItem, (self._asset, v, x, y, scale, flip))
+
+    @staticmethod
+    def draw_items(sprites, xs, ys, scale=1.0, flip=False) -> list[DrawItem]:
+        """``[s.draw_item(x, y, sc, f) for ...]`` over ``sprites`` and ``xs``, ``ys`` (one
+        position each) and ``scale``, ``flip`` (one value for all, or one each): the list of
+        ``DrawItem`` a game hands ``Renderer.draw``, made in a few passes (the items are made
+        without a Python call each).
+
+        Raises
+        ------
+        SpriteError
+            a sequence of another length than ``sprites``.
+        """
+        sprites = sprites if isinstance(sprites, list) else list(sprites)
+        n = len(sprites)
+        columns = [xs, ys]
+        for value in (scale, flip):
+            columns.append(value if hasattr(value, "__len__") else repeat(value, n))
+        for name, col in zip(("xs", "ys", "scale", "flip"), columns):
+            if hasattr(col, "__len__") and len(col) != n:
+                raise SpriteError(f"draw_items: {name} has {len(col)} values for {n} sprites; give one a sprite")
+        views = list(map(_VIEW_KEPT, sprites))
+        if any(map(operator.is_, views, repeat(None, n))):  # views not worked out since a boundary
+            views = [s.current if v is None else v for s, v in zip(sprites, views)]
+        return list(map(_new_tuple, repeat(DrawItem, n), zip(map(_ASSET_OF, sprites), views, *columns)))
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things
@@ -862,6 +889,8 @@ class Sprite:
 
 
 _new_tuple = tuple.__new__
+_VIEW_KEPT = operator.attrgetter("_view")
+_ASSET_OF = operator.attrgetter("_asset")
 
 _IN_HANDLER = "update() was called from inside an on_event handler; call it from the game loop instead"
 

@@ -29,7 +29,7 @@ again with every texture resident; then a crowd of 1,000 random-mode
 front: ``Sprite.update`` plus ``Renderer.draw`` given a list of ``DrawItem``,
 as game code calls them, per sprite per frame, once the cache holds the frames
 they show (``uploads``: frames still uploaded a frame, on average), with
-today's game code and with ``Sprite.update_all`` and ``sprite.draw_item``, in
+today's game code and with ``Sprite.update_all`` and ``Sprite.draw_items``, in
 turn frame by frame (``--crowd`` prints only this; ``--against DIR`` runs
 another copy of the package, a folder with its ``__init__.py``, in the same
 frames and gives the ratio to it).
@@ -224,8 +224,9 @@ class Crowd:
     """``n`` random-mode sprites, ``height`` px tall at random places, drawn back to front by their
     own renderer, with the game code of ``way``: ``"today"``, ``sprite.update(dt)`` for each and
     ``DrawItem(asset, sprite.current, x, y, scale, flip)``; ``"batch"``, ``Sprite.update_all`` and
-    ``sprite.draw_item(x, y, scale, flip)``. ``package``: the package to run (this tree's
-    ``peopletex``, or another copy's name)."""
+    ``Sprite.draw_items(sprites, xs, ys, scale, flips)`` (``sprite.draw_item(x, y, scale, flip)``
+    each in a copy without it). ``package``: the package to run (this tree's ``peopletex``, or
+    another copy's name)."""
 
     def __init__(self, ctx, path: Path, n: int, way: str, package: str = "peopletex", height: float = 80.0,
                  seed: int = 0):
@@ -244,6 +245,7 @@ class Crowd:
         for s in self.sprites:
             s.update(float(rng.uniform(0, 4)))  # each at its own place in the footage
         self.flips = [bool(v) for v in rng.integers(0, 2, n)]
+        self.xs, self.ys = [x for x, _ in self.spots], [y for _, y in self.spots]
         self.renderer = renderer.Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
         self.way = way
 
@@ -259,7 +261,9 @@ class Crowd:
             for s in sprites:
                 s.update(dt)
         c1 = time.thread_time()
-        if self.way == "batch":
+        if self.way == "batch" and hasattr(self.sprite_type, "draw_items"):
+            items = self.sprite_type.draw_items(sprites, self.xs, self.ys, scale, self.flips)
+        elif self.way == "batch":
             items = [s.draw_item(x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
         else:
             items = [item(asset, s.current, x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
@@ -312,7 +316,8 @@ def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, fram
                   f"{1e6 * np.median(total) / n:>8.2f} {1e6 * total.min() / n:>5.2f} {np.median(a[:, 2]):>5.0f} "
                   f"{a[:, 4].mean():>8.1%} {a[:, 3].mean():>7.1f} {ratio}")
     print("today: sprite.update(dt) each, DrawItem(asset, sprite.current, ...); batch: Sprite.update_all(sprites, dt),")
-    print("sprite.draw_item(...); / against: total over the other copy's in the same frames (median of the ratios).")
+    print("Sprite.draw_items(sprites, xs, ys, scale, flips); / against: total over the other copy's in the same frames")
+    print("(median of the ratios).")
     print()
 
 

@@ -151,3 +151,28 @@ def test_the_kept_view_is_what_the_sprite_shows(tiny):
                 s.perform("wave", queue=True)
                 assert s.current == s._current_view()
     assert len({type(s.current) for s in sprites} | {FrameView, MorphView}) == 2
+
+
+def test_draw_items_are_the_items_draw_item_makes(tiny):
+    from peopletex.runtime.renderer import DrawItem
+
+    sprites = crowd(tiny, 10)
+    xs = np.linspace(0.0, 90.0, 10)
+    ys = [float(k) for k in range(10)]
+    flips = [k % 2 == 0 for k in range(10)]
+    for step in range(40):
+        Sprite.update_all(sprites, 0.1)
+        if step % 3:  # views not yet asked for since the boundary, and views asked for
+            for s in sprites[::2]:
+                s.current
+        got = Sprite.draw_items(sprites, xs, ys, 0.5, flips)
+        assert got == [s.draw_item(x, y, 0.5, f) for s, x, y, f in zip(sprites, xs, ys, flips)]
+        assert all(type(i) is DrawItem and i.view is s.current for i, s in zip(got, sprites))
+    scales = [0.25 + 0.1 * k for k in range(10)]
+    assert Sprite.draw_items(iter(sprites), xs, ys, scales) == [
+        DrawItem(tiny, s.current, x, y, sc, False) for s, x, y, sc in zip(sprites, xs, ys, scales)]
+    assert Sprite.draw_items([], [], []) == []
+    with pytest.raises(SpriteError, match="ys has 9 values for 10 sprites"):
+        Sprite.draw_items(sprites, xs, ys[:9])
+    with pytest.raises(SpriteError, match="flip has 2 values for 10 sprites"):
+        Sprite.draw_items(sprites, xs, ys, 1.0, [True, False])

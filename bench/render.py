@@ -57,6 +57,7 @@ import argparse
 import tempfile
 import time
 from pathlib import Path
+from types import SimpleNamespace
 
 import cv2
 import numpy as np
@@ -480,11 +481,19 @@ def main(argv=None) -> int:
     ap.add_argument("--against", metavar="DIR",
                     help="with --crowd: another copy of the package (a folder with its __init__.py) drawing the "
                          "same crowd in the same frames")
+    ap.add_argument("--asset", metavar="PATH", type=Path,
+                    help="draw this asset file instead of the sample footage's bake (the demo cache's)")
     args = ap.parse_args(argv)
 
     t0 = time.perf_counter()
-    made = demo_asset(SPEC)
-    print(f"asset: {made.path} ({'cached' if made.cached else f'baked in {made.seconds:.0f} s'})")
+    if args.asset is not None:
+        if not args.asset.is_file():
+            ap.error(f"--asset {args.asset}: no such file")
+        made = SimpleNamespace(path=args.asset)
+        print(f"asset: {made.path} (given)")
+    else:
+        made = demo_asset(SPEC)
+        print(f"asset: {made.path} ({'cached' if made.cached else f'baked in {made.seconds:.0f} s'})")
     ctx = standalone_context()
     print(f"GL: {ctx.info['GL_RENDERER']}; target {TARGET[0]}x{TARGET[1]}")
     print()

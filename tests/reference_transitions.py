@@ -79,15 +79,13 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         if len(ia) < 2 or len(ib) < 2:
             return None
         cols_sil = msil if kind is MIRROR else sil
-
-        def plain(fa, fb):  # one pair's error; infinite where a frame has no person
-            if fa < 0 or fb < 0 or not (valid[fa] and valid[fb]):
-                return np.inf
-            return float(comparison_matrix(sil[fa : fa + 1], cols_sil[fb : fb + 1])[0, 0])
-
-        xi = comparison_matrix(sil[ia], cols_sil[ib])
-        xi[~valid[ia], :] = np.inf
-        xi[:, ~valid[ib]] = np.inf
+        # the errors from MORPH_LEAD frames before each range on (none before frame 0), infinite
+        # where a frame has no person
+        ra, rb = max(0, a_range[0] - MORPH_LEAD), max(0, b_range[0] - MORPH_LEAD)
+        wide = comparison_matrix(sil[ra : a_range[1]], cols_sil[rb : b_range[1]])
+        wide[~valid[ra : a_range[1]], :] = np.inf
+        wide[:, ~valid[rb : b_range[1]]] = np.inf
+        xi = wide[a_range[0] - ra :, b_range[0] - rb :].copy()
         # the morph's earlier steps, (fa - d, fb - d), each counted as the pair itself where it
         # has no frames to go back to
         lead = np.zeros(xi.shape)
@@ -95,7 +93,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
             for c, fb in enumerate(ib):
                 own = float(xi[r, c]) if np.isfinite(xi[r, c]) else 0.0
                 for d in range(1, MORPH_LEAD + 1):
-                    back = plain(fa - d, fb - d)
+                    back = wide[fa - d - ra, fb - d - rb] if fa - d >= 0 and fb - d >= 0 else np.inf
                     lead[r, c] += back if np.isfinite(back) else own
         if gate is not None:
             masks, least = gate

@@ -115,10 +115,21 @@ class MorphTemplates:
         return np.flatnonzero(mark)
 
     def set_base(self, codes: np.ndarray, floats: np.ndarray, ints: np.ndarray) -> None:
-        """The instance values of views ``codes`` (all below the size :meth:`unbased` made room for)."""
+        """The instance values of views ``codes`` (all below the size :meth:`unbased` made room for),
+        with the quad, pair count and first row of those kept as morphs here (else a count of -1)."""
         self._floats[codes] = floats
         self._ints[codes] = ints
         self._based[codes] = True
+        row = np.full(len(codes), -1, np.int64)
+        inside = codes < len(self.row)
+        row[inside] = self.row[codes[inside]]
+        if (row >= 0).any():
+            self._put_base(codes[row >= 0], row[row >= 0])
+
+    def _put_base(self, codes: np.ndarray, rows: np.ndarray) -> None:
+        self._floats[codes, 4:8] = self._rect[rows]
+        self._ints[codes, 6] = self._count[rows]
+        self._ints[codes, 7] = self._first[rows]
 
     def base(self, codes: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """The instance values of views ``codes`` (each based): fresh (K, floats) and (K, ints) arrays."""
@@ -158,6 +169,11 @@ class MorphTemplates:
         self._count[start:end] = count
         self._first[start:end] = first
         self.kept = end
+        based = np.zeros(len(codes), bool)
+        inside = codes < len(self._based)
+        based[inside] = self._based[codes[inside]]
+        if based.any():  # their instance values hold the morph's from now on
+            self._put_base(codes[based], np.arange(start, end)[based])
 
 
 def _grown(cap: int, need: int) -> int:

@@ -447,7 +447,7 @@ class Renderer:
         made = self._kept_instances(cols, at, offsets) if keep else None
         floats, ints = made if made is not None else _instances(cols, at)
         self._store.begin_frame()
-        flows = self._place_morphs(cols, at, floats, ints, keep)
+        flows = self._place_morphs(cols, at, floats, ints, keep, made is not None)
         caches, whole, runs = self._runs(cols, level, live_a, live_b)
         return _Plan(caches, whole, runs, floats, ints, cols.frame_a, cols.frame_b, live_a, live_b, at.texel,
                      {kk: flows.get(kk // (MAX_DETAIL_LEVEL + 1)) for kk in caches})
@@ -499,11 +499,12 @@ class Renderer:
             tpl = self._templates[key] = MorphTemplates(asset, _BATCH_FLOATS, _BATCH_INTS)
         return tpl
 
-    def _place_morphs(self, cols: Columns, at: _Placed, floats, ints, keep: bool) -> dict:
+    def _place_morphs(self, cols: Columns, at: _Placed, floats, ints, keep: bool, based: bool = False) -> dict:
         """The morphs' quads, pair counts and first rows in the line store, into the instances:
         kept ones looked up by view, new ones worked out together (and kept where their lines
-        cannot change), the rest written after the kept rows. Returns each asset's flows (by
-        index in ``cols.assets``) where it has any."""
+        cannot change), the rest written after the kept rows; ``based``: the instances came from
+        the views' kept values (``_kept_instances``), which hold the kept morphs' already. Returns
+        each asset's flows (by index in ``cols.assets``) where it has any."""
         mi = np.flatnonzero(cols.morph)
         flow_tex: dict[int, FlowTextures] = {}
         if not len(mi):
@@ -511,13 +512,16 @@ class Renderer:
         group = cols.asset.take(mi) * (MAX_DETAIL_LEVEL + 1) + at.level.take(mi)
         groups = [int(group[0])] if (group == group[0]).all() else np.unique(group).tolist()
         view = cols.view if keep else np.arange(len(cols))  # (without the table: each item its own)
+        todo = mi[ints[mi, 6] == -1] if based else mi  # (based: one asset and level, so one group)
         later = []  # (items, quads, counts, first rows among their constants, constants) not kept
         for kk in groups:
-            sel = mi if len(groups) == 1 else mi[group == kk]
+            sel = todo if len(groups) == 1 else mi[group == kk]
             a_index, lv = divmod(kk, MAX_DETAIL_LEVEL + 1)
             ft = self._flow_textures(cols.assets[a_index])
             if ft is not None:
                 flow_tex[a_index] = ft
+            if not len(sel):
+                continue
             tpl = self._morph_templates(cols.assets[a_index], lv) if keep else None
             rows = tpl.rows(view[sel]) if tpl is not None else np.full(len(sel), -1, np.int64)
             if (rows < 0).any():

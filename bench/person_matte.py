@@ -426,7 +426,18 @@ def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict, float]:
     return alphas, boxes, (lower.looks / max(1, lower.frames) if lower is not None else 0.0)
 
 
-def feet_table(quick: bool) -> None:
+def _feet_variants(rows: str | None):
+    """The rows of FEET_VARIANTS that ``--feet-rows`` names (1-based, comma-separated; None: all).
+    Table 7 finds the skeleton on its first row's boxes, so its rows keep the whole-body pass first."""
+    if rows is None:
+        return FEET_VARIANTS
+    picked = sorted({int(v) for v in rows.split(",")})
+    if not picked or picked[0] < 1 or picked[-1] > len(FEET_VARIANTS):
+        raise SystemExit(f"--feet-rows takes row numbers 1 to {len(FEET_VARIANTS)}, got {rows!r}")
+    return tuple(FEET_VARIANTS[i - 1] for i in picked)
+
+
+def feet_table(quick: bool, rows: str | None = None) -> None:
     from peopletex.bake.footage import Roi
     from peopletex.bake.pose import PoseModel
 
@@ -449,7 +460,7 @@ def feet_table(quick: bool) -> None:
         truths = hand_masks(name, first.shape[:2])
         keep = set(range(0, n, POSE_STEP)) | set(truths)
         poses, heights = None, {}
-        for label, kw in FEET_VARIANTS:
+        for label, kw in ((FEET_VARIANTS[0],) + tuple(v for v in _feet_variants(rows) if v != FEET_VARIANTS[0])):
             alphas, boxes, looked = _baked_alphas(footage, keep, **kw)
             if poses is None:  # the skeleton on the before-matte's boxes, the same points for every row
                 poses = {}
@@ -464,7 +475,7 @@ def feet_table(quick: bool) -> None:
                   flush=True)
 
 
-def feet_generated_table(quick: bool) -> None:
+def feet_generated_table(quick: bool, rows: str | None = None) -> None:
     """The same figures on generated footage, where the truth is known: the ankles drawn (their
     joints) stand for the heel and toe points, and the true matte's legs for the hand-drawn ones."""
     print("\n== 7b. the feet on generated footage (report clips; the ankle joints in the matte, the gap "
@@ -485,7 +496,7 @@ def feet_generated_table(quick: bool) -> None:
         fp = generate(script=script, **kw) if script else generate(n_frames=90, **kw)
         label = f"{bg} {size[0]}x{size[1]} seed {seed}" + (" (legs move)" if script else "")
         keep = set(range(2, len(fp), 4))
-        for vname, vkw in FEET_VARIANTS:
+        for vname, vkw in _feet_variants(rows):
             alphas, _, looked = _baked_alphas(fp, keep, **vkw)
             hits = points = kept = gaps = 0
             ious = []
@@ -521,7 +532,7 @@ def feet_generated_table(quick: bool) -> None:
                   f"{gaps:5d} {np.mean(ious):9.3f} {looked:7.0%}", flush=True)
 
 
-def feet_speed_table(quick: bool) -> None:
+def feet_speed_table(quick: bool, rows: str | None = None) -> None:
     """The matte's cost at 640x360 with and without the closer look and the pocket cut: the scorer's
     two threads and the clean-up, as the bake's segment stage runs them (no decoding: the frames are
     in memory), alternated, best of three. Beside the wall-clock rate, the CPU time a frame takes
@@ -543,11 +554,12 @@ def feet_speed_table(quick: bool) -> None:
                       [cv2.resize(f[..., :3], (640, 360), interpolation=cv2.INTER_AREA)
                        for f in open_footage(str(walk), start=30, end=180)]))
     print(f"  {'clip':38s} {'matte':48s} {'frames/s':>9s} {'CPU ms/frame':>13s} {'CPU / the first':>16s}")
+    variants = _feet_variants(rows)
     for label, frames in clips[:1] if quick else clips:
-        rate = {name: 0.0 for name, _ in FEET_VARIANTS}
-        cpu = {name: float("inf") for name, _ in FEET_VARIANTS}
+        rate = {name: 0.0 for name, _ in variants}
+        cpu = {name: float("inf") for name, _ in variants}
         for _ in range(3):
-            for name, kw in FEET_VARIANTS:
+            for name, kw in variants:
                 scorer = PersonScorer(**kw)
                 scorer.prepare()
                 t, c = time.perf_counter(), time.process_time()
@@ -558,8 +570,8 @@ def feet_speed_table(quick: bool) -> None:
                         previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
                 rate[name] = max(rate[name], len(frames) / (time.perf_counter() - t))
                 cpu[name] = min(cpu[name], (time.process_time() - c) / len(frames) * 1e3)
-        first = cpu[FEET_VARIANTS[0][0]]
-        for name, _ in FEET_VARIANTS:
+        first = cpu[variants[0][0]]
+        for name, _ in variants:
             print(f"  {label:38s} {name:48s} {rate[name]:9.1f} {cpu[name]:13.1f} {cpu[name] / first:16.2f}",
                   flush=True)
 
@@ -570,6 +582,8 @@ def main() -> int:
     ap.add_argument("--only", choices=("refine", "flicker", "auto", "check", "real", "scale", "feet",
                                                  "feet-generated", "feet-speed"))
     ap.add_argument("--tune", action="store_true", help="the refinement table on the tuning clips")
+    ap.add_argument("--feet-rows", help="tables 7, 7b and 8: only these rows, by number (e.g. 1,4; table 7 "
+                    "always runs its first, whose boxes the skeleton is found on)")
     args = ap.parse_args()
     warnings.simplefilter("ignore")
     with tempfile.TemporaryDirectory() as d:
@@ -587,11 +601,11 @@ def main() -> int:
         if args.only in (None, "scale"):
             scale_table(args.quick)
         if args.only in (None, "feet"):
-            feet_table(args.quick)
+            feet_table(args.quick, args.feet_rows)
         if args.only in (None, "feet-generated"):
-            feet_generated_table(args.quick)
+            feet_generated_table(args.quick, args.feet_rows)
         if args.only in (None, "feet-speed"):
-            feet_speed_table(args.quick)
+            feet_speed_table(args.quick, args.feet_rows)
     return 0
 
 

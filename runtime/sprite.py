@@ -29,7 +29,7 @@ import math
 import numbers
 import operator
 from collections import deque
-from itertools import repeat
+from itertools import compress, repeat
 
 import numpy as np
 
@@ -274,8 +274,9 @@ class Sprite:
             if hasattr(col, "__len__") and len(col) != n:
                 raise SpriteError(f"draw_items: {name} has {len(col)} values for {n} sprites; give one a sprite")
         views = list(map(_VIEW_KEPT, sprites))
-        if any(map(operator.is_, views, repeat(None, n))):  # views not worked out since a boundary
-            views = [s.current if v is None else v for s, v in zip(sprites, views)]
+        for i in compress(range(n), map(operator.is_, views, repeat(None, n))):  # not worked out since a boundary
+            s = sprites[i]
+            views[i] = s._view = s._current_view()
         return list(map(_new_tuple, repeat(DrawItem, n), zip(map(_ASSET_OF, sprites), views, *columns)))
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:

@@ -1,12 +1,13 @@
 """``peopletex play``: the glfw window under Xvfb: keys, frames read back, resizing, closing.
 
-The fixture starts its own ``Xvfb`` server on a free display number; the
+The fixture starts its own ``Xvfb`` server, which takes a free display number itself; the
 tests skip (saying so) only where the Xvfb binary is not installed.
 """
 
 from __future__ import annotations
 
 import os
+import select
 import shutil
 import subprocess
 import sys
@@ -20,13 +21,6 @@ from test_render_cli import SIZE, write_figure_asset
 
 from peopletex import cli
 from peopletex.asset_format import load
-
-
-def _free_display() -> int:
-    for n in range(90, 190):
-        if not os.path.exists(f"/tmp/.X11-unix/X{n}") and not os.path.exists(f"/tmp/.X{n}-lock"):
-            return n
-    raise RuntimeError("no free X display number in :90..:189")
 
 
 def _die_with_parent() -> None:
@@ -46,18 +40,30 @@ def xvfb():
     exe = shutil.which("Xvfb")
     if exe is None:
         pytest.skip("the Xvfb binary is not installed (apt-get install xvfb) so no window can be tested")
-    n = _free_display()
-    proc = subprocess.Popen([exe, f":{n}", "-screen", "0", "800x600x24", "-nolisten", "tcp"],
-                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, preexec_fn=_die_with_parent)
-    sock = Path(f"/tmp/.X11-unix/X{n}")
-    for _ in range(200):  # up to 10 s for the server to come up
-        if sock.exists() or proc.poll() is not None:
-            break
-        time.sleep(0.05)
-    if proc.poll() is not None or not sock.exists():
-        err = proc.stderr.read().decode(errors="replace") if proc.poll() is not None else "no socket"
+    # -displayfd: the server takes a free display number itself (no race with another server
+    # starting at the same time) and writes it to the pipe once it accepts connections
+    read_end, write_end = os.pipe()
+    proc = subprocess.Popen([exe, "-displayfd", str(write_end), "-screen", "0", "800x600x24", "-nolisten", "tcp"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.PIPE, pass_fds=(write_end,),
+                            preexec_fn=_die_with_parent)
+    os.close(write_end)
+    number = b""
+    deadline = time.monotonic() + 10  # up to 10 s for the server to come up
+    with os.fdopen(read_end, "rb", buffering=0) as pipe:
+        while not number.endswith(b"\n") and time.monotonic() < deadline:
+            if not select.select([pipe], [], [], 0.1)[0]:
+                continue
+            chunk = pipe.read(16)
+            if not chunk:  # the server closed the pipe: it exited
+                break
+            number += chunk
+    if not number.strip().isdigit():
+        exited = proc.poll() is not None
         proc.kill()
-        raise RuntimeError(f"Xvfb :{n} did not start: {err}")
+        proc.wait(timeout=10)
+        err = proc.stderr.read().decode(errors="replace") if exited else "no display number in 10 s"
+        raise RuntimeError(f"Xvfb did not start: {err}")
+    n = int(number)
     yield f":{n}"
     proc.terminate()
     try:

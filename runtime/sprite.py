@@ -87,7 +87,7 @@ class Sprite:
         "_morph_join", "_facing", "_turn_to", "_motion_dx", "_motion_dy", "_rng_state",
         "_action", "_occurrence_start", "_occurrence_end", "_release_frame", "_protected",
         "_pending", "_target", "_hold_facing",
-        "_events", "_events_dropped", "_in_handler", "_view",
+        "_events", "_events_dropped", "_in_handler", "_view", "_plain",
         "on_event", "__weakref__",
     )
 
@@ -161,6 +161,7 @@ class Sprite:
         self._update_rate = self._phase_rate
         self._max_events = s.max_events
         self._view = None
+        self._plain = _plain_steps(g, s.random, self._random_options, self._random_fallback)
 
     # -- settings -------------------------------------------------------------
 
@@ -188,6 +189,7 @@ class Sprite:
     def random(self, value: bool) -> None:
         self._settings = self._settings.replace(random=value)
         self._random = self._settings.random
+        self._plain = _plain_steps(self._graph, self._random, self._random_options, self._random_fallback)
 
     @property
     def time_scale(self) -> float:
@@ -517,6 +519,7 @@ class Sprite:
         """
         dt = _seconds(dt)
         rate_seen = step = None
+        one_more = CROSS + ONE
         for s in sprites:
             if s._in_handler:
                 raise SpriteError(_IN_HANDLER)
@@ -532,6 +535,25 @@ class Sprite:
                 s._phase = phase
                 continue
             s._update_rate = rate
+            if (phase < one_more and s._action < 0 and s._target < 0 and not s._turn_to and s._plain[s._frame]
+                    and not 0 <= s._morph_step < s._last_morph_step):
+                # one boundary in plain playback: _tick's first case (the next frame, no choice, nothing
+                # to settle), without the call
+                s._phase = phase - ONE
+                s._view = None
+                q = s._frame + 1
+                s._frame = q
+                s._morph_step = -1
+                g = s._graph
+                rx = g.root_dx
+                if rx is not None:
+                    s._motion_dx += s._facing * rx[q]
+                    s._motion_dy += g.root_dy[q]
+                if s.on_event is not None and s._events:
+                    s._deliver()
+                    if s._paused:
+                        s._stop_at_boundary()
+                continue
             tick = s._tick
             while phase >= CROSS:
                 phase -= ONE
@@ -918,6 +940,29 @@ _FRAME_VIEWS: list[FrameView] = []
 #: ``_MORPH_VIEWS_MAX``, then begun again).
 _MORPH_VIEWS: dict[tuple, MorphView] = {}
 _MORPH_VIEWS_MAX = 4096
+
+
+#: By the identity of a choice table (random mode's options, or the graph's idle table): the table
+#: and the free nodes where the step is the next frame alone (:func:`_plain_steps`).
+_PLAIN_STEPS: dict[int, tuple[object, bytes]] = {}
+
+
+def _plain_steps(g, random: bool, options, fallback) -> bytes:
+    """1 at each free node where a free sprite with nothing pending steps on to the next frame
+    without a choice (random mode: no options there and the fallback continues; else the idle
+    table continues); 0 elsewhere. Shared by the sprites of one table."""
+    source = options if random else g.idle
+    got = _PLAIN_STEPS.get(id(source))
+    if got is not None and got[0] is source:
+        return got[1]
+    if random:
+        table = bytes(o is None and f == CONTINUE for o, f in zip(options, fallback))
+    else:
+        table = bytes(c == CONTINUE for c in g.idle)
+    if len(_PLAIN_STEPS) >= 64:
+        _PLAIN_STEPS.clear()
+    _PLAIN_STEPS[id(source)] = (source, table)  # (the table kept alive: its id stays its own)
+    return table
 
 
 def _frame_view(frame: int, mirrored: bool) -> FrameView:

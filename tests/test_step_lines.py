@@ -108,7 +108,7 @@ def walker(tmp_path_factory):
     video = write_video(fp, str(root / "walk.mp4"))
     with warnings.catch_warnings():
         warnings.simplefilter("ignore", BakeWarning)
-        r = bake(video, root / "walk.ptex", motifs=3)
+        r = bake(video, root / "walk.ptex", motifs=3, join_flow=False)  # (the tests here draw lines, not flows)
     with peopletex.load(r.path) as a:
         yield a
 

@@ -365,7 +365,7 @@ def test_floor_pieces_undo_floor_coloured_and_oversized_pieces_and_keep_a_shoe()
     after[40:44, 8:20] = 0.9  # a dark shoe under the first leg
     img[40:44, 8:20] = DARK
     after[40:44, 38:50] = 0.9  # a piece of the floor's colour under the second
-    after[40:52, 62:72] = 0.9  # a dark piece deeper than a shoe (12 rows > SHOE_DEPTH of 40)
+    after[40:52, 62:72] = 0.9  # a dark piece deeper than a shoe (SHOE_DEPTH of the height)
     img[40:52, 62:72] = DARK
     after[44:46, 38:50] = 0.3  # the soft rise below the floor piece
     undo = floor_pieces(before, after, img, 40.0)

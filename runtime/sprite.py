@@ -221,8 +221,14 @@ class Sprite:
         (:func:`_frame_view`, :func:`_morph_view`): making one costs more than the rest of this.
         The sprite keeps the view it handed out until its next boundary (or ``set_state``)."""
         v = self._view
-        if v is None:
-            v = self._view = self._current_view()
+        if v is not None:
+            return v
+        if self._morph_step < 0:  # (_current_view's first case, without the call)
+            k = 2 * self._frame + (self._facing < 0)
+            if 0 <= k < len(_FRAME_VIEWS):
+                v = self._view = _FRAME_VIEWS[k]
+                return v
+        v = self._view = self._current_view()
         return v
 
     def _current_view(self) -> FrameView | MorphView:
@@ -251,9 +257,7 @@ class Sprite:
         """``DrawItem(sprite.asset, sprite.current, x, y, scale, flip)``, what a game hands
         ``Renderer.draw`` for this sprite, made for less (no call of the item's constructor)."""
         v = self._view
-        if v is None:
-            v = self._view = self._current_view()
-        return _new_tuple(DrawItem, (self._asset, v, x, y, scale, flip))
+        return _new_tuple(DrawItem, (self._asset, self.current if v is None else v, x, y, scale, flip))
 
     @staticmethod
     def draw_items(sprites, xs, ys, scale=1.0, flip=False) -> list[DrawItem]:
@@ -277,8 +281,7 @@ class Sprite:
                 raise SpriteError(f"draw_items: {name} has {len(col)} values for {n} sprites; give one a sprite")
         views = list(map(_VIEW_KEPT, sprites))
         for i in compress(range(n), map(operator.is_, views, repeat(None, n))):  # not worked out since a boundary
-            s = sprites[i]
-            views[i] = s._view = s._current_view()
+            views[i] = sprites[i].current
         return list(map(_new_tuple, repeat(DrawItem, n), zip(map(_ASSET_OF, sprites), views, *columns)))
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:

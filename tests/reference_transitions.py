@@ -73,7 +73,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
 
     msil = mirror_silhouettes(sil) if mirror else None
 
-    def pair(a_range, b_range, motif, kind):
+    def pair(a_range, b_range, motif, kind, held=False):
         ia = np.arange(*a_range)
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
@@ -104,6 +104,13 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
                     if overlap_reference(masks[fa].reshape(mh, mw) > 0,
                                          (mb[:, ::-1] if kind is MIRROR else mb) > 0) < least:
                         xi[r, c] = np.inf
+            if held:  # into a stretch's first frame s at s + 1: every step blends frame s + 1
+                mb = masks[ib[0] + 1].reshape(mh, mw)
+                mb = (mb[:, ::-1] if kind is MIRROR else mb) > 0
+                for r, fa in enumerate(ia):
+                    if any(overlap_reference(masks[fa - d].reshape(mh, mw) > 0, mb) < least
+                           for d in range(MORPH_LEAD + 1) if fa - d >= 0):
+                        xi[r, 0] = np.inf
         pd = None
         if joints is not None:
             xi, pd = with_pose(xi, joints, ia, ib)
@@ -130,21 +137,21 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
     leave = [(e, (max(0, e - 2 * w), min(n, e)))
              for e in sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))]
     leave += [(e, (max(0, e - 2), min(n, e))) for e in sorted(set(ends))]
-    into = [(s, (max(0, s - w), min(n, s + 2))) for s in join_starts(motifs)]
+    into = [(s, (max(0, s - w), min(n, s + 2)), False) for s in join_starts(motifs)]
     start_motifs = motifs_by_start(motifs)
     firsts = [i for i in range(n) if valid[i] and (i == 0 or not valid[i - 1])]
     for s in firsts:
         if s not in join_starts(motifs):
-            into.append((s, (s, min(n, s + 2))))
+            into.append((s, (s, min(n, s + 2)), True))
             start_motifs.setdefault(s, [FIRST_FRAMES])
 
     def joins(kind) -> list[Join]:
         found = []
         for e, a_range in leave:
-            for s, b_range in into:
+            for s, b_range, held in into:
                 if kind is EXIT and s - w <= e <= s + w:
                     continue
-                fk = pair(a_range, b_range, -1, kind)
+                fk = pair(a_range, b_range, -1, kind, held)
                 if fk and (kind is MIRROR or fk.src + 1 != fk.dst):
                     found.append(Candidate(fk, s))
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)

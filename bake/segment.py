@@ -44,7 +44,7 @@ def _auto_samples(footage: Footage) -> tuple[list[np.ndarray], list[np.ndarray] 
 
 
 def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: str | None,
-                           samples: list[np.ndarray] | None = None, closer_legs: bool = False) -> Scorer:
+                           samples: list[np.ndarray] | None = None, closer_legs: bool = True) -> Scorer:
     """``--segment auto`` with no matte, plate or screen: a median plate where it is clean, else the learned matte.
 
     The temporal median is the paper's background subtraction and gives edges
@@ -83,7 +83,7 @@ def choose_plate_or_person(footage: Footage, settings: SegmentSettings, person: 
 def make_scorer(mode: str, footage: Footage, *, background: np.ndarray | None = None,
                 color: str = "purple", matte: Footage | None = None,
                 settings: SegmentSettings | None = None, person: str | None = None,
-                closer_legs: bool = False) -> Scorer:
+                closer_legs: bool = True) -> Scorer:
     """The scorer for ``mode``; ``auto`` picks one from what the input offers."""
     settings = settings or SegmentSettings()
     if mode not in MODES:

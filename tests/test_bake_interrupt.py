@@ -69,12 +69,20 @@ def _processes(where) -> list[int]:
     return out
 
 
+def _ctrl_c_as_in_a_terminal() -> None:
+    """In the bake's child: Ctrl-C's default action, as a shell gives a command it runs in the
+    foreground. A test run started in the background of a non-interactive shell inherits SIGINT
+    ignored, and Python then never raises KeyboardInterrupt for it."""
+    signal.signal(signal.SIGINT, signal.SIG_DFL)
+
+
 def _start(clip, out: Path) -> tuple[subprocess.Popen, list[int]]:
     """The bake, started in its own process group, and its two pool workers once both have started."""
     proc = subprocess.Popen(
         [sys.executable, "-m", "peopletex", "bake", str(clip), "-o", str(out), "--segment", "chroma",
          "--workers", "2", "-q"],
-        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True)
+        stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True, start_new_session=True,
+        preexec_fn=_ctrl_c_as_in_a_terminal)
     deadline = time.monotonic() + 30
     workers: list[int] = []
     while time.monotonic() < deadline and proc.poll() is None:

@@ -13,6 +13,7 @@ with status 2; ``--debug`` shows the traceback as well.
 from __future__ import annotations
 
 import argparse
+import os
 import signal
 import sys
 import threading
@@ -348,16 +349,42 @@ class _Terminated(Exception):
     """SIGTERM, raised in the main thread so that ``with`` blocks clean up (a bake's temporary files)."""
 
 
-def _on_sigterm(signum, frame):
-    raise _Terminated()
+class _StopSignals:
+    """Ctrl-C and SIGTERM for a command: the first raises (KeyboardInterrupt, :class:`_Terminated`)
+    so that the command unwinds and cleans up; the next one, which finds it unwinding, is dropped
+    (raised inside a finalizer it would only be printed, and it could cut the clean-up short); a
+    third ends the process at once, as the signal's default action does."""
+
+    def __init__(self) -> None:
+        self.seen = 0
+        self.before: dict[int, object] = {}
+
+    def install(self) -> None:
+        self.before[signal.SIGTERM] = signal.signal(signal.SIGTERM, self)
+        if signal.getsignal(signal.SIGINT) is signal.default_int_handler:  # not where Ctrl-C is ignored
+            self.before[signal.SIGINT] = signal.signal(signal.SIGINT, self)
+
+    def restore(self) -> None:
+        for sig, handler in self.before.items():
+            signal.signal(sig, handler if handler is not None else signal.SIG_DFL)
+
+    def __call__(self, signum, frame):
+        self.seen += 1
+        if self.seen == 1:
+            raise KeyboardInterrupt() if signum == signal.SIGINT else _Terminated()
+        if self.seen == 2:
+            return
+        signal.signal(signum, signal.SIG_DFL)
+        os.kill(os.getpid(), signum)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
-    previous = None
+    stops = None
     if threading.current_thread() is threading.main_thread():
-        previous = signal.signal(signal.SIGTERM, _on_sigterm)
+        stops = _StopSignals()
+        stops.install()
     try:
         return int(args.run(args) or EXIT_OK)
     except _Terminated:
@@ -375,5 +402,5 @@ def main(argv: Sequence[str] | None = None) -> int:
         sys.stderr.close()
         return EXIT_OK
     finally:
-        if previous is not None:
-            signal.signal(signal.SIGTERM, previous)
+        if stops is not None:
+            stops.restore()

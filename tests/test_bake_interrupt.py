@@ -178,3 +178,24 @@ def test_a_second_signal_ends_the_bake_within_seconds(clip, tmp_path, sig, statu
         assert _no_temporaries(out) == []
     finally:
         _kill_all(proc)
+
+
+def test_the_first_stop_signal_unwinds_the_next_is_dropped_and_a_third_ends_the_process():
+    # the second signal comes while the first unwinds the command; raised there (in a finalizer, say) it
+    # was printed as "Exception ignored ..." and cut the clean-up short
+    code = (
+        "import os, signal, time\n"
+        "from peopletex.cli import _StopSignals, _Terminated\n"
+        "s = _StopSignals(); s.install()\n"
+        "try:\n"
+        "    os.kill(os.getpid(), signal.SIGTERM); time.sleep(5); print('not raised')\n"
+        "except _Terminated:\n"
+        "    print('unwinding', flush=True)\n"
+        "    os.kill(os.getpid(), signal.SIGTERM); time.sleep(0.2)\n"
+        "    print('dropped', flush=True)\n"
+        "    os.kill(os.getpid(), signal.SIGTERM); time.sleep(5)\n"
+        "    print('still here')\n")
+    done = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=60)
+    assert done.stdout.split() == ["unwinding", "dropped"], (done.stdout, done.stderr[-2000:])
+    assert done.returncode == -signal.SIGTERM
+    assert done.stderr == ""

@@ -13,7 +13,7 @@ baker writes a temporary file beside it and renames it into place).
 The baker names its motifs ``motif_0``, ``motif_1``, ... by significance
 (section 2.2 of the paper). The demo knows the truth of its own footage, so
 it names each motif after the action that fills most of its occurrences
-(:func:`action_names`) and bakes again with those names: the alphabet reads
+(:func:`action_names`) and renames the baked asset's actions so, in place: the alphabet reads
 ``idle, wave, kick, ...`` and game code can say ``sprite.perform("kick")``.
 
 The command itself (:mod:`peopletex.cli.demo`) opens the asset in the
@@ -51,7 +51,7 @@ __all__ = [
     "tour",
 ]
 
-DEMO_VERSION = 1
+DEMO_VERSION = 2
 """Bump when the demo's recipe (footage, bake, naming) changes, so caches are rebuilt."""
 
 BAKE_OPTIONS = {"motifs": 4}
@@ -237,6 +237,7 @@ def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | No
         The bake failed (a bug in the demo's recipe, since the footage is known).
     """
     from ..asset_format import load
+    from ..asset_format.rename import rename_actions
     from ..bake.pipeline import BakeWarning, bake
     from peopletex.sample_footage import write_video
 
@@ -261,9 +262,13 @@ def demo_asset(spec: SampleSpec = SampleSpec(), *, cache: str | os.PathLike | No
         with warnings.catch_warnings():
             warnings.simplefilter("ignore", BakeWarning)  # fewer motifs in tiny test clips is fine
             first = bake(video, work / "motifs.ptex", **BAKE_OPTIONS)
-            with load(first.path) as found:
-                names = action_names(found, footage)
-            bake(video, target, names=names, **BAKE_OPTIONS)
+        with load(first.path) as found:
+            names = action_names(found, footage)
+            by_motif = {found.action(a).motif: a for a in found.actions}
+        renames = {by_motif[k]: name for name, k in names.items() if by_motif[k] != name}
+        if renames:  # the actions named after the footage's truth, in place: the frames and joins as baked
+            rename_actions(first.path, renames)
+        os.replace(first.path, target)
     finally:
         shutil.rmtree(work, ignore_errors=True)
     return DemoAsset(target, False, time.perf_counter() - t0, names)

@@ -49,9 +49,17 @@ def warm(cache, baked):
 
 
 def test_first_run_bakes_then_the_cache_is_reused(cache, monkeypatch):
-    logs = []
+    from peopletex.bake import pipeline
+
+    logs, bakes, real_bake = [], [], pipeline.bake
+    monkeypatch.setattr(pipeline, "bake", lambda *a, **k: bakes.append(k) or real_bake(*a, **k))
     first = demo.demo_asset(TINY_SPEC, log=logs.append)
     assert not first.cached
+    assert len(bakes) == 1  # the actions are named after the footage's truth in place, not by a second bake
+    with peopletex.load(first.path) as asset:
+        assert first.names and set(first.names) <= set(asset.actions)
+        for name, motif in first.names.items():
+            assert asset.action(name).motif == motif
     assert first.path.parent == cache and first.path.is_file()
     assert first.path.name == f"demo-{demo.cache_key(TINY_SPEC)}.ptex"
     assert logs and "baking" in logs[0]

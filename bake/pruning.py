@@ -5,6 +5,13 @@ strongly connected part is kept: from any frame in it, playback can reach
 every other frame in it and never gets stuck. Frames are grouped into
 segments cut at every fork's source and destination, so the graph has a
 node per segment, not per frame.
+
+Beyond that part, the frames a kept join's morph shows before its
+destination are kept too: a morph of ``k`` steps into ``dst`` shows frame b
+``dst - k`` to ``dst - 1``, held at the start of ``dst``'s playable segment
+(docs/runtime.md), so a frame the morph would show but pruning dropped
+holds frame b still while frame a runs on. Such frames play on into
+``dst``, so playback from them never gets stuck either.
 """
 
 from __future__ import annotations
@@ -12,6 +19,8 @@ from __future__ import annotations
 from dataclasses import dataclass
 
 import numpy as np
+
+from .join_flow import MORPH_FRAMES
 
 
 @dataclass
@@ -66,8 +75,9 @@ def _strongly_connected(n: int, edges: list[list[int]]) -> list[int]:
     return comp
 
 
-def prune(valid: np.ndarray, forks: list[tuple[int, int]], actions: dict[str, list[tuple[int, int]]]) -> PrunedGraph:
-    """The largest strongly connected part of continuity + forks.
+def prune(valid: np.ndarray, forks: list[tuple[int, int]], actions: dict[str, list[tuple[int, int]]],
+          lead: int = MORPH_FRAMES) -> PrunedGraph:
+    """The largest strongly connected part of continuity + forks, and the frames its joins' morphs show.
 
     Parameters
     ----------
@@ -75,7 +85,11 @@ def prune(valid: np.ndarray, forks: list[tuple[int, int]], actions: dict[str, li
         Frames with a person; continuity runs i -> i + 1 between valid frames.
     forks : list of (src, dst)
     actions : mapping name -> occurrences
-        Reported in ``unreachable`` when an occurrence is not wholly playable.
+        Reported in ``unreachable`` when an occurrence is not wholly inside the strongly
+        connected part.
+    lead : int
+        The morph's steps (the runtime's default ``morph_frames``): for every fork kept, the
+        frames ``dst - lead`` to ``dst - 1`` of ``dst``'s stretch of valid frames are kept as well.
     """
     n = len(valid)
     cuts = {0, n}
@@ -116,13 +130,14 @@ def prune(valid: np.ndarray, forks: list[tuple[int, int]], actions: dict[str, li
         if keep[k]:
             playable[a:b] = True
     kept = [idx for idx, u, v in fork_edges if keep[u] and keep[v]]
-    merged: list[tuple[int, int]] = []
-    for k, (a, b) in enumerate(segs):
-        if keep[k]:
-            if merged and merged[-1][1] == a:
-                merged[-1] = (merged[-1][0], b)
-            else:
-                merged.append((a, b))
     unreachable = sorted(name for name, occ in actions.items()
                          if not any(playable[s:e].all() for s, e in occ))
+    # the frames the kept joins' morphs show before their destinations, within the stretch
+    gap = np.flatnonzero(~np.asarray(valid, bool))
+    for idx in kept:
+        d = forks[idx][1]
+        before = gap[np.searchsorted(gap, d) - 1] + 1 if len(gap) and gap[0] < d else 0
+        playable[max(int(before), d - lead):d] = True
+    edges_at = np.flatnonzero(np.diff(np.concatenate([[0], playable.astype(np.int8), [0]])))
+    merged = [(int(a), int(b)) for a, b in zip(edges_at[::2], edges_at[1::2])]
     return PrunedGraph(merged, kept, unreachable)

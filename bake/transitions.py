@@ -167,8 +167,7 @@ class _Comparisons:
     """
 
     def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None,
-                 mirror_cols: bool = False, gate: tuple[np.ndarray, float] | None = None,
-                 held: tuple[int, ...] = ()):
+                 mirror_cols: bool = False, gate: tuple[np.ndarray, float] | None = None):
         self.rows = self._union([(max(0, a - MORPH_LEAD), b) for a, b in rows], len(valid))
         self.cols = self._union([(max(0, a - MORPH_LEAD), b) for a, b in cols], len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
@@ -185,28 +184,12 @@ class _Comparisons:
                 mb = masks[self.cols]
                 iou = overlap_matrix(masks[self.rows], mirror_stances(mb) if mirror_cols else mb)
                 self.xi[iou < least] = np.inf
-                self._gate_held(iou, least, held)
             if joints is not None:
                 self.xi, self.pd = with_pose(self.xi, joints, self.rows, self.cols)
         else:
             self.xi = np.zeros((0, 0), np.float32)
             self.lead = self.xi
         self.size = self.xi.size
-
-    def _gate_held(self, iou: np.ndarray, least: float, held) -> None:
-        """Joins into a stretch's first frames (``held``: each stretch's first frame s, joined at
-        s + 1) blend every step of their morph with frame s + 1, the b stream having no frame
-        before it: a source f is refused where any of f - d, d from 0 to :data:`MORPH_LEAD`,
-        overlaps s + 1 less than the gate."""
-        for s in held:
-            if s not in self.col_at or s + 1 not in self.col_at:
-                continue
-            bad = iou[:, self.col_at[s + 1]] < least
-            refuse = bad.copy()
-            for d in range(1, MORPH_LEAD + 1):
-                if d < len(self.rows):
-                    refuse[d:] |= bad[:-d] & (self.rows[d:] - self.rows[:-d] == d)
-            self.xi[refuse, self.col_at[s]] = np.inf
 
     @staticmethod
     def _union(ranges, n):
@@ -391,12 +374,11 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                     if fk:
                         forks.append(fk)
     places = join_places(valid, motifs, ends, exit_window)
-    cmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, joints, gate=gate, held=places.held)
+    cmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, joints, gate=gate)
     computed += cmp.size
     forks += _place_joins(cmp, EXIT, places, heading)
     if mirror:
-        mcmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, mirror_cols=True, gate=gate,
-                            held=places.held)
+        mcmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, mirror_cols=True, gate=gate)
         computed += mcmp.size
         forks += _place_joins(mcmp, MIRROR, places, heading)
     if tally is not None:
@@ -430,7 +412,7 @@ class Places(NamedTuple):
     b_ranges: list[tuple[int, int]]  # per place joined into, the frames searched around it
     window: int  # the exit window
     start_motifs: dict[int, list[int]]  # per place joined into, the motifs it leads into (FIRST_FRAMES: none)
-    held: tuple[int, ...] = ()  # the stretches' first frames joined into: their morphs hold frame b
+    firsts: tuple[int, ...] = ()  # the stretches' first frames joined into, each MORPH_FRAMES frames in
 
 
 def stretch_starts(valid: np.ndarray) -> list[int]:
@@ -450,11 +432,13 @@ def join_places(valid: np.ndarray, motifs, ends: list[int], exit_window: int) ->
     none.
 
     Joined into: every start of the occurrences forks join (:func:`join_starts`), searched
-    over the ``w`` frames before it and its first frame; and the first frame of every stretch
-    (:func:`stretch_starts`) that is none of those, over its first two frames alone: the
-    frames before a stretch's first join destination are otherwise reached by nothing. Such a
-    join's morph holds frame b at the stretch's second frame, so with the gate every step of it
-    is held to the gate (:meth:`_Comparisons._gate_held`).
+    over the ``w`` frames before it and its first frame; and the first frame ``s`` of every
+    stretch (:func:`stretch_starts`) that is none of those: the frames before a stretch's first
+    join destination are otherwise reached by nothing. Such a join lands :data:`MORPH_FRAMES`
+    frames in, at ``s + MORPH_FRAMES`` (its pair searched over ``s + MORPH_LEAD`` and the frame
+    after), so that its morph's frame b runs through the stretch's own first frames, ``s`` to
+    ``s + MORPH_LEAD``, instead of being held at the first frame it could land on while frame a
+    runs on; the pruning keeps those frames playable (:func:`~.pruning.prune`'s ``lead``).
     """
     n = len(valid)
     w = exit_window
@@ -467,14 +451,14 @@ def join_places(valid: np.ndarray, motifs, ends: list[int], exit_window: int) ->
     joined = set(starts)
     b_ranges = [(max(0, s - w), min(n, s + 2)) for s in starts]
     start_motifs = motifs_by_start(motifs)
-    held = []
+    firsts = []
     for s in stretch_starts(valid):
         if s not in joined:
             starts.append(s)
-            b_ranges.append((s, min(n, s + 2)))
+            b_ranges.append((min(n, s + MORPH_LEAD), min(n, s + MORPH_LEAD + 2)))
             start_motifs.setdefault(s, [FIRST_FRAMES])
-            held.append(s)
-    return Places(leave, a_ranges, starts, b_ranges, w, start_motifs, tuple(held))
+            firsts.append(s)
+    return Places(leave, a_ranges, starts, b_ranges, w, start_motifs, tuple(firsts))
 
 
 def _place_joins(c: _Comparisons, kind: TransitionKind, places: Places, heading) -> list[Join]:

@@ -73,7 +73,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
 
     msil = mirror_silhouettes(sil) if mirror else None
 
-    def pair(a_range, b_range, motif, kind, held=False):
+    def pair(a_range, b_range, motif, kind):
         ia = np.arange(*a_range)
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
@@ -104,13 +104,6 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
                     if overlap_reference(masks[fa].reshape(mh, mw) > 0,
                                          (mb[:, ::-1] if kind is MIRROR else mb) > 0) < least:
                         xi[r, c] = np.inf
-            if held:  # into a stretch's first frame s at s + 1: every step blends frame s + 1
-                mb = masks[ib[0] + 1].reshape(mh, mw)
-                mb = (mb[:, ::-1] if kind is MIRROR else mb) > 0
-                for r, fa in enumerate(ia):
-                    if any(overlap_reference(masks[fa - d].reshape(mh, mw) > 0, mb) < least
-                           for d in range(MORPH_LEAD + 1) if fa - d >= 0):
-                        xi[r, 0] = np.inf
         pd = None
         if joints is not None:
             xi, pd = with_pose(xi, joints, ia, ib)
@@ -133,25 +126,26 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
     w = exit_window
     # left: each occurrence's and stretch's end over the 2w frames before it, and each stretch's
     # end over its last two frames; joined into: each start over the w frames before it and its
-    # first, and each stretch's first frame (where no start is) over its first two frames
+    # first, and each stretch's first frame s (where no start is) at s + MORPH_LEAD + 1, over
+    # s + MORPH_LEAD and the frame after
     leave = [(e, (max(0, e - 2 * w), min(n, e)))
              for e in sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))]
     leave += [(e, (max(0, e - 2), min(n, e))) for e in sorted(set(ends))]
-    into = [(s, (max(0, s - w), min(n, s + 2)), False) for s in join_starts(motifs)]
+    into = [(s, (max(0, s - w), min(n, s + 2))) for s in join_starts(motifs)]
     start_motifs = motifs_by_start(motifs)
     firsts = [i for i in range(n) if valid[i] and (i == 0 or not valid[i - 1])]
     for s in firsts:
         if s not in join_starts(motifs):
-            into.append((s, (s, min(n, s + 2)), True))
+            into.append((s, (min(n, s + MORPH_LEAD), min(n, s + MORPH_LEAD + 2))))
             start_motifs.setdefault(s, [FIRST_FRAMES])
 
     def joins(kind) -> list[Join]:
         found = []
         for e, a_range in leave:
-            for s, b_range, held in into:
+            for s, b_range in into:
                 if kind is EXIT and s - w <= e <= s + w:
                     continue
-                fk = pair(a_range, b_range, -1, kind, held)
+                fk = pair(a_range, b_range, -1, kind)
                 if fk and (kind is MIRROR or fk.src + 1 != fk.dst):
                     found.append(Candidate(fk, s))
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)
@@ -165,6 +159,57 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
         if (fk.src + 1 != fk.dst or fk.kind is MIRROR) and (key not in best or fk.cost < best[key].cost):
             best[key] = fk
     return sorted(best.values(), key=lambda j: (j.src, j.dst, j.kind))
+
+
+def prune_reference(valid, forks, actions, lead: int) -> tuple[list[tuple[int, int]], list[int], list[str]]:
+    """:func:`~peopletex.bake.pruning.prune` frame by frame: ``(segments, kept, unreachable)``.
+
+    Each valid frame is a node, with an edge to the next valid frame and one per fork. The
+    largest set of frames that all reach each other (a single frame only with an edge to
+    itself) is kept, with the forks between its frames; then, for every kept fork, the frames of
+    its destination's stretch from ``dst - lead`` to ``dst - 1``. ``unreachable``: the actions
+    with no occurrence wholly inside the set before those frames."""
+    n = len(valid)
+    nxt = [[] for _ in range(n)]
+    for i in range(n - 1):
+        if valid[i] and valid[i + 1]:
+            nxt[i].append(i + 1)
+    for s, d in forks:
+        if valid[s] and valid[d]:
+            nxt[s].append(d)
+
+    def reach(i):
+        seen, todo = {i}, [i]
+        while todo:
+            for j in nxt[todo.pop()]:
+                if j not in seen:
+                    seen.add(j)
+                    todo.append(j)
+        return seen
+
+    r = {i: reach(i) for i in range(n) if valid[i]}
+    best: set[int] = set()
+    for i in r:
+        part = {j for j in r[i] if i in r[j]}
+        if (len(part) > 1 or i in nxt[i]) and len(part) > len(best):
+            best = part
+    kept = [k for k, (s, d) in enumerate(forks) if s in best and d in best]
+    unreachable = sorted(name for name, occ in actions.items()
+                         if not any(all(f in best for f in range(s, e)) for s, e in occ))
+    frames = set(best)
+    for k in kept:
+        d = forks[k][1]
+        for f in range(d - 1, d - lead - 1, -1):
+            if f < 0 or not valid[f]:
+                break
+            frames.add(f)
+    segments = []
+    for f in sorted(frames):
+        if segments and segments[-1][1] == f:
+            segments[-1] = (segments[-1][0], f + 1)
+        else:
+            segments.append((f, f + 1))
+    return segments, kept, unreachable
 
 
 def fixed_edges_reference(edges: np.ndarray, frame: int, threshold: float, window: int = LINE_WINDOW) -> np.ndarray:

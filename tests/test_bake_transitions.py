@@ -14,7 +14,8 @@ from peopletex.asset_format.values import TransitionKind
 from peopletex.bake.transitions import Join, best_consecutive_pair, edge_positions, find_forks, fixed_edge_table
 from reference_frame_pass import normalized_silhouette_reference, shade_reference
 from reference_transitions import (comparison_matrix_levels_reference, comparison_matrix_reference,
-                                  find_forks_reference, fixed_edges_reference, mirror_morph_lines, morph_lines)
+                                  find_forks_reference, fixed_edges_reference, mirror_morph_lines, morph_lines,
+                                  prune_reference)
 
 
 def test_comparison_matrix_equals_the_per_pair_computation():
@@ -206,15 +207,44 @@ def test_graph_keeps_the_largest_loop_and_drops_dead_ends():
     valid = np.ones(100, bool)
     valid[70] = False  # frames 71.. are cut off from 0..69 except by a fork
     forks = [(60, 10), (90, 20)]  # 60 -> 10 closes a loop; 71..99 can leave but never be entered
-    g = prune(valid, forks, {"a": [(12, 30)], "b": [(80, 95)]})
+    g = prune(valid, forks, {"a": [(12, 30)], "b": [(80, 95)]}, lead=0)
     assert g.segments == [(10, 61)]
     assert g.kept == [0]
     assert g.unreachable == ["b"]
+    # the morph into 10 shows frames 6..9 first: kept too
+    assert prune(valid, forks, {"a": [(12, 30)], "b": [(80, 95)]}).segments == [(6, 61)]
 
 
 def test_graph_without_any_loop_is_empty():
     g = prune(np.ones(50, bool), [], {"a": [(0, 10)]})
     assert g.segments == [] and g.unreachable == ["a"]
+
+
+def test_the_frames_a_kept_joins_morph_shows_before_it_lands_stay_playable():
+    """A morph into ``dst`` shows frame b from ``dst - k``: those frames of its stretch are kept,
+    even where nothing else reaches them, so that frame b runs on through them instead of being
+    held; a gap without a person bounds them, and the actions are judged without them."""
+    from peopletex.bake.join_flow import MORPH_FRAMES
+
+    valid = np.ones(100, bool)
+    valid[50] = False
+    forks = [(45, 53), (95, 10)]  # 10..45 -> 53..95 -> 10: the loop; 53's stretch starts at 51
+    actions = {"a": [(6, 20)], "b": [(60, 70)]}
+    g = prune(valid, forks, actions)
+    assert MORPH_FRAMES == 4
+    assert g.segments == [(6, 46), (51, 96)]  # 6..9 before 10; 51, 52 before 53 (49 is past the gap)
+    assert g.kept == [0, 1] and g.unreachable == ["a"]
+    assert prune(valid, forks, actions, lead=0).segments == [(10, 46), (53, 96)]
+    assert (g.segments, g.kept, g.unreachable) == prune_reference(valid, forks, actions, MORPH_FRAMES)
+    rng = np.random.default_rng(2)
+    for _ in range(40):
+        n = int(rng.integers(20, 60))
+        valid = rng.random(n) > 0.08
+        forks = [(int(a), int(b)) for a, b in rng.integers(0, n, (int(rng.integers(1, 6)), 2))]
+        acts = {"x": [(3, 9)], "y": [(n - 8, n - 2)]}
+        for lead in (0, 1, 4):
+            g = prune(valid, forks, acts, lead)
+            assert (g.segments, g.kept, g.unreachable) == prune_reference(valid, forks, acts, lead), (valid, forks)
 
 
 def test_batched_forks_equal_the_per_pair_reference():
@@ -422,7 +452,11 @@ def test_the_lines_of_all_forks_at_once_are_each_forks_lines():
 
 def test_the_footages_first_and_last_frames_are_joined_so_that_playback_keeps_them():
     """A take that opens and closes standing, away from every occurrence: the last frames join the
-    first, so the frames before the first occurrence and after the last exit stay playable."""
+    first, so the frames before the first occurrence and after the last exit stay playable. The
+    join lands ``MORPH_FRAMES`` frames in, so that its morph's frame b runs through the first
+    frames instead of being held at the first it could land on."""
+    from peopletex.bake.join_flow import MORPH_FRAMES
+
     rng = np.random.default_rng(11)
     stand = rng.random(16).astype(np.float32)
     move = rng.random((20, 16)).astype(np.float32)
@@ -434,11 +468,12 @@ def test_the_footages_first_and_last_frames_are_joined_so_that_playback_keeps_th
     valid = np.ones(n, bool)
     motif = FoundMotif(0, 20, 0, [(40, 60), (70, 90)])
     forks = find_forks(sil, valid, [motif], ends=[n], exit_window=3)
-    assert (n - 2, 1, TransitionKind.EXIT) in {(f.src, f.dst, f.kind) for f in forks}
+    assert (n - 2, MORPH_FRAMES, TransitionKind.EXIT) in {(f.src, f.dst, f.kind) for f in forks}
+    assert not any(0 < f.dst < MORPH_FRAMES for f in forks)
     ref = find_forks_reference(sil, valid, [motif], ends=[n], exit_window=3)
     assert [f._replace(cost=0.0) for f in forks] == [f._replace(cost=0.0) for f in ref]
     graph = prune(valid, [(f.src, f.dst) for f in forks], {"move": motif.occurrences})
-    assert graph.segments == [(1, n - 1)] and not graph.unreachable
+    assert graph.segments == [(0, n - 1)] and not graph.unreachable
 
 
 def test_a_join_is_chosen_where_the_frames_its_morph_blends_are_alike_too():

@@ -69,6 +69,25 @@ def test_the_pairs_are_those_a_morph_shows_launched_from_any_node_of_its_window(
     assert (17, 17, 0) not in pairs and (47, 40, 1) in pairs  # no pair of a frame with itself
 
 
+def test_a_join_into_a_stretchs_first_frames_blends_them_in_its_morph_not_one_held_frame():
+    """The bake's joins into a stretch's first frames land MORPH_FRAMES frames in and the pruning
+    keeps the frames before: over the pruned segments, the morph's frame b runs through the
+    stretch's first frames, as it does inside the footage."""
+    from peopletex.bake.pruning import prune
+
+    valid = np.ones(80, bool)
+    valid[30] = False  # the second stretch starts at 31
+    joins = [_transition(25, 31 + MORPH_FRAMES, "exit"), _transition(75, MORPH_FRAMES, "exit")]
+    g = prune(valid, [(t.src, t.dst) for t in joins], {})
+    assert g.segments == [(0, 26), (31, 76)]
+    pairs = step_pairs(joins, g.segments)
+    for t, s in ((joins[0], 31), (joins[1], 0)):
+        # launched at src - k, step j blends src - k + 1 + j with the stretch's frame s + j
+        assert all((t.src - MORPH_FRAMES + 1 + j, s + j, 0) in pairs for j in range(MORPH_FRAMES))
+        mine = [b for a, b, _ in pairs if t.src - MORPH_FRAMES < a <= t.src]
+        assert sorted(set(mine)) == list(range(s, t.dst))  # every b frame of the stretch, none held past
+
+
 def test_the_pairs_match_the_playback_graphs_launches(tmp_path):
     from asset_builders import write_asset
 

@@ -167,7 +167,8 @@ class _Comparisons:
     """
 
     def __init__(self, sil, valid, rows: list[tuple[int, int]], cols: list[tuple[int, int]], joints=None,
-                 mirror_cols: bool = False, gate: tuple[np.ndarray, float] | None = None):
+                 mirror_cols: bool = False, gate: tuple[np.ndarray, float] | None = None,
+                 stepped: tuple[tuple[int, int], ...] = ()):
         self.rows = self._union([(max(0, a - MORPH_LEAD), b) for a, b in rows], len(valid))
         self.cols = self._union([(max(0, a - MORPH_LEAD), b) for a, b in cols], len(valid))
         self.row_at = {f: k for k, f in enumerate(self.rows)}
@@ -184,12 +185,29 @@ class _Comparisons:
                 mb = masks[self.cols]
                 iou = overlap_matrix(masks[self.rows], mirror_stances(mb) if mirror_cols else mb)
                 self.xi[iou < least] = np.inf
+                self._gate_steps(iou, least, stepped)
             if joints is not None:
                 self.xi, self.pd = with_pose(self.xi, joints, self.rows, self.cols)
         else:
             self.xi = np.zeros((0, 0), np.float32)
             self.lead = self.xi
         self.size = self.xi.size
+
+    def _gate_steps(self, iou: np.ndarray, least: float, stepped) -> None:
+        """Joins into the ranges of ``stepped`` (those at a stretch's first frames,
+        :func:`join_places`) hold every step of their morph to the gate: the pair ``(f, g)`` is
+        refused where any ``(f - d, g - d)``, ``d`` from 0 to :data:`MORPH_LEAD`, overlaps less
+        than ``least`` (a frame without a person overlaps nothing)."""
+        for b0, b1 in stepped:
+            for g in range(b0, b1):
+                if g not in self.col_at:
+                    continue
+                refuse = iou[:, self.col_at[g]] < least
+                for d in range(1, MORPH_LEAD + 1):
+                    if d < len(self.rows) and g - d in self.col_at:
+                        back = iou[:-d, self.col_at[g - d]] < least
+                        refuse[d:] |= back & (self.rows[d:] - self.rows[:-d] == d)
+                self.xi[refuse, self.col_at[g]] = np.inf
 
     @staticmethod
     def _union(ranges, n):
@@ -374,11 +392,12 @@ def find_forks(sil: np.ndarray, valid: np.ndarray, motifs, ends: list[int],
                     if fk:
                         forks.append(fk)
     places = join_places(valid, motifs, ends, exit_window)
-    cmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, joints, gate=gate)
+    cmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, joints, gate=gate, stepped=places.stepped)
     computed += cmp.size
     forks += _place_joins(cmp, EXIT, places, heading)
     if mirror:
-        mcmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, mirror_cols=True, gate=gate)
+        mcmp = _Comparisons(sil, valid, places.a_ranges, places.b_ranges, mirror_cols=True, gate=gate,
+                            stepped=places.stepped)
         computed += mcmp.size
         forks += _place_joins(mcmp, MIRROR, places, heading)
     if tally is not None:
@@ -412,7 +431,7 @@ class Places(NamedTuple):
     b_ranges: list[tuple[int, int]]  # per place joined into, the frames searched around it
     window: int  # the exit window
     start_motifs: dict[int, list[int]]  # per place joined into, the motifs it leads into (FIRST_FRAMES: none)
-    firsts: tuple[int, ...] = ()  # the stretches' first frames joined into, each MORPH_FRAMES frames in
+    stepped: tuple[tuple[int, int], ...] = ()  # the ranges at a stretch's first frames: every morph step gated
 
 
 def stretch_starts(valid: np.ndarray) -> list[int]:
@@ -434,11 +453,17 @@ def join_places(valid: np.ndarray, motifs, ends: list[int], exit_window: int) ->
     Joined into: every start of the occurrences forks join (:func:`join_starts`), searched
     over the ``w`` frames before it and its first frame; and the first frame ``s`` of every
     stretch (:func:`stretch_starts`) that is none of those: the frames before a stretch's first
-    join destination are otherwise reached by nothing. Such a join lands :data:`MORPH_FRAMES`
-    frames in, at ``s + MORPH_FRAMES`` (its pair searched over ``s + MORPH_LEAD`` and the frame
-    after), so that its morph's frame b runs through the stretch's own first frames, ``s`` to
-    ``s + MORPH_LEAD``, instead of being held at the first frame it could land on while frame a
-    runs on; the pruning keeps those frames playable (:func:`~.pruning.prune`'s ``lead``).
+    join destination are otherwise reached by nothing.
+
+    No join lands within :data:`MORPH_FRAMES` frames of its stretch's first frame ``s``: a
+    range joined into starts at ``s + MORPH_LEAD`` at the earliest (two frames from there where
+    that leaves it fewer), and the first frames' own place is ``s + MORPH_LEAD`` and the frame
+    after. A morph into ``dst`` shows frame b from ``dst - MORPH_FRAMES``, so its b stream runs
+    through the stretch's own first frames (the pruning keeps them playable:
+    :func:`~.pruning.prune`'s ``lead``) instead of being held at the first frame it could land
+    on while frame a runs on. Those ranges (``stepped``) are where playback enters a stretch, with
+    no choice of frame b, so every step of their joins' morphs is held to the gate
+    (:meth:`_Comparisons._gate_steps`), not only the join's own pair.
     """
     n = len(valid)
     w = exit_window
@@ -447,18 +472,28 @@ def join_places(valid: np.ndarray, motifs, ends: list[int], exit_window: int) ->
     for e in sorted(set(ends)):
         leave.append(e)
         a_ranges.append((max(0, e - 2), min(n, e)))
+    v = np.asarray(valid, bool)
+    firsts = stretch_starts(v)
+    first_of = np.maximum.accumulate(np.where(v & ~np.concatenate([[False], v[:-1]]), np.arange(n), 0)) \
+        if n else np.zeros(0, np.int64)  # per valid frame, its stretch's first frame
     starts = join_starts(motifs)
     joined = set(starts)
-    b_ranges = [(max(0, s - w), min(n, s + 2)) for s in starts]
+    b_ranges, stepped = [], []
+    for s in starts:
+        lo, hi = max(0, s - w), min(n, s + 2)
+        if 0 <= s < n and v[s] and lo < first_of[s] + MORPH_LEAD:
+            lo = min(n, int(first_of[s]) + MORPH_LEAD)
+            hi = min(n, max(hi, lo + 2))
+            stepped.append((lo, hi))
+        b_ranges.append((lo, hi))
     start_motifs = motifs_by_start(motifs)
-    firsts = []
-    for s in stretch_starts(valid):
+    for s in firsts:
         if s not in joined:
             starts.append(s)
             b_ranges.append((min(n, s + MORPH_LEAD), min(n, s + MORPH_LEAD + 2)))
             start_motifs.setdefault(s, [FIRST_FRAMES])
-            firsts.append(s)
-    return Places(leave, a_ranges, starts, b_ranges, w, start_motifs, tuple(firsts))
+            stepped.append(b_ranges[-1])
+    return Places(leave, a_ranges, starts, b_ranges, w, start_motifs, tuple(stepped))
 
 
 def _place_joins(c: _Comparisons, kind: TransitionKind, places: Places, heading) -> list[Join]:

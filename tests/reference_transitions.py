@@ -73,7 +73,7 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
 
     msil = mirror_silhouettes(sil) if mirror else None
 
-    def pair(a_range, b_range, motif, kind):
+    def pair(a_range, b_range, motif, kind, stepped=False):
         ia = np.arange(*a_range)
         ib = np.arange(*b_range)
         if len(ia) < 2 or len(ib) < 2:
@@ -104,6 +104,16 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
                     if overlap_reference(masks[fa].reshape(mh, mw) > 0,
                                          (mb[:, ::-1] if kind is MIRROR else mb) > 0) < least:
                         xi[r, c] = np.inf
+            if stepped:  # at a stretch's first frames: every step of the morph, (fa - d, fb - d)
+                for r, fa in enumerate(ia):
+                    for c, fb in enumerate(ib):
+                        for d in range(MORPH_LEAD + 1):
+                            if fa - d < 0 or fb - d < 0:
+                                continue
+                            mb = masks[fb - d].reshape(mh, mw)
+                            if overlap_reference(masks[fa - d].reshape(mh, mw) > 0,
+                                                 (mb[:, ::-1] if kind is MIRROR else mb) > 0) < least:
+                                xi[r, c] = np.inf
         pd = None
         if joints is not None:
             xi, pd = with_pose(xi, joints, ia, ib)
@@ -126,26 +136,36 @@ def find_forks_reference(sil, valid, motifs, ends, exit_window, heading=None, jo
     w = exit_window
     # left: each occurrence's and stretch's end over the 2w frames before it, and each stretch's
     # end over its last two frames; joined into: each start over the w frames before it and its
-    # first, and each stretch's first frame s (where no start is) at s + MORPH_LEAD + 1, over
-    # s + MORPH_LEAD and the frame after
+    # first, and each stretch's first frame s (where no start is) over s + MORPH_LEAD and the
+    # frame after; no range joined into starts before its stretch's first frame + MORPH_LEAD (two
+    # frames from there where that leaves fewer), and those that would are gated at every step
     leave = [(e, (max(0, e - 2 * w), min(n, e)))
              for e in sorted({e for mo in motifs for _, e in mo.occurrences} | set(ends))]
     leave += [(e, (max(0, e - 2), min(n, e))) for e in sorted(set(ends))]
-    into = [(s, (max(0, s - w), min(n, s + 2))) for s in join_starts(motifs)]
+    into = []
+    for s in join_starts(motifs):
+        first = s
+        while first > 0 and valid[first - 1]:
+            first -= 1
+        lo, hi = max(0, s - w), min(n, s + 2)
+        if valid[s] and lo < first + MORPH_LEAD:
+            into.append((s, (min(n, first + MORPH_LEAD), min(n, max(hi, first + MORPH_LEAD + 2))), True))
+        else:
+            into.append((s, (lo, hi), False))
     start_motifs = motifs_by_start(motifs)
     firsts = [i for i in range(n) if valid[i] and (i == 0 or not valid[i - 1])]
     for s in firsts:
         if s not in join_starts(motifs):
-            into.append((s, (min(n, s + MORPH_LEAD), min(n, s + MORPH_LEAD + 2))))
+            into.append((s, (min(n, s + MORPH_LEAD), min(n, s + MORPH_LEAD + 2)), True))
             start_motifs.setdefault(s, [FIRST_FRAMES])
 
     def joins(kind) -> list[Join]:
         found = []
         for e, a_range in leave:
-            for s, b_range in into:
+            for s, b_range, stepped in into:
                 if kind is EXIT and s - w <= e <= s + w:
                     continue
-                fk = pair(a_range, b_range, -1, kind)
+                fk = pair(a_range, b_range, -1, kind, stepped and gate is not None)
                 if fk and (kind is MIRROR or fk.src + 1 != fk.dst):
                     found.append(Candidate(fk, s))
         return prune_exits(found, start_motifs, MIRRORS_PER_MOTIF if kind is MIRROR else EXITS_PER_MOTIF)

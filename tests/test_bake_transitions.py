@@ -476,6 +476,26 @@ def test_the_footages_first_and_last_frames_are_joined_so_that_playback_keeps_th
     assert graph.segments == [(0, n - 1)] and not graph.unreachable
 
 
+def test_no_join_lands_within_a_morph_of_its_stretchs_first_frame():
+    """An occurrence that starts a frame after a gap without a person: the range joined into is
+    moved to start ``MORPH_LEAD`` frames into the stretch, so that every join into it lands at
+    least ``MORPH_FRAMES`` frames in (its morph's frame b runs from the stretch's first frame)."""
+    from peopletex.bake.join_flow import MORPH_FRAMES
+
+    rng = np.random.default_rng(8)
+    n = 120
+    sil = rng.random((n, 16)).astype(np.float32)
+    sil[61:81] = 0.99 * sil[10:30] + 0.01 * rng.random((20, 16)).astype(np.float32)
+    valid = np.ones(n, bool)
+    valid[60] = False  # the second stretch starts at 61, its occurrence at 62
+    motifs = [FoundMotif(0, 18, 0, [(12, 30), (62, 80)])]
+    forks = find_forks(sil, valid, motifs, ends=[60, n], exit_window=6)
+    into = [f for f in forks if 61 <= f.dst < 70]
+    assert into and all(f.dst >= 61 + MORPH_FRAMES for f in into)
+    ref = find_forks_reference(sil, valid, motifs, ends=[60, n], exit_window=6)
+    assert [f._replace(cost=0.0) for f in forks] == [f._replace(cost=0.0) for f in ref]
+
+
 def test_a_join_is_chosen_where_the_frames_its_morph_blends_are_alike_too():
     """Two pairs of one block match as well as each other; before one of them the footage's frames
     differ, before the other they repeat: the join is made where the morph's earlier steps

@@ -148,3 +148,29 @@ def test_a_join_into_the_footages_first_frames_lands_past_them_and_is_gated_on_i
         assert bool(from_tail) == (tail == "upright"), (tail, into_first)
         ref = find_forks_reference(sil, valid, motifs, gate=(masks, 0.6), **kw)
         assert [f[:2] + f[3:] for f in gated] == [f[:2] + f[3:] for f in ref]
+
+
+def test_a_join_into_the_footages_first_frames_holds_every_step_of_its_morph_to_the_gate():
+    """A join into a stretch's first frames has no choice of frame b, and its morph blends
+    ``(src - d, dst - 1 - d)`` down to the stretch's first frame: its source is refused where a
+    frame of the morph's earlier steps is unlike (here: bent double just before the occurrence's
+    end), and taken where all are alike."""
+    from peopletex.bake.join_flow import MORPH_FRAMES
+    from peopletex.bake.transitions import MORPH_LEAD
+
+    kinds = ["upright"] * 40 + ["bent"] * 20 + ["upright"] * 40
+    rng = np.random.default_rng(4)
+    imgs, feats, sil, masks, fx, fy = _masks_of(kinds)
+    sil = np.clip(sil + rng.normal(0, 0.02, sil.shape).astype(np.float32), 0, 1)
+    valid = np.ones(len(sil), bool)
+    motifs = [FoundMotif(0, 20, 10, [(43, 63), (75, 95)])]
+    kw = dict(ends=[len(sil)], exit_window=5, mirror=True)
+    gated = find_forks(sil, valid, motifs, gate=(masks, 0.6), **kw)
+    into_first = [f for f in gated if f.dst == MORPH_FRAMES]
+    assert into_first  # from the clip's last frames, all upright
+    bent = lambda f: 40 <= f < 60  # noqa: E731
+    assert not any(bent(f.src - d) for f in into_first for d in range(MORPH_LEAD + 1))
+    # the occurrence's end (63) has upright pairs at 60 and 61 whose earlier steps are bent
+    assert not any(59 <= f.src <= 62 for f in into_first)
+    ref = find_forks_reference(sil, valid, motifs, gate=(masks, 0.6), **kw)
+    assert [f[:2] + f[3:] for f in gated] == [f[:2] + f[3:] for f in ref]

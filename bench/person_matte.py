@@ -23,8 +23,11 @@ Prints these tables (figures for docs/baking.md):
    the legs whose midpoint is kept as person, and the IoU on the legs and
    feet with the hand-drawn masks of tests/data/feet/, for the whole-body
    pass alone, with the pocket cut, and with the closer look at the legs too
-   (on every frame, and scheduled: the default) (7b: the same on generated
-   footage against its true matte).
+   (on every frame, and scheduled: the default); beside each row, the same
+   judged by the drawings on the drawn frames (the heel and toe points on the
+   drawn foot, the drawn feet's pixels, the inside of the drawn background
+   between parts), so the landmark judge's own errors show (7b: the same on
+   generated footage against its true matte).
 8. **Speed at 640x360** of the matte with and without them.
 
 Usage: python bench/person_matte.py [--quick]
@@ -408,6 +411,73 @@ def _feet_figures(alphas, poses, heights, truths):
             points, len(ious), drawn_bg, drawn_bg_kept, drawn_mids)
 
 
+FEET_BAND = 0.15  # the drawn feet: the drawing's pixels within this share of the height above its lowest row
+
+
+def drawn_feet(truth: np.ndarray, top: int, height: float) -> np.ndarray:
+    """The feet of a hand drawing (bool over the frame): its pixels on and below ``top`` and within
+    FEET_BAND of the person's ``height`` above its lowest row."""
+    rows = np.flatnonzero(truth.any(axis=1))
+    feet = truth.copy()
+    if rows.size:
+        feet[: max(top, rows[-1] + 1 - int(round(FEET_BAND * height)))] = False
+    return feet
+
+
+def drawn_gaps(truth: np.ndarray, top: int) -> np.ndarray:
+    """The background between parts of a hand drawing (bool over the frame): its background pixels on
+    and below ``top`` with the drawn person somewhere on their left and on their right in the row (the
+    floor between the legs, the wall between a hand and a thigh)."""
+    t = truth.copy()
+    t[:top] = False
+    left = np.logical_or.accumulate(t, axis=1)
+    return left & np.logical_or.accumulate(t[:, ::-1], axis=1)[:, ::-1] & ~t
+
+
+GAP_KEPT = 0.25  # a drawn gap is kept where the matte holds more than this share of its inside
+
+
+def _drawn_judge(alphas, poses, heights, truths):
+    """Table 7 judged by the drawings (the truth) instead of BlazePose, on the drawn frames: (heel and
+    toe points on the drawn foot (within NEAR_PX of the drawing), of them in the matte, points off the
+    drawn foot, the share of the drawn feet's pixels in the matte, the share of the inside of the drawn
+    background between parts (more than NEAR_PX from the drawing) the matte keeps, the frames with
+    such a gap of at least (APART / 4 * height) squared pixels, those of them over GAP_KEPT kept,
+    frames judged)."""
+    disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * NEAR_PX + 1, 2 * NEAR_PX + 1))
+    on = on_in = off = 0
+    feet = feet_in = gap = gap_kept = 0
+    gap_frames = gaps_kept = frames = 0
+    for i, (top, truth) in sorted(truths.items()):
+        a = alphas.get(i)
+        if a is None or i not in heights:
+            continue
+        frames += 1
+        m = a > 127
+        drawn = cv2.dilate(truth.view(np.uint8), disc).astype(bool)
+        if i in poses:
+            h, w = m.shape
+            near = cv2.dilate(m.view(np.uint8), disc).astype(bool)
+            for k in range(29, 33):
+                x, y, v = poses[i][k]
+                if np.isfinite(x) and v > 0.5 and 0 <= x < w and top <= y < h:
+                    if drawn[int(y), int(x)]:
+                        on += 1
+                        on_in += near[int(y), int(x)]
+                    else:
+                        off += 1
+        f = drawn_feet(truth, top, heights[i])
+        feet += np.count_nonzero(f)
+        feet_in += np.count_nonzero(f & m)
+        g = drawn_gaps(truth, top) & ~drawn
+        n, k = np.count_nonzero(g), np.count_nonzero(g & m)
+        gap, gap_kept = gap + n, gap_kept + k
+        if n >= (APART / 4 * heights[i]) ** 2:
+            gap_frames += 1
+            gaps_kept += k > GAP_KEPT * n
+    return on, on_in, off, feet_in / max(1, feet), gap_kept / max(1, gap), gap_frames, gaps_kept, frames
+
+
 def _baked_alphas(footage, keep, **kw) -> tuple[dict, dict, float]:
     """The default clean-up's alpha (and its box) with a PersonScorer of ``kw`` on the frames
     ``keep``, streamed over every frame up to the last kept one, as a bake does (the closer look's
@@ -473,6 +543,13 @@ def feet_table(quick: bool, rows: str | None = None) -> None:
             print(f"  {name + (' roi' if roi else ''):30s} {label:48s} {hit:11.1%} {kept:9.1%} {gaps:5d} "
                   f"{hand:9.3f} {points:7d} {drawn:6d} {looked:7.0%} {f'{bg_kept}/{bg} of {mids}':>16s}",
                   flush=True)
+            on, on_in, off, feet_in, gap_kept, gap_frames, gaps_kept, judged = _drawn_judge(alphas, poses, heights,
+                                                                                       truths)
+            if judged:
+                print(f"  {'':30s}   judged by the drawings ({judged} frames): heel/toe on the drawn foot in the "
+                      f"matte {on_in / max(1, on):.1%} ({on_in}/{on}; {off} points off it), drawn feet in the "
+                      f"matte {feet_in:.1%}, inside of the drawn gaps kept {gap_kept:.1%}, gaps kept "
+                      f"{gaps_kept}/{gap_frames} frames", flush=True)
 
 
 def feet_generated_table(quick: bool, rows: str | None = None) -> None:

@@ -91,12 +91,14 @@ class ViewTable:
 
     By code, :attr:`arrays` holds ``frame_a``, ``frame_b``, ``t``, ``mirrored``, ``mirror_b`` and
     ``morph`` (an in-between morph; end weights are their end frames), ``raw_a`` and ``raw_b``
-    (the frames the view names) and ``frozen`` (a morph whose lines cannot change: a read-only
-    array); :attr:`lines` each morph's lines.
+    (the frames the view names), ``low`` and ``high`` (the least and the greatest of them, for the
+    check that they are in the asset) and ``frozen`` (a morph whose lines cannot change: a
+    read-only array); :attr:`lines` each morph's lines. A few new views are read in plain Python
+    (:func:`read_few_views`), more a column at a time (:func:`read_views`).
     """
 
     _TYPES = {"frame_a": np.int64, "frame_b": np.int64, "t": np.float64, "mirrored": bool, "mirror_b": bool,
-              "morph": bool, "raw_a": np.int64, "raw_b": np.int64, "frozen": bool}
+              "morph": bool, "raw_a": np.int64, "raw_b": np.int64, "frozen": bool, "low": np.int64, "high": np.int64}
 
     def __init__(self, limit: int = MAX_VIEWS):
         self.limit = int(limit)
@@ -121,35 +123,36 @@ class ViewTable:
         index of its first item); None where most of them are new (views made afresh each
         frame, which adding would cost more than reading them), but in one such call of
         :data:`FRESH_ADDED`, which adds them."""
-        ids = list(map(id, views))
-        got = np.fromiter(map(self._code.get, ids, repeat(-1)), np.int64, count=len(ids))
+        n = len(views)
+        got = np.fromiter(map(self._code.get, map(id, views), repeat(-1)), np.int64, count=n)
         missing = np.flatnonzero(got < 0)
         self.seen = len(self._views)
         if len(missing):
-            fresh = 4 * len(missing) > 3 * len(ids)
+            fresh = 4 * len(missing) > 3 * n
             if fresh:  # mostly views made afresh for this call
                 self._fresh += 1
                 if (self._fresh - 1) % FRESH_ADDED:
                     return None  # read without the table (one such call in FRESH_ADDED adds them)
             where = missing.tolist()
-            new = {ids[i]: views[i] for i in where}  # (a view twice in the list: once)
+            new = {id(views[i]): views[i] for i in where}  # (a view twice in the list: once)
             if len(self._views) + len(new) > self.limit:
                 self._clear()
                 self.generation += 1
                 self.seen = 0
-                new = dict(zip(ids, views))
+                new = dict(zip(map(id, views), views))
                 where = None
             self._add(list(new.values()), views)
             if not fresh:  # new among views drawn before: a sprite's next step, which recurs
                 self.seen = len(self._views)
             code = self._code
             if where is None:  # a new generation: every view's code is new
-                return np.fromiter(map(code.__getitem__, ids), np.int64, count=len(ids))
-            got[missing] = [code[ids[i]] for i in where]
+                return np.fromiter(map(code.__getitem__, map(id, views)), np.int64, count=n)
+            got[missing] = [code[id(views[i])] for i in where]
         return got
 
     def _add(self, new: list, views) -> None:
-        col, lines = read_views(new, views)
+        read = read_few_views(new) if len(new) <= FEW_VIEWS else None
+        col, lines = read if read is not None else read_views(new, views)
         k = len(new)
         start = len(self._views)
         self._code.update(zip(map(id, new), range(start, start + k)))
@@ -164,9 +167,52 @@ class ViewTable:
                 grown = np.zeros(cap, arr.dtype)
                 grown[:start] = arr[:start]
                 self._store[name] = grown
-        for name, arr in self._store.items():
-            arr[start:end] = col[name]
-        self.arrays = {name: arr[:end] for name, arr in self._store.items()}
+        store = self._store
+        for name in _COLUMNS:
+            store[name][start:end] = col[name]
+        raw_a, raw_b = store["raw_a"][start:end], store["raw_b"][start:end]
+        np.minimum(raw_a, raw_b, out=store["low"][start:end])  # (the frames the view names, for the check)
+        np.maximum(raw_a, raw_b, out=store["high"][start:end])
+        self.arrays = {name: arr[:end] for name, arr in store.items()}
+
+
+#: New views a :class:`ViewTable` reads in plain Python (:func:`read_few_views`); more are read a
+#: column at a time in numpy (:func:`read_views`), whose cost is numpy's per call at a few.
+FEW_VIEWS = 32
+
+_COLUMNS = ("frame_a", "frame_b", "t", "mirrored", "mirror_b", "morph", "raw_a", "raw_b", "frozen")
+
+
+def read_few_views(new: list) -> tuple[dict, list] | None:
+    """:func:`read_views` for a few views in plain Python: the same columns (as lists) and lines;
+    None where a view's values are not plainly typed (an int frame, a float weight in [0, 1], bool
+    flags), which :func:`read_views` then reads, or refuses."""
+    rows = []
+    lines: list = []
+    for v in new:
+        c = v.__class__
+        if c is FrameView:
+            f, m = v.frame, v.mirrored
+            if f.__class__ is not int or m.__class__ is not bool:
+                return None
+            rows.append((f, f, 0.0, m, False, False, f, f, True))
+            lines.append(None)
+        elif c is MorphView:
+            a, b, t, m, mb = v.frame_a, v.frame_b, v.t, v.mirrored, v.mirror_b
+            if (a.__class__ is not int or b.__class__ is not int or t.__class__ is not float
+                    or m.__class__ is not bool or mb.__class__ is not bool or not 0.0 <= t <= 1.0):
+                return None
+            frozen = _read_only(v.lines)
+            if t <= 0.0:  # (_end_weights: a morph at an end weight is its end frame)
+                rows.append((a, a, 0.0, m, False, False, a, b, frozen))
+            elif t >= 1.0:
+                rows.append((b, b, 0.0, m ^ mb, False, False, a, b, frozen))
+            else:
+                rows.append((a, b, t, m, mb, True, a, b, frozen))
+            lines.append(v.lines)
+        else:
+            return None
+    return dict(zip(_COLUMNS, map(list, zip(*rows)))), lines
 
 
 def read_views(new: list, views) -> tuple[dict, list]:
@@ -270,9 +316,162 @@ def _numbers(values, name: str, items) -> np.ndarray:
     return arr
 
 
+class Carried(NamedTuple):
+    """What :func:`item_columns` takes from a list of N items before it looks their views up: made
+    once by whoever made the items (``Sprite.draw_items``) and carried by a :class:`DrawList`."""
+
+    views: list          #: each item's view
+    x: np.ndarray        #: (N,) float64, checked finite
+    y: np.ndarray
+    scale: np.ndarray    #: (N,) float64, checked finite and > 0
+    flip: np.ndarray     #: (N,) bool
+    assets: list         #: the distinct assets, first seen first
+    asset: np.ndarray    #: (N,) index into ``assets``
+
+
+class DrawList(list):
+    """A list of :class:`DrawItem` that carries the columns :func:`item_columns` would take apart
+    from it (:class:`Carried`), so ``Renderer.draw`` reads them instead of the items.
+
+    ``Sprite.draw_items`` makes one. It is a list like any other: every method that changes it
+    drops the carried columns, and a list that no longer holds the items they were made for (or
+    equal ones: changed by ``list``'s own methods called on it) is read item by item as a plain
+    list is."""
+
+    __slots__ = ("_carried", "_held")
+
+    def __init__(self, items=(), carried: Carried | None = None):
+        super().__init__(items)
+        if carried is not None and len(carried.views) != len(self):
+            raise ValueError(f"columns of {len(carried.views)} items carried by a list of {len(self)}")
+        self._carried = carried
+        self._held = self.copy() if carried is not None else None
+
+    def carried(self) -> Carried | None:
+        """The carried columns where the list still holds the items they were made for (or equal
+        ones), else None."""
+        c = self._carried
+        if c is None:
+            return None
+        try:
+            same = self._held == self  # (item by item, each the same object at once)
+        except (TypeError, ValueError):  # an item whose fields do not compare as numbers do
+            same = False
+        if not same:
+            self._carried = self._held = None
+            return None
+        return c
+
+    def _drop(self) -> None:
+        self._carried = self._held = None
+
+    def __setitem__(self, index, value):
+        self._drop()
+        super().__setitem__(index, value)
+
+    def __delitem__(self, index):
+        self._drop()
+        super().__delitem__(index)
+
+    def __iadd__(self, other):
+        self._drop()
+        return super().__iadd__(other)
+
+    def __imul__(self, n):
+        self._drop()
+        return super().__imul__(n)
+
+    def append(self, item):
+        self._drop()
+        super().append(item)
+
+    def extend(self, items):
+        self._drop()
+        super().extend(items)
+
+    def insert(self, index, item):
+        self._drop()
+        super().insert(index, item)
+
+    def pop(self, index=-1):
+        self._drop()
+        return super().pop(index)
+
+    def remove(self, item):
+        self._drop()
+        super().remove(item)
+
+    def clear(self):
+        self._drop()
+        super().clear()
+
+    def sort(self, *, key=None, reverse=False):
+        self._drop()
+        super().sort(key=key, reverse=reverse)
+
+    def reverse(self):
+        self._drop()
+        super().reverse()
+
+
+def carry(assets_col: list, views: list, xs, ys, scale, flip) -> Carried | None:
+    """The :class:`Carried` columns of the N items ``DrawItem(assets_col[i], views[i], xs[i], ys[i],
+    scale, flip)`` (``scale``, ``flip``: one value for all, or a sequence of one each), the values
+    :func:`item_columns` would make from those items; None where any value is not a plain finite
+    number (or a scale not > 0, or a flag not a plain bool): the items are then read one by one,
+    and a bad one refused, at the draw."""
+    n = len(views)
+    x, y = _plain_numbers(xs, n), _plain_numbers(ys, n)
+    if hasattr(scale, "__len__"):
+        sc = _plain_numbers(scale, n)
+    elif scale.__class__ in _NUMBER_TYPES and scale.__class__ is not bool and math.isfinite(scale):
+        sc = np.full(n, float(scale))
+    else:
+        sc = None
+    if x is None or y is None or sc is None or not (sc > 0).all():
+        return None
+    if hasattr(flip, "__len__"):
+        if len(flip) != n:
+            return None
+        try:  # bools (or 0 and 1) as their bytes, for less than numpy's reading of each
+            raw = bytes(flip)
+        except (TypeError, ValueError):
+            raw = None
+        fl = np.frombuffer(raw, np.uint8) if raw is not None and len(raw) == n else None
+        if fl is None or (n and fl.max() > 1):  # others: as item_columns reads them
+            fl = _flags(flip)
+        else:
+            fl = fl.view(bool)
+    elif flip.__class__ in (bool, np.bool_):
+        fl = np.full(n, bool(flip))
+    else:
+        return None
+    assets, asset = _asset_codes(assets_col) if n else ([], np.zeros(0, np.int64))
+    return Carried(views, x, y, sc, fl, assets, asset)
+
+
+def _plain_numbers(values, n: int) -> np.ndarray | None:
+    """``values`` as :func:`_numbers` makes them (float64, a copy), or None where they are not n
+    plain finite numbers."""
+    if not hasattr(values, "__len__") or len(values) != n:
+        return None
+    try:
+        arr = np.array(values)
+    except (TypeError, ValueError, OverflowError):
+        return None
+    if arr.dtype.kind not in "fiub" or arr.shape != (n,):
+        return None
+    arr = arr.astype(np.float64, copy=False)
+    return arr if np.isfinite(arr).all() else None
+
+
 def item_columns(items, views: ViewTable | None = None) -> Columns:
     """Check ``items`` and make their columns (see :class:`Columns`); ``views``: the table of views
-    seen before (a fresh one by default)."""
+    seen before (a fresh one by default). A :class:`DrawList` that still holds the items its
+    columns were made for hands them over instead (:func:`carry`, the same values)."""
+    carried = items.carried() if items.__class__ is DrawList else None
+    if carried is not None:
+        return _columns(carried, views)
     items = items if isinstance(items, list) else list(items)
     if set(map(type, items)) - {DrawItem}:
         items = [_slow_item(it, i) for i, it in enumerate(items)]
@@ -294,13 +493,37 @@ def item_columns(items, views: ViewTable | None = None) -> Columns:
         raise RenderError(f"draw item {i}: scale must be > 0, got {scales[i]!r}")
     flip = _flags(flips)
     assets, asset = _asset_codes(assets_col)
+    return _view_columns(assets, asset, x, y, scale, flip, view_col, table, code,
+                         (v, view_lines) if table is None else None)
+
+
+def _columns(c: Carried, views: ViewTable | None) -> Columns:
+    """The columns of carried items: their views looked up (or read), their frames checked."""
+    table = ViewTable() if views is None else views
+    if not c.views:
+        empty_i, empty_f, empty_b = np.zeros(0, np.int64), np.zeros(0), np.zeros(0, bool)
+        return Columns([], empty_i, empty_f, empty_f, empty_f, empty_b, empty_b, empty_i, empty_i, empty_f,
+                       empty_b, empty_b, [], empty_i, table)
+    code = table.codes(c.views)
+    read = None
+    if code is None:  # views made afresh: read as they are, not kept
+        read = read_views(list(c.views), c.views)
+        table = None
+    return _view_columns(c.assets, c.asset, c.x, c.y, c.scale, c.flip, c.views, table, code, read)
+
+
+def _view_columns(assets, asset, x, y, scale, flip, view_col, table, code, read) -> Columns:
+    """The columns, with each item's view values: by code from ``table``, or from ``read`` (the
+    views read without a table: :func:`read_views`)."""
     if table is None:
+        v, view_lines = read
         _check_frames(assets, asset, v["raw_a"], v["raw_b"], view_col)
         lines = [view_lines[i] for i in np.flatnonzero(v["morph"]).tolist()]
         return Columns(assets, asset, x, y, scale, flip, v["morph"], v["frame_a"], v["frame_b"], v["t"],
                        v["mirrored"], v["mirror_b"], lines)
     v = table.arrays
-    _check_frames(assets, asset, v["raw_a"][code], v["raw_b"][code], view_col)
+    if len(assets) > 1 or v["low"].take(code).min() < 0 or v["high"].take(code).max() >= len(assets[0].placements):
+        _check_frames(assets, asset, v["raw_a"][code], v["raw_b"][code], view_col)
     morph = v["morph"][code]
     lines = [table.lines[c] for c in code[morph].tolist()] if morph.any() else []
     return Columns(assets, asset, x, y, scale, flip, morph, v["frame_a"][code], v["frame_b"][code], v["t"][code],

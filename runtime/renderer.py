@@ -50,7 +50,8 @@ from .texture_cache import DEFAULT_SLOTS, CacheStats, TextureCache
 from .draw_batch import Columns, DrawItem, ViewTable, item_columns
 from .morph_cache import PAIR_FLOATS, LineStore, MorphTemplates, StoreFull
 from .morph_flows_gpu import FlowTextures, flow_support
-from .morph_geometry import MAX_MORPH_LINES, PAIR_VEC4, morph_setup, stack_lines
+from .morph_batch import morph_setup
+from .morph_geometry import MAX_MORPH_LINES, PAIR_VEC4, stack_lines
 from .views import FrameView, MorphView  # noqa: F401  (the views a DrawItem holds)
 
 #: A morph quad covers both frames' crops plus this fraction of their size on each side.

@@ -431,3 +431,128 @@ def test_views_made_afresh_every_frame_draw_as_a_fresh_renderer_draws_them(gl, a
                 fresh.draw(items, background=(0.2, 0.2, 0.2, 1.0))
                 np.testing.assert_array_equal(got, fresh.read_rgba(premultiplied=True), err_msg=f"frame {frame}")
         assert len(r._views) == 2 * 30  # added in the first and the (FRESH_ADDED + 1)-th draw only
+
+
+def test_the_batched_morph_setup_is_the_plain_one_to_the_bit():
+    # morph_batch.morph_setup (every corner and frame at once) against morph_geometry.morph_setup
+    # (a call per corner and frame): the same operations, so the same bits, on morphs with points
+    # among their lines, no lines, frames without a crop and margins of their own.
+    from peopletex.runtime import morph_batch, morph_geometry
+    from peopletex.runtime.morph_geometry import stack_lines
+
+    rng = np.random.default_rng(23)
+    for m, margin, p in ((1, 0.25, 0.5), (9, 0.0, 1.0), (70, 0.5, 0.0), (4, 0.25, 0.5)):
+        lines = []
+        for k in range(m):
+            n = int(rng.integers(0, 9))
+            ln = rng.uniform(-40, 90, (n, 8))
+            if n and k % 3 == 1:
+                ln[0, 2:4] = ln[0, 0:2]  # a point in frame a: left out
+            if n > 1 and k % 4 == 2:
+                ln[1, 4:8] = ln[1, [2, 3, 0, 1]] + (1.5, -1.0, 1.5, -1.0)  # its blend at t = 0.5 is a point
+            lines.append(ln.astype(np.float32))
+        feet_a, feet_b = rng.uniform(-5, 60, (m, 2)), rng.uniform(-5, 60, (m, 2))
+        t = np.where(np.arange(m) % 4 == 2, 0.5, rng.uniform(0.02, 0.98, m))
+        box_a = np.concatenate([rng.uniform(-30, -3, (m, 2)), rng.uniform(2, 40, (m, 2))], axis=1)
+        box_b = np.concatenate([rng.uniform(-30, -3, (m, 2)), rng.uniform(2, 40, (m, 2))], axis=1)
+        if m > 2:
+            box_a[1] = np.nan  # frame a without a crop
+            box_b[2] = np.nan
+        texel = rng.choice([1.0, 2.0, 8.0], m)
+        rows, owner = stack_lines(lines, np.zeros(m, int), np.ones(m, int))
+        want = morph_geometry.morph_setup(rows, owner, feet_a, feet_b, t, box_a, box_b, texel, margin, p)
+        got = morph_batch.morph_setup(rows, owner, feet_a, feet_b, t, box_a, box_b, texel, margin, p)
+        assert got.count.sum() < len(rows) or m == 1  # some pairs left out
+        for name, g, w in zip(want._fields, got, want):
+            assert g.dtype == w.dtype and g.shape == w.shape and g.tobytes() == w.tobytes(), name
+
+
+def test_few_new_views_read_in_plain_python_as_numpy_reads_them():
+    from peopletex.runtime.draw_batch import read_few_views, read_views
+
+    ro = np.arange(16, dtype=np.float32).reshape(2, 8)
+    ro.flags.writeable = False
+    rw = np.zeros((3, 8), np.float32)
+    views = [FrameView(3), FrameView(0, True), MorphView(1, 2, 0.25, ro), MorphView(1, 2, 0.0, ro, True, True),
+             MorphView(4, 5, 1.0, rw, True, True), MorphView(4, 5, 1.0, ro, False, True),
+             MorphView(0, 3, 0.75, rw, False, True), MorphView(2, 2, 0.5, [[0.0] * 8], True, False)]
+    got, got_lines = read_few_views(views)
+    want, want_lines = read_views(views, views)
+    assert set(got) == set(want)
+    for name in want:
+        np.testing.assert_array_equal(np.array(got[name], want[name].dtype), want[name], err_msg=name)
+    assert all(a is b for a, b in zip(got_lines, want_lines)) and len(got_lines) == len(views)
+    # other types of values: left to numpy (which reads or refuses them)
+    for odd in (FrameView(np.int64(2)), FrameView(2, np.bool_(True)), MorphView(1, 2, np.float64(0.5), ro),
+                MorphView(1, 2, 1.5, ro), MorphView(1, 2, float("nan"), ro), "a view"):
+        assert read_few_views(views[:2] + [odd]) is None
+
+
+def _listed(items):
+    """A DrawList of ``items``, their columns carried."""
+    from peopletex.runtime.draw_batch import DrawList, carry
+
+    columns = list(zip(*items))
+    dl = DrawList(items, carry(list(columns[0]), list(columns[1]), columns[2], columns[3], columns[4], columns[5]))
+    assert dl.carried() is not None
+    return dl
+
+
+def test_a_draw_lists_carried_columns_are_the_ones_its_items_make(gl, asset):
+    from peopletex.runtime.draw_batch import DrawList, ViewTable, carry, item_columns
+
+    items = read_only(overlapping_scene(asset, 40, 13, morph_share=0.4))
+    got, want = item_columns(_listed(items), ViewTable()), item_columns(list(items), ViewTable())
+    for name in ("x", "y", "scale", "flip", "asset", "morph", "frame_a", "frame_b", "t", "mirrored", "mirror_b",
+                 "view"):
+        g, w = getattr(got, name), getattr(want, name)
+        assert g.dtype == w.dtype and g.tobytes() == w.tobytes(), name
+    assert got.assets == want.assets and all(a is b for a, b in zip(got.lines, want.lines))
+    # one scale and flip for all, as Sprite.draw_items takes them
+    views = [it.view for it in items]
+    one = carry([asset] * 40, views, [1.0] * 40, [2.0] * 40, 0.5, True)
+    assert one.scale.tolist() == [0.5] * 40 and one.flip.all()
+    # values a draw refuses (or reads one by one) are not carried
+    for xs, scale, flip in (([float("nan")] + [1.0] * 39, 1.0, False), ([1.0] * 40, 0.0, False),
+                            (["1"] * 40, 1.0, False), ([1.0] * 40, 1.0, 1), ([1.0] * 40, [1.0] * 39, False),
+                            ([1.0] * 40, 1.0, [True] * 39), (iter([1.0] * 40), 1.0, False)):
+        assert carry([asset] * 40, views, xs, [1.0] * 40, scale, flip) is None
+    # flags of other types: read as item_columns reads them
+    for flip in ([0, 1] * 20, np.array([0, 1] * 20), np.array([0, 3] * 20, np.uint8), [0.0, 2.5] * 20, ["", "x"] * 20):
+        flags = carry([asset] * 40, views, [1.0] * 40, [1.0] * 40, 1.0, flip).flip
+        assert flags.dtype == bool and flags.tolist() == [False, True] * 20, flip
+    assert DrawList(items).carried() is None
+
+
+def test_a_draw_list_draws_from_its_columns_until_it_changes(gl, asset):
+    # An unchanged DrawList draws from its carried columns (here made for other places, to show it);
+    # once changed, by any of its methods or by list's own, it draws its items as a plain list does.
+    from peopletex.runtime.draw_batch import DrawList, carry
+
+    items = read_only(overlapping_scene(asset, 40, 14, morph_share=0.4))
+    extra = items[7]._replace(x=items[7].x + 3.0)
+    moved = [it._replace(x=it.x + 5.0) for it in items]
+    bg = (0.2, 0.2, 0.2, 1.0)
+    with Renderer(gl, SIZE) as r, Renderer(gl, SIZE) as plain:
+        c = _listed(moved).carried()
+        r.draw(DrawList(items, c), background=bg)  # the items' columns say: moved
+        plain.draw(moved, background=bg)
+        np.testing.assert_array_equal(r.read_rgba(premultiplied=True), plain.read_rgba(premultiplied=True))
+        changes = {
+            "append": lambda dl: dl.append(extra), "setitem": lambda dl: dl.__setitem__(3, extra),
+            "slice": lambda dl: dl.__setitem__(slice(0, 2), [extra]), "delitem": lambda dl: dl.__delitem__(5),
+            "iadd": lambda dl: dl.__iadd__([extra]), "imul": lambda dl: dl.__imul__(2),
+            "extend": lambda dl: dl.extend([extra, extra]), "insert": lambda dl: dl.insert(0, extra),
+            "pop": lambda dl: dl.pop(), "remove": lambda dl: dl.remove(dl[9]), "clear": lambda dl: dl.clear(),
+            "sort": lambda dl: dl.sort(key=lambda it: it.y), "reverse": lambda dl: dl.reverse(),
+            "list.__setitem__": lambda dl: list.__setitem__(dl, 3, extra),
+            "list.append": lambda dl: list.append(dl, extra), "list.reverse": lambda dl: list.reverse(dl),
+        }
+        for name, change in changes.items():
+            dl = DrawList(items, c)
+            change(dl)
+            assert dl.carried() is None, name
+            r.draw(dl, background=bg)
+            plain.draw(list(dl), background=bg)
+            np.testing.assert_array_equal(r.read_rgba(premultiplied=True), plain.read_rgba(premultiplied=True),
+                                          err_msg=name)

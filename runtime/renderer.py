@@ -615,10 +615,12 @@ class Renderer:
             caches[kk] = self.cache(cols.assets[a], lv)
         runs = []
         whole: dict[int, np.ndarray] = {}  # cache key -> the distinct frames of all its items, when they fit
-        pairs = np.stack([frame_a, frame_b], axis=1)
+        pairs = np.empty((k, 2), np.int64)  # each item's frames a and b, and which of them it shows
+        pairs[:, 0], pairs[:, 1] = frame_a, frame_b
+        shown = np.empty((k, 2), bool)
+        shown[:, 0], shown[:, 1] = live_a, live_b
         for kk, cache in caches.items():
-            mine = (key == kk) if len(caches) > 1 else np.ones(k, bool)
-            asked = pairs[np.stack([mine & live_a, mine & live_b], axis=1)]  # in item order, a before b
+            asked = pairs[shown & (key == kk)[:, None] if len(caches) > 1 else shown]  # in item order, a before b
             frames = cache.distinct_frames(asked)
             if np.count_nonzero(~cache._empty[frames]) <= cache.capacity:
                 whole[kk] = frames
@@ -646,7 +648,7 @@ class Renderer:
         before = {kk: _copy_stats(c.stats) for kk, c in plan.caches.items()}
         layers_lut: dict[int, np.ndarray] = {}
         for kk, frames in plan.whole.items():  # every frame of a cache that holds them all, uploaded first
-            layers_lut[kk] = plan.caches[kk].prepare_slots(frames).copy()
+            layers_lut[kk] = plan.caches[kk].prepare_slots(frames, distinct=True).copy()
         lines_tex = self._upload_lines()
         lines_tex.use(1)
         ready: set[int] = set()

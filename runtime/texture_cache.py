@@ -255,11 +255,12 @@ class TextureCache:
         first.sort()
         return arr[first]
 
-    def prepare_slots(self, frames) -> np.ndarray:
+    def prepare_slots(self, frames, distinct: bool = False) -> np.ndarray:
         """:meth:`prepare` without the dict: returns the cache's frame -> slot table over all the
         asset's frames, right for every non-empty frame asked for (read it before the next
-        prepare). ``frames`` as for :meth:`prepare` (an integer array is fastest)."""
-        wanted = self.distinct_frames(frames)
+        prepare). ``frames`` as for :meth:`prepare` (an integer array is fastest); ``distinct``:
+        they are an int64 array that :meth:`distinct_frames` returned (checked, each once)."""
+        wanted = frames if distinct else self.distinct_frames(frames)
         live = wanted[~self._empty[wanted]]
         if len(live) > self.capacity:
             raise RenderError(

@@ -41,7 +41,7 @@ from .phase import CROSS, ONE
 from .rng import MASK64
 from .sprite_settings import SETTING_NAMES, SpriteSettings, check_int, describe, end_window_frames, is_int
 from .sprite_snapshot import STATE_FORMAT, STATE_VERSION, CheckedSnapshot
-from .draw_batch import DrawItem
+from .draw_batch import DrawItem, DrawList, carry
 from .views import FrameView, MorphView
 
 __all__ = ["Sprite", "SpriteSettings", "SpriteError", "UnreachableActionError", "Event", "PathStep", "STATE_FORMAT", "STATE_VERSION"]
@@ -93,7 +93,7 @@ class Sprite:
 
     #: The slots :meth:`_apply_settings` sets, which :meth:`set_state` puts back when it refuses.
     _SETTING_SLOTS = ("_settings", "_graph", "_morph_frames", "_last_morph_step", "_random", "_random_options",
-                      "_random_fallback", "_phase_rate", "_update_rate", "_max_events")
+                      "_random_fallback", "_phase_rate", "_update_rate", "_max_events", "_plain")
 
     def __init__(self, asset, seed: int = 0, *, start_frame: int | None = None,
                  settings: SpriteSettings | None = None, **changes):
@@ -260,11 +260,13 @@ class Sprite:
         return _new_tuple(DrawItem, (self._asset, self.current if v is None else v, x, y, scale, flip))
 
     @staticmethod
-    def draw_items(sprites, xs, ys, scale=1.0, flip=False) -> list[DrawItem]:
+    def draw_items(sprites, xs, ys, scale=1.0, flip=False) -> DrawList:
         """``[s.draw_item(x, y, sc, f) for ...]`` over ``sprites`` and ``xs``, ``ys`` (one
         position each) and ``scale``, ``flip`` (one value for all, or one each): the list of
         ``DrawItem`` a game hands ``Renderer.draw``, made in a few passes (the items are made
-        without a Python call each).
+        without a Python call each). It is a :class:`~peopletex.runtime.draw_batch.DrawList`,
+        which carries the items' positions, scales, flips and views as columns for the renderer
+        to read instead of the items, for as long as it is not changed.
 
         Raises
         ------
@@ -282,7 +284,9 @@ class Sprite:
         views = list(map(_VIEW_KEPT, sprites))
         for i in compress(range(n), map(operator.is_, views, repeat(None, n))):  # not worked out since a boundary
             views[i] = sprites[i].current
-        return list(map(_new_tuple, repeat(DrawItem, n), zip(map(_ASSET_OF, sprites), views, *columns)))
+        assets = list(map(_ASSET_OF, sprites))
+        items = map(_new_tuple, repeat(DrawItem, n), zip(assets, views, *columns))
+        return DrawList(items, carry(assets, views, xs, ys, scale, flip))
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things
@@ -485,7 +489,8 @@ class Sprite:
         """
         if self._in_handler:
             raise SpriteError(_IN_HANDLER)
-        dt = _seconds(dt)
+        if dt.__class__ is not float or not 0.0 <= dt < _INF:  # (a plain float in range: as it is)
+            dt = _seconds(dt)
         self._motion_dx = self._motion_dy = 0.0
         if self._paused:
             return
@@ -496,6 +501,38 @@ class Sprite:
             self._phase = phase
             return
         self._update_rate = rate
+        if phase < _CROSS_ONE and self._action < 0 and self._target < 0:
+            step = self._morph_step
+            if 0 <= step < self._last_morph_step or (not self._turn_to and self._plain[self._frame]):
+                # one boundary of plain playback (_tick's first cases without its call: a morph's
+                # next step, or the next frame with no choice, nothing to settle)
+                self._phase = phase - ONE
+                g = self._graph
+                rx = g.root_dx
+                if step >= 0 and step < self._last_morph_step:
+                    self._view = None
+                    if rx is not None:
+                        self._morph_on(step + 1, self._frame)
+                    else:
+                        step += 1
+                        self._morph_step = step
+                        q = self._morph_b_base + step
+                        if q > self._frame:
+                            self._frame = q
+                else:
+                    q = self._frame + 1
+                    self._frame = q
+                    self._morph_step = -1
+                    k = q + q + (self._facing < 0)  # the view current would give (its first case)
+                    self._view = _FRAME_VIEWS[k] if k < len(_FRAME_VIEWS) else None
+                    if rx is not None:
+                        self._motion_dx += self._facing * rx[q]
+                        self._motion_dy += g.root_dy[q]
+                if self.on_event is not None and self._events:
+                    self._deliver()
+                    if self._paused:
+                        self._stop_at_boundary()
+                return
         tick = self._tick
         while phase >= CROSS:
             phase -= ONE
@@ -523,6 +560,7 @@ class Sprite:
         dt = _seconds(dt)
         rate_seen = step = None
         one_more = CROSS + ONE
+        frame_views = _FRAME_VIEWS
         for s in sprites:
             if s._in_handler:
                 raise SpriteError(_IN_HANDLER)
@@ -538,25 +576,37 @@ class Sprite:
                 s._phase = phase
                 continue
             s._update_rate = rate
-            if (phase < one_more and s._action < 0 and s._target < 0 and not s._turn_to and s._plain[s._frame]
-                    and not 0 <= s._morph_step < s._last_morph_step):
-                # one boundary in plain playback: _tick's first case (the next frame, no choice, nothing
-                # to settle), without the call
-                s._phase = phase - ONE
-                s._view = None
-                q = s._frame + 1
-                s._frame = q
-                s._morph_step = -1
-                g = s._graph
-                rx = g.root_dx
-                if rx is not None:
-                    s._motion_dx += s._facing * rx[q]
-                    s._motion_dy += g.root_dy[q]
-                if s.on_event is not None and s._events:
-                    s._deliver()
-                    if s._paused:
-                        s._stop_at_boundary()
-                continue
+            if phase < one_more and s._action < 0 and s._target < 0:
+                m = s._morph_step
+                if 0 <= m < s._last_morph_step or (not s._turn_to and s._plain[s._frame]):
+                    # one boundary of plain playback, as in update(): _tick's first cases without the call
+                    s._phase = phase - ONE
+                    g = s._graph
+                    rx = g.root_dx
+                    if m >= 0 and m < s._last_morph_step:
+                        s._view = None
+                        if rx is not None:
+                            s._morph_on(m + 1, s._frame)
+                        else:
+                            m += 1
+                            s._morph_step = m
+                            q = s._morph_b_base + m
+                            if q > s._frame:
+                                s._frame = q
+                    else:
+                        q = s._frame + 1
+                        s._frame = q
+                        s._morph_step = -1
+                        k = q + q + (s._facing < 0)  # the view current would give (its first case)
+                        s._view = frame_views[k] if k < len(frame_views) else None
+                        if rx is not None:
+                            s._motion_dx += s._facing * rx[q]
+                            s._motion_dy += g.root_dy[q]
+                    if s.on_event is not None and s._events:
+                        s._deliver()
+                        if s._paused:
+                            s._stop_at_boundary()
+                    continue
             tick = s._tick
             while phase >= CROSS:
                 phase -= ONE
@@ -917,6 +967,9 @@ class Sprite:
 _new_tuple = tuple.__new__
 _VIEW_KEPT = operator.attrgetter("_view")
 _ASSET_OF = operator.attrgetter("_asset")
+
+_INF = math.inf
+_CROSS_ONE = CROSS + ONE  # a phase below it crosses one boundary at most
 
 _IN_HANDLER = "update() was called from inside an on_event handler; call it from the game loop instead"
 

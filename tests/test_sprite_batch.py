@@ -5,6 +5,7 @@ from __future__ import annotations
 import numpy as np
 import pytest
 
+from peopletex.runtime.phase import CROSS, ONE
 from peopletex.runtime.sprite import Sprite, SpriteError
 from peopletex.runtime.views import FrameView, MorphView
 
@@ -49,6 +50,110 @@ def test_update_all_is_one_update_a_sprite(tiny, dt):
             s.update(dt)
         Sprite.update_all(many, dt)
         assert [state(s) for s in one] == [state(s) for s in many], frame
+
+
+def reference_update(s, dt):
+    """``Sprite.update`` as it reads without its fast paths: every boundary crossed by ``_tick``."""
+    dt = float(dt)
+    s._motion_dx = s._motion_dy = 0.0
+    if s._paused:
+        return
+    rate = s._phase_rate
+    s._clock += dt
+    phase = s._phase + round(dt * rate)
+    if phase < CROSS:
+        s._phase = phase
+        return
+    s._update_rate = rate
+    while phase >= CROSS:
+        phase -= ONE
+        s._phase = phase
+        s._tick()
+        if s.on_event is not None and s._events:
+            s._deliver()
+            if s._paused:
+                s._stop_at_boundary()
+                return
+    s._phase = phase
+
+
+@pytest.fixture(scope="module")
+def walking(tmp_path_factory):
+    # the test asset with root motion: each frame its own step
+    n = 40
+    rm = np.stack([0.5 + np.arange(n) % 7, -0.25 * (np.arange(n) % 3)], axis=1).astype(np.float32)
+    return tiny_asset(tmp_path_factory.mktemp("walking"), root_motion=rm)
+
+
+@pytest.mark.parametrize("dt", [1 / 60, 1 / 30, 0.1, 0.37])
+@pytest.mark.parametrize("motion", [False, True])
+def test_update_and_update_all_are_every_boundary_by_the_step(tiny, walking, dt, motion, monkeypatch):
+    # update()'s and update_all()'s one-boundary paths (a morph's next step, the next frame of plain
+    # playback) against the step they stand in for, with and without root motion.
+    asset = walking if motion else tiny
+    # (sprites of one speed side by side, as update_all works out a speed's step once)
+    ref, one, many = (sorted(crowd(asset, 30), key=lambda s: s.time_scale) for _ in range(3))
+    steps = [0]
+    step = Sprite._tick
+
+    def counted(self):
+        steps[0] += 1
+        step(self)
+
+    monkeypatch.setattr(Sprite, "_tick", counted)
+    calls = {"ref": 0, "one": 0, "many": 0}
+    seen, moved = set(), False
+    for group in (ref, one, many):
+        for k, s in enumerate(group):
+            if k % 6 == 4:
+                s.on_event = lambda ev: None  # handled, not queued
+    for frame in range(120):
+        if frame in (31, 77):
+            for group in (ref, one, many):
+                group[3].perform("wave", queue=True)
+                group[10].face(-group[10].facing)
+                group[13].random = not group[13].random
+        for name, group in (("ref", ref), ("one", one), ("many", many)):
+            steps[0] = 0
+            if name == "ref":
+                for s in group:
+                    reference_update(s, dt)
+            elif name == "one":
+                for s in group:
+                    s.update(dt)
+            else:
+                Sprite.update_all(group, dt)
+            calls[name] += steps[0]
+        want = [state(s) for s in ref]
+        assert [state(s) for s in one] == want, frame
+        assert [state(s) for s in many] == want, frame
+        seen |= {type(s.current) for s in ref}
+        moved = moved or any(s.root_motion != (0.0, 0.0) for s in ref)
+    assert seen == {FrameView, MorphView} and moved == motion
+    if dt <= 0.1:  # many updates cross one boundary of plain playback, without the step
+        assert calls["one"] < 0.7 * calls["ref"] and calls["many"] < 0.7 * calls["ref"], calls
+    else:  # several boundaries an update: all by the step
+        assert calls["one"] == calls["many"] == calls["ref"], calls
+
+
+def test_a_refused_restore_leaves_the_plain_steps_of_the_sprites_own_settings(tiny):
+    # set_state takes the snapshot's settings before its last checks; refused there, the sprite's own
+    # settings are put back, with the table of plain steps its fast path reads.
+    s, twin = Sprite(tiny, seed=4, random=True), Sprite(tiny, seed=4, random=True)
+    state = Sprite(tiny, random=False).get_state()
+    n, fingerprint = state["asset"]
+    state["asset"] = [n, fingerprint + 1 if isinstance(fingerprint, int) else fingerprint + "0"]
+    with pytest.raises(SpriteError, match="another asset"):
+        s.set_state(state)
+    for _ in range(300):
+        s.update(0.1)
+        twin.update(0.1)
+    assert s.get_state() == twin.get_state()
+    launched = Sprite(tiny, seed=4, random=True)
+    launched._plain = Sprite(tiny, random=False)._plain  # the idle table: forks not taken
+    for _ in range(300):
+        launched.update(0.1)
+    assert launched.get_state() != twin.get_state()  # (what the check would see if it were left)
 
 
 def test_update_all_calls_handlers_and_stops_where_update_does(tiny):
@@ -154,6 +259,7 @@ def test_the_kept_view_is_what_the_sprite_shows(tiny):
 
 
 def test_draw_items_are_the_items_draw_item_makes(tiny):
+    from peopletex.runtime.draw_batch import ViewTable, item_columns
     from peopletex.runtime.renderer import DrawItem
 
     sprites = crowd(tiny, 10)
@@ -168,6 +274,12 @@ def test_draw_items_are_the_items_draw_item_makes(tiny):
         got = Sprite.draw_items(sprites, xs, ys, 0.5, flips)
         assert got == [s.draw_item(x, y, 0.5, f) for s, x, y, f in zip(sprites, xs, ys, flips)]
         assert all(type(i) is DrawItem and i.view is s.current for i, s in zip(got, sprites))
+        # it carries the columns the renderer would take from the items
+        assert got.carried() is not None
+        carried, plain = item_columns(got, ViewTable()), item_columns(list(got), ViewTable())
+        for name in ("x", "y", "scale", "flip", "asset", "morph", "frame_a", "frame_b", "t", "mirrored", "view"):
+            a, b = getattr(carried, name), getattr(plain, name)
+            assert a.dtype == b.dtype and a.tobytes() == b.tobytes(), name
     scales = [0.25 + 0.1 * k for k in range(10)]
     assert Sprite.draw_items(iter(sprites), xs, ys, scales) == [
         DrawItem(tiny, s.current, x, y, sc, False) for s, x, y, sc in zip(sprites, xs, ys, scales)]

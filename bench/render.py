@@ -280,15 +280,47 @@ class Crowd:
         self.asset.close()
 
 
+class RenderCalls:
+    """Main-thread CPU (``time.thread_time``) inside moderngl's ``VertexArray.render`` while on: on
+    software GL the driver's vertex work and triangle set-up, which a GPU does itself. The same
+    for any copy of the package, since it wraps moderngl's method."""
+
+    def __init__(self):
+        import moderngl
+
+        self.seconds = 0.0
+        self._cls = moderngl.VertexArray
+        self._render = render = moderngl.VertexArray.render
+        clock = time.thread_time
+
+        def timed(vao, *args, **kwargs):
+            t0 = clock()
+            try:
+                return render(vao, *args, **kwargs)
+            finally:
+                self.seconds += clock() - t0
+
+        self._timed = timed
+
+    def __enter__(self) -> RenderCalls:
+        self._cls.render = self._timed
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self._cls.render = self._render
+
+
 def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, frames: int = 12, warm: int = 60) -> None:
     """The crowd (:class:`Crowd`) with today's game code and with the batch calls, and with
     ``against`` (another copy of the package, today's game code) where given, frame by frame in
-    turn: main-thread CPU per sprite, median and best of ``frames`` frames after ``warm``."""
+    turn: main-thread CPU per sprite, median and best of ``frames`` frames after ``warm``, with
+    and without the render calls' own time (:class:`RenderCalls`)."""
     print(f"{n:,} random-mode Sprites, 80 px tall at random places, drawn back to front: main-thread CPU per")
     print(f"sprite per frame (update, then Renderer.draw of a list of DrawItem), median and best of {frames} frames")
     print(f"after {warm} (every way in turn each frame)")
     head = (f"{'dt':>6} {'game code':>14} {'update us':>9} {'best':>5} {'draw us':>7} {'best':>5} {'total us':>8} "
-            f"{'best':>5} {'calls':>5} {'morphing':>8} {'uploads':>7} {'/ against':>9}")
+            f"{'best':>5} {'render':>6} {'w/o render':>10} {'best':>5} {'calls':>5} {'morphing':>8} {'uploads':>7} "
+            f"{'/ against':>9} {'w/o render':>10}")
     print(head)
     print("-" * len(head))
     ways = [("today", "peopletex"), ("batch", "peopletex")] + ([("today", "peopletex_against")] if against else [])
@@ -296,13 +328,15 @@ def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, fram
         crowds = [Crowd(ctx, path, n, way, package) for way, package in ways]
         got: list[list] = [[] for _ in crowds]
         try:
-            for tick in range(warm + frames):
-                order = list(range(len(crowds)))
-                order = order[tick % len(order):] + order[:tick % len(order)]
-                for k in order:
-                    u, d, st, share = crowds[k].frame(ctx, dt)
-                    if tick >= warm:
-                        got[k].append((u, d, st.draw_calls, st.uploads, share))
+            with RenderCalls() as calls:
+                for tick in range(warm + frames):
+                    order = list(range(len(crowds)))
+                    order = order[tick % len(order):] + order[:tick % len(order)]
+                    for k in order:
+                        calls.seconds = 0.0
+                        u, d, st, share = crowds[k].frame(ctx, dt)
+                        if tick >= warm:
+                            got[k].append((u, d, st.draw_calls, st.uploads, share, calls.seconds))
         finally:
             for c in crowds:
                 c.release()
@@ -310,15 +344,23 @@ def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, fram
         for (way, package), rows in zip(ways, got):
             a = np.array(rows)
             total = a[:, 0] + a[:, 1]
-            ratio = f"{np.median(total / (base[:, 0] + base[:, 1])):>9.2f}" if against else f"{'-':>9}"
+            bare = total - a[:, 5]
+            if against:
+                ratio = f"{np.median(total / (base[:, 0] + base[:, 1])):>9.2f}"
+                ratio += f" {np.median(bare / (base[:, 0] + base[:, 1] - base[:, 5])):>10.2f}"
+            else:
+                ratio = f"{'-':>9} {'-':>10}"
             label = way if package == "peopletex" else "today, against"
             print(f"{dt:>6.4f} {label:>14} {1e6 * np.median(a[:, 0]) / n:>9.2f} {1e6 * a[:, 0].min() / n:>5.2f} "
                   f"{1e6 * np.median(a[:, 1]) / n:>7.2f} {1e6 * a[:, 1].min() / n:>5.2f} "
-                  f"{1e6 * np.median(total) / n:>8.2f} {1e6 * total.min() / n:>5.2f} {np.median(a[:, 2]):>5.0f} "
-                  f"{a[:, 4].mean():>8.1%} {a[:, 3].mean():>7.1f} {ratio}")
+                  f"{1e6 * np.median(total) / n:>8.2f} {1e6 * total.min() / n:>5.2f} "
+                  f"{1e6 * np.median(a[:, 5]) / n:>6.2f} {1e6 * np.median(bare) / n:>10.2f} {1e6 * bare.min() / n:>5.2f} "
+                  f"{np.median(a[:, 2]):>5.0f} {a[:, 4].mean():>8.1%} {a[:, 3].mean():>7.1f} {ratio}")
     print("today: sprite.update(dt) each, DrawItem(asset, sprite.current, ...); batch: Sprite.update_all(sprites, dt),")
-    print("Sprite.draw_items(sprites, xs, ys, scale, flips); / against: total over the other copy's in the same frames")
-    print("(median of the ratios).")
+    print("Sprite.draw_items(sprites, xs, ys, scale, flips). total: update and draw, everything on the main thread;")
+    print("render: of it, the time inside the GL render calls (software GL's vertex work and triangle set-up, a GPU's")
+    print("work), median; w/o render: total less it. / against: over the other copy's in the same frames (median of")
+    print("the ratios).")
     print()
 
 
@@ -481,6 +523,10 @@ def main(argv=None) -> int:
     ap.add_argument("--against", metavar="DIR",
                     help="with --crowd: another copy of the package (a folder with its __init__.py) drawing the "
                          "same crowd in the same frames")
+    ap.add_argument("--crowd-frames", type=int, default=12, metavar="N",
+                    help="with --crowd: frames measured after the warm-up (default 12)")
+    ap.add_argument("--warm", type=int, default=60, metavar="N",
+                    help="with --crowd: frames drawn before the measured ones (default 60)")
     ap.add_argument("--asset", metavar="PATH", type=Path,
                     help="draw this asset file instead of the sample footage's bake (the demo cache's)")
     args = ap.parse_args(argv)
@@ -504,7 +550,7 @@ def main(argv=None) -> int:
     if args.crowd:
         if args.against:
             load_against(args.against)
-        crowd_table(ctx, made.path, args.against)
+        crowd_table(ctx, made.path, args.against, frames=args.crowd_frames, warm=args.warm)
         ctx.release()
         print(f"total {time.perf_counter() - t0:.0f} s")
         return 0

@@ -29,6 +29,8 @@ Prints these tables (figures for docs/baking.md):
    between parts), so the landmark judge's own errors show (7b: the same on
    generated footage against its true matte).
 8. **Speed at 640x360** of the matte with and without them.
+7c. (``--only feet-misses``) **The heel and toe points outside the default matte**
+   on walk_wall and group_exercise, sorted by cause by the rules of docs/baking.md.
 
 Usage: python bench/person_matte.py [--quick]
 """
@@ -552,6 +554,123 @@ def feet_table(quick: bool, rows: str | None = None) -> None:
                       f"{gaps_kept}/{gap_frames} frames", flush=True)
 
 
+class _LookLog:
+    """Stands in for a PersonMatter's closer look (``matter._lower``) and notes, for each frame it is
+    called on (by the frame's id: the stream hands the same frame object on), the whole-body
+    probability it was given, its origin, the crop it looked at and whether the model ran."""
+
+    def __init__(self, inner):
+        self.inner, self.log = inner, {}
+
+    def __getattr__(self, name):
+        return getattr(self.inner, name)
+
+    def __call__(self, frame, prob, origin):
+        looks = self.inner.looks
+        out = self.inner(frame, prob, origin)
+        self.log[id(frame)] = (prob.copy(), origin, self.inner._crop, self.inner.looks > looks)
+        return out
+
+
+MISS_CAUSES = ("the landmark off the foot, by the hand drawing", "the foot at the frame's edge",
+               "the leg dropped by both passes, the foot outside the closer look's crop",
+               "motion blur", "the shoe cut by the matte, 3 to 6 px out", "the shoe cut by the matte, further")
+EDGE = 0.02  # a point within this share of the height of the frame's edge is at the edge
+DROPPED = 0.05  # whole-body probability under which (within 5 px of a point) the leg is dropped
+MOVING = 0.03  # a point moving over this share of the height a frame, before and after, is blurred
+
+
+def _miss_cause(i, k, x, y, h, shape, truths, poses, whole, crop, alpha):
+    """The cause a missed heel or toe point is sorted under (MISS_CAUSES, in that order of rules)."""
+    H, W = shape
+    if i in truths and y >= truths[i][0]:
+        drawn = cv2.dilate(truths[i][1].view(np.uint8), cv2.getStructuringElement(
+            cv2.MORPH_ELLIPSE, (2 * NEAR_PX + 1, 2 * NEAR_PX + 1)))
+        if not drawn[y, x]:
+            return MISS_CAUSES[0]
+    if min(x, W - 1 - x, H - 1 - y) < EDGE * h:
+        return MISS_CAUSES[1]
+    outside = crop is None or not (crop.x <= x < crop.x + crop.side and crop.y <= y < crop.y + crop.side)
+    if outside and (whole is None or whole[max(0, y - 5) : y + 6, max(0, x - 5) : x + 6].max(initial=0) < DROPPED):
+        return MISS_CAUSES[2]
+    moves = [np.hypot(*(poses[j][k, :2] - (x, y))) / POSE_STEP / h for j in (i - POSE_STEP, i + POSE_STEP)
+             if j in poses and np.isfinite(poses[j][k, 0])]
+    if len(moves) == 2 and min(moves) > MOVING:
+        return MISS_CAUSES[3]
+    far = cv2.distanceTransform((alpha <= 127).view(np.uint8), cv2.DIST_L2, 5)[y, x]
+    return MISS_CAUSES[4] if far <= 2 * NEAR_PX else MISS_CAUSES[5]
+
+
+def feet_misses_table(quick: bool) -> None:
+    """The heel and toe points outside the default matte, sorted by cause (docs/baking.md: "Where the
+    heel and toe points fall outside"), on table 7's frames and skeleton; beside them, the stage each
+    was lost at."""
+    from peopletex.bake.footage import Roi
+    from peopletex.bake.pose import PoseModel
+
+    print("\n== 7c. the heel and toe points outside the default matte, sorted by cause (rules in this order)")
+    pose_model = PoseModel()
+    clips = [c for c in FEET_CLIPS if c[0] in ("walk_wall.mp4", "group_exercise.avi")]
+    for name, roi in clips[:1] if quick else clips:
+        path = SHARED / "footage" / name
+        if not path.exists():
+            continue
+        footage = open_footage(str(path), roi=Roi.parse(roi) if roi else None)
+        first = next(iter(footage))
+        truths = hand_masks(name, first.shape[:2])
+        keep = set(range(0, len(footage), POSE_STEP)) | set(truths)
+        base, boxes, _ = _baked_alphas(footage, keep, **FEET_VARIANTS[0][1])
+        poses, heights = {}, {}
+        for i, frame in enumerate(footage):
+            if i in keep and boxes.get(i) is not None:
+                p = pose_model(frame, boxes[i])
+                if p.presence >= 0.5:
+                    poses[i], heights[i] = p.landmarks, boxes[i][3]
+        scorer = PersonScorer()
+        scorer.prepare()
+        log = scorer.matter._lower = _LookLog(scorer.matter._lower)
+        counts = dict.fromkeys(MISS_CAUSES, 0)
+        points = misses = in_whole = ran = in_score = 0
+        previous = None
+        frames = (f for i, f in enumerate(footage) if i <= max(keep))
+        disc = cv2.getStructuringElement(cv2.MORPH_ELLIPSE, (2 * NEAR_PX + 1, 2 * NEAR_PX + 1))
+        for i, (frame, score) in enumerate(scorer.stream(frames)):
+            m = clean_mask(score, SETTINGS, previous)
+            if m.bbox is not None:
+                previous = (m.bbox[0] + m.bbox[2] / 2, m.bbox[1] + m.bbox[3] / 2)
+            seen = log.log.pop(id(frame), None)
+            if i not in poses:
+                continue
+            alpha = m.full("alpha")
+            near = cv2.dilate((alpha > 127).view(np.uint8), disc)
+            h, w = alpha.shape
+            whole, crop, looked = None, None, False
+            if seen is not None:
+                prob, (ox, oy), crop, looked = seen
+                whole = np.zeros((h, w), np.float32)
+                whole[oy : oy + prob.shape[0], ox : ox + prob.shape[1]] = prob
+            for k in range(29, 33):
+                x, y, v = poses[i][k]
+                if not (np.isfinite(x) and v > 0.5 and 0 <= x < w and 0 <= y < h):
+                    continue
+                points += 1
+                x, y = int(x), int(y)
+                if near[y, x]:
+                    continue
+                misses += 1
+                counts[_miss_cause(i, k, x, y, heights[i], (h, w), truths, poses, whole, crop, alpha)] += 1
+                in_whole += bool(cv2.dilate((base[i] > 127).view(np.uint8), disc)[y, x])
+                ran += looked
+                in_score += bool(cv2.dilate((score > 0.5).view(np.uint8), disc)[y, x])
+        label = name + (" roi" if roi else "")
+        print(f"  {label}: {misses} of {points} points outside the matte", flush=True)
+        for cause, n in counts.items():
+            print(f"    {n:5d}  {cause}")
+        print(f"    of them: in the whole-body pass's matte alone {in_whole}, the closer look ran on the "
+              f"frame for {ran} (waited or reused its last look for {misses - ran}), the score over 0.5 "
+              f"within {NEAR_PX} px for {in_score} (the clean-up dropped them)", flush=True)
+
+
 def feet_generated_table(quick: bool, rows: str | None = None) -> None:
     """The same figures on generated footage, where the truth is known: the ankles drawn (their
     joints) stand for the heel and toe points, and the true matte's legs for the hand-drawn ones."""
@@ -657,7 +776,7 @@ def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer clips")
     ap.add_argument("--only", choices=("refine", "flicker", "auto", "check", "real", "scale", "feet",
-                                                 "feet-generated", "feet-speed"))
+                                                 "feet-generated", "feet-speed", "feet-misses"))
     ap.add_argument("--tune", action="store_true", help="the refinement table on the tuning clips")
     ap.add_argument("--feet-rows", help="tables 7, 7b and 8: only these rows, by number (e.g. 1,4; table 7 "
                     "always runs its first, whose boxes the skeleton is found on)")
@@ -683,6 +802,8 @@ def main() -> int:
             feet_generated_table(args.quick, args.feet_rows)
         if args.only in (None, "feet-speed"):
             feet_speed_table(args.quick, args.feet_rows)
+        if args.only in (None, "feet-misses"):
+            feet_misses_table(args.quick)
     return 0
 
 

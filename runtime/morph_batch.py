@@ -4,7 +4,7 @@ frames and the quad's four corners at once.
 
 Numpy's cost per call, not the size of its arrays, is most of the set-up of the few morphs new in a
 frame of a crowd (a sprite's next morph step): ``morph_geometry.morph_setup`` takes a call per corner
-and per frame, some three hundred in all; this takes under a hundred. Every value is made by the same
+and per frame; this takes one a step (docs/renderer.md, "Batches"). Every value is made by the same
 operations on the same operands, in the same order, so the result is the same to the bit (a test holds
 it to ``morph_geometry.morph_setup``, which stays the plain statement of the arithmetic beside the
 one-morph helpers of :mod:`peopletex.runtime.renderer`).

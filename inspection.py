@@ -99,6 +99,7 @@ def describe(asset: Asset) -> dict:
         ],
         "graph_segments": _src_ranges(asset.graph_segments, s0),
         "join_overlap": asset.bake_settings.get("join_overlap"),
+        "join_floor": asset.bake_settings.get("join_floor"),
         "unplayable_actions": [name for name in asset.actions if not any(
             any(a <= s and e <= b for a, b in asset.graph_segments) for s, e in asset.action(name).occurrences)],
         "morph_flows": ({"pairs": len(asset.morph_flows), "grid": list(asset.morph_flows.grid_shape)}
@@ -167,8 +168,11 @@ def format_text(d: dict) -> str:
                    "it and out again): " + ", ".join(d["unplayable_actions"]))
     out.append("")
     gate = d.get("join_overlap")
+    floor = d.get("join_floor")
     gate_text = ("no join between people overlapping under " f"{gate:g} at the feet" if gate else
                  "no join gate")
+    if floor:
+        gate_text += f", nor under {floor:g} at full resolution"
     flows = d.get("morph_flows")
     out.append("morph flows: " + ("none (every morph is drawn with its lines)" if flows is None else
                                   f"{_n(flows['pairs'], 'pair')} of frames, {flows['grid'][0]}x{flows['grid'][1]} "

@@ -92,3 +92,31 @@ def overlap_matrix(a: np.ndarray, b: np.ndarray) -> np.ndarray:
     with np.errstate(invalid="ignore", divide="ignore"):
         iou = np.where(union > 0, inter / np.maximum(union, 1.0), 0.0)
     return iou.astype(np.float32)
+
+
+def frame_overlap(fa, fb, mirror_b: bool) -> float:
+    """The overlap of two asset frames as the viewer sees them across a join, at full resolution.
+
+    ``fa`` and ``fb`` are :class:`~peopletex.bake.join_flow.PlacedFrame` values (the crops as the
+    asset stores them, RGBA). Each crop's person (alpha over 127) is placed with its feet point at
+    the origin, its offset rounded to whole pixels; ``mirror_b`` mirrors ``fb``'s person left to
+    right about its feet (a mirrored join). The intersection over union of the two; 0 where both
+    are empty or a feet point is not finite (no person there to join)."""
+    ma = np.asarray(fa.rgba)[..., 3] > 127
+    mb = np.asarray(fb.rgba)[..., 3] > 127
+    offs = (fa.x - fa.feet_x, fa.y - fa.feet_y, fb.x - fb.feet_x, fb.y - fb.feet_y)
+    if not all(np.isfinite(v) for v in offs):
+        return 0.0
+    xa, ya, xb, yb = (int(np.floor(v + 0.5)) for v in offs)
+    if mirror_b:
+        mb = mb[:, ::-1]
+        xb = -(xb + mb.shape[1])
+    # the two masks' common box; each is cut to it and compared in place
+    x0, y0 = max(xa, xb), max(ya, yb)
+    x1 = min(xa + ma.shape[1], xb + mb.shape[1])
+    y1 = min(ya + ma.shape[0], yb + mb.shape[0])
+    inter = 0
+    if x1 > x0 and y1 > y0:
+        inter = int(np.count_nonzero(ma[y0 - ya:y1 - ya, x0 - xa:x1 - xa] & mb[y0 - yb:y1 - yb, x0 - xb:x1 - xb]))
+    union = int(np.count_nonzero(ma)) + int(np.count_nonzero(mb)) - inter
+    return inter / union if union > 0 else 0.0

@@ -39,6 +39,7 @@ class BakeOptions:
     line_threshold: float = 0.03  # edge movement (fraction of person height) still "fixed"
     exit_window: int | None = None  # frames searched around occurrence ends/starts; None: m/4
     join_overlap: float = 0.65  # the least overlap of two frames at their feet that may be joined (join_gate)
+    join_floor: float = 0.6  # the least full-resolution overlap of a kept join's two frames at their feet (docs/joins.md)
     join_flow: bool = True  # bake an optical flow for every pair a morph step shows (join_flow, docs/joins.md)
     report: str | None = None  # folder for the picture report
     progress: bool = False
@@ -89,6 +90,9 @@ class BakeOptions:
         if (not isinstance(self.join_overlap, (int, float)) or isinstance(self.join_overlap, bool)
                 or not 0.0 <= self.join_overlap < 1.0):
             raise BakeError(f"--join-overlap {self.join_overlap!r} must be a number from 0 (no gate) to below 1")
+        if (not isinstance(self.join_floor, (int, float)) or isinstance(self.join_floor, bool)
+                or not 0.0 <= self.join_floor < 1.0):
+            raise BakeError(f"--join-floor {self.join_floor!r} must be a number from 0 (no check) to below 1")
         for name, k in self.names.items():
             if not name or any(c.isspace() for c in name):
                 raise BakeError(f"action name {name!r} must be non-empty with no spaces")

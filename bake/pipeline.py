@@ -18,6 +18,7 @@ from __future__ import annotations
 
 import time
 import warnings
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -43,6 +44,7 @@ from .segment import make_scorer
 from .frame_pass import default_workers, frame_pass, local_workers
 from .transitions import build_transitions
 from .join_flow import PlacedFrame, morph_flows, step_pairs
+from .join_gate import frame_overlap
 
 
 class BakeWarning(UserWarning):
@@ -65,6 +67,8 @@ class BakeResult:
     segments: list[tuple[int, int]]  # playable frame ranges, end exclusive
     unreachable: list[str]  # actions with an occurrence outside the playable part
     join_overlap: float = 0.0  # the join gate the transitions were made under (0: none)
+    join_floor: float = 0.0  # the full-resolution overlap every kept join was checked against (0: none)
+    below_floor: list[Transition] = field(default_factory=list)  # joins pruning kept, dropped by that check
     morph_flows: int = 0  # pairs of frames with a baked optical flow (0: none, or join_flow off)
     timings: dict[str, float] = field(default_factory=dict)  # seconds per stage
     warnings: list[str] = field(default_factory=list)  # the messages also raised as BakeWarning
@@ -357,10 +361,38 @@ def _build_joins(fr: _Frames, mo: _Motifs, fps: float, opts: BakeOptions) -> _Jo
     return _Joins(actions, sil, forks, tally[0], None)
 
 
-def _prune_joins(joins: _Joins, mo: _Motifs, opts: BakeOptions, msgs: list[str]) -> _Joins:
-    """The playable graph: the transitions it keeps, and the actions left unreachable said."""
+def _placed(writer, placement: np.ndarray, anchors: np.ndarray) -> Callable[[int], PlacedFrame]:
+    """Asset frame ``i``'s crop, read back from the asset being written, and where it sits."""
+    return lambda i: PlacedFrame(writer.read_frame(i), int(placement[i, 0]), int(placement[i, 1]),
+                                 float(anchors[i, 2]), float(anchors[i, 3]))
+
+
+def _prune_joins(joins: _Joins, mo: _Motifs, opts: BakeOptions, msgs: list[str],
+                 frame: Callable[[int], PlacedFrame]) -> tuple[_Joins, list[Transition]]:
+    """The playable graph: the transitions it keeps, and the actions left unreachable said.
+
+    The gate the transitions were made under compares coarse masks (:mod:`.join_gate`). The joins
+    pruning keeps are checked again on the frames as the asset stores them: a join whose two
+    frames overlap under ``join_floor`` at full resolution (:func:`.join_gate.frame_overlap`) is
+    dropped and the graph pruned again without it. Returns the joins and those dropped."""
     occ_by_name = {a.name: list(a.occurrences) for a in joins.actions}
-    graph = prune(mo.valid, [(f.src, f.dst) for f in joins.forks], occ_by_name)
+    forks = joins.forks
+    graph = prune(mo.valid, [(f.src, f.dst) for f in forks], occ_by_name)
+    below: list[Transition] = []
+    if opts.join_floor > 0 and graph.kept:
+        placed: dict[int, PlacedFrame] = {}
+
+        def at(i: int) -> PlacedFrame:
+            if i not in placed:
+                placed[i] = frame(i)
+            return placed[i]
+
+        low = {i for i in graph.kept
+               if frame_overlap(at(forks[i].src), at(forks[i].dst), forks[i].kind == "mirror") < opts.join_floor}
+        if low:
+            below = [forks[i] for i in sorted(low)]
+            forks = [f for i, f in enumerate(forks) if i not in low]
+            graph = prune(mo.valid, [(f.src, f.dst) for f in forks], occ_by_name)
     if not graph.segments:
         raise BakeError(
             "the footage and its transitions form no loop that playback could follow forever; "
@@ -371,7 +403,7 @@ def _prune_joins(joins: _Joins, mo: _Motifs, opts: BakeOptions, msgs: list[str])
                     + (f": no join between frames overlapping at least {opts.join_overlap:g} at the feet "
                        "leads into it and out (a lower --join-overlap makes more joins, some of them "
                        "between unlike poses)" if opts.join_overlap > 0 else ""))
-    return _Joins(joins.actions, joins.silhouettes, [joins.forks[i] for i in graph.kept], joins.comparisons, graph)
+    return _Joins(joins.actions, joins.silhouettes, [forks[i] for i in graph.kept], joins.comparisons, graph), below
 
 
 def _flows(joins: _Joins, placement: np.ndarray, anchors: np.ndarray, writer, opts: BakeOptions):
@@ -381,9 +413,7 @@ def _flows(joins: _Joins, placement: np.ndarray, anchors: np.ndarray, writer, op
     pairs = step_pairs(joins.forks, joins.graph.segments)
     bar = _progress(None, len(pairs), "flows", opts.progress)
     try:
-        return morph_flows(pairs, lambda i: PlacedFrame(writer.read_frame(i), int(placement[i, 0]),
-                                                        int(placement[i, 1]), float(anchors[i, 2]),
-                                                        float(anchors[i, 3])),
+        return morph_flows(pairs, _placed(writer, placement, anchors),
                            progress=bar.update if bar is not None else None,
                            workers=local_workers(opts.workers))
     finally:
@@ -476,10 +506,10 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         joins = _build_joins(fr, mo, inp.footage.fps, opts)
         timings["transitions"] = time.perf_counter() - t
         t = time.perf_counter()
-        joins = _prune_joins(joins, mo, opts, msgs)
+        placement = np.asarray(fr.got.placement, np.int32).reshape(fr.n, 4)
+        joins, below = _prune_joins(joins, mo, opts, msgs, _placed(writer, placement, mo.anchors))
         timings["graph"] = time.perf_counter() - t
         t = time.perf_counter()
-        placement = np.asarray(fr.got.placement, np.int32).reshape(fr.n, 4)
         flows = _flows(joins, placement, mo.anchors, writer, opts)
         timings["flows"] = time.perf_counter() - t
         t = time.perf_counter()
@@ -490,6 +520,7 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
         warnings.warn(msg, BakeWarning, stacklevel=2)
     result = _result(Path(path), inp, fr, mo, joins, opts, timings, msgs)
     result.morph_flows = len(flows) if flows is not None else 0
+    result.below_floor = below
     if opts.report:
         from .report import write_report
 
@@ -506,6 +537,7 @@ def _result(path: Path, inp: _Input, fr: _Frames, mo: _Motifs, joins: _Joins, op
         path=path, frames=fr.n, fps=inp.footage.fps, segmentation=scorer.description, motif_length=disc.m,
         range=disc.R, motifs=disc.motifs, actions=[a.name for a in joins.actions], transitions=joins.forks,
         segments=joins.graph.segments, unreachable=joins.graph.unreachable, join_overlap=opts.join_overlap,
+        join_floor=opts.join_floor,
         timings=timings, warnings=msgs, stochastic=disc.stochastic, comparisons=joins.comparisons,
         lengths_tried=disc.tried, source_start=inp.footage.start, series=mo.series, valid=mo.valid,
         silhouettes=joins.silhouettes, segmentation_chosen=scorer.chosen, matte_check=fr.check, rest=disc.rest,

@@ -2,7 +2,7 @@
 
 Each clip is baked once with the default bake (or the ``--bake`` options), the
 asset cached under ``--out``, and played by sprites. The clips: the shared real
-clips (``../shared/footage``: lateral_raise.mp4, kth_boxing.avi, walk_wall.mp4,
+clips (``../shared/footage``: lateral_raise.mp4, kth_boxing.avi, walk_wall.mp4, group_exercise.avi,
 any absent skipped) and the generated TUNE and REPORT sets of varied motion
 (``bench/joins_footage.py``: a lifter, a dancer and a mixed take in each).
 
@@ -92,7 +92,7 @@ from reference_flow_morph import flow_morph_anchored  # noqa: E402  (a step draw
 from reference_morph import frame_anchored, morph_anchored, premultiplied  # noqa: E402  (a step drawn with its lines)
 
 SHARED = Path(__file__).resolve().parents[2] / "shared" / "footage"
-SHARED_CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4")
+SHARED_CLIPS = ("lateral_raise.mp4", "kth_boxing.avi", "walk_wall.mp4", "group_exercise.avi")
 GATE = 0.6  # an IoU below this is a join between unlike silhouettes
 PLAY_SECONDS = 60.0  # footage time of each random sprite
 PERFORM_WITHIN = 20.0  # seconds a performed action may take to start

@@ -160,6 +160,10 @@ def _bake_options(p: argparse.ArgumentParser) -> None:
                    help="the least overlap of two frames' people, placed at their feet, that a join may "
                    f"connect (default {d.join_overlap:g}; 0 joins any pair, as the paper does). Where it "
                    "leaves an action unreachable, the bake says which")
+    g.add_argument("--join-floor", type=float, default=d.join_floor, metavar="IOU",
+                   help="the least overlap of a kept join's two frames at their feet, checked again on the "
+                   f"frames as the asset stores them (default {d.join_floor:g}; 0: no check). A join under "
+                   "it is dropped and the graph pruned again")
     g.add_argument("--no-join-flow", dest="join_flow", action="store_false", default=d.join_flow,
                    help="bake no optical flow for the morph steps (smaller asset, faster bake): every morph "
                    "is then drawn along its feature lines (docs/joins.md)")

@@ -37,7 +37,7 @@ def bake_options(args: argparse.Namespace) -> dict:
         pose=args.pose, matte=args.matte,
         start=args.start, end=args.end, roi=args.roi, fps=args.fps, encoding=args.encoding, report=args.report,
         progress=not args.quiet and sys.stderr.isatty(), workers=args.workers, join_overlap=args.join_overlap,
-        join_flow=args.join_flow,
+        join_floor=args.join_floor, join_flow=args.join_flow,
     )
 
 
@@ -343,6 +343,11 @@ def summary(result) -> str:
     lines.append("transitions: " + (", ".join(f"{v} {k}" for k, v in sorted(kinds.items())) or "none")
                  + (f" (none between people overlapping under {gate:.2f} at the feet)" if gate > 0 else
                     " (no join gate)"))
+    if result.below_floor:
+        s0, low = result.source_start, result.below_floor
+        joins = ", ".join(f"{f.src + s0}->{f.dst + s0} {f.kind.value}" for f in low[:6])
+        lines.append(f"  {len(low)} more dropped, their frames overlapping under {result.join_floor:.2f} at "
+                     f"full resolution: {joins}" + (", ..." if len(low) > 6 else ""))
     lines.append(f"morph flows: {result.morph_flows} pairs of frames" if result.morph_flows else
                  "morph flows: none (every morph is drawn along its lines)")
     if result.unreachable:

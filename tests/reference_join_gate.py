@@ -44,3 +44,30 @@ def overlap_reference(a: np.ndarray, b: np.ndarray) -> float:
     a, b = np.asarray(a, bool), np.asarray(b, bool)
     union = (a | b).sum()
     return float((a & b).sum() / union) if union else 0.0
+
+
+def frame_overlap_reference(fa, fb, mirror_b: bool) -> float:
+    """The full-resolution overlap of two placed frames, counted as sets of pixels: each person
+    pixel (alpha over 127) of a crop at column c, row r becomes the whole-pixel point (round(x -
+    feet_x) + c, round(y - feet_y) + r), rounding halves up; mirrored, a point's x becomes -x - 1
+    (the pixel [x, x + 1) mirrored about the feet is [-x - 1, -x)). IoU of the two sets; 0 where
+    both are empty or a feet point is not finite."""
+    def points(f, mirrored):
+        offs = (f.x - f.feet_x, f.y - f.feet_y)
+        if not all(math.isfinite(v) for v in offs):
+            return None
+        ox, oy = (math.floor(v + 0.5) for v in offs)
+        alpha = np.asarray(f.rgba)[..., 3]
+        out = set()
+        for r in range(alpha.shape[0]):
+            for c in range(alpha.shape[1]):
+                if alpha[r, c] > 127:
+                    x = ox + c
+                    out.add((-x - 1 if mirrored else x, oy + r))
+        return out
+
+    a, b = points(fa, False), points(fb, mirror_b)
+    if a is None or b is None:
+        return 0.0
+    union = len(a | b)
+    return len(a & b) / union if union else 0.0

@@ -11,6 +11,8 @@ import numpy as np
 import pytest
 
 import peopletex
+from peopletex.bake.join_flow import PlacedFrame
+from peopletex.bake.join_gate import frame_overlap
 from peopletex.bake.features import features_table, frame_features, motif_signal
 from peopletex.bake.matte import Matte
 from peopletex.bake.pipeline import BakeWarning, bake
@@ -179,12 +181,48 @@ def test_bad_inputs_exit_2_with_advice_and_write_nothing(baked, tmp_path, capsys
     _bad([root / "clip.mp4", "-o", out, "--fps", "nan"], capsys, "--fps nan")
     _bad([root / "clip.mp4", "-o", out, "--fps", "-5"], capsys, "--fps -5")
     _bad([root / "clip.mp4", "-o", out, "--range", "inf"], capsys, "finite")
+    _bad([root / "clip.mp4", "-o", out, "--join-floor", "1.5"], capsys, "--join-floor 1.5")
     _bad([root / "clip.mp4", "-o", out, "--method", "stochastic", "--seed", "-1"], capsys, "--seed -1")
     _bad([root / "clip.mp4", "-o", out, "--segment", "color", "--color", "0,0,0:300,255,255"], capsys,
          "H 0..180")
     assert not out.exists()
     assert list(tmp_path.iterdir()) == sorted([text, empty], key=lambda p: p.name) or \
         set(tmp_path.iterdir()) == {text, empty}
+
+
+def _overlap(asset, t) -> float:
+    def placed(i):
+        p, a = asset.placement(i), asset.anchors[i]
+        return PlacedFrame(np.asarray(asset.frame(i)), p.x, p.y, float(a[2]), float(a[3]))
+    return frame_overlap(placed(t.src), placed(t.dst), t.kind == "mirror")
+
+
+def test_the_kept_joins_are_checked_at_full_resolution_and_the_graph_pruned_again(baked, tmp_path, capsys):
+    _, _, root = baked
+    floor = 0.9  # above most of this clip's joins, so that the check has joins to drop
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore", BakeWarning)
+        free = bake(root / "clip.mp4", tmp_path / "free.ptex", motifs=3, end=450, join_floor=0.0, join_flow=False)
+        held = bake(root / "clip.mp4", tmp_path / "held.ptex", motifs=3, end=450, join_floor=floor,
+                    join_flow=False)
+    assert free.below_floor == [] and held.join_floor == floor
+    with peopletex.load(free.path) as asset:
+        low = [t for t in asset.transitions if _overlap(asset, t) < floor]
+    assert low, "the unchecked bake keeps joins under the floor"
+    key = lambda t: (t.src, t.dst, str(t.kind))  # noqa: E731
+    assert {key(t) for t in held.below_floor} <= {key(t) for t in free.transitions}
+    assert {key(t) for t in low} <= {key(t) for t in held.below_floor}
+    with peopletex.load(held.path) as asset:
+        assert len(asset.transitions) == len(free.transitions) - len(held.below_floor) > 0
+        assert all(_overlap(asset, t) >= floor for t in asset.transitions)
+        assert asset.bake_settings["join_floor"] == floor
+        # the graph was pruned again: every join kept lies inside it
+        inside = lambda f: any(s <= f < e for s, e in asset.graph_segments)  # noqa: E731
+        assert all(inside(t.src) and inside(t.dst) for t in asset.transitions)
+    code = main(["bake", str(root / "clip.mp4"), "-o", str(tmp_path / "c.ptex"), "--motifs", "3", "--end", "450",
+                 "--join-floor", str(floor), "--no-join-flow"])
+    text = capsys.readouterr().out
+    assert code == 0 and f"{len(held.below_floor)} more dropped, their frames overlapping under 0.90" in text, text
 
 
 def test_images_mixing_rgba_and_rgb_are_refused(tmp_path, capsys):

@@ -94,7 +94,7 @@ def test_actions_outside_the_playable_graph_and_the_join_gate_are_named(tmp_path
         "actions": [{"name": "wave", "motif": 0}, {"name": "bow", "motif": 1}],
         "transitions": [{"from": 3, "to": 0, "cost": 0.5, "motif": -1, "kind": "exit", "lines": []}],
         "graph": {"segments": [[0, 4]]},
-        "bake": {"join_overlap": 0.6},
+        "bake": {"join_overlap": 0.6, "join_floor": 0.55},
     }
     path = tmp_path / "g.ptex"
     with AssetWriter(path, "png") as w:
@@ -103,11 +103,11 @@ def test_actions_outside_the_playable_graph_and_the_join_gate_are_named(tmp_path
         w.finish(header)
     assert main(["inspect", str(path), "--json"]) == 0
     d = json.loads(capsys.readouterr().out)
-    assert d["unplayable_actions"] == ["bow"] and d["join_overlap"] == 0.6
+    assert d["unplayable_actions"] == ["bow"] and d["join_overlap"] == 0.6 and d["join_floor"] == 0.55
     assert main(["inspect", str(path)]) == 0
     out = capsys.readouterr().out
     assert "not playable" in out and "bow" in out.split("not playable")[1].splitlines()[0]
-    assert "no join between people overlapping under 0.6 at the feet" in out
+    assert "no join between people overlapping under 0.6 at the feet, nor under 0.55 at full resolution" in out
     assert d["morph_flows"] is None and "morph flows: none" in out
 
 

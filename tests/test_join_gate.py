@@ -6,11 +6,12 @@ import cv2
 import numpy as np
 import pytest
 
-from peopletex.bake.join_gate import mirror_stances, overlap_matrix, stance_masks, stance_shape
+from peopletex.bake.join_flow import PlacedFrame
+from peopletex.bake.join_gate import frame_overlap, mirror_stances, overlap_matrix, stance_masks, stance_shape
 from peopletex.bake.motifs import FoundMotif
 from peopletex.bake.silhouette import GRID
 from peopletex.bake.transitions import find_forks
-from reference_join_gate import overlap_reference, stance_mask_reference
+from reference_join_gate import frame_overlap_reference, overlap_reference, stance_mask_reference
 from reference_transitions import find_forks_reference
 
 HEIGHT = 200.0
@@ -174,3 +175,44 @@ def test_a_join_into_the_footages_first_frames_holds_every_step_of_its_morph_to_
     assert not any(59 <= f.src <= 62 for f in into_first)
     ref = find_forks_reference(sil, valid, motifs, gate=(masks, 0.6), **kw)
     assert [f[:2] + f[3:] for f in gated] == [f[:2] + f[3:] for f in ref]
+
+
+def _placed(rng, h, w) -> PlacedFrame:
+    rgba = np.zeros((h, w, 4), np.uint8)
+    rgba[..., 3] = rng.integers(0, 256, (h, w))
+    return PlacedFrame(rgba, int(rng.integers(-20, 20)), int(rng.integers(-20, 20)),
+                       float(rng.uniform(-10, 30)), float(rng.uniform(-10, 30)))
+
+
+def test_the_full_resolution_overlap_equals_the_per_pixel_reference():
+    rng = np.random.default_rng(3)
+    for trial in range(60):
+        fa = _placed(rng, int(rng.integers(1, 14)), int(rng.integers(1, 14)))
+        fb = _placed(rng, int(rng.integers(1, 14)), int(rng.integers(1, 14)))
+        if trial % 7 == 0:  # feet that sit on a half pixel
+            fa = fa._replace(feet_x=fa.x + 3.5, feet_y=fa.y + 0.5)
+        for mirror in (False, True):
+            assert frame_overlap(fa, fb, mirror) == pytest.approx(frame_overlap_reference(fa, fb, mirror), abs=1e-12)
+    empty = PlacedFrame(np.zeros((4, 4, 4), np.uint8), 0, 0, 2.0, 4.0)
+    assert frame_overlap(empty, empty, False) == 0.0
+    fa = _placed(rng, 6, 6)
+    assert frame_overlap(fa, fa._replace(feet_x=float("nan")), False) == 0.0
+
+
+def test_the_full_resolution_overlap_places_each_person_at_its_feet_and_mirrors_about_them():
+    img = _person("lean")
+    rgba = np.zeros(img.shape + (4,), np.uint8)
+    rgba[..., 3] = img
+    here = PlacedFrame(rgba, 0, 0, 200.0, 280.0)
+    moved = PlacedFrame(rgba, 37, -12, 237.0, 268.0)  # the same person elsewhere in the frame
+    assert frame_overlap(here, moved, False) == 1.0
+    # the lean mirrored about the feet leans the other way; the mirror of the mirror is the lean
+    flipped = rgba[:, ::-1].copy()
+    mirrored = PlacedFrame(flipped, 0, 0, img.shape[1] - 200.0, 280.0)
+    assert frame_overlap(here, mirrored, True) == 1.0
+    assert frame_overlap(here, here, True) < 0.7
+    upright = np.zeros_like(rgba)
+    upright[..., 3] = _person("upright")
+    bent = np.zeros_like(rgba)
+    bent[..., 3] = _person("bent")
+    assert frame_overlap(PlacedFrame(upright, 0, 0, 200.0, 280.0), PlacedFrame(bent, 0, 0, 200.0, 280.0), False) < 0.3

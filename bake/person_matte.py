@@ -37,7 +37,7 @@ import cv2
 import numpy as np
 
 from ..errors import BakeError
-from .guided_filter import guided_filter, reduction
+from .guided_filter import GuideWindows, guided_filter, reduction
 from .models import MODELS, load_net
 
 MODEL = "selfie_segmentation"
@@ -140,18 +140,19 @@ def model_square(frame: np.ndarray, side: int) -> np.ndarray:
     """The frame (its first three channels) centred on a black square and shrunk to the model's
     ``side`` (area averaging; enlarged bilinearly where it is smaller).
 
-    Where the square is a whole number f of model pixels across and the black bands are whole
-    f x f cells (1280x720 to 256: f = 5, bands of 280 rows), every cell averages either the
-    frame or black, so the frame alone is shrunk and pasted on black: the same pixels, without
+    Where the bands' edges fall on the edges of the model's cells (1280x720 to 256: cells of
+    5 x 5 pixels, bands of 280 rows; 640x360: cells of 2.5 pixels, bands of 140 rows), every
+    cell averages either the frame or black, so the frame alone is shrunk and pasted on black:
+    the same pixels (the cells' edges, at multiples of the square's side over ``side``, a power
+    of two, are exact in floating point, so the shrink weighs the same pixels alike), without
     building the square and shrinking its bands."""
     h, w = frame.shape[:2]
     s = max(h, w)
     x0, y0 = (s - w) // 2, (s - h) // 2
-    f = s // side
-    if s > side and s % side == 0 and h % f == 0 and w % f == 0 and x0 % f == 0 and y0 % f == 0:
+    if s > side and side & (side - 1) == 0 and all(v * side % s == 0 for v in (x0, y0, w, h)):
         out = np.zeros((side, side, 3), np.uint8)
-        out[y0 // f : (y0 + h) // f, x0 // f : (x0 + w) // f] = cv2.resize(
-            np.ascontiguousarray(frame[..., :3]), (w // f, h // f), interpolation=cv2.INTER_AREA)
+        out[y0 * side // s : (y0 + h) * side // s, x0 * side // s : (x0 + w) * side // s] = cv2.resize(
+            np.ascontiguousarray(frame[..., :3]), (w * side // s, h * side // s), interpolation=cv2.INTER_AREA)
         return out
     square = cv2.copyMakeBorder(np.ascontiguousarray(frame[..., :3]), y0, s - h - y0, x0, s - w - x0,
                                 cv2.BORDER_CONSTANT, value=(0, 0, 0))
@@ -304,14 +305,23 @@ def cut(frame: np.ndarray, crop: Crop) -> np.ndarray:
     return out
 
 
+def guide_windows(guide: np.ndarray, radius: int, eps: float = GUIDE_EPS,
+                  scale: int = GUIDE_SCALE) -> GuideWindows | None:
+    """The guide's own part of :func:`guided_refine` with these arguments, made beforehand (None
+    where it uses OpenCV's exact filter, which makes its own)."""
+    s = reduction(int(radius), scale)
+    return None if s == 1 else GuideWindows(np.ascontiguousarray(guide), int(radius), eps * 255.0 * 255.0, s)
+
+
 def guided_refine(guide: np.ndarray, prob: np.ndarray, radius: int, eps: float = GUIDE_EPS,
-                  scale: int = GUIDE_SCALE) -> np.ndarray:
+                  scale: int = GUIDE_SCALE, windows: GuideWindows | None = None) -> np.ndarray:
     """The probability's edge moved onto the image's edges: a guided filter (He et al., 2010).
 
     ``guide`` is BGR uint8, ``prob`` float32 in [0, 1] of the same size;
     ``eps`` is in units of (guide / 255) squared. The filter's coefficients
     are made at 1/``scale`` of the size where the window allows
     (:mod:`.guided_filter`); at scale 1 it is OpenCV's exact filter.
+    ``windows``: :func:`guide_windows` of the same arguments, where already made.
     Returns float32 in [0, 1].
     """
     guide = np.ascontiguousarray(guide)
@@ -319,8 +329,8 @@ def guided_refine(guide: np.ndarray, prob: np.ndarray, radius: int, eps: float =
     if s == 1:
         out = cv2.ximgproc.guidedFilter(guide, prob, int(radius), eps * 255.0 * 255.0)
     else:
-        out = guided_filter(guide, prob, int(radius), eps * 255.0 * 255.0, s)
-    return np.clip(out, 0.0, 1.0)
+        out = guided_filter(guide, prob, int(radius), eps * 255.0 * 255.0, s, windows)
+    return np.clip(out, 0.0, 1.0, out=out)
 
 
 @dataclass
@@ -345,7 +355,13 @@ class PersonMatte:
 
 @dataclass
 class PersonMatter:
-    """Pass 2: the model on a steady square crop around the person, refined at source resolution."""
+    """Pass 2: the model on a steady square crop around the person, refined at source resolution.
+
+    Called on one frame at a time, or over a stream of pass 1's answers (:meth:`stream`), where,
+    with ``ahead`` and a second network (``ahead_model``), the model's look at the next frame is
+    made on a helper thread while this one finishes the frame before: on the crop the next frame
+    will have if it holds (most frames), kept only where the next frame does get that crop, so
+    the mattes are the same as frame by frame."""
 
     model: Model
     refine: str = "guided"  # or "none": the model's output scaled up, for comparison
@@ -354,9 +370,14 @@ class PersonMatter:
     lower: bool = True  # a closer look at the legs and feet (bake/lower_body.py): a third model pass where it is needed
     lower_schedule: bool = True  # ... reused while its pixels are still, and waiting where it does little
     pockets: bool = True  # background pockets inside the outline cut by colour (bake/pockets.py)
+    ahead: bool = True  # the frame's own work (the guide's windows, colours, grey) made on a helper thread
+    ahead_model: Model | None = None  # the helper's own network: the next frame's look made ahead in stream()
+    looked_ahead: int = 0  # frames whose look made ahead was kept
     _lower: object = field(default=None, repr=False)
+    _helper: object = field(default=None, repr=False)  # the helper thread's executor, made when first needed
+    _next: tuple | None = field(default=None, repr=False)  # (frame, crop, future) of the look made ahead
     _crop: Crop | None = field(default=None, repr=False)
-    _last: tuple | None = field(default=None, repr=False)  # (crop, grey, prob) of the last frame
+    _last: tuple | None = field(default=None, repr=False)  # (crop, 5 x 5 mean of the grey, prob) of the last frame
     _box: tuple | None = field(default=None, repr=False)  # the person's box in the last matte
 
     def __post_init__(self):
@@ -366,49 +387,126 @@ class PersonMatter:
             self._lower = LowerBodyPass(self.model, steady=self.steady, refine=self.refine,
                                         guide_scale=self.guide_scale, schedule=self.lower_schedule)
 
-    def __call__(self, found: Found) -> PersonMatte:
+    def _crop_for(self, box: tuple[int, int, int, int], last_box: tuple | None) -> Crop:
+        """The crop of a frame whose pass 1 box is ``box``, ``last_box`` the last matte's box."""
+        # Pass 1 sees the person at a quarter of the detail; the last matte's
+        # box (the head pass 1 missed, a hand, the legs it lost under raised arms)
+        # joins it while it is the same person.
+        if last_box is not None and (box_overlap(box, last_box) >= KEEP_OVERLAP
+                                     or box_inside(box, last_box) >= KEEP_INSIDE):
+            box = box_union(box, last_box)
+        wanted = crop_around(box)
+        if self.steady and self._crop is not None and self._crop.holds(box, wanted.side):
+            return self._crop
+        return wanted
+
+    def _pool(self):
+        if self._helper is None:
+            from concurrent.futures import ThreadPoolExecutor
+
+            self._helper = ThreadPoolExecutor(1, thread_name_prefix="peopletex-matte-ahead")
+        return self._helper
+
+    def stream(self, found):
+        """:meth:`__call__` on each of pass 1's answers in turn, each told the next."""
+        end = object()
+        it = iter(found)
+        try:
+            item = next(it, end)
+            while item is not end:
+                following = next(it, end)
+                yield self(item, None if following is end else following)
+                item = following
+        finally:
+            self.close()
+
+    def __call__(self, found: Found, following: Found | None = None) -> PersonMatte:
+        """The matte of ``found``; ``following``: pass 1's answer for the next frame, whose look is
+        then made ahead where :attr:`ahead_model` is given."""
         frame = found.frame
+        made, self._next = self._next, None
         if found.person is None:
             self._crop = self._last = self._box = None
             if self._lower is not None:
                 self._lower.reset()
             return PersonMatte(frame, None)
-        box = found.person.box
-        # Pass 1 sees the person at a quarter of the detail; the last matte's
-        # box (the head pass 1 missed, a hand, the legs it lost under raised arms)
-        # joins it while it is the same person.
-        if self._box is not None and (box_overlap(box, self._box) >= KEEP_OVERLAP
-                                      or box_inside(box, self._box) >= KEEP_INSIDE):
-            box = box_union(box, self._box)
-        wanted = crop_around(box)
-        if not (self.steady and self._crop is not None and self._crop.holds(box, wanted.side)):
-            self._crop = wanted
-        crop = self._crop
+        self._crop = crop = self._crop_for(found.person.box, self._box)
         h, w = frame.shape[:2]
         x0, y0 = max(0, crop.x), max(0, crop.y)
         x1, y1 = min(w, crop.x + crop.side), min(h, crop.y + crop.side)
-        prob = self.model(cut(frame, crop))
-        prob = cv2.resize(prob, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
-        prob = np.ascontiguousarray(prob[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
-        guide = np.ascontiguousarray(frame[y0:y1, x0:x1, :3])
+        if made is not None and made[0] is frame and made[1] == crop:
+            prob, (guide, windows, lab, grey) = made[2].result()
+            self.looked_ahead += 1
+        else:
+            # what needs the frame alone is made on the helper thread while this one runs the
+            # model (unless the helper is still busy with a look made ahead for nothing)
+            job = None
+            if self.ahead and (made is None or made[2].done()):
+                job = self._pool().submit(self._prepare, frame, crop)
+            prob = self._look(self.model, frame, crop)
+            guide, windows, lab, grey = job.result() if job is not None else self._prepare(frame, crop)
+        if following is not None and following.person is not None and self.ahead and self.ahead_model is not None:
+            # the next frame's crop as it will be if this frame's box does not change it
+            guess = self._crop_for(following.person.box, self._box)
+            self._next = (following.frame, guess, self._pool().submit(self._ahead, following.frame, guess))
         if self.refine == "guided":
-            cell = crop.side / self.model.side
-            prob = guided_refine(guide, prob, max(2, round(GUIDE_RADIUS * cell)), scale=self.guide_scale)
+            radius = max(2, round(GUIDE_RADIUS * (crop.side / self.model.side)))  # in model cells
+            prob = guided_refine(guide, prob, radius, scale=self.guide_scale, windows=windows)
         if self._lower is not None:
             prob = self._lower(frame, prob, (x0, y0))
         if self.pockets:
             from .pockets import cut_pockets
 
-            prob = cut_pockets(guide, prob)
+            prob = cut_pockets(guide, prob, lab)
         if self.steady:
-            grey = cv2.cvtColor(guide, cv2.COLOR_BGR2GRAY)
             if self._last is not None and self._last[0] == crop:
-                still = cv2.absdiff(cv2.blur(grey, (5, 5)), cv2.blur(self._last[1], (5, 5))) < STILL_LEVEL
+                still = cv2.absdiff(grey, self._last[1]) < STILL_LEVEL
                 prob = np.where(still, STILL_BLEND * prob + (1 - STILL_BLEND) * self._last[2], prob)
                 prob = prob.astype(np.float32)
             self._last = (crop, grey, prob)
         self._box = largest_box(prob, FIND_THRESHOLD, (x0, y0))
         return PersonMatte(frame, prob, (x0, y0), found.others)
+
+    def _region(self, frame: np.ndarray, crop: Crop) -> tuple[int, int, int, int]:
+        h, w = frame.shape[:2]
+        return max(0, crop.x), max(0, crop.y), min(w, crop.x + crop.side), min(h, crop.y + crop.side)
+
+    def _look(self, model: Model, frame: np.ndarray, crop: Crop) -> np.ndarray:
+        """The model's probability on ``crop``, scaled up to source pixels, over its part inside the frame."""
+        x0, y0, x1, y1 = self._region(frame, crop)
+        prob = model(cut(frame, crop))
+        prob = cv2.resize(prob, (crop.side, crop.side), interpolation=cv2.INTER_LINEAR)
+        return np.ascontiguousarray(prob[y0 - crop.y : y1 - crop.y, x0 - crop.x : x1 - crop.x])
+
+    def _ahead(self, frame: np.ndarray, crop: Crop):
+        """The look at a frame made ahead (on the helper thread, with its own network), and its own work."""
+        return self._look(self.ahead_model, frame, crop), self._prepare(frame, crop)
+
+    def _prepare(self, frame: np.ndarray, crop: Crop):
+        """What the matte of ``frame`` on ``crop`` needs of the frame alone: the guide (the pixels
+        of the crop's part inside the frame), the guided filter's windows over it, its colours on
+        the pockets' grid and the 5 x 5 mean of its grey (the still pixels' test); None for those
+        not used."""
+        x0, y0, x1, y1 = self._region(frame, crop)
+        guide = np.ascontiguousarray(frame[y0:y1, x0:x1, :3])
+        windows = None
+        if self.refine == "guided":
+            radius = max(2, round(GUIDE_RADIUS * (crop.side / self.model.side)))
+            windows = guide_windows(guide, radius, scale=self.guide_scale)
+        lab = None
+        if self.pockets:
+            from .pockets import grid_colours
+
+            lab = grid_colours(guide)
+        grey = cv2.blur(cv2.cvtColor(guide, cv2.COLOR_BGR2GRAY), (5, 5)) if self.steady else None
+        return guide, windows, lab, grey
+
+    def close(self) -> None:
+        """Stop the helper thread, after the work it holds (a later frame starts it again)."""
+        self._next = None
+        if self._helper is not None:
+            self._helper.shutdown(wait=True)
+            self._helper = None
 
 
 def largest_box(score: np.ndarray, threshold: float, origin: tuple[int, int] = (0, 0),

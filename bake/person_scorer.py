@@ -39,7 +39,8 @@ class PersonScorer(Scorer):
         """Load the two networks (one per stage): a missing or corrupt model fails here, before any work."""
         self.finder = PersonFinder(Model(), self.choose)
         self.matter = PersonMatter(Model(), refine=self.refine, steady=self.steady, lower=self.lower,
-                                   lower_schedule=self.lower_schedule, pockets=self.pockets)
+                                   lower_schedule=self.lower_schedule, pockets=self.pockets,
+                                   ahead_model=Model())
 
     def for_chunk(self):
         """A fresh scorer of the same choice: each chunk loads its own networks and tracks on its own.
@@ -65,7 +66,7 @@ class PersonScorer(Scorer):
         if self.finder is None:
             self.prepare()
         found = smooth_boxes(run_ahead(frames, self.finder, depth=4, name="peopletex-find"))
-        for matte in run_ahead(found, self.matter, depth=4, name="peopletex-matte"):
+        for matte in run_ahead(self.matter.stream(found), depth=4, name="peopletex-matte"):
             yield matte.frame, matte.full()
 
     def notes(self, stats=()):

@@ -83,18 +83,36 @@ def pocket_grid(lab: np.ndarray, prob: np.ndarray, height: float) -> np.ndarray:
     return bg_like & between & (fg_w > SUPPORT) & (RATIO * d_bg < d_fg)
 
 
-def cut_pockets(image: np.ndarray, prob: np.ndarray) -> np.ndarray:
-    """``prob`` (h, w) float32 over the BGR ``image`` (h, w, 3) with its background pockets taken to
-    zero: a new array, or ``prob`` itself where there is no person or no pocket."""
-    h, w = prob.shape
+def grid_size(shape: tuple[int, int]) -> tuple[int, tuple[int, int]]:
+    """The reduction ``f`` and the grid's (width, height) for a probability of ``shape`` (h, w)."""
+    h, w = shape
     f = max(1, int(np.ceil(max(h, w) / ANALYSIS_SIDE)))
-    size = (max(1, w // f), max(1, h // f))
+    return f, (max(1, w // f), max(1, h // f))
+
+
+def grid_colours(image: np.ndarray) -> np.ndarray:
+    """The Lab colours (float32) of the BGR ``image`` on the grid :func:`cut_pockets` compares them
+    on: what it would make of the image itself, made beforehand (on another thread, say)."""
+    _, size = grid_size(image.shape[:2])
+    small_i = cv2.resize(np.ascontiguousarray(image[..., :3]), size, interpolation=cv2.INTER_AREA)
+    return cv2.cvtColor(small_i.astype(np.float32) * np.float32(1 / 255), cv2.COLOR_BGR2Lab)
+
+
+def cut_pockets(image: np.ndarray, prob: np.ndarray, lab: np.ndarray | None = None) -> np.ndarray:
+    """``prob`` (h, w) float32 over the BGR ``image`` (h, w, 3) with its background pockets taken to
+    zero: a new array, or ``prob`` itself where there is no person or no pocket. ``lab``: the
+    image's :func:`grid_colours`, where already made."""
+    h, w = prob.shape
+    f, size = grid_size((h, w))
     small_p = cv2.resize(prob, size, interpolation=cv2.INTER_AREA)
     rows = np.flatnonzero((small_p > LEVEL).any(axis=1))
     if rows.size == 0 or (rows[-1] - rows[0] + 1) * f < MIN_HEIGHT:
         return prob
-    small_i = cv2.resize(np.ascontiguousarray(image[..., :3]), size, interpolation=cv2.INTER_AREA)
-    lab = cv2.cvtColor(small_i.astype(np.float32) * np.float32(1 / 255), cv2.COLOR_BGR2Lab)
+    if lab is None:
+        lab = grid_colours(image)
+    elif lab.shape[:2] != small_p.shape:
+        raise ValueError(f"cut_pockets: colours on a {lab.shape[1]}x{lab.shape[0]} grid for a "
+                         f"{size[0]}x{size[1]} one")
     pocket = pocket_grid(lab, small_p, float(rows[-1] - rows[0] + 1))
     if not pocket.any():
         return prob

@@ -353,7 +353,8 @@ def test_the_reduced_guided_filter_keeps_the_edge_of_the_exact_one():
 
 
 @pytest.mark.parametrize("w,h", [(1280, 720), (720, 1280), (3840, 2160), (1280, 1280), (640, 360), (1285, 720),
-                                 (1290, 725), (200, 150), (256, 100)])
+                                 (1290, 725), (200, 150), (256, 100), (360, 640), (960, 540), (480, 270),
+                                 (1920, 1080), (320, 240), (854, 480), (640, 480), (300, 300)])
 def test_the_finders_square_is_the_padded_frame_shrunk(w, h):
     """Shrinking the frame alone onto black, where the bands are whole cells, gives the pixels
     that padding the frame to a square and shrinking that gives (and so does the fallback)."""

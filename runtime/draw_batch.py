@@ -414,12 +414,13 @@ class DrawList(list):
         super().reverse()
 
 
-def carry(assets_col: list, views: list, xs, ys, scale, flip) -> Carried | None:
+def carry(assets_col: list, views: list, xs, ys, scale, flip, codes=None) -> Carried | None:
     """The :class:`Carried` columns of the N items ``DrawItem(assets_col[i], views[i], xs[i], ys[i],
     scale, flip)`` (``scale``, ``flip``: one value for all, or a sequence of one each), the values
     :func:`item_columns` would make from those items; None where any value is not a plain finite
     number (or a scale not > 0, or a flag not a plain bool): the items are then read one by one,
-    and a bad one refused, at the draw."""
+    and a bad one refused, at the draw. ``codes``: ``asset_codes(assets_col)`` where the caller
+    holds it already (a crowd's assets do not change), else None."""
     n = len(views)
     x, y = _plain_numbers(xs, n), _plain_numbers(ys, n)
     if hasattr(scale, "__len__"):
@@ -446,7 +447,10 @@ def carry(assets_col: list, views: list, xs, ys, scale, flip) -> Carried | None:
         fl = np.full(n, bool(flip))
     else:
         return None
-    assets, asset = _asset_codes(assets_col) if n else ([], np.zeros(0, np.int64))
+    if codes is not None:
+        assets, asset = codes
+    else:
+        assets, asset = asset_codes(assets_col) if n else ([], np.zeros(0, np.int64))
     return Carried(views, x, y, sc, fl, assets, asset)
 
 
@@ -492,7 +496,7 @@ def item_columns(items, views: ViewTable | None = None) -> Columns:
         i = int(np.argmax(scale <= 0))
         raise RenderError(f"draw item {i}: scale must be > 0, got {scales[i]!r}")
     flip = _flags(flips)
-    assets, asset = _asset_codes(assets_col)
+    assets, asset = asset_codes(assets_col)
     return _view_columns(assets, asset, x, y, scale, flip, view_col, table, code,
                          (v, view_lines) if table is None else None)
 
@@ -540,7 +544,7 @@ def _flags(flips) -> np.ndarray:
     return flip
 
 
-def _asset_codes(assets_col) -> tuple[list, np.ndarray]:
+def asset_codes(assets_col) -> tuple[list, np.ndarray]:
     """The distinct assets, first seen first, and each item's index among them."""
     first = assets_col[0]
     if assets_col.count(first) == len(assets_col):

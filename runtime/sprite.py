@@ -274,19 +274,7 @@ class Sprite:
             a sequence of another length than ``sprites``.
         """
         sprites = sprites if isinstance(sprites, list) else list(sprites)
-        n = len(sprites)
-        columns = [xs, ys]
-        for value in (scale, flip):
-            columns.append(value if hasattr(value, "__len__") else repeat(value, n))
-        for name, col in zip(("xs", "ys", "scale", "flip"), columns):
-            if hasattr(col, "__len__") and len(col) != n:
-                raise SpriteError(f"draw_items: {name} has {len(col)} values for {n} sprites; give one a sprite")
-        views = list(map(_VIEW_KEPT, sprites))
-        for i in compress(range(n), map(operator.is_, views, repeat(None, n))):  # not worked out since a boundary
-            views[i] = sprites[i].current
-        assets = list(map(_ASSET_OF, sprites))
-        items = map(_new_tuple, repeat(DrawItem, n), zip(assets, views, *columns))
-        return DrawList(items, carry(assets, views, xs, ys, scale, flip))
+        return _draw_list(sprites, list(map(_ASSET_OF, sprites)), None, xs, ys, scale, flip)
 
     def upcoming(self, n: int = 8) -> tuple[int, ...]:
         """The asset frames the sprite will show over its next ``n`` footage frames, as things
@@ -577,31 +565,39 @@ class Sprite:
                 continue
             s._update_rate = rate
             if phase < one_more and s._action < 0 and s._target < 0:
+                # one boundary of plain playback, as in update(): _tick's first cases without the call
                 m = s._morph_step
-                if 0 <= m < s._last_morph_step or (not s._turn_to and s._plain[s._frame]):
-                    # one boundary of plain playback, as in update(): _tick's first cases without the call
-                    s._phase = phase - ONE
-                    g = s._graph
-                    rx = g.root_dx
-                    if m >= 0 and m < s._last_morph_step:
-                        s._view = None
-                        if rx is not None:
-                            s._morph_on(m + 1, s._frame)
-                        else:
-                            m += 1
-                            s._morph_step = m
-                            q = s._morph_b_base + m
-                            if q > s._frame:
-                                s._frame = q
+                if m < 0 or m >= s._last_morph_step:  # not within a morph: the next frame, if no choice
+                    p = s._frame
+                    if s._turn_to or not s._plain[p]:
+                        plain = False
                     else:
-                        q = s._frame + 1
+                        plain = True
+                        s._phase = phase - ONE
+                        q = p + 1
                         s._frame = q
-                        s._morph_step = -1
-                        k = q + q + (s._facing < 0)  # the view current would give (its first case)
+                        if m != -1:
+                            s._morph_step = -1
+                        f = s._facing
+                        k = q + q + (f < 0)  # the view current would give (its first case)
                         s._view = frame_views[k] if k < len(frame_views) else None
+                        rx = s._graph.root_dx
                         if rx is not None:
-                            s._motion_dx += s._facing * rx[q]
-                            s._motion_dy += g.root_dy[q]
+                            s._motion_dx += f * rx[q]
+                            s._motion_dy += s._graph.root_dy[q]
+                else:  # a morph's next step
+                    plain = True
+                    s._phase = phase - ONE
+                    s._view = None
+                    if s._graph.root_dx is not None:
+                        s._morph_on(m + 1, s._frame)
+                    else:
+                        m += 1
+                        s._morph_step = m
+                        q = s._morph_b_base + m
+                        if q > s._frame:
+                            s._frame = q
+                if plain:
                     if s.on_event is not None and s._events:
                         s._deliver()
                         if s._paused:
@@ -962,6 +958,24 @@ class Sprite:
         self._facing, self._turn_to, self._hold_facing = v.facing, v.turn, v.hold
         self._view = None
         self._events.clear()
+
+
+def _draw_list(sprites: list, assets: list, codes, xs, ys, scale, flip) -> DrawList:
+    """:meth:`Sprite.draw_items` of ``sprites`` whose assets are ``assets`` (one a sprite), and
+    ``codes`` their distinct assets and each one's index among them (``draw_batch``'s asset
+    codes), or None to work them out."""
+    n = len(sprites)
+    columns = [xs, ys]
+    for value in (scale, flip):
+        columns.append(value if hasattr(value, "__len__") else repeat(value, n))
+    for name, col in zip(("xs", "ys", "scale", "flip"), columns):
+        if hasattr(col, "__len__") and len(col) != n:
+            raise SpriteError(f"draw_items: {name} has {len(col)} values for {n} sprites; give one a sprite")
+    views = list(map(_VIEW_KEPT, sprites))
+    for i in compress(range(n), map(operator.is_, views, repeat(None, n))):  # not worked out since a boundary
+        views[i] = sprites[i].current
+    items = map(_new_tuple, repeat(DrawItem, n), zip(assets, views, *columns))
+    return DrawList(items, carry(assets, views, xs, ys, scale, flip, codes))
 
 
 _new_tuple = tuple.__new__

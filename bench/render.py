@@ -226,8 +226,9 @@ class Crowd:
     own renderer, with the game code of ``way``: ``"today"``, ``sprite.update(dt)`` for each and
     ``DrawItem(asset, sprite.current, x, y, scale, flip)``; ``"batch"``, ``Sprite.update_all`` and
     ``Sprite.draw_items(sprites, xs, ys, scale, flips)`` (``sprite.draw_item(x, y, scale, flip)``
-    each in a copy without it). ``package``: the package to run (this tree's ``peopletex``, or
-    another copy's name)."""
+    each in a copy without it); ``"crowd"``, ``runtime.crowd.Crowd(sprites)``'s ``update(dt)`` and
+    ``draw_items(xs, ys, scale, flips)``. ``package``: the package to run (this tree's ``peopletex``,
+    or another copy's name)."""
 
     def __init__(self, ctx, path: Path, n: int, way: str, package: str = "peopletex", height: float = 80.0,
                  seed: int = 0):
@@ -249,25 +250,52 @@ class Crowd:
         self.xs, self.ys = [x for x, _ in self.spots], [y for _, y in self.spots]
         self.renderer = renderer.Renderer(ctx, size=TARGET, cache_slots=2 * n + 8)
         self.way = way
+        self.crowd = importlib.import_module(f"{package}.runtime.crowd").Crowd(self.sprites) if way == "crowd" else None
+        self._small = None
+
+    def play(self, ctx, seconds: float, dt: float) -> None:
+        """Play ``seconds`` of the game at ``dt`` a frame, drawing every other frame into a small
+        target (the same items and the renderer's same work but the raster's): what the crowd's
+        sprites and renderer have seen after that long, without its time on software GL."""
+        if self._small is None:
+            self._small = ctx.simple_framebuffer((64, 36))
+        size = (64, 36)
+        for k in range(int(round(seconds / dt))):
+            self.update(dt)
+            if k % 2:
+                self.renderer.draw(self.items(), target=self._small, size=size)
+            else:
+                for s in self.sprites:
+                    s.current
+        ctx.finish()
+
+    def update(self, dt: float) -> None:
+        if self.way == "crowd":
+            self.crowd.update(dt)
+        elif self.way == "batch":
+            self.sprite_type.update_all(self.sprites, dt)
+        else:
+            for s in self.sprites:
+                s.update(dt)
+
+    def items(self):
+        sprites, scale, asset, item = self.sprites, self.scale, self.asset, self.item_type
+        if self.way == "crowd":
+            return self.crowd.draw_items(self.xs, self.ys, scale, self.flips)
+        if self.way == "batch" and hasattr(self.sprite_type, "draw_items"):
+            return self.sprite_type.draw_items(sprites, self.xs, self.ys, scale, self.flips)
+        if self.way == "batch":
+            return [s.draw_item(x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
+        return [item(asset, s.current, x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
 
     def frame(self, ctx, dt: float) -> tuple[float, float, object, float]:
         """One frame: main-thread CPU of the update and of the draw (items made and drawn), the
         draw's stats, and the share of sprites in an in-between morph."""
-        sprites, scale, asset, item = self.sprites, self.scale, self.asset, self.item_type
         ctx.finish()
         c0 = time.thread_time()
-        if self.way == "batch":
-            self.sprite_type.update_all(sprites, dt)
-        else:
-            for s in sprites:
-                s.update(dt)
+        self.update(dt)
         c1 = time.thread_time()
-        if self.way == "batch" and hasattr(self.sprite_type, "draw_items"):
-            items = self.sprite_type.draw_items(sprites, self.xs, self.ys, scale, self.flips)
-        elif self.way == "batch":
-            items = [s.draw_item(x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
-        else:
-            items = [item(asset, s.current, x, y, scale, f) for s, (x, y), f in zip(sprites, self.spots, self.flips)]
+        items = self.items()
         st = self.renderer.draw(items)
         c2 = time.thread_time()
         ctx.finish()
@@ -310,24 +338,36 @@ class RenderCalls:
         self._cls.render = self._render
 
 
-def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, frames: int = 12, warm: int = 60) -> None:
-    """The crowd (:class:`Crowd`) with today's game code and with the batch calls, and with
-    ``against`` (another copy of the package, today's game code) where given, frame by frame in
-    turn: main-thread CPU per sprite, median and best of ``frames`` frames after ``warm``, with
-    and without the render calls' own time (:class:`RenderCalls`)."""
+def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, frames: int = 12, warm: int = 60,
+                steady: float = 0.0) -> None:
+    """The crowd (:class:`Crowd`) with today's game code, the batch calls and the ``Crowd`` class
+    (where the package has it), and with ``against`` (another copy of the package, today's game
+    code and its batch calls) where given, frame by frame in turn: main-thread CPU per sprite,
+    median and best of ``frames`` frames after ``warm``, with and without the render calls' own
+    time (:class:`RenderCalls`). ``steady``: seconds of the game played first (:meth:`Crowd.play`),
+    so that the frames measured are those of a crowd that has played that long."""
+    import importlib.util
+
     print(f"{n:,} random-mode Sprites, 80 px tall at random places, drawn back to front: main-thread CPU per")
     print(f"sprite per frame (update, then Renderer.draw of a list of DrawItem), median and best of {frames} frames")
-    print(f"after {warm} (every way in turn each frame)")
-    head = (f"{'dt':>6} {'game code':>14} {'update us':>9} {'best':>5} {'draw us':>7} {'best':>5} {'total us':>8} "
+    print(f"after {steady:g} s played and {warm} frames drawn (every way in turn each frame)")
+    head = (f"{'dt':>6} {'game code':>16} {'update us':>9} {'best':>5} {'draw us':>7} {'best':>5} {'total us':>8} "
             f"{'best':>5} {'render':>6} {'w/o render':>10} {'best':>5} {'calls':>5} {'morphing':>8} {'uploads':>7} "
             f"{'/ against':>9} {'w/o render':>10}")
     print(head)
     print("-" * len(head))
-    ways = [("today", "peopletex"), ("batch", "peopletex")] + ([("today", "peopletex_against")] if against else [])
+    ways = [("today", "peopletex"), ("batch", "peopletex")]
+    if importlib.util.find_spec("peopletex.runtime.crowd") is not None:
+        ways.append(("crowd", "peopletex"))
+    if against:
+        ways += [("today", "peopletex_against"), ("batch", "peopletex_against")]
     for dt in (1 / 60, 1 / 30):
         crowds = [Crowd(ctx, path, n, way, package) for way, package in ways]
         got: list[list] = [[] for _ in crowds]
         try:
+            if steady > 0:
+                for c in crowds:
+                    c.play(ctx, steady, dt)
             with RenderCalls() as calls:
                 for tick in range(warm + frames):
                     order = list(range(len(crowds)))
@@ -340,27 +380,29 @@ def crowd_table(ctx, path: Path, against: str | None = None, n: int = 1000, fram
         finally:
             for c in crowds:
                 c.release()
-        base = np.array(got[-1]) if against else None
+        rows_of = {w: np.array(rows) for w, rows in zip(ways, got)}
         for (way, package), rows in zip(ways, got):
             a = np.array(rows)
             total = a[:, 0] + a[:, 1]
             bare = total - a[:, 5]
-            if against:
+            base = rows_of.get(("batch" if way == "crowd" else way, "peopletex_against"))
+            if base is not None:
                 ratio = f"{np.median(total / (base[:, 0] + base[:, 1])):>9.2f}"
                 ratio += f" {np.median(bare / (base[:, 0] + base[:, 1] - base[:, 5])):>10.2f}"
             else:
                 ratio = f"{'-':>9} {'-':>10}"
-            label = way if package == "peopletex" else "today, against"
-            print(f"{dt:>6.4f} {label:>14} {1e6 * np.median(a[:, 0]) / n:>9.2f} {1e6 * a[:, 0].min() / n:>5.2f} "
+            label = way if package == "peopletex" else f"{way}, against"
+            print(f"{dt:>6.4f} {label:>16} {1e6 * np.median(a[:, 0]) / n:>9.2f} {1e6 * a[:, 0].min() / n:>5.2f} "
                   f"{1e6 * np.median(a[:, 1]) / n:>7.2f} {1e6 * a[:, 1].min() / n:>5.2f} "
                   f"{1e6 * np.median(total) / n:>8.2f} {1e6 * total.min() / n:>5.2f} "
                   f"{1e6 * np.median(a[:, 5]) / n:>6.2f} {1e6 * np.median(bare) / n:>10.2f} {1e6 * bare.min() / n:>5.2f} "
                   f"{np.median(a[:, 2]):>5.0f} {a[:, 4].mean():>8.1%} {a[:, 3].mean():>7.1f} {ratio}")
     print("today: sprite.update(dt) each, DrawItem(asset, sprite.current, ...); batch: Sprite.update_all(sprites, dt),")
-    print("Sprite.draw_items(sprites, xs, ys, scale, flips). total: update and draw, everything on the main thread;")
-    print("render: of it, the time inside the GL render calls (software GL's vertex work and triangle set-up, a GPU's")
-    print("work), median; w/o render: total less it. / against: over the other copy's in the same frames (median of")
-    print("the ratios).")
+    print("Sprite.draw_items(sprites, xs, ys, scale, flips); crowd: Crowd(sprites).update(dt), .draw_items(xs, ys,")
+    print("scale, flips). total: update and draw, everything on the main thread; render: of it, the time inside the")
+    print("GL render calls (software GL's vertex work and triangle set-up, a GPU's work), median; w/o render: total")
+    print("less it. / against: over the other copy's row of the same game code (crowd: its batch) in the same")
+    print("frames (median of the ratios).")
     print()
 
 
@@ -527,6 +569,9 @@ def main(argv=None) -> int:
                     help="with --crowd: frames measured after the warm-up (default 12)")
     ap.add_argument("--warm", type=int, default=60, metavar="N",
                     help="with --crowd: frames drawn before the measured ones (default 60)")
+    ap.add_argument("--steady", type=float, default=0.0, metavar="SECONDS",
+                    help="with --crowd: seconds of the game each crowd plays first, drawing every other frame "
+                         "into a small target (default 0)")
     ap.add_argument("--asset", metavar="PATH", type=Path,
                     help="draw this asset file instead of the sample footage's bake (the demo cache's)")
     args = ap.parse_args(argv)
@@ -550,7 +595,7 @@ def main(argv=None) -> int:
     if args.crowd:
         if args.against:
             load_against(args.against)
-        crowd_table(ctx, made.path, args.against, frames=args.crowd_frames, warm=args.warm)
+        crowd_table(ctx, made.path, args.against, frames=args.crowd_frames, warm=args.warm, steady=args.steady)
         ctx.release()
         print(f"total {time.perf_counter() - t0:.0f} s")
         return 0

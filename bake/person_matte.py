@@ -461,8 +461,9 @@ class PersonMatter:
         if self.steady:
             if self._last is not None and self._last[0] == crop:
                 still = cv2.absdiff(grey, self._last[1]) < STILL_LEVEL
-                prob = np.where(still, STILL_BLEND * prob + (1 - STILL_BLEND) * self._last[2], prob)
-                prob = prob.astype(np.float32)
+                blended = STILL_BLEND * prob
+                blended += (1 - STILL_BLEND) * self._last[2]
+                prob = np.where(still, blended, prob)
             self._last = (crop, grey, prob)
         self._box = largest_box(prob, FIND_THRESHOLD, (x0, y0))
         return PersonMatte(frame, prob, (x0, y0), found.others)

@@ -31,6 +31,13 @@ Prints these tables (figures for docs/baking.md):
 8. **Speed at 640x360** of the matte with and without them.
 7c. (``--only feet-misses``) **The heel and toe points outside the default matte**
    on walk_wall and group_exercise, sorted by cause by the rules of docs/baking.md.
+9. (``--only segment-stage``) **The segment stage at 640x360, where its time goes**: the
+   per-frame pass as a bake runs it (decoding, the two passes' threads, the matte stage's helper,
+   the clean-up, the crops encoded) on generated footage and the shared clips scaled to 640x360:
+   frames/s, CPU ms a frame, the CPU of each thread, how many looks made ahead were kept, and the
+   model alone (two passes a frame on two threads), with the load average beside each figure.
+   Run it from two trees to compare code (``PYTHONPATH``); the crops' digest shows whether the
+   mattes are the same.
 
 Usage: python bench/person_matte.py [--quick]
 """
@@ -772,11 +779,122 @@ def feet_speed_table(quick: bool, rows: str | None = None) -> None:
                   flush=True)
 
 
+def _clip_640(name: str, cache: Path) -> Path | None:
+    """A shared clip scaled to 640x360 (kept in ``cache``), or None where the clip is not there."""
+    real = SHARED / "footage" / name
+    if not real.exists():
+        return None
+    small = cache / f"{Path(name).stem}_640x360.mp4"
+    if not small.exists():
+        cap = cv2.VideoCapture(str(real))
+        fps = cap.get(cv2.CAP_PROP_FPS) or 30.0
+        out = cv2.VideoWriter(str(small), cv2.VideoWriter_fourcc(*"mp4v"), fps, (640, 360))
+        while True:
+            ok, f = cap.read()
+            if not ok:
+                break
+            out.write(cv2.resize(f, (640, 360), interpolation=cv2.INTER_AREA))
+        out.release()
+    return small
+
+
+def segment_stage_table(quick: bool) -> None:
+    """The per-frame pass of ``--segment person`` at 640x360 as a bake runs it, in this process
+    (one chunk of up to 600 frames: the bake runs a clip of that length in one process), with the
+    CPU each of its threads takes: pass 1's (the find thread), pass 2's (the matte thread), the
+    matte stage's helper (the frame's own work and the look made ahead), the clean-up, features
+    and crops (the main thread) and the rest (decoding, OpenCV's own threads)."""
+    import hashlib
+    import os
+    import threading
+    import time
+
+    from peopletex import asset_format
+    from peopletex.asset_format.writer import _DEFAULT_QUALITY
+    from peopletex.bake import frame_pass as fpm
+    from peopletex.bake import person_matte as pm
+
+    cache = Path(tempfile.gettempdir()) / "peopletex-bench"
+    cache.mkdir(parents=True, exist_ok=True)
+    gen = cache / "person_900_640x360.mp4"  # bench/bake.py's clip, the same seed
+    if not gen.exists():
+        write_video(generate(n_frames=900, size=(640, 360), seed=7, background="textured"), str(gen))
+    clips = [("generated, textured plate", gen, 600)]
+    for name in ("lateral_raise.mp4", "walk_wall.mp4"):
+        path = _clip_640(name, cache)
+        if path is not None:
+            clips.append((f"{name} scaled to 640x360", path, 600))
+    took: dict[str, float] = {}
+    lock = threading.Lock()
+
+    def timed(fn, key, thread=None):
+        def run(*a, **kw):
+            if thread is not None and not threading.current_thread().name.startswith(thread):
+                return fn(*a, **kw)  # made on the caller's own thread: counted there
+            t = time.thread_time()
+            try:
+                return fn(*a, **kw)
+            finally:
+                with lock:
+                    took[key] = took.get(key, 0.0) + time.thread_time() - t
+        return run
+
+    pm.PersonFinder.__call__ = timed(pm.PersonFinder.__call__, "find")
+    pm.PersonMatter.__call__ = timed(pm.PersonMatter.__call__, "matte")
+    for name in ("_prepare", "_ahead"):  # the helper thread's work, where the code has one
+        if hasattr(pm.PersonMatter, name):
+            setattr(pm.PersonMatter, name, timed(getattr(pm.PersonMatter, name), "helper", "peopletex-matte-ahead"))
+    print("\n== 9. the segment stage at 640x360 (--segment person, the default matte), in one process: "
+          f"{Path(pm.__file__).parents[1]}")
+    print(f"  {'clip':32s} {'frames':>6s} {'frames/s':>9s} {'CPU ms':>7s} {'cores':>6s} {'find':>6s} {'matte':>6s} "
+          f"{'helper':>7s} {'main':>6s} {'rest':>6s} {'ahead kept':>11s} {'load':>5s}  crops")
+    for label, path, most in clips[:1] if quick else clips:
+        footage = open_footage(str(path))
+        footage = footage.window(0, min(len(footage), most))
+        n = len(footage)
+        scorer = make_scorer("person", footage, settings=SETTINGS)
+        scorer.prepare(footage)
+        digest = hashlib.sha1()
+        job = fpm.Chunk(footage, 0, 0, scorer, SETTINGS, 4, False, asset_format.DEFAULT_ENCODING,
+                        _DEFAULT_QUALITY[asset_format.DEFAULT_ENCODING], frozenset(), max(1, n // 48))
+        took.clear()
+        load = os.getloadavg()[0]
+        t, c, m = time.perf_counter(), time.process_time(), time.thread_time()
+        got = fpm.run_chunk(job)
+        wall, cpu, main = time.perf_counter() - t, time.process_time() - c, time.thread_time() - m
+        for chunk, _ in got.frames:
+            digest.update(chunk)
+        rest = cpu - main - sum(took.values())
+        kept = getattr(scorer.matter, "looked_ahead", None)
+        print(f"  {label:32s} {n:6d} {n / wall:9.1f} {cpu / n * 1e3:7.1f} {cpu / wall:6.2f} "
+              f"{took.get('find', 0) / n * 1e3:6.1f} {took.get('matte', 0) / n * 1e3:6.1f} "
+              f"{took.get('helper', 0) / n * 1e3:7.1f} {main / n * 1e3:6.1f} {rest / n * 1e3:6.1f} "
+              f"{'-' if kept is None else f'{kept / n:.0%}':>11s} {load:5.2f}  {digest.hexdigest()[:10]}",
+              flush=True)
+    nets = [Model(), Model()]
+    img = np.zeros((256, 256, 3), np.uint8)
+    reps = 100
+
+    def run(net):
+        for _ in range(reps):
+            net(img)
+
+    load = os.getloadavg()[0]
+    t = time.perf_counter()
+    threads = [threading.Thread(target=run, args=(net,)) for net in nets]
+    for th in threads:
+        th.start()
+    for th in threads:
+        th.join()
+    print(f"  the model alone, two passes a frame on two threads: {reps / (time.perf_counter() - t):.1f} frames/s "
+          f"(load {load:.2f})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="fewer clips")
     ap.add_argument("--only", choices=("refine", "flicker", "auto", "check", "real", "scale", "feet",
-                                                 "feet-generated", "feet-speed", "feet-misses"))
+                                                 "feet-generated", "feet-speed", "feet-misses", "segment-stage"))
     ap.add_argument("--tune", action="store_true", help="the refinement table on the tuning clips")
     ap.add_argument("--feet-rows", help="tables 7, 7b and 8: only these rows, by number (e.g. 1,4; table 7 "
                     "always runs its first, whose boxes the skeleton is found on)")
@@ -804,6 +922,8 @@ def main() -> int:
             feet_speed_table(args.quick, args.feet_rows)
         if args.only in (None, "feet-misses"):
             feet_misses_table(args.quick)
+        if args.only in (None, "segment-stage"):
+            segment_stage_table(args.quick)
     return 0
 
 

@@ -87,7 +87,7 @@ class Sprite:
         "_morph_join", "_facing", "_turn_to", "_motion_dx", "_motion_dy", "_rng_state",
         "_action", "_occurrence_start", "_occurrence_end", "_release_frame", "_protected",
         "_pending", "_target", "_hold_facing",
-        "_events", "_events_dropped", "_in_handler", "_view", "_plain",
+        "_events", "_events_dropped", "_in_handler", "_view", "_plain", "_morph_views",
         "on_event", "__weakref__",
     )
 
@@ -133,6 +133,7 @@ class Sprite:
         self._pending: list[int] = []
         self._target = -1
         self._view = None
+        self._morph_views = None
 
     def _start_frame(self, start_frame) -> int:
         g = self._graph
@@ -161,6 +162,7 @@ class Sprite:
         self._update_rate = self._phase_rate
         self._max_events = s.max_events
         self._view = None
+        self._morph_views = None
         self._plain = _plain_steps(g, s.random, self._random_options, self._random_fallback)
 
     # -- settings -------------------------------------------------------------
@@ -223,13 +225,60 @@ class Sprite:
         v = self._view
         if v is not None:
             return v
-        if self._morph_step < 0:  # (_current_view's first case, without the call)
+        step = self._morph_step
+        if step < 0:  # (_current_view's first case, without the call)
             k = 2 * self._frame + (self._facing < 0)
             if 0 <= k < len(_FRAME_VIEWS):
                 v = self._view = _FRAME_VIEWS[k]
                 return v
+        else:  # a morph: its step's view, from the views of the whole morph worked out at its first
+            run = self._morph_views
+            if run is None:
+                run = self._morph_views = self._morph_run()
+            if step < len(run):
+                v = run[step]
+                if v.frame_b == self._frame:  # (the b frame the morph's steps show, as _morph_on moves it)
+                    self._view = v
+                    return v
         v = self._view = self._current_view()
         return v
+
+    def _morph_run(self) -> tuple:
+        """The view of each step of the morph under way (:meth:`_current_view` at each step: frame a
+        steps on to its last, frame b steps on from its base, held at its floor), shared by the
+        sprites that launch the same morph (:data:`_MORPH_RUNS`)."""
+        g = self._graph
+        key = (self._morph_join, self._morph_a_first, self._morph_a_last, self._morph_b_base, self._morph_b_floor,
+               self._facing, self._morph_frames)
+        got = _MORPH_RUNS.get(id(g))
+        if got is None or got[0] is not g:
+            if len(_MORPH_RUNS) >= 64:
+                _MORPH_RUNS.clear()
+            got = _MORPH_RUNS[id(g)] = (g, {})  # (the graph kept alive: its id stays its own)
+        runs = got[1]
+        run = runs.get(key)
+        if run is None:
+            join, a_first, a_last, b_base, b_floor, facing, frames = key
+            views = []
+            for step in range(frames):
+                a = a_first + step
+                if a > a_last:
+                    a = a_last
+                b = b_base + step
+                if b < b_floor:
+                    b = b_floor
+                if join < 0:  # a dissolve: no lines
+                    views.append(_morph_view(a, b, step, frames, EMPTY_LINES, facing < 0, False))
+                    continue
+                lines = g.step_cache.get((join, a, b))
+                if lines is None:
+                    lines = g.step_lines(join, a, b)
+                mirror = g.fork_mirror[join]
+                views.append(_morph_view(a, b, step, frames, lines, (-facing if mirror else facing) < 0, mirror))
+            if len(runs) >= _MORPH_VIEWS_MAX:
+                runs.clear()
+            run = runs[key] = tuple(views)
+        return run
 
     def _current_view(self) -> FrameView | MorphView:
         step = self._morph_step
@@ -780,6 +829,7 @@ class Sprite:
             dst = g.first_start[self._target]
             b_floor = g.seg_start[dst]
         self._morph_join = c
+        self._morph_views = None
         if c >= 0 and g.fork_mirror[c]:
             self._facing = -self._facing
             if self._turn_to == self._facing:
@@ -957,6 +1007,7 @@ class Sprite:
         self._target = self._pending[0] if self._pending else -1
         self._facing, self._turn_to, self._hold_facing = v.facing, v.turn, v.hold
         self._view = None
+        self._morph_views = None
         self._events.clear()
 
 
@@ -1010,6 +1061,11 @@ _FRAME_VIEWS: list[FrameView] = []
 #: ``_MORPH_VIEWS_MAX``, then begun again).
 _MORPH_VIEWS: dict[tuple, MorphView] = {}
 _MORPH_VIEWS_MAX = 4096
+
+
+#: By the identity of a playback graph: the graph and the views of every step of each morph its
+#: sprites have launched (:meth:`Sprite._morph_run`), by the morph's join, frames and facing.
+_MORPH_RUNS: dict[int, tuple[object, dict]] = {}
 
 
 #: By the identity of a choice table (random mode's options, or the graph's idle table): the table

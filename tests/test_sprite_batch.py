@@ -288,3 +288,71 @@ def test_draw_items_are_the_items_draw_item_makes(tiny):
         Sprite.draw_items(sprites, xs, ys[:9])
     with pytest.raises(SpriteError, match="flip has 2 values for 10 sprites"):
         Sprite.draw_items(sprites, xs, ys, 1.0, [True, False])
+
+
+@pytest.fixture(scope="module")
+def turning_and_wrapping(tmp_path_factory):
+    """TINY with a mirrored join (frame 9 onto 30 mirrored), an asset whose one way on is a
+    dissolve wrapping onto its start, and one with a stretch (22 to 30) from which its action
+    (frames 4 to 8) is reached only by a dissolve onto frame 4: a morph of more than 4 steps
+    there holds its b stream at the segment's first frame."""
+    from asset_builders import TINY, write_asset
+    from peopletex.asset_format import load
+
+    d = tmp_path_factory.mktemp("turning")
+    mirror = dict(TINY, transitions=TINY["transitions"] + [(9, 30, 0.4, "mirror")])
+    return (load(write_asset(d / "mirror.ptex", **mirror)),
+            load(write_asset(d / "w.ptex", 12, motifs=[(0, [(3, 6)])], actions=[("a", 0)])),
+            load(write_asset(d / "d.ptex", 30, motifs=[(0, [(4, 8)])], actions=[("a", 0)],
+                             transitions=[(19, 2, 1.0, "exit"), (10, 25, 0.01, "fork")],
+                             segments=[(0, 20), (22, 30)])))
+
+
+def test_a_morphs_views_are_each_steps_view_worked_out_alone(tiny, walking, turning_and_wrapping, monkeypatch):
+    # current takes a morph's step view from the views of the whole morph, worked out once at its
+    # first step and shared by the sprites that launch the same morph (_morph_run): each is the
+    # view _current_view works out for that step alone, through held b streams, mirrored joins,
+    # dissolves, restores and new settings
+    import peopletex.runtime.sprite as sprite_module
+
+    mirror, wrap, stuck = turning_and_wrapping
+    ref_calls = [0]
+    alone = Sprite._current_view
+
+    def counted(self):
+        ref_calls[0] += 1
+        return alone(self)
+
+    monkeypatch.setattr(Sprite, "_current_view", counted)
+    sprite_module._MORPH_RUNS.clear()
+    sprites = crowd(tiny, 20) + crowd(walking, 20) + crowd(mirror, 20)
+    sprites += [Sprite(wrap, seed=k, morph_frames=1 + k % 3, random=k % 2 == 0) for k in range(12)]
+    sprites += [Sprite(stuck, seed=k, start_frame=22 + k, morph_frames=4 + k % 3) for k in range(6)]
+    for s in sprites[-6:]:
+        s.perform("a")
+    kinds, held, asked = set(), False, 0
+    for frame in range(150):
+        if frame % 37 == 5:
+            for k, s in enumerate(sprites[::5]):
+                s.face(-s.facing)
+                if s.asset is not wrap and s.asset is not stuck:
+                    s.perform("wave" if k % 2 else "kick", queue=k % 3 == 0)
+        if frame == 60:  # restored mid-morph, and given other settings mid-morph
+            for s in sprites[1::4]:
+                s.set_state(s.get_state())
+            for s in sprites[2::9]:
+                s.set_state(Sprite(s.asset, morph_frames=1 + s.morph_frames % 3).get_state())
+        Sprite.update_all(sprites, (1 / 60, 0.1, 0.37)[frame % 3])
+        for s in sprites:
+            if s._morph_step < 0:
+                continue
+            ref_calls[0] = 0
+            v = s.current
+            asked += 1
+            assert ref_calls[0] == 0  # from the morph's views, not worked out alone
+            assert v == alone(s) and v is s.current
+            kinds.add((v.mirror_b, s._morph_join < 0))
+            held = held or s._morph_b_base + s._morph_step < s._morph_b_floor
+    assert asked > 100 and held and kinds == {(False, False), (True, False), (False, True)}, (asked, held, kinds)
+    # a morph launched by several sprites: one set of views
+    assert sum(len(r) for _, r in sprite_module._MORPH_RUNS.values()) < asked / 3

@@ -5,8 +5,7 @@
 every sprite's methods, commands and snapshots work as they do outside a crowd), and its
 :meth:`~Crowd.draw_items` is ``Sprite.draw_items``: the list of ``DrawItem`` a game hands
 ``Renderer.draw``, carrying its columns, made without looking up the sprites' assets each frame
-(a sprite's asset never changes). Renderer-side, a frame's views are looked up only where they
-differ from the last frame's (``ViewTable.codes``), which a crowd's next frame mostly does not.
+(a sprite's asset never changes).
 """
 
 from __future__ import annotations

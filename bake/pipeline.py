@@ -518,9 +518,8 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
     timings["total"] = time.perf_counter() - t0
     for msg in msgs:
         warnings.warn(msg, BakeWarning, stacklevel=2)
-    result = _result(Path(path), inp, fr, mo, joins, opts, timings, msgs)
+    result = _result(Path(path), inp, fr, mo, joins, opts, timings, msgs, below)
     result.morph_flows = len(flows) if flows is not None else 0
-    result.below_floor = below
     if opts.report:
         from .report import write_report
 
@@ -531,13 +530,13 @@ def bake(footage, out, *, executor=None, **options) -> BakeResult:
 
 
 def _result(path: Path, inp: _Input, fr: _Frames, mo: _Motifs, joins: _Joins, opts: BakeOptions,
-            timings: dict[str, float], msgs: list[str]) -> BakeResult:
+            timings: dict[str, float], msgs: list[str], below: list[Transition]) -> BakeResult:
     disc, scorer = mo.disc, inp.scorer
     return BakeResult(
         path=path, frames=fr.n, fps=inp.footage.fps, segmentation=scorer.description, motif_length=disc.m,
         range=disc.R, motifs=disc.motifs, actions=[a.name for a in joins.actions], transitions=joins.forks,
         segments=joins.graph.segments, unreachable=joins.graph.unreachable, join_overlap=opts.join_overlap,
-        join_floor=opts.join_floor,
+        join_floor=opts.join_floor, below_floor=below,
         timings=timings, warnings=msgs, stochastic=disc.stochastic, comparisons=joins.comparisons,
         lengths_tried=disc.tried, source_start=inp.footage.start, series=mo.series, valid=mo.valid,
         silhouettes=joins.silhouettes, segmentation_chosen=scorer.chosen, matte_check=fr.check, rest=disc.rest,

@@ -596,8 +596,7 @@ class Sprite:
         """
         dt = _seconds(dt)
         rate_seen = step = None
-        one_more = CROSS + ONE
-        frame_views = _FRAME_VIEWS
+        one_more, frame_views = CROSS + ONE, _FRAME_VIEWS
         for s in sprites:
             if s._in_handler:
                 raise SpriteError(_IN_HANDLER)
